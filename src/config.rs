@@ -1,0 +1,270 @@
+//! Run configuration: vehicle, tire, suspension, manoeuvre, road and
+//! integrator settings, all with the defaults of MODEL.md and all
+//! overridable from a TOML file.
+//!
+//! Every value is validated before a simulation starts; a bad value gives a
+//! [`ConfigError`] that names the field, the value and the allowed range.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::model::maneuver::ManeuverSpec;
+use crate::model::road::RoadSpec;
+use crate::model::tire::TireParams;
+use crate::model::vehicle::VehicleParams;
+
+/// A configuration value that cannot be used.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ConfigError {
+    #[error("{field} = {value} is out of range: allowed {allowed}")]
+    OutOfRange { field: String, value: f64, allowed: String },
+    #[error("{field}: {message}")]
+    Invalid { field: String, message: String },
+    #[error("cannot read config file {path}: {message}")]
+    Io { path: String, message: String },
+    #[error("config file {path}: {message}")]
+    Parse { path: String, message: String },
+}
+
+/// Checks `lo ≤ value ≤ hi` and finiteness.
+pub fn check_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            field: field.to_string(),
+            value,
+            allowed: format!("finite, {lo} to {hi}"),
+        })
+    }
+}
+
+/// Checks `value` finite and `value > 0` (and ≤ hi).
+pub fn check_positive(field: &str, value: f64, hi: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 && value <= hi {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            field: field.to_string(),
+            value,
+            allowed: format!("finite, > 0 and ≤ {hi}"),
+        })
+    }
+}
+
+/// Suspension element values of both axles (one corner's network is
+/// mirrored left/right). An element that a topology lacks is ignored.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuspensionParams {
+    /// Supporting spring K, front / rear (N/m).
+    #[serde(rename = "Kf")]
+    pub support_spring_front: f64,
+    #[serde(rename = "Kr")]
+    pub support_spring_rear: f64,
+    /// Auxiliary spring k, front / rear (N/m). Default: K of that axle.
+    #[serde(rename = "kf")]
+    pub spring_front: Option<f64>,
+    #[serde(rename = "kr")]
+    pub spring_rear: Option<f64>,
+    /// Damper c, front / rear (N·s/m).
+    #[serde(rename = "cf")]
+    pub damper_front: f64,
+    #[serde(rename = "cr")]
+    pub damper_rear: f64,
+    /// Inerter b, front / rear (kg).
+    #[serde(rename = "bf")]
+    pub inerter_front: f64,
+    #[serde(rename = "br")]
+    pub inerter_rear: f64,
+}
+
+/// Inertance used where none is given (kg). MODEL.md gives no default
+/// inertance; 500 kg is inside the optimisation box and of the size used
+/// in vehicle inerter studies. A documented assumption.
+pub const DEFAULT_INERTANCE: f64 = 500.0;
+
+impl Default for SuspensionParams {
+    fn default() -> Self {
+        SuspensionParams {
+            support_spring_front: 25_000.0,
+            support_spring_rear: 22_000.0,
+            spring_front: None,
+            spring_rear: None,
+            damper_front: 1800.0,
+            damper_rear: 1500.0,
+            inerter_front: DEFAULT_INERTANCE,
+            inerter_rear: DEFAULT_INERTANCE,
+        }
+    }
+}
+
+/// Names accepted by `--params` on `simulate`, in the order of the
+/// optimisation vector then the fixed springs.
+pub const SUSPENSION_PARAM_NAMES: [&str; 8] = ["kf", "kr", "cf", "cr", "bf", "br", "Kf", "Kr"];
+
+/// Upper limit accepted for any element value (N/m, N·s/m or kg): far
+/// beyond any real strut, low enough to keep the arithmetic well scaled.
+pub const ELEMENT_VALUE_MAX: f64 = 1e7;
+
+impl SuspensionParams {
+    pub fn spring_front(&self) -> f64 {
+        self.spring_front.unwrap_or(self.support_spring_front)
+    }
+    pub fn spring_rear(&self) -> f64 {
+        self.spring_rear.unwrap_or(self.support_spring_rear)
+    }
+
+    /// Sets one value by its `--params` name.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), ConfigError> {
+        check_range(name, value, 0.0, ELEMENT_VALUE_MAX)?;
+        match name {
+            "kf" => self.spring_front = Some(value),
+            "kr" => self.spring_rear = Some(value),
+            "cf" => self.damper_front = value,
+            "cr" => self.damper_rear = value,
+            "bf" => self.inerter_front = value,
+            "br" => self.inerter_rear = value,
+            "Kf" => self.support_spring_front = value,
+            "Kr" => self.support_spring_rear = value,
+            _ => {
+                return Err(ConfigError::Invalid {
+                    field: name.to_string(),
+                    message: format!(
+                        "unknown suspension parameter; allowed: {}",
+                        SUSPENSION_PARAM_NAMES.join(", ")
+                    ),
+                })
+            }
+        }
+        Ok(())
+    }
+
+    /// Value by `--params` name.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        Some(match name {
+            "kf" => self.spring_front(),
+            "kr" => self.spring_rear(),
+            "cf" => self.damper_front,
+            "cr" => self.damper_rear,
+            "bf" => self.inerter_front,
+            "br" => self.inerter_rear,
+            "Kf" => self.support_spring_front,
+            "Kr" => self.support_spring_rear,
+            _ => return None,
+        })
+    }
+
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for name in SUSPENSION_PARAM_NAMES {
+            let v = self.get(name).unwrap_or(f64::NAN);
+            check_range(&format!("suspension.{name}"), v, 0.0, ELEMENT_VALUE_MAX)?;
+        }
+        Ok(())
+    }
+}
+
+/// Integrator settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IntegratorSpec {
+    /// Fixed step, s.
+    pub dt: f64,
+}
+
+impl Default for IntegratorSpec {
+    fn default() -> Self {
+        IntegratorSpec { dt: 1e-3 }
+    }
+}
+
+/// Everything one simulation needs except the per-lane suspension values,
+/// topology and road seed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Topology: a preset name (passive, L1–L8) or a network expression.
+    pub topology: Option<String>,
+    pub vehicle: VehicleParams,
+    pub tire: TireParams,
+    pub suspension: SuspensionParams,
+    pub maneuver: ManeuverSpec,
+    pub road: RoadSpec,
+    pub integrator: IntegratorSpec,
+    pub initial: InitialState,
+}
+
+/// Initial displacements from static equilibrium (free-decay studies);
+/// all zero by default.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialState {
+    /// Body heave, m (up).
+    pub heave_m: f64,
+    /// Body pitch, rad (nose down).
+    pub pitch_rad: f64,
+    /// Body roll, rad (left side up).
+    pub roll_rad: f64,
+    /// Wheel vertical displacements fl, fr, rl, rr, m (up).
+    pub wheel_m: [f64; 4],
+}
+
+impl InitialState {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check_range("initial.heave_m", self.heave_m, -0.5, 0.5)?;
+        check_range("initial.pitch_rad", self.pitch_rad, -0.3, 0.3)?;
+        check_range("initial.roll_rad", self.roll_rad, -0.3, 0.3)?;
+        for (i, w) in self.wheel_m.iter().enumerate() {
+            check_range(&format!("initial.wheel_m[{i}]"), *w, -0.5, 0.5)?;
+        }
+        Ok(())
+    }
+}
+
+impl Config {
+    /// Reads a TOML file; fields left out keep their defaults.
+    pub fn from_toml_file(path: &Path) -> Result<Config, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_toml_str(&text).map_err(|e| match e {
+            ConfigError::Parse { message, .. } => {
+                ConfigError::Parse { path: path.display().to_string(), message }
+            }
+            other => other,
+        })
+    }
+
+    pub fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
+        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: "<string>".into(),
+            message: e.to_string(),
+        })?;
+        Ok(cfg)
+    }
+
+    /// Validates every section.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.vehicle.validate()?;
+        self.tire.validate()?;
+        self.suspension.validate()?;
+        self.maneuver.validate()?;
+        self.road.validate().map_err(|e| ConfigError::Invalid {
+            field: "road".into(),
+            message: e.to_string(),
+        })?;
+        self.initial.validate()?;
+        check_range("integrator.dt", self.integrator.dt, 1e-5, 0.01)?;
+        let steps = self.maneuver.duration() / self.integrator.dt;
+        if steps > 1e8 {
+            return Err(ConfigError::Invalid {
+                field: "maneuver.duration".into(),
+                message: format!("{steps:.0} steps of dt; at most 1e8 allowed"),
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,218 @@
+//! The CPU reference backend: f64, one lane per rayon task.
+//!
+//! Integration: fixed step ETDRK4 ([`crate::engine::exponential`]) over the
+//! whole state. Mechanical states see L = 0, i.e. classical RK4; network
+//! states use their exact e^{A dt} and φ-functions; wheel spins use the
+//! local slip stiffness λ_i frozen at the start of each step.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::config::Config;
+use crate::engine::batch::{BatchEvaluator, LaneResult};
+use crate::engine::dynamics::{derivatives, initial_state, wheel_spin_rates, Evaluation, ModelContext};
+use crate::engine::error::EngineError;
+use crate::engine::exponential::scalar_etd;
+use crate::engine::lane::{Lane, LaneModel};
+use crate::engine::metrics::MetricAccumulator;
+use crate::engine::state::*;
+use crate::engine::timeseries::TimeSeries;
+use crate::model::road::{RoadProfile, RoadSpec};
+
+/// Limits beyond which a lane counts as diverged (the vehicle has rolled
+/// over or the integration has blown up): |φ|, |θ| > 1 rad, |z_s|, |z_u| > 2 m,
+/// |u|, |v| > 200 m/s, or any non-finite state.
+pub fn is_diverged(x: &State) -> bool {
+    if x.iter().any(|v| !v.is_finite()) {
+        return true;
+    }
+    x[PHI].abs() > 1.0
+        || x[THETA].abs() > 1.0
+        || x[ZS].abs() > 2.0
+        || (0..4).any(|i| x[ZU + i].abs() > 2.0)
+        || x[U].abs() > 200.0
+        || x[V].abs() > 200.0
+}
+
+/// One ETDRK4 step from `x` at time `t`; `k1` is the evaluation at (t, x).
+pub fn step(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: f64, h: f64, x: &State, k1: &Evaluation) -> State {
+    let lam = wheel_spin_rates(ctx, x, &k1.signals);
+    let w = lam.map(|l| scalar_etd(l, h));
+    // N(x) for the wheels: ω̇ − λ ω.
+    let n_wheel = |ev: &Evaluation, st: &State, i: usize| ev.deriv[OMEGA + i] - lam[i] * st[OMEGA + i];
+
+    // Stage a
+    let mut a = *x;
+    for k in 0..N_MECH {
+        a[k] = x[k] + 0.5 * h * k1.deriv[k];
+    }
+    for i in 0..4 {
+        a[OMEGA + i] = w[i].exp_half * x[OMEGA + i] + w[i].p_half * n_wheel(k1, x, i);
+        let o = NET + i * NET_MAX;
+        lane.corners[i].stage(&x[o..o + NET_MAX], k1.strut_velocity[i], &mut a[o..o + NET_MAX]);
+    }
+    let k2 = derivatives(ctx, lane, road, t + 0.5 * h, &a);
+
+    // Stage b
+    let mut b = *x;
+    for k in 0..N_MECH {
+        b[k] = x[k] + 0.5 * h * k2.deriv[k];
+    }
+    for i in 0..4 {
+        b[OMEGA + i] = w[i].exp_half * x[OMEGA + i] + w[i].p_half * n_wheel(&k2, &a, i);
+        let o = NET + i * NET_MAX;
+        lane.corners[i].stage(&x[o..o + NET_MAX], k2.strut_velocity[i], &mut b[o..o + NET_MAX]);
+    }
+    let k3 = derivatives(ctx, lane, road, t + 0.5 * h, &b);
+
+    // Stage c
+    let mut c = *x;
+    for k in 0..N_MECH {
+        c[k] = x[k] + h * k3.deriv[k];
+    }
+    for i in 0..4 {
+        let n1 = n_wheel(k1, x, i);
+        let n3 = n_wheel(&k3, &b, i);
+        c[OMEGA + i] = w[i].exp_half * a[OMEGA + i] + w[i].p_half * (2.0 * n3 - n1);
+        let o = NET + i * NET_MAX;
+        let input = 2.0 * k3.strut_velocity[i] - k1.strut_velocity[i];
+        lane.corners[i].stage(&a[o..o + NET_MAX], input, &mut c[o..o + NET_MAX]);
+    }
+    let k4 = derivatives(ctx, lane, road, t + h, &c);
+
+    // Combination
+    let mut next = *x;
+    for k in 0..N_MECH {
+        next[k] = x[k] + h / 6.0 * (k1.deriv[k] + 2.0 * k2.deriv[k] + 2.0 * k3.deriv[k] + k4.deriv[k]);
+    }
+    for i in 0..4 {
+        let n1 = n_wheel(k1, x, i);
+        let n2 = n_wheel(&k2, &a, i);
+        let n3 = n_wheel(&k3, &b, i);
+        let n4 = n_wheel(&k4, &c, i);
+        next[OMEGA + i] = w[i].exp_full * x[OMEGA + i] + w[i].w1 * n1 + w[i].w2 * (n2 + n3) + w[i].w4 * n4;
+        let o = NET + i * NET_MAX;
+        let inputs = [k1.strut_velocity[i], k2.strut_velocity[i], k3.strut_velocity[i], k4.strut_velocity[i]];
+        lane.corners[i].advance(&x[o..o + NET_MAX], inputs, &mut next[o..o + NET_MAX]);
+    }
+    next
+}
+
+/// Options of a single run.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RunOptions {
+    /// Record a time-series row every this many steps (None: no time series).
+    pub record_every: Option<usize>,
+}
+
+/// Number of steps of a run.
+pub fn step_count(cfg: &Config) -> usize {
+    (cfg.maneuver.duration() / cfg.integrator.dt).round().max(1.0) as usize
+}
+
+/// The road spec of a run for a seed: the config's road, long enough for the
+/// manoeuvre.
+pub fn road_spec_for(cfg: &Config, ctx: &ModelContext, seed: u64) -> RoadSpec {
+    let mut spec = cfg.road.clone();
+    spec.seed = seed;
+    spec.length_m = spec.length_m.max(ctx.required_road_length());
+    spec
+}
+
+/// Generates the road of one seed.
+pub fn make_road(cfg: &Config, ctx: &ModelContext, seed: u64) -> Result<RoadProfile, EngineError> {
+    RoadProfile::generate(&road_spec_for(cfg, ctx, seed)).map_err(|e| EngineError::Road(e.to_string()))
+}
+
+/// Simulates one lane on a given road.
+pub fn simulate_lane(
+    cfg: &Config,
+    ctx: &ModelContext,
+    lane: &Lane,
+    road: &RoadProfile,
+    opts: RunOptions,
+) -> Result<(LaneResult, Option<TimeSeries>), EngineError> {
+    let h = cfg.integrator.dt;
+    let model = LaneModel::build(lane, h)?;
+    let n = step_count(cfg);
+    let mut x = initial_state(ctx, &cfg.initial);
+    let mut acc = MetricAccumulator::default();
+    let mut ts = opts.record_every.map(|every| TimeSeries::new(every.max(1)));
+    let mut diverged_at = None;
+    let mut t = 0.0;
+    for k in 0..=n {
+        t = k as f64 * h;
+        let ev = derivatives(ctx, &model, road, t, &x);
+        acc.add(&ev.signals, x[PHI]);
+        if let Some(ts) = ts.as_mut() {
+            if k % ts.every == 0 || k == n {
+                ts.push(t, &x, &ev.signals);
+            }
+        }
+        if k == n {
+            break;
+        }
+        let next = step(ctx, &model, road, t, h, &x, &ev);
+        if is_diverged(&next) {
+            diverged_at = Some(t + h);
+            break;
+        }
+        x = next;
+    }
+    let _ = t;
+    let result = match diverged_at {
+        Some(td) => LaneResult { metrics: crate::engine::metrics::Metrics::nan(), diverged: true, diverged_at_s: Some(td) },
+        None => LaneResult { metrics: acc.finish(x[U]), diverged: false, diverged_at_s: None },
+    };
+    Ok((result, ts))
+}
+
+/// The CPU backend.
+#[derive(Debug, Default)]
+pub struct CpuBackend {
+    /// Worker threads (None: rayon's default, all cores).
+    pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+impl CpuBackend {
+    pub fn new() -> CpuBackend {
+        CpuBackend { pool: None }
+    }
+
+    /// A backend limited to `threads` worker threads.
+    pub fn with_threads(threads: usize) -> Result<CpuBackend, EngineError> {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().map_err(|e| {
+            EngineError::BackendUnavailable { backend: "cpu".into(), reason: e.to_string() }
+        })?;
+        Ok(CpuBackend { pool: Some(Arc::new(pool)) })
+    }
+
+    fn run(&self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
+        cfg.validate()?;
+        let ctx = ModelContext::new(cfg);
+        let mut seeds: Vec<u64> = lanes.iter().map(|l| l.road_seed).collect();
+        seeds.sort_unstable();
+        seeds.dedup();
+        let roads: Vec<RoadProfile> = seeds.par_iter().map(|&s| make_road(cfg, &ctx, s)).collect::<Result<_, _>>()?;
+        let by_seed: HashMap<u64, &RoadProfile> = seeds.iter().copied().zip(roads.iter()).collect();
+        lanes
+            .par_iter()
+            .map(|lane| simulate_lane(cfg, &ctx, lane, by_seed[&lane.road_seed], RunOptions::default()).map(|(r, _)| r))
+            .collect()
+    }
+}
+
+impl BatchEvaluator for CpuBackend {
+    fn backend_name(&self) -> &'static str {
+        "cpu"
+    }
+
+    fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
+        match &self.pool {
+            Some(pool) => pool.install(|| self.run(cfg, lanes)),
+            None => self.run(cfg, lanes),
+        }
+    }
+}

@@ -1,0 +1,19 @@
+//! Simulation engine: lanes, the right-hand side, the integrator, metrics
+//! and the backends behind the [`batch::BatchEvaluator`] trait.
+
+pub mod batch;
+pub mod cpu;
+pub mod dynamics;
+pub mod error;
+pub mod exponential;
+pub mod lane;
+pub mod metrics;
+pub mod sampling;
+pub mod state;
+pub mod timeseries;
+
+pub use batch::{BatchEvaluator, LaneResult};
+pub use cpu::CpuBackend;
+pub use error::EngineError;
+pub use lane::Lane;
+pub use metrics::Metrics;

@@ -1,0 +1,44 @@
+//! Random lanes over the optimisation box of MODEL.md §7, for cross-checks,
+//! benchmarks and Monte Carlo studies. Seeded: the same seed gives the same
+//! lanes on every machine.
+
+use std::sync::Arc;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::config::SuspensionParams;
+use crate::engine::lane::Lane;
+use crate::model::network::Topology;
+
+/// Bounds of the optimisation variables [k_f, k_r, c_f, c_r, b_f, b_r]:
+/// (name, lower, upper, unit).
+pub const OPT_BOX: [(&str, f64, f64, &str); 6] = [
+    ("kf", 0.0, 30_000.0, "N/m"),
+    ("kr", 0.0, 30_000.0, "N/m"),
+    ("cf", 0.0, 5000.0, "N·s/m"),
+    ("cr", 0.0, 5000.0, "N·s/m"),
+    ("bf", 0.0, 5000.0, "kg"),
+    ("br", 0.0, 5000.0, "kg"),
+];
+
+/// `n` lanes with parameters drawn uniformly over [`OPT_BOX`], topologies
+/// taken in turn from `topologies`, road seeds in turn from `road_seeds`.
+pub fn random_lanes(n: usize, seed: u64, base: &SuspensionParams, topologies: &[Arc<Topology>], road_seeds: &[u64]) -> Vec<Lane> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let mut p = *base;
+            for (name, lo, hi, _) in OPT_BOX {
+                let v = lo + (hi - lo) * rng.random::<f64>();
+                // Names and ranges are fixed above, so this cannot fail.
+                let _ = p.set(name, v);
+            }
+            Lane {
+                topology: topologies[i % topologies.len().max(1)].clone(),
+                params: p,
+                road_seed: road_seeds[i % road_seeds.len().max(1)],
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,18 @@
+//! isdlab: batched simulation of a 14-DOF vehicle with inerter-spring-damper
+//! (ISD) suspensions, Magic Formula tires and ISO 8608 roads, for
+//! optimisation, scans and Monte Carlo studies.
+//!
+//! Data flows one way: [`config::Config`] → [`model`] → lanes
+//! ([`engine::Lane`]) → a backend ([`engine::BatchEvaluator`]) → metrics
+//! per lane → [`report`] writers.
+
+pub mod bench;
+pub mod config;
+pub mod dsp;
+pub mod engine;
+pub mod model;
+pub mod report;
+pub mod simulate;
+
+pub use config::Config;
+pub use engine::{BatchEvaluator, CpuBackend, Lane, LaneResult, Metrics};

@@ -1,0 +1,328 @@
+//! The `isdlab` command line: parse, call the library, print.
+//!
+//! Exit status: 0 success, 2 bad input (unknown name, value out of range,
+//! unreadable config), 1 any other failure.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+
+use clap::{Args, Parser, Subcommand};
+use serde_json::json;
+
+use isdlab::config::{Config, ConfigError, SUSPENSION_PARAM_NAMES};
+use isdlab::engine::EngineError;
+use isdlab::model::maneuver::ManeuverKind;
+use isdlab::model::network::{resolve, ElementValues};
+use isdlab::model::road::RoadClass;
+use isdlab::simulate::{run_simulation, SimulationRequest};
+
+#[derive(Parser, Debug)]
+#[command(name = "isdlab", version, about = "Inerter-spring-damper suspension lab: batched 14-DOF vehicle simulation", long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Simulate one vehicle run and print its metrics.
+    Simulate(SimulateArgs),
+    /// Print a network's admittance Y(s) = F / (ż_u − ż_s).
+    Topology(TopologyArgs),
+    /// Measure lane throughput at several batch sizes.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// Batch sizes, comma separated.
+    #[arg(long, default_value = "1,64,1024")]
+    lanes: String,
+    /// Backend: cpu.
+    #[arg(long, default_value = "cpu")]
+    backend: String,
+    /// Worker threads of the cpu backend (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Manoeuvre to simulate.
+    #[arg(long, default_value = "step-steer-brake")]
+    maneuver: String,
+    /// Seed of the random parameter sets.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug, Default)]
+struct SimulateArgs {
+    /// Topology: passive, L1..L8, or a network expression such as "K | b - (k | c)".
+    #[arg(long)]
+    topology: Option<String>,
+    /// Manoeuvre: step-steer-brake, fishhook-brake, straight, brake-to-stop, step-steer.
+    #[arg(long)]
+    maneuver: Option<String>,
+    /// Element values, e.g. kf=20000,cf=1500,bf=300 (names: kf kr cf cr bf br Kf Kr).
+    #[arg(long)]
+    params: Option<String>,
+    /// ISO 8608 road class A..H, or "none" for a flat road.
+    #[arg(long)]
+    road_class: Option<String>,
+    /// Road realisation seed.
+    #[arg(long)]
+    road_seed: Option<u64>,
+    /// TOML file overriding any default (vehicle, tire, suspension, maneuver, road, integrator, initial).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Integration step, s.
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Duration, s.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Initial speed, m/s.
+    #[arg(long)]
+    speed: Option<f64>,
+    /// Backend: cpu.
+    #[arg(long, default_value = "cpu")]
+    backend: String,
+    /// Directory for timeseries.csv and metrics.json.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Time-series decimation: one row every N steps (with --out).
+    #[arg(long, default_value_t = 1)]
+    every: usize,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct TopologyArgs {
+    /// Preset name (passive, L1..L8) or network expression.
+    name: String,
+    /// Element values K=..,k=..,c=..,b=.. (defaults: front axle of MODEL.md §6, b = 500 kg).
+    #[arg(long)]
+    params: Option<String>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// An error with its exit status.
+struct Failure {
+    code: u8,
+    message: String,
+}
+
+impl Failure {
+    fn input(message: impl Into<String>) -> Failure {
+        Failure { code: 2, message: message.into() }
+    }
+}
+
+impl From<ConfigError> for Failure {
+    fn from(e: ConfigError) -> Failure {
+        Failure::input(e.to_string())
+    }
+}
+
+impl From<EngineError> for Failure {
+    fn from(e: EngineError) -> Failure {
+        let code = match e {
+            EngineError::Config(_) | EngineError::Network { .. } | EngineError::NetworkOrder { .. } | EngineError::Road(_) => 2,
+            EngineError::BackendUnavailable { .. } => 2,
+        };
+        Failure { code, message: e.to_string() }
+    }
+}
+
+/// Parses "a=1,b=2" into (name, value) pairs; values must be finite numbers.
+fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, Failure> {
+    let mut out = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (name, value) = part
+            .split_once('=')
+            .ok_or_else(|| Failure::input(format!("{flag}: '{part}' is not NAME=VALUE")))?;
+        let name = name.trim();
+        let value: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| Failure::input(format!("{flag}: {name} = '{}' is not a number", value.trim())))?;
+        if !value.is_finite() || value < 0.0 {
+            return Err(Failure::input(format!("{flag}: {name} = {value} is out of range: allowed finite, ≥ 0")));
+        }
+        out.push((name.to_string(), value));
+    }
+    Ok(out)
+}
+
+fn simulate(args: SimulateArgs) -> Result<(), Failure> {
+    let mut cfg = match &args.config {
+        Some(path) => Config::from_toml_file(path)?,
+        None => Config::default(),
+    };
+    if let Some(m) = &args.maneuver {
+        cfg.maneuver.kind = ManeuverKind::from_name(m)?;
+    }
+    if let Some(p) = &args.params {
+        for (name, value) in parse_assignments(p, "--params")? {
+            cfg.suspension.set(&name, value)?;
+        }
+    }
+    if let Some(c) = &args.road_class {
+        cfg.road.class = if c.eq_ignore_ascii_case("none") || c.eq_ignore_ascii_case("flat") {
+            None
+        } else {
+            Some(RoadClass::from_letter(c).map_err(|e| Failure::input(format!("--road-class: {e}")))?)
+        };
+    }
+    if let Some(dt) = args.dt {
+        cfg.integrator.dt = dt;
+    }
+    if let Some(d) = args.duration {
+        cfg.maneuver.duration_s = Some(d);
+    }
+    if let Some(u) = args.speed {
+        cfg.maneuver.speed = u;
+    }
+    match args.backend.as_str() {
+        "cpu" => {}
+        "gpu" | "auto" => {
+            return Err(Failure::input(format!(
+                "--backend {}: this build has only the cpu backend",
+                args.backend
+            )))
+        }
+        other => return Err(Failure::input(format!("--backend {other}: allowed cpu"))),
+    }
+    if args.every == 0 {
+        return Err(Failure::input("--every 0 is out of range: allowed ≥ 1"));
+    }
+    let seed = args.road_seed.unwrap_or(cfg.road.seed);
+    cfg.road.seed = seed;
+    let topo_name = args.topology.clone().or_else(|| cfg.topology.clone()).unwrap_or_else(|| "passive".into());
+    let topology = resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?;
+    cfg.topology = Some(topo_name);
+    cfg.validate()?;
+    let req = SimulationRequest {
+        config: cfg,
+        topology: Arc::new(topology),
+        road_seed: seed,
+        record_every: args.out.as_ref().map(|_| args.every),
+    };
+    let out = run_simulation(req)?;
+    if let Some(dir) = &args.out {
+        out.write(dir).map_err(|e| Failure { code: 1, message: format!("writing {}: {e}", dir.display()) })?;
+    }
+    if args.json {
+        println!("{}", out.to_json());
+    } else {
+        print!("{}", out.table());
+        if let Some(dir) = &args.out {
+            println!("wrote {}", dir.display());
+        }
+    }
+    Ok(())
+}
+
+fn topology(args: TopologyArgs) -> Result<(), Failure> {
+    let topology = resolve(&args.name).map_err(|e| Failure::input(e.to_string()))?;
+    let mut v = ElementValues {
+        support_spring: 25_000.0,
+        spring: 25_000.0,
+        damper: 1800.0,
+        inerter: isdlab::config::DEFAULT_INERTANCE,
+    };
+    let mut spring_set = false;
+    if let Some(p) = &args.params {
+        for (name, value) in parse_assignments(p, "--params")? {
+            match name.as_str() {
+                "K" => v.support_spring = value,
+                "k" => {
+                    v.spring = value;
+                    spring_set = true
+                }
+                "c" => v.damper = value,
+                "b" => v.inerter = value,
+                _ => return Err(Failure::input(format!("--params: unknown element '{name}'; allowed: K, k, c, b"))),
+            }
+        }
+    }
+    if !spring_set {
+        v.spring = v.support_spring;
+    }
+    let y = topology.network.admittance(&v).map_err(|e| Failure::input(e.to_string()))?;
+    if args.json {
+        let j = json!({
+            "name": topology.name,
+            "expression": topology.expression,
+            "numerator": y.numerator,
+            "denominator": y.denominator,
+            "params": {"K": v.support_spring, "k": v.spring, "c": v.damper, "b": v.inerter},
+        });
+        println!("{j}");
+    } else {
+        println!("{} = {}", topology.name, topology.expression);
+        println!("K = {} N/m, k = {} N/m, c = {} N·s/m, b = {} kg", v.support_spring, v.spring, v.damper, v.inerter);
+        println!("Y(s) = N(s)/D(s), descending powers of s");
+        println!("  N: {:?}", y.numerator);
+        println!("  D: {:?}", y.denominator);
+    }
+    Ok(())
+}
+
+fn bench(args: BenchArgs) -> Result<(), Failure> {
+    let mut sizes = Vec::new();
+    for part in args.lanes.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let n: usize = part.parse().map_err(|_| Failure::input(format!("--lanes: '{part}' is not a lane count")))?;
+        if n == 0 || n > 10_000_000 {
+            return Err(Failure::input(format!("--lanes: {n} is out of range: allowed 1 to 10000000")));
+        }
+        sizes.push(n);
+    }
+    let mut cfg = Config::default();
+    cfg.maneuver.kind = ManeuverKind::from_name(&args.maneuver)?;
+    let mut backend = match args.backend.as_str() {
+        "cpu" => match args.threads {
+            Some(t) => isdlab::engine::CpuBackend::with_threads(t)?,
+            None => isdlab::engine::CpuBackend::new(),
+        },
+        other => return Err(Failure::input(format!("--backend {other}: allowed cpu"))),
+    };
+    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    let points = isdlab::bench::run_bench(&mut backend, &cfg, &sizes, args.seed)?;
+    if args.json {
+        println!("{}", json!({"backend": args.backend, "threads": threads, "maneuver": args.maneuver,
+            "duration_s": cfg.maneuver.duration(), "dt": cfg.integrator.dt, "points": points}));
+    } else {
+        println!("isdlab bench: backend {} ({} threads), {} of {} s at dt {} s", args.backend, threads, args.maneuver, cfg.maneuver.duration(), cfg.integrator.dt);
+        println!("{:>10} {:>12} {:>14} {:>14} {:>9}", "lanes", "wall s", "lanes/s", "sim-s/s", "diverged");
+        for p in points {
+            println!("{:>10} {:>12.4} {:>14.1} {:>14.1} {:>9}", p.lanes, p.wall_s, p.lanes_per_s, p.realtime_factor, p.diverged);
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => simulate(SimulateArgs { backend: "cpu".into(), every: 1, ..Default::default() }),
+        Some(Command::Simulate(a)) => simulate(a),
+        Some(Command::Topology(a)) => topology(a),
+        Some(Command::Bench(a)) => bench(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("isdlab: error: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+#[allow(dead_code)]
+const _NAMES: [&str; 8] = SUSPENSION_PARAM_NAMES;

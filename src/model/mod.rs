@@ -1,0 +1,8 @@
+//! The physical model: vehicle, tires, suspension networks, road and
+//! manoeuvres.
+
+pub mod maneuver;
+pub mod network;
+pub mod road;
+pub mod tire;
+pub mod vehicle;

@@ -1,0 +1,227 @@
+//! Magic Formula tire (Pacejka), pure and combined slip, as specified in
+//! MODEL.md §2.
+//!
+//! Sign conventions (ISO 8855, wheel frame: x along the wheel heading, y to
+//! its left, z up):
+//! * slip ratio `kappa = (R_w·ω − V_x,w) / V_x,w`; braking gives `kappa < 0`
+//!   and the paper's braking slip is `lambda = −kappa ≥ 0`;
+//! * slip angle `alpha = atan(V_y,w / V_x,w)` (rad);
+//! * `F_x0 = +Y_x(kappa)`: braking (`kappa < 0`) gives a retarding force;
+//! * `F_y0 = −Y_y(alpha)`: the lateral force opposes the side slip;
+//! * `M_z0 = +Y_z(alpha)`: with `alpha < 0` (a left turn) the lateral force
+//!   points left and `M_z < 0` turns the wheel back to the right, towards its
+//!   direction of travel — a self-aligning moment (pneumatic trail behind
+//!   the contact centre).
+//!
+//! Low speed: both slips use the guarded denominator
+//! `max(|V_x,w|, low_speed)` so they stay finite down to standstill. Below
+//! `low_speed` the tire behaves like a stiff viscous damper on the slip
+//! velocities, which brings the vehicle to rest without chatter. The stiff
+//! wheel-spin mode this creates is integrated exponentially by the engine
+//! (see `engine::integrator`), so the fixed step stays stable at any speed.
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::{check_range, ConfigError};
+
+/// One Magic Formula curve `Y(x) = D sin{C atan[B x − E (B x − atan(B x))]}`
+/// with `D = mu · F_z`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MagicFormula {
+    /// Stiffness factor B (1 per unit of slip).
+    pub b: f64,
+    /// Shape factor C (-).
+    pub c: f64,
+    /// Curvature factor E (-).
+    pub e: f64,
+    /// Peak factor per unit load: D = mu · F_z. For F_x and F_y this is the
+    /// friction coefficient (-); for M_z it is a length (m).
+    pub mu: f64,
+}
+
+impl MagicFormula {
+    /// `Y(x)` at vertical load `fz` (N).
+    #[inline]
+    pub fn eval(&self, x: f64, fz: f64) -> f64 {
+        magic_formula(x, self.b, self.c, self.mu * fz, self.e)
+    }
+
+    /// Slope at the origin per unit load, `B·C·mu` (N per unit slip per N).
+    pub fn stiffness_per_load(&self) -> f64 {
+        self.b * self.c * self.mu
+    }
+
+    fn validate(&self, name: &str) -> Result<(), ConfigError> {
+        check_range(&format!("{name}.b"), self.b, 1e-6, 1e3)?;
+        check_range(&format!("{name}.c"), self.c, 1e-3, 3.0)?;
+        check_range(&format!("{name}.e"), self.e, -20.0, 1.0)?;
+        check_range(&format!("{name}.mu"), self.mu, 0.0, 10.0)?;
+        Ok(())
+    }
+}
+
+/// The Magic Formula itself.
+#[inline]
+pub fn magic_formula(x: f64, b: f64, c: f64, d: f64, e: f64) -> f64 {
+    let bx = b * x;
+    d * (c * (bx - e * (bx - bx.atan())).atan()).sin()
+}
+
+/// Tire parameters. Defaults: MODEL.md §2 (205/60R15 class, Pacejka 2006
+/// Table A3.1 at nominal load).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TireParams {
+    /// Longitudinal force as a function of slip ratio kappa.
+    pub fx: MagicFormula,
+    /// Lateral force as a function of slip angle alpha (rad).
+    pub fy: MagicFormula,
+    /// Aligning moment as a function of slip angle alpha (rad); `mu` in m.
+    pub mz: MagicFormula,
+    /// Lower guard of the slip denominators, m/s.
+    pub low_speed: f64,
+}
+
+impl Default for TireParams {
+    fn default() -> Self {
+        TireParams {
+            fx: MagicFormula { b: 10.5, c: 1.685, e: 0.344, mu: 1.21 },
+            fy: MagicFormula { b: 9.7, c: 1.193, e: -1.0, mu: 0.99 },
+            mz: MagicFormula { b: 8.96, c: 1.18, e: -1.0, mu: 0.03 },
+            low_speed: 0.5,
+        }
+    }
+}
+
+impl TireParams {
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.fx.validate("tire.fx")?;
+        self.fy.validate("tire.fy")?;
+        self.mz.validate("tire.mz")?;
+        check_range("tire.low_speed", self.low_speed, 0.05, 5.0)?;
+        Ok(())
+    }
+}
+
+/// Slip of one wheel.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Slip {
+    /// Slip ratio kappa (-), negative when braking.
+    pub kappa: f64,
+    /// Slip angle alpha (rad).
+    pub alpha: f64,
+    /// The guarded denominator max(|V_x,w|, low_speed), m/s.
+    pub v_ref: f64,
+}
+
+/// Slip from the wheel-centre velocity in the wheel frame (m/s) and the
+/// wheel's spin (rad/s) and rolling radius (m).
+#[inline]
+pub fn tire_slip(p: &TireParams, vx_wheel: f64, vy_wheel: f64, omega: f64, radius: f64) -> Slip {
+    let v_ref = vx_wheel.abs().max(p.low_speed);
+    Slip {
+        kappa: (radius * omega - vx_wheel) / v_ref,
+        alpha: (vy_wheel / v_ref).atan(),
+        v_ref,
+    }
+}
+
+/// Tire forces in the wheel frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TireForces {
+    /// Longitudinal force, N (positive forward).
+    pub fx: f64,
+    /// Lateral force, N (positive left).
+    pub fy: f64,
+    /// Aligning moment, N·m (positive turns left).
+    pub mz: f64,
+}
+
+/// Combined-slip weights of the paper's eqs. 17–18:
+/// `sigma_x = −lambda/(1+lambda)`, `sigma_y = −tan(alpha)/(1+lambda)`,
+/// weights `|sigma_x|/sigma` and `|sigma_y|/sigma`; the common factor
+/// `1/(1+lambda)` cancels, so the weights are computed from lambda and
+/// tan(alpha) directly, which also stays defined for driving slip. Both are 1
+/// where sigma = 0.
+#[inline]
+pub fn combined_slip_weights(kappa: f64, alpha: f64) -> (f64, f64) {
+    let lambda = -kappa;
+    let tan_alpha = alpha.tan();
+    let sigma = (lambda * lambda + tan_alpha * tan_alpha).sqrt();
+    if sigma > 0.0 {
+        (lambda.abs() / sigma, tan_alpha.abs() / sigma)
+    } else {
+        (1.0, 1.0)
+    }
+}
+
+/// Tire forces at vertical load `fz` (N, ≥ 0) and the given slips.
+#[inline]
+pub fn tire_forces(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> TireForces {
+    let fz = fz.max(0.0);
+    let fx0 = p.fx.eval(kappa, fz);
+    let fy0 = -p.fy.eval(alpha, fz);
+    let mz0 = p.mz.eval(alpha, fz);
+    let (wx, wy) = combined_slip_weights(kappa, alpha);
+    TireForces { fx: wx * fx0, fy: wy * fy0, mz: wy * mz0 }
+}
+
+/// Longitudinal force only (used for the wheel-spin Jacobian).
+#[inline]
+pub fn tire_longitudinal_force(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> f64 {
+    let (wx, _) = combined_slip_weights(kappa, alpha);
+    wx * p.fx.eval(kappa, fz.max(0.0))
+}
+
+/// `dF_x/dkappa` by a central difference (N per unit slip). Only used to
+/// pick the exponential integrator's stiffness, so its accuracy affects the
+/// truncation error, not the model.
+#[inline]
+pub fn tire_longitudinal_slope(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> f64 {
+    const STEP: f64 = 1e-3;
+    (tire_longitudinal_force(p, fz, kappa + STEP, alpha)
+        - tire_longitudinal_force(p, fz, kappa - STEP, alpha))
+        / (2.0 * STEP)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn braking_slip_gives_retarding_force_and_side_slip_is_opposed() {
+        let p = TireParams::default();
+        let f = tire_forces(&p, 4000.0, -0.05, 0.0);
+        assert!(f.fx < -1000.0, "fx = {}", f.fx);
+        assert_eq!(f.fy, 0.0);
+        let f = tire_forces(&p, 4000.0, 0.0, -0.02);
+        assert!(f.fy > 100.0, "negative slip angle must push left: {}", f.fy);
+        assert!(f.mz < 0.0, "aligning moment turns the wheel back: {}", f.mz);
+    }
+
+    #[test]
+    fn combined_force_never_exceeds_the_larger_friction_limit() {
+        let p = TireParams::default();
+        let fz = 5000.0;
+        let limit = fz * p.fx.mu.max(p.fy.mu);
+        for i in 0..=40 {
+            for j in -20..=20 {
+                let kappa = -(i as f64) / 40.0;
+                let alpha = j as f64 * 0.03;
+                let f = tire_forces(&p, fz, kappa, alpha);
+                assert!(f.fx.hypot(f.fy) <= limit * (1.0 + 1e-12));
+            }
+        }
+    }
+
+    #[test]
+    fn slope_at_origin_is_bcd() {
+        let p = TireParams::default();
+        let fz = 3900.0;
+        let slope = tire_longitudinal_slope(&p, fz, 0.0, 0.0);
+        let bcd = p.fx.stiffness_per_load() * fz;
+        // Central difference with step 1e-3: truncation error O(B² step²) ≈ 1e-4.
+        assert!((slope / bcd - 1.0).abs() < 5e-4, "{slope} vs {bcd}");
+    }
+}

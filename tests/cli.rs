@@ -1,0 +1,156 @@
+//! The command-line contract: JSON fields, exit statuses, output files.
+
+use std::process::Command;
+
+use serde_json::Value;
+
+fn isdlab(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_isdlab")).args(args).output().expect("run isdlab");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).to_string(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+fn json(args: &[&str]) -> Value {
+    let (code, stdout, stderr) = isdlab(args);
+    assert_eq!(code, 0, "isdlab {args:?} failed: {stderr}");
+    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"))
+}
+
+#[test]
+fn simulate_json_has_the_contract_fields() {
+    let v = json(&["simulate", "--json", "--duration", "1.0"]);
+    assert_eq!(v["topology"], "passive");
+    assert_eq!(v["maneuver"], "step-steer-brake");
+    assert_eq!(v["backend"], "cpu");
+    assert_eq!(v["road_seed"], 1);
+    assert_eq!(v["diverged"], false);
+    for name in [
+        "body_acc_rms",
+        "roll_acc_rms",
+        "pitch_acc_rms",
+        "sws_rms",
+        "dtl_rms",
+        "ltr_peak",
+        "roll_angle_peak",
+        "roll_acc_peak",
+        "final_speed",
+    ] {
+        let x = v["metrics"][name].as_f64().unwrap_or_else(|| panic!("metric {name} missing"));
+        assert!(x.is_finite() && x >= 0.0, "{name} = {x}");
+    }
+    // Braking from 20 m/s for 0.5 s at about 4 m/s² (with the 0.2 s ramp).
+    let u = v["metrics"]["final_speed"].as_f64().unwrap();
+    assert!((17.5..19.6).contains(&u), "final speed {u}");
+}
+
+#[test]
+fn no_arguments_runs_the_default_simulation_table() {
+    let (code, stdout, stderr) = isdlab(&[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("body_acc_rms") && stdout.contains("final_speed"), "{stdout}");
+    let (code2, stdout2, _) = isdlab(&["simulate"]);
+    assert_eq!(code2, 0);
+    // Same run, same numbers (the wall-time line differs).
+    let strip = |s: &str| s.lines().filter(|l| !l.starts_with("wall time")).collect::<Vec<_>>().join("\n");
+    assert_eq!(strip(&stdout), strip(&stdout2));
+}
+
+#[test]
+fn topology_json_prints_the_admittance_coefficients() {
+    let v = json(&["topology", "L4", "--params", "K=20000,k=10000,c=1000,b=300", "--json"]);
+    assert_eq!(v["name"], "L4");
+    assert_eq!(v["expression"], "K | b - (k | c)");
+    let num: Vec<f64> = v["numerator"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let den: Vec<f64> = v["denominator"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    // Paper eq. 22: (bc s³ + b(K+k) s² + cK s + Kk) / (b s³ + c s² + k s)
+    let (kk, k, c, b) = (20000.0, 10000.0, 1000.0, 300.0);
+    let want_num = [b * c, b * (kk + k), c * kk, kk * k];
+    let want_den = [b, c, k, 0.0];
+    assert_eq!(num.len(), 4);
+    assert_eq!(den.len(), 4);
+    for (a, w) in num.iter().zip(want_num).chain(den.iter().zip(want_den)) {
+        assert!((a - w).abs() <= 1e-12 * w.abs().max(1.0), "{a} vs {w}");
+    }
+}
+
+#[test]
+fn topology_accepts_a_user_expression_and_defaults() {
+    let v = json(&["topology", "K|c", "--json"]);
+    let num: Vec<f64> = v["numerator"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert_eq!(num, vec![1800.0, 25000.0]);
+    let v = json(&["topology", "K | (k - c) | b - k", "--json"]);
+    assert!(v["denominator"].as_array().unwrap().len() >= 3);
+}
+
+#[test]
+fn bad_parameters_exit_with_status_2_and_name_the_problem() {
+    for (args, needle) in [
+        (vec!["simulate", "--params", "kq=5"], "kq"),
+        (vec!["simulate", "--params", "cf=-3"], "cf"),
+        (vec!["simulate", "--params", "bf=nan"], "bf"),
+        (vec!["simulate", "--params", "kf=inf"], "kf"),
+        (vec!["simulate", "--maneuver", "slalom"], "slalom"),
+        (vec!["simulate", "--road-class", "Z"], "Z"),
+        (vec!["simulate", "--dt", "0.5"], "integrator.dt"),
+        (vec!["simulate", "--topology", "K | x"], "position"),
+        (vec!["simulate", "--config", "/nonexistent/isdlab.toml"], "/nonexistent/isdlab.toml"),
+        (vec!["topology", "L4", "--params", "z=1"], "z"),
+        (vec!["topology", "L9"], "L9"),
+    ] {
+        let (code, _, stderr) = isdlab(&args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(needle), "{args:?}: message '{stderr}' should name '{needle}'");
+    }
+}
+
+#[test]
+fn an_element_the_network_lacks_is_accepted_and_ignored() {
+    let a = json(&["simulate", "--json", "--duration", "1", "--topology", "passive"]);
+    let b = json(&["simulate", "--json", "--duration", "1", "--topology", "passive", "--params", "bf=4000,kf=100"]);
+    assert_eq!(a["metrics"], b["metrics"]);
+}
+
+#[test]
+fn out_dir_gets_timeseries_and_metrics_files() {
+    let dir = std::env::temp_dir().join(format!("isdlab-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_string_lossy().to_string();
+    let (code, _, stderr) = isdlab(&["simulate", "--duration", "0.5", "--topology", "L4", "--out", &d]);
+    assert_eq!(code, 0, "{stderr}");
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for col in ["time_s", "heave_m", "roll_rad", "z_u_fl_m", "omega_rr_radps", "body_acc_mps2", "dtl_fl_kN", "ltr"] {
+        assert!(header.split(',').any(|h| h == col), "missing column {col}");
+    }
+    assert_eq!(csv.lines().count(), 1 + 501, "header + one row per step including t = 0");
+    let m: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
+    assert_eq!(m["topology"], "L4");
+    assert!(m["metrics"]["body_acc_rms"].as_f64().unwrap() > 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_config_file_overrides_defaults() {
+    let dir = std::env::temp_dir().join(format!("isdlab-cfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.toml");
+    std::fs::write(&path, "topology = \"L2\"\n[maneuver]\nkind = \"straight\"\nspeed = 15.0\nduration_s = 1.0\n[road]\nclass = \"C\"\n").unwrap();
+    let v = json(&["simulate", "--json", "--config", &path.to_string_lossy()]);
+    assert_eq!(v["topology"], "L2");
+    assert_eq!(v["maneuver"], "straight");
+    assert_eq!(v["road_class"], "C");
+    let u = v["metrics"]["final_speed"].as_f64().unwrap();
+    assert!((u - 15.0).abs() < 0.01, "{u}");
+    std::fs::write(&path, "[vehicle]\nsprung_mas = 1400\n").unwrap();
+    let (code, _, stderr) = isdlab(&["simulate", "--config", &path.to_string_lossy()]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("sprung_mas"), "{stderr}");
+    std::fs::write(&path, "[vehicle]\nsprung_mass = -1400\n").unwrap();
+    let (code, _, stderr) = isdlab(&["simulate", "--config", &path.to_string_lossy()]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("vehicle.sprung_mass"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
