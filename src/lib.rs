@@ -6,6 +6,10 @@
 //! ([`engine::Lane`]) → a backend ([`engine::BatchEvaluator`]) → metrics
 //! per lane → [`report`] writers.
 
+// Index loops are kept on purpose: the model code mirrors the WGSL shaders
+// loop for loop, so the two can be read side by side.
+#![allow(clippy::needless_range_loop, clippy::manual_memcpy)]
+
 pub mod bench;
 pub mod config;
 pub mod dsp;

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use clap::{Args, Parser, Subcommand};
 use serde_json::json;
 
-use isdlab::config::{Config, ConfigError, SUSPENSION_PARAM_NAMES};
+use isdlab::config::{Config, ConfigError};
 use isdlab::engine::EngineError;
 use isdlab::model::maneuver::ManeuverKind;
 use isdlab::model::network::{resolve, ElementValues};
@@ -32,6 +32,8 @@ enum Command {
     Topology(TopologyArgs),
     /// Measure lane throughput at several batch sizes.
     Bench(BenchArgs),
+    /// Print the full default configuration as TOML (a starting point for --config).
+    Config,
 }
 
 #[derive(Args, Debug)]
@@ -314,6 +316,13 @@ fn main() -> ExitCode {
         Some(Command::Simulate(a)) => simulate(a),
         Some(Command::Topology(a)) => topology(a),
         Some(Command::Bench(a)) => bench(a),
+        Some(Command::Config) => match toml::to_string_pretty(&Config::default()) {
+            Ok(text) => {
+                print!("{text}");
+                Ok(())
+            }
+            Err(e) => Err(Failure { code: 1, message: format!("serialising the default config: {e}") }),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -324,5 +333,3 @@ fn main() -> ExitCode {
     }
 }
 
-#[allow(dead_code)]
-const _NAMES: [&str; 8] = SUSPENSION_PARAM_NAMES;

@@ -126,6 +126,11 @@ fn out_dir_gets_timeseries_and_metrics_files() {
         assert!(header.split(',').any(|h| h == col), "missing column {col}");
     }
     assert_eq!(csv.lines().count(), 1 + 501, "header + one row per step including t = 0");
+    let psd = std::fs::read_to_string(dir.join("psd.csv")).unwrap();
+    assert!(psd.starts_with("freq_hz,body_acc_psd"));
+    let last_freq: f64 = psd.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
+    // 0.5 s at 1 kHz: 128-sample segments, 7.8 Hz resolution, rows up to 15 Hz.
+    assert!(last_freq <= 15.0 && last_freq > 7.0, "PSD up to 15 Hz: {last_freq}");
     let m: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(m["topology"], "L4");
     assert!(m["metrics"]["body_acc_rms"].as_f64().unwrap() > 0.0);

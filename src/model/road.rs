@@ -202,6 +202,8 @@ impl std::str::FromStr for RoadClass {
 #[serde(deny_unknown_fields, default)]
 pub struct RoadSpec {
     /// ISO 8608 class; `None` is a perfectly flat road (all heights 0).
+    /// In TOML: a letter `"A"`…`"H"` or `"none"`.
+    #[serde(with = "class_serde")]
     pub class: Option<RoadClass>,
     /// Seed of the phase generator.
     pub seed: u64,
@@ -224,6 +226,28 @@ pub struct RoadSpec {
     /// Corner `n_c` of the left/right coherence, cycle/m (> 0; `+inf` makes
     /// both tracks identical).
     pub coherence_corner: f64,
+}
+
+/// `class` as text: a letter, or "none" (also "flat") for a flat road.
+mod class_serde {
+    use super::RoadClass;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(c: &Option<RoadClass>, s: S) -> Result<S::Ok, S::Error> {
+        match c {
+            Some(c) => s.serialize_str(&c.letter().to_string()),
+            None => s.serialize_str("none"),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<RoadClass>, D::Error> {
+        let text = String::deserialize(d)?;
+        if text.trim().eq_ignore_ascii_case("none") || text.trim().eq_ignore_ascii_case("flat") {
+            Ok(None)
+        } else {
+            RoadClass::from_letter(&text).map(Some).map_err(serde::de::Error::custom)
+        }
+    }
 }
 
 impl Default for RoadSpec {
