@@ -12,6 +12,7 @@
 
 pub mod bench;
 pub mod config;
+pub mod crosscheck;
 pub mod dsp;
 pub mod engine;
 pub mod model;

@@ -15,7 +15,9 @@ use isdlab::engine::EngineError;
 use isdlab::model::maneuver::ManeuverKind;
 use isdlab::model::network::{resolve, ElementValues};
 use isdlab::model::road::RoadClass;
-use isdlab::simulate::{run_simulation, SimulationRequest};
+use isdlab::engine::gpu::GpuBackend;
+use isdlab::engine::{BatchEvaluator, CpuBackend};
+use isdlab::simulate::{run_simulation, run_simulation_gpu, SimulationRequest};
 
 #[derive(Parser, Debug)]
 #[command(name = "isdlab", version, about = "Inerter-spring-damper suspension lab: batched 14-DOF vehicle simulation", long_about = None)]
@@ -32,6 +34,8 @@ enum Command {
     Topology(TopologyArgs),
     /// Measure lane throughput at several batch sizes.
     Bench(BenchArgs),
+    /// Run random lanes on both backends and compare every metric (exit 0 only when within tolerance).
+    Crosscheck(CrosscheckArgs),
     /// Print the full default configuration as TOML (a starting point for --config).
     Config,
 }
@@ -41,7 +45,7 @@ struct BenchArgs {
     /// Batch sizes, comma separated.
     #[arg(long, default_value = "1,64,1024")]
     lanes: String,
-    /// Backend: cpu.
+    /// Backend: cpu, gpu or auto.
     #[arg(long, default_value = "cpu")]
     backend: String,
     /// Worker threads of the cpu backend (default: all cores).
@@ -53,6 +57,25 @@ struct BenchArgs {
     /// Seed of the random parameter sets.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Simulated duration, s (default: the manoeuvre's).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct CrosscheckArgs {
+    /// Random lanes over the optimisation box (half per manoeuvre).
+    #[arg(long, default_value_t = 512)]
+    lanes: usize,
+    /// Seed of the random parameter sets.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// TOML file overriding the defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -87,7 +110,7 @@ struct SimulateArgs {
     /// Initial speed, m/s.
     #[arg(long)]
     speed: Option<f64>,
-    /// Backend: cpu.
+    /// Backend: cpu, gpu or auto (a real GPU when present, else cpu).
     #[arg(long, default_value = "cpu")]
     backend: String,
     /// Directory for timeseries.csv and metrics.json.
@@ -135,9 +158,58 @@ impl From<EngineError> for Failure {
     fn from(e: EngineError) -> Failure {
         let code = match e {
             EngineError::Config(_) | EngineError::Network { .. } | EngineError::NetworkOrder { .. } | EngineError::Road(_) => 2,
-            EngineError::BackendUnavailable { .. } => 2,
+            EngineError::BackendUnavailable { .. } | EngineError::Gpu(_) => 1,
         };
         Failure { code, message: e.to_string() }
+    }
+}
+
+/// An opened backend.
+enum Opened {
+    Cpu(CpuBackend),
+    Gpu(Box<GpuBackend>),
+}
+
+impl Opened {
+    fn evaluator(&mut self) -> &mut dyn BatchEvaluator {
+        match self {
+            Opened::Cpu(c) => c,
+            Opened::Gpu(g) => g.as_mut(),
+        }
+    }
+}
+
+/// Opens `cpu`, `gpu` or `auto`. `auto` takes a real GPU when one is
+/// present and says which; with only a software adapter (lavapipe) or none
+/// it takes the cpu backend, which is faster than a CPU-emulated GPU.
+fn open_backend(name: &str, threads: Option<usize>) -> Result<Opened, Failure> {
+    let cpu = || -> Result<Opened, Failure> {
+        Ok(Opened::Cpu(match threads {
+            Some(t) => CpuBackend::with_threads(t)?,
+            None => CpuBackend::new(),
+        }))
+    };
+    match name {
+        "cpu" => cpu(),
+        "gpu" => GpuBackend::new()
+            .map(|g| Opened::Gpu(Box::new(g)))
+            .map_err(|e| Failure { code: 1, message: format!("--backend gpu: {e}") }),
+        "auto" => match GpuBackend::new() {
+            Ok(g) if !g.adapter().is_cpu() => {
+                let a = g.adapter();
+                eprintln!("isdlab: backend auto: using GPU adapter {} ({}, {})", a.name, a.driver, a.backend);
+                Ok(Opened::Gpu(Box::new(g)))
+            }
+            Ok(g) => {
+                eprintln!("isdlab: backend auto: only a software adapter ({}) is present; using the cpu backend", g.adapter().name);
+                cpu()
+            }
+            Err(e) => {
+                eprintln!("isdlab: backend auto: {e}; using the cpu backend");
+                cpu()
+            }
+        },
+        other => Err(Failure::input(format!("--backend {other}: allowed cpu, gpu, auto"))),
     }
 }
 
@@ -190,15 +262,8 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     if let Some(u) = args.speed {
         cfg.maneuver.speed = u;
     }
-    match args.backend.as_str() {
-        "cpu" => {}
-        "gpu" | "auto" => {
-            return Err(Failure::input(format!(
-                "--backend {}: this build has only the cpu backend",
-                args.backend
-            )))
-        }
-        other => return Err(Failure::input(format!("--backend {other}: allowed cpu"))),
+    if !["cpu", "gpu", "auto"].contains(&args.backend.as_str()) {
+        return Err(Failure::input(format!("--backend {}: allowed cpu, gpu, auto", args.backend)));
     }
     if args.every == 0 {
         return Err(Failure::input("--every 0 is out of range: allowed ≥ 1"));
@@ -215,7 +280,10 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         road_seed: seed,
         record_every: args.out.as_ref().map(|_| args.every),
     };
-    let out = run_simulation(req)?;
+    let out = match open_backend(&args.backend, None)? {
+        Opened::Cpu(_) => run_simulation(req)?,
+        Opened::Gpu(mut g) => run_simulation_gpu(req, &mut g)?,
+    };
     if let Some(dir) = &args.out {
         out.write(dir).map_err(|e| Failure { code: 1, message: format!("writing {}: {e}", dir.display()) })?;
     }
@@ -287,26 +355,50 @@ fn bench(args: BenchArgs) -> Result<(), Failure> {
     }
     let mut cfg = Config::default();
     cfg.maneuver.kind = ManeuverKind::from_name(&args.maneuver)?;
-    let mut backend = match args.backend.as_str() {
-        "cpu" => match args.threads {
-            Some(t) => isdlab::engine::CpuBackend::with_threads(t)?,
-            None => isdlab::engine::CpuBackend::new(),
-        },
-        other => return Err(Failure::input(format!("--backend {other}: allowed cpu"))),
+    if let Some(d) = args.duration {
+        cfg.maneuver.duration_s = Some(d);
+    }
+    cfg.validate()?;
+    let mut opened = open_backend(&args.backend, args.threads)?;
+    let (name, device) = match &opened {
+        Opened::Cpu(_) => ("cpu", format!("{} threads", args.threads.unwrap_or_else(rayon::current_num_threads))),
+        Opened::Gpu(g) => ("gpu", format!("{} ({}, {})", g.adapter().name, g.adapter().driver, g.adapter().device_type)),
     };
-    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
-    let points = isdlab::bench::run_bench(&mut backend, &cfg, &sizes, args.seed)?;
+    let points = isdlab::bench::run_bench(opened.evaluator(), &cfg, &sizes, args.seed)?;
     if args.json {
-        println!("{}", json!({"backend": args.backend, "threads": threads, "maneuver": args.maneuver,
+        println!("{}", json!({"backend": name, "device": device, "maneuver": args.maneuver,
             "duration_s": cfg.maneuver.duration(), "dt": cfg.integrator.dt, "points": points}));
     } else {
-        println!("isdlab bench: backend {} ({} threads), {} of {} s at dt {} s", args.backend, threads, args.maneuver, cfg.maneuver.duration(), cfg.integrator.dt);
+        println!("isdlab bench: backend {name} [{device}], {} of {} s at dt {} s", args.maneuver, cfg.maneuver.duration(), cfg.integrator.dt);
         println!("{:>10} {:>12} {:>14} {:>14} {:>9}", "lanes", "wall s", "lanes/s", "sim-s/s", "diverged");
         for p in points {
             println!("{:>10} {:>12.4} {:>14.1} {:>14.1} {:>9}", p.lanes, p.wall_s, p.lanes_per_s, p.realtime_factor, p.diverged);
         }
     }
     Ok(())
+}
+
+fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
+    if args.lanes < 2 || args.lanes > 10_000_000 {
+        return Err(Failure::input(format!("--lanes {} is out of range: allowed 2 to 10000000", args.lanes)));
+    }
+    let cfg = match &args.config {
+        Some(path) => Config::from_toml_file(path)?,
+        None => Config::default(),
+    };
+    cfg.validate()?;
+    let mut gpu = GpuBackend::new().map_err(|e| Failure { code: 1, message: format!("crosscheck needs a GPU adapter: {e}") })?;
+    let report = isdlab::crosscheck::run_crosscheck(&mut gpu, &cfg, args.lanes, args.seed)?;
+    if args.json {
+        println!("{}", report.to_json());
+    } else {
+        print!("{}", report.table());
+    }
+    if report.pass {
+        Ok(())
+    } else {
+        Err(Failure { code: 1, message: format!("crosscheck failed: max relative difference {:.3e}", report.max_rel) })
+    }
 }
 
 fn main() -> ExitCode {
@@ -316,6 +408,7 @@ fn main() -> ExitCode {
         Some(Command::Simulate(a)) => simulate(a),
         Some(Command::Topology(a)) => topology(a),
         Some(Command::Bench(a)) => bench(a),
+        Some(Command::Crosscheck(a)) => crosscheck(a),
         Some(Command::Config) => match toml::to_string_pretty(&Config::default()) {
             Ok(text) => {
                 print!("{text}");

@@ -12,6 +12,7 @@ use crate::engine::batch::LaneResult;
 use crate::engine::cpu::{make_road, simulate_lane, RunOptions};
 use crate::engine::dynamics::ModelContext;
 use crate::engine::error::EngineError;
+use crate::engine::gpu::{AdapterSummary, GpuBackend};
 use crate::engine::lane::Lane;
 use crate::engine::metrics::METRIC_NAMES;
 use crate::engine::timeseries::TimeSeries;
@@ -35,6 +36,8 @@ pub struct SimulationOutput {
     pub result: LaneResult,
     pub timeseries: Option<TimeSeries>,
     pub backend: &'static str,
+    /// The GPU adapter, when the GPU backend ran it.
+    pub adapter: Option<AdapterSummary>,
     pub wall_time_s: f64,
 }
 
@@ -47,7 +50,32 @@ pub fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, Engine
     let lane = Lane { topology: req.topology.clone(), params: req.config.suspension, road_seed: req.road_seed };
     let (result, timeseries) =
         simulate_lane(&req.config, &ctx, &lane, &road, RunOptions { record_every: req.record_every })?;
-    Ok(SimulationOutput { request: req, result, timeseries, backend: "cpu", wall_time_s: start.elapsed().as_secs_f64() })
+    Ok(SimulationOutput { request: req, result, timeseries, backend: "cpu", adapter: None, wall_time_s: start.elapsed().as_secs_f64() })
+}
+
+/// Runs one simulation on the GPU backend. With a time series requested,
+/// the lane's states come from the GPU and its derived signals are
+/// evaluated from them on the host.
+pub fn run_simulation_gpu(req: SimulationRequest, gpu: &mut GpuBackend) -> Result<SimulationOutput, EngineError> {
+    req.config.validate()?;
+    let start = Instant::now();
+    let lane = Lane { topology: req.topology.clone(), params: req.config.suspension, road_seed: req.road_seed };
+    let lanes = [lane.clone()];
+    let every = req.record_every.unwrap_or(1).max(1);
+    let traced: Vec<usize> = if req.record_every.is_some() { vec![0] } else { vec![] };
+    let (results, traces) = gpu.evaluate_traced(&req.config, &lanes, &traced, every)?;
+    let timeseries = match traces.get(&0) {
+        Some(rows) => Some(GpuBackend::trace_to_timeseries(&req.config, &lane, rows, every)?),
+        None => None,
+    };
+    Ok(SimulationOutput {
+        request: req,
+        result: results[0],
+        timeseries,
+        backend: "gpu",
+        adapter: Some(gpu.adapter().clone()),
+        wall_time_s: start.elapsed().as_secs_f64(),
+    })
 }
 
 impl SimulationOutput {
@@ -58,7 +86,7 @@ impl SimulationOutput {
         for name in SUSPENSION_PARAM_NAMES {
             params.insert(name.to_string(), json_number(cfg.suspension.get(name).unwrap_or(f64::NAN)));
         }
-        json!({
+        let mut v = json!({
             "topology": self.request.topology.name,
             "expression": self.request.topology.expression,
             "maneuver": cfg.maneuver.kind.name(),
@@ -72,7 +100,11 @@ impl SimulationOutput {
             "diverged": self.result.diverged,
             "diverged_at_s": self.result.diverged_at_s,
             "wall_time_s": self.wall_time_s,
-        })
+        });
+        if let Some(a) = &self.adapter {
+            v["adapter"] = serde_json::to_value(a).unwrap_or(Value::Null);
+        }
+        v
     }
 
     /// A readable table.
@@ -90,6 +122,9 @@ impl SimulationOutput {
             cfg.maneuver.duration(),
             self.backend
         ));
+        if let Some(a) = &self.adapter {
+            s.push_str(&format!("adapter: {} ({}, {}, {})\n", a.name, a.driver, a.backend, a.device_type));
+        }
         if self.result.diverged {
             s.push_str(&format!(
                 "DIVERGED at t = {:.3} s: the lane left the valid state region; no metrics\n",

@@ -92,7 +92,9 @@ pub fn step(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: f64, h:
         let n2 = n_wheel(&k2, &a, i);
         let n3 = n_wheel(&k3, &b, i);
         let n4 = n_wheel(&k4, &c, i);
-        next[OMEGA + i] = w[i].exp_full * x[OMEGA + i] + w[i].w1 * n1 + w[i].w2 * (n2 + n3) + w[i].w4 * n4;
+        // e^{λh} ω + ... written as ω + [(e^{λh} − 1) ω + ...], the form the
+        // f32 shader needs for its compensated update.
+        next[OMEGA + i] = x[OMEGA + i] + (w[i].exp_full_m1 * x[OMEGA + i] + w[i].w1 * n1 + w[i].w2 * (n2 + n3) + w[i].w4 * n4);
         let o = NET + i * NET_MAX;
         let inputs = [k1.strut_velocity[i], k2.strut_velocity[i], k3.strut_velocity[i], k4.strut_velocity[i]];
         lane.corners[i].advance(&x[o..o + NET_MAX], inputs, &mut next[o..o + NET_MAX]);

@@ -14,6 +14,8 @@ pub enum EngineError {
     NetworkOrder { topology: String, order: usize, max: usize },
     #[error("road: {0}")]
     Road(String),
+    #[error(transparent)]
+    Gpu(#[from] crate::engine::gpu::GpuError),
     #[error("backend {backend} is not available: {reason}")]
     BackendUnavailable { backend: String, reason: String },
 }

@@ -26,6 +26,8 @@ pub struct ScalarEtd {
     pub exp_half: f64,
     /// e^{z}
     pub exp_full: f64,
+    /// e^{z} − 1, accurate for small z (= z φ1(z)).
+    pub exp_full_m1: f64,
     /// (h/2) φ1(z/2)
     pub p_half: f64,
     /// h w1(z), h w2(z), h w4(z)
@@ -75,6 +77,7 @@ pub fn scalar_etd(lambda: f64, h: f64) -> ScalarEtd {
     ScalarEtd {
         exp_half: (0.5 * z).exp(),
         exp_full: z.exp(),
+        exp_full_m1: z * p1,
         p_half: 0.5 * h * p1h,
         w1: h * (p1 - 3.0 * p2 + 4.0 * p3),
         w2: h * (2.0 * p2 - 4.0 * p3),

@@ -6,6 +6,8 @@ pub mod cpu;
 pub mod dynamics;
 pub mod error;
 pub mod exponential;
+pub mod gpu;
+pub mod gpu_layout;
 pub mod lane;
 pub mod metrics;
 pub mod sampling;

@@ -1,0 +1,201 @@
+//! `isdlab crosscheck`: the GPU (f32) against the CPU reference (f64) on the
+//! same random lanes and roads, every preset topology and both braking
+//! manoeuvres, metric by metric.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::config::Config;
+use crate::engine::batch::{BatchEvaluator, LaneResult};
+use crate::engine::error::EngineError;
+use crate::engine::gpu::{AdapterSummary, GpuBackend};
+use crate::engine::metrics::METRIC_NAMES;
+use crate::engine::sampling::random_lanes;
+use crate::engine::CpuBackend;
+use crate::model::maneuver::ManeuverKind;
+use crate::model::network::{preset, PRESET_NAMES};
+
+/// Relative tolerance of RMS metrics and final values.
+pub const RMS_TOLERANCE: f64 = 1e-3;
+/// Relative tolerance of peak metrics.
+pub const PEAK_TOLERANCE: f64 = 2e-3;
+
+/// Tolerance of one metric.
+pub fn tolerance_of(metric: &str) -> f64 {
+    if metric.ends_with("_peak") {
+        PEAK_TOLERANCE
+    } else {
+        RMS_TOLERANCE
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct MetricDiff {
+    pub max_rel: f64,
+    pub median_rel: f64,
+    pub tolerance: f64,
+    /// Lane index of the maximum.
+    pub worst_lane: usize,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct CrosscheckReport {
+    pub lanes: usize,
+    pub seed: u64,
+    pub adapter: AdapterSummary,
+    pub topologies: Vec<String>,
+    pub maneuvers: Vec<String>,
+    /// Per metric, in output order.
+    pub metrics: Vec<(String, MetricDiff)>,
+    pub max_rel: f64,
+    /// Lanes where exactly one backend diverged.
+    pub divergence_mismatches: usize,
+    /// Lanes that diverged on both (excluded from the statistics).
+    pub diverged_both: usize,
+    pub cpu_wall_s: f64,
+    pub gpu_wall_s: f64,
+    pub pass: bool,
+}
+
+fn rel_diff(gpu: f64, cpu: f64) -> f64 {
+    if gpu == cpu {
+        0.0
+    } else {
+        (gpu - cpu).abs() / cpu.abs().max(1e-300)
+    }
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Runs `lanes` random lanes (half step-steer-brake, half fishhook-brake)
+/// on both backends.
+pub fn run_crosscheck(gpu: &mut GpuBackend, base: &Config, lanes: usize, seed: u64) -> Result<CrosscheckReport, EngineError> {
+    let topologies: Vec<_> = PRESET_NAMES.iter().filter_map(|n| preset(n)).map(Arc::new).collect();
+    let road_seeds: Vec<u64> = (1..=8).map(|s| s + seed * 1000).collect();
+    let maneuvers = [ManeuverKind::StepSteerBrake, ManeuverKind::FishhookBrake];
+    let mut cpu = CpuBackend::new();
+    let mut cpu_all: Vec<LaneResult> = Vec::new();
+    let mut gpu_all: Vec<LaneResult> = Vec::new();
+    let (mut cpu_wall, mut gpu_wall) = (0.0, 0.0);
+    for (m, kind) in maneuvers.iter().enumerate() {
+        let n = lanes / 2 + if m == 0 { lanes % 2 } else { 0 };
+        if n == 0 {
+            continue;
+        }
+        let mut cfg = base.clone();
+        cfg.maneuver.kind = *kind;
+        let batch = random_lanes(n, seed.wrapping_mul(31).wrapping_add(m as u64), &cfg.suspension, &topologies, &road_seeds);
+        let t = Instant::now();
+        cpu_all.extend(cpu.evaluate(&cfg, &batch)?);
+        cpu_wall += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        gpu_all.extend(gpu.evaluate(&cfg, &batch)?);
+        gpu_wall += t.elapsed().as_secs_f64();
+    }
+    let mut mismatches = 0;
+    let mut both = 0;
+    let mut diffs: Vec<Vec<(f64, usize)>> = vec![Vec::new(); METRIC_NAMES.len()];
+    for (i, (c, g)) in cpu_all.iter().zip(&gpu_all).enumerate() {
+        match (c.diverged, g.diverged) {
+            (true, true) => both += 1,
+            (false, false) => {
+                for (k, (cv, gv)) in c.metrics.to_array().iter().zip(g.metrics.to_array()).enumerate() {
+                    diffs[k].push((rel_diff(gv, *cv), i));
+                }
+            }
+            _ => mismatches += 1,
+        }
+    }
+    let mut metrics = Vec::new();
+    let mut max_rel: f64 = 0.0;
+    let mut pass = mismatches == 0;
+    for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+        let (max, worst) = diffs[k].iter().fold((0.0f64, 0usize), |acc, &(d, i)| if d > acc.0 { (d, i) } else { acc });
+        let mut vals: Vec<f64> = diffs[k].iter().map(|d| d.0).collect();
+        let tol = tolerance_of(name);
+        pass &= max <= tol && vals.iter().all(|v| v.is_finite());
+        max_rel = max_rel.max(max);
+        metrics.push((name.to_string(), MetricDiff { max_rel: max, median_rel: median(&mut vals), tolerance: tol, worst_lane: worst }));
+    }
+    Ok(CrosscheckReport {
+        lanes: cpu_all.len(),
+        seed,
+        adapter: gpu.adapter().clone(),
+        topologies: PRESET_NAMES.iter().map(|s| s.to_string()).collect(),
+        maneuvers: maneuvers.iter().map(|k| k.name().to_string()).collect(),
+        metrics,
+        max_rel,
+        divergence_mismatches: mismatches,
+        diverged_both: both,
+        cpu_wall_s: cpu_wall,
+        gpu_wall_s: gpu_wall,
+        pass,
+    })
+}
+
+impl CrosscheckReport {
+    /// The `crosscheck --json` object.
+    pub fn to_json(&self) -> serde_json::Value {
+        let mut m = serde_json::Map::new();
+        for (name, d) in &self.metrics {
+            m.insert(name.clone(), serde_json::json!({"max_rel": d.max_rel, "median_rel": d.median_rel, "tolerance": d.tolerance, "worst_lane": d.worst_lane}));
+        }
+        serde_json::json!({
+            "lanes": self.lanes,
+            "seed": self.seed,
+            "adapter": self.adapter,
+            "topologies": self.topologies,
+            "maneuvers": self.maneuvers,
+            "metrics": m,
+            "max_rel": self.max_rel,
+            "tolerance": {"rms": RMS_TOLERANCE, "peak": PEAK_TOLERANCE},
+            "divergence_mismatches": self.divergence_mismatches,
+            "diverged_both": self.diverged_both,
+            "cpu_wall_s": self.cpu_wall_s,
+            "gpu_wall_s": self.gpu_wall_s,
+            "pass": self.pass,
+        })
+    }
+
+    /// A readable table.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "isdlab crosscheck: {} lanes (seed {}), topologies {}, manoeuvres {}\nadapter: {} ({}, {}, {})\n",
+            self.lanes,
+            self.seed,
+            self.topologies.join(" "),
+            self.maneuvers.join(", "),
+            self.adapter.name,
+            self.adapter.driver,
+            self.adapter.backend,
+            self.adapter.device_type
+        );
+        s.push_str(&format!("{:<18} {:>12} {:>12} {:>10}  {}\n", "metric", "max rel", "median rel", "tolerance", ""));
+        for (name, d) in &self.metrics {
+            let ok = if d.max_rel <= d.tolerance { "ok" } else { "FAIL" };
+            s.push_str(&format!("{name:<18} {:>12.3e} {:>12.3e} {:>10.0e}  {ok}\n", d.max_rel, d.median_rel, d.tolerance));
+        }
+        s.push_str(&format!(
+            "divergence mismatches {}, diverged on both {}; cpu {:.2} s, gpu {:.2} s\n{}\n",
+            self.divergence_mismatches,
+            self.diverged_both,
+            self.cpu_wall_s,
+            self.gpu_wall_s,
+            if self.pass { "PASS" } else { "FAIL" }
+        ));
+        s
+    }
+}
