@@ -177,6 +177,49 @@ impl Opened {
             Opened::Gpu(g) => g.as_mut(),
         }
     }
+
+    /// Shows a progress bar on stderr (only when it is a terminal).
+    fn show_progress(&mut self, label: &str) {
+        match self {
+            Opened::Cpu(c) => c.set_progress(cpu_progress(label)),
+            Opened::Gpu(g) => g.set_progress(gpu_progress(label)),
+        }
+    }
+}
+
+fn new_bar(label: &str) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(1);
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix(label.to_string());
+    Some(bar)
+}
+
+fn cpu_progress(label: &str) -> Option<isdlab::engine::cpu::LaneProgress> {
+    let bar = new_bar(label)?;
+    Some(Arc::new(move |done: usize, total: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        if done == total {
+            bar.finish_and_clear();
+        }
+    }))
+}
+
+fn gpu_progress(label: &str) -> Option<Box<dyn FnMut(isdlab::engine::gpu::Progress) + Send>> {
+    let bar = new_bar(label)?;
+    Some(Box::new(move |p: isdlab::engine::gpu::Progress| {
+        bar.set_length(p.lane_steps_total);
+        bar.set_position(p.lane_steps_done);
+        if p.lane_steps_done >= p.lane_steps_total {
+            bar.finish_and_clear();
+        }
+    }))
 }
 
 /// Opens `cpu`, `gpu` or `auto`. `auto` takes a real GPU when one is
@@ -364,6 +407,7 @@ fn bench(args: BenchArgs) -> Result<(), Failure> {
         Opened::Cpu(_) => ("cpu", format!("{} threads", args.threads.unwrap_or_else(rayon::current_num_threads))),
         Opened::Gpu(g) => ("gpu", format!("{} ({}, {})", g.adapter().name, g.adapter().driver, g.adapter().device_type)),
     };
+    opened.show_progress(&format!("bench {name}"));
     let points = isdlab::bench::run_bench(opened.evaluator(), &cfg, &sizes, args.seed)?;
     if args.json {
         println!("{}", json!({"backend": name, "device": device, "maneuver": args.maneuver,
@@ -388,6 +432,7 @@ fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     };
     cfg.validate()?;
     let mut gpu = GpuBackend::new().map_err(|e| Failure { code: 1, message: format!("crosscheck needs a GPU adapter: {e}") })?;
+    gpu.set_progress(gpu_progress("crosscheck gpu"));
     let report = isdlab::crosscheck::run_crosscheck(&mut gpu, &cfg, args.lanes, args.seed)?;
     if args.json {
         println!("{}", report.to_json());

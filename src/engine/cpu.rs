@@ -171,16 +171,31 @@ pub fn simulate_lane(
     Ok((result, ts))
 }
 
+/// Called with (lanes done, lanes total) as a batch progresses.
+pub type LaneProgress = Arc<dyn Fn(usize, usize) + Send + Sync>;
+
 /// The CPU backend.
-#[derive(Debug, Default)]
+#[derive(Default)]
 pub struct CpuBackend {
     /// Worker threads (None: rayon's default, all cores).
     pool: Option<Arc<rayon::ThreadPool>>,
+    progress: Option<LaneProgress>,
+}
+
+impl std::fmt::Debug for CpuBackend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CpuBackend").field("threads", &self.pool.as_ref().map(|p| p.current_num_threads())).finish()
+    }
 }
 
 impl CpuBackend {
     pub fn new() -> CpuBackend {
-        CpuBackend { pool: None }
+        CpuBackend { pool: None, progress: None }
+    }
+
+    /// Reports progress after every finished lane.
+    pub fn set_progress(&mut self, progress: Option<LaneProgress>) {
+        self.progress = progress;
     }
 
     /// A backend limited to `threads` worker threads.
@@ -188,7 +203,7 @@ impl CpuBackend {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().map_err(|e| {
             EngineError::BackendUnavailable { backend: "cpu".into(), reason: e.to_string() }
         })?;
-        Ok(CpuBackend { pool: Some(Arc::new(pool)) })
+        Ok(CpuBackend { pool: Some(Arc::new(pool)), progress: None })
     }
 
     fn run(&self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
@@ -199,9 +214,16 @@ impl CpuBackend {
         seeds.dedup();
         let roads: Vec<RoadProfile> = seeds.par_iter().map(|&s| make_road(cfg, &ctx, s)).collect::<Result<_, _>>()?;
         let by_seed: HashMap<u64, &RoadProfile> = seeds.iter().copied().zip(roads.iter()).collect();
+        let done = std::sync::atomic::AtomicUsize::new(0);
         lanes
             .par_iter()
-            .map(|lane| simulate_lane(cfg, &ctx, lane, by_seed[&lane.road_seed], RunOptions::default()).map(|(r, _)| r))
+            .map(|lane| {
+                let r = simulate_lane(cfg, &ctx, lane, by_seed[&lane.road_seed], RunOptions::default()).map(|(r, _)| r);
+                if let Some(p) = &self.progress {
+                    p(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, lanes.len());
+                }
+                r
+            })
             .collect()
     }
 }

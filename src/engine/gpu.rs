@@ -108,6 +108,9 @@ pub struct Progress {
 
 type ProgressFn = Box<dyn FnMut(Progress) + Send>;
 
+/// Traced lanes' state histories: lane index → (time s, state) rows.
+pub type Traces = HashMap<usize, Vec<(f64, State)>>;
+
 /// Host-side copy of one buffer of the pool.
 struct PooledBuffer {
     buffer: wgpu::Buffer,
@@ -147,8 +150,12 @@ impl GpuBackend {
     /// otherwise a discrete GPU beats an integrated one, which beats a CPU
     /// adapter.
     pub fn new() -> Result<GpuBackend, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+        // Without WGPU_BACKEND: the primary backends (Vulkan, Metal, DX12);
+        // the GL backend has no use for compute here and its probing is noisy.
+        let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        desc.backends = backends;
+        let instance = wgpu::Instance::new(desc);
         let adapters = pollster::block_on(instance.enumerate_adapters(backends));
         let wanted = std::env::var("WGPU_ADAPTER_NAME").ok().map(|s| s.to_lowercase()).filter(|s| !s.is_empty());
         let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
@@ -273,6 +280,18 @@ impl GpuBackend {
         })
     }
 
+    /// Destroys the device (releases the GPU); every later call returns
+    /// [`GpuError::DeviceLost`].
+    pub fn destroy(&mut self) {
+        self.pool.clear();
+        self.device.destroy();
+        if let Ok(mut l) = self.lost.lock() {
+            if l.is_none() {
+                *l = Some("the device was destroyed".into());
+            }
+        }
+    }
+
     /// The adapter in use.
     pub fn adapter(&self) -> &AdapterSummary {
         &self.adapter
@@ -358,15 +377,45 @@ impl GpuBackend {
         lanes: &[Lane],
         traced: &[usize],
         trace_every: usize,
-    ) -> Result<(Vec<LaneResult>, HashMap<usize, Vec<(f64, State)>>), EngineError> {
+    ) -> Result<(Vec<LaneResult>, Traces), EngineError> {
         cfg.validate()?;
+        self.check_health()?;
         let ctx = ModelContext::new(cfg);
         let total_steps = step_count(cfg);
         if total_steps >= (1 << 24) {
             return Err(GpuError::TooLarge(format!("{total_steps} steps; the GPU path counts steps in f32, at most 16 777 215")).into());
         }
         let h = cfg.integrator.dt;
-        let models: Vec<LaneModel> = lanes.par_iter().map(|l| LaneModel::build(l, h)).collect::<Result<_, _>>()?;
+        // Lanes that share a topology and parameters (Monte Carlo over road
+        // seeds) share one realisation: build each distinct model once.
+        let mut model_of: Vec<usize> = Vec::with_capacity(lanes.len());
+        let mut distinct: Vec<usize> = Vec::new();
+        {
+            let mut seen: HashMap<(String, [u64; 8]), usize> = HashMap::new();
+            for (i, l) in lanes.iter().enumerate() {
+                let p = &l.params;
+                let key = (
+                    l.topology.expression.clone(),
+                    [
+                        p.support_spring_front.to_bits(),
+                        p.support_spring_rear.to_bits(),
+                        p.spring_front().to_bits(),
+                        p.spring_rear().to_bits(),
+                        p.damper_front.to_bits(),
+                        p.damper_rear.to_bits(),
+                        p.inerter_front.to_bits(),
+                        p.inerter_rear.to_bits(),
+                    ],
+                );
+                let next = distinct.len();
+                let id = *seen.entry(key).or_insert(next);
+                if id == next {
+                    distinct.push(i);
+                }
+                model_of.push(id);
+            }
+        }
+        let models: Vec<LaneModel> = distinct.par_iter().map(|&i| LaneModel::build(&lanes[i], h)).collect::<Result<_, _>>()?;
         let mut seeds: Vec<u64> = lanes.iter().map(|l| l.road_seed).collect();
         seeds.sort_unstable();
         seeds.dedup();
@@ -389,9 +438,9 @@ impl GpuBackend {
             let mut start = 0;
             let mut road_bytes = 0u64;
             let mut trace_bytes = 0u64;
-            let mut seen: HashMap<u64, ()> = HashMap::new();
+            let mut seen: std::collections::HashSet<u64> = std::collections::HashSet::new();
             for i in 0..lanes.len() {
-                let rb = if seen.contains_key(&lanes[i].road_seed) {
+                let rb = if seen.contains(&lanes[i].road_seed) {
                     0
                 } else {
                     (roads[road_of[&lanes[i].road_seed]].len_samples() * 2 * 4) as u64
@@ -407,8 +456,7 @@ impl GpuBackend {
                     trace_bytes = 0;
                     seen.clear();
                 }
-                if !seen.contains_key(&lanes[i].road_seed) {
-                    seen.insert(lanes[i].road_seed, ());
+                if seen.insert(lanes[i].road_seed) {
                     road_bytes += (roads[road_of[&lanes[i].road_seed]].len_samples() * 2 * 4) as u64;
                 }
                 trace_bytes += tb;
@@ -447,7 +495,7 @@ impl GpuBackend {
             for (j, li) in range.clone().enumerate() {
                 let (off, len) = road_offset[&lanes[li].road_seed];
                 let slot = chunk_traced.iter().position(|&t| t == li).map(|p| p as u32).unwrap_or(lix::NO_TRACE);
-                pack_lane(&models[li], off, len, slot, &mut lane_data[j * lix::STRIDE..(j + 1) * lix::STRIDE]);
+                pack_lane(&models[model_of[li]], off, len, slot, &mut lane_data[j * lix::STRIDE..(j + 1) * lix::STRIDE]);
                 for (k, v) in x0.iter().enumerate() {
                     record_data[j * rix::STRIDE + rix::X + k] = *v as f32;
                 }

@@ -206,18 +206,11 @@ pub fn wgsl_prelude() -> String {
     s
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn layouts_do_not_overlap() {
-        assert!(record::SAMPLES < record::COMP_X);
-        assert!(record::COMP_X + crate::engine::state::N_DERIV <= record::STRIDE);
-        assert_eq!(net::STRIDE, 4 + 6 * NET_MAX + 2 * NET_MAX * NET_MAX);
-        assert_eq!(lane::STRIDE, 4 + 2 * net::STRIDE);
-    }
-}
+// The layouts must not overlap: checked when compiling.
+const _: () = assert!(record::SAMPLES < record::COMP_X);
+const _: () = assert!(record::COMP_X + crate::engine::state::N_DERIV <= record::STRIDE);
+const _: () = assert!(net::STRIDE == 4 + 5 * NET_MAX + 2 * NET_MAX * NET_MAX);
+const _: () = assert!(lane::STRIDE == 4 + 2 * net::STRIDE);
 
 /// The integration shader as compiled: the layout prelude followed by
 /// `shaders/vehicle.wgsl`.

@@ -1,0 +1,60 @@
+//! Multi-objective optimisation: a general NSGA-II evaluated one whole
+//! population (one batch) per generation, its benchmark problems, exact
+//! hypervolume, and the suspension problem of MODEL.md §7.
+
+pub mod hypervolume;
+pub mod nsga2;
+pub mod problems;
+pub mod suspension;
+
+use thiserror::Error;
+
+/// The objective and constraint values of one decision vector.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluated {
+    /// Objectives, minimised.
+    pub f: Vec<f64>,
+    /// Constraints, feasible where g ≤ 0.
+    pub g: Vec<f64>,
+    /// Extra values reported with a point (not optimised).
+    pub extra: Vec<f64>,
+}
+
+impl Evaluated {
+    /// Total constraint violation Σ max(0, g_i).
+    pub fn cv(&self) -> f64 {
+        self.g.iter().map(|g| g.max(0.0)).sum()
+    }
+}
+
+/// An optimisation problem that evaluates a whole population in one call.
+pub trait Problem {
+    /// A short name (e.g. "zdt1").
+    fn name(&self) -> String;
+    /// Decision-variable names, in order.
+    fn var_names(&self) -> Vec<String>;
+    /// Objective names, in order.
+    fn obj_names(&self) -> Vec<String>;
+    /// Number of constraints g(x) ≤ 0.
+    fn n_constr(&self) -> usize;
+    /// Names of the extra values of each point (default none).
+    fn extra_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// Lower and upper bounds of the variables.
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>);
+    /// Evaluates every decision vector (one batch).
+    fn evaluate(&mut self, xs: &[Vec<f64>]) -> Result<Vec<Evaluated>, OptError>;
+}
+
+#[derive(Debug, Error)]
+pub enum OptError {
+    #[error("{field} = {value} is out of range: allowed {allowed}")]
+    Setting { field: String, value: String, allowed: String },
+    #[error(transparent)]
+    Engine(#[from] crate::engine::EngineError),
+    #[error("checkpoint {path}: {message}")]
+    Checkpoint { path: String, message: String },
+    #[error("{0}")]
+    Io(String),
+}

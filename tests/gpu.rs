@@ -1,0 +1,145 @@
+//! The GPU backend on a real adapter (lavapipe in CI): agreement with the
+//! CPU reference, batch splitting, tracing, divergence and device loss.
+//! Under CI (CI=true) a missing adapter fails these tests; elsewhere they
+//! say loudly that they were skipped.
+
+mod common;
+
+use std::sync::Arc;
+
+use isdlab::config::Config;
+use isdlab::crosscheck::{run_crosscheck, tolerance_of};
+use isdlab::engine::gpu::{GpuBackend, GpuError};
+use isdlab::engine::sampling::random_lanes;
+use isdlab::engine::{BatchEvaluator, CpuBackend, EngineError, Lane};
+use isdlab::model::maneuver::ManeuverKind;
+use isdlab::model::network::{preset, PRESET_NAMES};
+
+fn gpu() -> Option<GpuBackend> {
+    match GpuBackend::new() {
+        Ok(g) => Some(g),
+        Err(e) => {
+            let ci = std::env::var("CI").map(|v| !v.is_empty() && v != "false" && v != "0").unwrap_or(false);
+            assert!(!ci, "CI: a GPU test found no adapter: {e}");
+            eprintln!("SKIPPED (no GPU adapter; install mesa-vulkan-drivers for lavapipe): {e}");
+            None
+        }
+    }
+}
+
+fn presets() -> Vec<Arc<isdlab::model::network::Topology>> {
+    PRESET_NAMES.iter().filter_map(|n| preset(n)).map(Arc::new).collect()
+}
+
+fn bits(r: &[isdlab::LaneResult]) -> Vec<Vec<u64>> {
+    r.iter().map(|x| x.metrics.to_array().iter().map(|v| v.to_bits()).collect()).collect()
+}
+
+#[test]
+fn gpu_matches_the_cpu_reference_on_512_random_lanes_over_the_box() {
+    let Some(mut g) = gpu() else { return };
+    let report = run_crosscheck(&mut g, &Config::default(), 512, 1).expect("crosscheck");
+    eprintln!("{}", report.table());
+    assert_eq!(report.lanes, 512);
+    assert_eq!(report.divergence_mismatches, 0);
+    for (name, d) in &report.metrics {
+        assert!(d.max_rel <= tolerance_of(name), "{name}: max relative difference {:.3e} > {:.0e}", d.max_rel, tolerance_of(name));
+    }
+    assert!(report.pass);
+}
+
+#[test]
+fn splitting_a_batch_in_lanes_and_time_changes_no_bit() {
+    let Some(mut g) = gpu() else { return };
+    let mut cfg = Config::default();
+    cfg.maneuver.duration_s = Some(1.0);
+    let lanes = random_lanes(40, 7, &cfg.suspension, &presets(), &[1, 2, 3]);
+    let whole = g.evaluate(&cfg, &lanes).expect("whole");
+    g.max_lanes_per_chunk = 7;
+    g.steps_per_submit = 37;
+    let split = g.evaluate(&cfg, &lanes).expect("split");
+    assert_eq!(bits(&whole), bits(&split));
+    // Mixed topologies in one batch equal each lane on its own.
+    g.max_lanes_per_chunk = 65_536;
+    g.steps_per_submit = 250;
+    for i in [0usize, 4, 13, 39] {
+        let alone = g.evaluate(&cfg, &lanes[i..i + 1]).expect("alone");
+        assert_eq!(bits(&alone), bits(&whole[i..i + 1]), "lane {i} ({})", lanes[i].topology.name);
+    }
+}
+
+#[test]
+fn a_traced_lane_history_ends_in_the_reported_state() {
+    let Some(mut g) = gpu() else { return };
+    let mut cfg = Config::default();
+    cfg.maneuver.duration_s = Some(1.0);
+    let lanes = random_lanes(5, 3, &cfg.suspension, &presets(), &[4]);
+    let (results, traces) = g.evaluate_traced(&cfg, &lanes, &[1, 3], 10).expect("traced");
+    assert_eq!(traces.len(), 2);
+    for i in [1usize, 3] {
+        let rows = &traces[&i];
+        assert_eq!(rows.len(), 101, "t = 0, 0.01, …, 1.0 s");
+        assert_eq!(rows[0].1[0], 20.0);
+        let last = rows.last().unwrap();
+        assert!((last.0 - 1.0).abs() < 1e-12);
+        assert_eq!(last.1[0], results[i].metrics.final_speed, "final speed is the last traced u");
+        let ts = GpuBackend::trace_to_timeseries(&cfg, &lanes[i], rows, 10).expect("series");
+        assert_eq!(ts.rows.len(), 101);
+    }
+}
+
+#[test]
+fn a_lane_that_rolls_over_is_reported_as_diverged_on_both_backends() {
+    let Some(mut g) = gpu() else { return };
+    let mut cfg = Config::default();
+    cfg.maneuver.kind = ManeuverKind::StepSteer;
+    cfg.maneuver.speed = 40.0;
+    cfg.maneuver.steer_deg = 20.0;
+    cfg.vehicle.h2 = 2.5; // a very tall vehicle
+    cfg.maneuver.duration_s = Some(3.0);
+    let lanes = vec![Lane { topology: Arc::new(preset("passive").unwrap()), params: cfg.suspension, road_seed: 1 }];
+    let c = CpuBackend::new().evaluate(&cfg, &lanes).expect("cpu");
+    let r = g.evaluate(&cfg, &lanes).expect("gpu");
+    assert!(c[0].diverged && r[0].diverged, "cpu {:?} gpu {:?}", c[0], r[0]);
+    let (tc, tg) = (c[0].diverged_at_s.unwrap(), r[0].diverged_at_s.unwrap());
+    assert!((tc - tg).abs() <= 0.02, "diverged at {tc} s (cpu) and {tg} s (gpu)");
+    assert!(r[0].metrics.body_acc_rms.is_nan());
+}
+
+#[test]
+fn a_destroyed_device_is_a_typed_error_not_a_hang() {
+    let Some(mut g) = gpu() else { return };
+    let cfg = Config::default();
+    let lanes = random_lanes(2, 1, &cfg.suspension, &presets(), &[1]);
+    g.destroy();
+    match g.evaluate(&cfg, &lanes) {
+        Err(EngineError::Gpu(GpuError::DeviceLost(_))) => {}
+        other => panic!("expected DeviceLost, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_million_lanes_run_in_one_call() {
+    let Some(mut g) = gpu() else { return };
+    let mut cfg = Config::default();
+    cfg.maneuver.duration_s = Some(0.004); // 5 samples per lane
+    cfg.initial.heave_m = 0.01; // something to integrate from t = 0
+    let topologies = presets();
+    let n = 1_000_000;
+    let lanes: Vec<Lane> = (0..n)
+        .map(|i| Lane { topology: topologies[i % 9].clone(), params: cfg.suspension, road_seed: 1 + (i as u64 % 4) })
+        .collect();
+    let results = g.evaluate(&cfg, &lanes).expect("a million lanes");
+    assert_eq!(results.len(), n);
+    assert!(results.iter().all(|r| !r.diverged));
+    let spot: Vec<usize> = vec![0, 1, 8, 65_535, 65_536, 131_073, 500_000, 999_999];
+    let cpu = CpuBackend::new().evaluate(&cfg, &spot.iter().map(|&i| lanes[i].clone()).collect::<Vec<_>>()).expect("cpu");
+    for (k, &i) in spot.iter().enumerate() {
+        let (a, b) = (cpu[k].metrics.body_acc_rms, results[i].metrics.body_acc_rms);
+        assert!((a - b).abs() <= 1e-3 * a.abs(), "lane {i}: cpu {a} gpu {b}");
+        // Identical lanes (same topology and seed) give identical results.
+        if i >= 36 {
+            assert_eq!(results[i].metrics.to_array().map(f64::to_bits), results[i % 36].metrics.to_array().map(f64::to_bits));
+        }
+    }
+}
