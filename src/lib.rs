@@ -16,6 +16,8 @@ pub mod crosscheck;
 pub mod dsp;
 pub mod engine;
 pub mod model;
+pub mod opt;
+pub mod plots;
 pub mod report;
 pub mod simulate;
 

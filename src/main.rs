@@ -34,6 +34,8 @@ enum Command {
     Topology(TopologyArgs),
     /// Measure lane throughput at several batch sizes.
     Bench(BenchArgs),
+    /// NSGA-II: a benchmark problem (--problem) or the suspension problem (--topology).
+    Optimize(OptimizeArgs),
     /// Run random lanes on both backends and compare every metric (exit 0 only when within tolerance).
     Crosscheck(CrosscheckArgs),
     /// Print the full default configuration as TOML (a starting point for --config).
@@ -63,6 +65,59 @@ struct BenchArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Args, Debug)]
+struct OptimizeArgs {
+    /// Benchmark problem: zdt1, zdt2, zdt3, dtlz2, bnh, tnk, osy.
+    #[arg(long)]
+    problem: Option<String>,
+    /// Suspension problem for this topology (preset or expression).
+    #[arg(long)]
+    topology: Option<String>,
+    /// Manoeuvre of the suspension problem.
+    #[arg(long, default_value = "step-steer-brake")]
+    maneuver: String,
+    /// Road seed of the suspension problem.
+    #[arg(long, default_value_t = 1)]
+    road_seed: u64,
+    /// TOML file overriding the model defaults (suspension problem).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Population size (default 100 for benchmarks, 200 for the suspension problem).
+    #[arg(long)]
+    pop: Option<usize>,
+    /// Generations, the random initial population counting as the first
+    /// (default 250 for benchmarks, 100 for the suspension problem).
+    #[arg(long)]
+    gens: Option<usize>,
+    /// Seed of the optimiser.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Backend of the suspension problem: cpu, gpu or auto.
+    #[arg(long, default_value = "auto")]
+    backend: String,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Continue from DIR/checkpoint.json.
+    #[arg(long)]
+    resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// SBX distribution index.
+    #[arg(long, default_value_t = 15.0)]
+    sbx_eta: f64,
+    /// Crossover probability per mating.
+    #[arg(long, default_value_t = 0.9)]
+    sbx_prob: f64,
+    /// Polynomial-mutation distribution index.
+    #[arg(long, default_value_t = 20.0)]
+    pm_eta: f64,
+    /// Per-variable mutation probability (default min(0.5, 1/n)).
+    #[arg(long)]
+    pm_prob_var: Option<f64>,
 }
 
 #[derive(Args, Debug)]
@@ -422,6 +477,120 @@ fn bench(args: BenchArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+impl From<isdlab::opt::OptError> for Failure {
+    fn from(e: isdlab::opt::OptError) -> Failure {
+        use isdlab::opt::OptError;
+        let code = match &e {
+            OptError::Setting { .. } | OptError::Checkpoint { .. } => 2,
+            OptError::Engine(inner) => Failure::from(inner.clone()).code,
+            OptError::Io(_) => 1,
+        };
+        Failure { code, message: e.to_string() }
+    }
+}
+
+fn generation_bar(quiet: bool) -> Option<Box<dyn FnMut(usize, usize)>> {
+    if quiet {
+        return None;
+    }
+    let bar = new_bar("optimize")?;
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix} generation {pos}/{len} [{bar:40}] {elapsed_precise} eta {eta}") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    Some(Box::new(move |g: usize, total: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(g as u64);
+        if g >= total {
+            bar.finish_and_clear();
+        }
+    }))
+}
+
+fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
+    use isdlab::opt::nsga2::Settings;
+    use isdlab::opt::problems::Benchmark;
+    use isdlab::opt::run::{run_optimization, RunRequest};
+    let suspension = match (&args.problem, &args.topology) {
+        (Some(_), Some(_)) => return Err(Failure::input("give either --problem or --topology, not both")),
+        (None, None) => return Err(Failure::input("give --problem (zdt1, zdt2, zdt3, dtlz2, bnh, tnk, osy) or --topology (the suspension problem)")),
+        (None, Some(_)) => true,
+        (Some(_), None) => false,
+    };
+    let settings = Settings {
+        pop_size: args.pop.unwrap_or(if suspension { 200 } else { 100 }),
+        generations: args.gens.unwrap_or(if suspension { 100 } else { 250 }),
+        seed: args.seed,
+        sbx_eta: args.sbx_eta,
+        sbx_prob: args.sbx_prob,
+        pm_eta: args.pm_eta,
+        pm_prob_var: args.pm_prob_var,
+        ..Settings::default()
+    };
+    settings.validate()?;
+    let start = std::time::Instant::now();
+    let state = if let Some(name) = &args.problem {
+        let mut problem = Benchmark::from_name(name)?;
+        let req = RunRequest {
+            settings,
+            reference_point: problem.reference_point(),
+            out: args.out.clone(),
+            resume: args.resume,
+            context: json!({"kind": "benchmark"}),
+            progress: generation_bar(args.quiet),
+        };
+        run_optimization(&mut problem, req)?
+    } else {
+        let mut cfg = match &args.config {
+            Some(path) => Config::from_toml_file(path)?,
+            None => Config::default(),
+        };
+        cfg.maneuver.kind = ManeuverKind::from_name(&args.maneuver)?;
+        cfg.road.seed = args.road_seed;
+        cfg.validate()?;
+        let topo_name = args.topology.clone().unwrap_or_default();
+        let topology = Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
+        let mut opened = open_backend(&args.backend, None)?;
+        let backend_name = match &opened {
+            Opened::Cpu(_) => json!({"backend": "cpu"}),
+            Opened::Gpu(g) => json!({"backend": "gpu", "adapter": g.adapter()}),
+        };
+        let mut problem = isdlab::opt::suspension::SuspensionProblem::new(cfg.clone(), topology.clone(), args.road_seed, opened.evaluator())?;
+        std::fs::create_dir_all(&args.out).map_err(|e| Failure { code: 1, message: format!("{}: {e}", args.out.display()) })?;
+        let passive = json!({
+            "topology": "passive",
+            "maneuver": cfg.maneuver.kind.name(),
+            "road_seed": args.road_seed,
+            "metrics": isdlab::report::metrics_json(&problem.passive),
+        });
+        isdlab::report::write_atomic(&args.out.join("passive.json"), (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes())
+            .map_err(|e| Failure { code: 1, message: format!("passive.json: {e}") })?;
+        let req = RunRequest {
+            settings,
+            reference_point: problem.reference_point(),
+            out: args.out.clone(),
+            resume: args.resume,
+            context: json!({"kind": "suspension", "topology": topology.name, "expression": topology.expression,
+                "maneuver": cfg.maneuver.kind.name(), "road_seed": args.road_seed, "backend": backend_name}),
+            progress: generation_bar(args.quiet),
+        };
+        run_optimization(&mut problem, req)?
+    };
+    let last = state.history.last();
+    println!(
+        "isdlab optimize: {} pop {} gens {} seed {}: {} evaluations, {} feasible, hypervolume {}, {:.2} s; wrote {}",
+        state.problem,
+        state.settings.pop_size,
+        state.generation,
+        state.settings.seed,
+        state.evaluations,
+        last.map(|h| h.feasible).unwrap_or(0),
+        last.and_then(|h| h.hypervolume).map(|v| format!("{v:.6}")).unwrap_or_else(|| "-".into()),
+        start.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    Ok(())
+}
+
 fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     if args.lanes < 2 || args.lanes > 10_000_000 {
         return Err(Failure::input(format!("--lanes {} is out of range: allowed 2 to 10000000", args.lanes)));
@@ -454,6 +623,7 @@ fn main() -> ExitCode {
         Some(Command::Topology(a)) => topology(a),
         Some(Command::Bench(a)) => bench(a),
         Some(Command::Crosscheck(a)) => crosscheck(a),
+        Some(Command::Optimize(a)) => optimize(a),
         Some(Command::Config) => match toml::to_string_pretty(&Config::default()) {
             Ok(text) => {
                 print!("{text}");

@@ -159,3 +159,70 @@ fn a_config_file_overrides_defaults() {
     assert!(stderr.contains("vehicle.sprung_mass"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn optimize_writes_every_result_file_with_the_contract_columns() {
+    let dir = std::env::temp_dir().join(format!("isdlab-opt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_string_lossy().to_string();
+    let (code, stdout, stderr) = isdlab(&["optimize", "--problem", "bnh", "--pop", "20", "--gens", "6", "--seed", "3", "--out", &d]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("120 evaluations"), "{stdout}");
+    for f in ["pareto.csv", "population.csv", "history.csv", "checkpoint.json", "run.json", "pareto.png", "history.png"] {
+        assert!(dir.join(f).exists(), "missing {f}");
+    }
+    let pareto = std::fs::read_to_string(dir.join("pareto.csv")).unwrap();
+    assert_eq!(pareto.lines().next().unwrap(), "x1,x2,f1,f2,cv");
+    let hist = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+    assert_eq!(hist.lines().next().unwrap(), "generation,evaluations,feasible,hypervolume");
+    assert_eq!(hist.lines().count(), 1 + 6);
+    assert!(hist.lines().nth(6).unwrap().starts_with("6,120,"));
+    let png = std::fs::read(dir.join("pareto.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    // Resume to 10 generations equals a fresh 10-generation run.
+    let (code, _, stderr) = isdlab(&["optimize", "--problem", "bnh", "--pop", "20", "--gens", "10", "--seed", "3", "--out", &d, "--resume"]);
+    assert_eq!(code, 0, "{stderr}");
+    let dir2 = dir.join("fresh");
+    let d2 = dir2.to_string_lossy().to_string();
+    let (code, _, _) = isdlab(&["optimize", "--problem", "bnh", "--pop", "20", "--gens", "10", "--seed", "3", "--out", &d2]);
+    assert_eq!(code, 0);
+    assert_eq!(std::fs::read_to_string(dir.join("population.csv")).unwrap(), std::fs::read_to_string(dir2.join("population.csv")).unwrap());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn optimize_rejects_bad_settings_with_status_2() {
+    let out = std::env::temp_dir().join("isdlab-opt-bad").to_string_lossy().to_string();
+    for (args, needle) in [
+        (vec!["optimize", "--problem", "zdt1", "--pop", "3", "--out", &out], "--pop"),
+        (vec!["optimize", "--problem", "zdt1", "--gens", "0", "--out", &out], "--gens"),
+        (vec!["optimize", "--problem", "zdt7", "--out", &out], "zdt7"),
+        (vec!["optimize", "--out", &out], "--problem"),
+    ] {
+        let (code, _, stderr) = isdlab(&args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn optimize_the_suspension_writes_passive_and_metric_columns() {
+    let dir = std::env::temp_dir().join(format!("isdlab-opt-susp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_string_lossy().to_string();
+    let cfg = dir.with_extension("toml");
+    std::fs::write(&cfg, "[maneuver]\nduration_s = 1.5\n").unwrap();
+    let (code, _, stderr) = isdlab(&[
+        "optimize", "--topology", "L4", "--pop", "8", "--gens", "2", "--backend", "cpu", "--out", &d, "--config", &cfg.to_string_lossy(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let pareto = std::fs::read_to_string(dir.join("pareto.csv")).unwrap();
+    assert_eq!(
+        pareto.lines().next().unwrap(),
+        "kf,kr,cf,cr,bf,br,body_acc_rms,roll_acc_rms,pitch_acc_rms,cv,body_acc_rms,roll_acc_rms,pitch_acc_rms,dtl_rms,sws_rms"
+    );
+    let passive: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("passive.json")).unwrap()).unwrap();
+    assert!(passive["metrics"]["body_acc_rms"].as_f64().unwrap() > 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&cfg);
+}

@@ -5,6 +5,7 @@
 pub mod hypervolume;
 pub mod nsga2;
 pub mod problems;
+pub mod run;
 pub mod suspension;
 
 use thiserror::Error;

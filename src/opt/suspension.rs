@@ -1,0 +1,118 @@
+//! The paper's suspension optimisation (MODEL.md §7) as a [`Problem`]: one
+//! batch of lanes per generation through any [`BatchEvaluator`].
+//!
+//! Variables [k_f, k_r, c_f, c_r, b_f, b_r] within the box (a topology
+//! without an auxiliary spring optimises only c and b); objectives BA, RA,
+//! PA; constraints BA < BA_p, RA < RA_p, PA < PA_p, DTL ≤ DTL_p, SWS ≤ SWS_p
+//! against the passive suspension on the same vehicle and road, written as
+//! g = metric/passive − 1 ≤ 0 (relative, so the five are comparable). A
+//! strict inequality is met by requiring g ≤ −1e-9. A lane that diverges is
+//! infeasible (violation 1e3 per constraint) with objectives 1e9.
+
+use std::sync::Arc;
+
+use crate::config::Config;
+use crate::engine::batch::{BatchEvaluator, LaneResult};
+use crate::engine::lane::Lane;
+use crate::engine::metrics::Metrics;
+use crate::engine::sampling::OPT_BOX;
+use crate::model::network::{Element, Topology};
+
+use super::{Evaluated, OptError, Problem};
+
+/// Names of the five reported metrics (extra columns of pareto.csv).
+pub const EXTRA_METRICS: [&str; 5] = ["body_acc_rms", "roll_acc_rms", "pitch_acc_rms", "dtl_rms", "sws_rms"];
+
+/// Margin that turns the strict "<" constraints into "≤ −margin".
+const STRICT: f64 = 1e-9;
+
+pub struct SuspensionProblem<'a> {
+    pub config: Config,
+    pub topology: Arc<Topology>,
+    pub road_seed: u64,
+    pub passive: Metrics,
+    backend: &'a mut dyn BatchEvaluator,
+    /// Indices into OPT_BOX of the optimised variables.
+    vars: Vec<usize>,
+}
+
+impl<'a> SuspensionProblem<'a> {
+    /// Builds the problem and simulates the passive reference.
+    pub fn new(config: Config, topology: Arc<Topology>, road_seed: u64, backend: &'a mut dyn BatchEvaluator) -> Result<SuspensionProblem<'a>, OptError> {
+        config.validate().map_err(crate::engine::EngineError::from)?;
+        let passive_topology = Arc::new(crate::model::network::preset("passive").expect("preset passive exists"));
+        let lane = Lane { topology: passive_topology, params: config.suspension, road_seed };
+        let r = backend.evaluate(&config, &[lane])?;
+        if r[0].diverged {
+            return Err(OptError::Setting {
+                field: "passive reference".into(),
+                value: "diverged".into(),
+                allowed: "a passive run that stays stable (check the manoeuvre and vehicle)".into(),
+            });
+        }
+        let has_spring = topology.network.uses(Element::Spring);
+        let vars = (0..OPT_BOX.len()).filter(|&i| has_spring || i >= 2).collect();
+        Ok(SuspensionProblem { passive: r[0].metrics, config, topology, road_seed, backend, vars })
+    }
+
+    fn evaluated(&self, r: &LaneResult) -> Evaluated {
+        let p = &self.passive;
+        if r.diverged {
+            return Evaluated { f: vec![1e9; 3], g: vec![1e3; 5], extra: vec![f64::NAN; 5] };
+        }
+        let m = &r.metrics;
+        let g = vec![
+            m.body_acc_rms / p.body_acc_rms - 1.0 + STRICT,
+            m.roll_acc_rms / p.roll_acc_rms - 1.0 + STRICT,
+            m.pitch_acc_rms / p.pitch_acc_rms - 1.0 + STRICT,
+            m.dtl_rms / p.dtl_rms - 1.0,
+            m.sws_rms / p.sws_rms - 1.0,
+        ];
+        Evaluated {
+            f: vec![m.body_acc_rms, m.roll_acc_rms, m.pitch_acc_rms],
+            g,
+            extra: vec![m.body_acc_rms, m.roll_acc_rms, m.pitch_acc_rms, m.dtl_rms, m.sws_rms],
+        }
+    }
+
+    /// The hypervolume reference point: the passive objectives.
+    pub fn reference_point(&self) -> Vec<f64> {
+        vec![self.passive.body_acc_rms, self.passive.roll_acc_rms, self.passive.pitch_acc_rms]
+    }
+}
+
+impl Problem for SuspensionProblem<'_> {
+    fn name(&self) -> String {
+        format!("suspension:{}", self.topology.name)
+    }
+    fn var_names(&self) -> Vec<String> {
+        self.vars.iter().map(|&i| OPT_BOX[i].0.to_string()).collect()
+    }
+    fn obj_names(&self) -> Vec<String> {
+        vec!["body_acc_rms".into(), "roll_acc_rms".into(), "pitch_acc_rms".into()]
+    }
+    fn n_constr(&self) -> usize {
+        5
+    }
+    fn extra_names(&self) -> Vec<String> {
+        EXTRA_METRICS.iter().map(|s| s.to_string()).collect()
+    }
+    fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.vars.iter().map(|&i| OPT_BOX[i].1).collect(), self.vars.iter().map(|&i| OPT_BOX[i].2).collect())
+    }
+    fn evaluate(&mut self, xs: &[Vec<f64>]) -> Result<Vec<Evaluated>, OptError> {
+        let lanes: Vec<Lane> = xs
+            .iter()
+            .map(|x| {
+                let mut p = self.config.suspension;
+                for (k, &i) in self.vars.iter().enumerate() {
+                    // Bounded by the optimiser inside the box, so this cannot fail.
+                    let _ = p.set(OPT_BOX[i].0, x[k]);
+                }
+                Lane { topology: self.topology.clone(), params: p, road_seed: self.road_seed }
+            })
+            .collect();
+        let results = self.backend.evaluate(&self.config, &lanes)?;
+        Ok(results.iter().map(|r| self.evaluated(r)).collect())
+    }
+}
