@@ -584,7 +584,7 @@ fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         state.settings.seed,
         state.evaluations,
         last.map(|h| h.feasible).unwrap_or(0),
-        last.and_then(|h| h.hypervolume).map(|v| format!("{v:.6}")).unwrap_or_else(|| "-".into()),
+        last.and_then(|h| h.hypervolume).map(|v| format!("{v:.6e}")).unwrap_or_else(|| "-".into()),
         start.elapsed().as_secs_f64(),
         args.out.display()
     );

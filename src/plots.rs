@@ -71,7 +71,13 @@ pub fn pareto_scatter(path: &Path, title: &str, names: &[String], population: &[
             .map_err(err)?
             .label("feasible non-dominated")
             .legend(|(x, y)| Circle::new((x, y), 3, RED.filled()));
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err)?;
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
     }
     root.present().map_err(err)
 }
