@@ -75,12 +75,12 @@ struct OptimizeArgs {
     /// Suspension problem for this topology (preset or expression).
     #[arg(long)]
     topology: Option<String>,
-    /// Manoeuvre of the suspension problem.
-    #[arg(long, default_value = "step-steer-brake")]
-    maneuver: String,
-    /// Road seed of the suspension problem.
-    #[arg(long, default_value_t = 1)]
-    road_seed: u64,
+    /// Manoeuvre of the suspension problem (default: the config's, step-steer-brake).
+    #[arg(long)]
+    maneuver: Option<String>,
+    /// Road seed of the suspension problem (default: the config's, 1).
+    #[arg(long)]
+    road_seed: Option<u64>,
     /// TOML file overriding the model defaults (suspension problem).
     #[arg(long)]
     config: Option<PathBuf>,
@@ -95,7 +95,7 @@ struct OptimizeArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Backend of the suspension problem: cpu, gpu or auto.
-    #[arg(long, default_value = "auto")]
+    #[arg(long, default_value = "cpu")]
     backend: String,
     /// Output directory.
     #[arg(long)]
@@ -544,8 +544,13 @@ fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             Some(path) => Config::from_toml_file(path)?,
             None => Config::default(),
         };
-        cfg.maneuver.kind = ManeuverKind::from_name(&args.maneuver)?;
-        cfg.road.seed = args.road_seed;
+        if let Some(m) = &args.maneuver {
+            cfg.maneuver.kind = ManeuverKind::from_name(m)?;
+        }
+        if let Some(seed) = args.road_seed {
+            cfg.road.seed = seed;
+        }
+        let road_seed = cfg.road.seed;
         cfg.validate()?;
         let topo_name = args.topology.clone().unwrap_or_default();
         let topology = Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
@@ -554,12 +559,12 @@ fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             Opened::Cpu(_) => json!({"backend": "cpu"}),
             Opened::Gpu(g) => json!({"backend": "gpu", "adapter": g.adapter()}),
         };
-        let mut problem = isdlab::opt::suspension::SuspensionProblem::new(cfg.clone(), topology.clone(), args.road_seed, opened.evaluator())?;
+        let mut problem = isdlab::opt::suspension::SuspensionProblem::new(cfg.clone(), topology.clone(), road_seed, opened.evaluator())?;
         std::fs::create_dir_all(&args.out).map_err(|e| Failure { code: 1, message: format!("{}: {e}", args.out.display()) })?;
         let passive = json!({
             "topology": "passive",
             "maneuver": cfg.maneuver.kind.name(),
-            "road_seed": args.road_seed,
+            "road_seed": road_seed,
             "metrics": isdlab::report::metrics_json(&problem.passive),
         });
         isdlab::report::write_atomic(&args.out.join("passive.json"), (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes())
@@ -570,7 +575,7 @@ fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             out: args.out.clone(),
             resume: args.resume,
             context: json!({"kind": "suspension", "topology": topology.name, "expression": topology.expression,
-                "maneuver": cfg.maneuver.kind.name(), "road_seed": args.road_seed, "backend": backend_name}),
+                "maneuver": cfg.maneuver.kind.name(), "road_seed": road_seed, "backend": backend_name}),
             progress: generation_bar(args.quiet),
         };
         run_optimization(&mut problem, req)?

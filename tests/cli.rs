@@ -223,6 +223,13 @@ fn optimize_the_suspension_writes_passive_and_metric_columns() {
     );
     let passive: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("passive.json")).unwrap()).unwrap();
     assert!(passive["metrics"]["body_acc_rms"].as_f64().unwrap() > 0.0);
+    // A checkpoint resumes only the problem it was written for.
+    let (code, _, stderr) = isdlab(&[
+        "optimize", "--topology", "L4", "--pop", "8", "--gens", "3", "--backend", "cpu", "--out", &d, "--config", &cfg.to_string_lossy(),
+        "--road-seed", "2", "--resume",
+    ]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("another configuration"), "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_file(&cfg);
 }

@@ -22,9 +22,10 @@ pub struct Evaluated {
 }
 
 impl Evaluated {
-    /// Total constraint violation Σ max(0, g_i).
+    /// Total constraint violation Σ max(0, g_i); a NaN constraint is an
+    /// infinite violation, never feasible.
     pub fn cv(&self) -> f64 {
-        self.g.iter().map(|g| g.max(0.0)).sum()
+        self.g.iter().map(|g| if g.is_nan() { f64::INFINITY } else { g.max(0.0) }).sum()
     }
 }
 
@@ -46,6 +47,12 @@ pub trait Problem {
     fn bounds(&self) -> (Vec<f64>, Vec<f64>);
     /// Evaluates every decision vector (one batch).
     fn evaluate(&mut self, xs: &[Vec<f64>]) -> Result<Vec<Evaluated>, OptError>;
+    /// Everything that defines the problem's values beyond its name (model
+    /// configuration, road, backend): a checkpoint resumes only the same
+    /// problem. Default: the name.
+    fn fingerprint(&self) -> String {
+        self.name()
+    }
 }
 
 #[derive(Debug, Error)]

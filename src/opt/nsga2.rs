@@ -195,6 +195,8 @@ pub struct HistoryRow {
 pub struct RunState {
     pub settings: Settings,
     pub problem: String,
+    /// The problem's fingerprint (configuration, road, backend).
+    pub fingerprint: String,
     pub generation: usize,
     pub evaluations: usize,
     pub population: Vec<Individual>,
@@ -254,11 +256,12 @@ pub fn non_dominated_fronts(f: &[&[f64]]) -> Vec<Vec<usize>> {
 }
 
 /// Crowding distance of a front (pymoo's "cd"): boundary points infinite,
-/// others the normalised side lengths averaged over objectives.
+/// others the normalised side lengths averaged over objectives; every point
+/// of a front of one or two is infinite, as in pymoo.
 pub fn crowding_distance(f: &[&[f64]]) -> Vec<f64> {
     let n = f.len();
-    if n == 0 {
-        return Vec::new();
+    if n <= 2 {
+        return vec![f64::INFINITY; n];
     }
     let m = f[0].len();
     let mut cd = vec![0.0; n];
@@ -517,6 +520,7 @@ impl Nsga2 {
         Ok(Nsga2 {
             state: RunState {
                 problem: problem.name(),
+                fingerprint: problem.fingerprint(),
                 settings,
                 generation: 1,
                 evaluations,

@@ -42,6 +42,12 @@ pub fn load_checkpoint(path: &Path, problem: &dyn Problem, settings: &Settings) 
             message: format!("it belongs to problem '{}', not '{}'", state.problem, problem.name()),
         });
     }
+    if state.fingerprint != problem.fingerprint() {
+        return Err(OptError::Checkpoint {
+            path: path.display().to_string(),
+            message: "it was written for another configuration, road seed, manoeuvre or backend; resume with the original settings".into(),
+        });
+    }
     let mut want = settings.clone();
     want.generations = state.settings.generations;
     if want != state.settings {

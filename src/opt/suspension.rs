@@ -61,12 +61,15 @@ impl<'a> SuspensionProblem<'a> {
             return Evaluated { f: vec![1e9; 3], g: vec![1e3; 5], extra: vec![f64::NAN; 5] };
         }
         let m = &r.metrics;
+        // Relative to the passive value; a zero passive value (e.g. a flat
+        // road) falls back to an absolute comparison.
+        let rel = |v: f64, passive: f64| (v - passive) / passive.abs().max(1e-12);
         let g = vec![
-            m.body_acc_rms / p.body_acc_rms - 1.0 + STRICT,
-            m.roll_acc_rms / p.roll_acc_rms - 1.0 + STRICT,
-            m.pitch_acc_rms / p.pitch_acc_rms - 1.0 + STRICT,
-            m.dtl_rms / p.dtl_rms - 1.0,
-            m.sws_rms / p.sws_rms - 1.0,
+            rel(m.body_acc_rms, p.body_acc_rms) + STRICT,
+            rel(m.roll_acc_rms, p.roll_acc_rms) + STRICT,
+            rel(m.pitch_acc_rms, p.pitch_acc_rms) + STRICT,
+            rel(m.dtl_rms, p.dtl_rms),
+            rel(m.sws_rms, p.sws_rms),
         ];
         Evaluated {
             f: vec![m.body_acc_rms, m.roll_acc_rms, m.pitch_acc_rms],
@@ -96,6 +99,16 @@ impl Problem for SuspensionProblem<'_> {
     }
     fn extra_names(&self) -> Vec<String> {
         EXTRA_METRICS.iter().map(|s| s.to_string()).collect()
+    }
+    fn fingerprint(&self) -> String {
+        serde_json::json!({
+            "problem": self.name(),
+            "expression": self.topology.expression,
+            "road_seed": self.road_seed,
+            "backend": self.backend.backend_name(),
+            "config": self.config,
+        })
+        .to_string()
     }
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
         (self.vars.iter().map(|&i| OPT_BOX[i].1).collect(), self.vars.iter().map(|&i| OPT_BOX[i].2).collect())
