@@ -12,7 +12,11 @@ use isdlab::model::network::{preset, PRESET_NAMES};
 
 fn cpu_throughput(c: &mut Criterion) {
     let cfg = Config::default();
-    let topologies: Vec<_> = PRESET_NAMES.iter().filter_map(|n| preset(n)).map(Arc::new).collect();
+    let topologies: Vec<_> = PRESET_NAMES
+        .iter()
+        .filter_map(|n| preset(n))
+        .map(Arc::new)
+        .collect();
     let mut group = c.benchmark_group("cpu_step_steer_brake_4s");
     group.sample_size(10);
     for lanes in [1usize, 16, 64] {

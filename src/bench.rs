@@ -26,8 +26,17 @@ pub struct BenchPoint {
 
 /// Runs one batch of each size (random parameters over the box, every
 /// preset topology, 8 road seeds) and times it.
-pub fn run_bench(backend: &mut dyn BatchEvaluator, cfg: &Config, sizes: &[usize], seed: u64) -> Result<Vec<BenchPoint>, EngineError> {
-    let topologies: Vec<_> = PRESET_NAMES.iter().filter_map(|n| preset(n)).map(Arc::new).collect();
+pub fn run_bench(
+    backend: &mut dyn BatchEvaluator,
+    cfg: &Config,
+    sizes: &[usize],
+    seed: u64,
+) -> Result<Vec<BenchPoint>, EngineError> {
+    let topologies: Vec<_> = PRESET_NAMES
+        .iter()
+        .filter_map(|n| preset(n))
+        .map(Arc::new)
+        .collect();
     let seeds: Vec<u64> = (1..=8).collect();
     let mut out = Vec::new();
     for &n in sizes {

@@ -19,7 +19,11 @@ use crate::model::vehicle::VehicleParams;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ConfigError {
     #[error("{field} = {value} is out of range: allowed {allowed}")]
-    OutOfRange { field: String, value: f64, allowed: String },
+    OutOfRange {
+        field: String,
+        value: f64,
+        allowed: String,
+    },
     #[error("{field}: {message}")]
     Invalid { field: String, message: String },
     #[error("cannot read config file {path}: {message}")]
@@ -231,9 +235,10 @@ impl Config {
             message: e.to_string(),
         })?;
         Self::from_toml_str(&text).map_err(|e| match e {
-            ConfigError::Parse { message, .. } => {
-                ConfigError::Parse { path: path.display().to_string(), message }
-            }
+            ConfigError::Parse { message, .. } => ConfigError::Parse {
+                path: path.display().to_string(),
+                message,
+            },
             other => other,
         })
     }

@@ -82,8 +82,17 @@ fn median(v: &mut [f64]) -> f64 {
 
 /// Runs `lanes` random lanes (half step-steer-brake, half fishhook-brake)
 /// on both backends.
-pub fn run_crosscheck(gpu: &mut GpuBackend, base: &Config, lanes: usize, seed: u64) -> Result<CrosscheckReport, EngineError> {
-    let topologies: Vec<_> = PRESET_NAMES.iter().filter_map(|n| preset(n)).map(Arc::new).collect();
+pub fn run_crosscheck(
+    gpu: &mut GpuBackend,
+    base: &Config,
+    lanes: usize,
+    seed: u64,
+) -> Result<CrosscheckReport, EngineError> {
+    let topologies: Vec<_> = PRESET_NAMES
+        .iter()
+        .filter_map(|n| preset(n))
+        .map(Arc::new)
+        .collect();
     let road_seeds: Vec<u64> = (1..=8).map(|s| s + seed * 1000).collect();
     let maneuvers = [ManeuverKind::StepSteerBrake, ManeuverKind::FishhookBrake];
     let mut cpu = CpuBackend::new();
@@ -97,7 +106,13 @@ pub fn run_crosscheck(gpu: &mut GpuBackend, base: &Config, lanes: usize, seed: u
         }
         let mut cfg = base.clone();
         cfg.maneuver.kind = *kind;
-        let batch = random_lanes(n, seed.wrapping_mul(31).wrapping_add(m as u64), &cfg.suspension, &topologies, &road_seeds);
+        let batch = random_lanes(
+            n,
+            seed.wrapping_mul(31).wrapping_add(m as u64),
+            &cfg.suspension,
+            &topologies,
+            &road_seeds,
+        );
         let t = Instant::now();
         cpu_all.extend(cpu.evaluate(&cfg, &batch)?);
         cpu_wall += t.elapsed().as_secs_f64();
@@ -112,7 +127,13 @@ pub fn run_crosscheck(gpu: &mut GpuBackend, base: &Config, lanes: usize, seed: u
         match (c.diverged, g.diverged) {
             (true, true) => both += 1,
             (false, false) => {
-                for (k, (cv, gv)) in c.metrics.to_array().iter().zip(g.metrics.to_array()).enumerate() {
+                for (k, (cv, gv)) in c
+                    .metrics
+                    .to_array()
+                    .iter()
+                    .zip(g.metrics.to_array())
+                    .enumerate()
+                {
                     diffs[k].push((rel_diff(gv, *cv), i));
                 }
             }
@@ -123,12 +144,24 @@ pub fn run_crosscheck(gpu: &mut GpuBackend, base: &Config, lanes: usize, seed: u
     let mut max_rel: f64 = 0.0;
     let mut pass = mismatches == 0;
     for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
-        let (max, worst) = diffs[k].iter().fold((0.0f64, 0usize), |acc, &(d, i)| if d > acc.0 { (d, i) } else { acc });
+        let (max, worst) =
+            diffs[k].iter().fold(
+                (0.0f64, 0usize),
+                |acc, &(d, i)| if d > acc.0 { (d, i) } else { acc },
+            );
         let mut vals: Vec<f64> = diffs[k].iter().map(|d| d.0).collect();
         let tol = tolerance_of(name);
         pass &= max <= tol && vals.iter().all(|v| v.is_finite());
         max_rel = max_rel.max(max);
-        metrics.push((name.to_string(), MetricDiff { max_rel: max, median_rel: median(&mut vals), tolerance: tol, worst_lane: worst }));
+        metrics.push((
+            name.to_string(),
+            MetricDiff {
+                max_rel: max,
+                median_rel: median(&mut vals),
+                tolerance: tol,
+                worst_lane: worst,
+            },
+        ));
     }
     Ok(CrosscheckReport {
         lanes: cpu_all.len(),
@@ -183,10 +216,20 @@ impl CrosscheckReport {
             self.adapter.backend,
             self.adapter.device_type
         );
-        s.push_str(&format!("{:<18} {:>12} {:>12} {:>10}  {}\n", "metric", "max rel", "median rel", "tolerance", ""));
+        s.push_str(&format!(
+            "{:<18} {:>12} {:>12} {:>10}  {}\n",
+            "metric", "max rel", "median rel", "tolerance", ""
+        ));
         for (name, d) in &self.metrics {
-            let ok = if d.max_rel <= d.tolerance { "ok" } else { "FAIL" };
-            s.push_str(&format!("{name:<18} {:>12.3e} {:>12.3e} {:>10.0e}  {ok}\n", d.max_rel, d.median_rel, d.tolerance));
+            let ok = if d.max_rel <= d.tolerance {
+                "ok"
+            } else {
+                "FAIL"
+            };
+            s.push_str(&format!(
+                "{name:<18} {:>12.3e} {:>12.3e} {:>10.0e}  {ok}\n",
+                d.max_rel, d.median_rel, d.tolerance
+            ));
         }
         s.push_str(&format!(
             "divergence mismatches {}, diverged on both {}; cpu {:.2} s, gpu {:.2} s\n{}\n",

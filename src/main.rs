@@ -11,12 +11,12 @@ use clap::{Args, Parser, Subcommand};
 use serde_json::json;
 
 use isdlab::config::{Config, ConfigError};
+use isdlab::engine::gpu::GpuBackend;
 use isdlab::engine::EngineError;
+use isdlab::engine::{BatchEvaluator, CpuBackend};
 use isdlab::model::maneuver::ManeuverKind;
 use isdlab::model::network::{resolve, ElementValues};
 use isdlab::model::road::RoadClass;
-use isdlab::engine::gpu::GpuBackend;
-use isdlab::engine::{BatchEvaluator, CpuBackend};
 use isdlab::simulate::{run_simulation, run_simulation_gpu, SimulationRequest};
 
 #[derive(Parser, Debug)]
@@ -199,7 +199,10 @@ struct Failure {
 
 impl Failure {
     fn input(message: impl Into<String>) -> Failure {
-        Failure { code: 2, message: message.into() }
+        Failure {
+            code: 2,
+            message: message.into(),
+        }
     }
 }
 
@@ -212,10 +215,16 @@ impl From<ConfigError> for Failure {
 impl From<EngineError> for Failure {
     fn from(e: EngineError) -> Failure {
         let code = match e {
-            EngineError::Config(_) | EngineError::Network { .. } | EngineError::NetworkOrder { .. } | EngineError::Road(_) => 2,
+            EngineError::Config(_)
+            | EngineError::Network { .. }
+            | EngineError::NetworkOrder { .. }
+            | EngineError::Road(_) => 2,
             EngineError::BackendUnavailable { .. } | EngineError::Gpu(_) => 1,
         };
-        Failure { code, message: e.to_string() }
+        Failure {
+            code,
+            message: e.to_string(),
+        }
     }
 }
 
@@ -248,7 +257,9 @@ fn new_bar(label: &str) -> Option<indicatif::ProgressBar> {
         return None;
     }
     let bar = indicatif::ProgressBar::new(1);
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}") {
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{prefix} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
+    ) {
         bar.set_style(style.progress_chars("=> "));
     }
     bar.set_prefix(label.to_string());
@@ -291,11 +302,17 @@ fn open_backend(name: &str, threads: Option<usize>) -> Result<Opened, Failure> {
         "cpu" => cpu(),
         "gpu" => GpuBackend::new()
             .map(|g| Opened::Gpu(Box::new(g)))
-            .map_err(|e| Failure { code: 1, message: format!("--backend gpu: {e}") }),
+            .map_err(|e| Failure {
+                code: 1,
+                message: format!("--backend gpu: {e}"),
+            }),
         "auto" => match GpuBackend::new() {
             Ok(g) if !g.adapter().is_cpu() => {
                 let a = g.adapter();
-                eprintln!("isdlab: backend auto: using GPU adapter {} ({}, {})", a.name, a.driver, a.backend);
+                eprintln!(
+                    "isdlab: backend auto: using GPU adapter {} ({}, {})",
+                    a.name, a.driver, a.backend
+                );
                 Ok(Opened::Gpu(Box::new(g)))
             }
             Ok(g) => {
@@ -307,7 +324,9 @@ fn open_backend(name: &str, threads: Option<usize>) -> Result<Opened, Failure> {
                 cpu()
             }
         },
-        other => Err(Failure::input(format!("--backend {other}: allowed cpu, gpu, auto"))),
+        other => Err(Failure::input(format!(
+            "--backend {other}: allowed cpu, gpu, auto"
+        ))),
     }
 }
 
@@ -319,12 +338,16 @@ fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, Failu
             .split_once('=')
             .ok_or_else(|| Failure::input(format!("{flag}: '{part}' is not NAME=VALUE")))?;
         let name = name.trim();
-        let value: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| Failure::input(format!("{flag}: {name} = '{}' is not a number", value.trim())))?;
+        let value: f64 = value.trim().parse().map_err(|_| {
+            Failure::input(format!(
+                "{flag}: {name} = '{}' is not a number",
+                value.trim()
+            ))
+        })?;
         if !value.is_finite() || value < 0.0 {
-            return Err(Failure::input(format!("{flag}: {name} = {value} is out of range: allowed finite, ≥ 0")));
+            return Err(Failure::input(format!(
+                "{flag}: {name} = {value} is out of range: allowed finite, ≥ 0"
+            )));
         }
         out.push((name.to_string(), value));
     }
@@ -348,7 +371,10 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         cfg.road.class = if c.eq_ignore_ascii_case("none") || c.eq_ignore_ascii_case("flat") {
             None
         } else {
-            Some(RoadClass::from_letter(c).map_err(|e| Failure::input(format!("--road-class: {e}")))?)
+            Some(
+                RoadClass::from_letter(c)
+                    .map_err(|e| Failure::input(format!("--road-class: {e}")))?,
+            )
         };
     }
     if let Some(dt) = args.dt {
@@ -361,14 +387,21 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         cfg.maneuver.speed = u;
     }
     if !["cpu", "gpu", "auto"].contains(&args.backend.as_str()) {
-        return Err(Failure::input(format!("--backend {}: allowed cpu, gpu, auto", args.backend)));
+        return Err(Failure::input(format!(
+            "--backend {}: allowed cpu, gpu, auto",
+            args.backend
+        )));
     }
     if args.every == 0 {
         return Err(Failure::input("--every 0 is out of range: allowed ≥ 1"));
     }
     let seed = args.road_seed.unwrap_or(cfg.road.seed);
     cfg.road.seed = seed;
-    let topo_name = args.topology.clone().or_else(|| cfg.topology.clone()).unwrap_or_else(|| "passive".into());
+    let topo_name = args
+        .topology
+        .clone()
+        .or_else(|| cfg.topology.clone())
+        .unwrap_or_else(|| "passive".into());
     let topology = resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?;
     cfg.topology = Some(topo_name);
     cfg.validate()?;
@@ -383,7 +416,10 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         Opened::Gpu(mut g) => run_simulation_gpu(req, &mut g)?,
     };
     if let Some(dir) = &args.out {
-        out.write(dir).map_err(|e| Failure { code: 1, message: format!("writing {}: {e}", dir.display()) })?;
+        out.write(dir).map_err(|e| Failure {
+            code: 1,
+            message: format!("writing {}: {e}", dir.display()),
+        })?;
     }
     if args.json {
         println!("{}", out.to_json());
@@ -415,14 +451,21 @@ fn topology(args: TopologyArgs) -> Result<(), Failure> {
                 }
                 "c" => v.damper = value,
                 "b" => v.inerter = value,
-                _ => return Err(Failure::input(format!("--params: unknown element '{name}'; allowed: K, k, c, b"))),
+                _ => {
+                    return Err(Failure::input(format!(
+                        "--params: unknown element '{name}'; allowed: K, k, c, b"
+                    )))
+                }
             }
         }
     }
     if !spring_set {
         v.spring = v.support_spring;
     }
-    let y = topology.network.admittance(&v).map_err(|e| Failure::input(e.to_string()))?;
+    let y = topology
+        .network
+        .admittance(&v)
+        .map_err(|e| Failure::input(e.to_string()))?;
     if args.json {
         let j = json!({
             "name": topology.name,
@@ -434,7 +477,10 @@ fn topology(args: TopologyArgs) -> Result<(), Failure> {
         println!("{j}");
     } else {
         println!("{} = {}", topology.name, topology.expression);
-        println!("K = {} N/m, k = {} N/m, c = {} N·s/m, b = {} kg", v.support_spring, v.spring, v.damper, v.inerter);
+        println!(
+            "K = {} N/m, k = {} N/m, c = {} N·s/m, b = {} kg",
+            v.support_spring, v.spring, v.damper, v.inerter
+        );
         println!("Y(s) = N(s)/D(s), descending powers of s");
         println!("  N: {:?}", y.numerator);
         println!("  D: {:?}", y.denominator);
@@ -444,10 +490,19 @@ fn topology(args: TopologyArgs) -> Result<(), Failure> {
 
 fn bench(args: BenchArgs) -> Result<(), Failure> {
     let mut sizes = Vec::new();
-    for part in args.lanes.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let n: usize = part.parse().map_err(|_| Failure::input(format!("--lanes: '{part}' is not a lane count")))?;
+    for part in args
+        .lanes
+        .split(',')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+    {
+        let n: usize = part
+            .parse()
+            .map_err(|_| Failure::input(format!("--lanes: '{part}' is not a lane count")))?;
         if n == 0 || n > 10_000_000 {
-            return Err(Failure::input(format!("--lanes: {n} is out of range: allowed 1 to 10000000")));
+            return Err(Failure::input(format!(
+                "--lanes: {n} is out of range: allowed 1 to 10000000"
+            )));
         }
         sizes.push(n);
     }
@@ -459,19 +514,47 @@ fn bench(args: BenchArgs) -> Result<(), Failure> {
     cfg.validate()?;
     let mut opened = open_backend(&args.backend, args.threads)?;
     let (name, device) = match &opened {
-        Opened::Cpu(_) => ("cpu", format!("{} threads", args.threads.unwrap_or_else(rayon::current_num_threads))),
-        Opened::Gpu(g) => ("gpu", format!("{} ({}, {})", g.adapter().name, g.adapter().driver, g.adapter().device_type)),
+        Opened::Cpu(_) => (
+            "cpu",
+            format!(
+                "{} threads",
+                args.threads.unwrap_or_else(rayon::current_num_threads)
+            ),
+        ),
+        Opened::Gpu(g) => (
+            "gpu",
+            format!(
+                "{} ({}, {})",
+                g.adapter().name,
+                g.adapter().driver,
+                g.adapter().device_type
+            ),
+        ),
     };
     opened.show_progress(&format!("bench {name}"));
     let points = isdlab::bench::run_bench(opened.evaluator(), &cfg, &sizes, args.seed)?;
     if args.json {
-        println!("{}", json!({"backend": name, "device": device, "maneuver": args.maneuver,
-            "duration_s": cfg.maneuver.duration(), "dt": cfg.integrator.dt, "points": points}));
+        println!(
+            "{}",
+            json!({"backend": name, "device": device, "maneuver": args.maneuver,
+            "duration_s": cfg.maneuver.duration(), "dt": cfg.integrator.dt, "points": points})
+        );
     } else {
-        println!("isdlab bench: backend {name} [{device}], {} of {} s at dt {} s", args.maneuver, cfg.maneuver.duration(), cfg.integrator.dt);
-        println!("{:>10} {:>12} {:>14} {:>14} {:>9}", "lanes", "wall s", "lanes/s", "sim-s/s", "diverged");
+        println!(
+            "isdlab bench: backend {name} [{device}], {} of {} s at dt {} s",
+            args.maneuver,
+            cfg.maneuver.duration(),
+            cfg.integrator.dt
+        );
+        println!(
+            "{:>10} {:>12} {:>14} {:>14} {:>9}",
+            "lanes", "wall s", "lanes/s", "sim-s/s", "diverged"
+        );
         for p in points {
-            println!("{:>10} {:>12.4} {:>14.1} {:>14.1} {:>9}", p.lanes, p.wall_s, p.lanes_per_s, p.realtime_factor, p.diverged);
+            println!(
+                "{:>10} {:>12.4} {:>14.1} {:>14.1} {:>9}",
+                p.lanes, p.wall_s, p.lanes_per_s, p.realtime_factor, p.diverged
+            );
         }
     }
     Ok(())
@@ -485,7 +568,10 @@ impl From<isdlab::opt::OptError> for Failure {
             OptError::Engine(inner) => Failure::from(inner.clone()).code,
             OptError::Io(_) => 1,
         };
-        Failure { code, message: e.to_string() }
+        Failure {
+            code,
+            message: e.to_string(),
+        }
     }
 }
 
@@ -494,7 +580,9 @@ fn generation_bar(quiet: bool) -> Option<Box<dyn FnMut(usize, usize)>> {
         return None;
     }
     let bar = new_bar("optimize")?;
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{prefix} generation {pos}/{len} [{bar:40}] {elapsed_precise} eta {eta}") {
+    if let Ok(style) = indicatif::ProgressStyle::with_template(
+        "{prefix} generation {pos}/{len} [{bar:40}] {elapsed_precise} eta {eta}",
+    ) {
         bar.set_style(style.progress_chars("=> "));
     }
     Some(Box::new(move |g: usize, total: usize| {
@@ -553,22 +641,37 @@ fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         let road_seed = cfg.road.seed;
         cfg.validate()?;
         let topo_name = args.topology.clone().unwrap_or_default();
-        let topology = Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
+        let topology =
+            Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
         let mut opened = open_backend(&args.backend, None)?;
         let backend_name = match &opened {
             Opened::Cpu(_) => json!({"backend": "cpu"}),
             Opened::Gpu(g) => json!({"backend": "gpu", "adapter": g.adapter()}),
         };
-        let mut problem = isdlab::opt::suspension::SuspensionProblem::new(cfg.clone(), topology.clone(), road_seed, opened.evaluator())?;
-        std::fs::create_dir_all(&args.out).map_err(|e| Failure { code: 1, message: format!("{}: {e}", args.out.display()) })?;
+        let mut problem = isdlab::opt::suspension::SuspensionProblem::new(
+            cfg.clone(),
+            topology.clone(),
+            road_seed,
+            opened.evaluator(),
+        )?;
+        std::fs::create_dir_all(&args.out).map_err(|e| Failure {
+            code: 1,
+            message: format!("{}: {e}", args.out.display()),
+        })?;
         let passive = json!({
             "topology": "passive",
             "maneuver": cfg.maneuver.kind.name(),
             "road_seed": road_seed,
             "metrics": isdlab::report::metrics_json(&problem.passive),
         });
-        isdlab::report::write_atomic(&args.out.join("passive.json"), (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes())
-            .map_err(|e| Failure { code: 1, message: format!("passive.json: {e}") })?;
+        isdlab::report::write_atomic(
+            &args.out.join("passive.json"),
+            (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes(),
+        )
+        .map_err(|e| Failure {
+            code: 1,
+            message: format!("passive.json: {e}"),
+        })?;
         let req = RunRequest {
             settings,
             reference_point: problem.reference_point(),
@@ -598,14 +701,20 @@ fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
 
 fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     if args.lanes < 2 || args.lanes > 10_000_000 {
-        return Err(Failure::input(format!("--lanes {} is out of range: allowed 2 to 10000000", args.lanes)));
+        return Err(Failure::input(format!(
+            "--lanes {} is out of range: allowed 2 to 10000000",
+            args.lanes
+        )));
     }
     let cfg = match &args.config {
         Some(path) => Config::from_toml_file(path)?,
         None => Config::default(),
     };
     cfg.validate()?;
-    let mut gpu = GpuBackend::new().map_err(|e| Failure { code: 1, message: format!("crosscheck needs a GPU adapter: {e}") })?;
+    let mut gpu = GpuBackend::new().map_err(|e| Failure {
+        code: 1,
+        message: format!("crosscheck needs a GPU adapter: {e}"),
+    })?;
     gpu.set_progress(gpu_progress("crosscheck gpu"));
     let report = isdlab::crosscheck::run_crosscheck(&mut gpu, &cfg, args.lanes, args.seed)?;
     if args.json {
@@ -616,14 +725,24 @@ fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     if report.pass {
         Ok(())
     } else {
-        Err(Failure { code: 1, message: format!("crosscheck failed: max relative difference {:.3e}", report.max_rel) })
+        Err(Failure {
+            code: 1,
+            message: format!(
+                "crosscheck failed: max relative difference {:.3e}",
+                report.max_rel
+            ),
+        })
     }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        None => simulate(SimulateArgs { backend: "cpu".into(), every: 1, ..Default::default() }),
+        None => simulate(SimulateArgs {
+            backend: "cpu".into(),
+            every: 1,
+            ..Default::default()
+        }),
         Some(Command::Simulate(a)) => simulate(a),
         Some(Command::Topology(a)) => topology(a),
         Some(Command::Bench(a)) => bench(a),
@@ -634,7 +753,10 @@ fn main() -> ExitCode {
                 print!("{text}");
                 Ok(())
             }
-            Err(e) => Err(Failure { code: 1, message: format!("serialising the default config: {e}") }),
+            Err(e) => Err(Failure {
+                code: 1,
+                message: format!("serialising the default config: {e}"),
+            }),
         },
     };
     match result {
@@ -645,4 +767,3 @@ fn main() -> ExitCode {
         }
     }
 }
-

@@ -40,10 +40,18 @@ fn err<E: std::fmt::Display>(e: E) -> String {
 
 /// Pairwise objective scatter: every pair (i < j) in its own panel; the
 /// population in grey, the Pareto set in red.
-pub fn pareto_scatter(path: &Path, title: &str, names: &[String], population: &[Vec<f64>], pareto: &[Vec<f64>]) -> Result<(), String> {
+pub fn pareto_scatter(
+    path: &Path,
+    title: &str,
+    names: &[String],
+    population: &[Vec<f64>],
+    pareto: &[Vec<f64>],
+) -> Result<(), String> {
     ensure_font();
     let m = names.len();
-    let pairs: Vec<(usize, usize)> = (0..m).flat_map(|i| ((i + 1)..m).map(move |j| (i, j))).collect();
+    let pairs: Vec<(usize, usize)> = (0..m)
+        .flat_map(|i| ((i + 1)..m).map(move |j| (i, j)))
+        .collect();
     let panels = pairs.len().max(1);
     let width = 520 * panels as u32;
     let root = BitMapBackend::new(path, (width, 520)).into_drawing_area();
@@ -60,14 +68,27 @@ pub fn pareto_scatter(path: &Path, title: &str, names: &[String], population: &[
             .y_label_area_size(64)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(err)?;
-        chart.configure_mesh().x_desc(names[i].as_str()).y_desc(names[j].as_str()).draw().map_err(err)?;
         chart
-            .draw_series(population.iter().map(|p| Circle::new((p[i], p[j]), 3, RGBColor(160, 160, 160).filled())))
+            .configure_mesh()
+            .x_desc(names[i].as_str())
+            .y_desc(names[j].as_str())
+            .draw()
+            .map_err(err)?;
+        chart
+            .draw_series(
+                population
+                    .iter()
+                    .map(|p| Circle::new((p[i], p[j]), 3, RGBColor(160, 160, 160).filled())),
+            )
             .map_err(err)?
             .label("population")
             .legend(|(x, y)| Circle::new((x, y), 3, RGBColor(160, 160, 160).filled()));
         chart
-            .draw_series(pareto.iter().map(|p| Circle::new((p[i], p[j]), 3, RED.filled())))
+            .draw_series(
+                pareto
+                    .iter()
+                    .map(|p| Circle::new((p[i], p[j]), 3, RED.filled())),
+            )
             .map_err(err)?
             .label("feasible non-dominated")
             .legend(|(x, y)| Circle::new((x, y), 3, RED.filled()));
@@ -83,7 +104,13 @@ pub fn pareto_scatter(path: &Path, title: &str, names: &[String], population: &[
 }
 
 /// A line plot of y against x (e.g. hypervolume per generation).
-pub fn line_plot(path: &Path, title: &str, x_name: &str, y_name: &str, points: &[(f64, f64)]) -> Result<(), String> {
+pub fn line_plot(
+    path: &Path,
+    title: &str,
+    x_name: &str,
+    y_name: &str,
+    points: &[(f64, f64)],
+) -> Result<(), String> {
     ensure_font();
     let root = BitMapBackend::new(path, (800, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
@@ -96,9 +123,17 @@ pub fn line_plot(path: &Path, title: &str, x_name: &str, y_name: &str, points: &
         .y_label_area_size(72)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err)?;
-    chart.configure_mesh().x_desc(x_name).y_desc(y_name).draw().map_err(err)?;
     chart
-        .draw_series(LineSeries::new(points.iter().copied().filter(|p| p.1.is_finite()), BLUE.stroke_width(2)))
+        .configure_mesh()
+        .x_desc(x_name)
+        .y_desc(y_name)
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            points.iter().copied().filter(|p| p.1.is_finite()),
+            BLUE.stroke_width(2),
+        ))
         .map_err(err)?;
     root.present().map_err(err)
 }

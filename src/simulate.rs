@@ -47,25 +47,59 @@ pub fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, Engine
     let start = Instant::now();
     let ctx = ModelContext::new(&req.config);
     let road = make_road(&req.config, &ctx, req.road_seed)?;
-    let lane = Lane { topology: req.topology.clone(), params: req.config.suspension, road_seed: req.road_seed };
-    let (result, timeseries) =
-        simulate_lane(&req.config, &ctx, &lane, &road, RunOptions { record_every: req.record_every })?;
-    Ok(SimulationOutput { request: req, result, timeseries, backend: "cpu", adapter: None, wall_time_s: start.elapsed().as_secs_f64() })
+    let lane = Lane {
+        topology: req.topology.clone(),
+        params: req.config.suspension,
+        road_seed: req.road_seed,
+    };
+    let (result, timeseries) = simulate_lane(
+        &req.config,
+        &ctx,
+        &lane,
+        &road,
+        RunOptions {
+            record_every: req.record_every,
+        },
+    )?;
+    Ok(SimulationOutput {
+        request: req,
+        result,
+        timeseries,
+        backend: "cpu",
+        adapter: None,
+        wall_time_s: start.elapsed().as_secs_f64(),
+    })
 }
 
 /// Runs one simulation on the GPU backend. With a time series requested,
 /// the lane's states come from the GPU and its derived signals are
 /// evaluated from them on the host.
-pub fn run_simulation_gpu(req: SimulationRequest, gpu: &mut GpuBackend) -> Result<SimulationOutput, EngineError> {
+pub fn run_simulation_gpu(
+    req: SimulationRequest,
+    gpu: &mut GpuBackend,
+) -> Result<SimulationOutput, EngineError> {
     req.config.validate()?;
     let start = Instant::now();
-    let lane = Lane { topology: req.topology.clone(), params: req.config.suspension, road_seed: req.road_seed };
+    let lane = Lane {
+        topology: req.topology.clone(),
+        params: req.config.suspension,
+        road_seed: req.road_seed,
+    };
     let lanes = [lane.clone()];
     let every = req.record_every.unwrap_or(1).max(1);
-    let traced: Vec<usize> = if req.record_every.is_some() { vec![0] } else { vec![] };
+    let traced: Vec<usize> = if req.record_every.is_some() {
+        vec![0]
+    } else {
+        vec![]
+    };
     let (results, traces) = gpu.evaluate_traced(&req.config, &lanes, &traced, every)?;
     let timeseries = match traces.get(&0) {
-        Some(rows) => Some(GpuBackend::trace_to_timeseries(&req.config, &lane, rows, every)?),
+        Some(rows) => Some(GpuBackend::trace_to_timeseries(
+            &req.config,
+            &lane,
+            rows,
+            every,
+        )?),
         None => None,
     };
     Ok(SimulationOutput {
@@ -84,7 +118,10 @@ impl SimulationOutput {
         let cfg = &self.request.config;
         let mut params = serde_json::Map::new();
         for name in SUSPENSION_PARAM_NAMES {
-            params.insert(name.to_string(), json_number(cfg.suspension.get(name).unwrap_or(f64::NAN)));
+            params.insert(
+                name.to_string(),
+                json_number(cfg.suspension.get(name).unwrap_or(f64::NAN)),
+            );
         }
         let mut v = json!({
             "topology": self.request.topology.name,
@@ -123,7 +160,10 @@ impl SimulationOutput {
             self.backend
         ));
         if let Some(a) = &self.adapter {
-            s.push_str(&format!("adapter: {} ({}, {}, {})\n", a.name, a.driver, a.backend, a.device_type));
+            s.push_str(&format!(
+                "adapter: {} ({}, {}, {})\n",
+                a.name, a.driver, a.backend, a.device_type
+            ));
         }
         if self.result.diverged {
             s.push_str(&format!(
@@ -145,7 +185,8 @@ impl SimulationOutput {
     pub fn acceleration_psd_csv(&self) -> Option<String> {
         let ts = self.timeseries.as_ref()?;
         let sample_rate = 1.0 / (self.request.config.integrator.dt * ts.every as f64);
-        let cols = ["body_acc_mps2", "roll_acc_radps2", "pitch_acc_radps2"].map(|c| ts.column(c).unwrap_or_default());
+        let cols = ["body_acc_mps2", "roll_acc_radps2", "pitch_acc_radps2"]
+            .map(|c| ts.column(c).unwrap_or_default());
         let n = cols[0].len();
         // Segments of about a quarter of the record (at least 16 samples,
         // a power of two) give ~7 averages with 50 % overlap.
@@ -156,7 +197,10 @@ impl SimulationOutput {
             if *f > 15.0 {
                 break;
             }
-            out.push_str(&format!("{f},{},{},{}\n", spectra[0].value[i], spectra[1].value[i], spectra[2].value[i]));
+            out.push_str(&format!(
+                "{f},{},{},{}\n",
+                spectra[0].value[i], spectra[1].value[i], spectra[2].value[i]
+            ));
         }
         Some(out)
     }

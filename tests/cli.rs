@@ -5,7 +5,10 @@ use std::process::Command;
 use serde_json::Value;
 
 fn isdlab(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_isdlab")).args(args).output().expect("run isdlab");
+    let out = Command::new(env!("CARGO_BIN_EXE_isdlab"))
+        .args(args)
+        .output()
+        .expect("run isdlab");
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8_lossy(&out.stdout).to_string(),
@@ -38,7 +41,9 @@ fn simulate_json_has_the_contract_fields() {
         "roll_acc_peak",
         "final_speed",
     ] {
-        let x = v["metrics"][name].as_f64().unwrap_or_else(|| panic!("metric {name} missing"));
+        let x = v["metrics"][name]
+            .as_f64()
+            .unwrap_or_else(|| panic!("metric {name} missing"));
         assert!(x.is_finite() && x >= 0.0, "{name} = {x}");
     }
     // Braking from 20 m/s for 0.5 s at about 4 m/s² (with the 0.2 s ramp).
@@ -50,21 +55,45 @@ fn simulate_json_has_the_contract_fields() {
 fn no_arguments_runs_the_default_simulation_table() {
     let (code, stdout, stderr) = isdlab(&[]);
     assert_eq!(code, 0, "{stderr}");
-    assert!(stdout.contains("body_acc_rms") && stdout.contains("final_speed"), "{stdout}");
+    assert!(
+        stdout.contains("body_acc_rms") && stdout.contains("final_speed"),
+        "{stdout}"
+    );
     let (code2, stdout2, _) = isdlab(&["simulate"]);
     assert_eq!(code2, 0);
     // Same run, same numbers (the wall-time line differs).
-    let strip = |s: &str| s.lines().filter(|l| !l.starts_with("wall time")).collect::<Vec<_>>().join("\n");
+    let strip = |s: &str| {
+        s.lines()
+            .filter(|l| !l.starts_with("wall time"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
     assert_eq!(strip(&stdout), strip(&stdout2));
 }
 
 #[test]
 fn topology_json_prints_the_admittance_coefficients() {
-    let v = json(&["topology", "L4", "--params", "K=20000,k=10000,c=1000,b=300", "--json"]);
+    let v = json(&[
+        "topology",
+        "L4",
+        "--params",
+        "K=20000,k=10000,c=1000,b=300",
+        "--json",
+    ]);
     assert_eq!(v["name"], "L4");
     assert_eq!(v["expression"], "K | b - (k | c)");
-    let num: Vec<f64> = v["numerator"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-    let den: Vec<f64> = v["denominator"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let num: Vec<f64> = v["numerator"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    let den: Vec<f64> = v["denominator"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     // Paper eq. 22: (bc s³ + b(K+k) s² + cK s + Kk) / (b s³ + c s² + k s)
     let (kk, k, c, b) = (20000.0, 10000.0, 1000.0, 300.0);
     let want_num = [b * c, b * (kk + k), c * kk, kk * k];
@@ -79,7 +108,12 @@ fn topology_json_prints_the_admittance_coefficients() {
 #[test]
 fn topology_accepts_a_user_expression_and_defaults() {
     let v = json(&["topology", "K|c", "--json"]);
-    let num: Vec<f64> = v["numerator"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let num: Vec<f64> = v["numerator"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     assert_eq!(num, vec![1800.0, 25000.0]);
     let v = json(&["topology", "K | (k - c) | b - k", "--json"]);
     assert!(v["denominator"].as_array().unwrap().len() >= 3);
@@ -96,20 +130,42 @@ fn bad_parameters_exit_with_status_2_and_name_the_problem() {
         (vec!["simulate", "--road-class", "Z"], "Z"),
         (vec!["simulate", "--dt", "0.5"], "integrator.dt"),
         (vec!["simulate", "--topology", "K | x"], "position"),
-        (vec!["simulate", "--config", "/nonexistent/isdlab.toml"], "/nonexistent/isdlab.toml"),
+        (
+            vec!["simulate", "--config", "/nonexistent/isdlab.toml"],
+            "/nonexistent/isdlab.toml",
+        ),
         (vec!["topology", "L4", "--params", "z=1"], "z"),
         (vec!["topology", "L9"], "L9"),
     ] {
         let (code, _, stderr) = isdlab(&args);
         assert_eq!(code, 2, "{args:?}: {stderr}");
-        assert!(stderr.contains(needle), "{args:?}: message '{stderr}' should name '{needle}'");
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: message '{stderr}' should name '{needle}'"
+        );
     }
 }
 
 #[test]
 fn an_element_the_network_lacks_is_accepted_and_ignored() {
-    let a = json(&["simulate", "--json", "--duration", "1", "--topology", "passive"]);
-    let b = json(&["simulate", "--json", "--duration", "1", "--topology", "passive", "--params", "bf=4000,kf=100"]);
+    let a = json(&[
+        "simulate",
+        "--json",
+        "--duration",
+        "1",
+        "--topology",
+        "passive",
+    ]);
+    let b = json(&[
+        "simulate",
+        "--json",
+        "--duration",
+        "1",
+        "--topology",
+        "passive",
+        "--params",
+        "bf=4000,kf=100",
+    ]);
     assert_eq!(a["metrics"], b["metrics"]);
 }
 
@@ -118,20 +174,53 @@ fn out_dir_gets_timeseries_and_metrics_files() {
     let dir = std::env::temp_dir().join(format!("isdlab-cli-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let d = dir.to_string_lossy().to_string();
-    let (code, _, stderr) = isdlab(&["simulate", "--duration", "0.5", "--topology", "L4", "--out", &d]);
+    let (code, _, stderr) = isdlab(&[
+        "simulate",
+        "--duration",
+        "0.5",
+        "--topology",
+        "L4",
+        "--out",
+        &d,
+    ]);
     assert_eq!(code, 0, "{stderr}");
     let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
     let header = csv.lines().next().unwrap();
-    for col in ["time_s", "heave_m", "roll_rad", "z_u_fl_m", "omega_rr_radps", "body_acc_mps2", "dtl_fl_kN", "ltr"] {
+    for col in [
+        "time_s",
+        "heave_m",
+        "roll_rad",
+        "z_u_fl_m",
+        "omega_rr_radps",
+        "body_acc_mps2",
+        "dtl_fl_kN",
+        "ltr",
+    ] {
         assert!(header.split(',').any(|h| h == col), "missing column {col}");
     }
-    assert_eq!(csv.lines().count(), 1 + 501, "header + one row per step including t = 0");
+    assert_eq!(
+        csv.lines().count(),
+        1 + 501,
+        "header + one row per step including t = 0"
+    );
     let psd = std::fs::read_to_string(dir.join("psd.csv")).unwrap();
     assert!(psd.starts_with("freq_hz,body_acc_psd"));
-    let last_freq: f64 = psd.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
+    let last_freq: f64 = psd
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
     // 0.5 s at 1 kHz: 128-sample segments, 7.8 Hz resolution, rows up to 15 Hz.
-    assert!(last_freq <= 15.0 && last_freq > 7.0, "PSD up to 15 Hz: {last_freq}");
-    let m: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
+    assert!(
+        last_freq <= 15.0 && last_freq > 7.0,
+        "PSD up to 15 Hz: {last_freq}"
+    );
+    let m: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(m["topology"], "L4");
     assert!(m["metrics"]["body_acc_rms"].as_f64().unwrap() > 0.0);
     let _ = std::fs::remove_dir_all(&dir);
@@ -165,37 +254,105 @@ fn optimize_writes_every_result_file_with_the_contract_columns() {
     let dir = std::env::temp_dir().join(format!("isdlab-opt-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let d = dir.to_string_lossy().to_string();
-    let (code, stdout, stderr) = isdlab(&["optimize", "--problem", "bnh", "--pop", "20", "--gens", "6", "--seed", "3", "--out", &d]);
+    let (code, stdout, stderr) = isdlab(&[
+        "optimize",
+        "--problem",
+        "bnh",
+        "--pop",
+        "20",
+        "--gens",
+        "6",
+        "--seed",
+        "3",
+        "--out",
+        &d,
+    ]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("120 evaluations"), "{stdout}");
-    for f in ["pareto.csv", "population.csv", "history.csv", "checkpoint.json", "run.json", "pareto.png", "history.png"] {
+    for f in [
+        "pareto.csv",
+        "population.csv",
+        "history.csv",
+        "checkpoint.json",
+        "run.json",
+        "pareto.png",
+        "history.png",
+    ] {
         assert!(dir.join(f).exists(), "missing {f}");
     }
     let pareto = std::fs::read_to_string(dir.join("pareto.csv")).unwrap();
     assert_eq!(pareto.lines().next().unwrap(), "x1,x2,f1,f2,cv");
     let hist = std::fs::read_to_string(dir.join("history.csv")).unwrap();
-    assert_eq!(hist.lines().next().unwrap(), "generation,evaluations,feasible,hypervolume");
+    assert_eq!(
+        hist.lines().next().unwrap(),
+        "generation,evaluations,feasible,hypervolume"
+    );
     assert_eq!(hist.lines().count(), 1 + 6);
     assert!(hist.lines().nth(6).unwrap().starts_with("6,120,"));
     let png = std::fs::read(dir.join("pareto.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
     // Resume to 10 generations equals a fresh 10-generation run.
-    let (code, _, stderr) = isdlab(&["optimize", "--problem", "bnh", "--pop", "20", "--gens", "10", "--seed", "3", "--out", &d, "--resume"]);
+    let (code, _, stderr) = isdlab(&[
+        "optimize",
+        "--problem",
+        "bnh",
+        "--pop",
+        "20",
+        "--gens",
+        "10",
+        "--seed",
+        "3",
+        "--out",
+        &d,
+        "--resume",
+    ]);
     assert_eq!(code, 0, "{stderr}");
     let dir2 = dir.join("fresh");
     let d2 = dir2.to_string_lossy().to_string();
-    let (code, _, _) = isdlab(&["optimize", "--problem", "bnh", "--pop", "20", "--gens", "10", "--seed", "3", "--out", &d2]);
+    let (code, _, _) = isdlab(&[
+        "optimize",
+        "--problem",
+        "bnh",
+        "--pop",
+        "20",
+        "--gens",
+        "10",
+        "--seed",
+        "3",
+        "--out",
+        &d2,
+    ]);
     assert_eq!(code, 0);
-    assert_eq!(std::fs::read_to_string(dir.join("population.csv")).unwrap(), std::fs::read_to_string(dir2.join("population.csv")).unwrap());
+    assert_eq!(
+        std::fs::read_to_string(dir.join("population.csv")).unwrap(),
+        std::fs::read_to_string(dir2.join("population.csv")).unwrap()
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn optimize_rejects_bad_settings_with_status_2() {
-    let out = std::env::temp_dir().join("isdlab-opt-bad").to_string_lossy().to_string();
+    let out = std::env::temp_dir()
+        .join("isdlab-opt-bad")
+        .to_string_lossy()
+        .to_string();
     for (args, needle) in [
-        (vec!["optimize", "--problem", "zdt1", "--pop", "3", "--out", &out], "--pop"),
-        (vec!["optimize", "--problem", "zdt1", "--gens", "0", "--out", &out], "--gens"),
+        (
+            vec!["optimize", "--problem", "zdt1", "--pop", "3", "--out", &out],
+            "--pop",
+        ),
+        (
+            vec![
+                "optimize",
+                "--problem",
+                "zdt1",
+                "--gens",
+                "0",
+                "--out",
+                &out,
+            ],
+            "--gens",
+        ),
         (vec!["optimize", "--problem", "zdt7", "--out", &out], "zdt7"),
         (vec!["optimize", "--out", &out], "--problem"),
     ] {
@@ -213,7 +370,19 @@ fn optimize_the_suspension_writes_passive_and_metric_columns() {
     let cfg = dir.with_extension("toml");
     std::fs::write(&cfg, "[maneuver]\nduration_s = 1.5\n").unwrap();
     let (code, _, stderr) = isdlab(&[
-        "optimize", "--topology", "L4", "--pop", "8", "--gens", "2", "--backend", "cpu", "--out", &d, "--config", &cfg.to_string_lossy(),
+        "optimize",
+        "--topology",
+        "L4",
+        "--pop",
+        "8",
+        "--gens",
+        "2",
+        "--backend",
+        "cpu",
+        "--out",
+        &d,
+        "--config",
+        &cfg.to_string_lossy(),
     ]);
     assert_eq!(code, 0, "{stderr}");
     let pareto = std::fs::read_to_string(dir.join("pareto.csv")).unwrap();
@@ -221,12 +390,27 @@ fn optimize_the_suspension_writes_passive_and_metric_columns() {
         pareto.lines().next().unwrap(),
         "kf,kr,cf,cr,bf,br,body_acc_rms,roll_acc_rms,pitch_acc_rms,cv,body_acc_rms,roll_acc_rms,pitch_acc_rms,dtl_rms,sws_rms"
     );
-    let passive: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("passive.json")).unwrap()).unwrap();
+    let passive: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("passive.json")).unwrap()).unwrap();
     assert!(passive["metrics"]["body_acc_rms"].as_f64().unwrap() > 0.0);
     // A checkpoint resumes only the problem it was written for.
     let (code, _, stderr) = isdlab(&[
-        "optimize", "--topology", "L4", "--pop", "8", "--gens", "3", "--backend", "cpu", "--out", &d, "--config", &cfg.to_string_lossy(),
-        "--road-seed", "2", "--resume",
+        "optimize",
+        "--topology",
+        "L4",
+        "--pop",
+        "8",
+        "--gens",
+        "3",
+        "--backend",
+        "cpu",
+        "--out",
+        &d,
+        "--config",
+        &cfg.to_string_lossy(),
+        "--road-seed",
+        "2",
+        "--resume",
     ]);
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("another configuration"), "{stderr}");

@@ -19,7 +19,9 @@ fn gpu() -> Option<GpuBackend> {
     match GpuBackend::new() {
         Ok(g) => Some(g),
         Err(e) => {
-            let ci = std::env::var("CI").map(|v| !v.is_empty() && v != "false" && v != "0").unwrap_or(false);
+            let ci = std::env::var("CI")
+                .map(|v| !v.is_empty() && v != "false" && v != "0")
+                .unwrap_or(false);
             assert!(!ci, "CI: a GPU test found no adapter: {e}");
             eprintln!("SKIPPED (no GPU adapter; install mesa-vulkan-drivers for lavapipe): {e}");
             None
@@ -28,11 +30,17 @@ fn gpu() -> Option<GpuBackend> {
 }
 
 fn presets() -> Vec<Arc<isdlab::model::network::Topology>> {
-    PRESET_NAMES.iter().filter_map(|n| preset(n)).map(Arc::new).collect()
+    PRESET_NAMES
+        .iter()
+        .filter_map(|n| preset(n))
+        .map(Arc::new)
+        .collect()
 }
 
 fn bits(r: &[isdlab::LaneResult]) -> Vec<Vec<u64>> {
-    r.iter().map(|x| x.metrics.to_array().iter().map(|v| v.to_bits()).collect()).collect()
+    r.iter()
+        .map(|x| x.metrics.to_array().iter().map(|v| v.to_bits()).collect())
+        .collect()
 }
 
 #[test]
@@ -43,7 +51,12 @@ fn gpu_matches_the_cpu_reference_on_512_random_lanes_over_the_box() {
     assert_eq!(report.lanes, 512);
     assert_eq!(report.divergence_mismatches, 0);
     for (name, d) in &report.metrics {
-        assert!(d.max_rel <= tolerance_of(name), "{name}: max relative difference {:.3e} > {:.0e}", d.max_rel, tolerance_of(name));
+        assert!(
+            d.max_rel <= tolerance_of(name),
+            "{name}: max relative difference {:.3e} > {:.0e}",
+            d.max_rel,
+            tolerance_of(name)
+        );
     }
     assert!(report.pass);
 }
@@ -64,7 +77,12 @@ fn splitting_a_batch_in_lanes_and_time_changes_no_bit() {
     g.steps_per_submit = 250;
     for i in [0usize, 4, 13, 39] {
         let alone = g.evaluate(&cfg, &lanes[i..i + 1]).expect("alone");
-        assert_eq!(bits(&alone), bits(&whole[i..i + 1]), "lane {i} ({})", lanes[i].topology.name);
+        assert_eq!(
+            bits(&alone),
+            bits(&whole[i..i + 1]),
+            "lane {i} ({})",
+            lanes[i].topology.name
+        );
     }
 }
 
@@ -74,7 +92,9 @@ fn a_traced_lane_history_ends_in_the_reported_state() {
     let mut cfg = Config::default();
     cfg.maneuver.duration_s = Some(1.0);
     let lanes = random_lanes(5, 3, &cfg.suspension, &presets(), &[4]);
-    let (results, traces) = g.evaluate_traced(&cfg, &lanes, &[1, 3], 10).expect("traced");
+    let (results, traces) = g
+        .evaluate_traced(&cfg, &lanes, &[1, 3], 10)
+        .expect("traced");
     assert_eq!(traces.len(), 2);
     for i in [1usize, 3] {
         let rows = &traces[&i];
@@ -82,7 +102,10 @@ fn a_traced_lane_history_ends_in_the_reported_state() {
         assert_eq!(rows[0].1[0], 20.0);
         let last = rows.last().unwrap();
         assert!((last.0 - 1.0).abs() < 1e-12);
-        assert_eq!(last.1[0], results[i].metrics.final_speed, "final speed is the last traced u");
+        assert_eq!(
+            last.1[0], results[i].metrics.final_speed,
+            "final speed is the last traced u"
+        );
         let ts = GpuBackend::trace_to_timeseries(&cfg, &lanes[i], rows, 10).expect("series");
         assert_eq!(ts.rows.len(), 101);
     }
@@ -97,12 +120,24 @@ fn a_lane_that_rolls_over_is_reported_as_diverged_on_both_backends() {
     cfg.maneuver.steer_deg = 20.0;
     cfg.vehicle.h2 = 2.5; // a very tall vehicle
     cfg.maneuver.duration_s = Some(3.0);
-    let lanes = vec![Lane { topology: Arc::new(preset("passive").unwrap()), params: cfg.suspension, road_seed: 1 }];
+    let lanes = vec![Lane {
+        topology: Arc::new(preset("passive").unwrap()),
+        params: cfg.suspension,
+        road_seed: 1,
+    }];
     let c = CpuBackend::new().evaluate(&cfg, &lanes).expect("cpu");
     let r = g.evaluate(&cfg, &lanes).expect("gpu");
-    assert!(c[0].diverged && r[0].diverged, "cpu {:?} gpu {:?}", c[0], r[0]);
+    assert!(
+        c[0].diverged && r[0].diverged,
+        "cpu {:?} gpu {:?}",
+        c[0],
+        r[0]
+    );
     let (tc, tg) = (c[0].diverged_at_s.unwrap(), r[0].diverged_at_s.unwrap());
-    assert!((tc - tg).abs() <= 0.02, "diverged at {tc} s (cpu) and {tg} s (gpu)");
+    assert!(
+        (tc - tg).abs() <= 0.02,
+        "diverged at {tc} s (cpu) and {tg} s (gpu)"
+    );
     assert!(r[0].metrics.body_acc_rms.is_nan());
 }
 
@@ -127,19 +162,31 @@ fn a_million_lanes_run_in_one_call() {
     let topologies = presets();
     let n = 1_000_000;
     let lanes: Vec<Lane> = (0..n)
-        .map(|i| Lane { topology: topologies[i % 9].clone(), params: cfg.suspension, road_seed: 1 + (i as u64 % 4) })
+        .map(|i| Lane {
+            topology: topologies[i % 9].clone(),
+            params: cfg.suspension,
+            road_seed: 1 + (i as u64 % 4),
+        })
         .collect();
     let results = g.evaluate(&cfg, &lanes).expect("a million lanes");
     assert_eq!(results.len(), n);
     assert!(results.iter().all(|r| !r.diverged));
     let spot: Vec<usize> = vec![0, 1, 8, 65_535, 65_536, 131_073, 500_000, 999_999];
-    let cpu = CpuBackend::new().evaluate(&cfg, &spot.iter().map(|&i| lanes[i].clone()).collect::<Vec<_>>()).expect("cpu");
+    let cpu = CpuBackend::new()
+        .evaluate(
+            &cfg,
+            &spot.iter().map(|&i| lanes[i].clone()).collect::<Vec<_>>(),
+        )
+        .expect("cpu");
     for (k, &i) in spot.iter().enumerate() {
         let (a, b) = (cpu[k].metrics.body_acc_rms, results[i].metrics.body_acc_rms);
         assert!((a - b).abs() <= 1e-3 * a.abs(), "lane {i}: cpu {a} gpu {b}");
         // Identical lanes (same topology and seed) give identical results.
         if i >= 36 {
-            assert_eq!(results[i].metrics.to_array().map(f64::to_bits), results[i % 36].metrics.to_array().map(f64::to_bits));
+            assert_eq!(
+                results[i].metrics.to_array().map(f64::to_bits),
+                results[i % 36].metrics.to_array().map(f64::to_bits)
+            );
         }
     }
 }

@@ -11,7 +11,10 @@ use nalgebra::{Complex, DMatrix, DVector};
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
 }
@@ -83,8 +86,13 @@ fn every_preset_in_the_time_domain_follows_its_admittance() {
             for omega in [2.0, 10.0, 60.0] {
                 let err = worst_force_error(&expr, &v, omega, 1e-3, 3.0);
                 // ETDRK4 at ω h ≤ 0.06: local error O((ω h)^5), far below 1e-6.
-                if omega == 60.0 { eprintln!("{name} ω=60: {err:.2e}"); }
-                assert!(err < 1e-6, "{name} {v:?} ω = {omega}: relative force error {err:.3e}");
+                if omega == 60.0 {
+                    eprintln!("{name} ω=60: {err:.2e}");
+                }
+                assert!(
+                    err < 1e-6,
+                    "{name} {v:?} ω = {omega}: relative force error {err:.3e}"
+                );
             }
         }
     }
@@ -94,8 +102,19 @@ fn every_preset_in_the_time_domain_follows_its_admittance() {
 fn stiff_series_branches_stay_exact_at_the_default_step() {
     // k = 30 000 N/m in series with c = 1 N·s/m: an internal mode at −30 000 1/s,
     // 30 times faster than the step. Plain RK4 would blow up here.
-    let v = ElementValues { support_spring: 25_000.0, spring: 30_000.0, damper: 1.0, inerter: 1e-3 };
-    for expr in ["K | k - c", "K | k - b - c", "K | b - (k | c)", "K | c | b - k", "K | k - (b | c)"] {
+    let v = ElementValues {
+        support_spring: 25_000.0,
+        spring: 30_000.0,
+        damper: 1.0,
+        inerter: 1e-3,
+    };
+    for expr in [
+        "K | k - c",
+        "K | k - b - c",
+        "K | b - (k | c)",
+        "K | c | b - k",
+        "K | k - (b | c)",
+    ] {
         let err = worst_force_error(expr, &v, 10.0, 1e-3, 2.0);
         eprintln!("stiff {expr}: {err:.2e}");
         assert!(err < 1e-5, "{expr}: relative force error {err:.3e}");

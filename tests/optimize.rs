@@ -14,7 +14,12 @@ use isdlab::opt::Problem;
 
 fn run(problem: Benchmark, pop: usize, gens: usize, seed: u64) -> Nsga2 {
     let mut p = problem;
-    let settings = Settings { pop_size: pop, generations: gens, seed, ..Settings::default() };
+    let settings = Settings {
+        pop_size: pop,
+        generations: gens,
+        seed,
+        ..Settings::default()
+    };
     let mut n = Nsga2::start(&mut p, settings, problem.reference_point()).expect("start");
     while !n.finished() {
         n.step(&mut p).expect("step");
@@ -23,7 +28,10 @@ fn run(problem: Benchmark, pop: usize, gens: usize, seed: u64) -> Nsga2 {
 }
 
 fn front(n: &Nsga2) -> Vec<Vec<f64>> {
-    pareto_set(&n.state.population).iter().map(|i| i.f.clone()).collect()
+    pareto_set(&n.state.population)
+        .iter()
+        .map(|i| i.f.clone())
+        .collect()
 }
 
 #[test]
@@ -41,17 +49,33 @@ fn zdt1_converges_to_the_analytical_front() {
 
 #[test]
 fn every_reported_point_of_a_constrained_problem_is_feasible() {
-    for (problem, min_hv) in [(Benchmark::Bnh, 5900.0), (Benchmark::Tnk, 0.42), (Benchmark::Osy, 15_000.0)] {
+    for (problem, min_hv) in [
+        (Benchmark::Bnh, 5900.0),
+        (Benchmark::Tnk, 0.42),
+        (Benchmark::Osy, 15_000.0),
+    ] {
         let n = run(problem, 100, 100, 3);
         let set = pareto_set(&n.state.population);
         assert!(set.len() >= 20, "{}: {} points", problem.name(), set.len());
         for p in &set {
-            assert!(p.cv <= 0.0 && p.g.iter().all(|g| *g <= 0.0), "{}: infeasible point {:?}", problem.name(), p.g);
+            assert!(
+                p.cv <= 0.0 && p.g.iter().all(|g| *g <= 0.0),
+                "{}: infeasible point {:?}",
+                problem.name(),
+                p.g
+            );
             let (xl, xu) = problem.bounds();
-            assert!(p.x.iter().zip(xl.iter().zip(&xu)).all(|(x, (l, u))| x >= l && x <= u));
+            assert!(p
+                .x
+                .iter()
+                .zip(xl.iter().zip(&xu))
+                .all(|(x, (l, u))| x >= l && x <= u));
         }
         let hv = hypervolume(&front(&n), &problem.reference_point()).unwrap();
-        eprintln!("{}: hypervolume {hv:.4} after 10 000 evaluations", problem.name());
+        eprintln!(
+            "{}: hypervolume {hv:.4} after 10 000 evaluations",
+            problem.name()
+        );
         assert!(hv > min_hv, "{}: hypervolume {hv}", problem.name());
     }
 }
@@ -82,7 +106,17 @@ fn a_resumed_run_ends_exactly_where_an_uninterrupted_one_does() {
     let whole = run(Benchmark::Osy, 40, 20, 5);
     let mut p = Benchmark::Osy;
     let reference = p.reference_point();
-    let mut half = Nsga2::start(&mut p, Settings { pop_size: 40, generations: 8, seed: 5, ..Settings::default() }, reference).unwrap();
+    let mut half = Nsga2::start(
+        &mut p,
+        Settings {
+            pop_size: 40,
+            generations: 8,
+            seed: 5,
+            ..Settings::default()
+        },
+        reference,
+    )
+    .unwrap();
     while !half.finished() {
         half.step(&mut p).unwrap();
     }
@@ -102,14 +136,37 @@ fn a_resumed_run_ends_exactly_where_an_uninterrupted_one_does() {
 fn bad_settings_are_errors_naming_the_setting() {
     let mut p = Benchmark::Zdt1;
     for (s, needle) in [
-        (Settings { pop_size: 3, ..Settings::default() }, "--pop"),
-        (Settings { generations: 0, ..Settings::default() }, "--gens"),
-        (Settings { sbx_prob: 1.5, ..Settings::default() }, "sbx_prob"),
+        (
+            Settings {
+                pop_size: 3,
+                ..Settings::default()
+            },
+            "--pop",
+        ),
+        (
+            Settings {
+                generations: 0,
+                ..Settings::default()
+            },
+            "--gens",
+        ),
+        (
+            Settings {
+                sbx_prob: 1.5,
+                ..Settings::default()
+            },
+            "sbx_prob",
+        ),
     ] {
-        let e = Nsga2::start(&mut p, s, vec![1.1, 1.1]).err().expect("must fail");
+        let e = Nsga2::start(&mut p, s, vec![1.1, 1.1])
+            .err()
+            .expect("must fail");
         assert!(e.to_string().contains(needle), "{e}");
     }
-    assert!(Benchmark::from_name("zdt9").unwrap_err().to_string().contains("zdt9"));
+    assert!(Benchmark::from_name("zdt9")
+        .unwrap_err()
+        .to_string()
+        .contains("zdt9"));
 }
 
 #[test]
@@ -122,7 +179,12 @@ fn the_suspension_problem_keeps_only_points_better_than_passive() {
     // L6 (K | b - c) has no auxiliary spring: only c and b are optimised.
     assert_eq!(problem.var_names(), vec!["cf", "cr", "bf", "br"]);
     let passive = problem.passive;
-    let settings = Settings { pop_size: 12, generations: 3, seed: 4, ..Settings::default() };
+    let settings = Settings {
+        pop_size: 12,
+        generations: 3,
+        seed: 4,
+        ..Settings::default()
+    };
     let reference = problem.reference_point();
     let mut n = Nsga2::start(&mut problem, settings, reference).unwrap();
     while !n.finished() {
@@ -130,11 +192,19 @@ fn the_suspension_problem_keeps_only_points_better_than_passive() {
     }
     assert_eq!(n.state.evaluations, 36);
     for p in pareto_set(&n.state.population) {
-        assert!(p.f[0] < passive.body_acc_rms && p.f[1] < passive.roll_acc_rms && p.f[2] < passive.pitch_acc_rms);
+        assert!(
+            p.f[0] < passive.body_acc_rms
+                && p.f[1] < passive.roll_acc_rms
+                && p.f[2] < passive.pitch_acc_rms
+        );
         assert!(p.extra[3] <= passive.dtl_rms && p.extra[4] <= passive.sws_rms);
         assert_eq!(p.extra.len(), 5);
     }
     // The passive values themselves sit on the boundary, so the
     // hypervolume of any feasible set against them is ≥ 0.
-    assert!(n.state.history.iter().all(|h| h.hypervolume.unwrap() >= 0.0));
+    assert!(n
+        .state
+        .history
+        .iter()
+        .all(|h| h.hypervolume.unwrap() >= 0.0));
 }

@@ -27,7 +27,10 @@ fn braking_pitches_the_nose_down() {
     assert!(pitch > 0.002 && pitch < 0.03, "pitch = {pitch} rad");
     let front = at(&ts, "sws_fl_m", 1.5);
     let rear = at(&ts, "sws_rl_m", 1.5);
-    assert!(front < 0.0 && rear > 0.0, "front compresses ({front}), rear extends ({rear})");
+    assert!(
+        front < 0.0 && rear > 0.0,
+        "front compresses ({front}), rear extends ({rear})"
+    );
 }
 
 #[test]
@@ -46,7 +49,10 @@ fn a_left_step_steer_turns_left_and_rolls_the_body_to_the_outside() {
     assert!(roll > 0.005, "roll = {roll}");
     let sws_right = at(&ts, "sws_fr_m", 2.5);
     let sws_left = at(&ts, "sws_fl_m", 2.5);
-    assert!(sws_right < 0.0 && sws_left > 0.0, "outside compresses: fr {sws_right}, fl {sws_left}");
+    assert!(
+        sws_right < 0.0 && sws_left > 0.0,
+        "outside compresses: fr {sws_right}, fl {sws_left}"
+    );
     // The outside wheels carry more load.
     assert!(at(&ts, "ltr", 2.5) > 0.1);
 }
@@ -77,7 +83,9 @@ fn a_bump_under_one_wheel_pushes_that_corner_up() {
     let t = col(&ts, "time_s");
     let zu_fl = col(&ts, "z_u_fl_m");
     let zu_fr = col(&ts, "z_u_fr_m");
-    let peak_idx = (0..t.len()).max_by(|&a, &b| zu_fl[a].total_cmp(&zu_fl[b])).unwrap();
+    let peak_idx = (0..t.len())
+        .max_by(|&a, &b| zu_fl[a].total_cmp(&zu_fl[b]))
+        .unwrap();
     assert!(zu_fl[peak_idx] > 0.01, "wheel lifted: {}", zu_fl[peak_idx]);
     assert!((0.9..1.1).contains(&t[peak_idx]), "at {}", t[peak_idx]);
     assert!(zu_fr[peak_idx].abs() < 0.2 * zu_fl[peak_idx]);
@@ -101,7 +109,10 @@ fn passive_body_bounce_is_between_1_and_1_5_hz() {
     let fn_hz = fd / (1.0 - zeta * zeta).sqrt();
     eprintln!("body bounce: damped {fd:.4} Hz, zeta {zeta:.4}, natural {fn_hz:.4} Hz");
     // Estimate: sqrt(Σ K k_t/(K+k_t) / m_s)/2π ≈ 1.23 Hz, ζ ≈ 0.3.
-    assert!((1.0..1.5).contains(&fn_hz), "body bounce {fn_hz} Hz (damped {fd}, zeta {zeta})");
+    assert!(
+        (1.0..1.5).contains(&fn_hz),
+        "body bounce {fn_hz} Hz (damped {fd}, zeta {zeta})"
+    );
     assert!((0.15..0.45).contains(&zeta), "zeta {zeta}");
 }
 
@@ -122,7 +133,10 @@ fn passive_wheel_hop_is_between_10_and_16_hz() {
         let fn_hz = fd / (1.0 - zeta * zeta).sqrt();
         eprintln!("wheel hop {corner}: damped {fd:.4} Hz, zeta {zeta:.4}, natural {fn_hz:.4} Hz");
         // Estimate: sqrt((K + k_t)/m_u)/2π ≈ 14.4 Hz front, 14.9 Hz rear.
-        assert!((10.0..16.0).contains(&fn_hz), "{corner}: wheel hop {fn_hz} Hz (damped {fd}, zeta {zeta})");
+        assert!(
+            (10.0..16.0).contains(&fn_hz),
+            "{corner}: wheel hop {fn_hz} Hz (damped {fd}, zeta {zeta})"
+        );
         // Estimate: c / (2 sqrt((K + k_t) m_u)) ≈ 0.37.
         assert!((0.2..0.5).contains(&zeta), "{corner}: zeta {zeta}");
     }
@@ -148,7 +162,10 @@ fn steady_cornering_matches_the_linear_single_track_yaw_gain() {
     let expected = u / (l * (1.0 + k_us * u * u)) * delta;
     let rel = (yaw_rate - expected).abs() / expected;
     eprintln!("yaw rate {yaw_rate:.5} rad/s vs single-track {expected:.5} (K_us {k_us:.3e}, u {u:.3}, ay {ay:.3}): rel {rel:.4}");
-    assert!(rel < 0.10, "yaw rate {yaw_rate} vs single-track {expected} (rel {rel})");
+    assert!(
+        rel < 0.10,
+        "yaw rate {yaw_rate} vs single-track {expected} (rel {rel})"
+    );
 }
 
 #[test]
@@ -165,7 +182,11 @@ fn braking_to_standstill_stays_finite_and_ends_at_rest() {
         let w = col(&ts, &format!("omega_{c}_radps"));
         assert!(w.iter().all(|x| x.is_finite()));
         // The brake never reverses the wheel.
-        assert!(w.iter().all(|&x| x > -0.05), "{c}: min spin {}", w.iter().cloned().fold(f64::MAX, f64::min));
+        assert!(
+            w.iter().all(|&x| x > -0.05),
+            "{c}: min spin {}",
+            w.iter().cloned().fold(f64::MAX, f64::min)
+        );
         assert!(w.last().unwrap().abs() < 0.05);
     }
     let pitch = col(&ts, "pitch_rad");
@@ -186,12 +207,20 @@ fn no_network_at_the_corners_of_the_optimisation_box_diverges() {
             p.damper_rear = pick(3, 5000.0);
             p.inerter_front = pick(4, 5000.0);
             p.inerter_rear = pick(5, 5000.0);
-            lanes.push(Lane { topology: topology(name), params: p, road_seed: 1 });
+            lanes.push(Lane {
+                topology: topology(name),
+                params: p,
+                road_seed: 1,
+            });
         }
     }
     let results = CpuBackend::new().evaluate(&cfg, &lanes).expect("batch");
     for (lane, r) in lanes.iter().zip(&results) {
-        assert!(!r.diverged, "{} {:?} diverged at {:?}", lane.topology.name, lane.params, r.diverged_at_s);
+        assert!(
+            !r.diverged,
+            "{} {:?} diverged at {:?}",
+            lane.topology.name, lane.params, r.diverged_at_s
+        );
         assert!(r.metrics.to_array().iter().all(|v| v.is_finite()));
         assert!(r.metrics.roll_angle_peak < 0.3);
     }

@@ -9,10 +9,16 @@ fn every_shader_parses_and_validates_with_naga() {
     for (name, source) in sources {
         let module = naga::front::wgsl::parse_str(&source)
             .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&source)));
-        let mut validator = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::default());
+        let mut validator = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::default(),
+        );
         validator
             .validate(&module)
             .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&source)));
-        assert!(module.entry_points.iter().any(|e| e.name == "integrate"), "{name}: no entry point 'integrate'");
+        assert!(
+            module.entry_points.iter().any(|e| e.name == "integrate"),
+            "{name}: no entry point 'integrate'"
+        );
     }
 }

@@ -12,7 +12,9 @@ use rayon::prelude::*;
 
 use crate::config::Config;
 use crate::engine::batch::{BatchEvaluator, LaneResult};
-use crate::engine::dynamics::{derivatives, initial_state, wheel_spin_rates, Evaluation, ModelContext};
+use crate::engine::dynamics::{
+    derivatives, initial_state, wheel_spin_rates, Evaluation, ModelContext,
+};
 use crate::engine::error::EngineError;
 use crate::engine::exponential::scalar_etd;
 use crate::engine::lane::{Lane, LaneModel};
@@ -37,11 +39,20 @@ pub fn is_diverged(x: &State) -> bool {
 }
 
 /// One ETDRK4 step from `x` at time `t`; `k1` is the evaluation at (t, x).
-pub fn step(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: f64, h: f64, x: &State, k1: &Evaluation) -> State {
+pub fn step(
+    ctx: &ModelContext,
+    lane: &LaneModel,
+    road: &RoadProfile,
+    t: f64,
+    h: f64,
+    x: &State,
+    k1: &Evaluation,
+) -> State {
     let lam = wheel_spin_rates(ctx, x, &k1.signals);
     let w = lam.map(|l| scalar_etd(l, h));
     // N(x) for the wheels: ω̇ − λ ω.
-    let n_wheel = |ev: &Evaluation, st: &State, i: usize| ev.deriv[OMEGA + i] - lam[i] * st[OMEGA + i];
+    let n_wheel =
+        |ev: &Evaluation, st: &State, i: usize| ev.deriv[OMEGA + i] - lam[i] * st[OMEGA + i];
 
     // Stage a
     let mut a = *x;
@@ -51,7 +62,11 @@ pub fn step(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: f64, h:
     for i in 0..4 {
         a[OMEGA + i] = w[i].exp_half * x[OMEGA + i] + w[i].p_half * n_wheel(k1, x, i);
         let o = NET + i * NET_MAX;
-        lane.corners[i].stage(&x[o..o + NET_MAX], k1.strut_velocity[i], &mut a[o..o + NET_MAX]);
+        lane.corners[i].stage(
+            &x[o..o + NET_MAX],
+            k1.strut_velocity[i],
+            &mut a[o..o + NET_MAX],
+        );
     }
     let k2 = derivatives(ctx, lane, road, t + 0.5 * h, &a);
 
@@ -63,7 +78,11 @@ pub fn step(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: f64, h:
     for i in 0..4 {
         b[OMEGA + i] = w[i].exp_half * x[OMEGA + i] + w[i].p_half * n_wheel(&k2, &a, i);
         let o = NET + i * NET_MAX;
-        lane.corners[i].stage(&x[o..o + NET_MAX], k2.strut_velocity[i], &mut b[o..o + NET_MAX]);
+        lane.corners[i].stage(
+            &x[o..o + NET_MAX],
+            k2.strut_velocity[i],
+            &mut b[o..o + NET_MAX],
+        );
     }
     let k3 = derivatives(ctx, lane, road, t + 0.5 * h, &b);
 
@@ -85,7 +104,8 @@ pub fn step(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: f64, h:
     // Combination
     let mut next = *x;
     for k in 0..N_MECH {
-        next[k] = x[k] + h / 6.0 * (k1.deriv[k] + 2.0 * k2.deriv[k] + 2.0 * k3.deriv[k] + k4.deriv[k]);
+        next[k] =
+            x[k] + h / 6.0 * (k1.deriv[k] + 2.0 * k2.deriv[k] + 2.0 * k3.deriv[k] + k4.deriv[k]);
     }
     for i in 0..4 {
         let n1 = n_wheel(k1, x, i);
@@ -94,9 +114,15 @@ pub fn step(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: f64, h:
         let n4 = n_wheel(&k4, &c, i);
         // e^{λh} ω + ... written as ω + [(e^{λh} − 1) ω + ...], the form the
         // f32 shader needs for its compensated update.
-        next[OMEGA + i] = x[OMEGA + i] + (w[i].exp_full_m1 * x[OMEGA + i] + w[i].w1 * n1 + w[i].w2 * (n2 + n3) + w[i].w4 * n4);
+        next[OMEGA + i] = x[OMEGA + i]
+            + (w[i].exp_full_m1 * x[OMEGA + i] + w[i].w1 * n1 + w[i].w2 * (n2 + n3) + w[i].w4 * n4);
         let o = NET + i * NET_MAX;
-        let inputs = [k1.strut_velocity[i], k2.strut_velocity[i], k3.strut_velocity[i], k4.strut_velocity[i]];
+        let inputs = [
+            k1.strut_velocity[i],
+            k2.strut_velocity[i],
+            k3.strut_velocity[i],
+            k4.strut_velocity[i],
+        ];
         lane.corners[i].advance(&x[o..o + NET_MAX], inputs, &mut next[o..o + NET_MAX]);
     }
     next
@@ -111,7 +137,9 @@ pub struct RunOptions {
 
 /// Number of steps of a run.
 pub fn step_count(cfg: &Config) -> usize {
-    (cfg.maneuver.duration() / cfg.integrator.dt).round().max(1.0) as usize
+    (cfg.maneuver.duration() / cfg.integrator.dt)
+        .round()
+        .max(1.0) as usize
 }
 
 /// The road spec of a run for a seed: the config's road, long enough for the
@@ -125,7 +153,8 @@ pub fn road_spec_for(cfg: &Config, ctx: &ModelContext, seed: u64) -> RoadSpec {
 
 /// Generates the road of one seed.
 pub fn make_road(cfg: &Config, ctx: &ModelContext, seed: u64) -> Result<RoadProfile, EngineError> {
-    RoadProfile::generate(&road_spec_for(cfg, ctx, seed)).map_err(|e| EngineError::Road(e.to_string()))
+    RoadProfile::generate(&road_spec_for(cfg, ctx, seed))
+        .map_err(|e| EngineError::Road(e.to_string()))
 }
 
 /// Simulates one lane on a given road.
@@ -165,8 +194,16 @@ pub fn simulate_lane(
     }
     let _ = t;
     let result = match diverged_at {
-        Some(td) => LaneResult { metrics: crate::engine::metrics::Metrics::nan(), diverged: true, diverged_at_s: Some(td) },
-        None => LaneResult { metrics: acc.finish(x[U]), diverged: false, diverged_at_s: None },
+        Some(td) => LaneResult {
+            metrics: crate::engine::metrics::Metrics::nan(),
+            diverged: true,
+            diverged_at_s: Some(td),
+        },
+        None => LaneResult {
+            metrics: acc.finish(x[U]),
+            diverged: false,
+            diverged_at_s: None,
+        },
     };
     Ok((result, ts))
 }
@@ -184,13 +221,21 @@ pub struct CpuBackend {
 
 impl std::fmt::Debug for CpuBackend {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("CpuBackend").field("threads", &self.pool.as_ref().map(|p| p.current_num_threads())).finish()
+        f.debug_struct("CpuBackend")
+            .field(
+                "threads",
+                &self.pool.as_ref().map(|p| p.current_num_threads()),
+            )
+            .finish()
     }
 }
 
 impl CpuBackend {
     pub fn new() -> CpuBackend {
-        CpuBackend { pool: None, progress: None }
+        CpuBackend {
+            pool: None,
+            progress: None,
+        }
     }
 
     /// Reports progress after every finished lane.
@@ -200,10 +245,17 @@ impl CpuBackend {
 
     /// A backend limited to `threads` worker threads.
     pub fn with_threads(threads: usize) -> Result<CpuBackend, EngineError> {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build().map_err(|e| {
-            EngineError::BackendUnavailable { backend: "cpu".into(), reason: e.to_string() }
-        })?;
-        Ok(CpuBackend { pool: Some(Arc::new(pool)), progress: None })
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .build()
+            .map_err(|e| EngineError::BackendUnavailable {
+                backend: "cpu".into(),
+                reason: e.to_string(),
+            })?;
+        Ok(CpuBackend {
+            pool: Some(Arc::new(pool)),
+            progress: None,
+        })
     }
 
     fn run(&self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
@@ -212,15 +264,28 @@ impl CpuBackend {
         let mut seeds: Vec<u64> = lanes.iter().map(|l| l.road_seed).collect();
         seeds.sort_unstable();
         seeds.dedup();
-        let roads: Vec<RoadProfile> = seeds.par_iter().map(|&s| make_road(cfg, &ctx, s)).collect::<Result<_, _>>()?;
+        let roads: Vec<RoadProfile> = seeds
+            .par_iter()
+            .map(|&s| make_road(cfg, &ctx, s))
+            .collect::<Result<_, _>>()?;
         let by_seed: HashMap<u64, &RoadProfile> = seeds.iter().copied().zip(roads.iter()).collect();
         let done = std::sync::atomic::AtomicUsize::new(0);
         lanes
             .par_iter()
             .map(|lane| {
-                let r = simulate_lane(cfg, &ctx, lane, by_seed[&lane.road_seed], RunOptions::default()).map(|(r, _)| r);
+                let r = simulate_lane(
+                    cfg,
+                    &ctx,
+                    lane,
+                    by_seed[&lane.road_seed],
+                    RunOptions::default(),
+                )
+                .map(|(r, _)| r);
                 if let Some(p) = &self.progress {
-                    p(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, lanes.len());
+                    p(
+                        done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                        lanes.len(),
+                    );
                 }
                 r
             })

@@ -52,7 +52,10 @@ impl ModelContext {
 
     /// Road length needed to cover the run with margin, m.
     pub fn required_road_length(&self) -> f64 {
-        self.start_distance + self.vehicle.cg_to_front + self.maneuver.speed * self.maneuver.duration() + 20.0
+        self.start_distance
+            + self.vehicle.cg_to_front
+            + self.maneuver.speed * self.maneuver.duration()
+            + 20.0
     }
 }
 
@@ -115,7 +118,13 @@ pub fn corner_kinematics(ctx: &ModelContext, x: &State, i: usize) -> (f64, f64) 
 /// Suspension forces on the body without the inerter-across part:
 /// network `d Δv + k0 Δx + cᵀ x` plus the anti-roll bars.
 #[inline]
-pub fn suspension_forces(ctx: &ModelContext, lane: &LaneModel, x: &State, dx: &[f64; 4], dv: &[f64; 4]) -> [f64; 4] {
+pub fn suspension_forces(
+    ctx: &ModelContext,
+    lane: &LaneModel,
+    x: &State,
+    dx: &[f64; 4],
+    dv: &[f64; 4],
+) -> [f64; 4] {
     let mut f = [0.0; 4];
     for i in 0..4 {
         let o = NET + i * NET_MAX;
@@ -137,7 +146,12 @@ pub fn suspension_forces(ctx: &ModelContext, lane: &LaneModel, x: &State, dx: &[
 /// Dynamic tire force `k_t (z_r − z_u)`, limited below by −F_z0 (the tire
 /// leaves the road and cannot pull).
 #[inline]
-pub fn tire_vertical_force(ctx: &ModelContext, road_height: f64, wheel_height: f64, i: usize) -> f64 {
+pub fn tire_vertical_force(
+    ctx: &ModelContext,
+    road_height: f64,
+    wheel_height: f64,
+    i: usize,
+) -> f64 {
     (ctx.vehicle.tire_stiffness * (road_height - wheel_height)).max(-ctx.static_load[i])
 }
 
@@ -215,7 +229,13 @@ pub fn body_accelerations(
 }
 
 /// The full right-hand side at time `t`.
-pub fn derivatives(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: f64, x: &State) -> Evaluation {
+pub fn derivatives(
+    ctx: &ModelContext,
+    lane: &LaneModel,
+    road: &RoadProfile,
+    t: f64,
+    x: &State,
+) -> Evaluation {
     let v = &ctx.vehicle;
     let input = ctx.maneuver.input(t);
     let (sin_d, cos_d) = input.steer.sin_cos();
@@ -232,14 +252,22 @@ pub fn derivatives(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: 
     }
     let f0 = suspension_forces(ctx, lane, x, &dx, &dv);
 
-    let mut s = Signals { input, sws, ..Default::default() };
+    let mut s = Signals {
+        input,
+        sws,
+        ..Default::default()
+    };
     let mut fx_body = 0.0;
     let mut fy_body = 0.0;
     let mut yaw_moment = 0.0;
     let mut deriv = [0.0; N_DERIV];
     for i in 0..4 {
         let front = i < 2;
-        let track = if i % 2 == 0 { Track::Left } else { Track::Right };
+        let track = if i % 2 == 0 {
+            Track::Left
+        } else {
+            Track::Right
+        };
         // Road height under the wheel at its own path position.
         let zr = road.height(track, x[S] + ctx.corner_x[i]);
         let ft = tire_vertical_force(ctx, zr, x[ZU + i], i);
@@ -260,7 +288,11 @@ pub fn derivatives(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: 
         yaw_moment += ctx.corner_x[i] * fyb - ctx.corner_y[i] * fxb + tf.mz;
         // Wheel spin: the brake opposes rotation and fades to zero at
         // standstill, so it never reverses the wheel.
-        let tb_mag = if front { input.brake_front } else { input.brake_rear };
+        let tb_mag = if front {
+            input.brake_front
+        } else {
+            input.brake_rear
+        };
         let tb = tb_mag * (omega / v.brake_spin_threshold).tanh();
         deriv[OMEGA + i] = (-tf.fx * v.wheel_radius - tb) / v.wheel_inertia;
 
@@ -306,7 +338,11 @@ pub fn derivatives(ctx: &ModelContext, lane: &LaneModel, road: &RoadProfile, t: 
     s.ax = ax;
     s.ay = ay;
     s.strut_force = force;
-    Evaluation { deriv, strut_velocity: dv, signals: s }
+    Evaluation {
+        deriv,
+        strut_velocity: dv,
+        signals: s,
+    }
 }
 
 /// Stiffness of each wheel's spin, `λ_i = ∂ω̇_i/∂ω_i` (1/s, ≤ 0), from the
@@ -316,10 +352,19 @@ pub fn wheel_spin_rates(ctx: &ModelContext, x: &State, s: &Signals) -> [f64; 4] 
     let v = &ctx.vehicle;
     let mut rates = [0.0; 4];
     for i in 0..4 {
-        let slope = crate::model::tire::tire_longitudinal_slope(&ctx.tire, s.tire_load[i], s.kappa[i], s.alpha[i]);
+        let slope = crate::model::tire::tire_longitudinal_slope(
+            &ctx.tire,
+            s.tire_load[i],
+            s.kappa[i],
+            s.alpha[i],
+        );
         // dκ/dω = R_w / v_ref
         let tire_part = -v.wheel_radius * slope * v.wheel_radius / s.slip_speed[i];
-        let tb_mag = if i < 2 { s.input.brake_front } else { s.input.brake_rear };
+        let tb_mag = if i < 2 {
+            s.input.brake_front
+        } else {
+            s.input.brake_rear
+        };
         let th = (x[OMEGA + i] / v.brake_spin_threshold).tanh();
         let brake_part = -tb_mag * (1.0 - th * th) / v.brake_spin_threshold;
         rates[i] = ((tire_part + brake_part) / v.wheel_inertia).min(0.0);

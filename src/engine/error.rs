@@ -11,7 +11,11 @@ pub enum EngineError {
     #[error("topology {topology}: {message}")]
     Network { topology: String, message: String },
     #[error("topology {topology}: network order {order} exceeds the supported maximum {max} internal states per corner")]
-    NetworkOrder { topology: String, order: usize, max: usize },
+    NetworkOrder {
+        topology: String,
+        order: usize,
+        max: usize,
+    },
     #[error("road: {0}")]
     Road(String),
     #[error(transparent)]

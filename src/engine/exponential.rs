@@ -122,7 +122,9 @@ pub fn matrix_etd(a: &DMatrix<f64>, b: &[f64], h: f64) -> MatrixEtd {
     let (exp_half, [hp1_half, _, _]) = phi_columns(a, b, 0.5 * h);
     let n = a.nrows();
     let comb = |c1: f64, c2: f64, c3: f64| -> Vec<f64> {
-        (0..n).map(|i| c1 * hp1[i] + c2 * hp2[i] + c3 * hp3[i]).collect()
+        (0..n)
+            .map(|i| c1 * hp1[i] + c2 * hp2[i] + c3 * hp3[i])
+            .collect()
     };
     MatrixEtd {
         w1_b: comb(1.0, -3.0, 4.0),

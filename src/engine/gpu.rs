@@ -32,7 +32,9 @@ use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::engine::cpu::{make_road, step_count};
 use crate::engine::dynamics::{derivatives, initial_state, ModelContext};
 use crate::engine::error::EngineError;
-use crate::engine::gpu_layout::{ctx as cix, lane as lix, net as nix, record as rix, vehicle_shader_source, WORKGROUP_SIZE};
+use crate::engine::gpu_layout::{
+    ctx as cix, lane as lix, net as nix, record as rix, vehicle_shader_source, WORKGROUP_SIZE,
+};
 use crate::engine::lane::{CornerNetwork, Lane, LaneModel};
 use crate::engine::metrics::Metrics;
 use crate::engine::state::{State, NET_MAX, N_STATE, PHI, U};
@@ -140,7 +142,9 @@ pub struct GpuBackend {
 
 impl std::fmt::Debug for GpuBackend {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("GpuBackend").field("adapter", &self.adapter).finish()
+        f.debug_struct("GpuBackend")
+            .field("adapter", &self.adapter)
+            .finish()
     }
 }
 
@@ -157,11 +161,18 @@ impl GpuBackend {
         desc.backends = backends;
         let instance = wgpu::Instance::new(desc);
         let adapters = pollster::block_on(instance.enumerate_adapters(backends));
-        let wanted = std::env::var("WGPU_ADAPTER_NAME").ok().map(|s| s.to_lowercase()).filter(|s| !s.is_empty());
+        let wanted = std::env::var("WGPU_ADAPTER_NAME")
+            .ok()
+            .map(|s| s.to_lowercase())
+            .filter(|s| !s.is_empty());
         let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
         let mut candidates: Vec<wgpu::Adapter> = adapters
             .into_iter()
-            .filter(|a| wanted.as_ref().is_none_or(|w| a.get_info().name.to_lowercase().contains(w)))
+            .filter(|a| {
+                wanted
+                    .as_ref()
+                    .is_none_or(|w| a.get_info().name.to_lowercase().contains(w))
+            })
             .collect();
         candidates.sort_by_key(|a| device_type_rank(a.get_info().device_type));
         let adapter = candidates.into_iter().next().ok_or_else(|| {
@@ -189,7 +200,10 @@ impl GpuBackend {
             memory_hints: wgpu::MemoryHints::Performance,
             trace: wgpu::Trace::Off,
         }))
-        .map_err(|e| GpuError::RequestDevice { adapter: summary.name.clone(), message: e.to_string() })?;
+        .map_err(|e| GpuError::RequestDevice {
+            adapter: summary.name.clone(),
+            message: e.to_string(),
+        })?;
 
         let lost = Arc::new(Mutex::new(None));
         {
@@ -317,11 +331,16 @@ impl GpuBackend {
     }
 
     fn wait(&self, index: wgpu::SubmissionIndex) -> Result<(), GpuError> {
-        match self.device.poll(wgpu::PollType::Wait { submission_index: Some(index), timeout: Some(self.timeout) }) {
+        match self.device.poll(wgpu::PollType::Wait {
+            submission_index: Some(index),
+            timeout: Some(self.timeout),
+        }) {
             Ok(_) => self.check_health(),
             Err(wgpu::PollError::Timeout) => {
                 self.check_health()?;
-                Err(GpuError::Timeout { timeout_s: self.timeout.as_secs_f64() })
+                Err(GpuError::Timeout {
+                    timeout_s: self.timeout.as_secs_f64(),
+                })
             }
             Err(e) => {
                 self.check_health()?;
@@ -338,14 +357,33 @@ impl GpuBackend {
                 return b.buffer.clone();
             }
         }
-        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor { label: Some(name), size, usage, mapped_at_creation: false });
-        self.pool.insert(name, PooledBuffer { buffer: buffer.clone(), size });
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(name),
+            size,
+            usage,
+            mapped_at_creation: false,
+        });
+        self.pool.insert(
+            name,
+            PooledBuffer {
+                buffer: buffer.clone(),
+                size,
+            },
+        );
         buffer
     }
 
     fn read_back(&mut self, src: &wgpu::Buffer, bytes: u64) -> Result<Vec<f32>, GpuError> {
-        let staging = self.buffer("readback", bytes, wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ);
-        let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+        let staging = self.buffer(
+            "readback",
+            bytes,
+            wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        );
+        let mut enc = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("readback"),
+            });
         enc.copy_buffer_to_buffer(src, 0, &staging, 0, bytes);
         let idx = self.queue.submit([enc.finish()]);
         self.wait(idx)?;
@@ -359,10 +397,16 @@ impl GpuBackend {
         match rx.recv_timeout(self.timeout) {
             Ok(Ok(())) => {}
             Ok(Err(e)) => return Err(GpuError::Readback(e.to_string())),
-            Err(_) => return Err(GpuError::Timeout { timeout_s: self.timeout.as_secs_f64() }),
+            Err(_) => {
+                return Err(GpuError::Timeout {
+                    timeout_s: self.timeout.as_secs_f64(),
+                })
+            }
         }
         let data = {
-            let view = slice.get_mapped_range().map_err(|e| GpuError::Readback(e.to_string()))?;
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| GpuError::Readback(e.to_string()))?;
             bytemuck::cast_slice::<u8, f32>(&view).to_vec()
         };
         staging.unmap();
@@ -383,7 +427,10 @@ impl GpuBackend {
         let ctx = ModelContext::new(cfg);
         let total_steps = step_count(cfg);
         if total_steps >= (1 << 24) {
-            return Err(GpuError::TooLarge(format!("{total_steps} steps; the GPU path counts steps in f32, at most 16 777 215")).into());
+            return Err(GpuError::TooLarge(format!(
+                "{total_steps} steps; the GPU path counts steps in f32, at most 16 777 215"
+            ))
+            .into());
         }
         let h = cfg.integrator.dt;
         // Lanes that share a topology and parameters (Monte Carlo over road
@@ -415,17 +462,26 @@ impl GpuBackend {
                 model_of.push(id);
             }
         }
-        let models: Vec<LaneModel> = distinct.par_iter().map(|&i| LaneModel::build(&lanes[i], h)).collect::<Result<_, _>>()?;
+        let models: Vec<LaneModel> = distinct
+            .par_iter()
+            .map(|&i| LaneModel::build(&lanes[i], h))
+            .collect::<Result<_, _>>()?;
         let mut seeds: Vec<u64> = lanes.iter().map(|l| l.road_seed).collect();
         seeds.sort_unstable();
         seeds.dedup();
-        let roads: Vec<RoadProfile> = seeds.par_iter().map(|&s| make_road(cfg, &ctx, s)).collect::<Result<_, _>>()?;
+        let roads: Vec<RoadProfile> = seeds
+            .par_iter()
+            .map(|&s| make_road(cfg, &ctx, s))
+            .collect::<Result<_, _>>()?;
         let road_of: HashMap<u64, usize> = seeds.iter().enumerate().map(|(i, s)| (*s, i)).collect();
         let ctx_data = pack_context(&ctx, cfg);
         let x0 = initial_state(&ctx, &cfg.initial);
 
         // Lane chunks: bounded by the binding limit for lanes, records and roads.
-        let max_binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
+        let max_binding = self
+            .limits
+            .max_storage_buffer_binding_size
+            .min(self.limits.max_buffer_size);
         let lanes_cap = (max_binding / (lix::STRIDE as u64 * 4))
             .min(max_binding / (rix::STRIDE as u64 * 4))
             .min(self.max_lanes_per_chunk as u64)
@@ -445,11 +501,22 @@ impl GpuBackend {
                 } else {
                     (roads[road_of[&lanes[i].road_seed]].len_samples() * 2 * 4) as u64
                 };
-                let tb = if traced.contains(&i) { trace_lane_bytes } else { 0 };
+                let tb = if traced.contains(&i) {
+                    trace_lane_bytes
+                } else {
+                    0
+                };
                 if rb > max_binding || tb > max_binding {
-                    return Err(GpuError::TooLarge(format!("lane {i}: its road or trace exceeds the {max_binding}-byte binding limit")).into());
+                    return Err(GpuError::TooLarge(format!(
+                        "lane {i}: its road or trace exceeds the {max_binding}-byte binding limit"
+                    ))
+                    .into());
                 }
-                if i > start && (i - start >= lanes_cap || road_bytes + rb > max_binding || trace_bytes + tb > max_binding) {
+                if i > start
+                    && (i - start >= lanes_cap
+                        || road_bytes + rb > max_binding
+                        || trace_bytes + tb > max_binding)
+                {
                     chunks.push(start..i);
                     start = i;
                     road_bytes = 0;
@@ -457,7 +524,8 @@ impl GpuBackend {
                     seen.clear();
                 }
                 if seen.insert(lanes[i].road_seed) {
-                    road_bytes += (roads[road_of[&lanes[i].road_seed]].len_samples() * 2 * 4) as u64;
+                    road_bytes +=
+                        (roads[road_of[&lanes[i].road_seed]].len_samples() * 2 * 4) as u64;
                 }
                 trace_bytes += tb;
             }
@@ -470,18 +538,21 @@ impl GpuBackend {
         let mut done_work = 0u64;
         let mut results = Vec::with_capacity(lanes.len());
         let mut traces = HashMap::new();
-        let ctx_buf = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("model constants"),
-            contents: bytemuck::cast_slice(&ctx_data),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
+        let ctx_buf = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("model constants"),
+                contents: bytemuck::cast_slice(&ctx_data),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
         for range in chunks {
             let n = range.len();
             // Roads of this chunk.
             let mut road_data: Vec<f32> = Vec::new();
             let mut road_offset: HashMap<u64, (u32, u32)> = HashMap::new();
             for l in &lanes[range.clone()] {
-                if let std::collections::hash_map::Entry::Vacant(e) = road_offset.entry(l.road_seed) {
+                if let std::collections::hash_map::Entry::Vacant(e) = road_offset.entry(l.road_seed)
+                {
                     let r = &roads[road_of[&l.road_seed]];
                     e.insert((road_data.len() as u32, r.len_samples() as u32));
                     road_data.extend(r.left_f32());
@@ -489,13 +560,27 @@ impl GpuBackend {
                 }
             }
             // Lanes and initial records.
-            let chunk_traced: Vec<usize> = traced.iter().copied().filter(|t| range.contains(t)).collect();
+            let chunk_traced: Vec<usize> = traced
+                .iter()
+                .copied()
+                .filter(|t| range.contains(t))
+                .collect();
             let mut lane_data = vec![0u32; n * lix::STRIDE];
             let mut record_data = vec![0f32; n * rix::STRIDE];
             for (j, li) in range.clone().enumerate() {
                 let (off, len) = road_offset[&lanes[li].road_seed];
-                let slot = chunk_traced.iter().position(|&t| t == li).map(|p| p as u32).unwrap_or(lix::NO_TRACE);
-                pack_lane(&models[model_of[li]], off, len, slot, &mut lane_data[j * lix::STRIDE..(j + 1) * lix::STRIDE]);
+                let slot = chunk_traced
+                    .iter()
+                    .position(|&t| t == li)
+                    .map(|p| p as u32)
+                    .unwrap_or(lix::NO_TRACE);
+                pack_lane(
+                    &models[model_of[li]],
+                    off,
+                    len,
+                    slot,
+                    &mut lane_data[j * lix::STRIDE..(j + 1) * lix::STRIDE],
+                );
                 for (k, v) in x0.iter().enumerate() {
                     record_data[j * rix::STRIDE + rix::X + k] = *v as f32;
                 }
@@ -508,24 +593,57 @@ impl GpuBackend {
             let storage_dst = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
             let lanes_buf = self.buffer("lanes", lanes_bytes, storage_dst);
             let road_buf = self.buffer("roads", road_bytes, storage_dst);
-            let records_buf = self.buffer("records", records_bytes, storage_dst | wgpu::BufferUsages::COPY_SRC);
-            let trace_buf = self.buffer("trace", trace_bytes, storage_dst | wgpu::BufferUsages::COPY_SRC);
-            let chunk_buf = self.buffer("chunk uniform", 32, wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST);
-            self.queue.write_buffer(&lanes_buf, 0, bytemuck::cast_slice(&lane_data));
+            let records_buf = self.buffer(
+                "records",
+                records_bytes,
+                storage_dst | wgpu::BufferUsages::COPY_SRC,
+            );
+            let trace_buf = self.buffer(
+                "trace",
+                trace_bytes,
+                storage_dst | wgpu::BufferUsages::COPY_SRC,
+            );
+            let chunk_buf = self.buffer(
+                "chunk uniform",
+                32,
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            );
+            self.queue
+                .write_buffer(&lanes_buf, 0, bytemuck::cast_slice(&lane_data));
             if !road_data.is_empty() {
-                self.queue.write_buffer(&road_buf, 0, bytemuck::cast_slice(&road_data));
+                self.queue
+                    .write_buffer(&road_buf, 0, bytemuck::cast_slice(&road_data));
             }
-            self.queue.write_buffer(&records_buf, 0, bytemuck::cast_slice(&record_data));
+            self.queue
+                .write_buffer(&records_buf, 0, bytemuck::cast_slice(&record_data));
             let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("isdlab chunk"),
                 layout: &self.layout,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: bind(&chunk_buf, 32) },
-                    wgpu::BindGroupEntry { binding: 1, resource: bind(&ctx_buf, (ctx_data.len() * 4) as u64) },
-                    wgpu::BindGroupEntry { binding: 2, resource: bind(&lanes_buf, lanes_bytes) },
-                    wgpu::BindGroupEntry { binding: 3, resource: bind(&road_buf, road_bytes) },
-                    wgpu::BindGroupEntry { binding: 4, resource: bind(&records_buf, records_bytes) },
-                    wgpu::BindGroupEntry { binding: 5, resource: bind(&trace_buf, trace_bytes) },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: bind(&chunk_buf, 32),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: bind(&ctx_buf, (ctx_data.len() * 4) as u64),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: bind(&lanes_buf, lanes_bytes),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: bind(&road_buf, road_bytes),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: bind(&records_buf, records_bytes),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: bind(&trace_buf, trace_bytes),
+                    },
                 ],
             });
             let groups = (n as u32).div_ceil(WORKGROUP_SIZE);
@@ -540,15 +658,27 @@ impl GpuBackend {
                     spp as u32,
                     total_steps as u32,
                     n as u32,
-                    if chunk_traced.is_empty() { 0 } else { trace_every.max(1) as u32 },
+                    if chunk_traced.is_empty() {
+                        0
+                    } else {
+                        trace_every.max(1) as u32
+                    },
                     trace_rows as u32,
                     lanes_per_row,
                     0,
                 ];
-                self.queue.write_buffer(&chunk_buf, 0, bytemuck::cast_slice(&info));
-                let mut enc = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("integrate") });
+                self.queue
+                    .write_buffer(&chunk_buf, 0, bytemuck::cast_slice(&info));
+                let mut enc = self
+                    .device
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("integrate"),
+                    });
                 {
-                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("integrate"), timestamp_writes: None });
+                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some("integrate"),
+                        timestamp_writes: None,
+                    });
                     pass.set_pipeline(&self.pipeline);
                     pass.set_bind_group(0, &bind_group, &[]);
                     pass.dispatch_workgroups(gx, gy, 1);
@@ -558,7 +688,10 @@ impl GpuBackend {
                 let steps_now = spp.min(total_steps + 1 - first);
                 done_work += n as u64 * steps_now as u64;
                 if let Some(p) = self.progress.as_mut() {
-                    p(Progress { lane_steps_done: done_work, lane_steps_total: total_work });
+                    p(Progress {
+                        lane_steps_done: done_work,
+                        lane_steps_total: total_work,
+                    });
                 }
                 first += spp;
             }
@@ -583,13 +716,22 @@ impl GpuBackend {
                 let tr = self.read_back(&trace_buf, trace_bytes)?;
                 for (slot, &li) in chunk_traced.iter().enumerate() {
                     let res = results[li];
-                    let last_step = res.diverged_at_s.map(|t| (t / h).round() as usize - 1).unwrap_or(total_steps);
+                    let last_step = res
+                        .diverged_at_s
+                        .map(|t| (t / h).round() as usize - 1)
+                        .unwrap_or(total_steps);
                     let mut rows = Vec::new();
-                    for k in (0..=total_steps).filter(|k| k % trace_every.max(1) == 0 || *k == total_steps) {
+                    for k in (0..=total_steps)
+                        .filter(|k| k % trace_every.max(1) == 0 || *k == total_steps)
+                    {
                         if k > last_step {
                             break;
                         }
-                        let row = if k == total_steps { trace_rows - 1 } else { k / trace_every.max(1) };
+                        let row = if k == total_steps {
+                            trace_rows - 1
+                        } else {
+                            k / trace_every.max(1)
+                        };
                         let base = (slot * trace_rows + row) * N_STATE;
                         let mut x = [0.0; N_STATE];
                         for (q, v) in x.iter_mut().enumerate() {
@@ -606,7 +748,12 @@ impl GpuBackend {
 
     /// A lane's time series from its GPU state history: the states are the
     /// GPU's (f32), the derived signals are evaluated from them on the host.
-    pub fn trace_to_timeseries(cfg: &Config, lane: &Lane, rows: &[(f64, State)], every: usize) -> Result<TimeSeries, EngineError> {
+    pub fn trace_to_timeseries(
+        cfg: &Config,
+        lane: &Lane,
+        rows: &[(f64, State)],
+        every: usize,
+    ) -> Result<TimeSeries, EngineError> {
         let ctx = ModelContext::new(cfg);
         let model = LaneModel::build(lane, cfg.integrator.dt)?;
         let road = make_road(cfg, &ctx, lane.road_seed)?;
@@ -620,13 +767,21 @@ impl GpuBackend {
 }
 
 fn bind(b: &wgpu::Buffer, size: u64) -> wgpu::BindingResource<'_> {
-    wgpu::BindingResource::Buffer(wgpu::BufferBinding { buffer: b, offset: 0, size: std::num::NonZeroU64::new(size) })
+    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+        buffer: b,
+        offset: 0,
+        size: std::num::NonZeroU64::new(size),
+    })
 }
 
 /// Metrics of one lane from its record.
 fn decode_record(r: &[f32], dt: f64) -> LaneResult {
     if r[rix::DIVERGED] != 0.0 {
-        return LaneResult { metrics: Metrics::nan(), diverged: true, diverged_at_s: Some(r[rix::DIVERGED_STEP] as f64 * dt) };
+        return LaneResult {
+            metrics: Metrics::nan(),
+            diverged: true,
+            diverged_at_s: Some(r[rix::DIVERGED_STEP] as f64 * dt),
+        };
     }
     let n = (r[rix::SAMPLES] as f64).max(1.0);
     let rms = |k: usize| ((r[rix::SUMS + k] as f64) / n).sqrt();
@@ -688,7 +843,11 @@ pub fn pack_context(ctx: &ModelContext, cfg: &Config) -> Vec<f32> {
     c[cix::TRACK_FRONT] = v.track_front as f32;
     c[cix::TRACK_REAR] = v.track_rear as f32;
     c[cix::BRAKE_SPIN_THRESHOLD] = v.brake_spin_threshold as f32;
-    for (base, mf) in [(cix::TIRE_FX, &t.fx), (cix::TIRE_FY, &t.fy), (cix::TIRE_MZ, &t.mz)] {
+    for (base, mf) in [
+        (cix::TIRE_FX, &t.fx),
+        (cix::TIRE_FY, &t.fy),
+        (cix::TIRE_MZ, &t.mz),
+    ] {
         c[base] = mf.b as f32;
         c[base + 1] = mf.c as f32;
         c[base + 2] = mf.e as f32;
@@ -734,8 +893,14 @@ fn pack_lane(model: &LaneModel, road_offset: u32, road_len: u32, trace_slot: u32
     out[lix::ROAD_OFFSET] = road_offset;
     out[lix::ROAD_LEN] = road_len;
     out[lix::TRACE_SLOT] = trace_slot;
-    pack_network(&model.corners[0], &mut out[lix::NETS..lix::NETS + nix::STRIDE]);
-    pack_network(&model.corners[2], &mut out[lix::NETS + nix::STRIDE..lix::NETS + 2 * nix::STRIDE]);
+    pack_network(
+        &model.corners[0],
+        &mut out[lix::NETS..lix::NETS + nix::STRIDE],
+    );
+    pack_network(
+        &model.corners[2],
+        &mut out[lix::NETS + nix::STRIDE..lix::NETS + 2 * nix::STRIDE],
+    );
 }
 
 impl BatchEvaluator for GpuBackend {

@@ -46,14 +46,25 @@ pub struct CornerNetwork {
 
 impl CornerNetwork {
     /// Realises `topology` with `values` and discretises it for step `dt`.
-    pub fn build(topology: &Topology, values: &ElementValues, dt: f64) -> Result<CornerNetwork, EngineError> {
-        let real = topology.network.realise(values).map_err(|e| EngineError::Network {
-            topology: topology.name.clone(),
-            message: e.to_string(),
-        })?;
+    pub fn build(
+        topology: &Topology,
+        values: &ElementValues,
+        dt: f64,
+    ) -> Result<CornerNetwork, EngineError> {
+        let real = topology
+            .network
+            .realise(values)
+            .map_err(|e| EngineError::Network {
+                topology: topology.name.clone(),
+                message: e.to_string(),
+            })?;
         let n = real.order();
         if n > NET_MAX {
-            return Err(EngineError::NetworkOrder { topology: topology.name.clone(), order: n, max: NET_MAX });
+            return Err(EngineError::NetworkOrder {
+                topology: topology.name.clone(),
+                order: n,
+                max: NET_MAX,
+            });
         }
         let mut net = CornerNetwork {
             order: n,
@@ -168,6 +179,8 @@ impl LaneModel {
         lane.params.validate().map_err(EngineError::Config)?;
         let front = CornerNetwork::build(&lane.topology, &axle_values(&lane.params, true), dt)?;
         let rear = CornerNetwork::build(&lane.topology, &axle_values(&lane.params, false), dt)?;
-        Ok(LaneModel { corners: [front, front, rear, rear] })
+        Ok(LaneModel {
+            corners: [front, front, rear, rear],
+        })
     }
 }

@@ -79,7 +79,10 @@ impl Metrics {
 
     /// Value by name.
     pub fn get(&self, name: &str) -> Option<f64> {
-        METRIC_NAMES.iter().position(|(n, _)| *n == name).map(|i| self.to_array()[i])
+        METRIC_NAMES
+            .iter()
+            .position(|(n, _)| *n == name)
+            .map(|i| self.to_array()[i])
     }
 }
 

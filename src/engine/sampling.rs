@@ -24,7 +24,13 @@ pub const OPT_BOX: [(&str, f64, f64, &str); 6] = [
 
 /// `n` lanes with parameters drawn uniformly over [`OPT_BOX`], topologies
 /// taken in turn from `topologies`, road seeds in turn from `road_seeds`.
-pub fn random_lanes(n: usize, seed: u64, base: &SuspensionParams, topologies: &[Arc<Topology>], road_seeds: &[u64]) -> Vec<Lane> {
+pub fn random_lanes(
+    n: usize,
+    seed: u64,
+    base: &SuspensionParams,
+    topologies: &[Arc<Topology>],
+    road_seeds: &[u64],
+) -> Vec<Lane> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..n)
         .map(|i| {

@@ -50,7 +50,15 @@ fn signal_names() -> Vec<String> {
 }
 
 fn signal_values(s: &Signals) -> Vec<f64> {
-    let mut v = vec![s.input.steer, s.heave_acc, s.pitch_acc, s.roll_acc, s.ax, s.ay, s.ltr];
+    let mut v = vec![
+        s.input.steer,
+        s.heave_acc,
+        s.pitch_acc,
+        s.roll_acc,
+        s.ax,
+        s.ay,
+        s.ltr,
+    ];
     for arr in [
         &s.sws,
         &s.strut_force,
@@ -73,7 +81,10 @@ fn signal_values(s: &Signals) -> Vec<f64> {
 
 impl TimeSeries {
     pub fn new(every: usize) -> TimeSeries {
-        TimeSeries { every, rows: Vec::new() }
+        TimeSeries {
+            every,
+            rows: Vec::new(),
+        }
     }
 
     /// Column names with units.

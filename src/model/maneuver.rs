@@ -43,15 +43,17 @@ impl ManeuverKind {
     }
 
     pub fn from_name(s: &str) -> Result<ManeuverKind, ConfigError> {
-        ManeuverKind::ALL.iter().copied().find(|k| k.name() == s).ok_or_else(|| {
-            ConfigError::Invalid {
+        ManeuverKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| ConfigError::Invalid {
                 field: "maneuver".into(),
                 message: format!(
                     "unknown manoeuvre '{s}'; allowed: {}",
                     ManeuverKind::ALL.map(|k| k.name()).join(", ")
                 ),
-            }
-        })
+            })
     }
 
     fn brakes(&self) -> bool {
@@ -145,7 +147,12 @@ impl ManeuverSpec {
         check_range("maneuver.start_s", self.start_s, 0.0, 1e4)?;
         check_range("maneuver.steer_deg", self.steer_deg, -45.0, 45.0)?;
         check_range("maneuver.steer_ramp_s", self.steer_ramp_s, 0.0, 100.0)?;
-        check_range("maneuver.steer_rate_deg_s", self.steer_rate_deg_s, 1e-3, 1e4)?;
+        check_range(
+            "maneuver.steer_rate_deg_s",
+            self.steer_rate_deg_s,
+            1e-3,
+            1e4,
+        )?;
         check_range("maneuver.fishhook_hold1_s", self.fishhook_hold1_s, 0.0, 1e4)?;
         check_range("maneuver.fishhook_hold2_s", self.fishhook_hold2_s, 0.0, 1e4)?;
         check_range("maneuver.brake_front_nm", self.brake_front_nm, 0.0, 1e5)?;
@@ -159,7 +166,8 @@ impl ManeuverSpec {
 
     /// Simulated duration, s.
     pub fn duration(&self) -> f64 {
-        self.duration_s.unwrap_or_else(|| self.kind.default_duration())
+        self.duration_s
+            .unwrap_or_else(|| self.kind.default_duration())
     }
 
     /// Front-wheel steer angle δ(t), rad.
@@ -203,7 +211,11 @@ impl ManeuverSpec {
 
     /// All driver inputs at time t.
     pub fn input(&self, t: f64) -> DriverInput {
-        let brake = if self.kind.brakes() { ramp(t, self.start_s, self.brake_ramp_s) } else { 0.0 };
+        let brake = if self.kind.brakes() {
+            ramp(t, self.start_s, self.brake_ramp_s)
+        } else {
+            0.0
+        };
         DriverInput {
             steer: self.steer_angle(t),
             brake_front: brake * self.brake_front_nm,
@@ -218,7 +230,10 @@ mod tests {
 
     #[test]
     fn fishhook_reaches_both_amplitudes_at_the_stated_rate() {
-        let m = ManeuverSpec { kind: ManeuverKind::FishhookBrake, ..Default::default() };
+        let m = ManeuverSpec {
+            kind: ManeuverKind::FishhookBrake,
+            ..Default::default()
+        };
         let amp = 6f64.to_radians();
         let t_up = 6.0 / 45.0;
         assert!((m.steer_angle(0.5 + t_up + 0.1) - amp).abs() < 1e-12);

@@ -245,7 +245,9 @@ mod class_serde {
         if text.trim().eq_ignore_ascii_case("none") || text.trim().eq_ignore_ascii_case("flat") {
             Ok(None)
         } else {
-            RoadClass::from_letter(&text).map(Some).map_err(serde::de::Error::custom)
+            RoadClass::from_letter(&text)
+                .map(Some)
+                .map_err(serde::de::Error::custom)
         }
     }
 }
@@ -444,21 +446,40 @@ impl RoadProfile {
     /// A profile from given samples (heights in m at `x = i·spacing_m`), e.g.
     /// a measured road or a test bump. Both tracks must have the same,
     /// non-zero length and finite heights.
-    pub fn from_samples(spacing_m: f64, left: Vec<f64>, right: Vec<f64>) -> Result<RoadProfile, RoadError> {
+    pub fn from_samples(
+        spacing_m: f64,
+        left: Vec<f64>,
+        right: Vec<f64>,
+    ) -> Result<RoadProfile, RoadError> {
         if !(spacing_m.is_finite() && spacing_m > 0.0) {
-            return Err(RoadError::OutOfRange { field: "spacing_m", value: spacing_m, allowed: "finite, > 0 m".into() });
+            return Err(RoadError::OutOfRange {
+                field: "spacing_m",
+                value: spacing_m,
+                allowed: "finite, > 0 m".into(),
+            });
         }
         if left.is_empty() || left.len() != right.len() {
             return Err(RoadError::OutOfRange {
                 field: "samples",
                 value: right.len() as f64,
-                allowed: format!("as many right samples as left ({}), at least one", left.len()),
+                allowed: format!(
+                    "as many right samples as left ({}), at least one",
+                    left.len()
+                ),
             });
         }
         if let Some(bad) = left.iter().chain(right.iter()).find(|v| !v.is_finite()) {
-            return Err(RoadError::OutOfRange { field: "samples", value: *bad, allowed: "finite heights".into() });
+            return Err(RoadError::OutOfRange {
+                field: "samples",
+                value: *bad,
+                allowed: "finite heights".into(),
+            });
         }
-        Ok(RoadProfile { spacing: spacing_m, left, right })
+        Ok(RoadProfile {
+            spacing: spacing_m,
+            left,
+            right,
+        })
     }
 
     /// Height of `track` at distance `x` (m), in m, by linear interpolation

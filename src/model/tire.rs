@@ -86,9 +86,24 @@ pub struct TireParams {
 impl Default for TireParams {
     fn default() -> Self {
         TireParams {
-            fx: MagicFormula { b: 10.5, c: 1.685, e: 0.344, mu: 1.21 },
-            fy: MagicFormula { b: 9.7, c: 1.193, e: -1.0, mu: 0.99 },
-            mz: MagicFormula { b: 8.96, c: 1.18, e: -1.0, mu: 0.03 },
+            fx: MagicFormula {
+                b: 10.5,
+                c: 1.685,
+                e: 0.344,
+                mu: 1.21,
+            },
+            fy: MagicFormula {
+                b: 9.7,
+                c: 1.193,
+                e: -1.0,
+                mu: 0.99,
+            },
+            mz: MagicFormula {
+                b: 8.96,
+                c: 1.18,
+                e: -1.0,
+                mu: 0.03,
+            },
             low_speed: 0.5,
         }
     }
@@ -164,7 +179,11 @@ pub fn tire_forces(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> TireForce
     let fy0 = -p.fy.eval(alpha, fz);
     let mz0 = p.mz.eval(alpha, fz);
     let (wx, wy) = combined_slip_weights(kappa, alpha);
-    TireForces { fx: wx * fx0, fy: wy * fy0, mz: wy * mz0 }
+    TireForces {
+        fx: wx * fx0,
+        fy: wy * fy0,
+        mz: wy * mz0,
+    }
 }
 
 /// Longitudinal force only (used for the wheel-spin Jacobian).

@@ -104,9 +104,23 @@ impl VehicleParams {
         check_positive("vehicle.wheel_inertia", self.wheel_inertia, 1e3)?;
         check_positive("vehicle.wheel_radius", self.wheel_radius, 5.0)?;
         check_positive("vehicle.tire_stiffness", self.tire_stiffness, 1e8)?;
-        check_range("vehicle.roll_stiffness_front", self.roll_stiffness_front, 0.0, 1e7)?;
-        check_range("vehicle.roll_stiffness_rear", self.roll_stiffness_rear, 0.0, 1e7)?;
-        check_positive("vehicle.brake_spin_threshold", self.brake_spin_threshold, 100.0)?;
+        check_range(
+            "vehicle.roll_stiffness_front",
+            self.roll_stiffness_front,
+            0.0,
+            1e7,
+        )?;
+        check_range(
+            "vehicle.roll_stiffness_rear",
+            self.roll_stiffness_rear,
+            0.0,
+            1e7,
+        )?;
+        check_positive(
+            "vehicle.brake_spin_threshold",
+            self.brake_spin_threshold,
+            100.0,
+        )?;
         Ok(())
     }
 

@@ -12,8 +12,14 @@ pub fn hypervolume(points: &[Vec<f64>], reference: &[f64]) -> Option<f64> {
         .collect();
     match m {
         1 => Some(pts.iter().map(|p| reference[0] - p[0]).fold(0.0, f64::max)),
-        2 => Some(hv2(pts.iter().map(|p| [p[0], p[1]]).collect(), [reference[0], reference[1]])),
-        3 => Some(hv3(pts.iter().map(|p| [p[0], p[1], p[2]]).collect(), [reference[0], reference[1], reference[2]])),
+        2 => Some(hv2(
+            pts.iter().map(|p| [p[0], p[1]]).collect(),
+            [reference[0], reference[1]],
+        )),
+        3 => Some(hv3(
+            pts.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+            [reference[0], reference[1], reference[2]],
+        )),
         _ => None,
     }
 }
@@ -38,7 +44,11 @@ fn hv3(mut pts: Vec<[f64; 3]>, r: [f64; 3]) -> f64 {
     pts.sort_by(|a, b| a[2].total_cmp(&b[2]));
     let mut vol = 0.0;
     for i in 0..pts.len() {
-        let z_top = if i + 1 < pts.len() { pts[i + 1][2] } else { r[2] };
+        let z_top = if i + 1 < pts.len() {
+            pts[i + 1][2]
+        } else {
+            r[2]
+        };
         let depth = z_top - pts[i][2];
         if depth <= 0.0 {
             continue;
@@ -59,11 +69,24 @@ mod tests {
         assert!((hv - 3.0).abs() < 1e-12);
         let hv = hypervolume(&[vec![0.0, 0.0, 0.0]], &[1.0, 2.0, 3.0]).unwrap();
         assert!((hv - 6.0).abs() < 1e-12);
-        let hv = hypervolume(&[vec![0.0, 0.0, 1.0], vec![0.5, 0.5, 0.0]], &[1.0, 1.0, 2.0]).unwrap();
+        let hv = hypervolume(
+            &[vec![0.0, 0.0, 1.0], vec![0.5, 0.5, 0.0]],
+            &[1.0, 1.0, 2.0],
+        )
+        .unwrap();
         // Box A: 1×1×1 (z from 1 to 2), box B: 0.5×0.5×2; overlap 0.5×0.5×1.
         assert!((hv - (1.0 + 0.5 - 0.25)).abs() < 1e-12, "{hv}");
         // Dominated and out-of-reference points change nothing.
-        let hv = hypervolume(&[vec![0.0, 1.0], vec![1.0, 0.0], vec![1.5, 1.5], vec![3.0, -1.0]], &[2.0, 2.0]).unwrap();
+        let hv = hypervolume(
+            &[
+                vec![0.0, 1.0],
+                vec![1.0, 0.0],
+                vec![1.5, 1.5],
+                vec![3.0, -1.0],
+            ],
+            &[2.0, 2.0],
+        )
+        .unwrap();
         assert!((hv - 3.0).abs() < 1e-12);
     }
 }

@@ -25,7 +25,16 @@ impl Evaluated {
     /// Total constraint violation Σ max(0, g_i); a NaN constraint is an
     /// infinite violation, never feasible.
     pub fn cv(&self) -> f64 {
-        self.g.iter().map(|g| if g.is_nan() { f64::INFINITY } else { g.max(0.0) }).sum()
+        self.g
+            .iter()
+            .map(|g| {
+                if g.is_nan() {
+                    f64::INFINITY
+                } else {
+                    g.max(0.0)
+                }
+            })
+            .sum()
     }
 }
 
@@ -58,7 +67,11 @@ pub trait Problem {
 #[derive(Debug, Error)]
 pub enum OptError {
     #[error("{field} = {value} is out of range: allowed {allowed}")]
-    Setting { field: String, value: String, allowed: String },
+    Setting {
+        field: String,
+        value: String,
+        allowed: String,
+    },
     #[error(transparent)]
     Engine(#[from] crate::engine::EngineError),
     #[error("checkpoint {path}: {message}")]

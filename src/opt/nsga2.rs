@@ -67,7 +67,11 @@ impl Default for Settings {
 impl Settings {
     pub fn validate(&self) -> Result<(), OptError> {
         let bad = |field: &str, value: String, allowed: &str| {
-            Err(OptError::Setting { field: field.into(), value, allowed: allowed.into() })
+            Err(OptError::Setting {
+                field: field.into(),
+                value,
+                allowed: allowed.into(),
+            })
         };
         if self.pop_size < 4 || self.pop_size > 1_000_000 {
             return bad("--pop", self.pop_size.to_string(), "4 to 1000000");
@@ -140,11 +144,17 @@ mod nonfinite {
         use super::*;
 
         pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
-            v.iter().map(|x| to_repr(*x)).collect::<Vec<_>>().serialize(s)
+            v.iter()
+                .map(|x| to_repr(*x))
+                .collect::<Vec<_>>()
+                .serialize(s)
         }
 
         pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-            Vec::<Repr>::deserialize(d)?.into_iter().map(from_repr).collect()
+            Vec::<Repr>::deserialize(d)?
+                .into_iter()
+                .map(from_repr)
+                .collect()
         }
     }
 }
@@ -173,7 +183,15 @@ pub struct Individual {
 impl Individual {
     fn new(x: Vec<f64>, e: Evaluated) -> Individual {
         let cv = e.cv();
-        Individual { x, f: e.f, g: e.g, extra: e.extra, cv, rank: usize::MAX, crowding: 0.0 }
+        Individual {
+            x,
+            f: e.f,
+            g: e.g,
+            extra: e.extra,
+            cv,
+            rank: usize::MAX,
+            crowding: 0.0,
+        }
     }
     pub fn feasible(&self) -> bool {
         self.cv <= 0.0
@@ -272,8 +290,16 @@ pub fn crowding_distance(f: &[&[f64]]) -> Vec<f64> {
         let hi = f[idx[n - 1]][k];
         let norm = hi - lo;
         for (pos, &i) in idx.iter().enumerate() {
-            let prev = if pos == 0 { f64::NEG_INFINITY } else { f[idx[pos - 1]][k] };
-            let next = if pos + 1 == n { f64::INFINITY } else { f[idx[pos + 1]][k] };
+            let prev = if pos == 0 {
+                f64::NEG_INFINITY
+            } else {
+                f[idx[pos - 1]][k]
+            };
+            let next = if pos + 1 == n {
+                f64::INFINITY
+            } else {
+                f[idx[pos + 1]][k]
+            };
             let (dl, dn) = if norm > 0.0 {
                 ((f[i][k] - prev) / norm, (next - f[i][k]) / norm)
             } else {
@@ -305,7 +331,8 @@ fn permutation(n: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
 /// Survival of `n` members: feasible ones by rank and crowding, then
 /// infeasible ones by violation. Sets rank and crowding.
 fn survive(mut pool: Vec<Individual>, n: usize, rng: &mut ChaCha8Rng) -> Vec<Individual> {
-    let (mut feas, mut infeas): (Vec<Individual>, Vec<Individual>) = pool.drain(..).partition(|i| i.feasible());
+    let (mut feas, mut infeas): (Vec<Individual>, Vec<Individual>) =
+        pool.drain(..).partition(|i| i.feasible());
     let mut survivors: Vec<Individual> = Vec::with_capacity(n);
     if !feas.is_empty() {
         let n_feas = n.min(feas.len());
@@ -388,7 +415,10 @@ fn select_parents(pop: &[Individual], n_pairs: usize, rng: &mut ChaCha8Rng) -> V
         p.extend(permutation(pop.len(), rng));
     }
     p.truncate(need);
-    let winners: Vec<usize> = p.chunks(2).map(|c| tournament(pop, c[0], c[1], rng)).collect();
+    let winners: Vec<usize> = p
+        .chunks(2)
+        .map(|c| tournament(pop, c[0], c[1], rng))
+        .collect();
     winners.chunks(2).map(|c| (c[0], c[1])).collect()
 }
 
@@ -403,7 +433,14 @@ fn sbx_betaq(beta: f64, eta: f64, rand: f64) -> f64 {
 }
 
 /// Simulated binary crossover of one pair (bounded).
-fn sbx(p1: &[f64], p2: &[f64], xl: &[f64], xu: &[f64], s: &Settings, rng: &mut ChaCha8Rng) -> (Vec<f64>, Vec<f64>) {
+fn sbx(
+    p1: &[f64],
+    p2: &[f64],
+    xl: &[f64],
+    xu: &[f64],
+    s: &Settings,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<f64>, Vec<f64>) {
     let n = p1.len();
     let mut c1 = p1.to_vec();
     let mut c2 = p2.to_vec();
@@ -462,16 +499,31 @@ fn polynomial_mutation(x: &mut [f64], xl: &[f64], xu: &[f64], s: &Settings, rng:
 }
 
 fn is_duplicate(x: &[f64], others: &[&[f64]]) -> bool {
-    others.iter().any(|o| o.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt() <= 1e-16)
+    others.iter().any(|o| {
+        o.iter()
+            .zip(x)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt()
+            <= 1e-16
+    })
 }
 
 /// Feasible non-dominated members of a population.
 pub fn pareto_set(pop: &[Individual]) -> Vec<&Individual> {
     let feas: Vec<&Individual> = pop.iter().filter(|i| i.feasible()).collect();
-    feas.iter().filter(|a| !feas.iter().any(|b| dominates(&b.f, &a.f))).copied().collect()
+    feas.iter()
+        .filter(|a| !feas.iter().any(|b| dominates(&b.f, &a.f)))
+        .copied()
+        .collect()
 }
 
-fn history_row(pop: &[Individual], generation: usize, evaluations: usize, reference: &[f64]) -> HistoryRow {
+fn history_row(
+    pop: &[Individual],
+    generation: usize,
+    evaluations: usize,
+    reference: &[f64],
+) -> HistoryRow {
     let front: Vec<Vec<f64>> = pareto_set(pop).iter().map(|i| i.f.clone()).collect();
     HistoryRow {
         generation,
@@ -484,9 +536,17 @@ fn history_row(pop: &[Individual], generation: usize, evaluations: usize, refere
 fn evaluate_all(problem: &mut dyn Problem, xs: Vec<Vec<f64>>) -> Result<Vec<Individual>, OptError> {
     let evals = problem.evaluate(&xs)?;
     if evals.len() != xs.len() {
-        return Err(OptError::Io(format!("problem returned {} evaluations for {} points", evals.len(), xs.len())));
+        return Err(OptError::Io(format!(
+            "problem returned {} evaluations for {} points",
+            evals.len(),
+            xs.len()
+        )));
     }
-    Ok(xs.into_iter().zip(evals).map(|(x, e)| Individual::new(x, e)).collect())
+    Ok(xs
+        .into_iter()
+        .zip(evals)
+        .map(|(x, e)| Individual::new(x, e))
+        .collect())
 }
 
 /// The optimiser.
@@ -497,7 +557,11 @@ pub struct Nsga2 {
 
 impl Nsga2 {
     /// Starts a run: samples and evaluates the initial population (generation 1).
-    pub fn start(problem: &mut dyn Problem, settings: Settings, reference_point: Vec<f64>) -> Result<Nsga2, OptError> {
+    pub fn start(
+        problem: &mut dyn Problem,
+        settings: Settings,
+        reference_point: Vec<f64>,
+    ) -> Result<Nsga2, OptError> {
         settings.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
         let (xl, xu) = problem.bounds();
@@ -506,7 +570,11 @@ impl Nsga2 {
         while xs.len() < settings.pop_size && attempts < 100 {
             attempts += 1;
             while xs.len() < settings.pop_size {
-                let x: Vec<f64> = xl.iter().zip(&xu).map(|(l, u)| l + (u - l) * rng.random::<f64>()).collect();
+                let x: Vec<f64> = xl
+                    .iter()
+                    .zip(&xu)
+                    .map(|(l, u)| l + (u - l) * rng.random::<f64>())
+                    .collect();
                 let refs: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
                 if !settings.eliminate_duplicates || !is_duplicate(&x, &refs) {
                     xs.push(x);
@@ -540,10 +608,13 @@ impl Nsga2 {
     /// Continues from a checkpoint.
     pub fn resume(state: RunState) -> Result<Nsga2, OptError> {
         state.settings.validate()?;
-        let pos: u128 = state.rng_word_pos.parse().map_err(|_| OptError::Checkpoint {
-            path: "checkpoint".into(),
-            message: format!("rng_word_pos '{}' is not a number", state.rng_word_pos),
-        })?;
+        let pos: u128 = state
+            .rng_word_pos
+            .parse()
+            .map_err(|_| OptError::Checkpoint {
+                path: "checkpoint".into(),
+                message: format!("rng_word_pos '{}' is not a number", state.rng_word_pos),
+            })?;
         let mut rng = ChaCha8Rng::seed_from_u64(state.settings.seed);
         rng.set_word_pos(pos);
         Ok(Nsga2 { state, rng })
@@ -595,7 +666,12 @@ impl Nsga2 {
         self.state.population = survive(pool, s.pop_size, &mut self.rng);
         self.state.generation += 1;
         self.state.rng_word_pos = self.rng.get_word_pos().to_string();
-        let row = history_row(&self.state.population, self.state.generation, self.state.evaluations, &self.state.reference_point);
+        let row = history_row(
+            &self.state.population,
+            self.state.generation,
+            self.state.evaluations,
+            &self.state.reference_point,
+        );
         self.state.history.push(row);
         Ok(())
     }
@@ -607,7 +683,13 @@ mod tests {
 
     #[test]
     fn sorting_and_crowding_follow_the_definitions() {
-        let pts = [vec![1.0, 4.0], vec![2.0, 2.0], vec![4.0, 1.0], vec![3.0, 3.0], vec![5.0, 5.0]];
+        let pts = [
+            vec![1.0, 4.0],
+            vec![2.0, 2.0],
+            vec![4.0, 1.0],
+            vec![3.0, 3.0],
+            vec![5.0, 5.0],
+        ];
         let f: Vec<&[f64]> = pts.iter().map(|p| p.as_slice()).collect();
         let fronts = non_dominated_fronts(&f);
         assert_eq!(fronts, vec![vec![0, 1, 2], vec![3], vec![4]]);

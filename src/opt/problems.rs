@@ -99,7 +99,10 @@ impl Benchmark {
                 let a = x[0] * PI / 2.0;
                 let b = x[1] * PI / 2.0;
                 let s = 1.0 + gx;
-                (vec![s * a.cos() * b.cos(), s * a.cos() * b.sin(), s * a.sin()], vec![])
+                (
+                    vec![s * a.cos() * b.cos(), s * a.cos() * b.sin(), s * a.sin()],
+                    vec![],
+                )
             }
             Benchmark::Bnh => {
                 let (x1, x2) = (x[0], x[1]);
@@ -133,7 +136,11 @@ impl Benchmark {
                 (vec![f1, f2], g)
             }
         };
-        Evaluated { f, g, extra: vec![] }
+        Evaluated {
+            f,
+            g,
+            extra: vec![],
+        }
     }
 }
 
@@ -159,7 +166,10 @@ impl Problem for Benchmark {
         match self {
             Benchmark::Bnh => (vec![0.0, 0.0], vec![5.0, 3.0]),
             Benchmark::Tnk => (vec![1e-12, 1e-12], vec![std::f64::consts::PI; 2]),
-            Benchmark::Osy => (vec![0.0, 0.0, 1.0, 0.0, 1.0, 0.0], vec![10.0, 10.0, 5.0, 6.0, 5.0, 10.0]),
+            Benchmark::Osy => (
+                vec![0.0, 0.0, 1.0, 0.0, 1.0, 0.0],
+                vec![10.0, 10.0, 5.0, 6.0, 5.0, 10.0],
+            ),
             _ => (vec![0.0; n], vec![1.0; n]),
         }
     }
@@ -186,7 +196,17 @@ pub fn igd(front: &[Vec<f64>], set: &[Vec<f64>]) -> f64 {
     }
     front
         .iter()
-        .map(|p| set.iter().map(|q| p.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt()).fold(f64::INFINITY, f64::min))
+        .map(|p| {
+            set.iter()
+                .map(|q| {
+                    p.iter()
+                        .zip(q)
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .fold(f64::INFINITY, f64::min)
+        })
         .sum::<f64>()
         / front.len() as f64
 }

@@ -32,14 +32,27 @@ fn write(path: &Path, text: &str) -> Result<(), OptError> {
 
 /// Reads a checkpoint and checks that it belongs to this problem and these
 /// settings (only the number of generations may change).
-pub fn load_checkpoint(path: &Path, problem: &dyn Problem, settings: &Settings) -> Result<RunState, OptError> {
-    let text = std::fs::read_to_string(path).map_err(|e| OptError::Checkpoint { path: path.display().to_string(), message: e.to_string() })?;
-    let mut state: RunState =
-        serde_json::from_str(&text).map_err(|e| OptError::Checkpoint { path: path.display().to_string(), message: e.to_string() })?;
+pub fn load_checkpoint(
+    path: &Path,
+    problem: &dyn Problem,
+    settings: &Settings,
+) -> Result<RunState, OptError> {
+    let text = std::fs::read_to_string(path).map_err(|e| OptError::Checkpoint {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let mut state: RunState = serde_json::from_str(&text).map_err(|e| OptError::Checkpoint {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
     if state.problem != problem.name() {
         return Err(OptError::Checkpoint {
             path: path.display().to_string(),
-            message: format!("it belongs to problem '{}', not '{}'", state.problem, problem.name()),
+            message: format!(
+                "it belongs to problem '{}', not '{}'",
+                state.problem,
+                problem.name()
+            ),
         });
     }
     if state.fingerprint != problem.fingerprint() {
@@ -53,7 +66,10 @@ pub fn load_checkpoint(path: &Path, problem: &dyn Problem, settings: &Settings) 
     if want != state.settings {
         return Err(OptError::Checkpoint {
             path: path.display().to_string(),
-            message: format!("its settings differ from this run's (only --gens may change): {:?}", state.settings),
+            message: format!(
+                "its settings differ from this run's (only --gens may change): {:?}",
+                state.settings
+            ),
         });
     }
     state.settings.generations = settings.generations;
@@ -73,7 +89,13 @@ fn csv_rows(members: &[&Individual]) -> String {
     for m in members {
         let mut vals: Vec<String> = m.x.iter().chain(&m.f).map(|v| format!("{v}")).collect();
         vals.push(format!("{}", m.cv));
-        vals.extend(m.extra.iter().map(|v| if v.is_finite() { format!("{v}") } else { String::new() }));
+        vals.extend(m.extra.iter().map(|v| {
+            if v.is_finite() {
+                format!("{v}")
+            } else {
+                String::new()
+            }
+        }));
         s.push_str(&vals.join(","));
         s.push('\n');
     }
@@ -81,7 +103,10 @@ fn csv_rows(members: &[&Individual]) -> String {
 }
 
 /// Runs (or resumes) the optimisation and writes every result file.
-pub fn run_optimization(problem: &mut dyn Problem, mut req: RunRequest) -> Result<RunState, OptError> {
+pub fn run_optimization(
+    problem: &mut dyn Problem,
+    mut req: RunRequest,
+) -> Result<RunState, OptError> {
     req.settings.validate()?;
     std::fs::create_dir_all(&req.out).map_err(io(&req.out))?;
     let checkpoint = req.out.join("checkpoint.json");
@@ -111,13 +136,24 @@ pub fn run_optimization(problem: &mut dyn Problem, mut req: RunRequest) -> Resul
     Ok(nsga.state)
 }
 
-fn write_results(problem: &dyn Problem, state: &RunState, req: &RunRequest, wall_s: f64) -> Result<(), OptError> {
+fn write_results(
+    problem: &dyn Problem,
+    state: &RunState,
+    req: &RunRequest,
+    wall_s: f64,
+) -> Result<(), OptError> {
     let out = &req.out;
     let header = csv_header(problem);
     let pareto = pareto_set(&state.population);
-    write(&out.join("pareto.csv"), &format!("{header}\n{}", csv_rows(&pareto)))?;
+    write(
+        &out.join("pareto.csv"),
+        &format!("{header}\n{}", csv_rows(&pareto)),
+    )?;
     let all: Vec<&Individual> = state.population.iter().collect();
-    write(&out.join("population.csv"), &format!("{header}\n{}", csv_rows(&all)))?;
+    write(
+        &out.join("population.csv"),
+        &format!("{header}\n{}", csv_rows(&all)),
+    )?;
     let mut hist = String::from("generation,evaluations,feasible,hypervolume\n");
     for h in &state.history {
         hist.push_str(&format!(
@@ -143,21 +179,44 @@ fn write_results(problem: &dyn Problem, state: &RunState, req: &RunRequest, wall
         "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
         "context": req.context,
     });
-    write(&out.join("run.json"), &(serde_json::to_string_pretty(&run).unwrap_or_default() + "\n"))?;
+    write(
+        &out.join("run.json"),
+        &(serde_json::to_string_pretty(&run).unwrap_or_default() + "\n"),
+    )?;
     let names = problem.obj_names();
-    let pop_f: Vec<Vec<f64>> = state.population.iter().filter(|i| i.feasible()).map(|i| i.f.clone()).collect();
+    let pop_f: Vec<Vec<f64>> = state
+        .population
+        .iter()
+        .filter(|i| i.feasible())
+        .map(|i| i.f.clone())
+        .collect();
     let par_f: Vec<Vec<f64>> = pareto.iter().map(|i| i.f.clone()).collect();
-    let title = format!("{}: feasible non-dominated set after {} generations", state.problem, state.generation);
+    let title = format!(
+        "{}: feasible non-dominated set after {} generations",
+        state.problem, state.generation
+    );
     // Plots are written to a temporary name and renamed, like every result.
     let plot = |name: &str, f: &dyn Fn(&Path) -> Result<(), String>| -> Result<(), OptError> {
         let tmp = out.join(format!(".{name}.{}.tmp.png", std::process::id()));
         f(&tmp).map_err(|e| OptError::Io(format!("{name}: {e}")))?;
         std::fs::rename(&tmp, out.join(name)).map_err(io(out))
     };
-    plot("pareto.png", &|p| crate::plots::pareto_scatter(p, &title, &names, &pop_f, &par_f))?;
-    let hv: Vec<(f64, f64)> = state.history.iter().filter_map(|h| h.hypervolume.map(|v| (h.generation as f64, v))).collect();
+    plot("pareto.png", &|p| {
+        crate::plots::pareto_scatter(p, &title, &names, &pop_f, &par_f)
+    })?;
+    let hv: Vec<(f64, f64)> = state
+        .history
+        .iter()
+        .filter_map(|h| h.hypervolume.map(|v| (h.generation as f64, v)))
+        .collect();
     plot("history.png", &|p| {
-        crate::plots::line_plot(p, &format!("{}: hypervolume per generation", state.problem), "generation", "hypervolume", &hv)
+        crate::plots::line_plot(
+            p,
+            &format!("{}: hypervolume per generation", state.problem),
+            "generation",
+            "hypervolume",
+            &hv,
+        )
     })?;
     Ok(())
 }

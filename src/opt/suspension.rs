@@ -21,7 +21,13 @@ use crate::model::network::{Element, Topology};
 use super::{Evaluated, OptError, Problem};
 
 /// Names of the five reported metrics (extra columns of pareto.csv).
-pub const EXTRA_METRICS: [&str; 5] = ["body_acc_rms", "roll_acc_rms", "pitch_acc_rms", "dtl_rms", "sws_rms"];
+pub const EXTRA_METRICS: [&str; 5] = [
+    "body_acc_rms",
+    "roll_acc_rms",
+    "pitch_acc_rms",
+    "dtl_rms",
+    "sws_rms",
+];
 
 /// Margin that turns the strict "<" constraints into "≤ −margin".
 const STRICT: f64 = 1e-9;
@@ -38,10 +44,22 @@ pub struct SuspensionProblem<'a> {
 
 impl<'a> SuspensionProblem<'a> {
     /// Builds the problem and simulates the passive reference.
-    pub fn new(config: Config, topology: Arc<Topology>, road_seed: u64, backend: &'a mut dyn BatchEvaluator) -> Result<SuspensionProblem<'a>, OptError> {
-        config.validate().map_err(crate::engine::EngineError::from)?;
-        let passive_topology = Arc::new(crate::model::network::preset("passive").expect("preset passive exists"));
-        let lane = Lane { topology: passive_topology, params: config.suspension, road_seed };
+    pub fn new(
+        config: Config,
+        topology: Arc<Topology>,
+        road_seed: u64,
+        backend: &'a mut dyn BatchEvaluator,
+    ) -> Result<SuspensionProblem<'a>, OptError> {
+        config
+            .validate()
+            .map_err(crate::engine::EngineError::from)?;
+        let passive_topology =
+            Arc::new(crate::model::network::preset("passive").expect("preset passive exists"));
+        let lane = Lane {
+            topology: passive_topology,
+            params: config.suspension,
+            road_seed,
+        };
         let r = backend.evaluate(&config, &[lane])?;
         if r[0].diverged {
             return Err(OptError::Setting {
@@ -51,14 +69,27 @@ impl<'a> SuspensionProblem<'a> {
             });
         }
         let has_spring = topology.network.uses(Element::Spring);
-        let vars = (0..OPT_BOX.len()).filter(|&i| has_spring || i >= 2).collect();
-        Ok(SuspensionProblem { passive: r[0].metrics, config, topology, road_seed, backend, vars })
+        let vars = (0..OPT_BOX.len())
+            .filter(|&i| has_spring || i >= 2)
+            .collect();
+        Ok(SuspensionProblem {
+            passive: r[0].metrics,
+            config,
+            topology,
+            road_seed,
+            backend,
+            vars,
+        })
     }
 
     fn evaluated(&self, r: &LaneResult) -> Evaluated {
         let p = &self.passive;
         if r.diverged {
-            return Evaluated { f: vec![1e9; 3], g: vec![1e3; 5], extra: vec![f64::NAN; 5] };
+            return Evaluated {
+                f: vec![1e9; 3],
+                g: vec![1e3; 5],
+                extra: vec![f64::NAN; 5],
+            };
         }
         let m = &r.metrics;
         // Relative to the passive value; a zero passive value (e.g. a flat
@@ -74,13 +105,23 @@ impl<'a> SuspensionProblem<'a> {
         Evaluated {
             f: vec![m.body_acc_rms, m.roll_acc_rms, m.pitch_acc_rms],
             g,
-            extra: vec![m.body_acc_rms, m.roll_acc_rms, m.pitch_acc_rms, m.dtl_rms, m.sws_rms],
+            extra: vec![
+                m.body_acc_rms,
+                m.roll_acc_rms,
+                m.pitch_acc_rms,
+                m.dtl_rms,
+                m.sws_rms,
+            ],
         }
     }
 
     /// The hypervolume reference point: the passive objectives.
     pub fn reference_point(&self) -> Vec<f64> {
-        vec![self.passive.body_acc_rms, self.passive.roll_acc_rms, self.passive.pitch_acc_rms]
+        vec![
+            self.passive.body_acc_rms,
+            self.passive.roll_acc_rms,
+            self.passive.pitch_acc_rms,
+        ]
     }
 }
 
@@ -89,10 +130,17 @@ impl Problem for SuspensionProblem<'_> {
         format!("suspension:{}", self.topology.name)
     }
     fn var_names(&self) -> Vec<String> {
-        self.vars.iter().map(|&i| OPT_BOX[i].0.to_string()).collect()
+        self.vars
+            .iter()
+            .map(|&i| OPT_BOX[i].0.to_string())
+            .collect()
     }
     fn obj_names(&self) -> Vec<String> {
-        vec!["body_acc_rms".into(), "roll_acc_rms".into(), "pitch_acc_rms".into()]
+        vec![
+            "body_acc_rms".into(),
+            "roll_acc_rms".into(),
+            "pitch_acc_rms".into(),
+        ]
     }
     fn n_constr(&self) -> usize {
         5
@@ -111,7 +159,10 @@ impl Problem for SuspensionProblem<'_> {
         .to_string()
     }
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        (self.vars.iter().map(|&i| OPT_BOX[i].1).collect(), self.vars.iter().map(|&i| OPT_BOX[i].2).collect())
+        (
+            self.vars.iter().map(|&i| OPT_BOX[i].1).collect(),
+            self.vars.iter().map(|&i| OPT_BOX[i].2).collect(),
+        )
     }
     fn evaluate(&mut self, xs: &[Vec<f64>]) -> Result<Vec<Evaluated>, OptError> {
         let lanes: Vec<Lane> = xs
@@ -122,7 +173,11 @@ impl Problem for SuspensionProblem<'_> {
                     // Bounded by the optimiser inside the box, so this cannot fail.
                     let _ = p.set(OPT_BOX[i].0, x[k]);
                 }
-                Lane { topology: self.topology.clone(), params: p, road_seed: self.road_seed }
+                Lane {
+                    topology: self.topology.clone(),
+                    params: p,
+                    road_seed: self.road_seed,
+                }
             })
             .collect();
         let results = self.backend.evaluate(&self.config, &lanes)?;

@@ -34,21 +34,38 @@ pub fn run(cfg: &Config, topo: &str) -> (LaneResult, TimeSeries) {
 pub fn run_on(cfg: &Config, topo: &str, road: &RoadProfile) -> (LaneResult, TimeSeries) {
     cfg.validate().expect("valid config");
     let ctx = ModelContext::new(cfg);
-    let lane = Lane { topology: topology(topo), params: cfg.suspension, road_seed: cfg.road.seed };
-    let (r, ts) = simulate_lane(cfg, &ctx, &lane, road, RunOptions { record_every: Some(1) }).expect("simulate");
+    let lane = Lane {
+        topology: topology(topo),
+        params: cfg.suspension,
+        road_seed: cfg.road.seed,
+    };
+    let (r, ts) = simulate_lane(
+        cfg,
+        &ctx,
+        &lane,
+        road,
+        RunOptions {
+            record_every: Some(1),
+        },
+    )
+    .expect("simulate");
     (r, ts.expect("time series"))
 }
 
 /// Column of a time series; panics with the name if missing.
 pub fn col(ts: &TimeSeries, name: &str) -> Vec<f64> {
-    ts.column(name).unwrap_or_else(|| panic!("no column {name}"))
+    ts.column(name)
+        .unwrap_or_else(|| panic!("no column {name}"))
 }
 
 /// Value of a column at time t (nearest sample).
 pub fn at(ts: &TimeSeries, name: &str, t: f64) -> f64 {
     let time = col(ts, "time_s");
     let v = col(ts, name);
-    let i = time.iter().position(|&x| x >= t - 1e-9).unwrap_or(time.len() - 1);
+    let i = time
+        .iter()
+        .position(|&x| x >= t - 1e-9)
+        .unwrap_or(time.len() - 1);
     v[i]
 }
 
@@ -74,7 +91,11 @@ pub fn free_decay(t: &[f64], x: &[f64]) -> (f64, f64) {
             // Parabola through the three samples (uniform spacing).
             let (a, b, c) = (x[i - 1], x[i], x[i + 1]);
             let denom = a - 2.0 * b + c;
-            let off = if denom != 0.0 { 0.5 * (a - c) / denom } else { 0.0 };
+            let off = if denom != 0.0 {
+                0.5 * (a - c) / denom
+            } else {
+                0.0
+            };
             let dt = t[i + 1] - t[i];
             peaks.push((t[i] + off * dt, b - 0.25 * (a - c) * off));
         }
