@@ -8,15 +8,11 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use isdlab::config::Config;
 use isdlab::engine::sampling::random_lanes;
 use isdlab::engine::{BatchEvaluator, CpuBackend};
-use isdlab::model::network::{preset, PRESET_NAMES};
+use isdlab::model::network::presets;
 
 fn cpu_throughput(c: &mut Criterion) {
     let cfg = Config::default();
-    let topologies: Vec<_> = PRESET_NAMES
-        .iter()
-        .filter_map(|n| preset(n))
-        .map(Arc::new)
-        .collect();
+    let topologies: Vec<_> = presets().into_iter().map(Arc::new).collect();
     let mut group = c.benchmark_group("cpu_step_steer_brake_4s");
     group.sample_size(10);
     for lanes in [1usize, 16, 64] {

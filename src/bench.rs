@@ -11,7 +11,7 @@ use crate::config::Config;
 use crate::engine::batch::BatchEvaluator;
 use crate::engine::error::EngineError;
 use crate::engine::sampling::random_lanes;
-use crate::model::network::{preset, PRESET_NAMES};
+use crate::model::network::presets;
 
 /// One measured batch size.
 #[derive(Clone, Debug, Serialize)]
@@ -32,11 +32,7 @@ pub fn run_bench(
     sizes: &[usize],
     seed: u64,
 ) -> Result<Vec<BenchPoint>, EngineError> {
-    let topologies: Vec<_> = PRESET_NAMES
-        .iter()
-        .filter_map(|n| preset(n))
-        .map(Arc::new)
-        .collect();
+    let topologies: Vec<_> = presets().into_iter().map(Arc::new).collect();
     let seeds: Vec<u64> = (1..=8).collect();
     let mut out = Vec::new();
     for &n in sizes {

@@ -15,7 +15,7 @@ use crate::engine::metrics::METRIC_NAMES;
 use crate::engine::sampling::random_lanes;
 use crate::engine::CpuBackend;
 use crate::model::maneuver::ManeuverKind;
-use crate::model::network::{preset, PRESET_NAMES};
+use crate::model::network::{presets, PRESET_NAMES};
 
 /// Relative tolerance of RMS metrics and final values.
 pub const RMS_TOLERANCE: f64 = 1e-3;
@@ -88,11 +88,7 @@ pub fn run_crosscheck(
     lanes: usize,
     seed: u64,
 ) -> Result<CrosscheckReport, EngineError> {
-    let topologies: Vec<_> = PRESET_NAMES
-        .iter()
-        .filter_map(|n| preset(n))
-        .map(Arc::new)
-        .collect();
+    let topologies: Vec<_> = presets().into_iter().map(Arc::new).collect();
     let road_seeds: Vec<u64> = (1..=8).map(|s| s + seed * 1000).collect();
     let maneuvers = [ManeuverKind::StepSteerBrake, ManeuverKind::FishhookBrake];
     let mut cpu = CpuBackend::new();

@@ -1,20 +1,9 @@
 //! The command-line contract: JSON fields, exit statuses, output files.
 
-use std::process::Command;
+mod common;
+use common::isdlab;
 
 use serde_json::Value;
-
-fn isdlab(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_isdlab"))
-        .args(args)
-        .output()
-        .expect("run isdlab");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).to_string(),
-        String::from_utf8_lossy(&out.stderr).to_string(),
-    )
-}
 
 fn json(args: &[&str]) -> Value {
     let (code, stdout, stderr) = isdlab(args);

@@ -13,28 +13,21 @@ use isdlab::engine::gpu::{GpuBackend, GpuError};
 use isdlab::engine::sampling::random_lanes;
 use isdlab::engine::{BatchEvaluator, CpuBackend, EngineError, Lane};
 use isdlab::model::maneuver::ManeuverKind;
-use isdlab::model::network::{preset, PRESET_NAMES};
+use isdlab::model::network::{preset, presets};
 
 fn gpu() -> Option<GpuBackend> {
     match GpuBackend::new() {
         Ok(g) => Some(g),
         Err(e) => {
-            let ci = std::env::var("CI")
-                .map(|v| !v.is_empty() && v != "false" && v != "0")
-                .unwrap_or(false);
-            assert!(!ci, "CI: a GPU test found no adapter: {e}");
+            assert!(!common::under_ci(), "CI: a GPU test found no adapter: {e}");
             eprintln!("SKIPPED (no GPU adapter; install mesa-vulkan-drivers for lavapipe): {e}");
             None
         }
     }
 }
 
-fn presets() -> Vec<Arc<isdlab::model::network::Topology>> {
-    PRESET_NAMES
-        .iter()
-        .filter_map(|n| preset(n))
-        .map(Arc::new)
-        .collect()
+fn preset_topologies() -> Vec<Arc<isdlab::model::network::Topology>> {
+    presets().into_iter().map(Arc::new).collect()
 }
 
 fn bits(r: &[isdlab::LaneResult]) -> Vec<Vec<u64>> {
@@ -66,7 +59,7 @@ fn splitting_a_batch_in_lanes_and_time_changes_no_bit() {
     let Some(mut g) = gpu() else { return };
     let mut cfg = Config::default();
     cfg.maneuver.duration_s = Some(1.0);
-    let lanes = random_lanes(40, 7, &cfg.suspension, &presets(), &[1, 2, 3]);
+    let lanes = random_lanes(40, 7, &cfg.suspension, &preset_topologies(), &[1, 2, 3]);
     let whole = g.evaluate(&cfg, &lanes).expect("whole");
     g.max_lanes_per_chunk = 7;
     g.steps_per_submit = 37;
@@ -91,7 +84,7 @@ fn a_traced_lane_history_ends_in_the_reported_state() {
     let Some(mut g) = gpu() else { return };
     let mut cfg = Config::default();
     cfg.maneuver.duration_s = Some(1.0);
-    let lanes = random_lanes(5, 3, &cfg.suspension, &presets(), &[4]);
+    let lanes = random_lanes(5, 3, &cfg.suspension, &preset_topologies(), &[4]);
     let (results, traces) = g
         .evaluate_traced(&cfg, &lanes, &[1, 3], 10)
         .expect("traced");
@@ -145,7 +138,7 @@ fn a_lane_that_rolls_over_is_reported_as_diverged_on_both_backends() {
 fn a_destroyed_device_is_a_typed_error_not_a_hang() {
     let Some(mut g) = gpu() else { return };
     let cfg = Config::default();
-    let lanes = random_lanes(2, 1, &cfg.suspension, &presets(), &[1]);
+    let lanes = random_lanes(2, 1, &cfg.suspension, &preset_topologies(), &[1]);
     g.destroy();
     match g.evaluate(&cfg, &lanes) {
         Err(EngineError::Gpu(GpuError::DeviceLost(_))) => {}
@@ -159,7 +152,7 @@ fn a_million_lanes_run_in_one_call() {
     let mut cfg = Config::default();
     cfg.maneuver.duration_s = Some(0.004); // 5 samples per lane
     cfg.initial.heave_m = 0.01; // something to integrate from t = 0
-    let topologies = presets();
+    let topologies = preset_topologies();
     let n = 1_000_000;
     let lanes: Vec<Lane> = (0..n)
         .map(|i| Lane {

@@ -2,30 +2,16 @@
 //! Under CI (CI=true) a missing adapter fails; elsewhere the tests say they
 //! were skipped.
 
-use std::process::Command;
+mod common;
+use common::{isdlab, under_ci};
 
 use serde_json::Value;
-
-fn isdlab(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_isdlab"))
-        .args(args)
-        .output()
-        .expect("run isdlab");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).to_string(),
-        String::from_utf8_lossy(&out.stderr).to_string(),
-    )
-}
 
 /// Runs a GPU command; None (skipped) when there is no adapter outside CI.
 fn gpu_json(args: &[&str]) -> Option<Value> {
     let (code, stdout, stderr) = isdlab(args);
     if code != 0 && stderr.contains("no GPU adapter") {
-        let ci = std::env::var("CI")
-            .map(|v| !v.is_empty() && v != "false" && v != "0")
-            .unwrap_or(false);
-        assert!(!ci, "CI: no GPU adapter: {stderr}");
+        assert!(!under_ci(), "CI: no GPU adapter: {stderr}");
         eprintln!("SKIPPED (no GPU adapter): {stderr}");
         return None;
     }

@@ -172,9 +172,8 @@ pub fn simulate_lane(
     let mut acc = MetricAccumulator::default();
     let mut ts = opts.record_every.map(|every| TimeSeries::new(every.max(1)));
     let mut diverged_at = None;
-    let mut t = 0.0;
     for k in 0..=n {
-        t = k as f64 * h;
+        let t = k as f64 * h;
         let ev = derivatives(ctx, &model, road, t, &x);
         acc.add(&ev.signals, x[PHI]);
         if let Some(ts) = ts.as_mut() {
@@ -192,7 +191,6 @@ pub fn simulate_lane(
         }
         x = next;
     }
-    let _ = t;
     let result = match diverged_at {
         Some(td) => LaneResult {
             metrics: crate::engine::metrics::Metrics::nan(),

@@ -20,7 +20,7 @@
 
 use std::collections::HashMap;
 use std::sync::{mpsc, Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -37,7 +37,7 @@ use crate::engine::gpu_layout::{
 };
 use crate::engine::lane::{CornerNetwork, Lane, LaneModel};
 use crate::engine::metrics::Metrics;
-use crate::engine::state::{State, NET_MAX, N_STATE, PHI, U};
+use crate::engine::state::{State, NET_MAX, N_STATE, U};
 use crate::engine::timeseries::TimeSeries;
 use crate::model::maneuver::ManeuverKind;
 use crate::model::road::RoadProfile;
@@ -496,11 +496,9 @@ impl GpuBackend {
             let mut trace_bytes = 0u64;
             let mut seen: std::collections::HashSet<u64> = std::collections::HashSet::new();
             for i in 0..lanes.len() {
-                let rb = if seen.contains(&lanes[i].road_seed) {
-                    0
-                } else {
-                    (roads[road_of[&lanes[i].road_seed]].len_samples() * 2 * 4) as u64
-                };
+                let seed = lanes[i].road_seed;
+                let road_size = (roads[road_of[&seed]].len_samples() * 2 * 4) as u64;
+                let rb = if seen.contains(&seed) { 0 } else { road_size };
                 let tb = if traced.contains(&i) {
                     trace_lane_bytes
                 } else {
@@ -523,9 +521,8 @@ impl GpuBackend {
                     trace_bytes = 0;
                     seen.clear();
                 }
-                if seen.insert(lanes[i].road_seed) {
-                    road_bytes +=
-                        (roads[road_of[&lanes[i].road_seed]].len_samples() * 2 * 4) as u64;
+                if seen.insert(seed) {
+                    road_bytes += road_size;
                 }
                 trace_bytes += tb;
             }
@@ -785,7 +782,6 @@ fn decode_record(r: &[f32], dt: f64) -> LaneResult {
     }
     let n = (r[rix::SAMPLES] as f64).max(1.0);
     let rms = |k: usize| ((r[rix::SUMS + k] as f64) / n).sqrt();
-    let _ = PHI;
     LaneResult {
         metrics: Metrics {
             body_acc_rms: rms(0),
@@ -909,9 +905,7 @@ impl BatchEvaluator for GpuBackend {
     }
 
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
-        let start = Instant::now();
         let (r, _) = self.evaluate_traced(cfg, lanes, &[], 1)?;
-        let _ = start;
         Ok(r)
     }
 }

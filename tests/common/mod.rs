@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
+use std::process::Command;
 use std::sync::Arc;
 
 use isdlab::config::Config;
@@ -107,4 +108,25 @@ pub fn free_decay(t: &[f64], x: &[f64]) -> (f64, f64) {
     let delta = (peaks[0].1 / peaks[2].1).abs().ln();
     let zeta = delta / (4.0 * std::f64::consts::PI * std::f64::consts::PI + delta * delta).sqrt();
     (fd, zeta)
+}
+
+/// Runs the `isdlab` binary: (exit status, stdout, stderr).
+pub fn isdlab(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_isdlab"))
+        .args(args)
+        .output()
+        .expect("run isdlab");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).to_string(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+/// True under CI (CI set, and not "false" or "0"): a GPU test that finds
+/// no adapter must fail there, not skip.
+pub fn under_ci() -> bool {
+    std::env::var("CI")
+        .map(|v| !v.is_empty() && v != "false" && v != "0")
+        .unwrap_or(false)
 }
