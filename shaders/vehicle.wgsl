@@ -1,42 +1,101 @@
-// isdlab GPU engine: the 14-DOF vehicle of MODEL.md integrated in f32, one
+// isdlab GPU engine: the 14-DOF vehicle of the model integrated in f32, one
 // invocation per lane. Every function mirrors the Rust reference
 // (src/engine/dynamics.rs, src/engine/cpu.rs, src/engine/exponential.rs,
 // src/model/tire.rs, src/model/maneuver.rs, src/model/road.rs) and carries
-// the same name, so the two can be read side by side.
+// the same name, so the two can be read side by side. Where the Rust loops
+// over the four corners, the shader computes one vec4<f32> (fl, fr, rl, rr).
 //
-// The host prepends the layout constants (src/engine/gpu_layout.rs):
-// N_STATE, S_* state indices, C_* model constants, NT_* network fields,
-// L_* lane fields and R_* record fields.
+// Shape, for speed on every adapter (lavapipe runs 8 invocations per AVX2
+// instruction and turns private arrays indexed at run time into scatter and
+// gather; a real GPU spills them to memory):
+// * every state and constant is a named scalar or vector, never an array
+//   indexed at run time;
+// * the pipeline is specialised per network order (the host prepends that
+//   order's network code, NET_ORDER), so network products are straight-line;
+// * per-lane constants (networks, the inerters' mass matrix) are folded on
+//   the host and loaded once per submission; metrics accumulate in
+//   registers and are written once per submission;
+// * the only loop is the step loop, far below llvmpipe's cap on loop
+//   iterations, and the kernel counts the samples it really took.
+//
+// The host prepends the layout (src/engine/gpu_layout.rs): constants, the
+// ModelUniform and ChunkUniform structs, and after this file the network
+// code of the pipeline's order.
 
-struct Chunk {
-    first_step: u32,
-    n_steps: u32,
-    total_steps: u32,
-    lane_count: u32,
-    trace_every: u32,
-    trace_rows: u32,
-    lanes_per_row: u32,
-    pad: u32,
-}
-
-@group(0) @binding(0) var<uniform> chunk: Chunk;
-@group(0) @binding(1) var<storage, read> ctx: array<f32>;
+@group(0) @binding(0) var<uniform> chunk: ChunkUniform;
+@group(0) @binding(1) var<uniform> model: ModelUniform;
 @group(0) @binding(2) var<storage, read> lanes: array<u32>;
-@group(0) @binding(3) var<storage, read> road: array<f32>;
+// Road samples, one texel per station along the path with both tracks:
+// (left, right, next left − left, next right − right); a road of N
+// stations fills rows lane_road_offset … of ROAD_TEXTURE_WIDTH texels. The
+// two wheels of an axle stand at the same station, so one fetch serves
+// both. A texture, not a storage buffer: a storage load whose address
+// differs per lane costs a bounds-checked scalar load per lane and
+// component on lavapipe, a texel fetch one vector gather.
+@group(0) @binding(3) var road: texture_2d<f32>;
 @group(0) @binding(4) var<storage, read_write> records: array<f32>;
 @group(0) @binding(5) var<storage, read_write> trace: array<f32>;
 
-const GRAVITY: f32 = 9.81;
+// This lane's constants, loaded once per submission (load_lane).
+var<private> lane_road_offset: u32;
+var<private> lane_road_len: u32;
+var<private> lane_trace_slot: u32;
+// The inerters' body coupling (src/engine/lane.rs, BodyCoupling).
+var<private> mass_inverse: mat3x3<f32>;
+var<private> strut_share: vec4<f32>;
+var<private> tire_share: vec4<f32>;
+var<private> wheel_mass_inverse: vec4<f32>;
 
-// A float field of the lane buffer (stored as its bits).
+// A float word of the lane buffer (stored as its bits).
 fn lf(i: u32) -> f32 {
     return bitcast<f32>(lanes[i]);
 }
 
+// An axle pair (front at i, rear at i + stride) as the four corners.
+fn axle_pair(i: u32, stride: u32) -> vec4<f32> {
+    let f = lf(i);
+    let r = lf(i + stride);
+    return vec4<f32>(f, f, r, r);
+}
+
+fn load_lane(lb: u32) {
+    lane_road_offset = lanes[lb + L_ROAD_OFFSET];
+    lane_road_len = lanes[lb + L_ROAD_LEN];
+    lane_trace_slot = lanes[lb + L_TRACE_SLOT];
+    let m = lb + L_MASS_INVERSE;
+    mass_inverse = mat3x3<f32>(
+        vec3<f32>(lf(m), lf(m + 3u), lf(m + 6u)),
+        vec3<f32>(lf(m + 1u), lf(m + 4u), lf(m + 7u)),
+        vec3<f32>(lf(m + 2u), lf(m + 5u), lf(m + 8u)),
+    );
+    strut_share = axle_pair(lb + L_STRUT_SHARE, 1u);
+    tire_share = axle_pair(lb + L_TIRE_SHARE, 1u);
+    wheel_mass_inverse = axle_pair(lb + L_WHEEL_MASS_INVERSE, 1u);
+    load_network(lb);
+}
+
+fn sum4(v: vec4<f32>) -> f32 {
+    return v.x + v.y + v.z + v.w;
+}
+
+// Finite by the exponent bits, which no compiler may assume away (WGSL lets
+// it assume that comparisons never meet NaN or infinity).
+fn all_finite4(v: vec4<f32>) -> bool {
+    let e = bitcast<vec4<u32>>(v) & vec4<u32>(0x7f800000u);
+    return all(e != vec4<u32>(0x7f800000u));
+}
+
+fn all_finite3(v: vec3<f32>) -> bool {
+    let e = bitcast<vec3<u32>>(v) & vec3<u32>(0x7f800000u);
+    return all(e != vec3<u32>(0x7f800000u));
+}
+
 // tanh that stays finite for large |x| (a naive (e^2x − 1)/(e^2x + 1)
-// overflows in f32); same values as Rust's f64::tanh to f32 rounding.
-fn tanh_stable(x: f32) -> f32 {
-    let e = exp(-2.0 * abs(x));
+// overflows in f32). |x| is capped at 10, where tanh is already 1 in f32,
+// so that e^{−2|x|} never turns subnormal (subnormals cost a microcode
+// assist per operation on x86 CPUs, i.e. on lavapipe).
+fn tanh_stable(x: vec4<f32>) -> vec4<f32> {
+    let e = exp(-2.0 * min(abs(x), vec4<f32>(10.0)));
     return sign(x) * (1.0 - e) / (1.0 + e);
 }
 
@@ -58,23 +117,23 @@ fn ramp(t: f32, t0: f32, width: f32) -> f32 {
     return (t - t0) / width;
 }
 
-// kinds: 0 step-steer-brake, 1 fishhook-brake, 2 straight, 3 brake-to-stop, 4 step-steer
+// t is the same for every lane of a dispatch, so these branches are uniform.
 fn steer_angle(t: f32) -> f32 {
-    let kind = u32(ctx[C_MAN_KIND]);
-    let amp = ctx[C_MAN_STEER];
-    let t0 = ctx[C_MAN_START];
-    if (kind == 0u || kind == 4u) {
-        return amp * ramp(t, t0, ctx[C_MAN_STEER_RAMP]);
+    let kind = model.maneuver;
+    let amp = model.steer;
+    let t0 = model.maneuver_start;
+    if (kind == MANEUVER_STEP_STEER_BRAKE || kind == MANEUVER_STEP_STEER) {
+        return amp * ramp(t, t0, model.steer_ramp);
     }
-    if (kind == 1u) {
-        let rate = ctx[C_MAN_STEER_RATE];
+    if (kind == MANEUVER_FISHHOOK_BRAKE) {
+        let rate = model.steer_rate;
         let a = abs(amp);
         let sgn = sign(amp);
         let t_up = a / rate;
         let t1 = t0 + t_up;
-        let t2 = t1 + ctx[C_MAN_HOLD1];
+        let t2 = t1 + model.fishhook_hold1;
         let t3 = t2 + 2.0 * t_up;
-        let t4 = t3 + ctx[C_MAN_HOLD2];
+        let t4 = t3 + model.fishhook_hold2;
         let t5 = t4 + t_up;
         var mag = 0.0;
         if (t < t0) {
@@ -98,536 +157,618 @@ fn steer_angle(t: f32) -> f32 {
 }
 
 fn driver_input(t: f32) -> DriverInput {
-    let kind = u32(ctx[C_MAN_KIND]);
+    let kind = model.maneuver;
     var brake = 0.0;
-    if (kind == 0u || kind == 1u || kind == 3u) {
-        brake = ramp(t, ctx[C_MAN_START], ctx[C_MAN_BRAKE_RAMP]);
+    if (kind == MANEUVER_STEP_STEER_BRAKE || kind == MANEUVER_FISHHOOK_BRAKE || kind == MANEUVER_BRAKE_TO_STOP) {
+        brake = ramp(t, model.maneuver_start, model.brake_ramp);
     }
-    return DriverInput(steer_angle(t), brake * ctx[C_MAN_BRAKE_FRONT], brake * ctx[C_MAN_BRAKE_REAR]);
+    return DriverInput(steer_angle(t), brake * model.brake_torque.x, brake * model.brake_torque.z);
 }
 
 // --------------------------------------------------------------------- tire
 
-fn magic_formula(x: f32, b: f32, c: f32, d: f32, e: f32) -> f32 {
-    let bx = b * x;
-    return d * sin(c * atan(bx - e * (bx - atan(bx))));
+// atan of known accuracy on every adapter, mirroring
+// src/model/elementary.rs in f32 (the WGSL built-in promises 4096 ulp; on
+// lavapipe it costs the GPU–CPU agreement a factor of ten): reduction to
+// [0, 1] by atan x = π/2 − atan(1/x), then an odd minimax polynomial of
+// degree 17 in Horner form; relative error ≤ 1.7e-7.
+//
+// Subnormal floats cost a microcode assist per operation on x86 CPUs (and
+// so on lavapipe), and a tire rolling without slip feeds atan and sin
+// arguments of 1e-13 and less, whose cubes are subnormal (this alone made
+// straight driving three times as slow). Below 1e-5, where atan x and
+// sin x round to x and cos x to 1 in f32, the square is flushed to 0 and
+// the built-ins are fed a harmless 1.
+fn atan_f32(x: vec4<f32>) -> vec4<f32> {
+    let a = abs(x);
+    let big = a > vec4<f32>(1.0);
+    let u = min(a, vec4<f32>(1.0)) / max(a, vec4<f32>(1.0));
+    let small = u < vec4<f32>(1e-5);
+    let us = select(u, vec4<f32>(0.0), small);
+    let s = us * us;
+    var p = 2.95445486e-03 * s - 1.65580809e-02;
+    p = p * s + 4.36340049e-02;
+    p = p * s - 7.60018304e-02;
+    p = p * s + 1.06959172e-01;
+    p = p * s - 1.42211244e-01;
+    p = p * s + 1.99954212e-01;
+    p = p * s - 3.33332509e-01;
+    let r = u + u * (s * p);
+    return sign(x) * select(r, 1.5707963 - r, big);
 }
 
-// One Magic Formula curve of the constants block at `base` (b, c, e, mu).
-fn mf_eval(base: u32, x: f32, fz: f32) -> f32 {
-    return magic_formula(x, ctx[base], ctx[base + 1u], ctx[base + 3u] * fz, ctx[base + 2u]);
+fn sin_small_safe(x: vec4<f32>) -> vec4<f32> {
+    let small = abs(x) < vec4<f32>(1e-5);
+    return select(sin(select(x, vec4<f32>(1.0), small)), x, small);
+}
+
+fn cos_small_safe(x: vec4<f32>) -> vec4<f32> {
+    let small = abs(x) < vec4<f32>(1e-5);
+    return select(cos(select(x, vec4<f32>(1.0), small)), vec4<f32>(1.0), small);
+}
+
+fn magic_formula(x: vec4<f32>, b: f32, c: f32, d: vec4<f32>, e: f32) -> vec4<f32> {
+    let bx = b * x;
+    return d * sin_small_safe(c * atan_f32(bx - e * (bx - atan_f32(bx))));
+}
+
+struct MagicFormulaSlope {
+    value: vec4<f32>,
+    slope: vec4<f32>,
+}
+
+fn magic_formula_with_slope(x: vec4<f32>, b: f32, c: f32, d: vec4<f32>, e: f32) -> MagicFormulaSlope {
+    let bx = b * x;
+    let psi = bx - e * (bx - atan_f32(bx));
+    let arg = c * atan_f32(psi);
+    let dpsi = b * ((1.0 - e) + e / (1.0 + bx * bx));
+    return MagicFormulaSlope(d * sin_small_safe(arg), d * c * cos_small_safe(arg) * dpsi / (1.0 + psi * psi));
 }
 
 struct Slip {
-    kappa: f32,
-    alpha: f32,
-    v_ref: f32,
+    kappa: vec4<f32>,
+    alpha: vec4<f32>,
+    tan_alpha: vec4<f32>,
+    v_ref: vec4<f32>,
 }
 
-fn tire_slip(vx_wheel: f32, vy_wheel: f32, omega: f32, radius: f32) -> Slip {
-    let v_ref = max(abs(vx_wheel), ctx[C_TIRE_LOW_SPEED]);
-    return Slip((radius * omega - vx_wheel) / v_ref, atan(vy_wheel / v_ref), v_ref);
+fn tire_slip(vx_wheel: vec4<f32>, vy_wheel: vec4<f32>, omega: vec4<f32>, radius: f32) -> Slip {
+    let v_ref = max(abs(vx_wheel), vec4<f32>(model.tire_low_speed));
+    // One reciprocal for both slips (a division costs several products).
+    let inv_v_ref = 1.0 / v_ref;
+    let tan_alpha = vy_wheel * inv_v_ref;
+    return Slip((radius * omega - vx_wheel) * inv_v_ref, atan_f32(tan_alpha), tan_alpha, v_ref);
 }
 
-fn combined_slip_weights(kappa: f32, alpha: f32) -> vec2<f32> {
+struct SlipWeights {
+    x: vec4<f32>,
+    y: vec4<f32>,
+}
+
+fn combined_slip_weights(kappa: vec4<f32>, tan_alpha: vec4<f32>) -> SlipWeights {
     let lambda = -kappa;
-    let tan_alpha = tan(alpha);
     let sigma = sqrt(lambda * lambda + tan_alpha * tan_alpha);
-    if (sigma > 0.0) {
-        return vec2<f32>(abs(lambda) / sigma, abs(tan_alpha) / sigma);
-    }
-    return vec2<f32>(1.0, 1.0);
+    let some = sigma > vec4<f32>(0.0);
+    let inv = 1.0 / select(vec4<f32>(1.0), sigma, some);
+    return SlipWeights(select(vec4<f32>(1.0), abs(lambda) * inv, some), select(vec4<f32>(1.0), abs(tan_alpha) * inv, some));
 }
 
 struct TireForces {
-    fx: f32,
-    fy: f32,
-    mz: f32,
+    fx: vec4<f32>,
+    fy: vec4<f32>,
+    mz: vec4<f32>,
+    // dF_x/dκ (tire_forces_with_slope only; 0 from tire_forces).
+    fx_slope: vec4<f32>,
 }
 
-fn tire_forces(fz_in: f32, kappa: f32, alpha: f32) -> TireForces {
-    let fz = max(fz_in, 0.0);
-    let fx0 = mf_eval(C_TIRE_FX, kappa, fz);
-    let fy0 = -mf_eval(C_TIRE_FY, alpha, fz);
-    let mz0 = mf_eval(C_TIRE_MZ, alpha, fz);
-    let w = combined_slip_weights(kappa, alpha);
-    return TireForces(w.x * fx0, w.y * fy0, w.y * mz0);
+fn tire_forces(fz_in: vec4<f32>, slip: Slip) -> TireForces {
+    let fz = max(fz_in, vec4<f32>(0.0));
+    let fx0 = magic_formula(slip.kappa, model.fx_b, model.fx_c, model.fx_mu * fz, model.fx_e);
+    let fy0 = -magic_formula(slip.alpha, model.fy_b, model.fy_c, model.fy_mu * fz, model.fy_e);
+    let mz0 = magic_formula(slip.alpha, model.mz_b, model.mz_c, model.mz_mu * fz, model.mz_e);
+    let w = combined_slip_weights(slip.kappa, slip.tan_alpha);
+    return TireForces(w.x * fx0, w.y * fy0, w.y * mz0, vec4<f32>(0.0));
 }
 
-fn tire_longitudinal_force(fz: f32, kappa: f32, alpha: f32) -> f32 {
-    let w = combined_slip_weights(kappa, alpha);
-    return w.x * mf_eval(C_TIRE_FX, kappa, max(fz, 0.0));
-}
-
-fn tire_longitudinal_slope(fz: f32, kappa: f32, alpha: f32) -> f32 {
-    let step = 1e-3;
-    return (tire_longitudinal_force(fz, kappa + step, alpha) - tire_longitudinal_force(fz, kappa - step, alpha)) / (2.0 * step);
+fn tire_forces_with_slope(fz_in: vec4<f32>, slip: Slip) -> TireForces {
+    let fz = max(fz_in, vec4<f32>(0.0));
+    let fx0 = magic_formula_with_slope(slip.kappa, model.fx_b, model.fx_c, model.fx_mu * fz, model.fx_e);
+    let fy0 = -magic_formula(slip.alpha, model.fy_b, model.fy_c, model.fy_mu * fz, model.fy_e);
+    let mz0 = magic_formula(slip.alpha, model.mz_b, model.mz_c, model.mz_mu * fz, model.mz_e);
+    let w = combined_slip_weights(slip.kappa, slip.tan_alpha);
+    // dw_x/dκ = sign(κ) tan²α/σ³ = sign(κ) w_y²/σ (no tiny intermediates).
+    let sigma = sqrt(slip.kappa * slip.kappa + slip.tan_alpha * slip.tan_alpha);
+    let some = sigma > vec4<f32>(0.0);
+    let dwx = select(vec4<f32>(0.0), sign(slip.kappa) * w.y * w.y / select(vec4<f32>(1.0), sigma, some), some);
+    return TireForces(w.x * fx0.value, w.y * fy0, w.y * mz0, w.x * fx0.slope + fx0.value * dwx);
 }
 
 // --------------------------------------------------------------------- road
 
-// Height of track 0 (left) or 1 (right) at distance x (m): linear
+// Heights of the left and right tracks at distance x (m): linear
 // interpolation, 0 before the start, the last sample beyond the end.
-fn road_height(lb: u32, track: u32, x: f32) -> f32 {
-    let len = lanes[lb + L_ROAD_LEN];
-    let base = lanes[lb + L_ROAD_OFFSET] + track * len;
-    if (len == 0u || !(x >= 0.0)) {
-        return 0.0;
-    }
-    let last = len - 1u;
-    let t = x / ctx[C_ROAD_SPACING];
-    if (t >= f32(last)) {
-        return road[base + last];
-    }
-    let i = u32(t);
+fn road_height(x: f32) -> vec2<f32> {
+    let len = lane_road_len;
+    let last = max(len, 1u) - 1u;
+    let t = max(x, 0.0) * model.inv_road_spacing;
+    let i = u32(min(t, f32(last)));
     let f = t - f32(i);
-    return road[base + i] + f * (road[base + i + 1u] - road[base + i]);
+    let r = textureLoad(road, vec2<u32>(i % ROAD_TEXTURE_WIDTH, lane_road_offset + i / ROAD_TEXTURE_WIDTH), 0);
+    let z = r.xy + f * r.zw;
+    return select(vec2<f32>(0.0), z, x >= 0.0 && len > 0u);
 }
 
-// ---------------------------------------------------------------- network
-
-fn net_base(lb: u32, corner: u32) -> u32 {
-    return lb + L_NETS + select(NT_STRIDE, 0u, corner < 2u);
-}
-
-fn net_order(lb: u32, corner: u32) -> u32 {
-    return u32(lf(net_base(lb, corner) + NT_ORDER));
-}
-
-fn network_force(lb: u32, corner: u32, x: ptr<function, array<f32, N_STATE>>, strut_velocity: f32, strut_displacement: f32) -> f32 {
-    let nb = net_base(lb, corner);
-    var f = lf(nb + NT_DAMPING) * strut_velocity + lf(nb + NT_STIFFNESS) * strut_displacement;
-    let n = u32(lf(nb + NT_ORDER));
-    let o = S_NET + corner * NET_MAX;
-    // Constant trip counts (guarded by the order) so that the compiler
-    // unrolls these loops: some drivers (llvmpipe) cap the number of
-    // dynamic loop iterations an invocation may run.
-    for (var j = 0u; j < NET_MAX; j++) {
-        if (j < n) {
-            f += lf(nb + NT_OUTPUT + j) * (*x)[o + j];
-        }
-    }
-    return f;
-}
-
-// out[net] = e^{A h/2} base[net] + (h/2) φ1(A h/2) b · input
-fn network_stage(lb: u32, corner: u32, base: ptr<function, array<f32, N_STATE>>, out: ptr<function, array<f32, N_STATE>>, input: f32) {
-    let nb = net_base(lb, corner);
-    let n = u32(lf(nb + NT_ORDER));
-    let o = S_NET + corner * NET_MAX;
-    for (var r = 0u; r < NET_MAX; r++) {
-        if (r < n) {
-            var acc = lf(nb + NT_P_HALF_B + r) * input;
-            for (var c = 0u; c < NET_MAX; c++) {
-                if (c < n) {
-                    acc += lf(nb + NT_EXP_HALF + r * NET_MAX + c) * (*base)[o + c];
-                }
-            }
-            (*out)[o + r] = acc;
-        }
-    }
-}
-
-// out[net] = e^{A h} x[net] + h [w1 b v1 + w2 b (v2 + v3) + w4 b v4]
-fn network_advance(lb: u32, corner: u32, x: ptr<function, array<f32, N_STATE>>, out: ptr<function, array<f32, N_STATE>>, v: vec4<f32>) {
-    let nb = net_base(lb, corner);
-    let n = u32(lf(nb + NT_ORDER));
-    let o = S_NET + corner * NET_MAX;
-    for (var r = 0u; r < NET_MAX; r++) {
-        if (r < n) {
-            var acc = lf(nb + NT_W1_B + r) * v.x + lf(nb + NT_W2_B + r) * (v.y + v.z) + lf(nb + NT_W4_B + r) * v.w;
-            for (var c = 0u; c < NET_MAX; c++) {
-                if (c < n) {
-                    acc += lf(nb + NT_EXP_FULL + r * NET_MAX + c) * (*x)[o + c];
-                }
-            }
-            (*out)[o + r] = acc;
-        }
-    }
+// Heights under the four wheels, each at its own path position.
+fn road_heights(distance: f32) -> vec4<f32> {
+    let front = road_height(distance + model.corner_x.x);
+    let rear = road_height(distance + model.corner_x.z);
+    return vec4<f32>(front, rear);
 }
 
 // ------------------------------------------------------------------ vehicle
 
+// The state (layout of src/engine/state.rs, grouped): planar (u, v, r, s),
+// body (z_s, θ, φ) and its rate, wheel heights and rates, wheel spins, and
+// the networks' internal states.
+struct State {
+    planar: vec4<f32>,
+    body: vec3<f32>,
+    body_rate: vec3<f32>,
+    wheel: vec4<f32>,
+    wheel_rate: vec4<f32>,
+    spin: vec4<f32>,
+    net: NetState,
+}
+
+// Time derivatives of the explicitly integrated states (and their f32
+// compensations, which have the same shape).
+struct Rates {
+    planar: vec4<f32>,
+    body: vec3<f32>,
+    body_rate: vec3<f32>,
+    wheel: vec4<f32>,
+    wheel_rate: vec4<f32>,
+    spin: vec4<f32>,
+}
+
 struct Evaluation {
-    deriv: array<f32, N_DERIV>,
-    strut_velocity: array<f32, 4>,
-    heave_acc: f32,
-    pitch_acc: f32,
-    roll_acc: f32,
+    rates: Rates,
+    strut_velocity: vec4<f32>,
+    // Signals (derivatives only; zero from stage_derivatives):
+    fx_slope: vec4<f32>,
+    slip_speed: vec4<f32>,
+    brake_front: f32,
+    brake_rear: f32,
+    body_acc: vec3<f32>,
     ltr: f32,
     sws_fl: f32,
     tire_dynamic_fl: f32,
-    tire_load: array<f32, 4>,
-    kappa: array<f32, 4>,
-    alpha: array<f32, 4>,
-    slip_speed: array<f32, 4>,
-    brake_front: f32,
-    brake_rear: f32,
 }
 
-// Corner height Z = z_s − x_i θ + y_i φ and its rate.
-fn corner_kinematics(x: ptr<function, array<f32, N_STATE>>, i: u32) -> vec2<f32> {
-    let arm_pitch = -ctx[C_CORNER_X + i];
-    let arm_roll = ctx[C_CORNER_Y + i];
-    let z = (*x)[S_ZS] + arm_pitch * (*x)[S_THETA] + arm_roll * (*x)[S_PHI];
-    let zd = (*x)[S_ZS_DOT] + arm_pitch * (*x)[S_THETA_DOT] + arm_roll * (*x)[S_PHI_DOT];
-    return vec2<f32>(z, zd);
+struct CornerMotion {
+    height: vec4<f32>,
+    rate: vec4<f32>,
 }
 
-fn suspension_forces(lb: u32, x: ptr<function, array<f32, N_STATE>>, dx: array<f32, 4>, dv: array<f32, 4>) -> array<f32, 4> {
-    var f: array<f32, 4>;
-    for (var i = 0u; i < 4u; i++) {
-        f[i] = network_force(lb, i, x, dv[i], dx[i]);
-    }
-    let tf = ctx[C_TRACK_FRONT];
-    let tr = ctx[C_TRACK_REAR];
-    let bar_f = ctx[C_ROLL_STIFFNESS_FRONT] / (tf * tf) * (dx[0] - dx[1]);
-    let bar_r = ctx[C_ROLL_STIFFNESS_REAR] / (tr * tr) * (dx[2] - dx[3]);
-    f[0] += bar_f;
-    f[1] -= bar_f;
-    f[2] += bar_r;
-    f[3] -= bar_r;
-    return f;
+// Corner heights Z = z_s − x_i θ + y_i φ and their rates.
+fn corner_kinematics(x: State) -> CornerMotion {
+    let z = x.body.x - model.corner_x * x.body.y + model.corner_y * x.body.z;
+    let zd = x.body_rate.x - model.corner_x * x.body_rate.y + model.corner_y * x.body_rate.z;
+    return CornerMotion(z, zd);
 }
 
-fn tire_vertical_force(road_h: f32, wheel_h: f32, i: u32) -> f32 {
-    return max(ctx[C_TIRE_STIFFNESS] * (road_h - wheel_h), -ctx[C_STATIC_LOAD + i]);
+// Network forces plus the anti-roll bars.
+fn suspension_forces(x: State, dx: vec4<f32>, dv: vec4<f32>) -> vec4<f32> {
+    let bar_f = model.bar_rate_front * (dx.x - dx.y);
+    let bar_r = model.bar_rate_rear * (dx.z - dx.w);
+    return network_force(x.net, dv, dx) + vec4<f32>(bar_f, -bar_f, bar_r, -bar_r);
 }
 
-fn solve3(m: array<array<f32, 3>, 3>, rhs: vec3<f32>) -> vec3<f32> {
-    let l00 = sqrt(m[0][0]);
-    let l10 = m[1][0] / l00;
-    let l20 = m[2][0] / l00;
-    let l11 = sqrt(m[1][1] - l10 * l10);
-    let l21 = (m[2][1] - l20 * l10) / l11;
-    let l22 = sqrt(m[2][2] - l20 * l20 - l21 * l21);
-    let y0 = rhs.x / l00;
-    let y1 = (rhs.y - l10 * y0) / l11;
-    let y2 = (rhs.z - l20 * y0 - l21 * y1) / l22;
-    let q2 = y2 / l22;
-    let q1 = (y1 - l21 * q2) / l11;
-    let q0 = (y0 - l10 * q1 - l20 * q2) / l00;
-    return vec3<f32>(q0, q1, q2);
+fn tire_vertical_force(road_h: vec4<f32>, wheel_h: vec4<f32>) -> vec4<f32> {
+    return max(model.tire_stiffness * (road_h - wheel_h), -model.static_load);
 }
 
 struct BodyAccelerations {
     qdd: vec3<f32>,
-    zudd: array<f32, 4>,
+    zudd: vec4<f32>,
 }
 
-fn body_accelerations(lb: u32, x: ptr<function, array<f32, N_STATE>>, f0: array<f32, 4>, ft: array<f32, 4>, ax: f32, ay: f32) -> BodyAccelerations {
-    var m: array<array<f32, 3>, 3>;
-    m[0][0] = ctx[C_SPRUNG_MASS];
-    m[1][1] = ctx[C_PITCH_INERTIA];
-    m[2][2] = ctx[C_ROLL_INERTIA];
-    let ms_g_h1 = ctx[C_SPRUNG_MASS] * GRAVITY * ctx[C_H1];
-    var q = vec3<f32>(
-        0.0,
-        -ctx[C_TOTAL_MASS] * ax * ctx[C_H3] + ms_g_h1 * sin((*x)[S_THETA]),
-        ctx[C_TOTAL_MASS] * ay * ctx[C_H2] + ms_g_h1 * sin((*x)[S_PHI]),
+// sin_pitch_roll: (sin θ, sin φ).
+fn body_accelerations(sin_pitch_roll: vec2<f32>, f0: vec4<f32>, ft: vec4<f32>, ax: f32, ay: f32) -> BodyAccelerations {
+    let ms_g_h1 = model.sprung_mass * GRAVITY * model.h1;
+    let ftil = strut_share * f0 + tire_share * ft;
+    let q = vec3<f32>(
+        sum4(ftil),
+        -model.total_mass * ax * model.h3 + ms_g_h1 * sin_pitch_roll.x - dot(model.corner_x, ftil),
+        model.total_mass * ay * model.h2 + ms_g_h1 * sin_pitch_roll.y + dot(model.corner_y, ftil),
     );
-    for (var i = 0u; i < 4u; i++) {
-        let e = lf(net_base(lb, i) + NT_INERTANCE);
-        let mu_mass = ctx[C_UNSPRUNG_MASS + i];
-        let mu = e * mu_mass / (mu_mass + e);
-        let ftil = (mu_mass * f0[i] + e * ft[i]) / (mu_mass + e);
-        var j = array<f32, 3>(1.0, -ctx[C_CORNER_X + i], ctx[C_CORNER_Y + i]);
-        q += vec3<f32>(j[0], j[1], j[2]) * ftil;
-        for (var r = 0u; r < 3u; r++) {
-            for (var c = 0u; c < 3u; c++) {
-                m[r][c] += mu * j[r] * j[c];
-            }
-        }
-    }
-    let qdd = solve3(m, q);
-    var zudd: array<f32, 4>;
-    for (var i = 0u; i < 4u; i++) {
-        let e = lf(net_base(lb, i) + NT_INERTANCE);
-        let mu_mass = ctx[C_UNSPRUNG_MASS + i];
-        let zcdd = qdd.x - ctx[C_CORNER_X + i] * qdd.y + ctx[C_CORNER_Y + i] * qdd.z;
-        zudd[i] = (ft[i] - f0[i] + e * zcdd) / (mu_mass + e);
-    }
-    return BodyAccelerations(qdd, zudd);
+    let qdd = mass_inverse * q;
+    let zcdd = qdd.x - model.corner_x * qdd.y + model.corner_y * qdd.z;
+    return BodyAccelerations(qdd, wheel_mass_inverse * (ft - f0) + tire_share * zcdd);
 }
 
-fn derivatives(lb: u32, t: f32, x: ptr<function, array<f32, N_STATE>>) -> Evaluation {
+// The right-hand side; with `with_signals` it also fills in the signals and
+// tire slopes (they never change the derivatives). Called with a constant,
+// so the compiler keeps only one variant at each call.
+fn right_hand_side(t: f32, x: State, with_signals: bool) -> Evaluation {
     var ev: Evaluation;
     let input = driver_input(t);
     let sin_d = sin(input.steer);
     let cos_d = cos(input.steer);
-    let u = (*x)[S_U];
-    let vl = (*x)[S_V];
-    let r = (*x)[S_R];
+    let u = x.planar.x;
+    let vl = x.planar.y;
+    let r = x.planar.z;
 
-    var dx: array<f32, 4>;
-    var dv: array<f32, 4>;
-    for (var i = 0u; i < 4u; i++) {
-        let zc = corner_kinematics(x, i);
-        dx[i] = (*x)[S_ZU + i] - zc.x;
-        dv[i] = (*x)[S_ZU_DOT + i] - zc.y;
-    }
-    let f0 = suspension_forces(lb, x, dx, dv);
+    let zc = corner_kinematics(x);
+    let dx = x.wheel - zc.height;
+    let dv = x.wheel_rate - zc.rate;
+    let f0 = suspension_forces(x, dx, dv);
 
-    var ft: array<f32, 4>;
-    var fx_body = 0.0;
-    var fy_body = 0.0;
-    var yaw_moment = 0.0;
-    let radius = ctx[C_WHEEL_RADIUS];
-    for (var i = 0u; i < 4u; i++) {
-        let front = i < 2u;
-        let track = i % 2u;
-        let zr = road_height(lb, track, (*x)[S_S] + ctx[C_CORNER_X + i]);
-        ft[i] = tire_vertical_force(zr, (*x)[S_ZU + i], i);
-        let fz = ctx[C_STATIC_LOAD + i] + ft[i];
-        let vx = u - r * ctx[C_CORNER_Y + i];
-        let vy = vl + r * ctx[C_CORNER_X + i];
-        let sd = select(0.0, sin_d, front);
-        let cd = select(1.0, cos_d, front);
-        let vxw = vx * cd + vy * sd;
-        let vyw = -vx * sd + vy * cd;
-        let omega = (*x)[S_OMEGA + i];
-        let slip = tire_slip(vxw, vyw, omega, radius);
-        let tf = tire_forces(fz, slip.kappa, slip.alpha);
-        let fxb = tf.fx * cd - tf.fy * sd;
-        let fyb = tf.fx * sd + tf.fy * cd;
-        fx_body += fxb;
-        fy_body += fyb;
-        yaw_moment += ctx[C_CORNER_X + i] * fyb - ctx[C_CORNER_Y + i] * fxb + tf.mz;
-        let tb_mag = select(input.brake_rear, input.brake_front, front);
-        let tb = tb_mag * tanh_stable(omega / ctx[C_BRAKE_SPIN_THRESHOLD]);
-        ev.deriv[S_OMEGA + i] = (-tf.fx * radius - tb) / ctx[C_WHEEL_INERTIA];
-        ev.tire_load[i] = fz;
-        ev.kappa[i] = slip.kappa;
-        ev.alpha[i] = slip.alpha;
-        ev.slip_speed[i] = slip.v_ref;
-    }
-    let ax = fx_body / ctx[C_TOTAL_MASS];
-    let ay = fy_body / ctx[C_TOTAL_MASS];
-    ev.deriv[S_U] = ax + vl * r;
-    ev.deriv[S_V] = ay - u * r;
-    ev.deriv[S_R] = yaw_moment / ctx[C_YAW_INERTIA];
-    ev.deriv[S_S] = u;
-
-    let b = body_accelerations(lb, x, f0, ft, ax, ay);
-    ev.deriv[S_ZS] = (*x)[S_ZS_DOT];
-    ev.deriv[S_THETA] = (*x)[S_THETA_DOT];
-    ev.deriv[S_PHI] = (*x)[S_PHI_DOT];
-    ev.deriv[S_ZS_DOT] = b.qdd.x;
-    ev.deriv[S_THETA_DOT] = b.qdd.y;
-    ev.deriv[S_PHI_DOT] = b.qdd.z;
-    for (var i = 0u; i < 4u; i++) {
-        ev.deriv[S_ZU + i] = (*x)[S_ZU_DOT + i];
-        ev.deriv[S_ZU_DOT + i] = b.zudd[i];
-        ev.strut_velocity[i] = dv[i];
-    }
-    let total_load = ev.tire_load[0] + ev.tire_load[1] + ev.tire_load[2] + ev.tire_load[3];
-    if (total_load > 0.0) {
-        ev.ltr = (ev.tire_load[1] + ev.tire_load[3] - ev.tire_load[0] - ev.tire_load[2]) / total_load;
+    let zr = road_heights(x.planar.w);
+    let ft = tire_vertical_force(zr, x.wheel);
+    let fz = model.static_load + ft;
+    // Wheel-centre velocity, body frame, then wheel frame (front wheels steered).
+    let vx = u - r * model.corner_y;
+    let vy = vl + r * model.corner_x;
+    let sd = vec4<f32>(sin_d, sin_d, 0.0, 0.0);
+    let cd = vec4<f32>(cos_d, cos_d, 1.0, 1.0);
+    let vxw = vx * cd + vy * sd;
+    let vyw = -vx * sd + vy * cd;
+    let radius = model.wheel_radius;
+    let slip = tire_slip(vxw, vyw, x.spin, radius);
+    var tf: TireForces;
+    if (with_signals) {
+        tf = tire_forces_with_slope(fz, slip);
     } else {
-        ev.ltr = 0.0;
+        tf = tire_forces(fz, slip);
     }
-    ev.heave_acc = b.qdd.x;
-    ev.pitch_acc = b.qdd.y;
-    ev.roll_acc = b.qdd.z;
-    ev.sws_fl = -dx[0];
-    ev.tire_dynamic_fl = ft[0];
-    ev.brake_front = input.brake_front;
-    ev.brake_rear = input.brake_rear;
+    let fxb = tf.fx * cd - tf.fy * sd;
+    let fyb = tf.fx * sd + tf.fy * cd;
+    let yaw_moment = dot(model.corner_x, fyb) - dot(model.corner_y, fxb) + sum4(tf.mz);
+    // Wheel spin: the brake opposes rotation and fades to zero at standstill.
+    let tb_mag = vec4<f32>(input.brake_front, input.brake_front, input.brake_rear, input.brake_rear);
+    let tb = tb_mag * tanh_stable(x.spin * model.inv_brake_spin_threshold);
+    let spin_rate = (-tf.fx * radius - tb) * model.inv_wheel_inertia;
+
+    let ax = sum4(fxb) * model.inv_total_mass;
+    let ay = sum4(fyb) * model.inv_total_mass;
+    let b = body_accelerations(sin(x.body.yz), f0, ft, ax, ay);
+    ev.rates = Rates(
+        vec4<f32>(ax + vl * r, ay - u * r, yaw_moment * model.inv_yaw_inertia, u),
+        x.body_rate,
+        b.qdd,
+        x.wheel_rate,
+        b.zudd,
+        spin_rate,
+    );
+    ev.strut_velocity = dv;
+    if (with_signals) {
+        ev.fx_slope = tf.fx_slope;
+        ev.slip_speed = slip.v_ref;
+        ev.brake_front = input.brake_front;
+        ev.brake_rear = input.brake_rear;
+        ev.body_acc = b.qdd;
+        let total_load = sum4(fz);
+        if (total_load > 0.0) {
+            ev.ltr = (fz.y + fz.w - fz.x - fz.z) / total_load;
+        } else {
+            ev.ltr = 0.0;
+        }
+        ev.sws_fl = -dx.x;
+        ev.tire_dynamic_fl = ft.x;
+    }
     return ev;
 }
 
-fn wheel_spin_rates(x: ptr<function, array<f32, N_STATE>>, ev: ptr<function, Evaluation>) -> array<f32, 4> {
-    var rates: array<f32, 4>;
-    let radius = ctx[C_WHEEL_RADIUS];
-    let eps = ctx[C_BRAKE_SPIN_THRESHOLD];
-    for (var i = 0u; i < 4u; i++) {
-        let slope = tire_longitudinal_slope((*ev).tire_load[i], (*ev).kappa[i], (*ev).alpha[i]);
-        let tire_part = -radius * slope * radius / (*ev).slip_speed[i];
-        let tb_mag = select((*ev).brake_rear, (*ev).brake_front, i < 2u);
-        let th = tanh_stable((*x)[S_OMEGA + i] / eps);
-        let brake_part = -tb_mag * (1.0 - th * th) / eps;
-        rates[i] = min((tire_part + brake_part) / ctx[C_WHEEL_INERTIA], 0.0);
-    }
-    return rates;
+// The full right-hand side at time t, with every signal.
+fn derivatives(t: f32, x: State) -> Evaluation {
+    return right_hand_side(t, x, true);
+}
+
+// The right-hand side for the inner stages.
+fn stage_derivatives(t: f32, x: State) -> Evaluation {
+    return right_hand_side(t, x, false);
+}
+
+// Stiffness of each wheel's spin λ = ∂ω̇/∂ω (1/s, ≤ 0) at the start of a step.
+fn wheel_spin_rates(x: State, ev: Evaluation) -> vec4<f32> {
+    let radius = model.wheel_radius;
+    let eps = model.brake_spin_threshold;
+    let tire_part = -radius * ev.fx_slope * radius / ev.slip_speed;
+    let tb_mag = vec4<f32>(ev.brake_front, ev.brake_front, ev.brake_rear, ev.brake_rear);
+    let th = tanh_stable(x.spin / eps);
+    let brake_part = -tb_mag * (1.0 - th * th) / eps;
+    return min((tire_part + brake_part) / model.wheel_inertia, vec4<f32>(0.0));
 }
 
 // ------------------------------------------------------------ exponential
 
-fn phi123(z: f32) -> vec3<f32> {
-    if (abs(z) < 0.5) {
-        var p1 = 0.0;
-        var p2 = 0.0;
-        var p3 = 0.0;
-        var zj = 1.0;
-        var f1 = 1.0;
-        var f2 = 0.5;
-        var f3 = 1.0 / 6.0;
-        for (var j = 0u; j < 14u; j++) {
-            p1 += zj * f1;
-            p2 += zj * f2;
-            p3 += zj * f3;
-            zj *= z;
-            let jf = f32(j);
-            f1 /= jf + 2.0;
-            f2 /= jf + 3.0;
-            f3 /= jf + 4.0;
-        }
-        return vec3<f32>(p1, p2, p3);
-    }
-    let ez = exp(z);
-    return vec3<f32>((ez - 1.0) / z, (ez - 1.0 - z) / (z * z), (ez - 1.0 - z - 0.5 * z * z) / (z * z * z));
+// c0 + c1 z + … + c8 z⁸ by Horner.
+fn horner9(z: vec4<f32>, c0: f32, c1: f32, c2: f32, c3: f32, c4: f32, c5: f32, c6: f32, c7: f32, c8: f32) -> vec4<f32> {
+    return c0 + z * (c1 + z * (c2 + z * (c3 + z * (c4 + z * (c5 + z * (c6 + z * (c7 + z * c8)))))));
+}
+
+// φ_k(z) = Σ_j z^j/(j+k)! for |z| < 0.5: nine terms (|z|⁹/10! < 6e-10).
+fn phi1_series(z: vec4<f32>) -> vec4<f32> {
+    return horner9(z, 1.000000000e+00, 5.000000000e-01, 1.666666667e-01, 4.166666667e-02, 8.333333333e-03, 1.388888889e-03, 1.984126984e-04, 2.480158730e-05, 2.755731922e-06);
+}
+
+fn phi2_series(z: vec4<f32>) -> vec4<f32> {
+    return horner9(z, 5.000000000e-01, 1.666666667e-01, 4.166666667e-02, 8.333333333e-03, 1.388888889e-03, 1.984126984e-04, 2.480158730e-05, 2.755731922e-06, 2.755731922e-07);
+}
+
+fn phi3_series(z: vec4<f32>) -> vec4<f32> {
+    return horner9(z, 1.666666667e-01, 4.166666667e-02, 8.333333333e-03, 1.388888889e-03, 1.984126984e-04, 2.480158730e-05, 2.755731922e-06, 2.755731922e-07, 2.505210839e-08);
 }
 
 struct ScalarEtd {
-    exp_half: f32,
-    exp_full: f32,
+    exp_half: vec4<f32>,
     // e^{z} − 1, accurate for small z (= z φ1(z)).
-    exp_full_m1: f32,
-    p_half: f32,
-    w1: f32,
-    w2: f32,
-    w4: f32,
+    exp_full_m1: vec4<f32>,
+    p_half: vec4<f32>,
+    w1: vec4<f32>,
+    w2: vec4<f32>,
+    w4: vec4<f32>,
 }
 
-fn scalar_etd(lambda: f32, h: f32) -> ScalarEtd {
+// Coefficients of the scalar ETDRK4 step for the four wheels' rates λ, from
+// one exponential; series where |z| < 0.5, closed forms elsewhere.
+fn scalar_etd(lambda: vec4<f32>, h: f32) -> ScalarEtd {
     let z = lambda * h;
-    let ph = phi123(0.5 * z);
-    let p = phi123(z);
+    let e_half = exp(0.5 * z);
+    let half_m1 = e_half - 1.0;
+    let full_m1_closed = half_m1 * (2.0 + half_m1);
+    let small = abs(z) < vec4<f32>(0.5);
+    let zs = select(z, vec4<f32>(1.0), small);
+    let p1h = select(half_m1 / (0.5 * zs), phi1_series(0.5 * z), small);
+    let p1 = select(full_m1_closed / zs, phi1_series(z), small);
+    let p2 = select((full_m1_closed - zs) / (zs * zs), phi2_series(z), small);
+    let p3 = select((full_m1_closed - zs - 0.5 * zs * zs) / (zs * zs * zs), phi3_series(z), small);
     return ScalarEtd(
-        exp(0.5 * z),
-        exp(z),
-        z * p.x,
-        0.5 * h * ph.x,
-        h * (p.x - 3.0 * p.y + 4.0 * p.z),
-        h * (2.0 * p.y - 4.0 * p.z),
-        h * (-p.y + 4.0 * p.z),
+        e_half,
+        select(full_m1_closed, z * p1, small),
+        0.5 * h * p1h,
+        h * (p1 - 3.0 * p2 + 4.0 * p3),
+        h * (2.0 * p2 - 4.0 * p3),
+        h * (-p2 + 4.0 * p3),
     );
 }
 
 // ------------------------------------------------------------- integrator
 
-fn is_diverged(x: ptr<function, array<f32, N_STATE>>) -> bool {
-    for (var k = 0u; k < N_STATE; k++) {
-        let v = (*x)[k];
-        // NaN fails every comparison; ±inf exceeds the bound.
-        if (!(abs(v) <= 3.0e38)) {
-            return true;
-        }
-    }
-    var wheels_out = false;
-    for (var i = 0u; i < 4u; i++) {
-        wheels_out = wheels_out || abs((*x)[S_ZU + i]) > 2.0;
-    }
-    return abs((*x)[S_PHI]) > 1.0 || abs((*x)[S_THETA]) > 1.0 || abs((*x)[S_ZS]) > 2.0 || wheels_out
-        || abs((*x)[S_U]) > 200.0 || abs((*x)[S_V]) > 200.0;
+fn is_diverged(x: State) -> bool {
+    let finite = all_finite4(x.planar) && all_finite3(x.body) && all_finite3(x.body_rate)
+        && all_finite4(x.wheel) && all_finite4(x.wheel_rate) && all_finite4(x.spin) && network_is_finite(x.net);
+    let outside = abs(x.body.z) > DIVERGED_ANGLE || abs(x.body.y) > DIVERGED_ANGLE || abs(x.body.x) > DIVERGED_HEIGHT
+        || any(abs(x.wheel) > vec4<f32>(DIVERGED_HEIGHT))
+        || abs(x.planar.x) > DIVERGED_SPEED || abs(x.planar.y) > DIVERGED_SPEED;
+    return !finite || outside;
 }
 
-fn n_wheel(ev: ptr<function, Evaluation>, st: ptr<function, array<f32, N_STATE>>, lam: f32, i: u32) -> f32 {
-    return (*ev).deriv[S_OMEGA + i] - lam * (*st)[S_OMEGA + i];
+// The mechanical states advanced by h·rates (RK4 stages); spins and network
+// states are set by the caller.
+fn advance_mechanical(x: State, k: Rates, h: f32) -> State {
+    var a = x;
+    a.planar = x.planar + h * k.planar;
+    a.body = x.body + h * k.body;
+    a.body_rate = x.body_rate + h * k.body_rate;
+    a.wheel = x.wheel + h * k.wheel;
+    a.wheel_rate = x.wheel_rate + h * k.wheel_rate;
+    return a;
 }
 
 // Compensated update x + delta: `comp` keeps the low-order part lost by
-// rounding and feeds it into the next update (Kahan).
-// `t * one` with a run-time 1.0 keeps a reassociating compiler from
-// simplifying (x + y) − x to y, which would discard the compensation.
-fn compensated_add(x: f32, delta: f32, comp: ptr<function, f32>) -> f32 {
+// rounding and feeds it into the next update (Kahan). `t * one` with a
+// run-time 1.0 keeps a reassociating compiler from simplifying
+// (x + y) − x to y, which would discard the compensation.
+fn compensated_add4(x: vec4<f32>, delta: vec4<f32>, comp: ptr<function, vec4<f32>>) -> vec4<f32> {
     let y = delta + *comp;
     let t = x + y;
-    *comp = y - (t * ctx[C_ONE] - x);
+    *comp = y - (t * model.one - x);
     return t;
 }
 
-// One ETDRK4 step from x at t; k1 is the evaluation at (t, x). Writes the
-// new state into `next`; `comp` holds the compensations of the explicitly
-// integrated states (f32 only; the f64 reference needs none).
-fn step(lb: u32, t: f32, h: f32, x: ptr<function, array<f32, N_STATE>>, k1: ptr<function, Evaluation>, next: ptr<function, array<f32, N_STATE>>, comp: ptr<function, array<f32, N_DERIV>>) {
+fn compensated_add3(x: vec3<f32>, delta: vec3<f32>, comp: ptr<function, vec3<f32>>) -> vec3<f32> {
+    let y = delta + *comp;
+    let t = x + y;
+    *comp = y - (t * model.one - x);
+    return t;
+}
+
+// One ETDRK4 step from x at t; k1 is the evaluation at (t, x). `comp` holds
+// the compensations of the explicitly integrated states (f32 only; the f64
+// reference needs none).
+fn step(t: f32, h: f32, x: State, k1: Evaluation, comp: ptr<function, Rates>) -> State {
     let lam = wheel_spin_rates(x, k1);
-    var w: array<ScalarEtd, 4>;
-    for (var i = 0u; i < 4u; i++) {
-        w[i] = scalar_etd(lam[i], h);
-    }
+    let w = scalar_etd(lam, h);
+    // N(x) for the wheels: ω̇ − λ ω.
+    let n1 = k1.rates.spin - lam * x.spin;
 
-    var a = *x;
-    for (var k = 0u; k < N_MECH; k++) {
-        a[k] = (*x)[k] + 0.5 * h * (*k1).deriv[k];
-    }
-    for (var i = 0u; i < 4u; i++) {
-        a[S_OMEGA + i] = w[i].exp_half * (*x)[S_OMEGA + i] + w[i].p_half * n_wheel(k1, x, lam[i], i);
-        network_stage(lb, i, x, &a, (*k1).strut_velocity[i]);
-    }
-    var k2 = derivatives(lb, t + 0.5 * h, &a);
+    var a = advance_mechanical(x, k1.rates, 0.5 * h);
+    a.spin = w.exp_half * x.spin + w.p_half * n1;
+    a.net = network_stage(x.net, k1.strut_velocity);
+    let k2 = stage_derivatives(t + 0.5 * h, a);
+    let n2 = k2.rates.spin - lam * a.spin;
 
-    var b = *x;
-    for (var k = 0u; k < N_MECH; k++) {
-        b[k] = (*x)[k] + 0.5 * h * k2.deriv[k];
-    }
-    for (var i = 0u; i < 4u; i++) {
-        b[S_OMEGA + i] = w[i].exp_half * (*x)[S_OMEGA + i] + w[i].p_half * n_wheel(&k2, &a, lam[i], i);
-        network_stage(lb, i, x, &b, k2.strut_velocity[i]);
-    }
-    var k3 = derivatives(lb, t + 0.5 * h, &b);
+    var b = advance_mechanical(x, k2.rates, 0.5 * h);
+    b.spin = w.exp_half * x.spin + w.p_half * n2;
+    b.net = network_stage(x.net, k2.strut_velocity);
+    let k3 = stage_derivatives(t + 0.5 * h, b);
+    let n3 = k3.rates.spin - lam * b.spin;
 
-    var c = *x;
-    for (var k = 0u; k < N_MECH; k++) {
-        c[k] = (*x)[k] + h * k3.deriv[k];
-    }
-    for (var i = 0u; i < 4u; i++) {
-        let n1 = n_wheel(k1, x, lam[i], i);
-        let n3 = n_wheel(&k3, &b, lam[i], i);
-        c[S_OMEGA + i] = w[i].exp_half * a[S_OMEGA + i] + w[i].p_half * (2.0 * n3 - n1);
-        network_stage(lb, i, &a, &c, 2.0 * k3.strut_velocity[i] - (*k1).strut_velocity[i]);
-    }
-    var k4 = derivatives(lb, t + h, &c);
+    var c = advance_mechanical(x, k3.rates, h);
+    c.spin = w.exp_half * a.spin + w.p_half * (2.0 * n3 - n1);
+    c.net = network_stage(a.net, 2.0 * k3.strut_velocity - k1.strut_velocity);
+    let k4 = stage_derivatives(t + h, c);
+    let n4 = k4.rates.spin - lam * c.spin;
 
-    *next = *x;
-    for (var k = 0u; k < N_MECH; k++) {
-        let delta = h / 6.0 * ((*k1).deriv[k] + 2.0 * k2.deriv[k] + 2.0 * k3.deriv[k] + k4.deriv[k]);
-        var ck = (*comp)[k];
-        (*next)[k] = compensated_add((*x)[k], delta, &ck);
-        (*comp)[k] = ck;
-    }
-    for (var i = 0u; i < 4u; i++) {
-        let n1 = n_wheel(k1, x, lam[i], i);
-        let n2 = n_wheel(&k2, &a, lam[i], i);
-        let n3 = n_wheel(&k3, &b, lam[i], i);
-        let n4 = n_wheel(&k4, &c, lam[i], i);
-        // e^{λh} ω + ... written as ω + [(e^{λh} − 1) ω + ...] for the compensated sum.
-        let delta = w[i].exp_full_m1 * (*x)[S_OMEGA + i] + w[i].w1 * n1 + w[i].w2 * (n2 + n3) + w[i].w4 * n4;
-        var cw = (*comp)[S_OMEGA + i];
-        (*next)[S_OMEGA + i] = compensated_add((*x)[S_OMEGA + i], delta, &cw);
-        (*comp)[S_OMEGA + i] = cw;
-        let v = vec4<f32>((*k1).strut_velocity[i], k2.strut_velocity[i], k3.strut_velocity[i], k4.strut_velocity[i]);
-        network_advance(lb, i, x, next, v);
-    }
+    let s = h / 6.0;
+    var next: State;
+    var cp = (*comp).planar;
+    next.planar = compensated_add4(x.planar, s * (k1.rates.planar + 2.0 * k2.rates.planar + 2.0 * k3.rates.planar + k4.rates.planar), &cp);
+    var cb = (*comp).body;
+    next.body = compensated_add3(x.body, s * (k1.rates.body + 2.0 * k2.rates.body + 2.0 * k3.rates.body + k4.rates.body), &cb);
+    var cbr = (*comp).body_rate;
+    next.body_rate = compensated_add3(x.body_rate, s * (k1.rates.body_rate + 2.0 * k2.rates.body_rate + 2.0 * k3.rates.body_rate + k4.rates.body_rate), &cbr);
+    var cw = (*comp).wheel;
+    next.wheel = compensated_add4(x.wheel, s * (k1.rates.wheel + 2.0 * k2.rates.wheel + 2.0 * k3.rates.wheel + k4.rates.wheel), &cw);
+    var cwr = (*comp).wheel_rate;
+    next.wheel_rate = compensated_add4(x.wheel_rate, s * (k1.rates.wheel_rate + 2.0 * k2.rates.wheel_rate + 2.0 * k3.rates.wheel_rate + k4.rates.wheel_rate), &cwr);
+    // e^{λh} ω + ... written as ω + [(e^{λh} − 1) ω + ...] for the compensated sum.
+    var cs = (*comp).spin;
+    next.spin = compensated_add4(x.spin, w.exp_full_m1 * x.spin + w.w1 * n1 + w.w2 * (n2 + n3) + w.w4 * n4, &cs);
+    *comp = Rates(cp, cb, cbr, cw, cwr, cs);
+    next.net = network_advance(x.net, k1.strut_velocity, k2.strut_velocity + k3.strut_velocity, k4.strut_velocity);
+    return next;
 }
 
 // --------------------------------------------------------------- metrics
 
-// Compensated (Kahan) accumulation of v into records[rb + SUMS + k].
-fn kahan_add(rb: u32, k: u32, v: f32) {
-    let s = records[rb + R_SUMS + k];
-    let y = v - records[rb + R_COMPS + k];
-    let t = s + y;
-    records[rb + R_COMPS + k] = (t * ctx[C_ONE] - s) - y;
-    records[rb + R_SUMS + k] = t;
+// Running sums and peaks of one lane, in registers for a submission.
+struct Metrics {
+    // Kahan sums of squares (heave acc, roll acc, pitch acc, SWS fl) and DTL fl (kN).
+    sums: vec4<f32>,
+    sum_dtl: f32,
+    comps: vec4<f32>,
+    comp_dtl: f32,
+    // |LTR|, |φ|, |φ̈|.
+    peaks: vec3<f32>,
+    samples: f32,
 }
 
-fn accumulate_metrics(rb: u32, ev: ptr<function, Evaluation>, roll_angle: f32) {
-    kahan_add(rb, 0u, (*ev).heave_acc * (*ev).heave_acc);
-    kahan_add(rb, 1u, (*ev).roll_acc * (*ev).roll_acc);
-    kahan_add(rb, 2u, (*ev).pitch_acc * (*ev).pitch_acc);
-    kahan_add(rb, 3u, (*ev).sws_fl * (*ev).sws_fl);
-    let dtl_kn = (*ev).tire_dynamic_fl * 1e-3;
-    kahan_add(rb, 4u, dtl_kn * dtl_kn);
-    records[rb + R_PEAKS] = max(records[rb + R_PEAKS], abs((*ev).ltr));
-    records[rb + R_PEAKS + 1u] = max(records[rb + R_PEAKS + 1u], abs(roll_angle));
-    records[rb + R_PEAKS + 2u] = max(records[rb + R_PEAKS + 2u], abs((*ev).roll_acc));
-    records[rb + R_SAMPLES] += 1.0;
+fn accumulate_metrics(m: ptr<function, Metrics>, ev: Evaluation, roll_angle: f32) {
+    let sq = vec4<f32>(ev.body_acc.x * ev.body_acc.x, ev.body_acc.z * ev.body_acc.z, ev.body_acc.y * ev.body_acc.y, ev.sws_fl * ev.sws_fl);
+    let y = sq - (*m).comps;
+    let t = (*m).sums + y;
+    (*m).comps = (t * model.one - (*m).sums) - y;
+    (*m).sums = t;
+    let dtl_kn = ev.tire_dynamic_fl * 1e-3;
+    let yd = dtl_kn * dtl_kn - (*m).comp_dtl;
+    let td = (*m).sum_dtl + yd;
+    (*m).comp_dtl = (td * model.one - (*m).sum_dtl) - yd;
+    (*m).sum_dtl = td;
+    (*m).peaks = max((*m).peaks, abs(vec3<f32>(ev.ltr, roll_angle, ev.body_acc.z)));
+    (*m).samples += 1.0;
 }
 
-fn record_trace(lb: u32, k: u32, x: ptr<function, array<f32, N_STATE>>) {
-    let slot = lanes[lb + L_TRACE_SLOT];
-    if (slot == NO_TRACE || chunk.trace_every == 0u) {
+// ----------------------------------------------------------- records, trace
+
+fn load_state(rb: u32) -> State {
+    let o = rb + R_X;
+    return State(
+        vec4<f32>(records[o], records[o + 1u], records[o + 2u], records[o + 3u]),
+        vec3<f32>(records[o + 4u], records[o + 5u], records[o + 6u]),
+        vec3<f32>(records[o + 7u], records[o + 8u], records[o + 9u]),
+        vec4<f32>(records[o + 10u], records[o + 11u], records[o + 12u], records[o + 13u]),
+        vec4<f32>(records[o + 14u], records[o + 15u], records[o + 16u], records[o + 17u]),
+        vec4<f32>(records[o + 18u], records[o + 19u], records[o + 20u], records[o + 21u]),
+        load_network_state(rb),
+    );
+}
+
+fn store_state(rb: u32, x: State) {
+    let o = rb + R_X;
+    records[o] = x.planar.x;
+    records[o + 1u] = x.planar.y;
+    records[o + 2u] = x.planar.z;
+    records[o + 3u] = x.planar.w;
+    records[o + 4u] = x.body.x;
+    records[o + 5u] = x.body.y;
+    records[o + 6u] = x.body.z;
+    records[o + 7u] = x.body_rate.x;
+    records[o + 8u] = x.body_rate.y;
+    records[o + 9u] = x.body_rate.z;
+    records[o + 10u] = x.wheel.x;
+    records[o + 11u] = x.wheel.y;
+    records[o + 12u] = x.wheel.z;
+    records[o + 13u] = x.wheel.w;
+    records[o + 14u] = x.wheel_rate.x;
+    records[o + 15u] = x.wheel_rate.y;
+    records[o + 16u] = x.wheel_rate.z;
+    records[o + 17u] = x.wheel_rate.w;
+    records[o + 18u] = x.spin.x;
+    records[o + 19u] = x.spin.y;
+    records[o + 20u] = x.spin.z;
+    records[o + 21u] = x.spin.w;
+    store_network_state(rb, x.net);
+}
+
+// Compensations in the order of the explicitly integrated states.
+fn load_compensation(rb: u32) -> Rates {
+    let o = rb + R_COMP_X;
+    return Rates(
+        vec4<f32>(records[o], records[o + 1u], records[o + 2u], records[o + 3u]),
+        vec3<f32>(records[o + 4u], records[o + 5u], records[o + 6u]),
+        vec3<f32>(records[o + 7u], records[o + 8u], records[o + 9u]),
+        vec4<f32>(records[o + 10u], records[o + 11u], records[o + 12u], records[o + 13u]),
+        vec4<f32>(records[o + 14u], records[o + 15u], records[o + 16u], records[o + 17u]),
+        vec4<f32>(records[o + 18u], records[o + 19u], records[o + 20u], records[o + 21u]),
+    );
+}
+
+fn store_compensation(rb: u32, c: Rates) {
+    let o = rb + R_COMP_X;
+    records[o] = c.planar.x;
+    records[o + 1u] = c.planar.y;
+    records[o + 2u] = c.planar.z;
+    records[o + 3u] = c.planar.w;
+    records[o + 4u] = c.body.x;
+    records[o + 5u] = c.body.y;
+    records[o + 6u] = c.body.z;
+    records[o + 7u] = c.body_rate.x;
+    records[o + 8u] = c.body_rate.y;
+    records[o + 9u] = c.body_rate.z;
+    records[o + 10u] = c.wheel.x;
+    records[o + 11u] = c.wheel.y;
+    records[o + 12u] = c.wheel.z;
+    records[o + 13u] = c.wheel.w;
+    records[o + 14u] = c.wheel_rate.x;
+    records[o + 15u] = c.wheel_rate.y;
+    records[o + 16u] = c.wheel_rate.z;
+    records[o + 17u] = c.wheel_rate.w;
+    records[o + 18u] = c.spin.x;
+    records[o + 19u] = c.spin.y;
+    records[o + 20u] = c.spin.z;
+    records[o + 21u] = c.spin.w;
+}
+
+fn load_metrics(rb: u32) -> Metrics {
+    let s = rb + R_SUMS;
+    let c = rb + R_COMPS;
+    let p = rb + R_PEAKS;
+    return Metrics(
+        vec4<f32>(records[s], records[s + 1u], records[s + 2u], records[s + 3u]),
+        records[s + 4u],
+        vec4<f32>(records[c], records[c + 1u], records[c + 2u], records[c + 3u]),
+        records[c + 4u],
+        vec3<f32>(records[p], records[p + 1u], records[p + 2u]),
+        records[rb + R_SAMPLES],
+    );
+}
+
+fn store_metrics(rb: u32, m: Metrics) {
+    let s = rb + R_SUMS;
+    let c = rb + R_COMPS;
+    let p = rb + R_PEAKS;
+    records[s] = m.sums.x;
+    records[s + 1u] = m.sums.y;
+    records[s + 2u] = m.sums.z;
+    records[s + 3u] = m.sums.w;
+    records[s + 4u] = m.sum_dtl;
+    records[c] = m.comps.x;
+    records[c + 1u] = m.comps.y;
+    records[c + 2u] = m.comps.z;
+    records[c + 3u] = m.comps.w;
+    records[c + 4u] = m.comp_dtl;
+    records[p] = m.peaks.x;
+    records[p + 1u] = m.peaks.y;
+    records[p + 2u] = m.peaks.z;
+    records[rb + R_SAMPLES] = m.samples;
+}
+
+// Writes the state of step k into the lane's trace row, if it is traced.
+fn record_trace(k: u32, x: State) {
+    if (lane_trace_slot == NO_TRACE || chunk.trace_every == 0u) {
         return;
     }
     var row = 0u;
@@ -638,10 +779,30 @@ fn record_trace(lb: u32, k: u32, x: ptr<function, array<f32, N_STATE>>) {
     } else {
         return;
     }
-    let base = (slot * chunk.trace_rows + row) * N_STATE;
-    for (var j = 0u; j < N_STATE; j++) {
-        trace[base + j] = (*x)[j];
-    }
+    let o = (lane_trace_slot * chunk.trace_rows + row) * N_STATE;
+    trace[o] = x.planar.x;
+    trace[o + 1u] = x.planar.y;
+    trace[o + 2u] = x.planar.z;
+    trace[o + 3u] = x.planar.w;
+    trace[o + 4u] = x.body.x;
+    trace[o + 5u] = x.body.y;
+    trace[o + 6u] = x.body.z;
+    trace[o + 7u] = x.body_rate.x;
+    trace[o + 8u] = x.body_rate.y;
+    trace[o + 9u] = x.body_rate.z;
+    trace[o + 10u] = x.wheel.x;
+    trace[o + 11u] = x.wheel.y;
+    trace[o + 12u] = x.wheel.z;
+    trace[o + 13u] = x.wheel.w;
+    trace[o + 14u] = x.wheel_rate.x;
+    trace[o + 15u] = x.wheel_rate.y;
+    trace[o + 16u] = x.wheel_rate.z;
+    trace[o + 17u] = x.wheel_rate.w;
+    trace[o + 18u] = x.spin.x;
+    trace[o + 19u] = x.spin.y;
+    trace[o + 20u] = x.spin.z;
+    trace[o + 21u] = x.spin.w;
+    trace_network_state(o, x.net);
 }
 
 // ----------------------------------------------------------------- kernel
@@ -658,40 +819,35 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (records[rb + R_DIVERGED] != 0.0) {
         return;
     }
-    let lb = lane * L_STRIDE;
-    let h = ctx[C_DT];
-    var x: array<f32, N_STATE>;
-    for (var j = 0u; j < N_STATE; j++) {
-        x[j] = records[rb + R_X + j];
-    }
-    var comp: array<f32, N_DERIV>;
-    for (var j = 0u; j < N_DERIV; j++) {
-        comp[j] = records[rb + R_COMP_X + j];
-    }
+    load_lane(lane * L_STRIDE);
+    let h = model.dt;
+    var x = load_state(rb);
+    var comp = load_compensation(rb);
+    var m = load_metrics(rb);
+    var diverged_at = 0u;
     let last = min(chunk.first_step + chunk.n_steps, chunk.total_steps + 1u);
     for (var k = chunk.first_step; k < last; k++) {
         let t = f32(k) * h;
-        var ev = derivatives(lb, t, &x);
-        accumulate_metrics(rb, &ev, x[S_PHI]);
-        record_trace(lb, k, &x);
+        let ev = derivatives(t, x);
+        accumulate_metrics(&m, ev, x.body.z);
+        if (TRACING) {
+            record_trace(k, x);
+        }
         if (k == chunk.total_steps) {
             break;
         }
-        var next: array<f32, N_STATE>;
-        var comp_next = comp;
-        step(lb, t, h, &x, &ev, &next, &comp_next);
-        if (is_diverged(&next)) {
-            records[rb + R_DIVERGED] = 1.0;
-            records[rb + R_DIVERGED_STEP] = f32(k + 1u);
+        let next = step(t, h, x, ev, &comp);
+        if (is_diverged(next)) {
+            diverged_at = k + 1u;
             break;
         }
         x = next;
-        comp = comp_next;
     }
-    for (var j = 0u; j < N_STATE; j++) {
-        records[rb + R_X + j] = x[j];
-    }
-    for (var j = 0u; j < N_DERIV; j++) {
-        records[rb + R_COMP_X + j] = comp[j];
+    store_state(rb, x);
+    store_compensation(rb, comp);
+    store_metrics(rb, m);
+    if (diverged_at != 0u) {
+        records[rb + R_DIVERGED] = 1.0;
+        records[rb + R_DIVERGED_STEP] = f32(diverged_at);
     }
 }

@@ -29,3 +29,10 @@ pub trait BatchEvaluator {
     /// a backend failure.
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError>;
 }
+
+/// Number of steps of a run (its samples are the step boundaries 0..=N).
+pub fn step_count(cfg: &Config) -> usize {
+    (cfg.maneuver.duration() / cfg.integrator.dt)
+        .round()
+        .max(1.0) as usize
+}

@@ -13,29 +13,42 @@ use rayon::prelude::*;
 use crate::config::Config;
 use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::engine::dynamics::{
-    derivatives, initial_state, wheel_spin_rates, Evaluation, ModelContext,
+    derivatives, initial_state, stage_derivatives, wheel_spin_rates, Evaluation, ModelContext,
+    StageEvaluation,
 };
 use crate::engine::error::EngineError;
 use crate::engine::exponential::scalar_etd;
 use crate::engine::lane::{Lane, LaneModel};
 use crate::engine::metrics::MetricAccumulator;
+use crate::engine::roads::{distinct_seeds, RoadCache};
 use crate::engine::state::*;
 use crate::engine::timeseries::TimeSeries;
-use crate::model::road::{RoadProfile, RoadSpec};
+use crate::model::road::RoadProfile;
 
 /// Limits beyond which a lane counts as diverged (the vehicle has rolled
-/// over or the integration has blown up): |φ|, |θ| > 1 rad, |z_s|, |z_u| > 2 m,
-/// |u|, |v| > 200 m/s, or any non-finite state.
+/// over or the integration has blown up); the GPU kernel uses the same.
+pub mod divergence {
+    /// |φ|, |θ| above this, rad.
+    pub const ANGLE_RAD: f64 = 1.0;
+    /// |z_s|, |z_u| above this, m.
+    pub const HEIGHT_M: f64 = 2.0;
+    /// |u|, |v| above this, m/s.
+    pub const SPEED_MPS: f64 = 200.0;
+}
+
+/// True when the state is outside the [`divergence`] limits or any state is
+/// not finite.
 pub fn is_diverged(x: &State) -> bool {
+    use divergence::*;
     if x.iter().any(|v| !v.is_finite()) {
         return true;
     }
-    x[PHI].abs() > 1.0
-        || x[THETA].abs() > 1.0
-        || x[ZS].abs() > 2.0
-        || (0..4).any(|i| x[ZU + i].abs() > 2.0)
-        || x[U].abs() > 200.0
-        || x[V].abs() > 200.0
+    x[PHI].abs() > ANGLE_RAD
+        || x[THETA].abs() > ANGLE_RAD
+        || x[ZS].abs() > HEIGHT_M
+        || (0..4).any(|i| x[ZU + i].abs() > HEIGHT_M)
+        || x[U].abs() > SPEED_MPS
+        || x[V].abs() > SPEED_MPS
 }
 
 /// One ETDRK4 step from `x` at time `t`; `k1` is the evaluation at (t, x).
@@ -48,11 +61,11 @@ pub fn step(
     x: &State,
     k1: &Evaluation,
 ) -> State {
-    let lam = wheel_spin_rates(ctx, x, &k1.signals);
+    let lam = wheel_spin_rates(ctx, x, k1);
     let w = lam.map(|l| scalar_etd(l, h));
     // N(x) for the wheels: ω̇ − λ ω.
     let n_wheel =
-        |ev: &Evaluation, st: &State, i: usize| ev.deriv[OMEGA + i] - lam[i] * st[OMEGA + i];
+        |deriv: &[f64; N_DERIV], st: &State, i: usize| deriv[OMEGA + i] - lam[i] * st[OMEGA + i];
 
     // Stage a
     let mut a = *x;
@@ -60,7 +73,7 @@ pub fn step(
         a[k] = x[k] + 0.5 * h * k1.deriv[k];
     }
     for i in 0..4 {
-        a[OMEGA + i] = w[i].exp_half * x[OMEGA + i] + w[i].p_half * n_wheel(k1, x, i);
+        a[OMEGA + i] = w[i].exp_half * x[OMEGA + i] + w[i].p_half * n_wheel(&k1.deriv, x, i);
         let o = NET + i * NET_MAX;
         lane.corners[i].stage(
             &x[o..o + NET_MAX],
@@ -68,7 +81,7 @@ pub fn step(
             &mut a[o..o + NET_MAX],
         );
     }
-    let k2 = derivatives(ctx, lane, road, t + 0.5 * h, &a);
+    let k2: StageEvaluation = stage_derivatives(ctx, lane, road, t + 0.5 * h, &a);
 
     // Stage b
     let mut b = *x;
@@ -76,7 +89,7 @@ pub fn step(
         b[k] = x[k] + 0.5 * h * k2.deriv[k];
     }
     for i in 0..4 {
-        b[OMEGA + i] = w[i].exp_half * x[OMEGA + i] + w[i].p_half * n_wheel(&k2, &a, i);
+        b[OMEGA + i] = w[i].exp_half * x[OMEGA + i] + w[i].p_half * n_wheel(&k2.deriv, &a, i);
         let o = NET + i * NET_MAX;
         lane.corners[i].stage(
             &x[o..o + NET_MAX],
@@ -84,7 +97,7 @@ pub fn step(
             &mut b[o..o + NET_MAX],
         );
     }
-    let k3 = derivatives(ctx, lane, road, t + 0.5 * h, &b);
+    let k3 = stage_derivatives(ctx, lane, road, t + 0.5 * h, &b);
 
     // Stage c
     let mut c = *x;
@@ -92,14 +105,14 @@ pub fn step(
         c[k] = x[k] + h * k3.deriv[k];
     }
     for i in 0..4 {
-        let n1 = n_wheel(k1, x, i);
-        let n3 = n_wheel(&k3, &b, i);
+        let n1 = n_wheel(&k1.deriv, x, i);
+        let n3 = n_wheel(&k3.deriv, &b, i);
         c[OMEGA + i] = w[i].exp_half * a[OMEGA + i] + w[i].p_half * (2.0 * n3 - n1);
         let o = NET + i * NET_MAX;
         let input = 2.0 * k3.strut_velocity[i] - k1.strut_velocity[i];
         lane.corners[i].stage(&a[o..o + NET_MAX], input, &mut c[o..o + NET_MAX]);
     }
-    let k4 = derivatives(ctx, lane, road, t + h, &c);
+    let k4 = stage_derivatives(ctx, lane, road, t + h, &c);
 
     // Combination
     let mut next = *x;
@@ -108,10 +121,10 @@ pub fn step(
             x[k] + h / 6.0 * (k1.deriv[k] + 2.0 * k2.deriv[k] + 2.0 * k3.deriv[k] + k4.deriv[k]);
     }
     for i in 0..4 {
-        let n1 = n_wheel(k1, x, i);
-        let n2 = n_wheel(&k2, &a, i);
-        let n3 = n_wheel(&k3, &b, i);
-        let n4 = n_wheel(&k4, &c, i);
+        let n1 = n_wheel(&k1.deriv, x, i);
+        let n2 = n_wheel(&k2.deriv, &a, i);
+        let n3 = n_wheel(&k3.deriv, &b, i);
+        let n4 = n_wheel(&k4.deriv, &c, i);
         // e^{λh} ω + ... written as ω + [(e^{λh} − 1) ω + ...], the form the
         // f32 shader needs for its compensated update.
         next[OMEGA + i] = x[OMEGA + i]
@@ -135,27 +148,8 @@ pub struct RunOptions {
     pub record_every: Option<usize>,
 }
 
-/// Number of steps of a run.
-pub fn step_count(cfg: &Config) -> usize {
-    (cfg.maneuver.duration() / cfg.integrator.dt)
-        .round()
-        .max(1.0) as usize
-}
-
-/// The road spec of a run for a seed: the config's road, long enough for the
-/// manoeuvre.
-pub fn road_spec_for(cfg: &Config, ctx: &ModelContext, seed: u64) -> RoadSpec {
-    let mut spec = cfg.road.clone();
-    spec.seed = seed;
-    spec.length_m = spec.length_m.max(ctx.required_road_length());
-    spec
-}
-
-/// Generates the road of one seed.
-pub fn make_road(cfg: &Config, ctx: &ModelContext, seed: u64) -> Result<RoadProfile, EngineError> {
-    RoadProfile::generate(&road_spec_for(cfg, ctx, seed))
-        .map_err(|e| EngineError::Road(e.to_string()))
-}
+pub use crate::engine::batch::step_count;
+pub use crate::engine::roads::{make_road, road_spec_for};
 
 /// Simulates one lane on a given road.
 pub fn simulate_lane(
@@ -166,7 +160,7 @@ pub fn simulate_lane(
     opts: RunOptions,
 ) -> Result<(LaneResult, Option<TimeSeries>), EngineError> {
     let h = cfg.integrator.dt;
-    let model = LaneModel::build(lane, h)?;
+    let model = LaneModel::build(lane, &ctx.vehicle, h)?;
     let n = step_count(cfg);
     let mut x = initial_state(ctx, &cfg.initial);
     let mut acc = MetricAccumulator::default();
@@ -215,6 +209,7 @@ pub struct CpuBackend {
     /// Worker threads (None: rayon's default, all cores).
     pool: Option<Arc<rayon::ThreadPool>>,
     progress: Option<LaneProgress>,
+    roads: RoadCache,
 }
 
 impl std::fmt::Debug for CpuBackend {
@@ -233,6 +228,7 @@ impl CpuBackend {
         CpuBackend {
             pool: None,
             progress: None,
+            roads: RoadCache::default(),
         }
     }
 
@@ -253,20 +249,31 @@ impl CpuBackend {
         Ok(CpuBackend {
             pool: Some(Arc::new(pool)),
             progress: None,
+            roads: RoadCache::default(),
         })
     }
 
-    fn run(&self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
-        cfg.validate()?;
+    /// The number of worker threads batches run on.
+    pub fn threads(&self) -> usize {
+        self.pool
+            .as_ref()
+            .map(|p| p.current_num_threads())
+            .unwrap_or_else(rayon::current_num_threads)
+    }
+
+    fn run(
+        &self,
+        cfg: &Config,
+        lanes: &[Lane],
+        roads: &[Arc<RoadProfile>],
+        seeds: &[u64],
+    ) -> Result<Vec<LaneResult>, EngineError> {
         let ctx = ModelContext::new(cfg);
-        let mut seeds: Vec<u64> = lanes.iter().map(|l| l.road_seed).collect();
-        seeds.sort_unstable();
-        seeds.dedup();
-        let roads: Vec<RoadProfile> = seeds
-            .par_iter()
-            .map(|&s| make_road(cfg, &ctx, s))
-            .collect::<Result<_, _>>()?;
-        let by_seed: HashMap<u64, &RoadProfile> = seeds.iter().copied().zip(roads.iter()).collect();
+        let by_seed: HashMap<u64, &RoadProfile> = seeds
+            .iter()
+            .copied()
+            .zip(roads.iter().map(|r| r.as_ref()))
+            .collect();
         let done = std::sync::atomic::AtomicUsize::new(0);
         lanes
             .par_iter()
@@ -297,9 +304,16 @@ impl BatchEvaluator for CpuBackend {
     }
 
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
+        cfg.validate()?;
+        let ctx = ModelContext::new(cfg);
+        let seeds = distinct_seeds(lanes.iter().map(|l| l.road_seed));
+        let roads = match &self.pool {
+            Some(pool) => pool.install(|| self.roads.roads(cfg, &ctx, &seeds))?,
+            None => self.roads.roads(cfg, &ctx, &seeds)?,
+        };
         match &self.pool {
-            Some(pool) => pool.install(|| self.run(cfg, lanes)),
-            None => self.run(cfg, lanes),
+            Some(pool) => pool.install(|| self.run(cfg, lanes, &roads, &seeds)),
+            None => self.run(cfg, lanes, &roads, &seeds),
         }
     }
 }

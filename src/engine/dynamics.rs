@@ -11,9 +11,10 @@
 use crate::config::Config;
 use crate::engine::lane::LaneModel;
 use crate::engine::state::*;
+use crate::model::elementary::{sin, sin_cos};
 use crate::model::maneuver::{DriverInput, ManeuverSpec};
 use crate::model::road::{RoadProfile, Track};
-use crate::model::tire::{tire_forces, tire_slip, TireParams};
+use crate::model::tire::{tire_forces, tire_forces_with_slope, tire_slip, TireParams};
 use crate::model::vehicle::{VehicleParams, GRAVITY};
 
 /// Constants of one run shared by all its lanes.
@@ -59,15 +60,27 @@ impl ModelContext {
     }
 }
 
-/// Everything the right-hand side computes at one state: derivatives and
-/// the signals the metrics and the time series use.
+/// Everything the right-hand side computes at the start of a step:
+/// derivatives, the signals the metrics and the time series use, and the
+/// slopes the wheel-spin integration freezes.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Evaluation {
     /// Time derivatives of the mechanical and wheel-spin states.
     pub deriv: [f64; N_DERIV],
     /// Strut relative velocity Δv_i = ż_u,i − Ż_s,i (m/s): the networks' input.
     pub strut_velocity: [f64; 4],
+    /// Slope of each tire's combined longitudinal force, dF_x/dκ (N per
+    /// unit slip), for [`wheel_spin_rates`].
+    pub fx_slope: [f64; 4],
     pub signals: Signals,
+}
+
+/// What the inner Runge–Kutta stages need: derivatives and the networks'
+/// input, nothing that only the metrics or the time series use.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StageEvaluation {
+    pub deriv: [f64; N_DERIV],
+    pub strut_velocity: [f64; 4],
 }
 
 /// Physical signals at one instant.
@@ -155,32 +168,10 @@ pub fn tire_vertical_force(
     (ctx.vehicle.tire_stiffness * (road_height - wheel_height)).max(-ctx.static_load[i])
 }
 
-/// Solves the symmetric positive-definite 3×3 system `m q = rhs` by Cholesky.
-#[inline]
-pub fn solve3(m: &[[f64; 3]; 3], rhs: &[f64; 3]) -> [f64; 3] {
-    let l00 = m[0][0].sqrt();
-    let l10 = m[1][0] / l00;
-    let l20 = m[2][0] / l00;
-    let l11 = (m[1][1] - l10 * l10).sqrt();
-    let l21 = (m[2][1] - l20 * l10) / l11;
-    let l22 = (m[2][2] - l20 * l20 - l21 * l21).sqrt();
-    let y0 = rhs[0] / l00;
-    let y1 = (rhs[1] - l10 * y0) / l11;
-    let y2 = (rhs[2] - l20 * y0 - l21 * y1) / l22;
-    let q2 = y2 / l22;
-    let q1 = (y1 - l21 * q2) / l11;
-    let q0 = (y0 - l10 * q1 - l20 * q2) / l00;
-    [q0, q1, q2]
-}
-
 /// Heave, pitch and roll accelerations with the inerters across the struts
-/// in the mass matrix, and each wheel's vertical acceleration.
-///
-/// With `F_i = F0_i + e_i (z̈_u,i − Z̈_s,i)` and `m_u z̈_u = F_t − F_i`:
-/// `F_i = F̃_i − μ_i Z̈_s,i`, `F̃_i = (m_u F0_i + e_i F_t,i)/(m_u + e_i)`,
-/// `μ_i = e_i m_u/(m_u + e_i)`, and
-/// `(diag(m_s, I_y, I_x) + Σ μ_i J_i J_iᵀ) q̈ = Q + Σ J_i F̃_i`
-/// with `J_i = (1, −x_i, y_i)` and q = (z_s, θ, φ).
+/// in the mass matrix ([`crate::engine::lane::BodyCoupling`], folded per
+/// lane), each wheel's vertical acceleration, and the total strut force on
+/// the body `F_i = F0_i + e_i (z̈_u,i − Z̈_s,i)`.
 #[inline]
 pub fn body_accelerations(
     ctx: &ModelContext,
@@ -192,43 +183,37 @@ pub fn body_accelerations(
     ay: f64,
 ) -> ([f64; 3], [f64; 4], [f64; 4]) {
     let v = &ctx.vehicle;
-    let mut m = [[0.0; 3]; 3];
-    m[0][0] = v.sprung_mass;
-    m[1][1] = v.pitch_inertia;
-    m[2][2] = v.roll_inertia;
+    let b = &lane.body;
+    let ms_g_h1 = v.sprung_mass * GRAVITY * v.h1;
     let mut q = [
         0.0,
-        -v.total_mass * ax * v.h3 + v.sprung_mass * GRAVITY * v.h1 * x[THETA].sin(),
-        v.total_mass * ay * v.h2 + v.sprung_mass * GRAVITY * v.h1 * x[PHI].sin(),
+        -v.total_mass * ax * v.h3 + ms_g_h1 * sin(x[THETA]),
+        v.total_mass * ay * v.h2 + ms_g_h1 * sin(x[PHI]),
     ];
-    let mut ftil = [0.0; 4];
     for i in 0..4 {
-        let e = lane.corners[i].inertance;
-        let mu_mass = ctx.unsprung_mass[i];
-        let mu = e * mu_mass / (mu_mass + e);
-        ftil[i] = (mu_mass * f0[i] + e * ft[i]) / (mu_mass + e);
-        let j = [1.0, -ctx.corner_x[i], ctx.corner_y[i]];
-        for r in 0..3 {
-            q[r] += j[r] * ftil[i];
-            for c in 0..3 {
-                m[r][c] += mu * j[r] * j[c];
-            }
-        }
+        let ftil = b.strut_share[i] * f0[i] + b.tire_share[i] * ft[i];
+        q[0] += ftil;
+        q[1] -= ctx.corner_x[i] * ftil;
+        q[2] += ctx.corner_y[i] * ftil;
     }
-    let qdd = solve3(&m, &q);
+    let m = &b.mass_inverse;
+    let qdd = [
+        m[0][0] * q[0] + m[0][1] * q[1] + m[0][2] * q[2],
+        m[1][0] * q[0] + m[1][1] * q[1] + m[1][2] * q[2],
+        m[2][0] * q[0] + m[2][1] * q[1] + m[2][2] * q[2],
+    ];
     let mut zudd = [0.0; 4];
     let mut force = [0.0; 4];
     for i in 0..4 {
-        let e = lane.corners[i].inertance;
-        let mu_mass = ctx.unsprung_mass[i];
         let zcdd = qdd[0] - ctx.corner_x[i] * qdd[1] + ctx.corner_y[i] * qdd[2];
-        zudd[i] = (ft[i] - f0[i] + e * zcdd) / (mu_mass + e);
-        force[i] = f0[i] + e * (zudd[i] - zcdd);
+        zudd[i] = b.wheel_mass_inverse[i] * (ft[i] - f0[i]) + b.tire_share[i] * zcdd;
+        force[i] = f0[i] + lane.corners[i].inertance * (zudd[i] - zcdd);
     }
     (qdd, zudd, force)
 }
 
-/// The full right-hand side at time `t`.
+/// The full right-hand side at time `t`, with every signal: the first
+/// evaluation of each step (and each time-series row).
 pub fn derivatives(
     ctx: &ModelContext,
     lane: &LaneModel,
@@ -236,31 +221,55 @@ pub fn derivatives(
     t: f64,
     x: &State,
 ) -> Evaluation {
+    let mut ev = Evaluation::default();
+    let stage = right_hand_side(ctx, lane, road, t, x, Some(&mut ev));
+    ev.deriv = stage.deriv;
+    ev.strut_velocity = stage.strut_velocity;
+    ev
+}
+
+/// The right-hand side for the inner stages: derivatives and strut
+/// velocities only (the same numbers as [`derivatives`]).
+pub fn stage_derivatives(
+    ctx: &ModelContext,
+    lane: &LaneModel,
+    road: &RoadProfile,
+    t: f64,
+    x: &State,
+) -> StageEvaluation {
+    right_hand_side(ctx, lane, road, t, x, None)
+}
+
+/// The right-hand side; with `full` it also fills in the signals and tire
+/// slopes of an [`Evaluation`] (they never change the derivatives).
+#[inline(always)]
+fn right_hand_side(
+    ctx: &ModelContext,
+    lane: &LaneModel,
+    road: &RoadProfile,
+    t: f64,
+    x: &State,
+    mut full: Option<&mut Evaluation>,
+) -> StageEvaluation {
     let v = &ctx.vehicle;
     let input = ctx.maneuver.input(t);
-    let (sin_d, cos_d) = input.steer.sin_cos();
+    let (sin_d, cos_d) = sin_cos(input.steer);
     let (u, vl, r) = (x[U], x[V], x[R]);
 
     let mut dx = [0.0; 4];
     let mut dv = [0.0; 4];
-    let mut sws = [0.0; 4];
     for i in 0..4 {
         let (zc, zcd) = corner_kinematics(ctx, x, i);
         dx[i] = x[ZU + i] - zc;
         dv[i] = x[ZU_DOT + i] - zcd;
-        sws[i] = -dx[i];
     }
     let f0 = suspension_forces(ctx, lane, x, &dx, &dv);
 
-    let mut s = Signals {
-        input,
-        sws,
-        ..Default::default()
-    };
+    let mut ev = StageEvaluation::default();
+    let mut ft = [0.0; 4];
     let mut fx_body = 0.0;
     let mut fy_body = 0.0;
     let mut yaw_moment = 0.0;
-    let mut deriv = [0.0; N_DERIV];
     for i in 0..4 {
         let front = i < 2;
         let track = if i % 2 == 0 {
@@ -270,8 +279,8 @@ pub fn derivatives(
         };
         // Road height under the wheel at its own path position.
         let zr = road.height(track, x[S] + ctx.corner_x[i]);
-        let ft = tire_vertical_force(ctx, zr, x[ZU + i], i);
-        let fz = ctx.static_load[i] + ft;
+        ft[i] = tire_vertical_force(ctx, zr, x[ZU + i], i);
+        let fz = ctx.static_load[i] + ft[i];
         // Wheel-centre velocity, body frame, then wheel frame.
         let vx = u - r * ctx.corner_y[i];
         let vy = vl + r * ctx.corner_x[i];
@@ -280,7 +289,14 @@ pub fn derivatives(
         let vyw = -vx * sd + vy * cd;
         let omega = x[OMEGA + i];
         let slip = tire_slip(&ctx.tire, vxw, vyw, omega, v.wheel_radius);
-        let tf = tire_forces(&ctx.tire, fz, slip.kappa, slip.alpha);
+        let tf = match full.as_deref_mut() {
+            Some(f) => {
+                let (tf, slope) = tire_forces_with_slope(&ctx.tire, fz, &slip);
+                f.fx_slope[i] = slope;
+                tf
+            }
+            None => tire_forces(&ctx.tire, fz, &slip),
+        };
         let fxb = tf.fx * cd - tf.fy * sd;
         let fyb = tf.fx * sd + tf.fy * cd;
         fx_body += fxb;
@@ -294,27 +310,30 @@ pub fn derivatives(
             input.brake_rear
         };
         let tb = tb_mag * (omega / v.brake_spin_threshold).tanh();
-        deriv[OMEGA + i] = (-tf.fx * v.wheel_radius - tb) / v.wheel_inertia;
+        ev.deriv[OMEGA + i] = (-tf.fx * v.wheel_radius - tb) / v.wheel_inertia;
 
-        s.road_height[i] = zr;
-        s.tire_dynamic[i] = ft;
-        s.tire_load[i] = fz;
-        s.kappa[i] = slip.kappa;
-        s.alpha[i] = slip.alpha;
-        s.slip_speed[i] = slip.v_ref;
-        s.fx[i] = tf.fx;
-        s.fy[i] = tf.fy;
-        s.mz[i] = tf.mz;
-        s.brake_torque[i] = tb;
+        if let Some(f) = full.as_deref_mut() {
+            let s = &mut f.signals;
+            s.road_height[i] = zr;
+            s.tire_load[i] = fz;
+            s.kappa[i] = slip.kappa;
+            s.alpha[i] = slip.alpha;
+            s.slip_speed[i] = slip.v_ref;
+            s.fx[i] = tf.fx;
+            s.fy[i] = tf.fy;
+            s.mz[i] = tf.mz;
+            s.brake_torque[i] = tb;
+        }
     }
     let ax = fx_body / v.total_mass;
     let ay = fy_body / v.total_mass;
+    let deriv = &mut ev.deriv;
     deriv[U] = ax + vl * r;
     deriv[V] = ay - u * r;
     deriv[R] = yaw_moment / v.yaw_inertia;
     deriv[S] = u;
 
-    let (qdd, zudd, force) = body_accelerations(ctx, lane, x, &f0, &s.tire_dynamic, ax, ay);
+    let (qdd, zudd, force) = body_accelerations(ctx, lane, x, &f0, &ft, ax, ay);
     deriv[ZS] = x[ZS_DOT];
     deriv[THETA] = x[THETA_DOT];
     deriv[PHI] = x[PHI_DOT];
@@ -325,41 +344,41 @@ pub fn derivatives(
         deriv[ZU + i] = x[ZU_DOT + i];
         deriv[ZU_DOT + i] = zudd[i];
     }
+    ev.strut_velocity = dv;
 
-    let total_load: f64 = s.tire_load.iter().sum();
-    s.ltr = if total_load > 0.0 {
-        (s.tire_load[1] + s.tire_load[3] - s.tire_load[0] - s.tire_load[2]) / total_load
-    } else {
-        0.0
-    };
-    s.heave_acc = qdd[0];
-    s.pitch_acc = qdd[1];
-    s.roll_acc = qdd[2];
-    s.ax = ax;
-    s.ay = ay;
-    s.strut_force = force;
-    Evaluation {
-        deriv,
-        strut_velocity: dv,
-        signals: s,
+    if let Some(f) = full {
+        let s = &mut f.signals;
+        s.input = input;
+        s.sws = dx.map(|d| -d);
+        s.tire_dynamic = ft;
+        let total_load: f64 = s.tire_load.iter().sum();
+        s.ltr = if total_load > 0.0 {
+            (s.tire_load[1] + s.tire_load[3] - s.tire_load[0] - s.tire_load[2]) / total_load
+        } else {
+            0.0
+        };
+        s.heave_acc = qdd[0];
+        s.pitch_acc = qdd[1];
+        s.roll_acc = qdd[2];
+        s.ax = ax;
+        s.ay = ay;
+        s.strut_force = force;
     }
+    ev
 }
 
 /// Stiffness of each wheel's spin, `λ_i = ∂ω̇_i/∂ω_i` (1/s, ≤ 0), from the
-/// tire's local slip slope and the brake's fade-out slope, at an evaluated
-/// state. The integrator treats ω_i's dynamics exponentially with this rate.
-pub fn wheel_spin_rates(ctx: &ModelContext, x: &State, s: &Signals) -> [f64; 4] {
+/// tire's longitudinal slip slope (evaluated with the forces, see
+/// [`tire_forces_with_slope`]) and the brake's fade-out slope, at the start
+/// of a step. The integrator treats ω_i's dynamics exponentially with this
+/// rate.
+pub fn wheel_spin_rates(ctx: &ModelContext, x: &State, ev: &Evaluation) -> [f64; 4] {
     let v = &ctx.vehicle;
+    let s = &ev.signals;
     let mut rates = [0.0; 4];
     for i in 0..4 {
-        let slope = crate::model::tire::tire_longitudinal_slope(
-            &ctx.tire,
-            s.tire_load[i],
-            s.kappa[i],
-            s.alpha[i],
-        );
         // dκ/dω = R_w / v_ref
-        let tire_part = -v.wheel_radius * slope * v.wheel_radius / s.slip_speed[i];
+        let tire_part = -v.wheel_radius * ev.fx_slope[i] * v.wheel_radius / s.slip_speed[i];
         let tb_mag = if i < 2 {
             s.input.brake_front
         } else {

@@ -41,25 +41,15 @@ pub struct ScalarEtd {
 /// elsewhere.
 pub fn phi123(z: f64) -> (f64, f64, f64) {
     if z.abs() < 0.5 {
-        // φ_k(z) = Σ_j z^j / (j+k)!
-        let mut p1 = 0.0;
-        let mut p2 = 0.0;
-        let mut p3 = 0.0;
-        let mut zj = 1.0; // z^j
-        let mut f1 = 1.0; // 1/(j+1)!
-        let mut f2 = 0.5; // 1/(j+2)!
-        let mut f3 = 1.0 / 6.0; // 1/(j+3)!
-        for j in 0..14 {
-            p1 += zj * f1;
-            p2 += zj * f2;
-            p3 += zj * f3;
-            zj *= z;
-            let jf = j as f64;
-            f1 /= jf + 2.0;
-            f2 /= jf + 3.0;
-            f3 /= jf + 4.0;
-        }
-        (p1, p2, p3)
+        // φ_k(z) = Σ_j z^j / (j+k)!, 14 terms (|z|¹⁴/15! < 5e-17), by Horner.
+        let series = |k: usize| {
+            let mut acc = 0.0;
+            for j in (0..14).rev() {
+                acc = acc * z + INV_FACTORIAL[j + k];
+            }
+            acc
+        };
+        (series(1), series(2), series(3))
     } else {
         let ez = z.exp();
         let p1 = (ez - 1.0) / z;
@@ -69,15 +59,41 @@ pub fn phi123(z: f64) -> (f64, f64, f64) {
     }
 }
 
-/// Scalar step coefficients for rate λ (1/s) and step h (s).
+/// 1/n! for n = 0..=16.
+const INV_FACTORIAL: [f64; 17] = {
+    let mut t = [1.0; 17];
+    let mut n = 1;
+    while n < 17 {
+        t[n] = t[n - 1] / n as f64;
+        n += 1;
+    }
+    t
+};
+
+/// Scalar step coefficients for rate λ (1/s) and step h (s), from one
+/// exponential: e^{z/2} − 1 by `exp_m1`, e^{z} − 1 = (e^{z/2} − 1)(e^{z/2} + 1).
+/// For |z| < 0.5 the φ-functions come from their series (the closed forms
+/// cancel there), otherwise from the closed forms.
 pub fn scalar_etd(lambda: f64, h: f64) -> ScalarEtd {
     let z = lambda * h;
-    let (p1h, _, _) = phi123(0.5 * z);
-    let (p1, p2, p3) = phi123(z);
+    let half_m1 = (0.5 * z).exp_m1();
+    let full_m1 = half_m1 * (2.0 + half_m1);
+    let (p1h, p1, p2, p3) = if z.abs() < 0.5 {
+        let (p1h, _, _) = phi123(0.5 * z);
+        let (p1, p2, p3) = phi123(z);
+        (p1h, p1, p2, p3)
+    } else {
+        (
+            half_m1 / (0.5 * z),
+            full_m1 / z,
+            (full_m1 - z) / (z * z),
+            (full_m1 - z - 0.5 * z * z) / (z * z * z),
+        )
+    };
     ScalarEtd {
-        exp_half: (0.5 * z).exp(),
-        exp_full: z.exp(),
-        exp_full_m1: z * p1,
+        exp_half: 1.0 + half_m1,
+        exp_full: 1.0 + full_m1,
+        exp_full_m1: full_m1,
         p_half: 0.5 * h * p1h,
         w1: h * (p1 - 3.0 * p2 + 4.0 * p3),
         w2: h * (2.0 * p2 - 4.0 * p3),

@@ -8,9 +8,13 @@
 //! * in lanes, so that no storage binding exceeds the adapter's
 //!   `max_storage_buffer_binding_size` (128 MiB on lavapipe) and no dispatch
 //!   exceeds 65 535 workgroups per dimension;
-//! * in time, `steps_per_submit` steps per submission, with the state kept
-//!   on the GPU in between, so no single dispatch runs long (watchdogs) and
-//!   progress can be reported.
+//! * in time, a few hundred to [`MAX_STEPS_PER_SUBMIT`] steps per
+//!   submission (grown towards half a second each), with the state kept on
+//!   the GPU in between, so no single dispatch runs long (watchdogs) and
+//!   progress can be reported;
+//! * by network order: one pipeline per order (compiled on first use), so
+//!   the kernel's network code is straight-line for exactly that order.
+//!   Blocks of different orders run side by side in one submission.
 //!
 //! Every wait has a timeout; a lost device, a validation error or a timeout
 //! is a typed [`GpuError`], never a hang or a panic. Roads are generated on
@@ -20,26 +24,25 @@
 
 use std::collections::HashMap;
 use std::sync::{mpsc, Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;
-use wgpu::util::DeviceExt;
 
 use crate::config::Config;
-use crate::engine::batch::{BatchEvaluator, LaneResult};
-use crate::engine::cpu::{make_road, step_count};
+use crate::engine::batch::{step_count, BatchEvaluator, LaneResult};
 use crate::engine::dynamics::{derivatives, initial_state, ModelContext};
 use crate::engine::error::EngineError;
 use crate::engine::gpu_layout::{
-    ctx as cix, lane as lix, net as nix, record as rix, vehicle_shader_source, WORKGROUP_SIZE,
+    lane as lix, maneuver_code, net as nix, record as rix, vehicle_shader_source, ChunkUniform,
+    ModelUniform, Variant, ROAD_TEXTURE_WIDTH, WORKGROUP_SIZE,
 };
 use crate::engine::lane::{CornerNetwork, Lane, LaneModel};
 use crate::engine::metrics::Metrics;
+use crate::engine::roads::{distinct_seeds, make_road, RoadCache};
 use crate::engine::state::{State, NET_MAX, N_STATE, U};
 use crate::engine::timeseries::TimeSeries;
-use crate::model::maneuver::ManeuverKind;
 use crate::model::road::RoadProfile;
 
 /// What can go wrong on the GPU.
@@ -119,23 +122,48 @@ struct PooledBuffer {
     size: u64,
 }
 
+/// Most steps one submission runs: far below llvmpipe's cap of 65 535
+/// iterations per loop, and short enough for a watchdog.
+pub const MAX_STEPS_PER_SUBMIT: u32 = 16_384;
+
+/// A set of lanes of one pipeline variant that fits one binding of each kind.
+struct Block {
+    variant: Variant,
+    /// Lane indices into the batch, in batch order.
+    lanes: Vec<usize>,
+    /// Of these, the traced ones.
+    traced: Vec<usize>,
+}
+
 /// The GPU backend.
 pub struct GpuBackend {
     _instance: wgpu::Instance,
     device: wgpu::Device,
     queue: wgpu::Queue,
-    pipeline: wgpu::ComputePipeline,
     layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+    /// One pipeline per variant (network order, tracing), compiled on first use.
+    pipelines: HashMap<Variant, wgpu::ComputePipeline>,
     adapter: AdapterSummary,
     limits: wgpu::Limits,
     lost: Arc<Mutex<Option<String>>>,
     errors: Arc<Mutex<Vec<String>>>,
-    pool: HashMap<&'static str, PooledBuffer>,
-    /// Steps per submission (default 250).
+    pool: HashMap<(&'static str, usize), PooledBuffer>,
+    /// Road textures by block slot, with their rows.
+    road_textures: HashMap<usize, (wgpu::Texture, u32)>,
+    roads: RoadCache,
+    /// Steps of the first submission of a batch (default 256).
     pub steps_per_submit: u32,
+    /// Grow or shrink later submissions towards [`Self::target_submission`]
+    /// (default true); the split never changes a result.
+    pub adaptive_submissions: bool,
+    /// Aimed-for duration of one submission (default 0.5 s): long enough
+    /// that submission overhead vanishes, short enough for progress and
+    /// watchdogs.
+    pub target_submission: Duration,
     /// Longest wait for one submission (default 600 s).
     pub timeout: Duration,
-    /// Upper limit of lanes per chunk (default 65 536), below the binding limits.
+    /// Upper limit of lanes per block (default 65 536), below the binding limits.
     pub max_lanes_per_chunk: usize,
     progress: Option<ProgressFn>,
 }
@@ -224,40 +252,35 @@ impl GpuBackend {
             }));
         }
 
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let source = vehicle_shader_source();
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("vehicle.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(source.into()),
-        });
-        let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
+        let entry = |binding: u32, ty: wgpu::BufferBindingType| wgpu::BindGroupLayoutEntry {
             binding,
             visibility: wgpu::ShaderStages::COMPUTE,
             ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only },
+                ty,
                 has_dynamic_offset: false,
                 min_binding_size: None,
             },
             count: None,
         };
+        let storage = |read_only| wgpu::BufferBindingType::Storage { read_only };
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("isdlab bindings"),
             entries: &[
+                entry(binding::CHUNK, wgpu::BufferBindingType::Uniform),
+                entry(binding::MODEL, wgpu::BufferBindingType::Uniform),
+                entry(binding::LANES, storage(true)),
                 wgpu::BindGroupLayoutEntry {
-                    binding: 0,
+                    binding: binding::ROAD,
                     visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
                     },
                     count: None,
                 },
-                storage(1, true),
-                storage(2, true),
-                storage(3, true),
-                storage(4, false),
-                storage(5, false),
+                entry(binding::RECORDS, storage(false)),
+                entry(binding::TRACE, storage(false)),
             ],
         });
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -265,29 +288,23 @@ impl GpuBackend {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("isdlab integrate"),
-            layout: Some(&pipeline_layout),
-            module: &module,
-            entry_point: Some("integrate"),
-            compilation_options: wgpu::PipelineCompilationOptions::default(),
-            cache: None,
-        });
-        if let Some(err) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Shader(err.to_string()));
-        }
         Ok(GpuBackend {
             _instance: instance,
             device,
             queue,
-            pipeline,
             layout,
+            pipeline_layout,
+            pipelines: HashMap::new(),
             adapter: summary,
             limits,
             lost,
             errors,
             pool: HashMap::new(),
-            steps_per_submit: 250,
+            road_textures: HashMap::new(),
+            roads: RoadCache::default(),
+            steps_per_submit: 256,
+            adaptive_submissions: true,
+            target_submission: Duration::from_millis(500),
             timeout: Duration::from_secs(600),
             max_lanes_per_chunk: 65_536,
             progress: None,
@@ -298,6 +315,8 @@ impl GpuBackend {
     /// [`GpuError::DeviceLost`].
     pub fn destroy(&mut self) {
         self.pool.clear();
+        self.road_textures.clear();
+        self.pipelines.clear();
         self.device.destroy();
         if let Ok(mut l) = self.lost.lock() {
             if l.is_none() {
@@ -314,6 +333,51 @@ impl GpuBackend {
     /// Reports progress after every submission.
     pub fn set_progress(&mut self, f: Option<ProgressFn>) {
         self.progress = f;
+    }
+
+    /// Compiles the untraced pipelines of the given network orders now (each
+    /// is otherwise compiled on its first batch).
+    pub fn prepare(&mut self, orders: &[usize]) -> Result<(), GpuError> {
+        for &order in orders {
+            self.pipeline(Variant {
+                order,
+                traced: false,
+            })?;
+        }
+        Ok(())
+    }
+
+    /// The pipeline of a variant.
+    fn pipeline(&mut self, n: Variant) -> Result<wgpu::ComputePipeline, GpuError> {
+        if let Some(p) = self.pipelines.get(&n) {
+            return Ok(p.clone());
+        }
+        self.check_health()?;
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = self
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("vehicle.wgsl"),
+                source: wgpu::ShaderSource::Wgsl(vehicle_shader_source(n).into()),
+            });
+        let pipeline = self
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("isdlab integrate"),
+                layout: Some(&self.pipeline_layout),
+                module: &module,
+                entry_point: Some("integrate"),
+                compilation_options: wgpu::PipelineCompilationOptions::default(),
+                cache: None,
+            });
+        if let Some(err) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader(format!(
+                "network order {}, traced {}: {err}",
+                n.order, n.traced
+            )));
+        }
+        self.pipelines.insert(n, pipeline.clone());
+        Ok(pipeline)
     }
 
     fn check_health(&self) -> Result<(), GpuError> {
@@ -350,9 +414,15 @@ impl GpuBackend {
     }
 
     /// A pooled buffer of at least `size` bytes (reused across batches).
-    fn buffer(&mut self, name: &'static str, size: u64, usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    fn buffer(
+        &mut self,
+        name: &'static str,
+        slot: usize,
+        size: u64,
+        usage: wgpu::BufferUsages,
+    ) -> wgpu::Buffer {
         let size = size.max(16).next_multiple_of(16);
-        if let Some(b) = self.pool.get(name) {
+        if let Some(b) = self.pool.get(&(name, slot)) {
             if b.size >= size {
                 return b.buffer.clone();
             }
@@ -364,7 +434,7 @@ impl GpuBackend {
             mapped_at_creation: false,
         });
         self.pool.insert(
-            name,
+            (name, slot),
             PooledBuffer {
                 buffer: buffer.clone(),
                 size,
@@ -373,10 +443,65 @@ impl GpuBackend {
         buffer
     }
 
-    fn read_back(&mut self, src: &wgpu::Buffer, bytes: u64) -> Result<Vec<f32>, GpuError> {
+    /// The pooled road texture of a block slot with at least `rows` rows,
+    /// filled with `data` (rows × [`ROAD_TEXTURE_WIDTH`] texels).
+    fn road_texture(&mut self, slot: usize, rows: u32, data: &[f32]) -> wgpu::TextureView {
+        let rows = rows.max(1);
+        let fits = self
+            .road_textures
+            .get(&slot)
+            .is_some_and(|(_, r)| *r >= rows);
+        if !fits {
+            let texture = self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("roads"),
+                size: wgpu::Extent3d {
+                    width: ROAD_TEXTURE_WIDTH,
+                    height: rows,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Rgba32Float,
+                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                view_formats: &[],
+            });
+            self.road_textures.insert(slot, (texture, rows));
+        }
+        let texture = &self.road_textures[&slot].0;
+        let data_rows = (data.len() / (4 * ROAD_TEXTURE_WIDTH as usize)) as u32;
+        if data_rows > 0 {
+            self.queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                bytemuck::cast_slice(data),
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(ROAD_TEXTURE_WIDTH * 16),
+                    rows_per_image: Some(data_rows),
+                },
+                wgpu::Extent3d {
+                    width: ROAD_TEXTURE_WIDTH,
+                    height: data_rows,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        texture.create_view(&wgpu::TextureViewDescriptor::default())
+    }
+
+    /// Copies `(buffer, bytes)` pieces into one staging buffer and reads
+    /// them back as f32, piece by piece.
+    fn read_back(&mut self, pieces: &[(wgpu::Buffer, u64)]) -> Result<Vec<Vec<f32>>, GpuError> {
+        let total: u64 = pieces.iter().map(|(_, b)| b.next_multiple_of(16)).sum();
         let staging = self.buffer(
             "readback",
-            bytes,
+            0,
+            total,
             wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
         );
         let mut enc = self
@@ -384,10 +509,14 @@ impl GpuBackend {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("readback"),
             });
-        enc.copy_buffer_to_buffer(src, 0, &staging, 0, bytes);
+        let mut offset = 0;
+        for (src, bytes) in pieces {
+            enc.copy_buffer_to_buffer(src, 0, &staging, offset, *bytes);
+            offset += bytes.next_multiple_of(16);
+        }
         let idx = self.queue.submit([enc.finish()]);
         self.wait(idx)?;
-        let slice = staging.slice(0..bytes);
+        let slice = staging.slice(0..total.max(16));
         let (tx, rx) = mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
@@ -407,7 +536,15 @@ impl GpuBackend {
             let view = slice
                 .get_mapped_range()
                 .map_err(|e| GpuError::Readback(e.to_string()))?;
-            bytemuck::cast_slice::<u8, f32>(&view).to_vec()
+            let all: &[f32] = bytemuck::cast_slice(&view);
+            let mut out = Vec::with_capacity(pieces.len());
+            let mut at = 0usize;
+            for (_, bytes) in pieces {
+                let n = (*bytes / 4) as usize;
+                out.push(all[at..at + n].to_vec());
+                at += (bytes.next_multiple_of(16) / 4) as usize;
+            }
+            out
         };
         staging.unmap();
         Ok(data)
@@ -433,51 +570,16 @@ impl GpuBackend {
             .into());
         }
         let h = cfg.integrator.dt;
-        // Lanes that share a topology and parameters (Monte Carlo over road
-        // seeds) share one realisation: build each distinct model once.
-        let mut model_of: Vec<usize> = Vec::with_capacity(lanes.len());
-        let mut distinct: Vec<usize> = Vec::new();
-        {
-            let mut seen: HashMap<(String, [u64; 8]), usize> = HashMap::new();
-            for (i, l) in lanes.iter().enumerate() {
-                let p = &l.params;
-                let key = (
-                    l.topology.expression.clone(),
-                    [
-                        p.support_spring_front.to_bits(),
-                        p.support_spring_rear.to_bits(),
-                        p.spring_front().to_bits(),
-                        p.spring_rear().to_bits(),
-                        p.damper_front.to_bits(),
-                        p.damper_rear.to_bits(),
-                        p.inerter_front.to_bits(),
-                        p.inerter_rear.to_bits(),
-                    ],
-                );
-                let next = distinct.len();
-                let id = *seen.entry(key).or_insert(next);
-                if id == next {
-                    distinct.push(i);
-                }
-                model_of.push(id);
-            }
-        }
-        let models: Vec<LaneModel> = distinct
-            .par_iter()
-            .map(|&i| LaneModel::build(&lanes[i], h))
-            .collect::<Result<_, _>>()?;
-        let mut seeds: Vec<u64> = lanes.iter().map(|l| l.road_seed).collect();
-        seeds.sort_unstable();
-        seeds.dedup();
-        let roads: Vec<RoadProfile> = seeds
-            .par_iter()
-            .map(|&s| make_road(cfg, &ctx, s))
-            .collect::<Result<_, _>>()?;
+        let trace_every = trace_every.max(1);
+        let (models, model_of) = distinct_models(lanes, &cfg.vehicle, h)?;
+        let seeds = distinct_seeds(lanes.iter().map(|l| l.road_seed));
+        let roads = self.roads.roads(cfg, &ctx, &seeds)?;
         let road_of: HashMap<u64, usize> = seeds.iter().enumerate().map(|(i, s)| (*s, i)).collect();
-        let ctx_data = pack_context(&ctx, cfg);
+        let lane_order: Vec<usize> = model_of.iter().map(|&m| model_order(&models[m])).collect();
         let x0 = initial_state(&ctx, &cfg.initial);
+        let trace_rows = total_steps / trace_every + 2;
 
-        // Lane chunks: bounded by the binding limit for lanes, records and roads.
+        // Blocks: lanes grouped by network order, each within the binding limits.
         let max_binding = self
             .limits
             .max_storage_buffer_binding_size
@@ -485,187 +587,243 @@ impl GpuBackend {
         let lanes_cap = (max_binding / (lix::STRIDE as u64 * 4))
             .min(max_binding / (rix::STRIDE as u64 * 4))
             .min(self.max_lanes_per_chunk as u64)
-            .min(65_535 * WORKGROUP_SIZE as u64 * 64)
+            .min(
+                self.limits.max_compute_workgroups_per_dimension as u64
+                    * WORKGROUP_SIZE as u64
+                    * 64,
+            )
             .max(1) as usize;
-        let trace_rows = total_steps / trace_every.max(1) + 2;
         let trace_lane_bytes = (trace_rows * N_STATE * 4) as u64;
-        let mut chunks: Vec<std::ops::Range<usize>> = Vec::new();
+        let max_rows = self.limits.max_texture_dimension_2d as u64;
+        let road_bytes_of = |seed: u64| {
+            (roads[road_of[&seed]].len_samples() as u64).div_ceil(ROAD_TEXTURE_WIDTH as u64)
+        };
+        let mut blocks: Vec<Block> = Vec::new();
+        let is_traced: Vec<bool> = (0..lanes.len()).map(|i| traced.contains(&i)).collect();
+        for variant in
+            (0..=NET_MAX).flat_map(|order| [false, true].map(|traced| Variant { order, traced }))
         {
-            let mut start = 0;
+            let mut current: Option<Block> = None;
             let mut road_bytes = 0u64;
             let mut trace_bytes = 0u64;
             let mut seen: std::collections::HashSet<u64> = std::collections::HashSet::new();
-            for i in 0..lanes.len() {
+            for i in (0..lanes.len())
+                .filter(|&i| lane_order[i] == variant.order && is_traced[i] == variant.traced)
+            {
                 let seed = lanes[i].road_seed;
-                let road_size = (roads[road_of[&seed]].len_samples() * 2 * 4) as u64;
-                let rb = if seen.contains(&seed) { 0 } else { road_size };
-                let tb = if traced.contains(&i) {
-                    trace_lane_bytes
-                } else {
+                let rb = if seen.contains(&seed) {
                     0
+                } else {
+                    road_bytes_of(seed)
                 };
-                if rb > max_binding || tb > max_binding {
+                let is_traced = is_traced[i];
+                let tb = if is_traced { trace_lane_bytes } else { 0 };
+                if rb > max_rows || tb > max_binding {
                     return Err(GpuError::TooLarge(format!(
-                        "lane {i}: its road or trace exceeds the {max_binding}-byte binding limit"
+                        "lane {i}: its road ({rb} texture rows, at most {max_rows}) or trace ({tb} bytes, at most {max_binding}) is too large"
                     ))
                     .into());
                 }
-                if i > start
-                    && (i - start >= lanes_cap
-                        || road_bytes + rb > max_binding
-                        || trace_bytes + tb > max_binding)
-                {
-                    chunks.push(start..i);
-                    start = i;
+                let full = current.as_ref().is_some_and(|b| {
+                    b.lanes.len() >= lanes_cap
+                        || road_bytes + rb > max_rows
+                        || trace_bytes + tb > max_binding
+                });
+                if full {
+                    blocks.extend(current.take());
                     road_bytes = 0;
                     trace_bytes = 0;
                     seen.clear();
                 }
+                let b = current.get_or_insert_with(|| Block {
+                    variant,
+                    lanes: Vec::new(),
+                    traced: Vec::new(),
+                });
                 if seen.insert(seed) {
-                    road_bytes += road_size;
+                    road_bytes += road_bytes_of(seed);
                 }
                 trace_bytes += tb;
+                b.lanes.push(i);
+                if is_traced {
+                    b.traced.push(i);
+                }
             }
-            if start < lanes.len() {
-                chunks.push(start..lanes.len());
+            blocks.extend(current);
+        }
+        // Waves: blocks that run side by side, within a memory budget.
+        let budget = (4 * max_binding).min(1 << 30);
+        let block_bytes = |b: &Block| {
+            (b.lanes.len() * (lix::STRIDE + rix::STRIDE) * 4) as u64
+                + b.traced.len() as u64 * trace_lane_bytes
+        };
+        let mut waves: Vec<Vec<Block>> = Vec::new();
+        let mut wave_bytes = 0u64;
+        for b in blocks {
+            let bytes = block_bytes(&b);
+            match waves.last_mut() {
+                Some(w) if wave_bytes + bytes <= budget && w.len() < 32 => {
+                    wave_bytes += bytes;
+                    w.push(b);
+                }
+                _ => {
+                    wave_bytes = bytes;
+                    waves.push(vec![b]);
+                }
             }
         }
 
+        let model_data = pack_model(&ctx, cfg);
+        let model_buf = self.buffer(
+            "model uniform",
+            0,
+            std::mem::size_of::<ModelUniform>() as u64,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        );
+        self.queue
+            .write_buffer(&model_buf, 0, bytemuck::bytes_of(&model_data));
         let total_work = lanes.len() as u64 * (total_steps as u64 + 1);
         let mut done_work = 0u64;
-        let mut results = Vec::with_capacity(lanes.len());
+        let mut results: Vec<Option<LaneResult>> = vec![None; lanes.len()];
         let mut traces = HashMap::new();
-        let ctx_buf = self
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("model constants"),
-                contents: bytemuck::cast_slice(&ctx_data),
-                usage: wgpu::BufferUsages::STORAGE,
-            });
-        for range in chunks {
-            let n = range.len();
-            // Roads of this chunk.
-            let mut road_data: Vec<f32> = Vec::new();
-            let mut road_offset: HashMap<u64, (u32, u32)> = HashMap::new();
-            for l in &lanes[range.clone()] {
-                if let std::collections::hash_map::Entry::Vacant(e) = road_offset.entry(l.road_seed)
-                {
-                    let r = &roads[road_of[&l.road_seed]];
-                    e.insert((road_data.len() as u32, r.len_samples() as u32));
-                    road_data.extend(r.left_f32());
-                    road_data.extend(r.right_f32());
+        let mut steps_per_submit = self.steps_per_submit.clamp(1, MAX_STEPS_PER_SUBMIT) as usize;
+        for wave in &waves {
+            // Upload every block of the wave.
+            let mut bound = Vec::with_capacity(wave.len());
+            for (slot, block) in wave.iter().enumerate() {
+                let pipeline = self.pipeline(block.variant)?;
+                let n = block.lanes.len();
+                let mut road_data: Vec<f32> = Vec::new();
+                let mut road_offset: HashMap<u64, (u32, u32)> = HashMap::new();
+                for &li in &block.lanes {
+                    if let std::collections::hash_map::Entry::Vacant(e) =
+                        road_offset.entry(lanes[li].road_seed)
+                    {
+                        let r = &roads[road_of[&lanes[li].road_seed]];
+                        let row = road_data.len() / (4 * ROAD_TEXTURE_WIDTH as usize);
+                        e.insert((row as u32, r.len_samples() as u32));
+                        road_data.extend(pack_road(r));
+                    }
                 }
-            }
-            // Lanes and initial records.
-            let chunk_traced: Vec<usize> = traced
-                .iter()
-                .copied()
-                .filter(|t| range.contains(t))
-                .collect();
-            let mut lane_data = vec![0u32; n * lix::STRIDE];
-            let mut record_data = vec![0f32; n * rix::STRIDE];
-            for (j, li) in range.clone().enumerate() {
-                let (off, len) = road_offset[&lanes[li].road_seed];
-                let slot = chunk_traced
-                    .iter()
-                    .position(|&t| t == li)
-                    .map(|p| p as u32)
-                    .unwrap_or(lix::NO_TRACE);
-                pack_lane(
-                    &models[model_of[li]],
-                    off,
-                    len,
+                let mut lane_data = vec![0u32; n * lix::STRIDE];
+                let mut record_data = vec![0f32; n * rix::STRIDE];
+                for (j, &li) in block.lanes.iter().enumerate() {
+                    let (off, len) = road_offset[&lanes[li].road_seed];
+                    let slot_of_trace = block
+                        .traced
+                        .iter()
+                        .position(|&t| t == li)
+                        .map(|p| p as u32)
+                        .unwrap_or(lix::NO_TRACE);
+                    pack_lane(
+                        &models[model_of[li]],
+                        block.variant.order,
+                        off,
+                        len,
+                        slot_of_trace,
+                        &mut lane_data[j * lix::STRIDE..(j + 1) * lix::STRIDE],
+                    );
+                    for (k, v) in x0.iter().enumerate() {
+                        record_data[j * rix::STRIDE + rix::X + k] = *v as f32;
+                    }
+                }
+                let trace_len = (block.traced.len() * trace_rows * N_STATE).max(4);
+                let lanes_bytes = (lane_data.len() * 4) as u64;
+                let records_bytes = (record_data.len() * 4) as u64;
+                let trace_bytes = (trace_len * 4) as u64;
+                let storage_dst = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+                let lanes_buf = self.buffer("lanes", slot, lanes_bytes, storage_dst);
+                let records_buf = self.buffer(
+                    "records",
                     slot,
-                    &mut lane_data[j * lix::STRIDE..(j + 1) * lix::STRIDE],
+                    records_bytes,
+                    storage_dst | wgpu::BufferUsages::COPY_SRC,
                 );
-                for (k, v) in x0.iter().enumerate() {
-                    record_data[j * rix::STRIDE + rix::X + k] = *v as f32;
-                }
-            }
-            let trace_len = (chunk_traced.len() * trace_rows * N_STATE).max(4);
-            let lanes_bytes = (lane_data.len() * 4) as u64;
-            let records_bytes = (record_data.len() * 4) as u64;
-            let road_bytes = (road_data.len().max(4) * 4) as u64;
-            let trace_bytes = (trace_len * 4) as u64;
-            let storage_dst = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
-            let lanes_buf = self.buffer("lanes", lanes_bytes, storage_dst);
-            let road_buf = self.buffer("roads", road_bytes, storage_dst);
-            let records_buf = self.buffer(
-                "records",
-                records_bytes,
-                storage_dst | wgpu::BufferUsages::COPY_SRC,
-            );
-            let trace_buf = self.buffer(
-                "trace",
-                trace_bytes,
-                storage_dst | wgpu::BufferUsages::COPY_SRC,
-            );
-            let chunk_buf = self.buffer(
-                "chunk uniform",
-                32,
-                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            );
-            self.queue
-                .write_buffer(&lanes_buf, 0, bytemuck::cast_slice(&lane_data));
-            if !road_data.is_empty() {
+                let trace_buf = self.buffer(
+                    "trace",
+                    slot,
+                    trace_bytes,
+                    storage_dst | wgpu::BufferUsages::COPY_SRC,
+                );
+                let chunk_buf = self.buffer(
+                    "chunk uniform",
+                    slot,
+                    std::mem::size_of::<ChunkUniform>() as u64,
+                    wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                );
                 self.queue
-                    .write_buffer(&road_buf, 0, bytemuck::cast_slice(&road_data));
+                    .write_buffer(&lanes_buf, 0, bytemuck::cast_slice(&lane_data));
+                let road_rows = (road_data.len() / (4 * ROAD_TEXTURE_WIDTH as usize)) as u32;
+                let road_view = self.road_texture(slot, road_rows, &road_data);
+                self.queue
+                    .write_buffer(&records_buf, 0, bytemuck::cast_slice(&record_data));
+                if !block.traced.is_empty() {
+                    // Untouched rows and padded network states read as 0.
+                    self.queue.write_buffer(
+                        &trace_buf,
+                        0,
+                        bytemuck::cast_slice(&vec![0f32; trace_len]),
+                    );
+                }
+                let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("isdlab block"),
+                    layout: &self.layout,
+                    entries: &[
+                        entry(
+                            binding::CHUNK,
+                            &chunk_buf,
+                            std::mem::size_of::<ChunkUniform>() as u64,
+                        ),
+                        entry(
+                            binding::MODEL,
+                            &model_buf,
+                            std::mem::size_of::<ModelUniform>() as u64,
+                        ),
+                        entry(binding::LANES, &lanes_buf, lanes_bytes),
+                        wgpu::BindGroupEntry {
+                            binding: binding::ROAD,
+                            resource: wgpu::BindingResource::TextureView(&road_view),
+                        },
+                        entry(binding::RECORDS, &records_buf, records_bytes),
+                        entry(binding::TRACE, &trace_buf, trace_bytes),
+                    ],
+                });
+                let groups = (n as u32).div_ceil(WORKGROUP_SIZE);
+                let gx = groups.min(self.limits.max_compute_workgroups_per_dimension.max(1));
+                let gy = groups.div_ceil(gx);
+                bound.push(BoundBlock {
+                    pipeline,
+                    bind_group,
+                    chunk_buf,
+                    records_buf,
+                    records_bytes,
+                    trace_buf,
+                    trace_bytes,
+                    grid: (gx, gy),
+                });
             }
-            self.queue
-                .write_buffer(&records_buf, 0, bytemuck::cast_slice(&record_data));
-            let bind_group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("isdlab chunk"),
-                layout: &self.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: bind(&chunk_buf, 32),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: bind(&ctx_buf, (ctx_data.len() * 4) as u64),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: bind(&lanes_buf, lanes_bytes),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: bind(&road_buf, road_bytes),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: bind(&records_buf, records_bytes),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 5,
-                        resource: bind(&trace_buf, trace_bytes),
-                    },
-                ],
-            });
-            let groups = (n as u32).div_ceil(WORKGROUP_SIZE);
-            let gx = groups.min(self.limits.max_compute_workgroups_per_dimension.max(1));
-            let gy = groups.div_ceil(gx);
-            let lanes_per_row = gx * WORKGROUP_SIZE;
-            let spp = self.steps_per_submit.max(1) as usize;
+            // Integrate the wave in time, every block in each submission.
             let mut first = 0usize;
             while first <= total_steps {
-                let info: [u32; 8] = [
-                    first as u32,
-                    spp as u32,
-                    total_steps as u32,
-                    n as u32,
-                    if chunk_traced.is_empty() {
-                        0
-                    } else {
-                        trace_every.max(1) as u32
-                    },
-                    trace_rows as u32,
-                    lanes_per_row,
-                    0,
-                ];
-                self.queue
-                    .write_buffer(&chunk_buf, 0, bytemuck::cast_slice(&info));
+                let steps_now = steps_per_submit.min(total_steps + 1 - first);
+                for (block, b) in wave.iter().zip(&bound) {
+                    let info = ChunkUniform {
+                        first_step: first as u32,
+                        n_steps: steps_now as u32,
+                        total_steps: total_steps as u32,
+                        lane_count: block.lanes.len() as u32,
+                        trace_every: if block.traced.is_empty() {
+                            0
+                        } else {
+                            trace_every as u32
+                        },
+                        trace_rows: trace_rows as u32,
+                        lanes_per_row: b.grid.0 * WORKGROUP_SIZE,
+                        pad: 0,
+                    };
+                    self.queue
+                        .write_buffer(&b.chunk_buf, 0, bytemuck::bytes_of(&info));
+                }
                 let mut enc = self
                     .device
                     .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -676,70 +834,110 @@ impl GpuBackend {
                         label: Some("integrate"),
                         timestamp_writes: None,
                     });
-                    pass.set_pipeline(&self.pipeline);
-                    pass.set_bind_group(0, &bind_group, &[]);
-                    pass.dispatch_workgroups(gx, gy, 1);
+                    for b in &bound {
+                        pass.set_pipeline(&b.pipeline);
+                        pass.set_bind_group(0, &b.bind_group, &[]);
+                        pass.dispatch_workgroups(b.grid.0, b.grid.1, 1);
+                    }
                 }
+                let started = Instant::now();
                 let idx = self.queue.submit([enc.finish()]);
                 self.wait(idx)?;
-                let steps_now = spp.min(total_steps + 1 - first);
-                done_work += n as u64 * steps_now as u64;
+                let took = started.elapsed();
+                let wave_lanes: usize = wave.iter().map(|b| b.lanes.len()).sum();
+                done_work += wave_lanes as u64 * steps_now as u64;
                 if let Some(p) = self.progress.as_mut() {
                     p(Progress {
                         lane_steps_done: done_work,
                         lane_steps_total: total_work,
                     });
                 }
-                first += spp;
-            }
-            let rec = self.read_back(&records_buf, records_bytes)?;
-            for j in 0..n {
-                let r = &rec[j * rix::STRIDE..(j + 1) * rix::STRIDE];
-                // Every step must have run: a driver that cuts a loop short
-                // (llvmpipe caps dynamic loop iterations) is an error, not a
-                // silently wrong result.
-                if r[rix::DIVERGED] == 0.0 && r[rix::SAMPLES] as usize != total_steps + 1 {
-                    return Err(GpuError::Validation(format!(
-                        "lane {}: the GPU ran {} of {} samples; the driver ended the integration loop early (try fewer steps per submission)",
-                        range.start + j,
-                        r[rix::SAMPLES],
-                        total_steps + 1
-                    ))
-                    .into());
+                first += steps_now;
+                if self.adaptive_submissions && steps_now == steps_per_submit {
+                    let ratio = self.target_submission.as_secs_f64() / took.as_secs_f64().max(1e-6);
+                    let next = (steps_per_submit as f64 * ratio.clamp(0.25, 4.0)).round();
+                    steps_per_submit = (next as usize).clamp(16, MAX_STEPS_PER_SUBMIT as usize);
                 }
-                results.push(decode_record(r, h));
             }
-            if !chunk_traced.is_empty() {
-                let tr = self.read_back(&trace_buf, trace_bytes)?;
-                for (slot, &li) in chunk_traced.iter().enumerate() {
-                    let res = results[li];
-                    let last_step = res
-                        .diverged_at_s
-                        .map(|t| (t / h).round() as usize - 1)
-                        .unwrap_or(total_steps);
-                    let mut rows = Vec::new();
-                    for k in (0..=total_steps)
-                        .filter(|k| k % trace_every.max(1) == 0 || *k == total_steps)
-                    {
-                        if k > last_step {
-                            break;
-                        }
-                        let row = if k == total_steps {
-                            trace_rows - 1
-                        } else {
-                            k / trace_every.max(1)
-                        };
-                        let base = (slot * trace_rows + row) * N_STATE;
-                        let mut x = [0.0; N_STATE];
-                        for (q, v) in x.iter_mut().enumerate() {
-                            *v = tr[base + q] as f64;
-                        }
-                        rows.push((k as f64 * h, x));
+            // Results of the wave.
+            let pieces: Vec<(wgpu::Buffer, u64)> = bound
+                .iter()
+                .map(|b| (b.records_buf.clone(), b.records_bytes))
+                .collect();
+            let recs = self.read_back(&pieces)?;
+            for (block, rec) in wave.iter().zip(&recs) {
+                for (j, &li) in block.lanes.iter().enumerate() {
+                    let r = &rec[j * rix::STRIDE..(j + 1) * rix::STRIDE];
+                    // Every step must have run: a driver that cuts a loop short
+                    // (llvmpipe caps loop iterations) is an error, not a
+                    // silently wrong result.
+                    if r[rix::DIVERGED] == 0.0 && r[rix::SAMPLES] as usize != total_steps + 1 {
+                        return Err(GpuError::Validation(format!(
+                            "lane {li}: the GPU ran {} of {} samples; the driver ended the integration loop early",
+                            r[rix::SAMPLES],
+                            total_steps + 1
+                        ))
+                        .into());
                     }
-                    traces.insert(li, rows);
+                    results[li] = Some(decode_record(r, h));
+                }
+            }
+            let traced_pieces: Vec<(usize, (wgpu::Buffer, u64))> = wave
+                .iter()
+                .zip(&bound)
+                .enumerate()
+                .filter(|(_, (block, _))| !block.traced.is_empty())
+                .map(|(k, (_, b))| (k, (b.trace_buf.clone(), b.trace_bytes)))
+                .collect();
+            if !traced_pieces.is_empty() {
+                let bufs: Vec<(wgpu::Buffer, u64)> =
+                    traced_pieces.iter().map(|(_, p)| p.clone()).collect();
+                let data = self.read_back(&bufs)?;
+                for ((k, _), tr) in traced_pieces.iter().zip(&data) {
+                    let block = &wave[*k];
+                    for (slot, &li) in block.traced.iter().enumerate() {
+                        let res = results[li].unwrap_or(LaneResult {
+                            metrics: Metrics::nan(),
+                            diverged: true,
+                            diverged_at_s: Some(0.0),
+                        });
+                        let last_step = res
+                            .diverged_at_s
+                            .map(|t| ((t / h).round() as usize).saturating_sub(1))
+                            .unwrap_or(total_steps);
+                        let mut rows = Vec::new();
+                        for k in
+                            (0..=total_steps).filter(|k| k % trace_every == 0 || *k == total_steps)
+                        {
+                            if k > last_step {
+                                break;
+                            }
+                            let row = if k == total_steps {
+                                trace_rows - 1
+                            } else {
+                                k / trace_every
+                            };
+                            let base = (slot * trace_rows + row) * N_STATE;
+                            let mut x = [0.0; N_STATE];
+                            for (q, v) in x.iter_mut().enumerate() {
+                                *v = tr[base + q] as f64;
+                            }
+                            rows.push((k as f64 * h, x));
+                        }
+                        traces.insert(li, rows);
+                    }
                 }
             }
         }
+        let results = results
+            .into_iter()
+            .enumerate()
+            .map(|(i, r)| {
+                r.ok_or_else(|| {
+                    EngineError::from(GpuError::Readback(format!("lane {i} has no result")))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         Ok((results, traces))
     }
 
@@ -752,7 +950,7 @@ impl GpuBackend {
         every: usize,
     ) -> Result<TimeSeries, EngineError> {
         let ctx = ModelContext::new(cfg);
-        let model = LaneModel::build(lane, cfg.integrator.dt)?;
+        let model = LaneModel::build(lane, &cfg.vehicle, cfg.integrator.dt)?;
         let road = make_road(cfg, &ctx, lane.road_seed)?;
         let mut ts = TimeSeries::new(every.max(1));
         for (t, x) in rows {
@@ -763,12 +961,82 @@ impl GpuBackend {
     }
 }
 
-fn bind(b: &wgpu::Buffer, size: u64) -> wgpu::BindingResource<'_> {
-    wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-        buffer: b,
-        offset: 0,
-        size: std::num::NonZeroU64::new(size),
-    })
+/// Binding numbers of the kernel's resources (`@binding(n)` in the shader).
+pub mod binding {
+    pub const CHUNK: u32 = 0;
+    pub const MODEL: u32 = 1;
+    pub const LANES: u32 = 2;
+    pub const ROAD: u32 = 3;
+    pub const RECORDS: u32 = 4;
+    pub const TRACE: u32 = 5;
+}
+
+/// One block's resources on the GPU.
+struct BoundBlock {
+    pipeline: wgpu::ComputePipeline,
+    bind_group: wgpu::BindGroup,
+    chunk_buf: wgpu::Buffer,
+    records_buf: wgpu::Buffer,
+    records_bytes: u64,
+    trace_buf: wgpu::Buffer,
+    trace_bytes: u64,
+    grid: (u32, u32),
+}
+
+fn entry(binding: u32, b: &wgpu::Buffer, size: u64) -> wgpu::BindGroupEntry<'_> {
+    wgpu::BindGroupEntry {
+        binding,
+        resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+            buffer: b,
+            offset: 0,
+            size: std::num::NonZeroU64::new(size),
+        }),
+    }
+}
+
+/// Lanes that share a topology and parameters (Monte Carlo over road
+/// seeds) share one realisation: each distinct model is built once (in
+/// parallel). Returns the models and each lane's model index.
+fn distinct_models(
+    lanes: &[Lane],
+    vehicle: &crate::model::vehicle::VehicleParams,
+    h: f64,
+) -> Result<(Vec<LaneModel>, Vec<usize>), EngineError> {
+    let mut model_of: Vec<usize> = Vec::with_capacity(lanes.len());
+    let mut distinct: Vec<usize> = Vec::new();
+    let mut seen: HashMap<(String, [u64; 8]), usize> = HashMap::new();
+    for (i, l) in lanes.iter().enumerate() {
+        let p = &l.params;
+        let key = (
+            l.topology.expression.clone(),
+            [
+                p.support_spring_front.to_bits(),
+                p.support_spring_rear.to_bits(),
+                p.spring_front().to_bits(),
+                p.spring_rear().to_bits(),
+                p.damper_front.to_bits(),
+                p.damper_rear.to_bits(),
+                p.inerter_front.to_bits(),
+                p.inerter_rear.to_bits(),
+            ],
+        );
+        let next = distinct.len();
+        let id = *seen.entry(key).or_insert(next);
+        if id == next {
+            distinct.push(i);
+        }
+        model_of.push(id);
+    }
+    let models: Vec<LaneModel> = distinct
+        .par_iter()
+        .map(|&i| LaneModel::build(&lanes[i], vehicle, h))
+        .collect::<Result<_, _>>()?;
+    Ok((models, model_of))
+}
+
+/// The network order a lane's pipeline needs: the larger of its axles'.
+fn model_order(m: &LaneModel) -> usize {
+    m.corners.iter().map(|c| c.order).max().unwrap_or(0)
 }
 
 /// Metrics of one lane from its record.
@@ -799,70 +1067,87 @@ fn decode_record(r: &[f32], dt: f64) -> LaneResult {
     }
 }
 
-/// Manoeuvre kind code of the shader.
-fn maneuver_code(k: ManeuverKind) -> f32 {
-    match k {
-        ManeuverKind::StepSteerBrake => 0.0,
-        ManeuverKind::FishhookBrake => 1.0,
-        ManeuverKind::Straight => 2.0,
-        ManeuverKind::BrakeToStop => 3.0,
-        ManeuverKind::StepSteer => 4.0,
+/// A road as the kernel reads it: per station (left, right, next left −
+/// left, next right − right), the differences taken in f64 (0 at the last
+/// station, beyond which the height stays), in whole rows of
+/// [`ROAD_TEXTURE_WIDTH`] stations (zero-padded).
+pub fn pack_road(r: &RoadProfile) -> Vec<f32> {
+    let (left, right) = (r.left(), r.right());
+    let n = left.len();
+    let width = ROAD_TEXTURE_WIDTH as usize;
+    let mut out = Vec::with_capacity(4 * n.div_ceil(width).max(1) * width);
+    for i in 0..n {
+        let j = (i + 1).min(n - 1);
+        out.extend([
+            left[i] as f32,
+            right[i] as f32,
+            (left[j] - left[i]) as f32,
+            (right[j] - right[i]) as f32,
+        ]);
     }
+    out.resize(4 * n.div_ceil(width).max(1) * width, 0.0);
+    out
 }
 
-/// The model-constants buffer.
-pub fn pack_context(ctx: &ModelContext, cfg: &Config) -> Vec<f32> {
+/// The model-constants uniform of a run.
+pub fn pack_model(ctx: &ModelContext, cfg: &Config) -> ModelUniform {
     let v = &ctx.vehicle;
     let t = &ctx.tire;
     let m = &ctx.maneuver;
-    let mut c = vec![0f32; cix::LEN];
-    c[cix::DT] = cfg.integrator.dt as f32;
-    c[cix::TOTAL_MASS] = v.total_mass as f32;
-    c[cix::SPRUNG_MASS] = v.sprung_mass as f32;
-    for i in 0..4 {
-        c[cix::UNSPRUNG_MASS + i] = ctx.unsprung_mass[i] as f32;
-        c[cix::CORNER_X + i] = ctx.corner_x[i] as f32;
-        c[cix::CORNER_Y + i] = ctx.corner_y[i] as f32;
-        c[cix::STATIC_LOAD + i] = ctx.static_load[i] as f32;
+    let f4 = |a: [f64; 4]| a.map(|x| x as f32);
+    ModelUniform {
+        corner_x: f4(ctx.corner_x),
+        corner_y: f4(ctx.corner_y),
+        static_load: f4(ctx.static_load),
+        brake_torque: f4([
+            m.brake_front_nm,
+            m.brake_front_nm,
+            m.brake_rear_nm,
+            m.brake_rear_nm,
+        ]),
+        dt: cfg.integrator.dt as f32,
+        total_mass: v.total_mass as f32,
+        inv_total_mass: (1.0 / v.total_mass) as f32,
+        inv_yaw_inertia: (1.0 / v.yaw_inertia) as f32,
+        inv_wheel_inertia: (1.0 / v.wheel_inertia) as f32,
+        inv_brake_spin_threshold: (1.0 / v.brake_spin_threshold) as f32,
+        sprung_mass: v.sprung_mass as f32,
+        h1: v.h1 as f32,
+        h2: v.h2 as f32,
+        h3: v.h3 as f32,
+        yaw_inertia: v.yaw_inertia as f32,
+        wheel_inertia: v.wheel_inertia as f32,
+        wheel_radius: v.wheel_radius as f32,
+        tire_stiffness: v.tire_stiffness as f32,
+        bar_rate_front: (v.roll_stiffness_front / (v.track_front * v.track_front)) as f32,
+        bar_rate_rear: (v.roll_stiffness_rear / (v.track_rear * v.track_rear)) as f32,
+        brake_spin_threshold: v.brake_spin_threshold as f32,
+        fx_b: t.fx.b as f32,
+        fx_c: t.fx.c as f32,
+        fx_e: t.fx.e as f32,
+        fx_mu: t.fx.mu as f32,
+        fy_b: t.fy.b as f32,
+        fy_c: t.fy.c as f32,
+        fy_e: t.fy.e as f32,
+        fy_mu: t.fy.mu as f32,
+        mz_b: t.mz.b as f32,
+        mz_c: t.mz.c as f32,
+        mz_e: t.mz.e as f32,
+        mz_mu: t.mz.mu as f32,
+        tire_low_speed: t.low_speed as f32,
+        maneuver: maneuver_code(m.kind),
+        maneuver_start: m.start_s as f32,
+        steer: m.steer_deg.to_radians() as f32,
+        steer_ramp: m.steer_ramp_s as f32,
+        steer_rate: m.steer_rate_deg_s.to_radians() as f32,
+        fishhook_hold1: m.fishhook_hold1_s as f32,
+        fishhook_hold2: m.fishhook_hold2_s as f32,
+        brake_ramp: m.brake_ramp_s as f32,
+        road_spacing: cfg.road.spacing_m as f32,
+        inv_road_spacing: (1.0 / cfg.road.spacing_m) as f32,
+        one: 1.0,
+        ..Default::default()
     }
-    c[cix::H1] = v.h1 as f32;
-    c[cix::H2] = v.h2 as f32;
-    c[cix::H3] = v.h3 as f32;
-    c[cix::ROLL_INERTIA] = v.roll_inertia as f32;
-    c[cix::PITCH_INERTIA] = v.pitch_inertia as f32;
-    c[cix::YAW_INERTIA] = v.yaw_inertia as f32;
-    c[cix::WHEEL_INERTIA] = v.wheel_inertia as f32;
-    c[cix::WHEEL_RADIUS] = v.wheel_radius as f32;
-    c[cix::TIRE_STIFFNESS] = v.tire_stiffness as f32;
-    c[cix::ROLL_STIFFNESS_FRONT] = v.roll_stiffness_front as f32;
-    c[cix::ROLL_STIFFNESS_REAR] = v.roll_stiffness_rear as f32;
-    c[cix::TRACK_FRONT] = v.track_front as f32;
-    c[cix::TRACK_REAR] = v.track_rear as f32;
-    c[cix::BRAKE_SPIN_THRESHOLD] = v.brake_spin_threshold as f32;
-    for (base, mf) in [
-        (cix::TIRE_FX, &t.fx),
-        (cix::TIRE_FY, &t.fy),
-        (cix::TIRE_MZ, &t.mz),
-    ] {
-        c[base] = mf.b as f32;
-        c[base + 1] = mf.c as f32;
-        c[base + 2] = mf.e as f32;
-        c[base + 3] = mf.mu as f32;
-    }
-    c[cix::TIRE_LOW_SPEED] = t.low_speed as f32;
-    c[cix::MAN_KIND] = maneuver_code(m.kind);
-    c[cix::MAN_START] = m.start_s as f32;
-    c[cix::MAN_STEER] = m.steer_deg.to_radians() as f32;
-    c[cix::MAN_STEER_RAMP] = m.steer_ramp_s as f32;
-    c[cix::MAN_STEER_RATE] = m.steer_rate_deg_s.to_radians() as f32;
-    c[cix::MAN_HOLD1] = m.fishhook_hold1_s as f32;
-    c[cix::MAN_HOLD2] = m.fishhook_hold2_s as f32;
-    c[cix::MAN_BRAKE_FRONT] = m.brake_front_nm as f32;
-    c[cix::MAN_BRAKE_REAR] = m.brake_rear_nm as f32;
-    c[cix::MAN_BRAKE_RAMP] = m.brake_ramp_s as f32;
-    c[cix::ROAD_SPACING] = cfg.road.spacing_m as f32;
-    c[cix::ONE] = 1.0;
-    c
 }
 
 fn pack_network(n: &CornerNetwork, out: &mut [u32]) {
@@ -884,11 +1169,31 @@ fn pack_network(n: &CornerNetwork, out: &mut [u32]) {
     }
 }
 
-/// One lane's packed words.
-fn pack_lane(model: &LaneModel, road_offset: u32, road_len: u32, trace_slot: u32, out: &mut [u32]) {
+/// One lane's packed words for a pipeline of network order `order`.
+fn pack_lane(
+    model: &LaneModel,
+    order: usize,
+    road_offset: u32,
+    road_len: u32,
+    trace_slot: u32,
+    out: &mut [u32],
+) {
+    let f = |v: f64| (v as f32).to_bits();
     out[lix::ROAD_OFFSET] = road_offset;
     out[lix::ROAD_LEN] = road_len;
     out[lix::TRACE_SLOT] = trace_slot;
+    out[lix::ORDER] = order as u32;
+    let b = &model.body;
+    for r in 0..3 {
+        for c in 0..3 {
+            out[lix::MASS_INVERSE + 3 * r + c] = f(b.mass_inverse[r][c]);
+        }
+    }
+    for (k, corner) in [0usize, 2].into_iter().enumerate() {
+        out[lix::STRUT_SHARE + k] = f(b.strut_share[corner]);
+        out[lix::TIRE_SHARE + k] = f(b.tire_share[corner]);
+        out[lix::WHEEL_MASS_INVERSE + k] = f(b.wheel_mass_inverse[corner]);
+    }
     pack_network(
         &model.corners[0],
         &mut out[lix::NETS..lix::NETS + nix::STRIDE],

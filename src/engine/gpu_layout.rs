@@ -1,61 +1,172 @@
-//! Memory layout shared by the host and the WGSL shader: indices into the
-//! model-constants buffer, the per-lane buffer and the per-lane state
-//! buffer. The host prepends these constants to `shaders/vehicle.wgsl`
-//! ([`wgsl_prelude`]), so there is one source of truth for every index.
+//! Everything the host and the WGSL kernel must agree on, written once
+//! here and emitted into the shader as a prelude ([`vehicle_shader_source`]):
+//!
+//! * the model-constants uniform ([`ModelUniform`]) and the per-submission
+//!   uniform ([`ChunkUniform`]): Rust structs whose WGSL declarations are
+//!   generated from the same field list, their layout checked at compile
+//!   time;
+//! * word offsets into the per-lane buffer ([`lane`], [`net`]) and the
+//!   per-lane record ([`record`]);
+//! * state indices, manoeuvre codes, divergence limits, gravity;
+//! * the network code of one network order ([`network_wgsl`]): the
+//!   kernel is specialised per order, so every network loop is straight-line
+//!   code over `vec4` registers (one component per corner) with no array
+//!   indexed at run time.
 
-use crate::engine::state::{NET_MAX, N_STATE};
+use crate::engine::state::{NET_MAX, N_DERIV, N_STATE};
 
-/// Model constants (f32 array), one entry per name; arrays of 4 are per corner.
-pub mod ctx {
-    pub const DT: usize = 0;
-    pub const TOTAL_MASS: usize = 1;
-    pub const SPRUNG_MASS: usize = 2;
-    pub const UNSPRUNG_MASS: usize = 3; // ×4
-    pub const CORNER_X: usize = 7; // ×4
-    pub const CORNER_Y: usize = 11; // ×4
-    pub const STATIC_LOAD: usize = 15; // ×4
-    pub const H1: usize = 19;
-    pub const H2: usize = 20;
-    pub const H3: usize = 21;
-    pub const ROLL_INERTIA: usize = 22;
-    pub const PITCH_INERTIA: usize = 23;
-    pub const YAW_INERTIA: usize = 24;
-    pub const WHEEL_INERTIA: usize = 25;
-    pub const WHEEL_RADIUS: usize = 26;
-    pub const TIRE_STIFFNESS: usize = 27;
-    pub const ROLL_STIFFNESS_FRONT: usize = 28;
-    pub const ROLL_STIFFNESS_REAR: usize = 29;
-    pub const TRACK_FRONT: usize = 30;
-    pub const TRACK_REAR: usize = 31;
-    pub const BRAKE_SPIN_THRESHOLD: usize = 32;
-    pub const TIRE_FX: usize = 33; // b, c, e, mu
-    pub const TIRE_FY: usize = 37;
-    pub const TIRE_MZ: usize = 41;
-    pub const TIRE_LOW_SPEED: usize = 45;
-    pub const MAN_KIND: usize = 46;
-    pub const MAN_START: usize = 47;
-    pub const MAN_STEER: usize = 48; // rad
-    pub const MAN_STEER_RAMP: usize = 49;
-    pub const MAN_STEER_RATE: usize = 50; // rad/s
-    pub const MAN_HOLD1: usize = 51;
-    pub const MAN_HOLD2: usize = 52;
-    pub const MAN_BRAKE_FRONT: usize = 53;
-    pub const MAN_BRAKE_REAR: usize = 54;
-    pub const MAN_BRAKE_RAMP: usize = 55;
-    pub const ROAD_SPACING: usize = 56;
-    /// The number 1.0, read at run time: multiplying by it keeps a
-    /// reassociating shader compiler from folding compensated sums away.
-    pub const ONE: usize = 57;
-    pub const LEN: usize = 58;
+/// WGSL name and alignment of a uniform field's Rust type.
+pub trait WgslType {
+    const NAME: &'static str;
+    const ALIGN: usize;
 }
 
-/// One corner network, packed (f32).
+impl WgslType for f32 {
+    const NAME: &'static str = "f32";
+    const ALIGN: usize = 4;
+}
+
+impl WgslType for u32 {
+    const NAME: &'static str = "u32";
+    const ALIGN: usize = 4;
+}
+
+/// A `vec4<f32>`: here always the four corners fl, fr, rl, rr.
+pub type Vec4 = [f32; 4];
+
+impl WgslType for Vec4 {
+    const NAME: &'static str = "vec4<f32>";
+    const ALIGN: usize = 16;
+}
+
+/// Declares a `#[repr(C)]` struct and generates its WGSL twin from the same
+/// field list; offsets and size are checked against WGSL's layout rules at
+/// compile time.
+macro_rules! wgsl_struct {
+    ($(#[doc = $sdoc:literal])* pub struct $name:ident { $($(#[doc = $doc:literal])* pub $field:ident : $ty:ty,)* }) => {
+        $(#[doc = $sdoc])*
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+        pub struct $name {
+            $($(#[doc = $doc])* pub $field: $ty,)*
+        }
+
+        impl $name {
+            /// The WGSL declaration of this struct.
+            pub fn wgsl() -> String {
+                let mut s = format!("struct {} {{\n", stringify!($name));
+                $(s.push_str(&format!("    {}: {},\n", stringify!($field), <$ty as WgslType>::NAME));)*
+                s.push_str("}\n");
+                s
+            }
+        }
+
+        const _: () = {
+            $(assert!(std::mem::offset_of!($name, $field) % <$ty as WgslType>::ALIGN == 0);)*
+            assert!(std::mem::size_of::<$name>() % 16 == 0);
+        };
+    };
+}
+
+wgsl_struct! {
+    /// Model constants shared by every lane of a batch (uniform buffer).
+    /// Per-corner quantities are `vec4` (fl, fr, rl, rr); units as in
+    /// [`crate::model::vehicle::VehicleParams`] and
+    /// [`crate::model::tire::TireParams`].
+    pub struct ModelUniform {
+        /// Corner x forward of the CG, m.
+        pub corner_x: Vec4,
+        /// Corner y left of the CG, m.
+        pub corner_y: Vec4,
+        /// Static tire loads, N.
+        pub static_load: Vec4,
+        /// Full brake torque per wheel, N·m.
+        pub brake_torque: Vec4,
+        /// Step, s.
+        pub dt: f32,
+        pub total_mass: f32,
+        /// Reciprocals of constants the kernel divides by (a product is
+        /// several times cheaper than a division).
+        pub inv_total_mass: f32,
+        pub inv_yaw_inertia: f32,
+        pub inv_wheel_inertia: f32,
+        pub inv_brake_spin_threshold: f32,
+        pub sprung_mass: f32,
+        pub h1: f32,
+        pub h2: f32,
+        pub h3: f32,
+        pub yaw_inertia: f32,
+        pub wheel_inertia: f32,
+        pub wheel_radius: f32,
+        pub tire_stiffness: f32,
+        /// Anti-roll bar rates k_1/w_f², k_2/w_r², N/m.
+        pub bar_rate_front: f32,
+        pub bar_rate_rear: f32,
+        pub brake_spin_threshold: f32,
+        pub fx_b: f32,
+        pub fx_c: f32,
+        pub fx_e: f32,
+        pub fx_mu: f32,
+        pub fy_b: f32,
+        pub fy_c: f32,
+        pub fy_e: f32,
+        pub fy_mu: f32,
+        pub mz_b: f32,
+        pub mz_c: f32,
+        pub mz_e: f32,
+        pub mz_mu: f32,
+        pub tire_low_speed: f32,
+        /// One of the `MANEUVER_*` codes.
+        pub maneuver: u32,
+        pub maneuver_start: f32,
+        /// rad
+        pub steer: f32,
+        pub steer_ramp: f32,
+        /// rad/s
+        pub steer_rate: f32,
+        pub fishhook_hold1: f32,
+        pub fishhook_hold2: f32,
+        pub brake_ramp: f32,
+        /// Road sample spacing, m, and its reciprocal.
+        pub road_spacing: f32,
+        pub inv_road_spacing: f32,
+        /// The number 1.0, read at run time: multiplying by it keeps a
+        /// reassociating shader compiler from folding compensated sums away.
+        pub one: f32,
+        pub pad0: f32,
+        pub pad1: f32,
+        pub pad2: f32,
+    }
+}
+
+wgsl_struct! {
+    /// What one submission does (uniform buffer).
+    pub struct ChunkUniform {
+        /// First step (sample index) of this submission.
+        pub first_step: u32,
+        /// Steps in this submission.
+        pub n_steps: u32,
+        /// Steps of the whole run (samples are 0..=total_steps).
+        pub total_steps: u32,
+        pub lane_count: u32,
+        /// Trace every this many steps (0: no lane is traced).
+        pub trace_every: u32,
+        pub trace_rows: u32,
+        /// Lanes per row of the 2-D dispatch grid.
+        pub lanes_per_row: u32,
+        pub pad: u32,
+    }
+}
+
+/// One corner network in the per-lane buffer (f32 words): the ETDRK4
+/// coefficients of [`crate::engine::lane::CornerNetwork`], padded to
+/// [`NET_MAX`] states.
 pub mod net {
     use super::NET_MAX;
-    pub const ORDER: usize = 0;
-    pub const INERTANCE: usize = 1;
-    pub const DAMPING: usize = 2;
-    pub const STIFFNESS: usize = 3;
+    pub const INERTANCE: usize = 0;
+    pub const DAMPING: usize = 1;
+    pub const STIFFNESS: usize = 2;
+    pub const ORDER: usize = 3;
     pub const OUTPUT: usize = 4;
     pub const EXP_FULL: usize = OUTPUT + NET_MAX;
     pub const EXP_HALF: usize = EXP_FULL + NET_MAX * NET_MAX;
@@ -66,28 +177,44 @@ pub mod net {
     pub const STRIDE: usize = W4_B + NET_MAX;
 }
 
-/// One lane, packed as u32 words: integers as such, floats as their bits.
+/// One lane in the per-lane buffer, as u32 words: integers as such, floats
+/// as their bits. Axle pairs are (front, rear); both corners of an axle
+/// share them.
 pub mod lane {
     use super::net;
-    /// First road sample of the lane's left track (u32); the right track follows.
+    /// First row of the lane's road in the road texture (u32).
     pub const ROAD_OFFSET: usize = 0;
-    /// Samples per track (u32).
+    /// Stations of the road (u32).
     pub const ROAD_LEN: usize = 1;
     /// Trace slot (u32; `NO_TRACE` for none).
     pub const TRACE_SLOT: usize = 2;
+    /// Network order the lane was packed for (u32).
+    pub const ORDER: usize = 3;
+    /// M⁻¹ of the body coupling, row-major 3×3.
+    pub const MASS_INVERSE: usize = 4;
+    /// Axle pairs of the body coupling.
+    pub const STRUT_SHARE: usize = MASS_INVERSE + 9;
+    pub const TIRE_SHARE: usize = STRUT_SHARE + 2;
+    pub const WHEEL_MASS_INVERSE: usize = TIRE_SHARE + 2;
     /// Front network, then rear network.
-    pub const NETS: usize = 4;
+    pub const NETS: usize = WHEEL_MASS_INVERSE + 2;
     pub const STRIDE: usize = NETS + 2 * net::STRIDE;
     pub const NO_TRACE: u32 = u32::MAX;
 }
 
-/// One lane's mutable record (f32).
+/// One lane's mutable record (f32 words), kept on the GPU between
+/// submissions.
 pub mod record {
-    use super::N_STATE;
-    /// The state vector.
+    use super::{N_DERIV, N_STATE};
+    /// The state vector (layout of [`crate::engine::state`]).
     pub const X: usize = 0;
+    /// Compensation (lost low-order part) of each explicitly integrated
+    /// state (mechanical and wheel spin): f32 states advance by a
+    /// compensated sum, so slowly varying large states (distance, speed,
+    /// wheel spin) do not drift by rounding over thousands of steps.
+    pub const COMP_X: usize = N_STATE;
     /// Kahan sums of squares: heave acc, roll acc, pitch acc, SWS fl, DTL fl (kN).
-    pub const SUMS: usize = N_STATE;
+    pub const SUMS: usize = COMP_X + N_DERIV;
     /// Their compensations.
     pub const COMPS: usize = SUMS + 5;
     /// Peaks: |LTR|, |φ|, |φ̈|.
@@ -96,131 +223,272 @@ pub mod record {
     pub const DIVERGED: usize = PEAKS + 3;
     /// Step at which it diverged (an integer-valued f32).
     pub const DIVERGED_STEP: usize = DIVERGED + 1;
-    /// Samples accumulated (an integer-valued f32).
+    /// Samples accumulated (an integer-valued f32): the kernel counts the
+    /// steps it really ran, so a driver that cuts a loop short is caught.
     pub const SAMPLES: usize = DIVERGED_STEP + 1;
-    /// Compensation (lost low-order part) of each explicitly integrated
-    /// state (mechanical and wheel spin): f32 states advance by a
-    /// compensated sum, so slowly varying large states (distance, speed,
-    /// wheel spin) do not drift by rounding over thousands of steps.
-    pub const COMP_X: usize = 64;
-    pub const STRIDE: usize = 96;
+    pub const STRIDE: usize = SAMPLES + 1;
 }
 
 /// Workgroup size of the integration kernel.
 pub const WORKGROUP_SIZE: u32 = 64;
 
-/// WGSL constant declarations for every index above.
+/// Stations per row of the road texture (a power of two; WebGPU
+/// guarantees 2-D textures of 8192).
+pub const ROAD_TEXTURE_WIDTH: u32 = 4096;
+
+/// Code of a manoeuvre kind in the shader: its index in
+/// [`crate::model::maneuver::ManeuverKind::ALL`].
+pub fn maneuver_code(kind: crate::model::maneuver::ManeuverKind) -> u32 {
+    crate::model::maneuver::ManeuverKind::ALL
+        .iter()
+        .position(|k| *k == kind)
+        .unwrap_or(0) as u32
+}
+
+/// WGSL constant declarations shared by every pipeline.
 pub fn wgsl_prelude() -> String {
+    use crate::engine::state as st;
     let mut s = String::from("// Generated by the host from src/engine/gpu_layout.rs.\n");
     let mut c = |name: &str, v: usize| s.push_str(&format!("const {name}: u32 = {v}u;\n"));
     c("N_STATE", N_STATE);
+    c("N_DERIV", N_DERIV);
     c("NET_MAX", NET_MAX);
-    c("N_MECH", crate::engine::state::N_MECH);
-    {
-        use crate::engine::state as st;
-        for (name, v) in [
-            ("S_U", st::U),
-            ("S_V", st::V),
-            ("S_R", st::R),
-            ("S_S", st::S),
-            ("S_ZS", st::ZS),
-            ("S_THETA", st::THETA),
-            ("S_PHI", st::PHI),
-            ("S_ZS_DOT", st::ZS_DOT),
-            ("S_THETA_DOT", st::THETA_DOT),
-            ("S_PHI_DOT", st::PHI_DOT),
-            ("S_ZU", st::ZU),
-            ("S_ZU_DOT", st::ZU_DOT),
-            ("S_OMEGA", st::OMEGA),
-            ("S_NET", st::NET),
-            ("N_DERIV", st::N_DERIV),
-        ] {
-            c(name, v);
-        }
+    for (name, v) in [
+        ("S_NET", st::NET),
+        ("NT_INERTANCE", net::INERTANCE),
+        ("NT_DAMPING", net::DAMPING),
+        ("NT_STIFFNESS", net::STIFFNESS),
+        ("NT_ORDER", net::ORDER),
+        ("NT_OUTPUT", net::OUTPUT),
+        ("NT_EXP_FULL", net::EXP_FULL),
+        ("NT_EXP_HALF", net::EXP_HALF),
+        ("NT_P_HALF_B", net::P_HALF_B),
+        ("NT_W1_B", net::W1_B),
+        ("NT_W2_B", net::W2_B),
+        ("NT_W4_B", net::W4_B),
+        ("NT_STRIDE", net::STRIDE),
+        ("L_ROAD_OFFSET", lane::ROAD_OFFSET),
+        ("L_ROAD_LEN", lane::ROAD_LEN),
+        ("L_TRACE_SLOT", lane::TRACE_SLOT),
+        ("L_ORDER", lane::ORDER),
+        ("L_MASS_INVERSE", lane::MASS_INVERSE),
+        ("L_STRUT_SHARE", lane::STRUT_SHARE),
+        ("L_TIRE_SHARE", lane::TIRE_SHARE),
+        ("L_WHEEL_MASS_INVERSE", lane::WHEEL_MASS_INVERSE),
+        ("L_NETS", lane::NETS),
+        ("L_STRIDE", lane::STRIDE),
+        ("R_X", record::X),
+        ("R_COMP_X", record::COMP_X),
+        ("R_SUMS", record::SUMS),
+        ("R_COMPS", record::COMPS),
+        ("R_PEAKS", record::PEAKS),
+        ("R_DIVERGED", record::DIVERGED),
+        ("R_DIVERGED_STEP", record::DIVERGED_STEP),
+        ("R_SAMPLES", record::SAMPLES),
+        ("R_STRIDE", record::STRIDE),
+        ("WORKGROUP_SIZE", WORKGROUP_SIZE as usize),
+        ("ROAD_TEXTURE_WIDTH", ROAD_TEXTURE_WIDTH as usize),
+    ] {
+        c(name, v);
     }
-    c("C_DT", ctx::DT);
-    c("C_TOTAL_MASS", ctx::TOTAL_MASS);
-    c("C_SPRUNG_MASS", ctx::SPRUNG_MASS);
-    c("C_UNSPRUNG_MASS", ctx::UNSPRUNG_MASS);
-    c("C_CORNER_X", ctx::CORNER_X);
-    c("C_CORNER_Y", ctx::CORNER_Y);
-    c("C_STATIC_LOAD", ctx::STATIC_LOAD);
-    c("C_H1", ctx::H1);
-    c("C_H2", ctx::H2);
-    c("C_H3", ctx::H3);
-    c("C_ROLL_INERTIA", ctx::ROLL_INERTIA);
-    c("C_PITCH_INERTIA", ctx::PITCH_INERTIA);
-    c("C_YAW_INERTIA", ctx::YAW_INERTIA);
-    c("C_WHEEL_INERTIA", ctx::WHEEL_INERTIA);
-    c("C_WHEEL_RADIUS", ctx::WHEEL_RADIUS);
-    c("C_TIRE_STIFFNESS", ctx::TIRE_STIFFNESS);
-    c("C_ROLL_STIFFNESS_FRONT", ctx::ROLL_STIFFNESS_FRONT);
-    c("C_ROLL_STIFFNESS_REAR", ctx::ROLL_STIFFNESS_REAR);
-    c("C_TRACK_FRONT", ctx::TRACK_FRONT);
-    c("C_TRACK_REAR", ctx::TRACK_REAR);
-    c("C_BRAKE_SPIN_THRESHOLD", ctx::BRAKE_SPIN_THRESHOLD);
-    c("C_TIRE_FX", ctx::TIRE_FX);
-    c("C_TIRE_FY", ctx::TIRE_FY);
-    c("C_TIRE_MZ", ctx::TIRE_MZ);
-    c("C_TIRE_LOW_SPEED", ctx::TIRE_LOW_SPEED);
-    c("C_MAN_KIND", ctx::MAN_KIND);
-    c("C_MAN_START", ctx::MAN_START);
-    c("C_MAN_STEER", ctx::MAN_STEER);
-    c("C_MAN_STEER_RAMP", ctx::MAN_STEER_RAMP);
-    c("C_MAN_STEER_RATE", ctx::MAN_STEER_RATE);
-    c("C_MAN_HOLD1", ctx::MAN_HOLD1);
-    c("C_MAN_HOLD2", ctx::MAN_HOLD2);
-    c("C_MAN_BRAKE_FRONT", ctx::MAN_BRAKE_FRONT);
-    c("C_MAN_BRAKE_REAR", ctx::MAN_BRAKE_REAR);
-    c("C_MAN_BRAKE_RAMP", ctx::MAN_BRAKE_RAMP);
-    c("C_ROAD_SPACING", ctx::ROAD_SPACING);
-    c("C_ONE", ctx::ONE);
-    c("NT_ORDER", net::ORDER);
-    c("NT_INERTANCE", net::INERTANCE);
-    c("NT_DAMPING", net::DAMPING);
-    c("NT_STIFFNESS", net::STIFFNESS);
-    c("NT_OUTPUT", net::OUTPUT);
-    c("NT_EXP_FULL", net::EXP_FULL);
-    c("NT_EXP_HALF", net::EXP_HALF);
-    c("NT_P_HALF_B", net::P_HALF_B);
-    c("NT_W1_B", net::W1_B);
-    c("NT_W2_B", net::W2_B);
-    c("NT_W4_B", net::W4_B);
-    c("NT_STRIDE", net::STRIDE);
-    c("L_ROAD_OFFSET", lane::ROAD_OFFSET);
-    c("L_ROAD_LEN", lane::ROAD_LEN);
-    c("L_TRACE_SLOT", lane::TRACE_SLOT);
-    c("L_NETS", lane::NETS);
-    c("L_STRIDE", lane::STRIDE);
-    c("R_X", record::X);
-    c("R_SUMS", record::SUMS);
-    c("R_COMPS", record::COMPS);
-    c("R_PEAKS", record::PEAKS);
-    c("R_DIVERGED", record::DIVERGED);
-    c("R_DIVERGED_STEP", record::DIVERGED_STEP);
-    c("R_SAMPLES", record::SAMPLES);
-    c("R_COMP_X", record::COMP_X);
-    c("R_STRIDE", record::STRIDE);
-    c("WORKGROUP_SIZE", WORKGROUP_SIZE as usize);
     s.push_str(&format!("const NO_TRACE: u32 = {}u;\n", lane::NO_TRACE));
+    for kind in crate::model::maneuver::ManeuverKind::ALL {
+        s.push_str(&format!(
+            "const MANEUVER_{}: u32 = {}u;\n",
+            kind.name().to_uppercase().replace('-', "_"),
+            maneuver_code(kind)
+        ));
+    }
+    let f = |v: f64| format!("{v:?}");
+    s.push_str(&format!(
+        "const GRAVITY: f32 = {};\n",
+        f(crate::model::vehicle::GRAVITY)
+    ));
+    {
+        use crate::engine::cpu::divergence as d;
+        s.push_str(&format!(
+            "const DIVERGED_ANGLE: f32 = {};\nconst DIVERGED_HEIGHT: f32 = {};\nconst DIVERGED_SPEED: f32 = {};\n",
+            f(d::ANGLE_RAD),
+            f(d::HEIGHT_M),
+            f(d::SPEED_MPS)
+        ));
+    }
+    s.push_str(&ModelUniform::wgsl());
+    s.push_str(&ChunkUniform::wgsl());
     s
 }
 
 // The layouts must not overlap: checked when compiling.
-const _: () = assert!(record::SAMPLES < record::COMP_X);
-const _: () = assert!(record::COMP_X + crate::engine::state::N_DERIV <= record::STRIDE);
 const _: () = assert!(net::STRIDE == 4 + 5 * NET_MAX + 2 * NET_MAX * NET_MAX);
-const _: () = assert!(lane::STRIDE == 4 + 2 * net::STRIDE);
+const _: () = assert!(lane::STRIDE == lane::NETS + 2 * net::STRIDE);
+const _: () = assert!(record::STRIDE == N_STATE + N_DERIV + 16);
 
-/// The integration shader as compiled: the layout prelude followed by
-/// `shaders/vehicle.wgsl`.
-pub fn vehicle_shader_source() -> String {
+/// The network code of one order `n` (0 ≤ n ≤ [`NET_MAX`]): the state
+/// struct (one `vec4` per internal state, one component per corner), the
+/// per-lane coefficients and the three network functions of
+/// [`crate::engine::lane::CornerNetwork`] (`force`, `stage`, `advance`),
+/// written out as straight-line code.
+pub fn network_wgsl(n: usize) -> String {
+    assert!(n <= NET_MAX, "network order {n} > {NET_MAX}");
+    let mut s = format!(
+        "// Network code for order {n} (generated by src/engine/gpu_layout.rs).\nconst NET_ORDER: u32 = {n}u;\n"
+    );
+    // State.
+    s.push_str("struct NetState {\n");
+    if n == 0 {
+        s.push_str("    unused: f32,\n");
+    }
+    for j in 0..n {
+        s.push_str(&format!("    x{j}: vec4<f32>,\n"));
+    }
+    s.push_str("}\n");
+    // Coefficients, one vec4 (fl, fr, rl, rr) each.
+    let mut fields: Vec<(String, usize)> = vec![
+        ("inertance".into(), net::INERTANCE),
+        ("damping".into(), net::DAMPING),
+        ("stiffness".into(), net::STIFFNESS),
+    ];
+    for r in 0..n {
+        fields.push((format!("output{r}"), net::OUTPUT + r));
+        fields.push((format!("p_half_b{r}"), net::P_HALF_B + r));
+        fields.push((format!("w1_b{r}"), net::W1_B + r));
+        fields.push((format!("w2_b{r}"), net::W2_B + r));
+        fields.push((format!("w4_b{r}"), net::W4_B + r));
+        for c in 0..n {
+            fields.push((format!("exp_full{r}{c}"), net::EXP_FULL + r * NET_MAX + c));
+            fields.push((format!("exp_half{r}{c}"), net::EXP_HALF + r * NET_MAX + c));
+        }
+    }
+    s.push_str("struct NetCoefficients {\n");
+    for (name, _) in &fields {
+        s.push_str(&format!("    {name}: vec4<f32>,\n"));
+    }
+    s.push_str("}\n");
+    s.push_str("var<private> net: NetCoefficients;\n\n");
+    // Loader: front block, then rear block of the lane.
+    s.push_str("// Reads this lane's network coefficients (front pair fl, fr; rear pair rl, rr).\nfn load_network(lb: u32) {\n");
+    for (name, off) in &fields {
+        s.push_str(&format!(
+            "    net.{name} = axle_pair(lb + L_NETS + {off}u, NT_STRIDE);\n"
+        ));
+    }
+    s.push_str("}\n\n");
+    let zero = "NetState(0.0)";
+    // force
+    s.push_str("// d·Δv + k0·Δx + cᵀx per corner.\nfn network_force(x: NetState, strut_velocity: vec4<f32>, strut_displacement: vec4<f32>) -> vec4<f32> {\n    return net.damping * strut_velocity + net.stiffness * strut_displacement");
+    for j in 0..n {
+        s.push_str(&format!(" + net.output{j} * x.x{j}"));
+    }
+    s.push_str(";\n}\n\n");
+    // stage
+    s.push_str("// e^{A h/2} base + (h/2) φ1(A h/2) b · input\nfn network_stage(base: NetState, input: vec4<f32>) -> NetState {\n");
+    if n == 0 {
+        s.push_str(&format!("    return {zero};\n}}\n\n"));
+    } else {
+        s.push_str("    return NetState(\n");
+        for r in 0..n {
+            s.push_str(&format!("        net.p_half_b{r} * input"));
+            for c in 0..n {
+                s.push_str(&format!(" + net.exp_half{r}{c} * base.x{c}"));
+            }
+            s.push_str(",\n");
+        }
+        s.push_str("    );\n}\n\n");
+    }
+    // advance
+    s.push_str("// e^{A h} x + h [w1 b v1 + w2 b (v2 + v3) + w4 b v4]\nfn network_advance(x: NetState, v1: vec4<f32>, v23: vec4<f32>, v4: vec4<f32>) -> NetState {\n");
+    if n == 0 {
+        s.push_str(&format!("    return {zero};\n}}\n\n"));
+    } else {
+        s.push_str("    return NetState(\n");
+        for r in 0..n {
+            s.push_str(&format!(
+                "        net.w1_b{r} * v1 + net.w2_b{r} * v23 + net.w4_b{r} * v4"
+            ));
+            for c in 0..n {
+                s.push_str(&format!(" + net.exp_full{r}{c} * x.x{c}"));
+            }
+            s.push_str(",\n");
+        }
+        s.push_str("    );\n}\n\n");
+    }
+    // Finite check.
+    s.push_str("fn network_is_finite(x: NetState) -> bool {\n    return true");
+    for j in 0..n {
+        s.push_str(&format!(" && all_finite4(x.x{j})"));
+    }
+    s.push_str(";\n}\n\n");
+    // State I/O in the State layout: corner i, state j at S_NET + i·NET_MAX + j.
+    s.push_str("fn load_network_state(rb: u32) -> NetState {\n");
+    if n == 0 {
+        s.push_str(&format!("    return {zero};\n}}\n\n"));
+    } else {
+        s.push_str("    let o = rb + R_X + S_NET;\n    return NetState(\n");
+        for j in 0..n {
+            s.push_str(&format!("        vec4<f32>(records[o + {j}u], records[o + NET_MAX + {j}u], records[o + 2u * NET_MAX + {j}u], records[o + 3u * NET_MAX + {j}u]),\n"));
+        }
+        s.push_str("    );\n}\n\n");
+    }
+    s.push_str("fn store_network_state(rb: u32, x: NetState) {\n");
+    if n > 0 {
+        s.push_str("    let o = rb + R_X + S_NET;\n");
+    }
+    for j in 0..n {
+        for i in 0..4 {
+            let comp = ["x", "y", "z", "w"][i];
+            s.push_str(&format!(
+                "    records[o + {i}u * NET_MAX + {j}u] = x.x{j}.{comp};\n"
+            ));
+        }
+    }
+    s.push_str("}\n\n");
+    s.push_str("fn trace_network_state(base: u32, x: NetState) {\n");
+    if n > 0 {
+        s.push_str("    let o = base + S_NET;\n");
+    }
+    for j in 0..n {
+        for i in 0..4 {
+            let comp = ["x", "y", "z", "w"][i];
+            s.push_str(&format!(
+                "    trace[o + {i}u * NET_MAX + {j}u] = x.x{j}.{comp};\n"
+            ));
+        }
+    }
+    s.push_str("}\n");
+    s
+}
+
+/// What a pipeline is specialised for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Variant {
+    /// Network order (internal states per corner), 0 ≤ order ≤ [`NET_MAX`].
+    pub order: usize,
+    /// Whether the kernel records state histories. Untraced pipelines
+    /// carry no trace code at all: a store the lanes skip still costs a
+    /// masked store per lane on a CPU adapter.
+    pub traced: bool,
+}
+
+/// The integration shader of a variant: the prelude, `shaders/vehicle.wgsl`
+/// and the order's network code.
+pub fn vehicle_shader_source(v: Variant) -> String {
     let mut s = wgsl_prelude();
+    s.push_str(&format!("const TRACING: bool = {};\n", v.traced));
     s.push_str(include_str!("../../shaders/vehicle.wgsl"));
+    s.push_str(&network_wgsl(v.order));
     s
 }
 
 /// Every WGSL source the engine compiles, by name.
-pub fn all_shader_sources() -> Vec<(&'static str, String)> {
-    vec![("vehicle.wgsl", vehicle_shader_source())]
+pub fn all_shader_sources() -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for order in 0..=NET_MAX {
+        for traced in [false, true] {
+            out.push((
+                format!("vehicle.wgsl (network order {order}, traced {traced})"),
+                vehicle_shader_source(Variant { order, traced }),
+            ));
+        }
+    }
+    out
 }

@@ -4,11 +4,14 @@
 
 use std::sync::Arc;
 
+use nalgebra::{Matrix3, Vector3};
+
 use crate::config::SuspensionParams;
 use crate::engine::error::EngineError;
 use crate::engine::exponential::matrix_etd;
 use crate::engine::state::NET_MAX;
 use crate::model::network::{ElementValues, Topology};
+use crate::model::vehicle::VehicleParams;
 
 /// One simulation of a batch: a topology, its element values and a road seed.
 #[derive(Clone, Debug)]
@@ -168,19 +171,84 @@ pub fn axle_values(p: &SuspensionParams, front: bool) -> ElementValues {
     }
 }
 
-/// A lane's packed model: the four corners' networks (fl, fr, rl, rr).
+/// How the inerters across the struts couple the body and the wheels,
+/// folded once per lane (it depends only on the inertances and the
+/// vehicle). With `F_i = F0_i + e_i (z̈_u,i − Z̈_s,i)` and
+/// `m_u z̈_u = F_t − F_i`, eliminating the wheel accelerations gives
+/// `F_i = F̃_i − μ_i Z̈_s,i` with `F̃_i = (m_u F0_i + e_i F_t,i)/(m_u + e_i)`
+/// and `μ_i = e_i m_u/(m_u + e_i)`, and the body's heave, pitch and roll
+/// accelerations solve `M q̈ = Q + Σ J_i F̃_i` with the symmetric
+/// positive-definite `M = diag(m_s, I_y, I_x) + Σ μ_i J_i J_iᵀ`,
+/// `J_i = (1, −x_i, y_i)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyCoupling {
+    /// M⁻¹ (heave, pitch, roll), from its Cholesky factor.
+    pub mass_inverse: [[f64; 3]; 3],
+    /// m_u/(m_u + e_i): the strut force's share of F̃_i.
+    pub strut_share: [f64; 4],
+    /// e_i/(m_u + e_i): the tire force's share of F̃_i, and the body
+    /// corner acceleration's share of the wheel's.
+    pub tire_share: [f64; 4],
+    /// 1/(m_u + e_i), 1/kg.
+    pub wheel_mass_inverse: [f64; 4],
+}
+
+impl BodyCoupling {
+    pub fn new(vehicle: &VehicleParams, inertance: [f64; 4]) -> BodyCoupling {
+        let mu_mass = vehicle.unsprung_masses();
+        let (cx, cy) = (vehicle.corner_x(), vehicle.corner_y());
+        let mut m = Matrix3::from_diagonal(&Vector3::new(
+            vehicle.sprung_mass,
+            vehicle.pitch_inertia,
+            vehicle.roll_inertia,
+        ));
+        let mut c = BodyCoupling {
+            mass_inverse: [[0.0; 3]; 3],
+            strut_share: [0.0; 4],
+            tire_share: [0.0; 4],
+            wheel_mass_inverse: [0.0; 4],
+        };
+        for i in 0..4 {
+            let e = inertance[i];
+            let total = mu_mass[i] + e;
+            c.strut_share[i] = mu_mass[i] / total;
+            c.tire_share[i] = e / total;
+            c.wheel_mass_inverse[i] = 1.0 / total;
+            let j = Vector3::new(1.0, -cx[i], cy[i]);
+            m += (e * mu_mass[i] / total) * j * j.transpose();
+        }
+        // M is symmetric positive definite for every valid vehicle (its
+        // diagonal part alone is); the fallback never triggers in practice.
+        let inv = m
+            .cholesky()
+            .map(|ch| ch.inverse())
+            .unwrap_or_else(|| m.try_inverse().unwrap_or_else(Matrix3::zeros));
+        for r in 0..3 {
+            for k in 0..3 {
+                c.mass_inverse[r][k] = inv[(r, k)];
+            }
+        }
+        c
+    }
+}
+
+/// A lane's packed model: the four corners' networks (fl, fr, rl, rr) and
+/// the body coupling of their inerters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LaneModel {
     pub corners: [CornerNetwork; 4],
+    pub body: BodyCoupling,
 }
 
 impl LaneModel {
-    pub fn build(lane: &Lane, dt: f64) -> Result<LaneModel, EngineError> {
+    pub fn build(lane: &Lane, vehicle: &VehicleParams, dt: f64) -> Result<LaneModel, EngineError> {
         lane.params.validate().map_err(EngineError::Config)?;
         let front = CornerNetwork::build(&lane.topology, &axle_values(&lane.params, true), dt)?;
         let rear = CornerNetwork::build(&lane.topology, &axle_values(&lane.params, false), dt)?;
+        let corners = [front, front, rear, rear];
         Ok(LaneModel {
-            corners: [front, front, rear, rear],
+            corners,
+            body: BodyCoupling::new(vehicle, corners.map(|c| c.inertance)),
         })
     }
 }

@@ -10,6 +10,7 @@ pub mod gpu;
 pub mod gpu_layout;
 pub mod lane;
 pub mod metrics;
+pub mod roads;
 pub mod sampling;
 pub mod state;
 pub mod timeseries;

@@ -13,6 +13,9 @@
 //!   direction of travel — a self-aligning moment (pneumatic trail behind
 //!   the contact centre).
 //!
+//! Arc tangent and sine are [`crate::model::elementary`]'s (1–2 ulp, the
+//! same bits on every platform).
+//!
 //! Low speed: both slips use the guarded denominator
 //! `max(|V_x,w|, low_speed)` so they stay finite down to standstill. Below
 //! `low_speed` the tire behaves like a stiff viscous damper on the slip
@@ -23,6 +26,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{check_range, ConfigError};
+use crate::model::elementary::{atan, sin, sin_cos};
 
 /// One Magic Formula curve `Y(x) = D sin{C atan[B x − E (B x − atan(B x))]}`
 /// with `D = mu · F_z`.
@@ -65,7 +69,7 @@ impl MagicFormula {
 #[inline]
 pub fn magic_formula(x: f64, b: f64, c: f64, d: f64, e: f64) -> f64 {
     let bx = b * x;
-    d * (c * (bx - e * (bx - bx.atan())).atan()).sin()
+    d * sin(c * atan(bx - e * (bx - atan(bx))))
 }
 
 /// Tire parameters. Defaults: MODEL.md §2 (205/60R15 class, Pacejka 2006
@@ -126,6 +130,9 @@ pub struct Slip {
     pub kappa: f64,
     /// Slip angle alpha (rad).
     pub alpha: f64,
+    /// tan(alpha) = V_y,w / v_ref, kept so that the combined-slip weights
+    /// need no tangent of the angle just taken.
+    pub tan_alpha: f64,
     /// The guarded denominator max(|V_x,w|, low_speed), m/s.
     pub v_ref: f64,
 }
@@ -135,9 +142,11 @@ pub struct Slip {
 #[inline]
 pub fn tire_slip(p: &TireParams, vx_wheel: f64, vy_wheel: f64, omega: f64, radius: f64) -> Slip {
     let v_ref = vx_wheel.abs().max(p.low_speed);
+    let tan_alpha = vy_wheel / v_ref;
     Slip {
         kappa: (radius * omega - vx_wheel) / v_ref,
-        alpha: (vy_wheel / v_ref).atan(),
+        alpha: atan(tan_alpha),
+        tan_alpha,
         v_ref,
     }
 }
@@ -160,9 +169,8 @@ pub struct TireForces {
 /// tan(alpha) directly, which also stays defined for driving slip. Both are 1
 /// where sigma = 0.
 #[inline]
-pub fn combined_slip_weights(kappa: f64, alpha: f64) -> (f64, f64) {
+pub fn combined_slip_weights(kappa: f64, tan_alpha: f64) -> (f64, f64) {
     let lambda = -kappa;
-    let tan_alpha = alpha.tan();
     let sigma = (lambda * lambda + tan_alpha * tan_alpha).sqrt();
     if sigma > 0.0 {
         (lambda.abs() / sigma, tan_alpha.abs() / sigma)
@@ -171,14 +179,26 @@ pub fn combined_slip_weights(kappa: f64, alpha: f64) -> (f64, f64) {
     }
 }
 
-/// Tire forces at vertical load `fz` (N, ≥ 0) and the given slips.
+/// The Magic Formula and its slope dY/dx:
+/// `Y' = D C cos(C Φ) · B [(1 − E) + E/(1 + (B x)²)] / (1 + ψ²)`, with
+/// `ψ = B x − E (B x − atan(B x))` and `Φ = atan ψ`.
 #[inline]
-pub fn tire_forces(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> TireForces {
+pub fn magic_formula_with_slope(x: f64, b: f64, c: f64, d: f64, e: f64) -> (f64, f64) {
+    let bx = b * x;
+    let psi = bx - e * (bx - atan(bx));
+    let (sin_c, cos_c) = sin_cos(c * atan(psi));
+    let dpsi = b * ((1.0 - e) + e / (1.0 + bx * bx));
+    (d * sin_c, d * c * cos_c * dpsi / (1.0 + psi * psi))
+}
+
+/// Tire forces at vertical load `fz` (N, ≥ 0) and the given slip.
+#[inline]
+pub fn tire_forces(p: &TireParams, fz: f64, slip: &Slip) -> TireForces {
     let fz = fz.max(0.0);
-    let fx0 = p.fx.eval(kappa, fz);
-    let fy0 = -p.fy.eval(alpha, fz);
-    let mz0 = p.mz.eval(alpha, fz);
-    let (wx, wy) = combined_slip_weights(kappa, alpha);
+    let fx0 = p.fx.eval(slip.kappa, fz);
+    let fy0 = -p.fy.eval(slip.alpha, fz);
+    let mz0 = p.mz.eval(slip.alpha, fz);
+    let (wx, wy) = combined_slip_weights(slip.kappa, slip.tan_alpha);
     TireForces {
         fx: wx * fx0,
         fy: wy * fy0,
@@ -186,35 +206,52 @@ pub fn tire_forces(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> TireForce
     }
 }
 
-/// Longitudinal force only (used for the wheel-spin Jacobian).
+/// [`tire_forces`] and the slope of the combined longitudinal force,
+/// `dF_x/dkappa` (N per unit slip) at fixed alpha and load:
+/// `d(w_x F_x0)/dkappa = w_x F_x0' + F_x0 dw_x/dkappa`, with
+/// `dw_x/dkappa = sign(kappa) tan²(alpha)/sigma³`. The engine freezes it once
+/// per step as the wheel spin's stiffness.
 #[inline]
-pub fn tire_longitudinal_force(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> f64 {
-    let (wx, _) = combined_slip_weights(kappa, alpha);
-    wx * p.fx.eval(kappa, fz.max(0.0))
-}
-
-/// `dF_x/dkappa` by a central difference (N per unit slip). Only used to
-/// pick the exponential integrator's stiffness, so its accuracy affects the
-/// truncation error, not the model.
-#[inline]
-pub fn tire_longitudinal_slope(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> f64 {
-    const STEP: f64 = 1e-3;
-    (tire_longitudinal_force(p, fz, kappa + STEP, alpha)
-        - tire_longitudinal_force(p, fz, kappa - STEP, alpha))
-        / (2.0 * STEP)
+pub fn tire_forces_with_slope(p: &TireParams, fz: f64, slip: &Slip) -> (TireForces, f64) {
+    let fz = fz.max(0.0);
+    let (fx0, dfx0) = magic_formula_with_slope(slip.kappa, p.fx.b, p.fx.c, p.fx.mu * fz, p.fx.e);
+    let fy0 = -p.fy.eval(slip.alpha, fz);
+    let mz0 = p.mz.eval(slip.alpha, fz);
+    let (wx, wy) = combined_slip_weights(slip.kappa, slip.tan_alpha);
+    let sigma2 = slip.kappa * slip.kappa + slip.tan_alpha * slip.tan_alpha;
+    let dwx = if sigma2 > 0.0 {
+        slip.kappa.signum() * slip.tan_alpha * slip.tan_alpha / (sigma2 * sigma2.sqrt())
+    } else {
+        0.0
+    };
+    let forces = TireForces {
+        fx: wx * fx0,
+        fy: wy * fy0,
+        mz: wy * mz0,
+    };
+    (forces, wx * dfx0 + fx0 * dwx)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn slip(kappa: f64, alpha: f64) -> Slip {
+        Slip {
+            kappa,
+            alpha,
+            tan_alpha: alpha.tan(),
+            v_ref: 20.0,
+        }
+    }
+
     #[test]
     fn braking_slip_gives_retarding_force_and_side_slip_is_opposed() {
         let p = TireParams::default();
-        let f = tire_forces(&p, 4000.0, -0.05, 0.0);
+        let f = tire_forces(&p, 4000.0, &slip(-0.05, 0.0));
         assert!(f.fx < -1000.0, "fx = {}", f.fx);
         assert_eq!(f.fy, 0.0);
-        let f = tire_forces(&p, 4000.0, 0.0, -0.02);
+        let f = tire_forces(&p, 4000.0, &slip(0.0, -0.02));
         assert!(f.fy > 100.0, "negative slip angle must push left: {}", f.fy);
         assert!(f.mz < 0.0, "aligning moment turns the wheel back: {}", f.mz);
     }
@@ -228,7 +265,7 @@ mod tests {
             for j in -20..=20 {
                 let kappa = -(i as f64) / 40.0;
                 let alpha = j as f64 * 0.03;
-                let f = tire_forces(&p, fz, kappa, alpha);
+                let f = tire_forces(&p, fz, &slip(kappa, alpha));
                 assert!(f.fx.hypot(f.fy) <= limit * (1.0 + 1e-12));
             }
         }
@@ -238,9 +275,28 @@ mod tests {
     fn slope_at_origin_is_bcd() {
         let p = TireParams::default();
         let fz = 3900.0;
-        let slope = tire_longitudinal_slope(&p, fz, 0.0, 0.0);
+        let (_, slope) = tire_forces_with_slope(&p, fz, &slip(0.0, 0.0));
         let bcd = p.fx.stiffness_per_load() * fz;
-        // Central difference with step 1e-3: truncation error O(B² step²) ≈ 1e-4.
-        assert!((slope / bcd - 1.0).abs() < 5e-4, "{slope} vs {bcd}");
+        assert!((slope / bcd - 1.0).abs() < 1e-12, "{slope} vs {bcd}");
+    }
+
+    #[test]
+    fn analytic_slope_equals_a_fine_central_difference() {
+        let p = TireParams::default();
+        let fz = 4200.0;
+        let fx = |kappa: f64, alpha: f64| tire_forces(&p, fz, &slip(kappa, alpha)).fx;
+        for &kappa in &[-0.8, -0.2, -0.07, -0.01, 0.003, 0.05, 0.3] {
+            for &alpha in &[0.0, -0.04, 0.01, 0.2] {
+                let (f, slope) = tire_forces_with_slope(&p, fz, &slip(kappa, alpha));
+                assert_eq!(f.fx, fx(kappa, alpha));
+                let step = 1e-6;
+                let fd = (fx(kappa + step, alpha) - fx(kappa - step, alpha)) / (2.0 * step);
+                let scale = p.fx.stiffness_per_load() * fz;
+                assert!(
+                    (slope - fd).abs() <= 1e-6 * scale,
+                    "kappa {kappa} alpha {alpha}: analytic {slope}, difference {fd}"
+                );
+            }
+        }
     }
 }
