@@ -1,52 +1,264 @@
-//! `isdlab bench`: lane throughput of a backend at several batch sizes.
-//! Speed is measured here and in the criterion benches, never asserted in
-//! tests.
+//! `isdlab bench`: lane throughput of one or more backends on the same
+//! random lanes, side by side in one sitting. Speed is measured here and in
+//! the criterion benches, never asserted in tests.
+//!
+//! Each backend first runs a warm-up batch (compiling GPU pipelines and
+//! generating the roads), then every batch size `repeat` times; the median
+//! wall time is reported. Figures:
+//! * lane-steps/s: lanes × steps per lane / wall s;
+//! * lane-s/s: simulated lane-seconds per wall second (lanes × duration /
+//!   wall s), fair across step sizes;
+//! * per core: lane-s/s divided by the CPU cores doing the work (the CPU
+//!   path's threads; a software adapter's threads, `LP_NUM_THREADS` or all
+//!   cores); none for a hardware GPU.
 
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
 use serde::Serialize;
 
 use crate::config::Config;
-use crate::engine::batch::BatchEvaluator;
+use crate::engine::batch::{step_count, BatchEvaluator};
 use crate::engine::error::EngineError;
+use crate::engine::gpu::AdapterSummary;
 use crate::engine::sampling::random_lanes;
 use crate::model::network::presets;
 
-/// One measured batch size.
+/// The machine the numbers came from.
 #[derive(Clone, Debug, Serialize)]
-pub struct BenchPoint {
+pub struct Machine {
+    /// Logical CPUs available to this process.
+    pub cpus: usize,
+    pub cpu_model: String,
+    /// The GPU adapter of the gpu runs (null without one).
+    pub adapter: Option<AdapterSummary>,
+}
+
+impl Machine {
+    pub fn probe() -> Machine {
+        Machine {
+            cpus: available_cpus(),
+            cpu_model: cpu_model(),
+            adapter: None,
+        }
+    }
+}
+
+/// Logical CPUs available to this process.
+pub fn available_cpus() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
+/// The CPU's model name (Linux: /proc/cpuinfo), or "unknown".
+pub fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Threads a software adapter (lavapipe) runs on: `LP_NUM_THREADS`, else
+/// all cores.
+pub fn software_adapter_threads() -> usize {
+    std::env::var("LP_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(available_cpus)
+}
+
+/// One backend at one batch size.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchResult {
+    /// "cpu" or "gpu".
+    pub backend: String,
+    /// The device: "N threads" or the adapter's name.
+    pub device: String,
     pub lanes: usize,
+    /// Steps per lane.
+    pub steps: usize,
+    /// Median wall time of the repetitions, s.
     pub wall_s: f64,
-    pub lanes_per_s: f64,
-    /// Integrated vehicle-seconds per wall second.
-    pub realtime_factor: f64,
+    /// Every repetition's wall time, s.
+    pub walls_s: Vec<f64>,
+    pub lane_steps_per_s: f64,
+    pub lane_seconds_per_s: f64,
+    /// lane-s/s per CPU core doing the work; null for a hardware GPU.
+    pub per_core: Option<f64>,
+    /// Those cores; null for a hardware GPU.
+    pub cores: Option<usize>,
+    /// Lanes that diverged (random parameters over the box; 0 expected).
     pub diverged: usize,
 }
 
-/// Runs one batch of each size (random parameters over the box, every
-/// preset topology, 8 road seeds) and times it.
-pub fn run_bench(
-    backend: &mut dyn BatchEvaluator,
-    cfg: &Config,
-    sizes: &[usize],
-    seed: u64,
-) -> Result<Vec<BenchPoint>, EngineError> {
+/// A whole `isdlab bench` run.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    pub machine: Machine,
+    pub maneuver: String,
+    pub duration_s: f64,
+    pub dt: f64,
+    pub repeat: usize,
+    pub seed: u64,
+    pub results: Vec<BenchResult>,
+    /// gpu lane-s/s over cpu lane-s/s per batch size (both measured).
+    pub ratio_gpu_cpu: BTreeMap<String, f64>,
+}
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct BenchSettings {
+    pub sizes: Vec<usize>,
+    pub repeat: usize,
+    pub seed: u64,
+}
+
+/// The lanes of one batch size: random parameters over the optimisation
+/// box, every preset topology in turn, 8 road seeds. The same for every
+/// backend.
+pub fn bench_lanes(cfg: &Config, n: usize, seed: u64) -> Vec<crate::engine::Lane> {
     let topologies: Vec<_> = presets().into_iter().map(Arc::new).collect();
     let seeds: Vec<u64> = (1..=8).collect();
+    random_lanes(n, seed, &cfg.suspension, &topologies, &seeds)
+}
+
+/// Median of a non-empty slice.
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// Measures one backend: a warm-up batch, then every size `repeat` times.
+/// `cores` is the number of CPU cores doing the work (None for a hardware
+/// GPU).
+pub fn bench_backend(
+    backend: &mut dyn BatchEvaluator,
+    backend_name: &str,
+    device: &str,
+    cores: Option<usize>,
+    cfg: &Config,
+    settings: &BenchSettings,
+) -> Result<Vec<BenchResult>, EngineError> {
+    let steps = step_count(cfg);
+    let largest = settings.sizes.iter().copied().max().unwrap_or(1);
+    let warmup = bench_lanes(cfg, largest.min(256), settings.seed);
+    backend.evaluate(cfg, &warmup)?;
     let mut out = Vec::new();
-    for &n in sizes {
-        let lanes = random_lanes(n, seed, &cfg.suspension, &topologies, &seeds);
-        let start = Instant::now();
-        let results = backend.evaluate(cfg, &lanes)?;
-        let wall = start.elapsed().as_secs_f64();
-        out.push(BenchPoint {
+    for &n in &settings.sizes {
+        let lanes = bench_lanes(cfg, n, settings.seed);
+        let mut walls = Vec::with_capacity(settings.repeat);
+        let mut diverged = 0;
+        for _ in 0..settings.repeat.max(1) {
+            let start = Instant::now();
+            let results = backend.evaluate(cfg, &lanes)?;
+            walls.push(start.elapsed().as_secs_f64());
+            diverged = results.iter().filter(|r| r.diverged).count();
+        }
+        let wall = median(&walls);
+        let lane_seconds_per_s = n as f64 * cfg.maneuver.duration() / wall;
+        out.push(BenchResult {
+            backend: backend_name.to_string(),
+            device: device.to_string(),
             lanes: n,
+            steps,
             wall_s: wall,
-            lanes_per_s: n as f64 / wall,
-            realtime_factor: n as f64 * cfg.maneuver.duration() / wall,
-            diverged: results.iter().filter(|r| r.diverged).count(),
+            walls_s: walls,
+            lane_steps_per_s: n as f64 * steps as f64 / wall,
+            lane_seconds_per_s,
+            per_core: cores.map(|c| lane_seconds_per_s / c.max(1) as f64),
+            cores,
+            diverged,
         });
     }
     Ok(out)
+}
+
+impl BenchReport {
+    /// Fills in the gpu/cpu ratio of every size measured on both.
+    pub fn compute_ratios(&mut self) {
+        self.ratio_gpu_cpu.clear();
+        for g in self.results.iter().filter(|r| r.backend == "gpu") {
+            if let Some(c) = self
+                .results
+                .iter()
+                .find(|r| r.backend == "cpu" && r.lanes == g.lanes)
+            {
+                self.ratio_gpu_cpu.insert(
+                    g.lanes.to_string(),
+                    g.lane_seconds_per_s / c.lane_seconds_per_s,
+                );
+            }
+        }
+    }
+
+    /// A readable table.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "isdlab bench: {}, {} s at dt {} s ({} steps per lane), median of {}; {} CPUs ({})\n",
+            self.maneuver,
+            self.duration_s,
+            self.dt,
+            self.results.first().map(|r| r.steps).unwrap_or(0),
+            self.repeat,
+            self.machine.cpus,
+            self.machine.cpu_model
+        );
+        s.push_str(&format!(
+            "{:<8} {:<36} {:>8} {:>10} {:>12} {:>12} {:>14} {:>8}\n",
+            "backend",
+            "device",
+            "lanes",
+            "wall s",
+            "lane-steps/s",
+            "lane-s/s",
+            "lane-s/s/core",
+            "gpu/cpu"
+        ));
+        for r in &self.results {
+            let ratio = if r.backend == "gpu" {
+                self.ratio_gpu_cpu
+                    .get(&r.lanes.to_string())
+                    .map(|x| format!("{x:.2}"))
+                    .unwrap_or_else(|| "-".into())
+            } else {
+                "-".into()
+            };
+            s.push_str(&format!(
+                "{:<8} {:<36} {:>8} {:>10.3} {:>12.4e} {:>12.1} {:>14} {:>8}\n",
+                r.backend,
+                truncate(&r.device, 36),
+                r.lanes,
+                r.wall_s,
+                r.lane_steps_per_s,
+                r.lane_seconds_per_s,
+                r.per_core
+                    .map(|p| format!("{p:.1}"))
+                    .unwrap_or_else(|| "-".into()),
+                ratio
+            ));
+        }
+        s
+    }
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        s.chars().take(n - 1).chain(['…']).collect()
+    }
 }

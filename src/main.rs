@@ -12,8 +12,8 @@ use serde_json::json;
 
 use isdlab::config::{Config, ConfigError};
 use isdlab::engine::gpu::GpuBackend;
+use isdlab::engine::open::{open_backend, Announce, Backend};
 use isdlab::engine::EngineError;
-use isdlab::engine::{BatchEvaluator, CpuBackend};
 use isdlab::model::maneuver::ManeuverKind;
 use isdlab::model::network::{resolve, ElementValues};
 use isdlab::model::road::RoadClass;
@@ -44,24 +44,30 @@ enum Command {
 
 #[derive(Args, Debug)]
 struct BenchArgs {
-    /// Batch sizes, comma separated.
-    #[arg(long, default_value = "1,64,1024")]
-    lanes: String,
-    /// Backend: cpu, gpu or auto.
-    #[arg(long, default_value = "cpu")]
+    /// Backends to measure side by side, comma separated: cpu, gpu, auto.
+    #[arg(long, default_value = "cpu,gpu")]
     backend: String,
-    /// Worker threads of the cpu backend (default: all cores).
+    /// Batch sizes, comma separated.
+    #[arg(long, default_value = "1024,16384")]
+    lanes: String,
+    /// Worker threads of the cpu backend (default: all cores; at most 4× the cores).
     #[arg(long)]
     threads: Option<usize>,
     /// Manoeuvre to simulate.
     #[arg(long, default_value = "step-steer-brake")]
     maneuver: String,
-    /// Seed of the random parameter sets.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
     /// Simulated duration, s (default: the manoeuvre's).
     #[arg(long)]
     duration: Option<f64>,
+    /// Integration step, s (default: the config's, 0.001).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Repetitions per backend and size; the median is reported.
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    /// Seed of the random parameter sets.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -228,29 +234,6 @@ impl From<EngineError> for Failure {
     }
 }
 
-/// An opened backend.
-enum Opened {
-    Cpu(CpuBackend),
-    Gpu(Box<GpuBackend>),
-}
-
-impl Opened {
-    fn evaluator(&mut self) -> &mut dyn BatchEvaluator {
-        match self {
-            Opened::Cpu(c) => c,
-            Opened::Gpu(g) => g.as_mut(),
-        }
-    }
-
-    /// Shows a progress bar on stderr (only when it is a terminal).
-    fn show_progress(&mut self, label: &str) {
-        match self {
-            Opened::Cpu(c) => c.set_progress(cpu_progress(label)),
-            Opened::Gpu(g) => g.set_progress(gpu_progress(label)),
-        }
-    }
-}
-
 fn new_bar(label: &str) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
     if !std::io::stderr().is_terminal() {
@@ -288,46 +271,22 @@ fn gpu_progress(label: &str) -> Option<Box<dyn FnMut(isdlab::engine::gpu::Progre
     }))
 }
 
-/// Opens `cpu`, `gpu` or `auto`. `auto` takes a real GPU when one is
-/// present and says which; with only a software adapter (lavapipe) or none
-/// it takes the cpu backend, which is faster than a CPU-emulated GPU.
-fn open_backend(name: &str, threads: Option<usize>) -> Result<Opened, Failure> {
-    let cpu = || -> Result<Opened, Failure> {
-        Ok(Opened::Cpu(match threads {
-            Some(t) => CpuBackend::with_threads(t)?,
-            None => CpuBackend::new(),
-        }))
-    };
-    match name {
-        "cpu" => cpu(),
-        "gpu" => GpuBackend::new()
-            .map(|g| Opened::Gpu(Box::new(g)))
-            .map_err(|e| Failure {
-                code: 1,
-                message: format!("--backend gpu: {e}"),
-            }),
-        "auto" => match GpuBackend::new() {
-            Ok(g) if !g.adapter().is_cpu() => {
-                let a = g.adapter();
-                eprintln!(
-                    "isdlab: backend auto: using GPU adapter {} ({}, {})",
-                    a.name, a.driver, a.backend
-                );
-                Ok(Opened::Gpu(Box::new(g)))
-            }
-            Ok(g) => {
-                eprintln!("isdlab: backend auto: only a software adapter ({}) is present; using the cpu backend", g.adapter().name);
-                cpu()
-            }
-            Err(e) => {
-                eprintln!("isdlab: backend auto: {e}; using the cpu backend");
-                cpu()
-            }
+/// Opens `cpu`, `gpu` or `auto` (see `isdlab::engine::open`) for batches of
+/// about `batch_lanes` lanes; `auto` says what it chose on stderr.
+fn open(name: &str, threads: Option<usize>, batch_lanes: usize) -> Result<Backend, Failure> {
+    let announce: Announce = Box::new(|line: &str| eprintln!("isdlab: {line}"));
+    open_backend(name, threads, Some(announce), batch_lanes).map_err(|e| match e {
+        EngineError::Gpu(g) => Failure {
+            code: 1,
+            message: format!("--backend {name}: {g}"),
         },
-        other => Err(Failure::input(format!(
-            "--backend {other}: allowed cpu, gpu, auto"
-        ))),
-    }
+        other => Failure::from(other),
+    })
+}
+
+/// Shows progress bars on stderr (only when it is a terminal).
+fn show_progress(backend: &mut Backend, label: &str) {
+    backend.set_progress(cpu_progress(label), gpu_progress(label));
 }
 
 /// Parses "a=1,b=2" into (name, value) pairs; values must be finite numbers.
@@ -411,9 +370,9 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         road_seed: seed,
         record_every: args.out.as_ref().map(|_| args.every),
     };
-    let out = match open_backend(&args.backend, None)? {
-        Opened::Cpu(_) => run_simulation(req)?,
-        Opened::Gpu(mut g) => run_simulation_gpu(req, &mut g)?,
+    let out = match open(&args.backend, None, 1)? {
+        Backend::Cpu(_) => run_simulation(req)?,
+        Backend::Gpu(mut g) => run_simulation_gpu(req, &mut g)?,
     };
     if let Some(dir) = &args.out {
         out.write(dir).map_err(|e| Failure {
@@ -488,74 +447,102 @@ fn topology(args: TopologyArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn bench(args: BenchArgs) -> Result<(), Failure> {
-    let mut sizes = Vec::new();
-    for part in args
-        .lanes
-        .split(',')
-        .map(str::trim)
-        .filter(|p| !p.is_empty())
-    {
-        let n: usize = part
-            .parse()
-            .map_err(|_| Failure::input(format!("--lanes: '{part}' is not a lane count")))?;
-        if n == 0 || n > 10_000_000 {
+/// A comma-separated list of positive integers within `lo..=hi`.
+fn parse_counts(text: &str, flag: &str, lo: usize, hi: usize) -> Result<Vec<usize>, Failure> {
+    let mut out = Vec::new();
+    for part in text.split(',').map(str::trim) {
+        let n: usize = part.parse().map_err(|_| {
+            Failure::input(format!(
+                "{flag}: '{part}' is not a count; allowed: comma-separated integers {lo} to {hi}"
+            ))
+        })?;
+        if n < lo || n > hi {
             return Err(Failure::input(format!(
-                "--lanes: {n} is out of range: allowed 1 to 10000000"
+                "{flag}: {n} is out of range: allowed {lo} to {hi}"
             )));
         }
-        sizes.push(n);
+        out.push(n);
+    }
+    Ok(out)
+}
+
+fn bench(args: BenchArgs) -> Result<(), Failure> {
+    use isdlab::bench::{bench_backend, BenchReport, BenchSettings, Machine};
+    let sizes = parse_counts(&args.lanes, "--lanes", 1, 10_000_000)?;
+    let cores = isdlab::bench::available_cpus();
+    if let Some(t) = args.threads {
+        if t == 0 || t > 4 * cores {
+            return Err(Failure::input(format!(
+                "--threads {t} is out of range: allowed 1 to {} (4 × the {cores} cores)",
+                4 * cores
+            )));
+        }
+    }
+    if args.repeat == 0 || args.repeat > 1000 {
+        return Err(Failure::input(format!(
+            "--repeat {} is out of range: allowed 1 to 1000",
+            args.repeat
+        )));
+    }
+    let backends: Vec<String> = args
+        .backend
+        .split(',')
+        .map(|b| b.trim().to_string())
+        .collect();
+    for b in &backends {
+        if !["cpu", "gpu", "auto"].contains(&b.as_str()) {
+            return Err(Failure::input(format!(
+                "--backend: '{b}' is not a backend; allowed: a comma-separated list of cpu, gpu, auto"
+            )));
+        }
     }
     let mut cfg = Config::default();
     cfg.maneuver.kind = ManeuverKind::from_name(&args.maneuver)?;
     if let Some(d) = args.duration {
         cfg.maneuver.duration_s = Some(d);
     }
+    if let Some(dt) = args.dt {
+        cfg.integrator.dt = dt;
+    }
     cfg.validate()?;
-    let mut opened = open_backend(&args.backend, args.threads)?;
-    let (name, device) = match &opened {
-        Opened::Cpu(_) => (
-            "cpu",
-            format!(
-                "{} threads",
-                args.threads.unwrap_or_else(rayon::current_num_threads)
-            ),
-        ),
-        Opened::Gpu(g) => (
-            "gpu",
-            format!(
-                "{} ({}, {})",
-                g.adapter().name,
-                g.adapter().driver,
-                g.adapter().device_type
-            ),
-        ),
+    let settings = BenchSettings {
+        sizes: sizes.clone(),
+        repeat: args.repeat,
+        seed: args.seed,
     };
-    opened.show_progress(&format!("bench {name}"));
-    let points = isdlab::bench::run_bench(opened.evaluator(), &cfg, &sizes, args.seed)?;
+    let mut report = BenchReport {
+        machine: Machine::probe(),
+        maneuver: cfg.maneuver.kind.name().to_string(),
+        duration_s: cfg.maneuver.duration(),
+        dt: cfg.integrator.dt,
+        repeat: args.repeat,
+        seed: args.seed,
+        results: Vec::new(),
+        ratio_gpu_cpu: Default::default(),
+    };
+    let largest = sizes.iter().copied().max().unwrap_or(1);
+    for name in &backends {
+        let mut backend = open(name, args.threads, largest)?;
+        if let Some(a) = backend.adapter() {
+            report.machine.adapter = Some(a.clone());
+        }
+        let label = format!("bench {}", backend.name());
+        show_progress(&mut backend, &label);
+        let (bname, device, cores) = (backend.name(), backend.device(), backend.cores());
+        let results = bench_backend(backend.evaluator(), bname, &device, cores, &cfg, &settings)?;
+        report.results.extend(results);
+    }
+    report.compute_ratios();
     if args.json {
         println!(
             "{}",
-            json!({"backend": name, "device": device, "maneuver": args.maneuver,
-            "duration_s": cfg.maneuver.duration(), "dt": cfg.integrator.dt, "points": points})
+            serde_json::to_string(&report).map_err(|e| Failure {
+                code: 1,
+                message: format!("serialising the report: {e}"),
+            })?
         );
     } else {
-        println!(
-            "isdlab bench: backend {name} [{device}], {} of {} s at dt {} s",
-            args.maneuver,
-            cfg.maneuver.duration(),
-            cfg.integrator.dt
-        );
-        println!(
-            "{:>10} {:>12} {:>14} {:>14} {:>9}",
-            "lanes", "wall s", "lanes/s", "sim-s/s", "diverged"
-        );
-        for p in points {
-            println!(
-                "{:>10} {:>12.4} {:>14.1} {:>14.1} {:>9}",
-                p.lanes, p.wall_s, p.lanes_per_s, p.realtime_factor, p.diverged
-            );
-        }
+        print!("{}", report.table());
     }
     Ok(())
 }
@@ -643,10 +630,11 @@ fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         let topo_name = args.topology.clone().unwrap_or_default();
         let topology =
             Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
-        let mut opened = open_backend(&args.backend, None)?;
-        let backend_name = match &opened {
-            Opened::Cpu(_) => json!({"backend": "cpu"}),
-            Opened::Gpu(g) => json!({"backend": "gpu", "adapter": g.adapter()}),
+        let pop = args.pop.unwrap_or(200);
+        let mut opened = open(&args.backend, None, pop)?;
+        let backend_name = match opened.adapter() {
+            None => json!({"backend": "cpu"}),
+            Some(a) => json!({"backend": "gpu", "adapter": a}),
         };
         let mut problem = isdlab::opt::suspension::SuspensionProblem::new(
             cfg.clone(),

@@ -237,6 +237,11 @@ impl CpuBackend {
         self.progress = progress;
     }
 
+    /// Removes and returns the progress callback.
+    pub fn take_progress(&mut self) -> Option<LaneProgress> {
+        self.progress.take()
+    }
+
     /// A backend limited to `threads` worker threads.
     pub fn with_threads(threads: usize) -> Result<CpuBackend, EngineError> {
         let pool = rayon::ThreadPoolBuilder::new()

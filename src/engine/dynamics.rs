@@ -15,6 +15,7 @@ use crate::model::elementary::{sin, sin_cos};
 use crate::model::maneuver::{DriverInput, ManeuverSpec};
 use crate::model::road::{RoadProfile, Track};
 use crate::model::tire::{tire_forces, tire_forces_with_slope, tire_slip, TireParams};
+use crate::model::vec4::Vec4;
 use crate::model::vehicle::{VehicleParams, GRAVITY};
 
 /// Constants of one run shared by all its lanes.
@@ -156,16 +157,11 @@ pub fn suspension_forces(
     f
 }
 
-/// Dynamic tire force `k_t (z_r − z_u)`, limited below by −F_z0 (the tire
-/// leaves the road and cannot pull).
-#[inline]
-pub fn tire_vertical_force(
-    ctx: &ModelContext,
-    road_height: f64,
-    wheel_height: f64,
-    i: usize,
-) -> f64 {
-    (ctx.vehicle.tire_stiffness * (road_height - wheel_height)).max(-ctx.static_load[i])
+/// Dynamic tire forces `k_t (z_r − z_u)`, limited below by −F_z0 (the
+/// tire leaves the road and cannot pull).
+#[inline(always)]
+pub fn tire_vertical_force(ctx: &ModelContext, road_height: Vec4, wheel_height: Vec4) -> Vec4 {
+    (ctx.vehicle.tire_stiffness * (road_height - wheel_height)).max(-Vec4(ctx.static_load))
 }
 
 /// Heave, pitch and roll accelerations with the inerters across the struts
@@ -266,64 +262,60 @@ fn right_hand_side(
     let f0 = suspension_forces(ctx, lane, x, &dx, &dv);
 
     let mut ev = StageEvaluation::default();
-    let mut ft = [0.0; 4];
-    let mut fx_body = 0.0;
-    let mut fy_body = 0.0;
-    let mut yaw_moment = 0.0;
+    // Road heights under the wheels, each at its own path position.
+    let mut zr = Vec4::default();
     for i in 0..4 {
-        let front = i < 2;
         let track = if i % 2 == 0 {
             Track::Left
         } else {
             Track::Right
         };
-        // Road height under the wheel at its own path position.
-        let zr = road.height(track, x[S] + ctx.corner_x[i]);
-        ft[i] = tire_vertical_force(ctx, zr, x[ZU + i], i);
-        let fz = ctx.static_load[i] + ft[i];
-        // Wheel-centre velocity, body frame, then wheel frame.
-        let vx = u - r * ctx.corner_y[i];
-        let vy = vl + r * ctx.corner_x[i];
-        let (sd, cd) = if front { (sin_d, cos_d) } else { (0.0, 1.0) };
-        let vxw = vx * cd + vy * sd;
-        let vyw = -vx * sd + vy * cd;
-        let omega = x[OMEGA + i];
-        let slip = tire_slip(&ctx.tire, vxw, vyw, omega, v.wheel_radius);
-        let tf = match full.as_deref_mut() {
-            Some(f) => {
-                let (tf, slope) = tire_forces_with_slope(&ctx.tire, fz, &slip);
-                f.fx_slope[i] = slope;
-                tf
-            }
-            None => tire_forces(&ctx.tire, fz, &slip),
-        };
-        let fxb = tf.fx * cd - tf.fy * sd;
-        let fyb = tf.fx * sd + tf.fy * cd;
-        fx_body += fxb;
-        fy_body += fyb;
-        yaw_moment += ctx.corner_x[i] * fyb - ctx.corner_y[i] * fxb + tf.mz;
-        // Wheel spin: the brake opposes rotation and fades to zero at
-        // standstill, so it never reverses the wheel.
-        let tb_mag = if front {
-            input.brake_front
-        } else {
-            input.brake_rear
-        };
-        let tb = tb_mag * (omega / v.brake_spin_threshold).tanh();
-        ev.deriv[OMEGA + i] = (-tf.fx * v.wheel_radius - tb) / v.wheel_inertia;
-
-        if let Some(f) = full.as_deref_mut() {
-            let s = &mut f.signals;
-            s.road_height[i] = zr;
-            s.tire_load[i] = fz;
-            s.kappa[i] = slip.kappa;
-            s.alpha[i] = slip.alpha;
-            s.slip_speed[i] = slip.v_ref;
-            s.fx[i] = tf.fx;
-            s.fy[i] = tf.fy;
-            s.mz[i] = tf.mz;
-            s.brake_torque[i] = tb;
+        zr[i] = road.height(track, x[S] + ctx.corner_x[i]);
+    }
+    // The four tires at once.
+    let corner = |k: usize| Vec4([x[k], x[k + 1], x[k + 2], x[k + 3]]);
+    let ft = tire_vertical_force(ctx, zr, corner(ZU));
+    let fz = Vec4(ctx.static_load) + ft;
+    // Wheel-centre velocities, body frame, then wheel frame (front steered).
+    let (cx, cy) = (Vec4(ctx.corner_x), Vec4(ctx.corner_y));
+    let vx = u - r * cy;
+    let vy = vl + r * cx;
+    let sd = Vec4([sin_d, sin_d, 0.0, 0.0]);
+    let cd = Vec4([cos_d, cos_d, 1.0, 1.0]);
+    let vxw = vx * cd + vy * sd;
+    let vyw = -vx * sd + vy * cd;
+    let omega = corner(OMEGA);
+    let slip = tire_slip(&ctx.tire, vxw, vyw, omega, v.wheel_radius);
+    let tf = match full.as_deref_mut() {
+        Some(f) => {
+            let (tf, slope) = tire_forces_with_slope(&ctx.tire, fz, &slip);
+            f.fx_slope = slope.0;
+            tf
         }
+        None => tire_forces(&ctx.tire, fz, &slip),
+    };
+    let fxb = tf.fx * cd - tf.fy * sd;
+    let fyb = tf.fx * sd + tf.fy * cd;
+    let fx_body = fxb.sum();
+    let fy_body = fyb.sum();
+    let yaw_moment = (cx * fyb - cy * fxb + tf.mz).sum();
+    // Wheel spin: the brake opposes rotation and fades to zero at
+    // standstill, so it never reverses the wheel.
+    let tb_mag = Vec4::axles(input.brake_front, input.brake_rear);
+    let tb = tb_mag * (omega / v.brake_spin_threshold).map(f64::tanh);
+    let spin_rate = (-tf.fx * v.wheel_radius - tb) / v.wheel_inertia;
+    ev.deriv[OMEGA..OMEGA + 4].copy_from_slice(&spin_rate.0);
+    if let Some(f) = full.as_deref_mut() {
+        let s = &mut f.signals;
+        s.road_height = zr.0;
+        s.tire_load = fz.0;
+        s.kappa = slip.kappa.0;
+        s.alpha = slip.alpha.0;
+        s.slip_speed = slip.v_ref.0;
+        s.fx = tf.fx.0;
+        s.fy = tf.fy.0;
+        s.mz = tf.mz.0;
+        s.brake_torque = tb.0;
     }
     let ax = fx_body / v.total_mass;
     let ay = fy_body / v.total_mass;
@@ -333,7 +325,7 @@ fn right_hand_side(
     deriv[R] = yaw_moment / v.yaw_inertia;
     deriv[S] = u;
 
-    let (qdd, zudd, force) = body_accelerations(ctx, lane, x, &f0, &ft, ax, ay);
+    let (qdd, zudd, force) = body_accelerations(ctx, lane, x, &f0, &ft.0, ax, ay);
     deriv[ZS] = x[ZS_DOT];
     deriv[THETA] = x[THETA_DOT];
     deriv[PHI] = x[PHI_DOT];
@@ -350,7 +342,7 @@ fn right_hand_side(
         let s = &mut f.signals;
         s.input = input;
         s.sws = dx.map(|d| -d);
-        s.tire_dynamic = ft;
+        s.tire_dynamic = ft.0;
         let total_load: f64 = s.tire_load.iter().sum();
         s.ltr = if total_load > 0.0 {
             (s.tire_load[1] + s.tire_load[3] - s.tire_load[0] - s.tire_load[2]) / total_load

@@ -111,7 +111,8 @@ pub struct Progress {
     pub lane_steps_total: u64,
 }
 
-type ProgressFn = Box<dyn FnMut(Progress) + Send>;
+/// Called after every submission.
+pub type ProgressFn = Box<dyn FnMut(Progress) + Send>;
 
 /// Traced lanes' state histories: lane index → (time s, state) rows.
 pub type Traces = HashMap<usize, Vec<(f64, State)>>;
@@ -333,6 +334,11 @@ impl GpuBackend {
     /// Reports progress after every submission.
     pub fn set_progress(&mut self, f: Option<ProgressFn>) {
         self.progress = f;
+    }
+
+    /// Removes and returns the progress callback.
+    pub fn take_progress(&mut self) -> Option<ProgressFn> {
+        self.progress.take()
     }
 
     /// Compiles the untraced pipelines of the given network orders now (each

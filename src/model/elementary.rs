@@ -8,10 +8,13 @@
 //! instructions with glibc (whose paths for the last bit cost about twice
 //! these); and these are plain arithmetic, so the reference gives the same
 //! bits on every platform, where libm implementations differ in the last
-//! bit. The tests compare them with `std` over wide ranges.
+//! bit. The tests compare them with `std` over wide ranges. [`atan4`] and
+//! [`sin_cos4`] are the same formulas on four corners at once, branch-free.
 
 // The coefficients are quoted as published.
 #![allow(clippy::excessive_precision)]
+
+use crate::model::vec4::{Mask4, Vec4};
 
 /// tan(3π/8)
 const T3P8: f64 = 2.414_213_562_373_095_048_80;
@@ -82,77 +85,139 @@ const DP2: f64 = 3.774_894_707_930_798_176_68e-8;
 const DP3: f64 = 2.695_151_429_079_059_526_45e-15;
 const FOUR_OVER_PI: f64 = 1.273_239_544_735_162_686_15;
 
-#[inline]
+#[inline(always)]
 fn sin_poly(z: f64, zz: f64) -> f64 {
     let p = ((((SIN_C[0] * zz + SIN_C[1]) * zz + SIN_C[2]) * zz + SIN_C[3]) * zz + SIN_C[4]) * zz
         + SIN_C[5];
     z + z * zz * p
 }
 
-#[inline]
+#[inline(always)]
 fn cos_poly(zz: f64) -> f64 {
     let p = ((((COS_C[0] * zz + COS_C[1]) * zz + COS_C[2]) * zz + COS_C[3]) * zz + COS_C[4]) * zz
         + COS_C[5];
     1.0 - 0.5 * zz + zz * zz * p
 }
 
-/// The reduction of |x| to z ∈ [−π/4, π/4] and its quadrant: |x| = z + qπ/2.
-#[inline]
-fn reduce(a: f64) -> (f64, u64) {
-    // Octant of a (a ≥ 0, so truncation is the floor), rounded up to
-    // even: the quadrant's centre.
-    let mut j = (a * FOUR_OVER_PI) as u64;
-    if j & 1 == 1 {
-        j += 1;
-    }
-    let y = j as f64;
-    let z = ((a - y * DP1) - y * DP2) - y * DP3;
-    (z, (j >> 1) & 3)
-}
+/// π/2 in three parts (Cody–Waite): the first two have trailing zeros, so
+/// q·PIO2_1 and q·PIO2_2 are exact for the quadrant counts met here.
+const PIO2_1: f64 = 2.0 * DP1;
+const PIO2_2: f64 = 2.0 * DP2;
+const PIO2_3: f64 = 2.0 * DP3;
+const TWO_OVER_PI: f64 = 0.5 * FOUR_OVER_PI;
+/// 1.5·2⁵²: adding and subtracting it rounds an f64 below 2⁵¹ to the
+/// nearest integer (ties to even) without a library call.
+const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
 
 /// Largest |x| the reduction here serves; beyond it (and for non-finite x)
 /// `std` takes over.
 const REDUCE_MAX: f64 = 1_048_576.0;
 
+/// x = r + q·π/2 with r ∈ [−π/4, π/4] (to rounding): (r, q mod 4). No
+/// branch: the tire model's arguments change quadrant unpredictably.
+#[inline(always)]
+fn reduce(x: f64) -> (f64, u64) {
+    let q = (x * TWO_OVER_PI + ROUND_MAGIC) - ROUND_MAGIC;
+    let r = ((x - q * PIO2_1) - q * PIO2_2) - q * PIO2_3;
+    (r, (q as i64 as u64) & 3)
+}
+
 /// sin x, accurate to 2 ulp.
-#[inline]
+#[inline(always)]
 pub fn sin(x: f64) -> f64 {
-    let a = x.abs();
-    if a.is_nan() || a >= REDUCE_MAX {
+    if x.is_nan() || x.abs() >= REDUCE_MAX {
         return x.sin();
     }
-    let (z, q) = reduce(a);
-    let zz = z * z;
-    let s = match q {
-        0 => sin_poly(z, zz),
-        1 => cos_poly(zz),
-        2 => -sin_poly(z, zz),
-        _ => -cos_poly(zz),
-    };
-    if x < 0.0 {
-        -s
+    let (r, q) = reduce(x);
+    let rr = r * r;
+    let (s, c) = (sin_poly(r, rr), cos_poly(rr));
+    let v = if q & 1 == 0 { s } else { c };
+    if q & 2 == 0 {
+        v
     } else {
-        s
+        -v
     }
 }
 
 /// (sin x, cos x), each accurate to 2 ulp.
-#[inline]
+#[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    let a = x.abs();
-    if a.is_nan() || a >= REDUCE_MAX {
+    if x.is_nan() || x.abs() >= REDUCE_MAX {
         return x.sin_cos();
     }
-    let (z, q) = reduce(a);
-    let zz = z * z;
-    let (s, c) = (sin_poly(z, zz), cos_poly(zz));
-    let (sin_a, cos_a) = match q {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
+    let (r, q) = reduce(x);
+    let rr = r * r;
+    let (s, c) = (sin_poly(r, rr), cos_poly(rr));
+    // Quadrant q: (sin, cos) of x is (s, c), (c, −s), (−s, −c), (−c, s).
+    let (sin_x, cos_x) = if q & 1 == 0 { (s, c) } else { (c, -s) };
+    if q & 2 == 0 {
+        (sin_x, cos_x)
+    } else {
+        (-sin_x, -cos_x)
+    }
+}
+
+/// [`atan`] of four values at once, branch-free (the same operations,
+/// hence the same bits, lane by lane).
+#[inline(never)]
+pub fn atan4(x: Vec4) -> Vec4 {
+    let a = x.abs();
+    let big = a.gt(Vec4::splat(T3P8));
+    let mid = a.gt(Vec4::splat(0.66));
+    let num = Vec4::select(big, Vec4::splat(-1.0), Vec4::select(mid, a - 1.0, a));
+    let den = Vec4::select(big, a, Vec4::select(mid, a + 1.0, Vec4::splat(1.0)));
+    let base = Vec4::select(
+        big,
+        Vec4::splat(PIO2),
+        Vec4::select(mid, Vec4::splat(PIO4), Vec4::splat(0.0)),
+    );
+    let extra = Vec4::select(
+        big,
+        Vec4::splat(MOREBITS),
+        Vec4::select(mid, Vec4::splat(0.5 * MOREBITS), Vec4::splat(0.0)),
+    );
+    let r = num / den;
+    let z = r * r;
+    let p = (((ATAN_P[0] * z + ATAN_P[1]) * z + ATAN_P[2]) * z + ATAN_P[3]) * z + ATAN_P[4];
+    let q = ((((z + ATAN_Q[0]) * z + ATAN_Q[1]) * z + ATAN_Q[2]) * z + ATAN_Q[3]) * z + ATAN_Q[4];
+    let y = base + (r * (z * p / q) + r + extra);
+    y.copysign(x)
+}
+
+/// [`sin_cos`] of four values at once, branch-free, for |x| < 2²⁰ (the
+/// tire model's arguments are below 5). The quadrant is read from the low
+/// bits of the rounding sum (1.5·2⁵² + q has q's low bits), so no lane
+/// leaves the vector registers.
+#[inline(always)]
+pub fn sin_cos4(x: Vec4) -> (Vec4, Vec4) {
+    let t = x * TWO_OVER_PI + ROUND_MAGIC;
+    let q = t - ROUND_MAGIC;
+    let r = ((x - q * PIO2_1) - q * PIO2_2) - q * PIO2_3;
+    let rr = r * r;
+    let ps = ((((SIN_C[0] * rr + SIN_C[1]) * rr + SIN_C[2]) * rr + SIN_C[3]) * rr + SIN_C[4]) * rr
+        + SIN_C[5];
+    let s = r + r * rr * ps;
+    let pc = ((((COS_C[0] * rr + COS_C[1]) * rr + COS_C[2]) * rr + COS_C[3]) * rr + COS_C[4]) * rr
+        + COS_C[5];
+    let c = 1.0 - 0.5 * rr + rr * rr * pc;
+    // Quadrant k = q mod 4: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s).
+    let k = t.0.map(|v| v.to_bits());
+    let odd = Mask4(k.map(|b| (b & 1).wrapping_neg()));
+    let upper = k.map(|b| ((b >> 1) & 1) << 63);
+    let sin_x = Vec4::select(odd, c, s);
+    let cos_x = Vec4::select(odd, -s, c);
+    let flip = |v: Vec4| {
+        Vec4(std::array::from_fn(|i| {
+            f64::from_bits(v.0[i].to_bits() ^ upper[i])
+        }))
     };
-    (if x < 0.0 { -sin_a } else { sin_a }, cos_a)
+    (flip(sin_x), flip(cos_x))
+}
+
+/// [`sin`] of four values at once (see [`sin_cos4`]).
+#[inline(always)]
+pub fn sin4(x: Vec4) -> Vec4 {
+    sin_cos4(x).0
 }
 
 #[cfg(test)]
@@ -209,5 +274,23 @@ mod tests {
         }
         assert!(sin(f64::NAN).is_nan());
         assert_eq!(sin(1e300), 1e300f64.sin());
+    }
+
+    #[test]
+    fn the_four_lane_versions_give_the_scalar_bits() {
+        let xs = samples(6.0, 50_000);
+        for c in xs.chunks_exact(4) {
+            let v = Vec4([c[0], c[1], c[2], c[3]]);
+            let a = atan4(v);
+            let (s, co) = sin_cos4(v);
+            for i in 0..4 {
+                assert_eq!(a[i].to_bits(), atan(c[i]).to_bits(), "atan({:e})", c[i]);
+                if c[i].abs() < 1e6 {
+                    let (ss, cc) = sin_cos(c[i]);
+                    assert_eq!(s[i].to_bits(), ss.to_bits(), "sin({:e})", c[i]);
+                    assert_eq!(co[i].to_bits(), cc.to_bits(), "cos({:e})", c[i]);
+                }
+            }
+        }
     }
 }

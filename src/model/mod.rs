@@ -6,4 +6,5 @@ pub mod maneuver;
 pub mod network;
 pub mod road;
 pub mod tire;
+pub mod vec4;
 pub mod vehicle;

@@ -26,7 +26,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::config::{check_range, ConfigError};
-use crate::model::elementary::{atan, sin, sin_cos};
+use crate::model::elementary::{atan4, sin4, sin_cos4};
+use crate::model::vec4::Vec4;
 
 /// One Magic Formula curve `Y(x) = D sin{C atan[B x − E (B x − atan(B x))]}`
 /// with `D = mu · F_z`.
@@ -45,9 +46,9 @@ pub struct MagicFormula {
 }
 
 impl MagicFormula {
-    /// `Y(x)` at vertical load `fz` (N).
-    #[inline]
-    pub fn eval(&self, x: f64, fz: f64) -> f64 {
+    /// `Y(x)` at vertical loads `fz` (N), four corners at once.
+    #[inline(always)]
+    pub fn eval(&self, x: Vec4, fz: Vec4) -> Vec4 {
         magic_formula(x, self.b, self.c, self.mu * fz, self.e)
     }
 
@@ -65,11 +66,11 @@ impl MagicFormula {
     }
 }
 
-/// The Magic Formula itself.
-#[inline]
-pub fn magic_formula(x: f64, b: f64, c: f64, d: f64, e: f64) -> f64 {
+/// The Magic Formula itself, four corners at once.
+#[inline(never)]
+pub fn magic_formula(x: Vec4, b: f64, c: f64, d: Vec4, e: f64) -> Vec4 {
     let bx = b * x;
-    d * sin(c * atan(bx - e * (bx - atan(bx))))
+    d * sin4(c * atan4(bx - e * (bx - atan4(bx))))
 }
 
 /// Tire parameters. Defaults: MODEL.md §2 (205/60R15 class, Pacejka 2006
@@ -123,43 +124,43 @@ impl TireParams {
     }
 }
 
-/// Slip of one wheel.
+/// Slip of the four wheels.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Slip {
     /// Slip ratio kappa (-), negative when braking.
-    pub kappa: f64,
+    pub kappa: Vec4,
     /// Slip angle alpha (rad).
-    pub alpha: f64,
+    pub alpha: Vec4,
     /// tan(alpha) = V_y,w / v_ref, kept so that the combined-slip weights
     /// need no tangent of the angle just taken.
-    pub tan_alpha: f64,
+    pub tan_alpha: Vec4,
     /// The guarded denominator max(|V_x,w|, low_speed), m/s.
-    pub v_ref: f64,
+    pub v_ref: Vec4,
 }
 
-/// Slip from the wheel-centre velocity in the wheel frame (m/s) and the
-/// wheel's spin (rad/s) and rolling radius (m).
-#[inline]
-pub fn tire_slip(p: &TireParams, vx_wheel: f64, vy_wheel: f64, omega: f64, radius: f64) -> Slip {
-    let v_ref = vx_wheel.abs().max(p.low_speed);
+/// Slip from the wheel-centre velocities in the wheel frames (m/s) and the
+/// wheels' spins (rad/s) and rolling radius (m).
+#[inline(always)]
+pub fn tire_slip(p: &TireParams, vx_wheel: Vec4, vy_wheel: Vec4, omega: Vec4, radius: f64) -> Slip {
+    let v_ref = vx_wheel.abs().max(Vec4::splat(p.low_speed));
     let tan_alpha = vy_wheel / v_ref;
     Slip {
         kappa: (radius * omega - vx_wheel) / v_ref,
-        alpha: atan(tan_alpha),
+        alpha: atan4(tan_alpha),
         tan_alpha,
         v_ref,
     }
 }
 
-/// Tire forces in the wheel frame.
+/// Tire forces in the wheel frames.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TireForces {
     /// Longitudinal force, N (positive forward).
-    pub fx: f64,
+    pub fx: Vec4,
     /// Lateral force, N (positive left).
-    pub fy: f64,
+    pub fy: Vec4,
     /// Aligning moment, N·m (positive turns left).
-    pub mz: f64,
+    pub mz: Vec4,
 }
 
 /// Combined-slip weights of the paper's eqs. 17–18:
@@ -167,38 +168,41 @@ pub struct TireForces {
 /// weights `|sigma_x|/sigma` and `|sigma_y|/sigma`; the common factor
 /// `1/(1+lambda)` cancels, so the weights are computed from lambda and
 /// tan(alpha) directly, which also stays defined for driving slip. Both are 1
-/// where sigma = 0.
-#[inline]
-pub fn combined_slip_weights(kappa: f64, tan_alpha: f64) -> (f64, f64) {
+/// where sigma = 0. Returns (w_x, w_y, sigma).
+#[inline(always)]
+pub fn combined_slip_weights(kappa: Vec4, tan_alpha: Vec4) -> (Vec4, Vec4, Vec4) {
     let lambda = -kappa;
     let sigma = (lambda * lambda + tan_alpha * tan_alpha).sqrt();
-    if sigma > 0.0 {
-        (lambda.abs() / sigma, tan_alpha.abs() / sigma)
-    } else {
-        (1.0, 1.0)
-    }
+    let some = sigma.gt(Vec4::splat(0.0));
+    let one = Vec4::splat(1.0);
+    let inv = one / Vec4::select(some, sigma, one);
+    (
+        Vec4::select(some, lambda.abs() * inv, one),
+        Vec4::select(some, tan_alpha.abs() * inv, one),
+        sigma,
+    )
 }
 
-/// The Magic Formula and its slope dY/dx:
+/// The Magic Formula and its slope dY/dx, four corners at once:
 /// `Y' = D C cos(C Φ) · B [(1 − E) + E/(1 + (B x)²)] / (1 + ψ²)`, with
 /// `ψ = B x − E (B x − atan(B x))` and `Φ = atan ψ`.
-#[inline]
-pub fn magic_formula_with_slope(x: f64, b: f64, c: f64, d: f64, e: f64) -> (f64, f64) {
+#[inline(never)]
+pub fn magic_formula_with_slope(x: Vec4, b: f64, c: f64, d: Vec4, e: f64) -> (Vec4, Vec4) {
     let bx = b * x;
-    let psi = bx - e * (bx - atan(bx));
-    let (sin_c, cos_c) = sin_cos(c * atan(psi));
+    let psi = bx - e * (bx - atan4(bx));
+    let (sin_c, cos_c) = sin_cos4(c * atan4(psi));
     let dpsi = b * ((1.0 - e) + e / (1.0 + bx * bx));
     (d * sin_c, d * c * cos_c * dpsi / (1.0 + psi * psi))
 }
 
-/// Tire forces at vertical load `fz` (N, ≥ 0) and the given slip.
-#[inline]
-pub fn tire_forces(p: &TireParams, fz: f64, slip: &Slip) -> TireForces {
-    let fz = fz.max(0.0);
+/// Tire forces at vertical loads `fz` (N, ≥ 0) and the given slips.
+#[inline(always)]
+pub fn tire_forces(p: &TireParams, fz: Vec4, slip: &Slip) -> TireForces {
+    let fz = fz.max(Vec4::splat(0.0));
     let fx0 = p.fx.eval(slip.kappa, fz);
     let fy0 = -p.fy.eval(slip.alpha, fz);
     let mz0 = p.mz.eval(slip.alpha, fz);
-    let (wx, wy) = combined_slip_weights(slip.kappa, slip.tan_alpha);
+    let (wx, wy, _) = combined_slip_weights(slip.kappa, slip.tan_alpha);
     TireForces {
         fx: wx * fx0,
         fy: wy * fy0,
@@ -209,21 +213,21 @@ pub fn tire_forces(p: &TireParams, fz: f64, slip: &Slip) -> TireForces {
 /// [`tire_forces`] and the slope of the combined longitudinal force,
 /// `dF_x/dkappa` (N per unit slip) at fixed alpha and load:
 /// `d(w_x F_x0)/dkappa = w_x F_x0' + F_x0 dw_x/dkappa`, with
-/// `dw_x/dkappa = sign(kappa) tan²(alpha)/sigma³`. The engine freezes it once
-/// per step as the wheel spin's stiffness.
-#[inline]
-pub fn tire_forces_with_slope(p: &TireParams, fz: f64, slip: &Slip) -> (TireForces, f64) {
-    let fz = fz.max(0.0);
+/// `dw_x/dkappa = sign(kappa) tan²(alpha)/sigma³ = sign(kappa) w_y²/sigma`.
+/// The engine freezes it once per step as the wheel spin's stiffness.
+#[inline(always)]
+pub fn tire_forces_with_slope(p: &TireParams, fz: Vec4, slip: &Slip) -> (TireForces, Vec4) {
+    let fz = fz.max(Vec4::splat(0.0));
     let (fx0, dfx0) = magic_formula_with_slope(slip.kappa, p.fx.b, p.fx.c, p.fx.mu * fz, p.fx.e);
     let fy0 = -p.fy.eval(slip.alpha, fz);
     let mz0 = p.mz.eval(slip.alpha, fz);
-    let (wx, wy) = combined_slip_weights(slip.kappa, slip.tan_alpha);
-    let sigma2 = slip.kappa * slip.kappa + slip.tan_alpha * slip.tan_alpha;
-    let dwx = if sigma2 > 0.0 {
-        slip.kappa.signum() * slip.tan_alpha * slip.tan_alpha / (sigma2 * sigma2.sqrt())
-    } else {
-        0.0
-    };
+    let (wx, wy, sigma) = combined_slip_weights(slip.kappa, slip.tan_alpha);
+    let some = sigma.gt(Vec4::splat(0.0));
+    let dwx = Vec4::select(
+        some,
+        slip.kappa.sign() * wy * wy / Vec4::select(some, sigma, Vec4::splat(1.0)),
+        Vec4::splat(0.0),
+    );
     let forces = TireForces {
         fx: wx * fx0,
         fy: wy * fy0,
@@ -232,28 +236,41 @@ pub fn tire_forces_with_slope(p: &TireParams, fz: f64, slip: &Slip) -> (TireForc
     (forces, wx * dfx0 + fx0 * dwx)
 }
 
+/// The forces of one wheel at load `fz` (N), slip ratio `kappa` and slip
+/// angle `alpha` (rad), for checks and plots: (F_x, F_y, M_z).
+pub fn wheel_forces(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> (f64, f64, f64) {
+    let slip = Slip {
+        kappa: Vec4::splat(kappa),
+        alpha: Vec4::splat(alpha),
+        tan_alpha: Vec4::splat(alpha.tan()),
+        v_ref: Vec4::splat(1.0),
+    };
+    let f = tire_forces(p, Vec4::splat(fz), &slip);
+    (f.fx[0], f.fy[0], f.mz[0])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn slip(kappa: f64, alpha: f64) -> Slip {
         Slip {
-            kappa,
-            alpha,
-            tan_alpha: alpha.tan(),
-            v_ref: 20.0,
+            kappa: Vec4::splat(kappa),
+            alpha: Vec4::splat(alpha),
+            tan_alpha: Vec4::splat(alpha.tan()),
+            v_ref: Vec4::splat(20.0),
         }
     }
 
     #[test]
     fn braking_slip_gives_retarding_force_and_side_slip_is_opposed() {
         let p = TireParams::default();
-        let f = tire_forces(&p, 4000.0, &slip(-0.05, 0.0));
-        assert!(f.fx < -1000.0, "fx = {}", f.fx);
-        assert_eq!(f.fy, 0.0);
-        let f = tire_forces(&p, 4000.0, &slip(0.0, -0.02));
-        assert!(f.fy > 100.0, "negative slip angle must push left: {}", f.fy);
-        assert!(f.mz < 0.0, "aligning moment turns the wheel back: {}", f.mz);
+        let (fx, fy, _) = wheel_forces(&p, 4000.0, -0.05, 0.0);
+        assert!(fx < -1000.0, "fx = {fx}");
+        assert_eq!(fy, 0.0);
+        let (_, fy, mz) = wheel_forces(&p, 4000.0, 0.0, -0.02);
+        assert!(fy > 100.0, "negative slip angle must push left: {fy}");
+        assert!(mz < 0.0, "aligning moment turns the wheel back: {mz}");
     }
 
     #[test]
@@ -265,9 +282,26 @@ mod tests {
             for j in -20..=20 {
                 let kappa = -(i as f64) / 40.0;
                 let alpha = j as f64 * 0.03;
-                let f = tire_forces(&p, fz, &slip(kappa, alpha));
-                assert!(f.fx.hypot(f.fy) <= limit * (1.0 + 1e-12));
+                let (fx, fy, _) = wheel_forces(&p, fz, kappa, alpha);
+                assert!(fx.hypot(fy) <= limit * (1.0 + 1e-12));
             }
+        }
+    }
+
+    #[test]
+    fn corners_are_independent_lanes() {
+        let p = TireParams::default();
+        let s = Slip {
+            kappa: Vec4([-0.05, 0.0, -0.3, 0.01]),
+            alpha: Vec4([0.0, -0.02, 0.1, 0.0]),
+            tan_alpha: Vec4([0.0, (-0.02f64).tan(), 0.1f64.tan(), 0.0]),
+            v_ref: Vec4::splat(20.0),
+        };
+        let fz = Vec4([4000.0, 3000.0, 2500.0, 100.0]);
+        let f = tire_forces(&p, fz, &s);
+        for i in 0..4 {
+            let (fx, fy, mz) = wheel_forces(&p, fz[i], s.kappa[i], s.alpha[i]);
+            assert_eq!((f.fx[i], f.fy[i], f.mz[i]), (fx, fy, mz), "corner {i}");
         }
     }
 
@@ -275,26 +309,31 @@ mod tests {
     fn slope_at_origin_is_bcd() {
         let p = TireParams::default();
         let fz = 3900.0;
-        let (_, slope) = tire_forces_with_slope(&p, fz, &slip(0.0, 0.0));
+        let (_, slope) = tire_forces_with_slope(&p, Vec4::splat(fz), &slip(0.0, 0.0));
         let bcd = p.fx.stiffness_per_load() * fz;
-        assert!((slope / bcd - 1.0).abs() < 1e-12, "{slope} vs {bcd}");
+        assert!(
+            (slope[0] / bcd - 1.0).abs() < 1e-12,
+            "{} vs {bcd}",
+            slope[0]
+        );
     }
 
     #[test]
     fn analytic_slope_equals_a_fine_central_difference() {
         let p = TireParams::default();
         let fz = 4200.0;
-        let fx = |kappa: f64, alpha: f64| tire_forces(&p, fz, &slip(kappa, alpha)).fx;
+        let fx = |kappa: f64, alpha: f64| wheel_forces(&p, fz, kappa, alpha).0;
         for &kappa in &[-0.8, -0.2, -0.07, -0.01, 0.003, 0.05, 0.3] {
             for &alpha in &[0.0, -0.04, 0.01, 0.2] {
-                let (f, slope) = tire_forces_with_slope(&p, fz, &slip(kappa, alpha));
-                assert_eq!(f.fx, fx(kappa, alpha));
+                let (f, slope) = tire_forces_with_slope(&p, Vec4::splat(fz), &slip(kappa, alpha));
+                assert_eq!(f.fx[0], fx(kappa, alpha));
                 let step = 1e-6;
                 let fd = (fx(kappa + step, alpha) - fx(kappa - step, alpha)) / (2.0 * step);
                 let scale = p.fx.stiffness_per_load() * fz;
                 assert!(
-                    (slope - fd).abs() <= 1e-6 * scale,
-                    "kappa {kappa} alpha {alpha}: analytic {slope}, difference {fd}"
+                    (slope[0] - fd).abs() <= 1e-6 * scale,
+                    "kappa {kappa} alpha {alpha}: analytic {}, difference {fd}",
+                    slope[0]
                 );
             }
         }

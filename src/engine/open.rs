@@ -1,0 +1,210 @@
+//! Opening a backend by name: `cpu`, `gpu` or `auto`.
+//!
+//! `auto` takes the fastest path on the machine, decided when it is opened:
+//! * a real GPU (discrete, integrated or virtual) when one is present;
+//! * else a software adapter (lavapipe) when, measured on a short
+//!   calibration batch, it runs at least 1.1× the CPU reference path;
+//! * else the CPU path.
+//!
+//! For batches of fewer than [`MIN_SOFTWARE_GPU_LANES`] lanes (a single
+//! `simulate`) a software adapter is not calibrated for: the CPU path runs
+//! them. The choice is said on the announcement callback (the CLI prints it
+//! on stderr).
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::config::Config;
+use crate::engine::batch::BatchEvaluator;
+use crate::engine::cpu::{CpuBackend, LaneProgress};
+use crate::engine::error::EngineError;
+use crate::engine::gpu::{AdapterSummary, GpuBackend, Progress};
+use crate::engine::sampling::random_lanes;
+use crate::model::network::presets;
+
+/// Called with one line of text when `auto` has chosen.
+pub type Announce = Box<dyn FnMut(&str) + Send>;
+
+/// A backend opened by name.
+pub enum Backend {
+    Cpu(CpuBackend),
+    Gpu(Box<GpuBackend>),
+}
+
+impl std::fmt::Debug for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Backend::Cpu(c) => c.fmt(f),
+            Backend::Gpu(g) => g.fmt(f),
+        }
+    }
+}
+
+/// Smaller batches run on the CPU path under `auto` when the only adapter
+/// is a software one (no calibration is worth it for them).
+pub const MIN_SOFTWARE_GPU_LANES: usize = 16;
+/// Lanes and steps of `auto`'s calibration batch.
+const CALIBRATION_LANES: usize = 256;
+const CALIBRATION_STEPS: usize = 250;
+
+/// Opens `cpu`, `gpu` or `auto` for batches of about `batch_lanes` lanes;
+/// `threads` limits the CPU path's worker threads. `auto` says what it
+/// chose (and why) on `announce`. Errors: an unknown name is bad input
+/// ([`EngineError::Config`]); `gpu` without an adapter is
+/// [`EngineError::Gpu`].
+pub fn open_backend(
+    name: &str,
+    threads: Option<usize>,
+    announce: Option<Announce>,
+    batch_lanes: usize,
+) -> Result<Backend, EngineError> {
+    let cpu = || -> Result<CpuBackend, EngineError> {
+        match threads {
+            Some(t) => CpuBackend::with_threads(t),
+            None => Ok(CpuBackend::new()),
+        }
+    };
+    let mut announce = announce;
+    let mut say = |line: String| {
+        if let Some(a) = announce.as_mut() {
+            a(&line);
+        }
+    };
+    match name {
+        "cpu" => Ok(Backend::Cpu(cpu()?)),
+        "gpu" => Ok(Backend::Gpu(Box::new(GpuBackend::new()?))),
+        "auto" => match GpuBackend::new() {
+            Ok(g) if !g.adapter().is_cpu() => {
+                let a = g.adapter();
+                say(format!(
+                    "backend auto: using GPU adapter {} ({}, {})",
+                    a.name, a.driver, a.backend
+                ));
+                Ok(Backend::Gpu(Box::new(g)))
+            }
+            Ok(g) if batch_lanes < MIN_SOFTWARE_GPU_LANES => {
+                say(format!(
+                    "backend auto: no GPU (only the software adapter {}); a batch of {batch_lanes} lane(s) runs on the cpu backend",
+                    g.adapter().name
+                ));
+                Ok(Backend::Cpu(cpu()?))
+            }
+            Ok(mut g) => {
+                let mut c = cpu()?;
+                let name = g.adapter().name.clone();
+                match calibrate(&mut c, &mut g) {
+                    Ok(speedup) if speedup >= 1.1 => {
+                        say(format!(
+                            "backend auto: no GPU; the software adapter {name} runs {speedup:.1}x the cpu backend here (calibrated on {CALIBRATION_LANES} lanes); using it"
+                        ));
+                        Ok(Backend::Gpu(Box::new(g)))
+                    }
+                    Ok(speedup) => {
+                        say(format!(
+                            "backend auto: no GPU; the software adapter {name} runs {speedup:.2}x the cpu backend here; using the cpu backend"
+                        ));
+                        Ok(Backend::Cpu(c))
+                    }
+                    Err(EngineError::Gpu(e)) => {
+                        say(format!(
+                            "backend auto: the software adapter {name} failed ({e}); using the cpu backend"
+                        ));
+                        Ok(Backend::Cpu(c))
+                    }
+                    Err(e) => Err(e),
+                }
+            }
+            Err(e) => {
+                say(format!("backend auto: {e}; using the cpu backend"));
+                Ok(Backend::Cpu(cpu()?))
+            }
+        },
+        other => Err(EngineError::Config(crate::config::ConfigError::Invalid {
+            field: "--backend".into(),
+            message: format!("'{other}' is not a backend; allowed: cpu, gpu, auto"),
+        })),
+    }
+}
+
+/// How many times faster the adapter runs the same batch than the CPU path
+/// (after a warm-up that compiles its pipelines), on the default vehicle
+/// and manoeuvre, random lanes over the box, 250 steps.
+fn calibrate(cpu: &mut CpuBackend, gpu: &mut GpuBackend) -> Result<f64, EngineError> {
+    let mut cfg = Config::default();
+    cfg.maneuver.duration_s = Some(CALIBRATION_STEPS as f64 * cfg.integrator.dt);
+    let topologies: Vec<_> = presets().into_iter().map(Arc::new).collect();
+    let lanes = random_lanes(
+        CALIBRATION_LANES,
+        7,
+        &cfg.suspension,
+        &topologies,
+        &[cfg.road.seed],
+    );
+    gpu.evaluate(&cfg, &lanes[..64])?;
+    let t = Instant::now();
+    gpu.evaluate(&cfg, &lanes)?;
+    let gpu_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    cpu.evaluate(&cfg, &lanes)?;
+    let cpu_s = t.elapsed().as_secs_f64();
+    Ok(cpu_s / gpu_s.max(1e-9))
+}
+
+impl Backend {
+    /// The evaluator behind the trait.
+    pub fn evaluator(&mut self) -> &mut dyn BatchEvaluator {
+        match self {
+            Backend::Cpu(c) => c,
+            Backend::Gpu(g) => g.as_mut(),
+        }
+    }
+
+    /// Progress callbacks: per finished lane on the CPU path, per
+    /// submission on a GPU.
+    pub fn set_progress(
+        &mut self,
+        cpu: Option<LaneProgress>,
+        gpu: Option<Box<dyn FnMut(Progress) + Send>>,
+    ) {
+        match self {
+            Backend::Cpu(c) => c.set_progress(cpu),
+            Backend::Gpu(g) => g.set_progress(gpu),
+        }
+    }
+
+    /// The GPU adapter, on the gpu backend.
+    pub fn adapter(&self) -> Option<&AdapterSummary> {
+        match self {
+            Backend::Cpu(_) => None,
+            Backend::Gpu(g) => Some(g.adapter()),
+        }
+    }
+
+    /// "cpu" or "gpu".
+    pub fn name(&self) -> &'static str {
+        match self {
+            Backend::Cpu(_) => "cpu",
+            Backend::Gpu(_) => "gpu",
+        }
+    }
+
+    /// The device in words: "N threads" or the adapter's name.
+    pub fn device(&self) -> String {
+        match self {
+            Backend::Cpu(c) => format!("{} threads", c.threads()),
+            Backend::Gpu(g) => g.adapter().name.clone(),
+        }
+    }
+
+    /// CPU cores doing the work: the CPU path's threads, a software
+    /// adapter's threads; None for a hardware GPU.
+    pub fn cores(&self) -> Option<usize> {
+        match self {
+            Backend::Cpu(c) => Some(c.threads()),
+            Backend::Gpu(g) if g.adapter().is_cpu() => {
+                Some(crate::bench::software_adapter_threads())
+            }
+            Backend::Gpu(_) => None,
+        }
+    }
+}
