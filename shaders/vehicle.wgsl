@@ -202,6 +202,16 @@ fn sin_small_safe(x: vec4<f32>) -> vec4<f32> {
     return select(sin(select(x, vec4<f32>(1.0), small)), x, small);
 }
 
+// sin x for |x| ≤ 3π/2, the Magic Formula's range (|C atan ψ| < C π/2 and
+// C ≤ 3): one reflection sin x = sin(±π − x) into [−π/2, π/2], then the
+// Taylor polynomial to x¹¹ (error < 6e-9 there) in Horner form.
+fn sin_mf(x: vec4<f32>) -> vec4<f32> {
+    let r = select(x, sign(x) * 3.14159265 - x, abs(x) > vec4<f32>(1.5707963));
+    let z = select(r * r, vec4<f32>(0.0), abs(r) < vec4<f32>(1e-5));
+    let p = -1.6666667e-1 + z * (8.3333333e-3 + z * (-1.9841270e-4 + z * (2.7557319e-6 + z * -2.5052108e-8)));
+    return r + r * (z * p);
+}
+
 fn cos_small_safe(x: vec4<f32>) -> vec4<f32> {
     let small = abs(x) < vec4<f32>(1e-5);
     return select(cos(select(x, vec4<f32>(1.0), small)), vec4<f32>(1.0), small);
@@ -209,7 +219,7 @@ fn cos_small_safe(x: vec4<f32>) -> vec4<f32> {
 
 fn magic_formula(x: vec4<f32>, b: f32, c: f32, d: vec4<f32>, e: f32) -> vec4<f32> {
     let bx = b * x;
-    return d * sin_small_safe(c * atan_f32(bx - e * (bx - atan_f32(bx))));
+    return d * sin_mf(c * atan_f32(bx - e * (bx - atan_f32(bx))));
 }
 
 struct MagicFormulaSlope {

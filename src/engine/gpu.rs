@@ -36,7 +36,7 @@ use crate::engine::dynamics::{derivatives, initial_state, ModelContext};
 use crate::engine::error::EngineError;
 use crate::engine::gpu_layout::{
     lane as lix, maneuver_code, net as nix, record as rix, vehicle_shader_source, ChunkUniform,
-    ModelUniform, Variant, ROAD_TEXTURE_WIDTH, WORKGROUP_SIZE,
+    ModelUniform, Variant, ROAD_TEXTURE_WIDTH, WORKGROUP_SIZE_CPU, WORKGROUP_SIZE_GPU,
 };
 use crate::engine::lane::{CornerNetwork, Lane, LaneModel};
 use crate::engine::metrics::Metrics;
@@ -166,6 +166,9 @@ pub struct GpuBackend {
     pub timeout: Duration,
     /// Upper limit of lanes per block (default 65 536), below the binding limits.
     pub max_lanes_per_chunk: usize,
+    /// Invocations per workgroup: [`WORKGROUP_SIZE_CPU`] on a CPU adapter,
+    /// [`WORKGROUP_SIZE_GPU`] otherwise.
+    workgroup_size: u32,
     progress: Option<ProgressFn>,
 }
 
@@ -308,6 +311,11 @@ impl GpuBackend {
             target_submission: Duration::from_millis(500),
             timeout: Duration::from_secs(600),
             max_lanes_per_chunk: 65_536,
+            workgroup_size: if info.device_type == wgpu::DeviceType::Cpu {
+                WORKGROUP_SIZE_CPU
+            } else {
+                WORKGROUP_SIZE_GPU
+            },
             progress: None,
         })
     }
@@ -348,6 +356,7 @@ impl GpuBackend {
             self.pipeline(Variant {
                 order,
                 traced: false,
+                workgroup_size: self.workgroup_size,
             })?;
         }
         Ok(())
@@ -595,22 +604,27 @@ impl GpuBackend {
             .min(self.max_lanes_per_chunk as u64)
             .min(
                 self.limits.max_compute_workgroups_per_dimension as u64
-                    * WORKGROUP_SIZE as u64
+                    * self.workgroup_size as u64
                     * 64,
             )
             .max(1) as usize;
         let trace_lane_bytes = (trace_rows * N_STATE * 4) as u64;
         let max_rows = self.limits.max_texture_dimension_2d as u64;
-        let road_bytes_of = |seed: u64| {
+        let road_rows_of = |seed: u64| {
             (roads[road_of[&seed]].len_samples() as u64).div_ceil(ROAD_TEXTURE_WIDTH as u64)
         };
         let mut blocks: Vec<Block> = Vec::new();
         let is_traced: Vec<bool> = (0..lanes.len()).map(|i| traced.contains(&i)).collect();
-        for variant in
-            (0..=NET_MAX).flat_map(|order| [false, true].map(|traced| Variant { order, traced }))
-        {
+        let workgroup_size = self.workgroup_size;
+        for variant in (0..=NET_MAX).flat_map(|order| {
+            [false, true].map(|traced| Variant {
+                order,
+                traced,
+                workgroup_size,
+            })
+        }) {
             let mut current: Option<Block> = None;
-            let mut road_bytes = 0u64;
+            let mut road_rows = 0u64;
             let mut trace_bytes = 0u64;
             let mut seen: std::collections::HashSet<u64> = std::collections::HashSet::new();
             for i in (0..lanes.len())
@@ -620,7 +634,7 @@ impl GpuBackend {
                 let rb = if seen.contains(&seed) {
                     0
                 } else {
-                    road_bytes_of(seed)
+                    road_rows_of(seed)
                 };
                 let is_traced = is_traced[i];
                 let tb = if is_traced { trace_lane_bytes } else { 0 };
@@ -632,12 +646,12 @@ impl GpuBackend {
                 }
                 let full = current.as_ref().is_some_and(|b| {
                     b.lanes.len() >= lanes_cap
-                        || road_bytes + rb > max_rows
+                        || road_rows + rb > max_rows
                         || trace_bytes + tb > max_binding
                 });
                 if full {
                     blocks.extend(current.take());
-                    road_bytes = 0;
+                    road_rows = 0;
                     trace_bytes = 0;
                     seen.clear();
                 }
@@ -647,7 +661,7 @@ impl GpuBackend {
                     traced: Vec::new(),
                 });
                 if seen.insert(seed) {
-                    road_bytes += road_bytes_of(seed);
+                    road_rows += road_rows_of(seed);
                 }
                 trace_bytes += tb;
                 b.lanes.push(i);
@@ -794,7 +808,7 @@ impl GpuBackend {
                         entry(binding::TRACE, &trace_buf, trace_bytes),
                     ],
                 });
-                let groups = (n as u32).div_ceil(WORKGROUP_SIZE);
+                let groups = (n as u32).div_ceil(self.workgroup_size);
                 let gx = groups.min(self.limits.max_compute_workgroups_per_dimension.max(1));
                 let gy = groups.div_ceil(gx);
                 bound.push(BoundBlock {
@@ -824,7 +838,7 @@ impl GpuBackend {
                             trace_every as u32
                         },
                         trace_rows: trace_rows as u32,
-                        lanes_per_row: b.grid.0 * WORKGROUP_SIZE,
+                        lanes_per_row: b.grid.0 * self.workgroup_size,
                         pad: 0,
                     };
                     self.queue

@@ -229,8 +229,15 @@ pub mod record {
     pub const STRIDE: usize = SAMPLES + 1;
 }
 
-/// Workgroup size of the integration kernel.
-pub const WORKGROUP_SIZE: u32 = 64;
+/// Workgroup size of the integration kernel on a hardware GPU (two warps,
+/// one wavefront).
+pub const WORKGROUP_SIZE_GPU: u32 = 64;
+
+/// Workgroup size on a CPU adapter (lavapipe): two of its 8-wide SIMD
+/// batches. A CPU adapter hands whole workgroups to its threads, so small
+/// workgroups balance small batches (an NSGA-II generation of 200 lanes is
+/// 13 workgroups of 16, not 4 of 64, on 2 threads).
+pub const WORKGROUP_SIZE_CPU: u32 = 16;
 
 /// Stations per row of the road texture (a power of two; WebGPU
 /// guarantees 2-D textures of 8192).
@@ -286,7 +293,6 @@ pub fn wgsl_prelude() -> String {
         ("R_DIVERGED_STEP", record::DIVERGED_STEP),
         ("R_SAMPLES", record::SAMPLES),
         ("R_STRIDE", record::STRIDE),
-        ("WORKGROUP_SIZE", WORKGROUP_SIZE as usize),
         ("ROAD_TEXTURE_WIDTH", ROAD_TEXTURE_WIDTH as usize),
     ] {
         c(name, v);
@@ -467,13 +473,18 @@ pub struct Variant {
     /// carry no trace code at all: a store the lanes skip still costs a
     /// masked store per lane on a CPU adapter.
     pub traced: bool,
+    /// Invocations per workgroup.
+    pub workgroup_size: u32,
 }
 
 /// The integration shader of a variant: the prelude, `shaders/vehicle.wgsl`
 /// and the order's network code.
 pub fn vehicle_shader_source(v: Variant) -> String {
     let mut s = wgsl_prelude();
-    s.push_str(&format!("const TRACING: bool = {};\n", v.traced));
+    s.push_str(&format!(
+        "const TRACING: bool = {};\nconst WORKGROUP_SIZE: u32 = {}u;\n",
+        v.traced, v.workgroup_size
+    ));
     s.push_str(include_str!("../../shaders/vehicle.wgsl"));
     s.push_str(&network_wgsl(v.order));
     s
@@ -484,10 +495,16 @@ pub fn all_shader_sources() -> Vec<(String, String)> {
     let mut out = Vec::new();
     for order in 0..=NET_MAX {
         for traced in [false, true] {
-            out.push((
-                format!("vehicle.wgsl (network order {order}, traced {traced})"),
-                vehicle_shader_source(Variant { order, traced }),
-            ));
+            for workgroup_size in [WORKGROUP_SIZE_GPU, WORKGROUP_SIZE_CPU] {
+                out.push((
+                    format!("vehicle.wgsl (network order {order}, traced {traced}, workgroup {workgroup_size})"),
+                    vehicle_shader_source(Variant {
+                        order,
+                        traced,
+                        workgroup_size,
+                    }),
+                ));
+            }
         }
     }
     out

@@ -20,7 +20,6 @@ use crate::engine::cpu::{CpuBackend, LaneProgress};
 use crate::engine::error::EngineError;
 use crate::engine::gpu::{AdapterSummary, GpuBackend, Progress};
 use crate::engine::sampling::random_lanes;
-use crate::model::network::presets;
 
 /// Called with one line of text when `auto` has chosen.
 pub type Announce = Box<dyn FnMut(&str) + Send>;
@@ -127,12 +126,15 @@ pub fn open_backend(
 }
 
 /// How many times faster the adapter runs the same batch than the CPU path
-/// (after a warm-up that compiles its pipelines), on the default vehicle
-/// and manoeuvre, random lanes over the box, 250 steps.
+/// (after a warm-up that compiles its pipeline), on the default vehicle and
+/// manoeuvre: L4 (one pipeline to compile, the order of most presets) with
+/// random parameters over the box, 250 steps.
 fn calibrate(cpu: &mut CpuBackend, gpu: &mut GpuBackend) -> Result<f64, EngineError> {
     let mut cfg = Config::default();
     cfg.maneuver.duration_s = Some(CALIBRATION_STEPS as f64 * cfg.integrator.dt);
-    let topologies: Vec<_> = presets().into_iter().map(Arc::new).collect();
+    let topologies = vec![Arc::new(
+        crate::model::network::preset("L4").expect("preset L4 exists"),
+    )];
     let lanes = random_lanes(
         CALIBRATION_LANES,
         7,
