@@ -406,3 +406,77 @@ fn optimize_the_suspension_writes_passive_and_metric_columns() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_file(&cfg);
 }
+
+#[test]
+fn bench_json_has_the_contract_fields_and_consistent_rates() {
+    let v = json(&[
+        "bench",
+        "--backend",
+        "cpu",
+        "--lanes",
+        "9,18",
+        "--duration",
+        "0.05",
+        "--repeat",
+        "3",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    assert!(v["machine"]["cpus"].as_u64().unwrap() >= 1);
+    assert!(v["machine"]["cpu_model"].is_string());
+    assert!(v["machine"].get("adapter").is_some());
+    assert_eq!(v["dt"], 0.001);
+    let results = v["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2);
+    for (r, lanes) in results.iter().zip([9.0, 18.0]) {
+        assert_eq!(r["backend"], "cpu");
+        assert_eq!(r["lanes"].as_f64().unwrap(), lanes);
+        assert_eq!(r["steps"], 50);
+        assert_eq!(r["diverged"], 0);
+        let wall = r["wall_s"].as_f64().unwrap();
+        assert!(wall > 0.0);
+        let walls: Vec<f64> = r["walls_s"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|w| w.as_f64().unwrap())
+            .collect();
+        assert_eq!(walls.len(), 3);
+        let mut sorted = walls.clone();
+        sorted.sort_by(|a, b| a.total_cmp(b));
+        assert_eq!(wall, sorted[1], "the median of the repetitions");
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
+        assert!(close(
+            r["lane_steps_per_s"].as_f64().unwrap(),
+            lanes * 50.0 / wall
+        ));
+        let lsps = r["lane_seconds_per_s"].as_f64().unwrap();
+        assert!(close(lsps, lanes * 0.05 / wall));
+        assert_eq!(r["cores"], 1);
+        assert!(close(r["per_core"].as_f64().unwrap(), lsps));
+    }
+    assert!(v["ratio_gpu_cpu"].as_object().unwrap().is_empty());
+}
+
+#[test]
+fn bench_rejects_out_of_range_options_with_status_2() {
+    for (args, needle) in [
+        (vec!["bench", "--threads", "0"], "--threads"),
+        (vec!["bench", "--threads", "100000"], "--threads"),
+        (vec!["bench", "--lanes", ""], "--lanes"),
+        (vec!["bench", "--lanes", "0"], "--lanes"),
+        (vec!["bench", "--lanes", "64,,128"], "--lanes"),
+        (vec!["bench", "--repeat", "0"], "--repeat"),
+        (vec!["bench", "--backend", "tpu"], "tpu"),
+        (vec!["bench", "--maneuver", "slalom"], "slalom"),
+        (vec!["bench", "--duration=-1"], "duration"),
+    ] {
+        let (code, _, stderr) = isdlab(&args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: message '{stderr}' should name '{needle}'"
+        );
+    }
+}

@@ -183,3 +183,41 @@ fn a_million_lanes_run_in_one_call() {
         }
     }
 }
+
+#[test]
+fn a_run_past_the_first_road_texture_row_matches_the_cpu() {
+    let Some(mut g) = gpu() else { return };
+    // 40 m/s for 6 s reaches 241 m: beyond the 4096 stations (204.8 m) of
+    // the road texture's first row. A class-A road and default parameters
+    // keep every wheel on the road (where a wheel lifts off, the metrics are
+    // chaotic and f32 against f64 is not a fair test).
+    let mut cfg = Config::default();
+    cfg.maneuver.kind = ManeuverKind::Straight;
+    cfg.maneuver.speed = 40.0;
+    cfg.maneuver.duration_s = Some(6.0);
+    cfg.road.class = Some(isdlab::model::road::RoadClass::A);
+    let lanes: Vec<Lane> = ["passive", "L2", "L4", "L6", "L8"]
+        .iter()
+        .zip([5u64, 6, 7, 8, 9])
+        .map(|(name, seed)| Lane {
+            topology: Arc::new(preset(name).unwrap()),
+            params: cfg.suspension,
+            road_seed: seed,
+        })
+        .collect();
+    let c = CpuBackend::new().evaluate(&cfg, &lanes).expect("cpu");
+    let r = g.evaluate(&cfg, &lanes).expect("gpu");
+    for (i, (a, b)) in c.iter().zip(&r).enumerate() {
+        assert!(!a.diverged && !b.diverged, "lane {i}");
+        assert!(a.metrics.ltr_peak < 0.9, "lane {i}: a wheel lifts off");
+        for ((name, _), (x, y)) in isdlab::engine::metrics::METRIC_NAMES
+            .iter()
+            .zip(a.metrics.to_array().into_iter().zip(b.metrics.to_array()))
+        {
+            assert!(
+                (x - y).abs() <= tolerance_of(name) * x.abs(),
+                "lane {i} {name}: cpu {x} gpu {y}"
+            );
+        }
+    }
+}

@@ -114,3 +114,69 @@ fn simulate_gpu_out_dir_writes_the_time_series_from_gpu_states() {
     assert_eq!(m["backend"], "gpu");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn bench_runs_both_backends_on_the_same_lanes_and_reports_the_ratio() {
+    let Some(v) = gpu_json(&[
+        "bench",
+        "--backend",
+        "cpu,gpu",
+        "--lanes",
+        "16,40",
+        "--duration",
+        "0.05",
+        "--repeat",
+        "1",
+        "--json",
+    ]) else {
+        return;
+    };
+    let results = v["results"].as_array().unwrap();
+    assert_eq!(results.len(), 4);
+    assert!(v["machine"]["adapter"]["name"].is_string());
+    for lanes in ["16", "40"] {
+        let rate = |backend: &str| {
+            results
+                .iter()
+                .find(|r| r["backend"] == backend && r["lanes"].to_string() == lanes)
+                .map(|r| r["lane_seconds_per_s"].as_f64().unwrap())
+                .unwrap()
+        };
+        let ratio = v["ratio_gpu_cpu"][lanes].as_f64().unwrap();
+        assert!((ratio - rate("gpu") / rate("cpu")).abs() <= 1e-12 * ratio);
+    }
+    for r in results.iter().filter(|r| r["backend"] == "gpu") {
+        let software = v["machine"]["adapter"]["device_type"] == "Cpu";
+        assert_eq!(r["per_core"].is_number(), software, "{r}");
+        assert_eq!(r["diverged"], 0);
+    }
+}
+
+#[test]
+fn auto_says_on_stderr_which_backend_it_took() {
+    let (code, stdout, stderr) = isdlab(&[
+        "bench",
+        "--backend",
+        "auto",
+        "--lanes",
+        "32",
+        "--duration",
+        "0.02",
+        "--repeat",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    let backend = v["results"][0]["backend"].as_str().unwrap().to_string();
+    let line = stderr
+        .lines()
+        .find(|l| l.contains("backend auto:"))
+        .unwrap_or_else(|| panic!("no announcement on stderr: {stderr}"));
+    if line.contains("using it") || line.contains("using GPU adapter") {
+        assert_eq!(backend, "gpu", "{line}");
+    } else {
+        assert_eq!(backend, "cpu", "{line}");
+        assert!(line.contains("cpu backend"), "{line}");
+    }
+}
