@@ -274,23 +274,29 @@ struct TireForces {
 fn tire_forces(fz_in: vec4<f32>, slip: Slip) -> TireForces {
     let fz = max(fz_in, vec4<f32>(0.0));
     let fx0 = magic_formula(slip.kappa, model.fx_b, model.fx_c, model.fx_mu * fz, model.fx_e);
-    let fy0 = -magic_formula(slip.alpha, model.fy_b, model.fy_c, model.fy_mu * fz, model.fy_e);
-    let mz0 = magic_formula(slip.alpha, model.mz_b, model.mz_c, model.mz_mu * fz, model.mz_e);
-    let w = combined_slip_weights(slip.kappa, slip.tan_alpha);
-    return TireForces(w.x * fx0, w.y * fy0, w.y * mz0, vec4<f32>(0.0));
+    return combined_forces(fz, slip, fx0);
 }
 
 fn tire_forces_with_slope(fz_in: vec4<f32>, slip: Slip) -> TireForces {
     let fz = max(fz_in, vec4<f32>(0.0));
     let fx0 = magic_formula_with_slope(slip.kappa, model.fx_b, model.fx_c, model.fx_mu * fz, model.fx_e);
-    let fy0 = -magic_formula(slip.alpha, model.fy_b, model.fy_c, model.fy_mu * fz, model.fy_e);
-    let mz0 = magic_formula(slip.alpha, model.mz_b, model.mz_c, model.mz_mu * fz, model.mz_e);
+    var f = combined_forces(fz, slip, fx0.value);
     let w = combined_slip_weights(slip.kappa, slip.tan_alpha);
     // dw_x/dκ = sign(κ) tan²α/σ³ = sign(κ) w_y²/σ (no tiny intermediates).
     let sigma = sqrt(slip.kappa * slip.kappa + slip.tan_alpha * slip.tan_alpha);
     let some = sigma > vec4<f32>(0.0);
     let dwx = select(vec4<f32>(0.0), sign(slip.kappa) * w.y * w.y / select(vec4<f32>(1.0), sigma, some), some);
-    return TireForces(w.x * fx0.value, w.y * fy0, w.y * mz0, w.x * fx0.slope + fx0.value * dwx);
+    f.fx_slope = w.x * fx0.slope + fx0.value * dwx;
+    return f;
+}
+
+// The combined-slip forces from the pure longitudinal force fx0 (the
+// lateral force and aligning moment are evaluated here).
+fn combined_forces(fz: vec4<f32>, slip: Slip, fx0: vec4<f32>) -> TireForces {
+    let fy0 = -magic_formula(slip.alpha, model.fy_b, model.fy_c, model.fy_mu * fz, model.fy_e);
+    let mz0 = magic_formula(slip.alpha, model.mz_b, model.mz_c, model.mz_mu * fz, model.mz_e);
+    let w = combined_slip_weights(slip.kappa, slip.tan_alpha);
+    return TireForces(w.x * fx0, w.y * fy0, w.y * mz0, vec4<f32>(0.0));
 }
 
 // --------------------------------------------------------------------- road
@@ -663,49 +669,9 @@ fn accumulate_metrics(m: ptr<function, Metrics>, ev: Evaluation, roll_angle: f32
 
 // ----------------------------------------------------------- records, trace
 
-fn load_state(rb: u32) -> State {
-    let o = rb + R_X;
-    return State(
-        vec4<f32>(records[o], records[o + 1u], records[o + 2u], records[o + 3u]),
-        vec3<f32>(records[o + 4u], records[o + 5u], records[o + 6u]),
-        vec3<f32>(records[o + 7u], records[o + 8u], records[o + 9u]),
-        vec4<f32>(records[o + 10u], records[o + 11u], records[o + 12u], records[o + 13u]),
-        vec4<f32>(records[o + 14u], records[o + 15u], records[o + 16u], records[o + 17u]),
-        vec4<f32>(records[o + 18u], records[o + 19u], records[o + 20u], records[o + 21u]),
-        load_network_state(rb),
-    );
-}
-
-fn store_state(rb: u32, x: State) {
-    let o = rb + R_X;
-    records[o] = x.planar.x;
-    records[o + 1u] = x.planar.y;
-    records[o + 2u] = x.planar.z;
-    records[o + 3u] = x.planar.w;
-    records[o + 4u] = x.body.x;
-    records[o + 5u] = x.body.y;
-    records[o + 6u] = x.body.z;
-    records[o + 7u] = x.body_rate.x;
-    records[o + 8u] = x.body_rate.y;
-    records[o + 9u] = x.body_rate.z;
-    records[o + 10u] = x.wheel.x;
-    records[o + 11u] = x.wheel.y;
-    records[o + 12u] = x.wheel.z;
-    records[o + 13u] = x.wheel.w;
-    records[o + 14u] = x.wheel_rate.x;
-    records[o + 15u] = x.wheel_rate.y;
-    records[o + 16u] = x.wheel_rate.z;
-    records[o + 17u] = x.wheel_rate.w;
-    records[o + 18u] = x.spin.x;
-    records[o + 19u] = x.spin.y;
-    records[o + 20u] = x.spin.z;
-    records[o + 21u] = x.spin.w;
-    store_network_state(rb, x.net);
-}
-
-// Compensations in the order of the explicitly integrated states.
-fn load_compensation(rb: u32) -> Rates {
-    let o = rb + R_COMP_X;
+// The explicitly integrated states (and their compensations, which have the
+// same layout) at records[o …], in the order of src/engine/state.rs.
+fn load_rates(o: u32) -> Rates {
     return Rates(
         vec4<f32>(records[o], records[o + 1u], records[o + 2u], records[o + 3u]),
         vec3<f32>(records[o + 4u], records[o + 5u], records[o + 6u]),
@@ -716,30 +682,44 @@ fn load_compensation(rb: u32) -> Rates {
     );
 }
 
-fn store_compensation(rb: u32, c: Rates) {
-    let o = rb + R_COMP_X;
-    records[o] = c.planar.x;
-    records[o + 1u] = c.planar.y;
-    records[o + 2u] = c.planar.z;
-    records[o + 3u] = c.planar.w;
-    records[o + 4u] = c.body.x;
-    records[o + 5u] = c.body.y;
-    records[o + 6u] = c.body.z;
-    records[o + 7u] = c.body_rate.x;
-    records[o + 8u] = c.body_rate.y;
-    records[o + 9u] = c.body_rate.z;
-    records[o + 10u] = c.wheel.x;
-    records[o + 11u] = c.wheel.y;
-    records[o + 12u] = c.wheel.z;
-    records[o + 13u] = c.wheel.w;
-    records[o + 14u] = c.wheel_rate.x;
-    records[o + 15u] = c.wheel_rate.y;
-    records[o + 16u] = c.wheel_rate.z;
-    records[o + 17u] = c.wheel_rate.w;
-    records[o + 18u] = c.spin.x;
-    records[o + 19u] = c.spin.y;
-    records[o + 20u] = c.spin.z;
-    records[o + 21u] = c.spin.w;
+fn store_rates(o: u32, r: Rates) {
+    records[o] = r.planar.x;
+    records[o + 1u] = r.planar.y;
+    records[o + 2u] = r.planar.z;
+    records[o + 3u] = r.planar.w;
+    records[o + 4u] = r.body.x;
+    records[o + 5u] = r.body.y;
+    records[o + 6u] = r.body.z;
+    records[o + 7u] = r.body_rate.x;
+    records[o + 8u] = r.body_rate.y;
+    records[o + 9u] = r.body_rate.z;
+    records[o + 10u] = r.wheel.x;
+    records[o + 11u] = r.wheel.y;
+    records[o + 12u] = r.wheel.z;
+    records[o + 13u] = r.wheel.w;
+    records[o + 14u] = r.wheel_rate.x;
+    records[o + 15u] = r.wheel_rate.y;
+    records[o + 16u] = r.wheel_rate.z;
+    records[o + 17u] = r.wheel_rate.w;
+    records[o + 18u] = r.spin.x;
+    records[o + 19u] = r.spin.y;
+    records[o + 20u] = r.spin.z;
+    records[o + 21u] = r.spin.w;
+}
+
+// The explicitly integrated part of a state, in the Rates layout.
+fn mechanical(x: State) -> Rates {
+    return Rates(x.planar, x.body, x.body_rate, x.wheel, x.wheel_rate, x.spin);
+}
+
+fn load_state(rb: u32) -> State {
+    let m = load_rates(rb + R_X);
+    return State(m.planar, m.body, m.body_rate, m.wheel, m.wheel_rate, m.spin, load_network_state(rb));
+}
+
+fn store_state(rb: u32, x: State) {
+    store_rates(rb + R_X, mechanical(x));
+    store_network_state(rb, x.net);
 }
 
 fn load_metrics(rb: u32) -> Metrics {
@@ -790,6 +770,8 @@ fn record_trace(k: u32, x: State) {
         return;
     }
     let o = (lane_trace_slot * chunk.trace_rows + row) * N_STATE;
+    // Explicit stores, no loop: loops inside the step loop would share
+    // llvmpipe's budget of loop iterations.
     trace[o] = x.planar.x;
     trace[o + 1u] = x.planar.y;
     trace[o + 2u] = x.planar.z;
@@ -832,7 +814,7 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
     load_lane(lane * L_STRIDE);
     let h = model.dt;
     var x = load_state(rb);
-    var comp = load_compensation(rb);
+    var comp = load_rates(rb + R_COMP_X);
     var m = load_metrics(rb);
     var diverged_at = 0u;
     let last = min(chunk.first_step + chunk.n_steps, chunk.total_steps + 1u);
@@ -854,7 +836,7 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         x = next;
     }
     store_state(rb, x);
-    store_compensation(rb, comp);
+    store_rates(rb + R_COMP_X, comp);
     store_metrics(rb, m);
     if (diverged_at != 0u) {
         records[rb + R_DIVERGED] = 1.0;

@@ -19,6 +19,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::config::Config;
+use crate::dsp::median;
 use crate::engine::batch::{step_count, BatchEvaluator};
 use crate::engine::error::EngineError;
 use crate::engine::gpu::AdapterSummary;
@@ -128,18 +129,6 @@ pub fn bench_lanes(cfg: &Config, n: usize, seed: u64) -> Vec<crate::engine::Lane
     let topologies: Vec<_> = presets().into_iter().map(Arc::new).collect();
     let seeds: Vec<u64> = (1..=8).collect();
     random_lanes(n, seed, &cfg.suspension, &topologies, &seeds)
-}
-
-/// Median of a non-empty slice.
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
 }
 
 /// Measures one backend: a warm-up batch, then every size `repeat` times.

@@ -8,6 +8,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::config::Config;
+use crate::dsp::median;
 use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::engine::error::EngineError;
 use crate::engine::gpu::{AdapterSummary, GpuBackend};
@@ -64,19 +65,6 @@ fn rel_diff(gpu: f64, cpu: f64) -> f64 {
         0.0
     } else {
         (gpu - cpu).abs() / cpu.abs().max(1e-300)
-    }
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
 
@@ -145,7 +133,7 @@ pub fn run_crosscheck(
                 (0.0f64, 0usize),
                 |acc, &(d, i)| if d > acc.0 { (d, i) } else { acc },
             );
-        let mut vals: Vec<f64> = diffs[k].iter().map(|d| d.0).collect();
+        let vals: Vec<f64> = diffs[k].iter().map(|d| d.0).collect();
         let tol = tolerance_of(name);
         pass &= max <= tol && vals.iter().all(|v| v.is_finite());
         max_rel = max_rel.max(max);
@@ -153,7 +141,7 @@ pub fn run_crosscheck(
             name.to_string(),
             MetricDiff {
                 max_rel: max,
-                median_rel: median(&mut vals),
+                median_rel: median(&vals),
                 tolerance: tol,
                 worst_lane: worst,
             },

@@ -302,3 +302,19 @@ fn detrend_into(src: &[f64], dst: &mut [f64]) {
         *d = s - mean - slope * (i as f64 - c);
     }
 }
+
+/// Median of a sample (the mean of the middle two for an even count; 0 for
+/// none). NaN sorts last.
+pub fn median(values: &[f64]) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let mut v = values.to_vec();
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}

@@ -5,6 +5,16 @@ use common::isdlab;
 
 use serde_json::Value;
 
+/// The command exits 2 with a message that names `needle`.
+fn assert_bad_input(args: &[&str], needle: &str) {
+    let (code, _, stderr) = isdlab(args);
+    assert_eq!(code, 2, "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "{args:?}: message '{stderr}' should name '{needle}'"
+    );
+}
+
 fn json(args: &[&str]) -> Value {
     let (code, stdout, stderr) = isdlab(args);
     assert_eq!(code, 0, "isdlab {args:?} failed: {stderr}");
@@ -126,12 +136,7 @@ fn bad_parameters_exit_with_status_2_and_name_the_problem() {
         (vec!["topology", "L4", "--params", "z=1"], "z"),
         (vec!["topology", "L9"], "L9"),
     ] {
-        let (code, _, stderr) = isdlab(&args);
-        assert_eq!(code, 2, "{args:?}: {stderr}");
-        assert!(
-            stderr.contains(needle),
-            "{args:?}: message '{stderr}' should name '{needle}'"
-        );
+        assert_bad_input(&args, needle);
     }
 }
 
@@ -472,11 +477,6 @@ fn bench_rejects_out_of_range_options_with_status_2() {
         (vec!["bench", "--maneuver", "slalom"], "slalom"),
         (vec!["bench", "--duration=-1"], "duration"),
     ] {
-        let (code, _, stderr) = isdlab(&args);
-        assert_eq!(code, 2, "{args:?}: {stderr}");
-        assert!(
-            stderr.contains(needle),
-            "{args:?}: message '{stderr}' should name '{needle}'"
-        );
+        assert_bad_input(&args, needle);
     }
 }

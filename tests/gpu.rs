@@ -63,11 +63,13 @@ fn splitting_a_batch_in_lanes_and_time_changes_no_bit() {
     let whole = g.evaluate(&cfg, &lanes).expect("whole");
     g.max_lanes_per_chunk = 7;
     g.steps_per_submit = 37;
+    g.adaptive_submissions = false;
     let split = g.evaluate(&cfg, &lanes).expect("split");
     assert_eq!(bits(&whole), bits(&split));
     // Mixed topologies in one batch equal each lane on its own.
     g.max_lanes_per_chunk = 65_536;
     g.steps_per_submit = 250;
+    g.adaptive_submissions = true;
     for i in [0usize, 4, 13, 39] {
         let alone = g.evaluate(&cfg, &lanes[i..i + 1]).expect("alone");
         assert_eq!(

@@ -138,7 +138,7 @@ fn bench_runs_both_backends_on_the_same_lanes_and_reports_the_ratio() {
         let rate = |backend: &str| {
             results
                 .iter()
-                .find(|r| r["backend"] == backend && r["lanes"].to_string() == lanes)
+                .find(|r| r["backend"] == backend && r["lanes"] == lanes.parse::<u64>().unwrap())
                 .map(|r| r["lane_seconds_per_s"].as_f64().unwrap())
                 .unwrap()
         };

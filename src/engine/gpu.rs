@@ -153,8 +153,12 @@ pub struct GpuBackend {
     /// Road textures by block slot, with their rows.
     road_textures: HashMap<usize, (wgpu::Texture, u32)>,
     roads: RoadCache,
-    /// Steps of the first submission of a batch (default 256).
+    /// Steps of the first submission of a batch (default 256) until a
+    /// submission has been timed; after that, adaptive batches size their
+    /// first submission from the measured rate.
     pub steps_per_submit: u32,
+    /// Lane-steps per second of the last timed submission.
+    measured_rate: Option<f64>,
     /// Grow or shrink later submissions towards [`Self::target_submission`]
     /// (default true); the split never changes a result.
     pub adaptive_submissions: bool,
@@ -307,6 +311,7 @@ impl GpuBackend {
             road_textures: HashMap::new(),
             roads: RoadCache::default(),
             steps_per_submit: 256,
+            measured_rate: None,
             adaptive_submissions: true,
             target_submission: Duration::from_millis(500),
             timeout: Duration::from_secs(600),
@@ -706,8 +711,19 @@ impl GpuBackend {
         let mut done_work = 0u64;
         let mut results: Vec<Option<LaneResult>> = vec![None; lanes.len()];
         let mut traces = HashMap::new();
-        let mut steps_per_submit = self.steps_per_submit.clamp(1, MAX_STEPS_PER_SUBMIT) as usize;
         for wave in &waves {
+            let wave_lanes: usize = wave.iter().map(|b| b.lanes.len()).sum();
+            // The first submission: the fixed count, or, once a rate is
+            // known, what fills the target duration (an NSGA-II generation
+            // of 200 lanes then runs in one submission, with no stop for
+            // the slowest workgroup in between).
+            let fixed = self.steps_per_submit.clamp(1, MAX_STEPS_PER_SUBMIT) as usize;
+            let mut steps_per_submit = match (self.adaptive_submissions, self.measured_rate) {
+                (true, Some(rate)) => ((self.target_submission.as_secs_f64() * rate
+                    / wave_lanes.max(1) as f64) as usize)
+                    .clamp(16, MAX_STEPS_PER_SUBMIT as usize),
+                _ => fixed,
+            };
             // Upload every block of the wave.
             let mut bound = Vec::with_capacity(wave.len());
             for (slot, block) in wave.iter().enumerate() {
@@ -864,8 +880,10 @@ impl GpuBackend {
                 let idx = self.queue.submit([enc.finish()]);
                 self.wait(idx)?;
                 let took = started.elapsed();
-                let wave_lanes: usize = wave.iter().map(|b| b.lanes.len()).sum();
                 done_work += wave_lanes as u64 * steps_now as u64;
+                if took.as_secs_f64() > 0.02 {
+                    self.measured_rate = Some((wave_lanes * steps_now) as f64 / took.as_secs_f64());
+                }
                 if let Some(p) = self.progress.as_mut() {
                     p(Progress {
                         lane_steps_done: done_work,

@@ -386,38 +386,35 @@ pub fn network_wgsl(n: usize) -> String {
         s.push_str(&format!(" + net.output{j} * x.x{j}"));
     }
     s.push_str(";\n}\n\n");
-    // stage
+    // stage and advance: one matrix-vector product per internal state r,
+    // `first(r)` plus Σ_c matrix[r][c] · arg.x_c.
+    let products = |first: &dyn Fn(usize) -> String, matrix: &str, arg: &str| -> String {
+        if n == 0 {
+            return format!("    return {zero};\n}}\n\n");
+        }
+        let mut body = String::from("    return NetState(\n");
+        for r in 0..n {
+            body.push_str(&format!("        {}", first(r)));
+            for c in 0..n {
+                body.push_str(&format!(" + net.{matrix}{r}{c} * {arg}.x{c}"));
+            }
+            body.push_str(",\n");
+        }
+        body.push_str("    );\n}\n\n");
+        body
+    };
     s.push_str("// e^{A h/2} base + (h/2) φ1(A h/2) b · input\nfn network_stage(base: NetState, input: vec4<f32>) -> NetState {\n");
-    if n == 0 {
-        s.push_str(&format!("    return {zero};\n}}\n\n"));
-    } else {
-        s.push_str("    return NetState(\n");
-        for r in 0..n {
-            s.push_str(&format!("        net.p_half_b{r} * input"));
-            for c in 0..n {
-                s.push_str(&format!(" + net.exp_half{r}{c} * base.x{c}"));
-            }
-            s.push_str(",\n");
-        }
-        s.push_str("    );\n}\n\n");
-    }
-    // advance
+    s.push_str(&products(
+        &|r| format!("net.p_half_b{r} * input"),
+        "exp_half",
+        "base",
+    ));
     s.push_str("// e^{A h} x + h [w1 b v1 + w2 b (v2 + v3) + w4 b v4]\nfn network_advance(x: NetState, v1: vec4<f32>, v23: vec4<f32>, v4: vec4<f32>) -> NetState {\n");
-    if n == 0 {
-        s.push_str(&format!("    return {zero};\n}}\n\n"));
-    } else {
-        s.push_str("    return NetState(\n");
-        for r in 0..n {
-            s.push_str(&format!(
-                "        net.w1_b{r} * v1 + net.w2_b{r} * v23 + net.w4_b{r} * v4"
-            ));
-            for c in 0..n {
-                s.push_str(&format!(" + net.exp_full{r}{c} * x.x{c}"));
-            }
-            s.push_str(",\n");
-        }
-        s.push_str("    );\n}\n\n");
-    }
+    s.push_str(&products(
+        &|r| format!("net.w1_b{r} * v1 + net.w2_b{r} * v23 + net.w4_b{r} * v4"),
+        "exp_full",
+        "x",
+    ));
     // Finite check.
     s.push_str("fn network_is_finite(x: NetState) -> bool {\n    return true");
     for j in 0..n {
@@ -435,32 +432,33 @@ pub fn network_wgsl(n: usize) -> String {
         }
         s.push_str("    );\n}\n\n");
     }
-    s.push_str("fn store_network_state(rb: u32, x: NetState) {\n");
-    if n > 0 {
-        s.push_str("    let o = rb + R_X + S_NET;\n");
-    }
-    for j in 0..n {
-        for i in 0..4 {
-            let comp = ["x", "y", "z", "w"][i];
-            s.push_str(&format!(
-                "    records[o + {i}u * NET_MAX + {j}u] = x.x{j}.{comp};\n"
-            ));
+    // Stores into `records` (at a lane's record) and into `trace` (at a
+    // trace row): the same words, two buffers.
+    for (name, buffer, base) in [
+        (
+            "store_network_state(rb: u32, x: NetState)",
+            "records",
+            "rb + R_X + S_NET",
+        ),
+        (
+            "trace_network_state(base: u32, x: NetState)",
+            "trace",
+            "base + S_NET",
+        ),
+    ] {
+        s.push_str(&format!("fn {name} {{\n"));
+        if n > 0 {
+            s.push_str(&format!("    let o = {base};\n"));
         }
-    }
-    s.push_str("}\n\n");
-    s.push_str("fn trace_network_state(base: u32, x: NetState) {\n");
-    if n > 0 {
-        s.push_str("    let o = base + S_NET;\n");
-    }
-    for j in 0..n {
-        for i in 0..4 {
-            let comp = ["x", "y", "z", "w"][i];
-            s.push_str(&format!(
-                "    trace[o + {i}u * NET_MAX + {j}u] = x.x{j}.{comp};\n"
-            ));
+        for j in 0..n {
+            for (i, comp) in ["x", "y", "z", "w"].iter().enumerate() {
+                s.push_str(&format!(
+                    "    {buffer}[o + {i}u * NET_MAX + {j}u] = x.x{j}.{comp};\n"
+                ));
+            }
         }
+        s.push_str("}\n\n");
     }
-    s.push_str("}\n");
     s
 }
 

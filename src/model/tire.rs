@@ -199,15 +199,7 @@ pub fn magic_formula_with_slope(x: Vec4, b: f64, c: f64, d: Vec4, e: f64) -> (Ve
 #[inline(always)]
 pub fn tire_forces(p: &TireParams, fz: Vec4, slip: &Slip) -> TireForces {
     let fz = fz.max(Vec4::splat(0.0));
-    let fx0 = p.fx.eval(slip.kappa, fz);
-    let fy0 = -p.fy.eval(slip.alpha, fz);
-    let mz0 = p.mz.eval(slip.alpha, fz);
-    let (wx, wy, _) = combined_slip_weights(slip.kappa, slip.tan_alpha);
-    TireForces {
-        fx: wx * fx0,
-        fy: wy * fy0,
-        mz: wy * mz0,
-    }
+    combined_forces(p, fz, slip, p.fx.eval(slip.kappa, fz)).0
 }
 
 /// [`tire_forces`] and the slope of the combined longitudinal force,
@@ -219,21 +211,36 @@ pub fn tire_forces(p: &TireParams, fz: Vec4, slip: &Slip) -> TireForces {
 pub fn tire_forces_with_slope(p: &TireParams, fz: Vec4, slip: &Slip) -> (TireForces, Vec4) {
     let fz = fz.max(Vec4::splat(0.0));
     let (fx0, dfx0) = magic_formula_with_slope(slip.kappa, p.fx.b, p.fx.c, p.fx.mu * fz, p.fx.e);
-    let fy0 = -p.fy.eval(slip.alpha, fz);
-    let mz0 = p.mz.eval(slip.alpha, fz);
-    let (wx, wy, sigma) = combined_slip_weights(slip.kappa, slip.tan_alpha);
+    let (forces, (wx, wy, sigma)) = combined_forces(p, fz, slip, fx0);
     let some = sigma.gt(Vec4::splat(0.0));
     let dwx = Vec4::select(
         some,
         slip.kappa.sign() * wy * wy / Vec4::select(some, sigma, Vec4::splat(1.0)),
         Vec4::splat(0.0),
     );
+    (forces, wx * dfx0 + fx0 * dwx)
+}
+
+/// The combined-slip forces from the pure longitudinal force `fx0` (the
+/// lateral force and aligning moment are evaluated here), with the weights
+/// (w_x, w_y, sigma).
+#[inline(always)]
+fn combined_forces(
+    p: &TireParams,
+    fz: Vec4,
+    slip: &Slip,
+    fx0: Vec4,
+) -> (TireForces, (Vec4, Vec4, Vec4)) {
+    let fy0 = -p.fy.eval(slip.alpha, fz);
+    let mz0 = p.mz.eval(slip.alpha, fz);
+    let weights = combined_slip_weights(slip.kappa, slip.tan_alpha);
+    let (wx, wy, _) = weights;
     let forces = TireForces {
         fx: wx * fx0,
         fy: wy * fy0,
         mz: wy * mz0,
     };
-    (forces, wx * dfx0 + fx0 * dwx)
+    (forces, weights)
 }
 
 /// The forces of one wheel at load `fz` (N), slip ratio `kappa` and slip
