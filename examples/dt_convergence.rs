@@ -68,7 +68,8 @@ fn main() {
                 }
                 let (a, b) = (r.metrics.to_array(), q.metrics.to_array());
                 for m in 0..METRIC_COUNT {
-                    let rel = isdlab::crosscheck::metric_diff(m, b[m], a[m], cfg.maneuver.speed);
+                    let rel =
+                        isdlab::studies::crosscheck::metric_diff(m, b[m], a[m], cfg.maneuver.speed);
                     if rel.is_finite() {
                         worst[m] = worst[m].max(rel);
                     }

@@ -59,8 +59,8 @@ fn row(label: &str, m: &[(f64, f64); 5]) {
 
 /// [BA m/s², SWS m, DTL kN] of the front corner as a quarter-car.
 fn front_quarter_car(cfg: &Config, topology: &Topology, params: &SuspensionParams) -> [f64; 3] {
-    let r =
-        isdlab::quarter_car::front_corner(cfg, topology, params).unwrap_or_else(|e| panic!("{e}"));
+    let r = isdlab::studies::quarter_car::front_corner(cfg, topology, params)
+        .unwrap_or_else(|e| panic!("{e}"));
     [r.body_acc, r.sws, r.dtl_kn]
 }
 

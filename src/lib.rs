@@ -10,17 +10,15 @@
 // loop for loop, so the two can be read side by side.
 #![allow(clippy::needless_range_loop, clippy::manual_memcpy)]
 
-pub mod bench;
 pub mod config;
-pub mod crosscheck;
 pub mod dsp;
 pub mod engine;
+pub mod files;
+pub mod json;
 pub mod model;
 pub mod opt;
-pub mod plots;
-pub mod quarter_car;
 pub mod report;
-pub mod simulate;
+pub mod studies;
 pub mod validate;
 
 pub use config::Config;

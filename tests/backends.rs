@@ -92,8 +92,12 @@ fn physics_suite(backend: &mut dyn BatchEvaluator) {
         .evaluate(&cfg, &lanes(&cfg, "passive", 1..=20))
         .expect("evaluate");
     let mean = |f: &dyn Fn(&LaneResult) -> f64| r.iter().map(f).sum::<f64>() / r.len() as f64;
-    let q = isdlab::quarter_car::front_corner(&cfg, &common::topology("passive"), &cfg.suspension)
-        .expect("Y(s)");
+    let q = isdlab::studies::quarter_car::front_corner(
+        &cfg,
+        &common::topology("passive"),
+        &cfg.suspension,
+    )
+    .expect("Y(s)");
     let sws = mean(&|x| x.metrics.sws_rms);
     let dtl = mean(&|x| x.metrics.dtl_rms);
     assert!(

@@ -8,12 +8,12 @@ mod common;
 use std::sync::Arc;
 
 use isdlab::config::Config;
-use isdlab::crosscheck::{run_crosscheck, tolerance_of};
 use isdlab::engine::gpu::{GpuBackend, GpuError};
 use isdlab::engine::sampling::random_lanes;
 use isdlab::engine::{BatchEvaluator, CpuBackend, EngineError, Lane};
 use isdlab::model::maneuver::ManeuverKind;
 use isdlab::model::network::{preset, presets};
+use isdlab::studies::crosscheck::{run_crosscheck, tolerance_of};
 
 fn gpu() -> Option<GpuBackend> {
     match GpuBackend::new() {
@@ -38,7 +38,7 @@ fn bits(r: &[isdlab::LaneResult]) -> Vec<Vec<u64>> {
 
 /// Every metric of the well-conditioned lanes within its tolerance, and the
 /// report's verdict a pass.
-fn assert_every_metric_within_tolerance(report: &isdlab::crosscheck::CrosscheckReport) {
+fn assert_every_metric_within_tolerance(report: &isdlab::studies::crosscheck::CrosscheckReport) {
     for (name, d) in &report.metrics {
         assert!(
             d.max_rel <= tolerance_of(name),

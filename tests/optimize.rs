@@ -9,8 +9,8 @@ use isdlab::model::network::preset;
 use isdlab::opt::hypervolume::hypervolume;
 use isdlab::opt::nsga2::{pareto_set, Nsga2, Settings};
 use isdlab::opt::problems::{igd, zdt1_front, Benchmark};
-use isdlab::opt::suspension::SuspensionProblem;
 use isdlab::opt::Problem;
+use isdlab::studies::optimize::SuspensionProblem;
 
 fn run(problem: Benchmark, pop: usize, gens: usize, seed: u64) -> Nsga2 {
     let mut p = problem;

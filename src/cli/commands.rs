@@ -8,7 +8,7 @@ use isdlab::config::{Config, Overrides};
 use isdlab::engine::gpu::GpuBackend;
 use isdlab::engine::open::Backend;
 use isdlab::model::network::{resolve, ElementValues};
-use isdlab::simulate::{run_simulation, run_simulation_gpu, SimulationRequest};
+use isdlab::studies::simulate::{run_simulation, run_simulation_gpu, SimulationRequest};
 
 use super::args::*;
 use super::failure::*;
@@ -82,7 +82,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         Backend::Gpu(mut g) => run_simulation_gpu(req, &mut g)?,
     };
     if let Some(dir) = &args.out {
-        out.write(dir).map_err(|e| Failure {
+        isdlab::report::simulate::write_simulation(&out, dir).map_err(|e| Failure {
             code: 1,
             message: format!("writing {}: {e}", dir.display()),
         })?;
@@ -171,9 +171,9 @@ pub fn parse_counts(text: &str, flag: &str, lo: usize, hi: usize) -> Result<Vec<
 }
 
 pub fn bench(args: BenchArgs) -> Result<(), Failure> {
-    use isdlab::bench::{bench_backend, BenchReport, BenchSettings, Machine};
+    use isdlab::studies::bench::{bench_backend, BenchReport, BenchSettings, Machine};
     let sizes = parse_counts(&args.lanes, "--lanes", 1, 10_000_000)?;
-    let cores = isdlab::bench::available_cpus();
+    let cores = isdlab::studies::bench::available_cpus();
     if let Some(t) = args.threads {
         if t == 0 || t > 4 * cores {
             return Err(Failure::input(format!(
@@ -254,6 +254,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
     use isdlab::opt::nsga2::Settings;
     use isdlab::opt::problems::Benchmark;
     use isdlab::opt::run::{run_optimization, RunRequest};
+    use isdlab::report::optimize::write_results;
     let suspension = match (&args.problem, &args.topology) {
         (Some(_), Some(_)) => return Err(Failure::input("give either --problem or --topology, not both")),
         (None, None) => return Err(Failure::input("give --problem (zdt1, zdt2, zdt3, dtlz2, bnh, tnk, osy) or --topology (the suspension problem)")),
@@ -274,7 +275,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
     let start = std::time::Instant::now();
     let state = if let Some(name) = &args.problem {
         let mut problem = Benchmark::from_name(name)?;
-        let req = RunRequest {
+        let mut req = RunRequest {
             settings,
             reference_point: problem.reference_point(),
             out: args.out.clone(),
@@ -282,7 +283,9 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             context: json!({"kind": "benchmark"}),
             progress: generation_bar(args.quiet),
         };
-        run_optimization(&mut problem, req)?
+        let outcome = run_optimization(&mut problem, &mut req)?;
+        write_results(&problem, &outcome, &req)?;
+        outcome.state
     } else {
         let overrides = Overrides {
             maneuver: args.maneuver.clone(),
@@ -301,7 +304,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             None => json!({"backend": "cpu"}),
             Some(a) => json!({"backend": "gpu", "adapter": a}),
         };
-        let mut problem = isdlab::opt::suspension::SuspensionProblem::new(
+        let mut problem = isdlab::studies::optimize::SuspensionProblem::new(
             cfg.clone(),
             topology.clone(),
             road_seed,
@@ -315,9 +318,9 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             "topology": "passive",
             "maneuver": cfg.maneuver.kind.name(),
             "road_seed": road_seed,
-            "metrics": isdlab::report::metrics_json(&problem.passive),
+            "metrics": problem.passive.to_json(),
         });
-        isdlab::report::write_atomic(
+        isdlab::files::write_atomic(
             &args.out.join("passive.json"),
             (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes(),
         )
@@ -325,7 +328,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             code: 1,
             message: format!("passive.json: {e}"),
         })?;
-        let req = RunRequest {
+        let mut req = RunRequest {
             settings,
             reference_point: problem.reference_point(),
             out: args.out.clone(),
@@ -334,7 +337,9 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
                 "maneuver": cfg.maneuver.kind.name(), "road_seed": road_seed, "backend": backend_name}),
             progress: generation_bar(args.quiet),
         };
-        run_optimization(&mut problem, req)?
+        let outcome = run_optimization(&mut problem, &mut req)?;
+        write_results(&problem, &outcome, &req)?;
+        outcome.state
     };
     let last = state.history.last();
     println!(
@@ -366,7 +371,8 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
         message: format!("crosscheck needs a GPU adapter: {e}"),
     })?;
     gpu.set_progress(gpu_progress("crosscheck gpu"));
-    let report = isdlab::crosscheck::run_crosscheck(&mut gpu, &cfg, args.lanes, args.seed)?;
+    let report =
+        isdlab::studies::crosscheck::run_crosscheck(&mut gpu, &cfg, args.lanes, args.seed)?;
     if args.json {
         println!("{}", report.to_json());
     } else {

@@ -106,7 +106,10 @@ impl From<isdlab::opt::OptError> for Failure {
         let code = match &e {
             OptError::Setting { .. } | OptError::Checkpoint { .. } => 2,
             OptError::Engine(inner) => Failure::from(inner.clone()).code,
-            OptError::Io(_) => 1,
+            OptError::Io { .. }
+            | OptError::Plot { .. }
+            | OptError::Serialize(_)
+            | OptError::EvaluationCount { .. } => 1,
         };
         Failure {
             code,

@@ -31,6 +31,14 @@ macro_rules! metric_schema {
                 [$(self.$field),*]
             }
 
+            /// The metrics as a JSON object keyed by metric name (null
+            /// where a value is not finite).
+            pub fn to_json(&self) -> serde_json::Value {
+                let mut map = serde_json::Map::new();
+                $(map.insert(stringify!($field).to_string(), crate::json::json_number(self.$field));)*
+                serde_json::Value::Object(map)
+            }
+
             /// Metrics from values in [`METRIC_NAMES`] order.
             pub fn from_array(a: [f64; METRIC_COUNT]) -> Metrics {
                 let [$($field),*] = a;

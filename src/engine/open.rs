@@ -203,10 +203,25 @@ impl Backend {
     pub fn cores(&self) -> Option<usize> {
         match self {
             Backend::Cpu(c) => Some(c.threads()),
-            Backend::Gpu(g) if g.adapter().is_cpu() => {
-                Some(crate::bench::software_adapter_threads())
-            }
+            Backend::Gpu(g) if g.adapter().is_cpu() => Some(software_adapter_threads()),
             Backend::Gpu(_) => None,
         }
     }
+}
+
+/// Logical CPUs available to this process.
+pub fn available_cpus() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
+/// Threads a software adapter (lavapipe) runs on: `LP_NUM_THREADS`, else
+/// all cores.
+pub fn software_adapter_threads() -> usize {
+    std::env::var("LP_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(available_cpus)
 }

@@ -1,12 +1,12 @@
 //! Multi-objective optimisation: a general NSGA-II evaluated one whole
 //! population (one batch) per generation, its benchmark problems, exact
-//! hypervolume, and the suspension problem of docs/model.md §7.
+//! hypervolume and checkpointed runs. It knows nothing of vehicles: the
+//! suspension problem is a study ([`crate::studies::optimize`]).
 
 pub mod hypervolume;
 pub mod nsga2;
 pub mod problems;
 pub mod run;
-pub mod suspension;
 
 use thiserror::Error;
 
@@ -76,6 +76,16 @@ pub enum OptError {
     Engine(#[from] crate::engine::EngineError),
     #[error("checkpoint {path}: {message}")]
     Checkpoint { path: String, message: String },
-    #[error("{0}")]
-    Io(String),
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Plot { file: String, message: String },
+    #[error("serialising the checkpoint: {0}")]
+    Serialize(#[from] serde_json::Error),
+    #[error("the problem returned {returned} evaluations for {points} points")]
+    EvaluationCount { returned: usize, points: usize },
 }

@@ -536,11 +536,10 @@ fn history_row(
 fn evaluate_all(problem: &mut dyn Problem, xs: Vec<Vec<f64>>) -> Result<Vec<Individual>, OptError> {
     let evals = problem.evaluate(&xs)?;
     if evals.len() != xs.len() {
-        return Err(OptError::Io(format!(
-            "problem returned {} evaluations for {} points",
-            evals.len(),
-            xs.len()
-        )));
+        return Err(OptError::EvaluationCount {
+            returned: evals.len(),
+            points: xs.len(),
+        });
     }
     Ok(xs
         .into_iter()

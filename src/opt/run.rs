@@ -1,14 +1,13 @@
-//! A whole optimisation run with its files: checkpoint after every
-//! generation, `--resume`, and the result files of `isdlab optimize`.
+//! A whole optimisation run: a checkpoint after every generation and
+//! `--resume`. The result files are written by
+//! [`crate::report::optimize::write_results`].
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use serde_json::json;
-
-use super::nsga2::{pareto_set, Individual, Nsga2, RunState, Settings};
+use super::nsga2::{Nsga2, RunState, Settings};
 use super::{OptError, Problem};
-use crate::report::{json_number, write_atomic};
+use crate::files::write_atomic;
 
 /// What a run needs besides the problem.
 pub struct RunRequest {
@@ -22,11 +21,15 @@ pub struct RunRequest {
     pub progress: Option<Box<dyn FnMut(usize, usize)>>,
 }
 
-fn io<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> OptError + '_ {
-    move |e| OptError::Io(format!("{}: {e}", path.display()))
+/// Names the file of an I/O error.
+pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> OptError + '_ {
+    move |source| OptError::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
-fn write(path: &Path, text: &str) -> Result<(), OptError> {
+pub(crate) fn write(path: &Path, text: &str) -> Result<(), OptError> {
     write_atomic(path, text.as_bytes()).map_err(io(path))
 }
 
@@ -76,37 +79,19 @@ pub fn load_checkpoint(
     Ok(state)
 }
 
-fn csv_header(problem: &dyn Problem) -> String {
-    let mut cols = problem.var_names();
-    cols.extend(problem.obj_names());
-    cols.push("cv".into());
-    cols.extend(problem.extra_names());
-    cols.join(",")
+/// A finished run.
+pub struct RunOutcome {
+    pub state: RunState,
+    /// Wall time of this invocation (a resumed run counts from the resume), s.
+    pub wall_time_s: f64,
 }
 
-fn csv_rows(members: &[&Individual]) -> String {
-    let mut s = String::new();
-    for m in members {
-        let mut vals: Vec<String> = m.x.iter().chain(&m.f).map(|v| format!("{v}")).collect();
-        vals.push(format!("{}", m.cv));
-        vals.extend(m.extra.iter().map(|v| {
-            if v.is_finite() {
-                format!("{v}")
-            } else {
-                String::new()
-            }
-        }));
-        s.push_str(&vals.join(","));
-        s.push('\n');
-    }
-    s
-}
-
-/// Runs (or resumes) the optimisation and writes every result file.
+/// Runs (or resumes) the optimisation, checkpointing after every
+/// generation into `req.out`.
 pub fn run_optimization(
     problem: &mut dyn Problem,
-    mut req: RunRequest,
-) -> Result<RunState, OptError> {
+    req: &mut RunRequest,
+) -> Result<RunOutcome, OptError> {
     req.settings.validate()?;
     std::fs::create_dir_all(&req.out).map_err(io(&req.out))?;
     let checkpoint = req.out.join("checkpoint.json");
@@ -117,7 +102,7 @@ pub fn run_optimization(
         Nsga2::start(problem, req.settings.clone(), req.reference_point.clone())?
     };
     let save = |state: &RunState| -> Result<(), OptError> {
-        let text = serde_json::to_string(state).map_err(|e| OptError::Io(e.to_string()))?;
+        let text = serde_json::to_string(state)?;
         write(&checkpoint, &text)
     };
     save(&nsga.state)?;
@@ -131,92 +116,8 @@ pub fn run_optimization(
             p(nsga.state.generation, nsga.state.settings.generations);
         }
     }
-    let wall = start.elapsed().as_secs_f64();
-    write_results(problem, &nsga.state, &req, wall)?;
-    Ok(nsga.state)
-}
-
-fn write_results(
-    problem: &dyn Problem,
-    state: &RunState,
-    req: &RunRequest,
-    wall_s: f64,
-) -> Result<(), OptError> {
-    let out = &req.out;
-    let header = csv_header(problem);
-    let pareto = pareto_set(&state.population);
-    write(
-        &out.join("pareto.csv"),
-        &format!("{header}\n{}", csv_rows(&pareto)),
-    )?;
-    let all: Vec<&Individual> = state.population.iter().collect();
-    write(
-        &out.join("population.csv"),
-        &format!("{header}\n{}", csv_rows(&all)),
-    )?;
-    let mut hist = String::from("generation,evaluations,feasible,hypervolume\n");
-    for h in &state.history {
-        hist.push_str(&format!(
-            "{},{},{},{}\n",
-            h.generation,
-            h.evaluations,
-            h.feasible,
-            h.hypervolume.map(|v| v.to_string()).unwrap_or_default()
-        ));
-    }
-    write(&out.join("history.csv"), &hist)?;
-    let run = json!({
-        "problem": state.problem,
-        "settings": state.settings,
-        "seed": state.settings.seed,
-        "generations": state.generation,
-        "evaluations": state.evaluations,
-        "pareto_points": pareto.len(),
-        "reference_point": state.reference_point,
-        "final_hypervolume": state.history.last().and_then(|h| h.hypervolume).map(json_number),
-        "wall_time_s": wall_s,
-        "resumed": req.resume,
-        "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
-        "context": req.context,
-    });
-    write(
-        &out.join("run.json"),
-        &(serde_json::to_string_pretty(&run).unwrap_or_default() + "\n"),
-    )?;
-    let names = problem.obj_names();
-    let pop_f: Vec<Vec<f64>> = state
-        .population
-        .iter()
-        .filter(|i| i.feasible())
-        .map(|i| i.f.clone())
-        .collect();
-    let par_f: Vec<Vec<f64>> = pareto.iter().map(|i| i.f.clone()).collect();
-    let title = format!(
-        "{}: feasible non-dominated set after {} generations",
-        state.problem, state.generation
-    );
-    // Plots are written to a temporary name and renamed, like every result.
-    let plot = |name: &str, f: &dyn Fn(&Path) -> Result<(), String>| -> Result<(), OptError> {
-        let tmp = out.join(format!(".{name}.{}.tmp.png", std::process::id()));
-        f(&tmp).map_err(|e| OptError::Io(format!("{name}: {e}")))?;
-        std::fs::rename(&tmp, out.join(name)).map_err(io(out))
-    };
-    plot("pareto.png", &|p| {
-        crate::plots::pareto_scatter(p, &title, &names, &pop_f, &par_f)
-    })?;
-    let hv: Vec<(f64, f64)> = state
-        .history
-        .iter()
-        .filter_map(|h| h.hypervolume.map(|v| (h.generation as f64, v)))
-        .collect();
-    plot("history.png", &|p| {
-        crate::plots::line_plot(
-            p,
-            &format!("{}: hypervolume per generation", state.problem),
-            "generation",
-            "hypervolume",
-            &hv,
-        )
-    })?;
-    Ok(())
+    Ok(RunOutcome {
+        state: nsga.state,
+        wall_time_s: start.elapsed().as_secs_f64(),
+    })
 }

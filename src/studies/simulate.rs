@@ -1,7 +1,6 @@
 //! One simulation end to end, as `isdlab simulate` runs it: configuration,
 //! topology and road seed in; metrics, optional time series and a report out.
 
-use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -16,8 +15,8 @@ use crate::engine::gpu::{AdapterSummary, GpuBackend};
 use crate::engine::lane::Lane;
 use crate::engine::metrics::METRIC_NAMES;
 use crate::engine::timeseries::TimeSeries;
+use crate::json::json_number;
 use crate::model::network::Topology;
-use crate::report::{json_number, metrics_json, write_atomic};
 
 /// What to simulate.
 #[derive(Clone, Debug)]
@@ -137,7 +136,7 @@ impl SimulationOutput {
             "dt": cfg.integrator.dt,
             "duration": cfg.maneuver.duration(),
             "params": params,
-            "metrics": metrics_json(&self.result.metrics),
+            "metrics": self.result.metrics.to_json(),
             "diverged": self.result.diverged,
             "diverged_at_s": self.result.diverged_at_s,
             "wall_time_s": self.wall_time_s,
@@ -181,45 +180,5 @@ impl SimulationOutput {
         }
         s.push_str(&format!("wall time {:.3} s\n", self.wall_time_s));
         s
-    }
-
-    /// Welch power spectral densities of the body heave, roll and pitch
-    /// accelerations over 0–15 Hz (docs/model.md §7), from the recorded time
-    /// series: CSV text with a header, or None without a time series.
-    pub fn acceleration_psd_csv(&self) -> Option<String> {
-        let ts = self.timeseries.as_ref()?;
-        let sample_rate = 1.0 / (self.request.config.integrator.dt * ts.every as f64);
-        let cols = ["body_acc_mps2", "roll_acc_radps2", "pitch_acc_radps2"]
-            .map(|c| ts.column(c).unwrap_or_default());
-        let n = cols[0].len();
-        // Segments of about a quarter of the record (at least 16 samples,
-        // a power of two) give ~7 averages with 50 % overlap.
-        let seg = (n / 4).max(16).next_power_of_two().min(n.max(1));
-        let spectra = cols.map(|c| crate::dsp::welch_psd(&c, sample_rate, seg));
-        let mut out = String::from("freq_hz,body_acc_psd_m2ps4_per_hz,roll_acc_psd_rad2ps4_per_hz,pitch_acc_psd_rad2ps4_per_hz\n");
-        for (i, f) in spectra[0].freq.iter().enumerate() {
-            if *f > 15.0 {
-                break;
-            }
-            out.push_str(&format!(
-                "{f},{},{},{}\n",
-                spectra[0].value[i], spectra[1].value[i], spectra[2].value[i]
-            ));
-        }
-        Some(out)
-    }
-
-    /// Writes `timeseries.csv` and `psd.csv` (when recorded) and
-    /// `metrics.json` into `dir`.
-    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
-        std::fs::create_dir_all(dir)?;
-        if let Some(ts) = &self.timeseries {
-            write_atomic(&dir.join("timeseries.csv"), ts.to_csv().as_bytes())?;
-        }
-        if let Some(psd) = self.acceleration_psd_csv() {
-            write_atomic(&dir.join("psd.csv"), psd.as_bytes())?;
-        }
-        let text = serde_json::to_string_pretty(&self.to_json()).unwrap_or_default() + "\n";
-        write_atomic(&dir.join("metrics.json"), text.as_bytes())
     }
 }

@@ -18,7 +18,7 @@ use crate::engine::metrics::Metrics;
 use crate::model::network::{Element, Topology};
 use crate::model::suspension::OPT_BOX;
 
-use super::{Evaluated, OptError, Problem};
+use crate::opt::{Evaluated, OptError, Problem};
 
 /// The objectives (docs/model.md §7), minimised.
 pub const OBJECTIVES: [&str; 3] = ["body_acc_rms", "roll_acc_rms", "pitch_acc_rms"];

@@ -18,6 +18,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+pub use crate::engine::open::{available_cpus, software_adapter_threads};
+
 use crate::config::Config;
 use crate::dsp::median;
 use crate::engine::batch::{step_count, BatchEvaluator};
@@ -46,13 +48,6 @@ impl Machine {
     }
 }
 
-/// Logical CPUs available to this process.
-pub fn available_cpus() -> usize {
-    std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-}
-
 /// The CPU's model name (Linux: /proc/cpuinfo), or "unknown".
 pub fn cpu_model() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
@@ -64,16 +59,6 @@ pub fn cpu_model() -> String {
                 .map(|(_, v)| v.trim().to_string())
         })
         .unwrap_or_else(|| "unknown".into())
-}
-
-/// Threads a software adapter (lavapipe) runs on: `LP_NUM_THREADS`, else
-/// all cores.
-pub fn software_adapter_threads() -> usize {
-    std::env::var("LP_NUM_THREADS")
-        .ok()
-        .and_then(|v| v.trim().parse::<usize>().ok())
-        .filter(|&n| n > 0)
-        .unwrap_or_else(available_cpus)
 }
 
 /// One backend at one batch size.

@@ -1,0 +1,6 @@
+//! Reports: what the studies' results look like on disk (CSV, JSON and PNG
+//! files, each written atomically through [`crate::files`]).
+
+pub mod optimize;
+pub mod plots;
+pub mod simulate;

@@ -1,0 +1,131 @@
+//! The result files of `isdlab optimize --out DIR`: the Pareto set and the
+//! final population as CSV (one row per point: variables, objectives,
+//! violation, extra values), the hypervolume history, `run.json` and two
+//! PNG plots.
+
+use std::path::Path;
+
+use serde_json::json;
+
+use crate::json::json_number;
+use crate::opt::nsga2::{pareto_set, Individual};
+use crate::opt::run::{io, write, RunOutcome, RunRequest};
+use crate::opt::{OptError, Problem};
+
+fn csv_header(problem: &dyn Problem) -> String {
+    let mut cols = problem.var_names();
+    cols.extend(problem.obj_names());
+    cols.push("cv".into());
+    cols.extend(problem.extra_names());
+    cols.join(",")
+}
+
+fn csv_rows(members: &[&Individual]) -> String {
+    let mut s = String::new();
+    for m in members {
+        let mut vals: Vec<String> = m.x.iter().chain(&m.f).map(|v| format!("{v}")).collect();
+        vals.push(format!("{}", m.cv));
+        vals.extend(m.extra.iter().map(|v| {
+            if v.is_finite() {
+                format!("{v}")
+            } else {
+                String::new()
+            }
+        }));
+        s.push_str(&vals.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+/// Writes `pareto.csv`, `population.csv`, `history.csv`, `run.json`,
+/// `pareto.png` and `history.png` of a finished run into `req.out`.
+pub fn write_results(
+    problem: &dyn Problem,
+    outcome: &RunOutcome,
+    req: &RunRequest,
+) -> Result<(), OptError> {
+    let state = &outcome.state;
+    let wall_s = outcome.wall_time_s;
+    let out = &req.out;
+    let header = csv_header(problem);
+    let pareto = pareto_set(&state.population);
+    write(
+        &out.join("pareto.csv"),
+        &format!("{header}\n{}", csv_rows(&pareto)),
+    )?;
+    let all: Vec<&Individual> = state.population.iter().collect();
+    write(
+        &out.join("population.csv"),
+        &format!("{header}\n{}", csv_rows(&all)),
+    )?;
+    let mut hist = String::from("generation,evaluations,feasible,hypervolume\n");
+    for h in &state.history {
+        hist.push_str(&format!(
+            "{},{},{},{}\n",
+            h.generation,
+            h.evaluations,
+            h.feasible,
+            h.hypervolume.map(|v| v.to_string()).unwrap_or_default()
+        ));
+    }
+    write(&out.join("history.csv"), &hist)?;
+    let run = json!({
+        "problem": state.problem,
+        "settings": state.settings,
+        "seed": state.settings.seed,
+        "generations": state.generation,
+        "evaluations": state.evaluations,
+        "pareto_points": pareto.len(),
+        "reference_point": state.reference_point,
+        "final_hypervolume": state.history.last().and_then(|h| h.hypervolume).map(json_number),
+        "wall_time_s": wall_s,
+        "resumed": req.resume,
+        "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
+        "context": req.context,
+    });
+    write(
+        &out.join("run.json"),
+        &(serde_json::to_string_pretty(&run).unwrap_or_default() + "\n"),
+    )?;
+    let names = problem.obj_names();
+    let pop_f: Vec<Vec<f64>> = state
+        .population
+        .iter()
+        .filter(|i| i.feasible())
+        .map(|i| i.f.clone())
+        .collect();
+    let par_f: Vec<Vec<f64>> = pareto.iter().map(|i| i.f.clone()).collect();
+    let title = format!(
+        "{}: feasible non-dominated set after {} generations",
+        state.problem, state.generation
+    );
+    // Plots are written to a temporary name and renamed, like every result.
+    let plot = |name: &str, f: &dyn Fn(&Path) -> Result<(), String>| -> Result<(), OptError> {
+        let tmp = out.join(format!(".{name}.{}.tmp.png", std::process::id()));
+        f(&tmp).map_err(|message| OptError::Plot {
+            file: out.join(name).display().to_string(),
+            message,
+        })?;
+        let path = out.join(name);
+        std::fs::rename(&tmp, &path).map_err(io(&path))
+    };
+    plot("pareto.png", &|p| {
+        crate::report::plots::pareto_scatter(p, &title, &names, &pop_f, &par_f)
+    })?;
+    let hv: Vec<(f64, f64)> = state
+        .history
+        .iter()
+        .filter_map(|h| h.hypervolume.map(|v| (h.generation as f64, v)))
+        .collect();
+    plot("history.png", &|p| {
+        crate::report::plots::line_plot(
+            p,
+            &format!("{}: hypervolume per generation", state.problem),
+            "generation",
+            "hypervolume",
+            &hv,
+        )
+    })?;
+    Ok(())
+}

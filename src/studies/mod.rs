@@ -1,0 +1,16 @@
+//! Studies: what a user asks isdlab for, built on the engine's backends.
+//! Each returns its results as data (with their JSON and table forms);
+//! [`crate::report`] writes them to files.
+//!
+//! * [`simulate`]: one lane end to end, with an optional time series;
+//! * [`crosscheck`]: the GPU (f32) against the CPU reference (f64);
+//! * [`bench`]: lane throughput of the backends side by side;
+//! * [`optimize`]: the suspension problem for NSGA-II ([`crate::opt`]);
+//! * [`quarter_car`]: the linear quarter-car by frequency response, an
+//!   independent check of the full model.
+
+pub mod bench;
+pub mod crosscheck;
+pub mod optimize;
+pub mod quarter_car;
+pub mod simulate;
