@@ -20,23 +20,12 @@
 // * the only loop is the step loop, far below llvmpipe's cap on loop
 //   iterations, and the kernel counts the samples it really took.
 //
-// The host prepends the layout (src/engine/gpu_layout.rs): constants, the
-// ModelUniform and ChunkUniform structs, TRACING and WORKGROUP_SIZE; and
-// appends the network code of the pipeline's order.
+// The host prepends the layout (src/engine/gpu/layout.rs): constants, the
+// ModelUniform and ChunkUniform structs, the bindings, TRACING and
+// WORKGROUP_SIZE; and appends the network code of the pipeline's order.
 
-@group(0) @binding(0) var<uniform> chunk: ChunkUniform;
-@group(0) @binding(1) var<uniform> model: ModelUniform;
-@group(0) @binding(2) var<storage, read> lanes: array<u32>;
-// Road samples, one texel per station along the path with both tracks:
-// (left, right, next left − left, next right − right); a road of N
-// stations fills rows lane_road_offset … of ROAD_TEXTURE_WIDTH texels. The
-// two wheels of an axle stand at the same station, so one fetch serves
-// both. A texture, not a storage buffer: a storage load whose address
-// differs per lane costs a bounds-checked scalar load per lane and
-// component on lavapipe, a texel fetch one vector gather.
-@group(0) @binding(3) var road: texture_2d<f32>;
-@group(0) @binding(4) var<storage, read_write> records: array<f32>;
-@group(0) @binding(5) var<storage, read_write> trace: array<f32>;
+// The bindings (chunk, model, lanes, road, records, trace) are declared in
+// the prelude, from the binding table of src/engine/gpu/layout.rs.
 
 // This lane's constants, loaded once per submission (load_lane).
 var<private> lane_road_offset: u32;

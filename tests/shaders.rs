@@ -1,6 +1,6 @@
 //! Every shader parses and validates with naga (no adapter needed).
 
-use isdlab::engine::gpu_layout::all_shader_sources;
+use isdlab::engine::gpu::layout::all_shader_sources;
 
 #[test]
 fn every_shader_parses_and_validates_with_naga() {

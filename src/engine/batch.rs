@@ -1,20 +1,29 @@
-//! The batch-evaluator contract every backend implements: a batch of lanes
-//! in, one result per lane out, in the same order. Optimisers, scans and
-//! benchmarks only ever see this trait.
+//! Batches: the evaluator contract every backend implements (a batch of
+//! lanes in, one result per lane out, in the same order; optimisers, scans
+//! and benchmarks only ever see this trait), and what both backends share
+//! about a batch: its step count, the divergence test, its roads, and a
+//! cache that prepares each of these once per configuration.
 
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
+use crate::engine::dynamics::ModelContext;
 use crate::engine::error::EngineError;
-use crate::engine::lane::Lane;
+use crate::engine::lane::{Lane, LaneModel};
 use crate::engine::metrics::Metrics;
+use crate::engine::state::*;
+use crate::model::road::{RoadProfile, RoadSpec};
 
 /// The outcome of one lane.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LaneResult {
     /// Metrics over the whole run (NaN where the lane diverged).
     pub metrics: Metrics,
-    /// The lane left the valid state region (see `cpu::is_diverged`).
+    /// The lane left the valid state region (see [`is_diverged`]).
     pub diverged: bool,
     /// When it did, s.
     pub diverged_at_s: Option<f64>,
@@ -34,4 +43,246 @@ pub trait BatchEvaluator {
 /// [`Config::step_count`].
 pub fn step_count(cfg: &Config) -> usize {
     cfg.step_count()
+}
+
+/// Limits beyond which a lane counts as diverged (the vehicle has rolled
+/// over or the integration has blown up); the GPU kernel uses the same
+/// (emitted into its prelude).
+pub mod divergence {
+    /// |φ|, |θ| above this, rad.
+    pub const ANGLE_RAD: f64 = 1.0;
+    /// |z_s|, |z_u| above this, m.
+    pub const HEIGHT_M: f64 = 2.0;
+    /// |u|, |v| above this, m/s.
+    pub const SPEED_MPS: f64 = 200.0;
+}
+
+/// True when the state is outside the [`divergence`] limits or any state is
+/// not finite.
+pub fn is_diverged(x: &State) -> bool {
+    use divergence::*;
+    if x.iter().any(|v| !v.is_finite()) {
+        return true;
+    }
+    x[PHI].abs() > ANGLE_RAD
+        || x[THETA].abs() > ANGLE_RAD
+        || x[ZS].abs() > HEIGHT_M
+        || (0..4).any(|i| x[ZU + i].abs() > HEIGHT_M)
+        || x[U].abs() > SPEED_MPS
+        || x[V].abs() > SPEED_MPS
+}
+
+/// The road spec of a run for a seed: the config's road, long enough for the
+/// manoeuvre.
+pub fn road_spec_for(cfg: &Config, ctx: &ModelContext, seed: u64) -> RoadSpec {
+    let mut spec = cfg.road.clone();
+    spec.seed = seed;
+    spec.length_m = spec.length_m.max(ctx.required_road_length());
+    spec
+}
+
+/// Generates the road of one seed.
+pub fn make_road(cfg: &Config, ctx: &ModelContext, seed: u64) -> Result<RoadProfile, EngineError> {
+    RoadProfile::generate(&road_spec_for(cfg, ctx, seed)).map_err(EngineError::from)
+}
+
+/// Generated roads by spec (a spec fixes a road bit for bit). Bounded: past
+/// [`RoadCache::CAPACITY`] roads it starts afresh.
+#[derive(Debug, Default)]
+pub struct RoadCache {
+    roads: HashMap<String, Arc<RoadProfile>>,
+}
+
+impl RoadCache {
+    /// Most roads kept (a class-B road of the default run is 0.13 MB).
+    pub const CAPACITY: usize = 256;
+
+    /// The roads of `seeds` (sorted, distinct) for `cfg`, generating the
+    /// missing ones in parallel.
+    pub fn roads(
+        &mut self,
+        cfg: &Config,
+        ctx: &ModelContext,
+        seeds: &[u64],
+    ) -> Result<Vec<Arc<RoadProfile>>, EngineError> {
+        let specs: Vec<RoadSpec> = seeds.iter().map(|&s| road_spec_for(cfg, ctx, s)).collect();
+        let keys: Vec<String> = specs.iter().map(spec_key).collect();
+        let missing: Vec<usize> = (0..specs.len())
+            .filter(|&i| !self.roads.contains_key(&keys[i]))
+            .collect();
+        if self.roads.len() + missing.len() > Self::CAPACITY {
+            self.roads.clear();
+            return self.roads(cfg, ctx, seeds);
+        }
+        let made: Vec<RoadProfile> = missing
+            .par_iter()
+            .map(|&i| RoadProfile::generate(&specs[i]).map_err(EngineError::from))
+            .collect::<Result<_, _>>()?;
+        for (i, road) in missing.into_iter().zip(made) {
+            self.roads.insert(keys[i].clone(), Arc::new(road));
+        }
+        Ok(keys.iter().map(|k| self.roads[k].clone()).collect())
+    }
+}
+
+/// A key that identifies a spec exactly (floats by their bits).
+fn spec_key(spec: &RoadSpec) -> String {
+    serde_json::to_string(spec).unwrap_or_else(|_| format!("{spec:?}"))
+}
+
+/// Distinct road seeds of a batch, sorted.
+pub fn distinct_seeds(seeds: impl Iterator<Item = u64>) -> Vec<u64> {
+    let mut v: Vec<u64> = seeds.collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// The roads of a batch: the run's context, its distinct seeds (sorted),
+/// their roads and each lane's road.
+#[derive(Clone, Debug)]
+pub struct BatchRoads {
+    pub ctx: Arc<ModelContext>,
+    pub seeds: Vec<u64>,
+    pub roads: Vec<Arc<RoadProfile>>,
+    /// Per lane, its index into `roads`.
+    pub road_of: Vec<usize>,
+}
+
+/// The distinct lane models of a batch (lanes that share a topology and
+/// parameters, as in Monte Carlo over road seeds, share one realisation)
+/// and each lane's model.
+#[derive(Clone, Debug)]
+pub struct BatchModels {
+    pub models: Vec<Arc<LaneModel>>,
+    /// Per lane, its index into `models`.
+    pub model_of: Vec<usize>,
+}
+
+/// What identifies a lane model beyond the vehicle and step: the network
+/// expression and the suspension parameters' bits.
+type ModelKey = (String, [u64; 8]);
+
+fn model_key(l: &Lane) -> ModelKey {
+    let p = &l.params;
+    (
+        l.topology.expression.clone(),
+        [
+            p.support_spring_front.to_bits(),
+            p.support_spring_rear.to_bits(),
+            p.spring_front().to_bits(),
+            p.spring_rear().to_bits(),
+            p.damper_front.to_bits(),
+            p.damper_rear.to_bits(),
+            p.inerter_front.to_bits(),
+            p.inerter_rear.to_bits(),
+        ],
+    )
+}
+
+/// A backend's memory of the batches it ran: the configuration last
+/// validated, its model context, the roads by spec and the lane models by
+/// vehicle and step. Repeated batches on one configuration (every NSGA-II
+/// generation, every benchmark repetition, a crosscheck's perturbed runs)
+/// validate it once, generate each road once and realise each distinct
+/// lane model once.
+#[derive(Debug, Default)]
+pub struct BatchCache {
+    /// The last configuration that passed validation (its JSON) and its
+    /// context.
+    config: Option<(String, Arc<ModelContext>)>,
+    roads: RoadCache,
+    /// The vehicle and step the cached models were built for (JSON).
+    models_for: String,
+    models: HashMap<ModelKey, Arc<LaneModel>>,
+}
+
+impl BatchCache {
+    /// Most lane models kept (about 3.6 kB each).
+    pub const MODEL_CAPACITY: usize = 16_384;
+
+    /// The validated configuration's model context: validation and the
+    /// context are computed only when the configuration changes.
+    pub fn context(&mut self, cfg: &Config) -> Result<Arc<ModelContext>, EngineError> {
+        let key = serde_json::to_string(cfg).unwrap_or_else(|_| format!("{cfg:?}"));
+        if let Some((k, ctx)) = &self.config {
+            if *k == key {
+                return Ok(ctx.clone());
+            }
+        }
+        cfg.validate()?;
+        let ctx = Arc::new(ModelContext::new(cfg));
+        self.config = Some((key, ctx.clone()));
+        Ok(ctx)
+    }
+
+    /// The context and roads of a batch (missing roads are generated in
+    /// parallel).
+    pub fn roads(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<BatchRoads, EngineError> {
+        let ctx = self.context(cfg)?;
+        let seeds = distinct_seeds(lanes.iter().map(|l| l.road_seed));
+        let roads = self.roads.roads(cfg, &ctx, &seeds)?;
+        let index: HashMap<u64, usize> = seeds.iter().enumerate().map(|(i, s)| (*s, i)).collect();
+        let road_of = lanes.iter().map(|l| index[&l.road_seed]).collect();
+        Ok(BatchRoads {
+            ctx,
+            seeds,
+            roads,
+            road_of,
+        })
+    }
+
+    /// The distinct lane models of a batch; the ones not cached are built
+    /// in parallel.
+    pub fn models(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<BatchModels, EngineError> {
+        let models_for = serde_json::to_string(&(&cfg.vehicle, cfg.integrator.dt))
+            .unwrap_or_else(|_| format!("{:?}", (&cfg.vehicle, cfg.integrator.dt)));
+        if models_for != self.models_for {
+            self.models.clear();
+            self.models_for = models_for;
+        }
+        let mut model_of: Vec<usize> = Vec::with_capacity(lanes.len());
+        let mut keys: Vec<ModelKey> = Vec::new();
+        let mut first_lane: Vec<usize> = Vec::new();
+        let mut seen: HashMap<ModelKey, usize> = HashMap::new();
+        for (i, l) in lanes.iter().enumerate() {
+            let key = model_key(l);
+            let next = keys.len();
+            let id = *seen.entry(key.clone()).or_insert(next);
+            if id == next {
+                keys.push(key);
+                first_lane.push(i);
+            }
+            model_of.push(id);
+        }
+        let missing: Vec<usize> = (0..keys.len())
+            .filter(|&m| !self.models.contains_key(&keys[m]))
+            .collect();
+        let h = cfg.integrator.dt;
+        let built: Vec<LaneModel> = missing
+            .par_iter()
+            .map(|&m| LaneModel::build(&lanes[first_lane[m]], &cfg.vehicle, h))
+            .collect::<Result<_, _>>()?;
+        let mut fresh: HashMap<usize, Arc<LaneModel>> = HashMap::with_capacity(built.len());
+        for (m, model) in missing.iter().zip(built) {
+            fresh.insert(*m, Arc::new(model));
+        }
+        let models: Vec<Arc<LaneModel>> = (0..keys.len())
+            .map(|m| {
+                fresh
+                    .get(&m)
+                    .unwrap_or_else(|| &self.models[&keys[m]])
+                    .clone()
+            })
+            .collect();
+        if self.models.len() + fresh.len() > Self::MODEL_CAPACITY {
+            self.models.clear();
+        }
+        if fresh.len() <= Self::MODEL_CAPACITY {
+            for (m, model) in fresh {
+                self.models.insert(keys[m].clone(), model);
+            }
+        }
+        Ok(BatchModels { models, model_of })
+    }
 }

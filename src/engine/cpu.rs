@@ -5,13 +5,12 @@
 //! states use their exact e^{A dt} and φ-functions; wheel spins use the
 //! local slip stiffness λ_i frozen at the start of each step.
 
-use std::collections::HashMap;
 use std::sync::Arc;
 
 use rayon::prelude::*;
 
 use crate::config::Config;
-use crate::engine::batch::{BatchEvaluator, LaneResult};
+use crate::engine::batch::{BatchCache, BatchEvaluator, BatchRoads, LaneResult};
 use crate::engine::dynamics::{
     derivatives, initial_state, stage_derivatives, wheel_spin_rates, Evaluation, ModelContext,
     StageEvaluation,
@@ -20,36 +19,9 @@ use crate::engine::error::EngineError;
 use crate::engine::exponential::scalar_etd;
 use crate::engine::lane::{Lane, LaneModel};
 use crate::engine::metrics::MetricAccumulator;
-use crate::engine::roads::{distinct_seeds, RoadCache};
 use crate::engine::state::*;
 use crate::engine::timeseries::TimeSeries;
 use crate::model::road::RoadProfile;
-
-/// Limits beyond which a lane counts as diverged (the vehicle has rolled
-/// over or the integration has blown up); the GPU kernel uses the same.
-pub mod divergence {
-    /// |φ|, |θ| above this, rad.
-    pub const ANGLE_RAD: f64 = 1.0;
-    /// |z_s|, |z_u| above this, m.
-    pub const HEIGHT_M: f64 = 2.0;
-    /// |u|, |v| above this, m/s.
-    pub const SPEED_MPS: f64 = 200.0;
-}
-
-/// True when the state is outside the [`divergence`] limits or any state is
-/// not finite.
-pub fn is_diverged(x: &State) -> bool {
-    use divergence::*;
-    if x.iter().any(|v| !v.is_finite()) {
-        return true;
-    }
-    x[PHI].abs() > ANGLE_RAD
-        || x[THETA].abs() > ANGLE_RAD
-        || x[ZS].abs() > HEIGHT_M
-        || (0..4).any(|i| x[ZU + i].abs() > HEIGHT_M)
-        || x[U].abs() > SPEED_MPS
-        || x[V].abs() > SPEED_MPS
-}
 
 /// One ETDRK4 step from `x` at time `t`; `k1` is the evaluation at (t, x).
 pub fn step(
@@ -148,8 +120,7 @@ pub struct RunOptions {
     pub record_every: Option<usize>,
 }
 
-pub use crate::engine::batch::step_count;
-pub use crate::engine::roads::{make_road, road_spec_for};
+pub use crate::engine::batch::{is_diverged, make_road, road_spec_for, step_count};
 
 /// Simulates one lane on a given road.
 pub fn simulate_lane(
@@ -211,7 +182,7 @@ pub struct CpuBackend {
     /// Worker threads (None: rayon's default, all cores).
     pool: Option<Arc<rayon::ThreadPool>>,
     progress: Option<LaneProgress>,
-    roads: RoadCache,
+    cache: BatchCache,
 }
 
 impl std::fmt::Debug for CpuBackend {
@@ -230,7 +201,7 @@ impl CpuBackend {
         CpuBackend {
             pool: None,
             progress: None,
-            roads: RoadCache::default(),
+            cache: BatchCache::default(),
         }
     }
 
@@ -256,7 +227,7 @@ impl CpuBackend {
         Ok(CpuBackend {
             pool: Some(Arc::new(pool)),
             progress: None,
-            roads: RoadCache::default(),
+            cache: BatchCache::default(),
         })
     }
 
@@ -272,24 +243,18 @@ impl CpuBackend {
         &self,
         cfg: &Config,
         lanes: &[Lane],
-        roads: &[Arc<RoadProfile>],
-        seeds: &[u64],
+        batch: &BatchRoads,
     ) -> Result<Vec<LaneResult>, EngineError> {
-        let ctx = ModelContext::new(cfg);
-        let by_seed: HashMap<u64, &RoadProfile> = seeds
-            .iter()
-            .copied()
-            .zip(roads.iter().map(|r| r.as_ref()))
-            .collect();
         let done = std::sync::atomic::AtomicUsize::new(0);
         lanes
             .par_iter()
-            .map(|lane| {
+            .zip(&batch.road_of)
+            .map(|(lane, &road)| {
                 let r = simulate_lane(
                     cfg,
-                    &ctx,
+                    &batch.ctx,
                     lane,
-                    by_seed[&lane.road_seed],
+                    &batch.roads[road],
                     RunOptions::default(),
                 )
                 .map(|(r, _)| r);
@@ -310,17 +275,17 @@ impl BatchEvaluator for CpuBackend {
         "cpu"
     }
 
+    /// Lane models are realised inside each lane's task, not cached: a
+    /// realisation costs about 0.3 % of a 4 s lane, and a batch's models
+    /// held at once would cost 3.6 kB a lane.
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
-        cfg.validate()?;
-        let ctx = ModelContext::new(cfg);
-        let seeds = distinct_seeds(lanes.iter().map(|l| l.road_seed));
-        let roads = match &self.pool {
-            Some(pool) => pool.install(|| self.roads.roads(cfg, &ctx, &seeds))?,
-            None => self.roads.roads(cfg, &ctx, &seeds)?,
+        let batch = match self.pool.clone() {
+            Some(pool) => pool.install(|| self.cache.roads(cfg, lanes))?,
+            None => self.cache.roads(cfg, lanes)?,
         };
         match &self.pool {
-            Some(pool) => pool.install(|| self.run(cfg, lanes, &roads, &seeds)),
-            None => self.run(cfg, lanes, &roads, &seeds),
+            Some(pool) => pool.install(|| self.run(cfg, lanes, &batch)),
+            None => self.run(cfg, lanes, &batch),
         }
     }
 }

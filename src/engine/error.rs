@@ -2,6 +2,7 @@
 
 use thiserror::Error;
 
+pub use crate::engine::gpu::error::GpuError;
 use crate::model::network::NetworkError;
 use crate::model::road::RoadError;
 use crate::validate::ConfigError;
@@ -30,25 +31,4 @@ pub enum EngineError {
     Gpu(#[from] GpuError),
     #[error("backend {backend} is not available: {reason}")]
     BackendUnavailable { backend: String, reason: String },
-}
-
-/// What can go wrong on the GPU.
-#[derive(Debug, Error, Clone, PartialEq)]
-pub enum GpuError {
-    #[error("no GPU adapter found{0}")]
-    NoAdapter(String),
-    #[error("requesting a device from {adapter}: {message}")]
-    RequestDevice { adapter: String, message: String },
-    #[error("shader compilation failed: {0}")]
-    Shader(String),
-    #[error("GPU validation error: {0}")]
-    Validation(String),
-    #[error("the GPU device was lost: {0}")]
-    DeviceLost(String),
-    #[error("GPU did not finish a submission within {timeout_s} s")]
-    Timeout { timeout_s: f64 },
-    #[error("reading results back: {0}")]
-    Readback(String),
-    #[error("batch too large: {0}")]
-    TooLarge(String),
 }

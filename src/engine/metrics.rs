@@ -9,64 +9,112 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::dynamics::Signals;
 
-/// Declares [`Metrics`], [`METRIC_NAMES`] and the array conversions from
-/// one list: the metric schema is written once.
+/// Declares [`Metrics`], [`METRIC_NAMES`], the array conversions and what
+/// each metric samples, from one list: the metric schema is written once.
+/// RMS metrics come first, then peaks (of |sample|), then the final value;
+/// the GPU record keeps its sums and peaks in the same order.
 macro_rules! metric_schema {
-    ($($(#[doc = $doc:literal])* $field:ident: $unit:literal,)*) => {
+    (
+        rms($s:ident, $phi:ident) { $($(#[doc = $rdoc:literal])* $rms:ident: $runit:literal = $rsample:expr,)* }
+        peak { $($(#[doc = $pdoc:literal])* $peak:ident: $punit:literal = $psample:expr,)* }
+        last { $(#[doc = $ldoc:literal])* $last:ident: $lunit:literal, }
+    ) => {
         /// The metrics of one simulation. Units: see each field.
         #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
         pub struct Metrics {
-            $($(#[doc = $doc])* pub $field: f64,)*
+            $($(#[doc = $rdoc])* pub $rms: f64,)*
+            $($(#[doc = $pdoc])* pub $peak: f64,)*
+            $(#[doc = $ldoc])* pub $last: f64,
         }
 
+        /// Number of RMS metrics.
+        pub const RMS_METRIC_COUNT: usize = [$(stringify!($rms)),*].len();
+        /// Number of peak metrics.
+        pub const PEAK_METRIC_COUNT: usize = [$(stringify!($peak)),*].len();
         /// Number of metrics.
-        pub const METRIC_COUNT: usize = [$(stringify!($field)),*].len();
+        pub const METRIC_COUNT: usize = RMS_METRIC_COUNT + PEAK_METRIC_COUNT + 1;
 
         /// Metric names in output order, with units.
-        pub const METRIC_NAMES: [(&str, &str); METRIC_COUNT] = [$((stringify!($field), $unit)),*];
+        pub const METRIC_NAMES: [(&str, &str); METRIC_COUNT] = [
+            $((stringify!($rms), $runit),)*
+            $((stringify!($peak), $punit),)*
+            (stringify!($last), $lunit),
+        ];
+
+        /// The values whose squares the RMS metrics average, at one sample
+        /// (signals and roll angle φ, rad).
+        fn rms_samples($s: &Signals, $phi: f64) -> [f64; RMS_METRIC_COUNT] {
+            let _ = $phi;
+            [$($rsample),*]
+        }
+
+        /// The values whose magnitudes the peak metrics track.
+        fn peak_samples($s: &Signals, $phi: f64) -> [f64; PEAK_METRIC_COUNT] {
+            let _ = $s;
+            [$($psample),*]
+        }
 
         impl Metrics {
             /// The metrics in [`METRIC_NAMES`] order.
             pub fn to_array(&self) -> [f64; METRIC_COUNT] {
-                [$(self.$field),*]
+                [$(self.$rms,)* $(self.$peak,)* self.$last]
+            }
+
+            /// Metrics from values in [`METRIC_NAMES`] order.
+            pub fn from_array(a: [f64; METRIC_COUNT]) -> Metrics {
+                let [$($rms,)* $($peak,)* $last] = a;
+                Metrics { $($rms,)* $($peak,)* $last }
+            }
+
+            /// Metrics from their parts: RMS values, peaks and the final value.
+            pub fn from_parts(
+                rms: [f64; RMS_METRIC_COUNT],
+                peaks: [f64; PEAK_METRIC_COUNT],
+                $last: f64,
+            ) -> Metrics {
+                let [$($rms),*] = rms;
+                let [$($peak),*] = peaks;
+                Metrics { $($rms,)* $($peak,)* $last }
             }
 
             /// The metrics as a JSON object keyed by metric name (null
             /// where a value is not finite).
             pub fn to_json(&self) -> serde_json::Value {
                 let mut map = serde_json::Map::new();
-                $(map.insert(stringify!($field).to_string(), crate::json::json_number(self.$field));)*
+                for ((name, _), v) in METRIC_NAMES.iter().zip(self.to_array()) {
+                    map.insert(name.to_string(), crate::json::json_number(v));
+                }
                 serde_json::Value::Object(map)
-            }
-
-            /// Metrics from values in [`METRIC_NAMES`] order.
-            pub fn from_array(a: [f64; METRIC_COUNT]) -> Metrics {
-                let [$($field),*] = a;
-                Metrics { $($field),* }
             }
         }
     };
 }
 
 metric_schema! {
-    /// RMS body vertical (heave) acceleration BA, m/s².
-    body_acc_rms: "m/s²",
-    /// RMS roll angular acceleration RA, rad/s².
-    roll_acc_rms: "rad/s²",
-    /// RMS pitch angular acceleration PA, rad/s².
-    pitch_acc_rms: "rad/s²",
-    /// RMS suspension working space of the front-left corner, m.
-    sws_rms: "m",
-    /// RMS dynamic tire load of the front-left wheel, kN.
-    dtl_rms: "kN",
-    /// Peak |LTR|, -.
-    ltr_peak: "-",
-    /// Peak |φ|, rad.
-    roll_angle_peak: "rad",
-    /// Peak |φ̈|, rad/s².
-    roll_acc_peak: "rad/s²",
-    /// Longitudinal speed at the end, m/s.
-    final_speed: "m/s",
+    rms(s, phi) {
+        /// RMS body vertical (heave) acceleration BA, m/s².
+        body_acc_rms: "m/s²" = s.heave_acc,
+        /// RMS roll angular acceleration RA, rad/s².
+        roll_acc_rms: "rad/s²" = s.roll_acc,
+        /// RMS pitch angular acceleration PA, rad/s².
+        pitch_acc_rms: "rad/s²" = s.pitch_acc,
+        /// RMS suspension working space of the front-left corner, m.
+        sws_rms: "m" = s.sws[0],
+        /// RMS dynamic tire load of the front-left wheel, kN.
+        dtl_rms: "kN" = s.tire_dynamic[0] * 1e-3,
+    }
+    peak {
+        /// Peak |LTR|, -.
+        ltr_peak: "-" = s.ltr,
+        /// Peak |φ|, rad.
+        roll_angle_peak: "rad" = phi,
+        /// Peak |φ̈|, rad/s².
+        roll_acc_peak: "rad/s²" = s.roll_acc,
+    }
+    last {
+        /// Longitudinal speed at the end, m/s.
+        final_speed: "m/s",
+    }
 }
 
 impl Metrics {
@@ -84,46 +132,27 @@ impl Metrics {
     }
 }
 
-/// Running sums and peaks.
+/// Running sums of squares and peaks, in schema order.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct MetricAccumulator {
     count: u64,
-    sum_body_acc2: f64,
-    sum_roll_acc2: f64,
-    sum_pitch_acc2: f64,
-    sum_sws2: f64,
-    sum_dtl2: f64,
-    ltr_peak: f64,
-    roll_angle_peak: f64,
-    roll_acc_peak: f64,
+    sums: [f64; RMS_METRIC_COUNT],
+    peaks: [f64; PEAK_METRIC_COUNT],
 }
 
 impl MetricAccumulator {
     pub fn add(&mut self, s: &Signals, roll_angle: f64) {
         self.count += 1;
-        self.sum_body_acc2 += s.heave_acc * s.heave_acc;
-        self.sum_roll_acc2 += s.roll_acc * s.roll_acc;
-        self.sum_pitch_acc2 += s.pitch_acc * s.pitch_acc;
-        self.sum_sws2 += s.sws[0] * s.sws[0];
-        let dtl_kn = s.tire_dynamic[0] * 1e-3;
-        self.sum_dtl2 += dtl_kn * dtl_kn;
-        self.ltr_peak = self.ltr_peak.max(s.ltr.abs());
-        self.roll_angle_peak = self.roll_angle_peak.max(roll_angle.abs());
-        self.roll_acc_peak = self.roll_acc_peak.max(s.roll_acc.abs());
+        for (sum, x) in self.sums.iter_mut().zip(rms_samples(s, roll_angle)) {
+            *sum += x * x;
+        }
+        for (peak, x) in self.peaks.iter_mut().zip(peak_samples(s, roll_angle)) {
+            *peak = peak.max(x.abs());
+        }
     }
 
     pub fn finish(&self, final_speed: f64) -> Metrics {
         let n = self.count.max(1) as f64;
-        Metrics {
-            body_acc_rms: (self.sum_body_acc2 / n).sqrt(),
-            roll_acc_rms: (self.sum_roll_acc2 / n).sqrt(),
-            pitch_acc_rms: (self.sum_pitch_acc2 / n).sqrt(),
-            sws_rms: (self.sum_sws2 / n).sqrt(),
-            dtl_rms: (self.sum_dtl2 / n).sqrt(),
-            ltr_peak: self.ltr_peak,
-            roll_angle_peak: self.roll_angle_peak,
-            roll_acc_peak: self.roll_acc_peak,
-            final_speed,
-        }
+        Metrics::from_parts(self.sums.map(|x| (x / n).sqrt()), self.peaks, final_speed)
     }
 }

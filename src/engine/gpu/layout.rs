@@ -13,6 +13,7 @@
 //!   code over `vec4` registers (one component per corner) with no array
 //!   indexed at run time.
 
+use crate::engine::metrics::{PEAK_METRIC_COUNT, RMS_METRIC_COUNT};
 use crate::engine::state::{NET_MAX, N_DERIV, N_STATE};
 
 /// WGSL name and alignment of a uniform field's Rust type.
@@ -169,75 +170,199 @@ wgsl_struct! {
     }
 }
 
-/// One corner network in the per-lane buffer (f32 words): the ETDRK4
-/// coefficients of [`crate::engine::lane::CornerNetwork`], padded to
-/// [`NET_MAX`] states.
-pub mod net {
-    use super::NET_MAX;
-    pub const INERTANCE: usize = 0;
-    pub const DAMPING: usize = 1;
-    pub const STIFFNESS: usize = 2;
-    pub const ORDER: usize = 3;
-    pub const OUTPUT: usize = 4;
-    pub const EXP_FULL: usize = OUTPUT + NET_MAX;
-    pub const EXP_HALF: usize = EXP_FULL + NET_MAX * NET_MAX;
-    pub const P_HALF_B: usize = EXP_HALF + NET_MAX * NET_MAX;
-    pub const W1_B: usize = P_HALF_B + NET_MAX;
-    pub const W2_B: usize = W1_B + NET_MAX;
-    pub const W4_B: usize = W2_B + NET_MAX;
-    pub const STRIDE: usize = W4_B + NET_MAX;
+/// Declares a module of word offsets and, from the same list, their WGSL
+/// names (`prefix` + name) for the prelude.
+macro_rules! word_layout {
+    ($(#[doc = $mdoc:literal])* pub mod $m:ident ($prefix:literal) {
+        $($(#[doc = $doc:literal])* pub const $name:ident = $value:expr;)*
+    }) => {
+        $(#[doc = $mdoc])*
+        pub mod $m {
+            #[allow(unused_imports)]
+            use super::*;
+            $($(#[doc = $doc])* pub const $name: usize = $value;)*
+            /// Every offset with its WGSL name.
+            pub const WGSL: &[(&str, usize)] = &[$((concat!($prefix, stringify!($name)), $name)),*];
+        }
+    };
 }
 
-/// One lane in the per-lane buffer, as u32 words: integers as such, floats
-/// as their bits. Axle pairs are (front, rear); both corners of an axle
-/// share them.
-pub mod lane {
-    use super::net;
-    /// First row of the lane's road in the road texture (u32).
-    pub const ROAD_OFFSET: usize = 0;
-    /// Stations of the road (u32).
-    pub const ROAD_LEN: usize = 1;
-    /// Trace slot (u32; `NO_TRACE` for none).
-    pub const TRACE_SLOT: usize = 2;
-    /// Network order the lane was packed for (u32).
-    pub const ORDER: usize = 3;
-    /// M⁻¹ of the body coupling, row-major 3×3.
-    pub const MASS_INVERSE: usize = 4;
-    /// Axle pairs of the body coupling.
-    pub const STRUT_SHARE: usize = MASS_INVERSE + 9;
-    pub const TIRE_SHARE: usize = STRUT_SHARE + 2;
-    pub const WHEEL_MASS_INVERSE: usize = TIRE_SHARE + 2;
-    /// Front network, then rear network.
-    pub const NETS: usize = WHEEL_MASS_INVERSE + 2;
-    pub const STRIDE: usize = NETS + 2 * net::STRIDE;
-    pub const NO_TRACE: u32 = u32::MAX;
+word_layout! {
+    /// One corner network in the per-lane buffer (f32 words): the ETDRK4
+    /// coefficients of [`crate::engine::lane::CornerNetwork`], padded to
+    /// [`NET_MAX`] states.
+    pub mod net ("NT_") {
+        pub const INERTANCE = 0;
+        pub const DAMPING = 1;
+        pub const STIFFNESS = 2;
+        pub const ORDER = 3;
+        pub const OUTPUT = 4;
+        pub const EXP_FULL = OUTPUT + NET_MAX;
+        pub const EXP_HALF = EXP_FULL + NET_MAX * NET_MAX;
+        pub const P_HALF_B = EXP_HALF + NET_MAX * NET_MAX;
+        pub const W1_B = P_HALF_B + NET_MAX;
+        pub const W2_B = W1_B + NET_MAX;
+        pub const W4_B = W2_B + NET_MAX;
+        pub const STRIDE = W4_B + NET_MAX;
+    }
 }
 
-/// One lane's mutable record (f32 words), kept on the GPU between
-/// submissions.
-pub mod record {
-    use super::{N_DERIV, N_STATE};
-    /// The state vector (layout of [`crate::engine::state`]).
-    pub const X: usize = 0;
-    /// Compensation (lost low-order part) of each explicitly integrated
-    /// state (mechanical and wheel spin): f32 states advance by a
-    /// compensated sum, so slowly varying large states (distance, speed,
-    /// wheel spin) do not drift by rounding over thousands of steps.
-    pub const COMP_X: usize = N_STATE;
-    /// Kahan sums of squares: heave acc, roll acc, pitch acc, SWS fl, DTL fl (kN).
-    pub const SUMS: usize = COMP_X + N_DERIV;
-    /// Their compensations.
-    pub const COMPS: usize = SUMS + 5;
-    /// Peaks: |LTR|, |φ|, |φ̈|.
-    pub const PEAKS: usize = COMPS + 5;
-    /// 1.0 once the lane has diverged.
-    pub const DIVERGED: usize = PEAKS + 3;
-    /// Step at which it diverged (an integer-valued f32).
-    pub const DIVERGED_STEP: usize = DIVERGED + 1;
-    /// Samples accumulated (an integer-valued f32): the kernel counts the
-    /// steps it really ran, so a driver that cuts a loop short is caught.
-    pub const SAMPLES: usize = DIVERGED_STEP + 1;
-    pub const STRIDE: usize = SAMPLES + 1;
+word_layout! {
+    /// One lane in the per-lane buffer, as u32 words: integers as such,
+    /// floats as their bits. Axle pairs are (front, rear); both corners of
+    /// an axle share them.
+    pub mod lane ("L_") {
+        /// First row of the lane's road in the road texture (u32).
+        pub const ROAD_OFFSET = 0;
+        /// Stations of the road (u32).
+        pub const ROAD_LEN = 1;
+        /// Trace slot (u32; [`NO_TRACE`](super::NO_TRACE) for none).
+        pub const TRACE_SLOT = 2;
+        /// Network order the lane was packed for (u32).
+        pub const ORDER = 3;
+        /// M⁻¹ of the body coupling, row-major 3×3.
+        pub const MASS_INVERSE = 4;
+        /// Axle pairs of the body coupling.
+        pub const STRUT_SHARE = MASS_INVERSE + 9;
+        pub const TIRE_SHARE = STRUT_SHARE + 2;
+        pub const WHEEL_MASS_INVERSE = TIRE_SHARE + 2;
+        /// Front network, then rear network.
+        pub const NETS = WHEEL_MASS_INVERSE + 2;
+        pub const STRIDE = NETS + 2 * net::STRIDE;
+    }
+}
+
+/// The trace slot of an untraced lane.
+pub const NO_TRACE: u32 = u32::MAX;
+
+word_layout! {
+    /// One lane's mutable record (f32 words), kept on the GPU between
+    /// submissions.
+    pub mod record ("R_") {
+        /// The state vector (layout of [`crate::engine::state`]).
+        pub const X = 0;
+        /// Compensation (lost low-order part) of each explicitly integrated
+        /// state (mechanical and wheel spin): f32 states advance by a
+        /// compensated sum, so slowly varying large states (distance, speed,
+        /// wheel spin) do not drift by rounding over thousands of steps.
+        pub const COMP_X = N_STATE;
+        /// Kahan sums of squares of the RMS metrics, in
+        /// [`crate::engine::metrics::METRIC_NAMES`] order.
+        pub const SUMS = COMP_X + N_DERIV;
+        /// Their compensations.
+        pub const COMPS = SUMS + RMS_METRIC_COUNT;
+        /// The peak metrics, in their order.
+        pub const PEAKS = COMPS + RMS_METRIC_COUNT;
+        /// 1.0 once the lane has diverged.
+        pub const DIVERGED = PEAKS + PEAK_METRIC_COUNT;
+        /// Step at which it diverged (an integer-valued f32).
+        pub const DIVERGED_STEP = DIVERGED + 1;
+        /// Samples accumulated (an integer-valued f32): the kernel counts the
+        /// steps it really ran, so a driver that cuts a loop short is caught.
+        pub const SAMPLES = DIVERGED_STEP + 1;
+        pub const STRIDE = SAMPLES + 1;
+    }
+}
+
+/// What a binding of the kernel holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BindingKind {
+    /// A uniform buffer of the named struct.
+    Uniform(&'static str),
+    /// A read-only storage buffer of the named element type.
+    ReadOnly(&'static str),
+    /// A read-write storage buffer of the named element type.
+    ReadWrite(&'static str),
+    /// An unfilterable 2-D f32 texture.
+    Texture,
+}
+
+/// One resource of the kernel: its WGSL name, binding number and kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Binding {
+    pub name: &'static str,
+    pub number: u32,
+    pub kind: BindingKind,
+}
+
+impl Binding {
+    /// The WGSL declaration (group 0).
+    pub fn wgsl(&self) -> String {
+        let (space, ty) = match self.kind {
+            BindingKind::Uniform(t) => ("<uniform>".to_string(), t.to_string()),
+            BindingKind::ReadOnly(t) => ("<storage, read>".into(), format!("array<{t}>")),
+            BindingKind::ReadWrite(t) => ("<storage, read_write>".into(), format!("array<{t}>")),
+            BindingKind::Texture => (String::new(), "texture_2d<f32>".into()),
+        };
+        format!(
+            "@group(0) @binding({}) var{space} {}: {ty};\n",
+            self.number, self.name
+        )
+    }
+
+    /// The bind-group layout entry (compute stage).
+    pub fn layout_entry(&self) -> wgpu::BindGroupLayoutEntry {
+        let buffer = |ty| wgpu::BindingType::Buffer {
+            ty,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        };
+        let storage = |read_only| buffer(wgpu::BufferBindingType::Storage { read_only });
+        wgpu::BindGroupLayoutEntry {
+            binding: self.number,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: match self.kind {
+                BindingKind::Uniform(_) => buffer(wgpu::BufferBindingType::Uniform),
+                BindingKind::ReadOnly(_) => storage(true),
+                BindingKind::ReadWrite(_) => storage(false),
+                BindingKind::Texture => wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+            },
+            count: None,
+        }
+    }
+}
+
+/// Declares the binding numbers ([`binding`]) and [`BINDINGS`] from one list.
+macro_rules! bindings {
+    ($($(#[doc = $doc:literal])* $konst:ident = $number:literal: $name:literal $kind:expr;)*) => {
+        /// Binding numbers of the kernel's resources (group 0).
+        pub mod binding {
+            $($(#[doc = $doc])* pub const $konst: u32 = $number;)*
+        }
+
+        /// Every resource of the kernel, in binding order.
+        pub const BINDINGS: &[Binding] = &[$(Binding { name: $name, number: $number, kind: $kind }),*];
+    };
+}
+
+bindings! {
+    /// What this submission does.
+    CHUNK = 0: "chunk" BindingKind::Uniform("ChunkUniform");
+    /// The model constants of the batch.
+    MODEL = 1: "model" BindingKind::Uniform("ModelUniform");
+    /// Each lane's words ([`lane`]).
+    LANES = 2: "lanes" BindingKind::ReadOnly("u32");
+    /// Road samples, one texel per station along the path with both tracks:
+    /// (left, right, next left − left, next right − right); a road of N
+    /// stations fills rows lane_road_offset … of [`ROAD_TEXTURE_WIDTH`]
+    /// texels. The two wheels of an axle stand at the same station, so one
+    /// fetch serves both. A texture, not a storage buffer: a storage load
+    /// whose address differs per lane costs a bounds-checked scalar load
+    /// per lane and component on lavapipe, a texel fetch one vector gather.
+    ROAD = 3: "road" BindingKind::Texture;
+    /// Each lane's record ([`record`]).
+    RECORDS = 4: "records" BindingKind::ReadWrite("f32");
+    /// Traced lanes' state rows.
+    TRACE = 5: "trace" BindingKind::ReadWrite("f32");
+}
+
+/// The bind-group layout of [`BINDINGS`].
+pub fn bind_group_layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+    BINDINGS.iter().map(Binding::layout_entry).collect()
 }
 
 /// Workgroup size of the integration kernel on a hardware GPU (two warps,
@@ -266,49 +391,17 @@ pub fn maneuver_code(kind: crate::model::maneuver::ManeuverKind) -> u32 {
 /// WGSL constant declarations shared by every pipeline.
 pub fn wgsl_prelude() -> String {
     use crate::engine::state as st;
-    let mut s = String::from("// Generated by the host from src/engine/gpu_layout.rs.\n");
+    let mut s = String::from("// Generated by the host from src/engine/gpu/layout.rs.\n");
     let mut c = |name: &str, v: usize| s.push_str(&format!("const {name}: u32 = {v}u;\n"));
     c("N_STATE", N_STATE);
     c("N_DERIV", N_DERIV);
     c("NET_MAX", NET_MAX);
-    for (name, v) in [
-        ("S_NET", st::NET),
-        ("NT_INERTANCE", net::INERTANCE),
-        ("NT_DAMPING", net::DAMPING),
-        ("NT_STIFFNESS", net::STIFFNESS),
-        ("NT_ORDER", net::ORDER),
-        ("NT_OUTPUT", net::OUTPUT),
-        ("NT_EXP_FULL", net::EXP_FULL),
-        ("NT_EXP_HALF", net::EXP_HALF),
-        ("NT_P_HALF_B", net::P_HALF_B),
-        ("NT_W1_B", net::W1_B),
-        ("NT_W2_B", net::W2_B),
-        ("NT_W4_B", net::W4_B),
-        ("NT_STRIDE", net::STRIDE),
-        ("L_ROAD_OFFSET", lane::ROAD_OFFSET),
-        ("L_ROAD_LEN", lane::ROAD_LEN),
-        ("L_TRACE_SLOT", lane::TRACE_SLOT),
-        ("L_ORDER", lane::ORDER),
-        ("L_MASS_INVERSE", lane::MASS_INVERSE),
-        ("L_STRUT_SHARE", lane::STRUT_SHARE),
-        ("L_TIRE_SHARE", lane::TIRE_SHARE),
-        ("L_WHEEL_MASS_INVERSE", lane::WHEEL_MASS_INVERSE),
-        ("L_NETS", lane::NETS),
-        ("L_STRIDE", lane::STRIDE),
-        ("R_X", record::X),
-        ("R_COMP_X", record::COMP_X),
-        ("R_SUMS", record::SUMS),
-        ("R_COMPS", record::COMPS),
-        ("R_PEAKS", record::PEAKS),
-        ("R_DIVERGED", record::DIVERGED),
-        ("R_DIVERGED_STEP", record::DIVERGED_STEP),
-        ("R_SAMPLES", record::SAMPLES),
-        ("R_STRIDE", record::STRIDE),
-        ("ROAD_TEXTURE_WIDTH", ROAD_TEXTURE_WIDTH as usize),
-    ] {
-        c(name, v);
+    c("S_NET", st::NET);
+    c("ROAD_TEXTURE_WIDTH", ROAD_TEXTURE_WIDTH as usize);
+    for (name, v) in net::WGSL.iter().chain(lane::WGSL).chain(record::WGSL) {
+        c(name, *v);
     }
-    s.push_str(&format!("const NO_TRACE: u32 = {}u;\n", lane::NO_TRACE));
+    s.push_str(&format!("const NO_TRACE: u32 = {NO_TRACE}u;\n"));
     for kind in crate::model::maneuver::ManeuverKind::ALL {
         s.push_str(&format!(
             "const MANEUVER_{}: u32 = {}u;\n",
@@ -322,7 +415,7 @@ pub fn wgsl_prelude() -> String {
         f(crate::model::vehicle::GRAVITY)
     ));
     {
-        use crate::engine::cpu::divergence as d;
+        use crate::engine::batch::divergence as d;
         s.push_str(&format!(
             "const DIVERGED_ANGLE: f32 = {};\nconst DIVERGED_HEIGHT: f32 = {};\nconst DIVERGED_SPEED: f32 = {};\n",
             f(d::ANGLE_RAD),
@@ -332,13 +425,17 @@ pub fn wgsl_prelude() -> String {
     }
     s.push_str(&ModelUniform::wgsl());
     s.push_str(&ChunkUniform::wgsl());
+    for b in BINDINGS {
+        s.push_str(&b.wgsl());
+    }
     s
 }
 
 // The layouts must not overlap: checked when compiling.
 const _: () = assert!(net::STRIDE == 4 + 5 * NET_MAX + 2 * NET_MAX * NET_MAX);
 const _: () = assert!(lane::STRIDE == lane::NETS + 2 * net::STRIDE);
-const _: () = assert!(record::STRIDE == N_STATE + N_DERIV + 16);
+const _: () =
+    assert!(record::STRIDE == N_STATE + N_DERIV + 2 * RMS_METRIC_COUNT + PEAK_METRIC_COUNT + 3);
 
 /// The network code of one order `n` (0 ≤ n ≤ [`NET_MAX`]): the state
 /// struct (one `vec4` per internal state, one component per corner), the
@@ -348,7 +445,7 @@ const _: () = assert!(record::STRIDE == N_STATE + N_DERIV + 16);
 pub fn network_wgsl(n: usize) -> String {
     assert!(n <= NET_MAX, "network order {n} > {NET_MAX}");
     let mut s = format!(
-        "// Network code for order {n} (generated by src/engine/gpu_layout.rs).\nconst NET_ORDER: u32 = {n}u;\n"
+        "// Network code for order {n} (generated by src/engine/gpu/layout.rs).\nconst NET_ORDER: u32 = {n}u;\n"
     );
     // State.
     s.push_str("struct NetState {\n");
@@ -494,7 +591,7 @@ pub fn vehicle_shader_source(v: Variant) -> String {
         "const TRACING: bool = {};\nconst WORKGROUP_SIZE: u32 = {}u;\n",
         v.traced, v.workgroup_size
     ));
-    s.push_str(include_str!("../../shaders/vehicle.wgsl"));
+    s.push_str(include_str!("../../../shaders/vehicle.wgsl"));
     s.push_str(&network_wgsl(v.order));
     s
 }
