@@ -293,6 +293,22 @@ pub fn stage_derivatives(
     right_hand_side(ctx, lane, road, t, x, None)
 }
 
+/// Road heights under the four wheels (left track for fl and rl, right
+/// for fr and rr) when the CG stands at road coordinate `distance`, m.
+#[inline(always)]
+pub fn road_heights(ctx: &ModelContext, road: &RoadProfile, distance: f64) -> Vec4 {
+    let mut zr = Vec4::default();
+    for i in 0..4 {
+        let track = if i % 2 == 0 {
+            Track::Left
+        } else {
+            Track::Right
+        };
+        zr[i] = road.height(track, distance + ctx.corner_x[i]);
+    }
+    zr
+}
+
 /// The right-hand side; with `full` it also fills in the signals and tire
 /// slopes of an [`Evaluation`] (they never change the derivatives).
 #[inline(always)]
@@ -320,16 +336,7 @@ fn right_hand_side(
 
     let mut ev = StageEvaluation::default();
     // Road heights under the wheels, each at its own position.
-    let road_s = ctx.road_distance(t, x[S]);
-    let mut zr = Vec4::default();
-    for i in 0..4 {
-        let track = if i % 2 == 0 {
-            Track::Left
-        } else {
-            Track::Right
-        };
-        zr[i] = road.height(track, road_s + ctx.corner_x[i]);
-    }
+    let zr = road_heights(ctx, road, ctx.road_distance(t, x[S]));
     // The four tires at once.
     let corner = |k: usize| Vec4([x[k], x[k + 1], x[k + 2], x[k + 3]]);
     // Wheel-centre velocities, body frame, then wheel frame (front steered).

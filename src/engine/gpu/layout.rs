@@ -583,15 +583,43 @@ pub struct Variant {
     pub workgroup_size: u32,
 }
 
-/// The integration shader of a variant: the prelude, `shaders/vehicle.wgsl`
-/// and the order's network code.
+/// Declares [`SHADER_FILES`]: each file of `shaders/` with its text.
+macro_rules! shader_files {
+    ($($name:literal),* $(,)?) => {
+        /// The kernel's WGSL files by subject, each with the Rust file(s)
+        /// it mirrors named at its top, joined after the prelude.
+        pub const SHADER_FILES: &[(&str, &str)] = &[
+            $(($name, include_str!(concat!("../../../shaders/", $name)))),*
+        ];
+    };
+}
+
+shader_files![
+    "kernel.wgsl",
+    "lane.wgsl",
+    "vec4.wgsl",
+    "maneuver.wgsl",
+    "tire.wgsl",
+    "road.wgsl",
+    "dynamics.wgsl",
+    "exponential.wgsl",
+    "integrator.wgsl",
+    "metrics.wgsl",
+    "record.wgsl",
+];
+
+/// The integration shader of a variant: the prelude, the files of
+/// [`SHADER_FILES`] and the order's network code.
 pub fn vehicle_shader_source(v: Variant) -> String {
     let mut s = wgsl_prelude();
     s.push_str(&format!(
         "const TRACING: bool = {};\nconst WORKGROUP_SIZE: u32 = {}u;\n",
         v.traced, v.workgroup_size
     ));
-    s.push_str(include_str!("../../../shaders/vehicle.wgsl"));
+    for (name, text) in SHADER_FILES {
+        s.push_str(&format!("\n// ---- shaders/{name}\n"));
+        s.push_str(text);
+    }
     s.push_str(&network_wgsl(v.order));
     s
 }
