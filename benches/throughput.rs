@@ -7,6 +7,11 @@
 //! * `batch_16384`: a 16 384-lane batch on the cpu backend and on the gpu
 //!   backend (when an adapter is present), 0.25 s of simulated time each so
 //!   that criterion's ten samples stay short; throughput in lane-steps;
+//! * `batch_preparation`: what a backend prepares for one NSGA-II
+//!   generation of 200 L4 lanes on one road, from a cold [`BatchCache`]
+//!   (validation, context, road, 200 realisations), with the config and road
+//!   cached but new parameter sets (the next generation), and with
+//!   everything cached (the same lanes again, as a crosscheck's probes);
 //! * `nsga2`: non-dominated sorting and crowding of one generation's merged
 //!   population (2N points, 3 objectives) at N = 200 and 2000.
 //!
@@ -20,7 +25,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use isdlab::config::Config;
-use isdlab::engine::batch::step_count;
+use isdlab::engine::batch::{step_count, BatchCache};
 use isdlab::engine::cpu::{make_road, simulate_lane, step, RunOptions};
 use isdlab::engine::dynamics::{derivatives, initial_state, stage_derivatives, ModelContext};
 use isdlab::engine::gpu::GpuBackend;
@@ -103,6 +108,48 @@ fn batch_16384(c: &mut Criterion) {
     group.finish();
 }
 
+fn batch_preparation(c: &mut Criterion) {
+    let cfg = Config::default();
+    let topology = vec![Arc::new(preset("L4").expect("preset"))];
+    let generation = |seed: u64| random_lanes(200, seed, &cfg.suspension, &topology, &[1]);
+    let lanes = generation(1);
+    let mut group = c.benchmark_group("batch_preparation_200_lanes");
+    group.bench_function("cold", |b| {
+        b.iter(|| {
+            let mut cache = BatchCache::default();
+            let roads = cache.roads(&cfg, &lanes).expect("roads");
+            let models = cache.models(&cfg, &lanes).expect("models");
+            black_box((roads.roads.len(), models.models.len()))
+        })
+    });
+    let mut warm = BatchCache::default();
+    warm.roads(&cfg, &lanes).expect("roads");
+    let mut next = 2u64;
+    group.bench_function("next_generation", |b| {
+        b.iter_batched(
+            || {
+                next += 1;
+                generation(next)
+            },
+            |fresh| {
+                let roads = warm.roads(&cfg, &fresh).expect("roads");
+                let models = warm.models(&cfg, &fresh).expect("models");
+                black_box((roads.roads.len(), models.models.len()))
+            },
+            criterion::BatchSize::SmallInput,
+        )
+    });
+    warm.models(&cfg, &lanes).expect("models");
+    group.bench_function("same_lanes", |b| {
+        b.iter(|| {
+            let roads = warm.roads(&cfg, &lanes).expect("roads");
+            let models = warm.models(&cfg, &lanes).expect("models");
+            black_box((roads.roads.len(), models.models.len()))
+        })
+    });
+    group.finish();
+}
+
 fn nsga2(c: &mut Criterion) {
     let mut group = c.benchmark_group("nsga2_sort_and_crowding");
     for n in [200usize, 2000] {
@@ -136,5 +183,5 @@ fn nsga2(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, cpu_model, batch_16384, nsga2);
+criterion_group!(benches, cpu_model, batch_16384, batch_preparation, nsga2);
 criterion_main!(benches);

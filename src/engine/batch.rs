@@ -198,8 +198,8 @@ pub struct BatchCache {
 }
 
 impl BatchCache {
-    /// Most lane models kept (about 3.6 kB each).
-    pub const MODEL_CAPACITY: usize = 16_384;
+    /// Most lane models kept (about 3.6 kB each, 30 MB in all).
+    pub const MODEL_CAPACITY: usize = 8192;
 
     /// The validated configuration's model context: validation and the
     /// context are computed only when the configuration changes.
@@ -284,5 +284,126 @@ impl BatchCache {
             }
         }
         Ok(BatchModels { models, model_of })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::network::preset;
+
+    fn lanes(n: usize, seeds: &[u64]) -> Vec<Lane> {
+        let topology = Arc::new(preset("L4").expect("preset"));
+        let base = Config::default().suspension;
+        (0..n)
+            .map(|i| {
+                let mut params = base;
+                params.damper_front = base.damper_front * (1.0 + (i % 3) as f64);
+                Lane {
+                    topology: topology.clone(),
+                    params,
+                    road_seed: seeds[i % seeds.len()],
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn lanes_with_equal_parameters_share_one_model_and_lanes_of_a_seed_one_road() {
+        let cfg = Config::default();
+        let batch = lanes(12, &[5, 3]);
+        let mut cache = BatchCache::default();
+        let models = cache.models(&cfg, &batch).unwrap();
+        assert_eq!(models.models.len(), 3, "three distinct dampers");
+        for (i, l) in batch.iter().enumerate() {
+            let j = models
+                .model_of
+                .iter()
+                .position(|&m| m == models.model_of[i])
+                .unwrap();
+            assert_eq!(
+                l.params, batch[j].params,
+                "lane {i} shares lane {j}'s model"
+            );
+        }
+        let roads = cache.roads(&cfg, &batch).unwrap();
+        assert_eq!(roads.seeds, vec![3, 5]);
+        for (i, l) in batch.iter().enumerate() {
+            assert_eq!(roads.seeds[roads.road_of[i]], l.road_seed);
+        }
+        let fresh = make_road(&cfg, &roads.ctx, 5).unwrap();
+        assert_eq!(
+            roads.roads[1].left(),
+            fresh.left(),
+            "the cached road is the seed's road"
+        );
+    }
+
+    #[test]
+    fn a_repeated_batch_reuses_its_context_roads_and_models() {
+        let cfg = Config::default();
+        let batch = lanes(6, &[1]);
+        let mut cache = BatchCache::default();
+        let (r1, m1) = (
+            cache.roads(&cfg, &batch).unwrap(),
+            cache.models(&cfg, &batch).unwrap(),
+        );
+        let (r2, m2) = (
+            cache.roads(&cfg, &batch).unwrap(),
+            cache.models(&cfg, &batch).unwrap(),
+        );
+        assert!(Arc::ptr_eq(&r1.ctx, &r2.ctx));
+        assert!(Arc::ptr_eq(&r1.roads[0], &r2.roads[0]));
+        for (a, b) in m1.models.iter().zip(&m2.models) {
+            assert!(Arc::ptr_eq(a, b));
+        }
+    }
+
+    #[test]
+    fn a_new_step_rebuilds_the_models_and_a_new_speed_the_context() {
+        let cfg = Config::default();
+        let batch = lanes(3, &[1]);
+        let mut cache = BatchCache::default();
+        let m1 = cache.models(&cfg, &batch).unwrap();
+        let c1 = cache.context(&cfg).unwrap();
+        let mut finer = cfg.clone();
+        finer.integrator.dt = cfg.integrator.dt / 2.0;
+        let m2 = cache.models(&finer, &batch).unwrap();
+        assert_ne!(
+            m1.models[0].corners[0].exp_full, m2.models[0].corners[0].exp_full,
+            "the coefficients depend on the step"
+        );
+        let mut faster = cfg.clone();
+        faster.maneuver.speed += 1.0;
+        let c2 = cache.context(&faster).unwrap();
+        assert!(!Arc::ptr_eq(&c1, &c2));
+        assert_eq!(c2.maneuver.speed, faster.maneuver.speed);
+    }
+
+    #[test]
+    fn an_invalid_configuration_is_an_error_even_after_a_valid_one() {
+        let cfg = Config::default();
+        let mut cache = BatchCache::default();
+        cache.context(&cfg).unwrap();
+        let mut bad = cfg.clone();
+        bad.integrator.dt = -1.0;
+        let err = cache.context(&bad).unwrap_err();
+        assert!(err.to_string().contains("dt"), "{err}");
+        assert!(cache.roads(&bad, &lanes(1, &[1])).is_err());
+    }
+
+    #[test]
+    fn is_diverged_flags_non_finite_states_and_states_beyond_the_limits() {
+        let x = [0.0; N_STATE];
+        assert!(!is_diverged(&x));
+        let mut y = x;
+        y[PHI] = divergence::ANGLE_RAD * 1.01;
+        assert!(is_diverged(&y));
+        let mut z = x;
+        z[ZU + 3] = f64::NAN;
+        assert!(is_diverged(&z));
+        let mut w = x;
+        w[U] = divergence::SPEED_MPS * 0.99;
+        assert!(!is_diverged(&w));
     }
 }

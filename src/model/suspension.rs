@@ -138,6 +138,19 @@ pub const OPT_BOX: [(&str, f64, f64, &str); 6] = {
     b
 };
 
+impl SuspensionParam {
+    /// This parameter's value in `p`.
+    pub fn value(&self, p: &SuspensionParams) -> f64 {
+        (self.get)(p)
+    }
+
+    /// Sets this parameter in `p` (unchecked: [`SuspensionParams::validate`]
+    /// checks the whole set).
+    pub fn assign(&self, p: &mut SuspensionParams, v: f64) {
+        (self.set)(p, v)
+    }
+}
+
 /// The table entry of a parameter name.
 pub fn suspension_param(name: &str) -> Option<&'static SuspensionParam> {
     SUSPENSION_PARAMS.iter().find(|p| p.name == name)

@@ -3,7 +3,8 @@
 //! the criterion benches, never asserted in tests.
 //!
 //! Each backend first runs a warm-up batch (compiling GPU pipelines and
-//! generating the roads), then every batch size `repeat` times; the median
+//! generating the roads), then every batch size `repeat` times, each time
+//! with new parameter sets; the median
 //! wall time is reported. Figures:
 //! * lane-steps/s: lanes × steps per lane / wall s;
 //! * lane-s/s: simulated lane-seconds per wall second (lanes × duration /
@@ -129,14 +130,18 @@ pub fn bench_backend(
 ) -> Result<Vec<BenchResult>, EngineError> {
     let steps = step_count(cfg);
     let largest = settings.sizes.iter().copied().max().unwrap_or(1);
-    let warmup = bench_lanes(cfg, largest.min(256), settings.seed);
+    // Every batch draws new parameter sets (seed + repetition), as each
+    // NSGA-II generation does: a backend's cache of lane models never
+    // serves a timed batch, while roads (8 seeds) are reused as they are in
+    // real runs.
+    let warmup = bench_lanes(cfg, largest.min(256), settings.seed.wrapping_sub(1));
     backend.evaluate(cfg, &warmup)?;
     let mut out = Vec::new();
     for &n in &settings.sizes {
-        let lanes = bench_lanes(cfg, n, settings.seed);
         let mut walls = Vec::with_capacity(settings.repeat);
         let mut diverged = 0;
-        for _ in 0..settings.repeat.max(1) {
+        for rep in 0..settings.repeat.max(1) {
+            let lanes = bench_lanes(cfg, n, settings.seed.wrapping_add(rep as u64));
             let start = Instant::now();
             let results = backend.evaluate(cfg, &lanes)?;
             walls.push(start.elapsed().as_secs_f64());

@@ -16,7 +16,7 @@ use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::engine::lane::Lane;
 use crate::engine::metrics::Metrics;
 use crate::model::network::{Element, Topology};
-use crate::model::suspension::OPT_BOX;
+use crate::model::suspension::{suspension_param, SuspensionParam, OPT_BOX};
 
 use crate::opt::{Evaluated, OptError, Problem};
 
@@ -61,6 +61,9 @@ pub struct SuspensionProblem<'a> {
     backend: &'a mut dyn BatchEvaluator,
     /// Indices into OPT_BOX of the optimised variables.
     vars: Vec<usize>,
+    /// Their table entries, resolved once: a decision vector goes straight
+    /// into the lane's parameters.
+    setters: Vec<&'static SuspensionParam>,
 }
 
 impl<'a> SuspensionProblem<'a> {
@@ -90,8 +93,12 @@ impl<'a> SuspensionProblem<'a> {
             });
         }
         let has_spring = topology.network.uses(Element::Spring);
-        let vars = (0..OPT_BOX.len())
+        let vars: Vec<usize> = (0..OPT_BOX.len())
             .filter(|&i| has_spring || i >= 2)
+            .collect();
+        let setters = vars
+            .iter()
+            .map(|&i| suspension_param(OPT_BOX[i].0).expect("OPT_BOX names come from the table"))
             .collect();
         Ok(SuspensionProblem {
             passive: r[0].metrics,
@@ -100,6 +107,7 @@ impl<'a> SuspensionProblem<'a> {
             road_seed,
             backend,
             vars,
+            setters,
         })
     }
 
@@ -178,9 +186,10 @@ impl Problem for SuspensionProblem<'_> {
             .iter()
             .map(|x| {
                 let mut p = self.config.suspension;
-                for (k, &i) in self.vars.iter().enumerate() {
-                    // Bounded by the optimiser inside the box, so this cannot fail.
-                    let _ = p.set(OPT_BOX[i].0, x[k]);
+                for (param, &v) in self.setters.iter().zip(x) {
+                    // Inside the box (the optimiser bounds it); the lane's
+                    // build validates the whole set.
+                    param.assign(&mut p, v);
                 }
                 Lane {
                     topology: self.topology.clone(),

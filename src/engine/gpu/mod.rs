@@ -230,7 +230,7 @@ impl GpuBackend {
         let device = &self.dev.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("vehicle.wgsl"),
+            label: Some("isdlab kernel"),
             source: wgpu::ShaderSource::Wgsl(vehicle_shader_source(n).into()),
         });
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
