@@ -289,3 +289,178 @@ impl Config {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::road::{RoadClass, RoadFrame};
+
+    #[test]
+    fn step_count_rounds_duration_over_dt() {
+        let mut cfg = Config::default();
+        cfg.maneuver.duration_s = Some(4.0);
+        cfg.integrator.dt = 1e-3;
+        assert_eq!(cfg.step_count(), 4000, "4 s at 1 ms");
+        // The default step-steer-brake runs 4 s by default too.
+        assert_eq!(Config::default().step_count(), 4000, "default: 4 s at 1 ms");
+        // 0.3 / 0.1 is 2.9999999999999996 in f64: rounded, not truncated.
+        cfg.maneuver.duration_s = Some(0.3);
+        cfg.integrator.dt = 0.1;
+        assert_eq!(cfg.step_count(), 3, "0.3 s at 0.1 s");
+        // To the nearest step.
+        cfg.integrator.dt = 1e-3;
+        cfg.maneuver.duration_s = Some(1.0004);
+        assert_eq!(cfg.step_count(), 1000, "1.0004 s at 1 ms rounds down");
+        cfg.maneuver.duration_s = Some(1.0006);
+        assert_eq!(cfg.step_count(), 1001, "1.0006 s at 1 ms rounds up");
+        // At least one step.
+        cfg.maneuver.duration_s = Some(1e-4);
+        assert_eq!(
+            cfg.step_count(),
+            1,
+            "a duration below dt still takes one step"
+        );
+        // Brake-to-stop's default duration is 8 s.
+        let mut cfg = Config::default();
+        cfg.maneuver.kind = ManeuverKind::BrakeToStop;
+        cfg.integrator.dt = 2e-3;
+        assert_eq!(cfg.step_count(), 4000, "8 s at 2 ms");
+    }
+
+    #[test]
+    fn a_partial_toml_keeps_every_other_default() {
+        let cfg = Config::from_toml_str("[maneuver]\nspeed = 15.0\n").unwrap();
+        let mut want = Config::default();
+        want.maneuver.speed = 15.0;
+        assert_eq!(cfg, want, "only maneuver.speed differs from the defaults");
+
+        let cfg = Config::from_toml_str(
+            "topology = \"L4\"\n[integrator]\ndt = 5e-4\n[road]\nclass = \"B\"\n",
+        )
+        .unwrap();
+        let mut want = Config {
+            topology: Some("L4".into()),
+            ..Config::default()
+        };
+        want.integrator.dt = 5e-4;
+        want.road.class = Some(RoadClass::from_letter("B").unwrap());
+        assert_eq!(cfg, want, "topology, integrator.dt and road.class only");
+
+        // An empty file is the defaults; an unknown key is rejected.
+        assert_eq!(Config::from_toml_str("").unwrap(), Config::default());
+        match Config::from_toml_str("[maneuver]\nsped = 15.0\n") {
+            Err(ConfigError::Parse { message, .. }) => {
+                assert!(message.contains("sped"), "message names the key: {message}")
+            }
+            other => panic!("unknown key: want a parse error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn overrides_set_exactly_the_fields_given() {
+        let overrides = Overrides {
+            maneuver: Some("brake-to-stop".into()),
+            params: vec![("cf".into(), 2100.0), ("kr".into(), 12_000.0)],
+            road_class: Some("flat".into()),
+            road_seed: Some(7),
+            dt: Some(5e-4),
+            duration: Some(2.5),
+            speed: Some(12.0),
+            road_frame: Some("time".into()),
+            fade_in: Some(3.0),
+            gd_n0: Some(2e-6),
+            metrics_start: Some(0.5),
+            geometric_load_transfer: Some(false),
+        };
+        let cfg = Config::load(None, &overrides).unwrap();
+        let mut want = Config::default();
+        want.maneuver.kind = ManeuverKind::BrakeToStop;
+        want.suspension.damper_front = 2100.0;
+        want.suspension.spring_rear = Some(12_000.0);
+        want.road.class = None;
+        want.road.seed = 7;
+        want.integrator.dt = 5e-4;
+        want.maneuver.duration_s = Some(2.5);
+        want.maneuver.speed = 12.0;
+        want.road.frame = RoadFrame::Time;
+        want.road.fade_in_m = Some(3.0);
+        want.road.gd_n0 = Some(2e-6);
+        want.metrics.start_s = 0.5;
+        want.vehicle.geometric_load_transfer = false;
+        assert_eq!(cfg, want, "every override, nothing else");
+
+        // No overrides: the defaults; one override: that field only.
+        assert_eq!(
+            Config::load(None, &Overrides::default()).unwrap(),
+            Config::default()
+        );
+        let one = Overrides {
+            speed: Some(25.0),
+            ..Overrides::default()
+        };
+        let mut want = Config::default();
+        want.maneuver.speed = 25.0;
+        assert_eq!(Config::load(None, &one).unwrap(), want, "--speed only");
+
+        // A bad flag value names the flag.
+        let bad = Overrides {
+            road_class: Some("Z".into()),
+            ..Overrides::default()
+        };
+        match Config::load(None, &bad) {
+            Err(ConfigError::Invalid { field, .. }) => assert_eq!(field, "--road-class"),
+            other => panic!("bad --road-class: want Invalid, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn out_of_range_values_name_their_field() {
+        assert_eq!(Config::default().validate(), Ok(()), "defaults are valid");
+        // Parsed fine, rejected by validation, naming the field and value.
+        let cfg = Config::from_toml_str("[maneuver]\nspeed = 150.0\n").unwrap();
+        match cfg.validate() {
+            Err(ConfigError::OutOfRange { field, value, .. }) => {
+                assert_eq!(field, "maneuver.speed");
+                assert_eq!(value, 150.0);
+            }
+            other => panic!("speed 150: want OutOfRange, got {other:?}"),
+        }
+        let mut cfg = Config::default();
+        cfg.integrator.dt = 0.1;
+        let err = cfg.validate().unwrap_err();
+        assert!(
+            matches!(&err, ConfigError::OutOfRange { field, .. } if field == "integrator.dt"),
+            "dt 0.1: {err:?}"
+        );
+        assert!(err.to_string().starts_with("integrator.dt = 0.1"), "{err}");
+        let mut cfg = Config::default();
+        cfg.metrics.start_s = 4.0;
+        let err = cfg.validate().unwrap_err();
+        assert!(
+            matches!(&err, ConfigError::OutOfRange { field, .. } if field == "metrics.start_s"),
+            "metrics start at the 4 s duration: {err:?}"
+        );
+        let mut cfg = Config::default();
+        cfg.vehicle.h1 = 4.0;
+        let err = cfg.validate().unwrap_err();
+        assert!(
+            matches!(&err, ConfigError::Invalid { field, .. } if field == "vehicle.h1"),
+            "h1 = 4 m: too much geometric transfer, {err:?}"
+        );
+        // An override out of range is caught the same way.
+        let cfg = Config::load(
+            None,
+            &Overrides {
+                dt: Some(-1e-3),
+                ..Overrides::default()
+            },
+        )
+        .unwrap();
+        let err = cfg.validate().unwrap_err();
+        assert!(
+            matches!(&err, ConfigError::OutOfRange { field, value, .. }
+                if field == "integrator.dt" && *value == -1e-3),
+            "--dt -1e-3: {err:?}"
+        );
+    }
+}

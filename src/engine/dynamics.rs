@@ -494,3 +494,191 @@ pub fn initial_state(ctx: &ModelContext, init: &crate::config::InitialState) -> 
     }
     x
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::InitialState;
+
+    fn context() -> ModelContext {
+        ModelContext::new(&Config::default())
+    }
+
+    #[test]
+    fn road_heights_read_each_side_at_its_corner() {
+        let ctx = context();
+        // Two different linear ramps, so that the side and the position of
+        // every corner show in the height: left 0.01 x, right 0.05 − 0.02 x.
+        let spacing = 0.05;
+        let n = 1000;
+        let left: Vec<f64> = (0..n).map(|i| 0.01 * (i as f64 * spacing)).collect();
+        let right: Vec<f64> = (0..n).map(|i| 0.05 - 0.02 * (i as f64 * spacing)).collect();
+        let road = RoadProfile::from_samples(spacing, left, right).unwrap();
+        for distance in [3.0, 10.0, 17.3] {
+            let zr = road_heights(&ctx, &road, distance);
+            for i in 0..4 {
+                let x = distance + ctx.corner_x[i];
+                let (track, exact) = if i == 0 || i == 2 {
+                    (Track::Left, 0.01 * x)
+                } else {
+                    (Track::Right, 0.05 - 0.02 * x)
+                };
+                assert_eq!(
+                    zr[i],
+                    road.height(track, x),
+                    "corner {i} at distance {distance}: want the {track:?} track at {x} m exactly"
+                );
+                assert!(
+                    (zr[i] - exact).abs() <= 1e-12,
+                    "corner {i} at distance {distance}: {} vs ramp {exact} (tol 1e-12 m)",
+                    zr[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn corner_kinematics_follow_heave_pitch_and_roll() {
+        let ctx = context();
+        let v = &ctx.vehicle;
+        let (lf, lr) = (v.cg_to_front, v.cg_to_rear);
+        let (wf, wr) = (v.track_front, v.track_rear);
+        // Pure heave: every corner moves with z_s.
+        let mut x = [0.0; N_STATE];
+        x[ZS] = 0.03;
+        x[ZS_DOT] = -0.2;
+        for i in 0..4 {
+            let (z, zd) = corner_kinematics(&ctx, &x, i);
+            assert!(
+                (z - 0.03).abs() <= 1e-15 && (zd + 0.2).abs() <= 1e-15,
+                "heave, corner {i}: ({z}, {zd}) vs (0.03, -0.2) (tol 1e-15)"
+            );
+        }
+        // Pure pitch, positive = nose down: Z_front = −l_f θ, Z_rear = +l_r θ
+        // (docs/model.md §1), and the rates alike.
+        let mut x = [0.0; N_STATE];
+        x[THETA] = 0.02;
+        x[THETA_DOT] = 0.5;
+        let want = [-lf, -lf, lr, lr];
+        for i in 0..4 {
+            let (z, zd) = corner_kinematics(&ctx, &x, i);
+            assert!(
+                (z - want[i] * 0.02).abs() <= 1e-15 && (zd - want[i] * 0.5).abs() <= 1e-15,
+                "pitch, corner {i}: ({z}, {zd}) vs ({}, {}) (tol 1e-15)",
+                want[i] * 0.02,
+                want[i] * 0.5
+            );
+        }
+        assert!(
+            corner_kinematics(&ctx, &x, 0).0 < 0.0 && corner_kinematics(&ctx, &x, 2).0 > 0.0,
+            "positive pitch must lower the front and raise the rear"
+        );
+        // Pure roll, positive = left side up: Z = ±(w/2) φ.
+        let mut x = [0.0; N_STATE];
+        x[PHI] = 0.01;
+        x[PHI_DOT] = -0.3;
+        let want = [0.5 * wf, -0.5 * wf, 0.5 * wr, -0.5 * wr];
+        for i in 0..4 {
+            let (z, zd) = corner_kinematics(&ctx, &x, i);
+            assert!(
+                (z - want[i] * 0.01).abs() <= 1e-15 && (zd + want[i] * 0.3).abs() <= 1e-15,
+                "roll, corner {i}: ({z}, {zd}) vs ({}, {}) (tol 1e-15)",
+                want[i] * 0.01,
+                -want[i] * 0.3
+            );
+        }
+    }
+
+    #[test]
+    fn geometric_load_transfer_solves_the_planar_load_loop() {
+        let ctx = context();
+        assert!(ctx.has_geometric_transfer(), "on by default");
+        let (p, q) = (Vec4(ctx.load_transfer_x), Vec4(ctx.load_transfer_y));
+        let m = ctx.vehicle.total_mass;
+        // Braking in a left turn: forces per unit load, body frame.
+        let base = Vec4(ctx.static_load) + Vec4([150.0, -80.0, 40.0, -20.0]);
+        let unit_x = Vec4([-0.8, -0.7, -0.6, -0.5]);
+        let unit_y = Vec4([0.3, 0.4, 0.2, 0.35]);
+        let geo = geometric_load_transfer(&ctx, base, unit_x, unit_y);
+        // P ⊥ Q (front/rear against left/right), so the accelerations the
+        // transfer was built from are its projections.
+        assert!((p * q).sum().abs() <= 1e-9, "P·Q = {}", (p * q).sum());
+        let ax = (geo * p).sum() / (p * p).sum();
+        let ay = (geo * q).sum() / (q * q).sum();
+        let rebuilt = p * ax + q * ay;
+        for i in 0..4 {
+            assert!(
+                (geo[i] - rebuilt[i]).abs() <= 1e-9,
+                "corner {i}: transfer {} is not P a_x + Q a_y = {} (tol 1e-9 N)",
+                geo[i],
+                rebuilt[i]
+            );
+        }
+        // The loads F_z = base + ΔF_geo give the accelerations back:
+        // m_t a = Σ F_z u.
+        let fz = base + geo;
+        let (rx, ry) = ((fz * unit_x).sum() / m, (fz * unit_y).sum() / m);
+        assert!(
+            (ax - rx).abs() <= 1e-12 * rx.abs() && (ay - ry).abs() <= 1e-12 * ry.abs(),
+            "a = ({ax}, {ay}) vs Σ F_z u / m_t = ({rx}, {ry}) (rel tol 1e-12)"
+        );
+        assert!(ax < 0.0 && ay > 0.0, "braking left turn: a = ({ax}, {ay})");
+        // Braking loads the front, the left turn the right side; nothing is
+        // created: Σ ΔF_geo = 0.
+        assert!(
+            geo.sum().abs() <= 1e-9,
+            "Σ ΔF_geo = {} (tol 1e-9 N)",
+            geo.sum()
+        );
+        assert!(
+            geo[0] + geo[1] > 0.0 && geo[1] + geo[3] > geo[0] + geo[2],
+            "transfer {geo:?}: front and right should gain load"
+        );
+
+        // Switched off: no transfer at all, whatever the forces.
+        let mut off = ctx.clone();
+        off.load_transfer_x = [0.0; 4];
+        off.load_transfer_y = [0.0; 4];
+        assert!(!off.has_geometric_transfer());
+        let none = geometric_load_transfer(&off, base, unit_x, unit_y);
+        assert_eq!(none, Vec4::splat(0.0), "zero coefficients: zero transfer");
+        let mut cfg = Config::default();
+        cfg.vehicle.geometric_load_transfer = false;
+        let ctx_off = ModelContext::new(&cfg);
+        assert_eq!(ctx_off.load_transfer_x, [0.0; 4]);
+        assert_eq!(ctx_off.load_transfer_y, [0.0; 4]);
+    }
+
+    #[test]
+    fn initial_state_rolls_straight_at_the_configured_speed() {
+        let mut cfg = Config::default();
+        cfg.maneuver.speed = 17.5;
+        let ctx = ModelContext::new(&cfg);
+        let init = InitialState {
+            heave_m: 0.02,
+            pitch_rad: -0.01,
+            roll_rad: 0.005,
+            wheel_m: [0.001, -0.002, 0.003, -0.004],
+        };
+        let x = initial_state(&ctx, &init);
+        let omega = 17.5 / cfg.vehicle.wheel_radius;
+        let mut want = [0.0; N_STATE];
+        want[U] = 17.5;
+        want[S] = cfg.vehicle.cg_to_rear;
+        want[ZS] = 0.02;
+        want[THETA] = -0.01;
+        want[PHI] = 0.005;
+        for i in 0..4 {
+            want[ZU + i] = init.wheel_m[i];
+            want[OMEGA + i] = omega;
+        }
+        // Everything else (v, r, rates, wheel velocities, network states) is 0.
+        for k in 0..N_STATE {
+            assert_eq!(x[k], want[k], "state {k}: exact");
+        }
+        assert!(
+            (x[OMEGA] * cfg.vehicle.wheel_radius - 17.5).abs() <= 1e-12,
+            "wheels roll freely: ω R = u (tol 1e-12 m/s)"
+        );
+    }
+}

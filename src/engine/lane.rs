@@ -251,3 +251,259 @@ impl LaneModel {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The time-domain network used by the integrator (realisation +
+    //! ETDRK4 coefficients at the default step) reproduces Y(s): driven by a
+    //! sinusoidal strut velocity from its exact steady state, its force follows
+    //! Im(Y(iω) e^{iωt}) step after step.
+    //!
+    //! [`BodyCoupling`] folds the inertances as its doc comment says.
+
+    use super::*;
+    use crate::model::network::{preset, resolve, PRESET_NAMES};
+    use nalgebra::{Complex, DMatrix, DVector};
+
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Maximum |F_sim − F_exact| / |Y(iω)| over `periods` periods, with input
+    /// Δv = sin ωt (Δx = (1 − cos ωt)/ω, Δa = ω cos ωt).
+    fn worst_force_error(expr: &str, v: &ElementValues, omega: f64, h: f64, periods: f64) -> f64 {
+        let topo = resolve(expr).unwrap();
+        let real = topo.network.realise(v).unwrap();
+        let net = CornerNetwork::build(&topo, v, h).unwrap();
+        let n = real.order();
+        let s = Complex::new(0.0, omega);
+        let y = topo.network.admittance(v).unwrap().eval(s);
+        // Exact steady state of x' = A x + b sin ωt: x = Im(X e^{iωt}), X = (iωI − A)^{-1} b.
+        let mut x = [0.0; NET_MAX];
+        let big_x: Vec<Complex<f64>> = if n > 0 {
+            let a = DMatrix::from_fn(n, n, |r, c| Complex::new(real.a[(r, c)], 0.0));
+            let m = DMatrix::from_diagonal_element(n, n, s) - a;
+            let b = DVector::from_fn(n, |r, _| Complex::new(real.b[r], 0.0));
+            let sol = m.lu().solve(&b).unwrap();
+            sol.iter().copied().collect()
+        } else {
+            vec![]
+        };
+        for r in 0..n {
+            x[r] = big_x[r].im;
+        }
+        // The spring part k0/s of Y acts on Δx; with Δx = (1 − cos ωt)/ω its
+        // constant offset k0/ω is not part of the sinusoidal response.
+        let k0_offset = real.stiffness / omega;
+        let steps = (periods * 2.0 * std::f64::consts::PI / omega / h).round() as usize;
+        let mut worst: f64 = 0.0;
+        for k in 0..=steps {
+            let t = k as f64 * h;
+            let dv = (omega * t).sin();
+            let dx = (1.0 - (omega * t).cos()) / omega;
+            let da = omega * (omega * t).cos();
+            let f = net.force(&x, dv, dx) + real.inertance * da - k0_offset;
+            let exact = (y * Complex::new(0.0, omega * t).exp()).im;
+            worst = worst.max((f - exact).abs() / y.norm());
+            let vin = |tt: f64| (omega * tt).sin();
+            let (v1, v2, v4) = (vin(t), vin(t + 0.5 * h), vin(t + h));
+            let mut a = [0.0; NET_MAX];
+            let mut b = [0.0; NET_MAX];
+            let mut c = [0.0; NET_MAX];
+            let mut next = [0.0; NET_MAX];
+            net.stage(&x, v1, &mut a);
+            net.stage(&x, v2, &mut b);
+            net.stage(&a, 2.0 * v2 - v1, &mut c);
+            net.advance(&x, [v1, v2, v2, v4], &mut next);
+            let _ = (b, c);
+            x = next;
+        }
+        worst
+    }
+
+    #[test]
+    fn every_preset_in_the_time_domain_follows_its_admittance() {
+        let mut rng = Lcg(42);
+        for name in PRESET_NAMES {
+            let expr = preset(name).unwrap().expression;
+            for _ in 0..5 {
+                let v = ElementValues {
+                    support_spring: 10_000.0 + 20_000.0 * rng.next(),
+                    spring: 1.0 + 30_000.0 * rng.next(),
+                    damper: 1.0 + 5000.0 * rng.next(),
+                    inerter: 1.0 + 5000.0 * rng.next(),
+                };
+                for omega in [2.0, 10.0, 60.0] {
+                    let err = worst_force_error(&expr, &v, omega, 1e-3, 3.0);
+                    // ETDRK4 at ω h ≤ 0.06: local error O((ω h)^5), far below 1e-6.
+                    if omega == 60.0 {
+                        eprintln!("{name} ω=60: {err:.2e}");
+                    }
+                    assert!(
+                        err < 1e-6,
+                        "{name} {v:?} ω = {omega}: relative force error {err:.3e}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn stiff_series_branches_stay_exact_at_the_default_step() {
+        // k = 30 000 N/m in series with c = 1 N·s/m: an internal mode at −30 000 1/s,
+        // 30 times faster than the step. Plain RK4 would blow up here.
+        let v = ElementValues {
+            support_spring: 25_000.0,
+            spring: 30_000.0,
+            damper: 1.0,
+            inerter: 1e-3,
+        };
+        for expr in [
+            "K | k - c",
+            "K | k - b - c",
+            "K | b - (k | c)",
+            "K | c | b - k",
+            "K | k - (b | c)",
+        ] {
+            let err = worst_force_error(expr, &v, 10.0, 1e-3, 2.0);
+            eprintln!("stiff {expr}: {err:.2e}");
+            assert!(err < 1e-5, "{expr}: relative force error {err:.3e}");
+        }
+    }
+
+    /// The mass matrix of the doc comment of [`BodyCoupling`],
+    /// `diag(m_s, I_y, I_x) + Σ μ_i J_i J_iᵀ`, built independently.
+    fn coupled_mass_matrix(vehicle: &VehicleParams, inertance: [f64; 4]) -> Matrix3<f64> {
+        let mu_mass = vehicle.unsprung_masses();
+        let (cx, cy) = (vehicle.corner_x(), vehicle.corner_y());
+        let mut m = Matrix3::zeros();
+        m[(0, 0)] = vehicle.sprung_mass;
+        m[(1, 1)] = vehicle.pitch_inertia;
+        m[(2, 2)] = vehicle.roll_inertia;
+        for i in 0..4 {
+            let e = inertance[i];
+            let mu = e * mu_mass[i] / (mu_mass[i] + e);
+            let j = [1.0, -cx[i], cy[i]];
+            for r in 0..3 {
+                for k in 0..3 {
+                    m[(r, k)] += mu * j[r] * j[k];
+                }
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn body_coupling_shares_and_wheel_masses_follow_the_inertances() {
+        let vehicle = VehicleParams::default();
+        let mu_mass = vehicle.unsprung_masses();
+        let inertance = [120.0, 80.0, 45.0, 300.0];
+        let c = BodyCoupling::new(&vehicle, inertance);
+        for i in 0..4 {
+            let (m_u, e) = (mu_mass[i], inertance[i]);
+            let sum = c.strut_share[i] + c.tire_share[i];
+            assert!(
+                (sum - 1.0).abs() <= 1e-12,
+                "corner {i}: strut_share + tire_share = {sum}, want 1 to 1e-12"
+            );
+            let want_strut = m_u / (m_u + e);
+            assert!(
+                (c.strut_share[i] - want_strut).abs() <= 1e-12,
+                "corner {i}: strut_share {} vs m_u/(m_u + e) = {want_strut} (tol 1e-12)",
+                c.strut_share[i]
+            );
+            let want_inv = 1.0 / (m_u + e);
+            assert!(
+                (c.wheel_mass_inverse[i] - want_inv).abs() <= 1e-12 * want_inv,
+                "corner {i}: wheel_mass_inverse {} vs 1/(m_u + e) = {want_inv} (rel tol 1e-12)",
+                c.wheel_mass_inverse[i]
+            );
+        }
+        // mass_inverse is the inverse of diag(m_s, I_y, I_x) + Σ μ_i J_i J_iᵀ.
+        let m = coupled_mass_matrix(&vehicle, inertance);
+        let inv = Matrix3::from_fn(|r, k| c.mass_inverse[r][k]);
+        let err = (inv * m - Matrix3::identity()).abs().max();
+        assert!(err <= 1e-12, "|M⁻¹ M − I|_max = {err:.3e}, want ≤ 1e-12");
+        // The inerters couple heave and pitch: the off-diagonal term is non-zero.
+        assert!(
+            c.mass_inverse[0][1].abs() > 0.0,
+            "unequal front/rear inertances must couple heave and pitch"
+        );
+
+        // A lane whose network has an inerter across the strut (L2: K | b | c)
+        // folds its corners' inertances the same way.
+        let lane = Lane {
+            topology: Arc::new(preset("L2").unwrap()),
+            params: SuspensionParams::default(),
+            road_seed: 1,
+        };
+        let model = LaneModel::build(&lane, &vehicle, 1e-3).unwrap();
+        for i in 0..4 {
+            let e = model.corners[i].inertance;
+            assert!(e > 0.0, "L2 corner {i}: inertance {e} should be > 0");
+            let want = 1.0 / (mu_mass[i] + e);
+            assert!(
+                (model.body.wheel_mass_inverse[i] - want).abs() <= 1e-12 * want,
+                "L2 corner {i}: wheel_mass_inverse {} vs 1/(m_u + e) = {want} (rel tol 1e-12)",
+                model.body.wheel_mass_inverse[i]
+            );
+        }
+    }
+
+    #[test]
+    fn without_inertance_the_body_coupling_is_the_rigid_body() {
+        let vehicle = VehicleParams::default();
+        let c = BodyCoupling::new(&vehicle, [0.0; 4]);
+        let mu_mass = vehicle.unsprung_masses();
+        for i in 0..4 {
+            assert_eq!(
+                c.tire_share[i], 0.0,
+                "corner {i}: tire_share, want exactly 0"
+            );
+            assert_eq!(
+                c.strut_share[i], 1.0,
+                "corner {i}: strut_share, want exactly 1"
+            );
+            let want = 1.0 / mu_mass[i];
+            assert!(
+                (c.wheel_mass_inverse[i] - want).abs() <= 1e-12 * want,
+                "corner {i}: wheel_mass_inverse {} vs 1/m_u = {want} (rel tol 1e-12)",
+                c.wheel_mass_inverse[i]
+            );
+        }
+        let diag = [
+            vehicle.sprung_mass,
+            vehicle.pitch_inertia,
+            vehicle.roll_inertia,
+        ];
+        for r in 0..3 {
+            for k in 0..3 {
+                let want = if r == k { 1.0 / diag[r] } else { 0.0 };
+                assert!(
+                    (c.mass_inverse[r][k] - want).abs() <= 1e-12 * (1.0 / diag[r]),
+                    "mass_inverse[{r}][{k}] = {} vs {want} (rel tol 1e-12 of 1/M_rr)",
+                    c.mass_inverse[r][k]
+                );
+            }
+        }
+
+        // The passive network (K | c) has no inerter across the strut.
+        let lane = Lane {
+            topology: Arc::new(preset("passive").unwrap()),
+            params: SuspensionParams::default(),
+            road_seed: 1,
+        };
+        let model = LaneModel::build(&lane, &vehicle, 1e-3).unwrap();
+        assert_eq!(
+            model.body, c,
+            "passive lane: body coupling of zero inertance"
+        );
+    }
+}

@@ -289,4 +289,14 @@ mod tests {
         }
         assert_eq!(OPT_BOX.map(|b| b.0), ["kf", "kr", "cf", "cr", "bf", "br"]);
     }
+
+    #[test]
+    fn every_table_name_is_the_config_key_of_its_field() {
+        for (i, p) in SUSPENSION_PARAMS.iter().enumerate() {
+            let v = 2000.0 + i as f64;
+            let parsed: SuspensionParams =
+                toml::from_str(&format!("{} = {v}", p.name)).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(parsed.get(p.name), Some(v), "config key {}", p.name);
+        }
+    }
 }
