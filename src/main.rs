@@ -27,6 +27,9 @@ fn main() -> ExitCode {
         Some(Command::Bench(a)) => bench(a),
         Some(Command::Crosscheck(a)) => crosscheck(a),
         Some(Command::Optimize(a)) => optimize(a),
+        Some(Command::Scan(a)) => cli::scan::scan(a),
+        Some(Command::Merge(a)) => cli::scan::merge(a),
+        Some(Command::SlurmScript(a)) => cli::scan::slurm_script(a),
         Some(Command::Config) => match toml::to_string_pretty(&Config::default()) {
             Ok(text) => {
                 print!("{text}");

@@ -27,6 +27,129 @@ pub enum Command {
     Crosscheck(CrosscheckArgs),
     /// Print the full default configuration as TOML (a starting point for --config).
     Config,
+    /// Scan parameter grids (the inertance sweep, any grid, or a list of points) over topologies, with Monte Carlo and shards.
+    Scan(ScanArgs),
+    /// Combine the output directories of a sharded scan into what a single run writes.
+    Merge(MergeArgs),
+    /// Write a Slurm job-array batch script that runs a scan in shards.
+    SlurmScript(SlurmScriptArgs),
+}
+
+#[derive(Args, Debug, Default, Clone)]
+pub struct ScanArgs {
+    /// The inertance sweep: b_f = b_r from START to END in COUNT values, e.g. 0:5000:51 (kg).
+    #[arg(long)]
+    pub inertance: Option<String>,
+    /// Topologies, comma separated: presets or network expressions [default: passive,L1,...,L8].
+    #[arg(long)]
+    pub topology: Option<String>,
+    /// A cartesian grid over parameter names of simulate --params, e.g. bf=0:5000:101,br=0:5000:101.
+    #[arg(long)]
+    pub grid: Option<String>,
+    /// A CSV file of parameter sets: a header of parameter names (as in --params), one row per set.
+    #[arg(long)]
+    pub points: Option<PathBuf>,
+    /// Fixed element values of every point, e.g. cf=1500 (names: kf kr cf cr bf br Kf Kr).
+    #[arg(long)]
+    pub params: Option<String>,
+    /// Manoeuvre: step-steer-brake, fishhook-brake, straight, brake-to-stop, step-steer.
+    #[arg(long)]
+    pub maneuver: Option<String>,
+    /// ISO 8608 road class A..H, or "none" for a flat road.
+    #[arg(long)]
+    pub road_class: Option<String>,
+    /// Road seed (the first realisation's, with --roads).
+    #[arg(long)]
+    pub road_seed: Option<u64>,
+    /// TOML file overriding any default.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Backend: cpu, gpu or auto (the fastest on this machine).
+    #[arg(long, default_value = "auto")]
+    pub backend: String,
+    /// Integration step, s.
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Duration, s.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Initial speed, m/s.
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Evaluate the I-th of N deterministic, disjoint parts, e.g. --shard 2/4 (I from 1; in a Slurm array, --shard ${SLURM_ARRAY_TASK_ID}/4).
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Output directory (scan.csv, scan.json, plots).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue an interrupted scan in --out from its last finished batch.
+    #[arg(long)]
+    pub resume: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Road realisations per parameter set (seeds road-seed … road-seed+R−1, common to all sets).
+    #[arg(long, default_value_t = 1)]
+    pub roads: usize,
+    /// An uncertain config key and its distribution, e.g. vehicle.sprung_mass=normal:1410:70,
+    /// vehicle.h1=uniform:0.45:0.55 or tire.fx.mu=lognormal:0:0.05 (repeatable).
+    #[arg(long)]
+    pub perturb: Vec<String>,
+    /// Seed of the perturbation draws.
+    #[arg(long, default_value_t = 1)]
+    pub perturb_seed: u64,
+    /// Lanes per batch [default: 16384 on a GPU adapter, 512 per CPU thread].
+    #[arg(long)]
+    pub batch: Option<usize>,
+    /// Worker threads of the cpu backend (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub model: ModelFlags,
+}
+
+#[derive(Args, Debug)]
+pub struct MergeArgs {
+    /// The shard output directories (any order).
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// Output directory of the merged scan.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct SlurmScriptArgs {
+    /// Number of shards (array tasks 1..N).
+    #[arg(long)]
+    pub shards: u64,
+    /// Directory under which shard I writes shard-I/ (and the merge goes).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Job name.
+    #[arg(long, default_value = "isdlab-scan")]
+    pub job_name: String,
+    /// Slurm partition (default: the cluster's default).
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Time limit per task, e.g. 02:00:00.
+    #[arg(long)]
+    pub time: Option<String>,
+    /// CPUs per task.
+    #[arg(long)]
+    pub cpus_per_task: Option<u32>,
+    /// Most tasks running at once (the array's %N throttle).
+    #[arg(long)]
+    pub max_parallel: Option<u64>,
+    /// The isdlab binary the tasks run [default: this one].
+    #[arg(long)]
+    pub isdlab: Option<PathBuf>,
+    /// Write the script here instead of printing it.
+    #[arg(long)]
+    pub write: Option<PathBuf>,
+    /// The scan's arguments (after --), e.g. -- --inertance 0:5000:51 --backend cpu.
+    #[arg(last = true)]
+    pub scan_args: Vec<String>,
 }
 
 #[derive(Args, Debug)]

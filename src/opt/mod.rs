@@ -52,6 +52,15 @@ pub trait Problem {
     fn extra_names(&self) -> Vec<String> {
         Vec::new()
     }
+    /// Units of the objectives, in order, for plot axes (default none).
+    fn obj_units(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// A reference point to mark in the plots, in objective space (the
+    /// suspension problem's passive suspension; default none).
+    fn reference_objectives(&self) -> Option<Vec<f64>> {
+        None
+    }
     /// Lower and upper bounds of the variables.
     fn bounds(&self) -> (Vec<f64>, Vec<f64>);
     /// Evaluates every decision vector (one batch).

@@ -3,4 +3,5 @@
 
 pub mod optimize;
 pub mod plots;
+pub mod scan;
 pub mod simulate;

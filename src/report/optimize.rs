@@ -88,7 +88,17 @@ pub fn write_results(
         &out.join("run.json"),
         &(serde_json::to_string_pretty(&run).unwrap_or_default() + "\n"),
     )?;
-    let names = problem.obj_names();
+    let units = problem.obj_units();
+    let names: Vec<String> = problem
+        .obj_names()
+        .into_iter()
+        .enumerate()
+        .map(|(k, n)| match units.get(k) {
+            Some(u) if !u.is_empty() => format!("{n} ({u})"),
+            _ => n,
+        })
+        .collect();
+    let reference = problem.reference_objectives();
     let pop_f: Vec<Vec<f64>> = state
         .population
         .iter()
@@ -111,7 +121,14 @@ pub fn write_results(
         std::fs::rename(&tmp, &path).map_err(io(&path))
     };
     plot("pareto.png", &|p| {
-        crate::report::plots::pareto_scatter(p, &title, &names, &pop_f, &par_f)
+        crate::report::plots::pareto_scatter(
+            p,
+            &title,
+            &names,
+            &pop_f,
+            &par_f,
+            reference.as_deref(),
+        )
     })?;
     let hv: Vec<(f64, f64)> = state
         .history
@@ -125,6 +142,7 @@ pub fn write_results(
             "generation",
             "hypervolume",
             &hv,
+            true,
         )
     })?;
     Ok(())

@@ -1,7 +1,13 @@
-//! PNG plots: Pareto scatter matrices and convergence histories.
+//! PNG plots: line plots (one line per series), heat maps, Pareto scatter
+//! matrices.
 //!
-//! Text is drawn with the DejaVu Sans font bundled in `assets/` (its
-//! licence beside it), so plots need no system fonts.
+//! Every axis gets its own ticks: steps of 1, 2 or 5 × 10^k chosen from the
+//! data's range, labels with as many digits as the step needs, scientific
+//! where the values are below 1e-3 or at least 1e5, whole numbers on
+//! integer axes (generations). Legends sit in a strip of their own beside
+//! the plot, so they never hide data. Text is drawn with the DejaVu Sans
+//! font bundled in `assets/` (its licence beside it), so plots need no
+//! system fonts.
 
 use std::path::Path;
 use std::sync::Once;
@@ -17,7 +23,13 @@ fn ensure_font() {
     });
 }
 
-fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
+fn err<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// The range of the finite values, padded by 5 % (a unit around a single
+/// value; 0 … 1 when there is none).
+pub fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for x in v.filter(|x| x.is_finite()) {
         lo = lo.min(x);
@@ -34,18 +46,425 @@ fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
+/// An axis: its range, tick positions and label format.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AxisTicks {
+    pub lo: f64,
+    pub hi: f64,
+    pub ticks: Vec<f64>,
+    /// Digits after the point (of the mantissa, when scientific).
+    pub decimals: usize,
+    pub scientific: bool,
+}
+
+impl AxisTicks {
+    /// Ticks for the range lo … hi (about six), 1-2-5 steps; whole steps on
+    /// an integer axis.
+    pub fn new(lo: f64, hi: f64, integer: bool) -> AxisTicks {
+        let span = (hi - lo).abs().max(f64::MIN_POSITIVE);
+        let raw = span / 6.0;
+        let mag = 10f64.powf(raw.log10().floor());
+        let mut step = [1.0, 2.0, 5.0, 10.0]
+            .iter()
+            .map(|m| m * mag)
+            .find(|s| *s >= raw)
+            .unwrap_or(10.0 * mag);
+        if integer {
+            step = step.max(1.0).round();
+        }
+        let first = (lo / step).ceil() as i64;
+        let last = (hi / step).floor() as i64;
+        let ticks: Vec<f64> = (first..=last).map(|k| k as f64 * step).collect();
+        let big = lo.abs().max(hi.abs());
+        let scientific = !integer && !(1e-3..1e5).contains(&big) && big > 0.0;
+        let decimals = if integer {
+            0
+        } else if scientific {
+            // Enough mantissa digits to tell neighbouring ticks apart.
+            ((big.log10().floor() - step.log10().floor()).max(0.0) as usize).min(6)
+        } else {
+            ((-step.log10().floor()).max(0.0) as usize).min(9)
+        };
+        AxisTicks {
+            lo,
+            hi,
+            ticks,
+            decimals,
+            scientific,
+        }
+    }
+
+    /// The label of a value.
+    pub fn label(&self, v: f64) -> String {
+        let v = if v.abs() < 1e-12 * (self.hi - self.lo).abs() {
+            0.0
+        } else {
+            v
+        };
+        if self.scientific {
+            format!("{:.*e}", self.decimals, v)
+        } else {
+            format!("{:.*}", self.decimals, v)
+        }
+    }
+}
+
+/// A linear f64 axis with exactly the ticks of an [`AxisTicks`].
+#[derive(Clone, Debug)]
+struct Coord {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
+
+impl Ranged for Coord {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        if self.hi == self.lo {
+            return (limit.0 + limit.1) / 2;
+        }
+        let t = ((v - self.lo) / (self.hi - self.lo)).clamp(-10.0, 10.0);
+        limit.0 + ((limit.1 - limit.0) as f64 * t).round() as i32
+    }
+
+    fn key_points<Hint: plotters::coord::ranged1d::KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            Vec::new()
+        } else {
+            self.ticks.clone()
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+fn coord(a: &AxisTicks) -> Coord {
+    Coord {
+        lo: a.lo,
+        hi: a.hi,
+        ticks: a.ticks.clone(),
+    }
+}
+
+/// Series colours, distinguishable and printable.
+pub const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// One series of a line plot.
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f64, f64)>,
+    /// Dashed (a reference such as the passive suspension).
+    pub dashed: bool,
+}
+
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(String, RGBColor, bool)],
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let font = ("sans-serif", 15).into_font();
+    for (k, (name, color, dashed)) in entries.iter().enumerate() {
+        let y = 70 + 24 * k as i32;
+        if *dashed {
+            for s in 0..3 {
+                area.draw(&PathElement::new(
+                    vec![(8 + 10 * s, y), (14 + 10 * s, y)],
+                    color.stroke_width(2),
+                ))
+                .map_err(err)?;
+            }
+        } else {
+            area.draw(&PathElement::new(
+                vec![(8, y), (36, y)],
+                color.stroke_width(3),
+            ))
+            .map_err(err)?;
+        }
+        area.draw(&Text::new(name.clone(), (44, y - 8), font.clone()))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Lines of y against x, one per series, legend beside the plot.
+/// `x_integer`: whole-number ticks on x (generations).
+pub fn lines_plot(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    series: &[Series],
+    x_integer: bool,
+) -> Result<(), String> {
+    ensure_font();
+    let legend_width = if series.len() > 1 { 200 } else { 0 };
+    let root = BitMapBackend::new(path, (900 + legend_width, 540)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (plot_area, legend_area) = root.split_horizontally(900);
+    let all = || series.iter().flat_map(|s| s.points.iter());
+    let (x0, x1) = range_of(all().map(|p| p.0));
+    let (y0, y1) = range_of(all().map(|p| p.1));
+    let (xa, ya) = (
+        AxisTicks::new(x0, x1, x_integer),
+        AxisTicks::new(y0, y1, false),
+    );
+    let mut chart = ChartBuilder::on(&plot_area)
+        .caption(title, ("sans-serif", 21))
+        .margin(14)
+        .x_label_area_size(46)
+        .y_label_area_size(86)
+        .build_cartesian_2d(coord(&xa), coord(&ya))
+        .map_err(err)?;
+    let xf = |v: &f64| xa.label(*v);
+    let yf = |v: &f64| ya.label(*v);
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", 14))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(err)?;
+    let mut entries = Vec::new();
+    for (k, s) in series.iter().enumerate() {
+        let color = if s.dashed {
+            BLACK
+        } else {
+            PALETTE[k % PALETTE.len()]
+        };
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.1.is_finite())
+            .collect();
+        if s.dashed {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    pts.clone(),
+                    8,
+                    5,
+                    color.stroke_width(2),
+                ))
+                .map_err(err)?;
+        } else {
+            chart
+                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+                .map_err(err)?;
+        }
+        if pts.len() <= 60 && !s.dashed {
+            chart
+                .draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))
+                .map_err(err)?;
+        }
+        entries.push((s.name.clone(), color, s.dashed));
+    }
+    if series.len() > 1 {
+        draw_legend(&legend_area, &entries)?;
+    }
+    root.present().map_err(err)
+}
+
+/// A colour of the viridis map, t in [0, 1].
+pub fn viridis(t: f64) -> RGBColor {
+    const ANCHORS: [(f64, f64, f64); 5] = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = t * (ANCHORS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(ANCHORS.len() - 2);
+    let f = x - i as f64;
+    let (a, b) = (ANCHORS[i], ANCHORS[i + 1]);
+    let mix = |p: f64, q: f64| (p + f * (q - p)).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// A heat map of values on a grid of cells (`xs` × `ys` cell centres,
+/// `values[j * xs.len() + i]` at (xs[i], ys[j]); NaN cells grey), with a
+/// colour bar. With a reference (the passive value), cells below it are
+/// marked with a white dot and the reference is drawn on the colour bar.
+#[allow(clippy::too_many_arguments)]
+pub fn heat_map(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    value_desc: &str,
+    xs: &[f64],
+    ys: &[f64],
+    values: &[f64],
+    reference: Option<(&str, f64)>,
+) -> Result<(), String> {
+    ensure_font();
+    let root = BitMapBackend::new(path, (980, 790)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (main, note_area) = root.split_vertically(760);
+    let (plot_area, bar_area) = main.split_horizontally(780);
+    let half = |v: &[f64]| {
+        if v.len() > 1 {
+            (v[1] - v[0]).abs() / 2.0
+        } else {
+            0.5 * v.first().map(|x| x.abs()).unwrap_or(1.0).max(1.0)
+        }
+    };
+    let (hx, hy) = (half(xs), half(ys));
+    let x0 = xs.iter().copied().fold(f64::INFINITY, f64::min) - hx;
+    let x1 = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + hx;
+    let y0 = ys.iter().copied().fold(f64::INFINITY, f64::min) - hy;
+    let y1 = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max) + hy;
+    let (xa, ya) = (AxisTicks::new(x0, x1, false), AxisTicks::new(y0, y1, false));
+    let mut vlo = f64::INFINITY;
+    let mut vhi = f64::NEG_INFINITY;
+    for v in values.iter().copied().filter(|v| v.is_finite()) {
+        vlo = vlo.min(v);
+        vhi = vhi.max(v);
+    }
+    if !vlo.is_finite() {
+        (vlo, vhi) = (0.0, 1.0);
+    }
+    // The reference is always on the colour bar.
+    if let Some((_, r)) = reference.filter(|(_, r)| r.is_finite()) {
+        vlo = vlo.min(r);
+        vhi = vhi.max(r);
+    }
+    if vhi <= vlo {
+        vhi = vlo + vlo.abs().max(1e-12);
+    }
+    let t = |v: f64| (v - vlo) / (vhi - vlo);
+    let mut chart = ChartBuilder::on(&plot_area)
+        .caption(title, ("sans-serif", 20))
+        .margin(14)
+        .x_label_area_size(46)
+        .y_label_area_size(86)
+        .build_cartesian_2d(coord(&xa), coord(&ya))
+        .map_err(err)?;
+    let xf = |v: &f64| xa.label(*v);
+    let yf = |v: &f64| ya.label(*v);
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", 14))
+        .disable_mesh()
+        .draw()
+        .map_err(err)?;
+    let mut cells = Vec::with_capacity(values.len());
+    let mut better = Vec::new();
+    for (j, &y) in ys.iter().enumerate() {
+        for (i, &x) in xs.iter().enumerate() {
+            let v = values[j * xs.len() + i];
+            let color = if v.is_finite() {
+                viridis(t(v))
+            } else {
+                RGBColor(190, 190, 190)
+            };
+            cells.push(Rectangle::new(
+                [(x - hx, y - hy), (x + hx, y + hy)],
+                color.filled(),
+            ));
+            if let Some((_, r)) = reference {
+                if v.is_finite() && v < r {
+                    better.push((x, y));
+                }
+            }
+        }
+    }
+    chart.draw_series(cells).map_err(err)?;
+    // At most about 40 × 40 dots, so the map stays readable.
+    let stride_x = xs.len().div_ceil(40).max(1);
+    let stride_y = ys.len().div_ceil(40).max(1);
+    chart
+        .draw_series(better.iter().filter_map(|&(x, y)| {
+            let i = xs.iter().position(|v| *v == x)?;
+            let j = ys.iter().position(|v| *v == y)?;
+            (i % stride_x == 0 && j % stride_y == 0).then(|| Circle::new((x, y), 2, WHITE.filled()))
+        }))
+        .map_err(err)?;
+    // Colour bar.
+    let bar_ticks = AxisTicks::new(vlo, vhi, false);
+    let mut bar = ChartBuilder::on(&bar_area)
+        .margin_top(60)
+        .margin_bottom(60)
+        .margin_right(20)
+        .y_label_area_size(110)
+        .build_cartesian_2d(0.0..1.0, coord(&bar_ticks))
+        .map_err(err)?;
+    let bf = |v: &f64| bar_ticks.label(*v);
+    bar.configure_mesh()
+        .disable_x_axis()
+        .disable_mesh()
+        .y_desc(value_desc)
+        .y_label_formatter(&bf)
+        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(err)?;
+    let steps = 200;
+    bar.draw_series((0..steps).map(|k| {
+        let a = vlo + (vhi - vlo) * k as f64 / steps as f64;
+        let b = vlo + (vhi - vlo) * (k + 1) as f64 / steps as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], viridis(t(a)).filled())
+    }))
+    .map_err(err)?;
+    if let Some((name, r)) = reference {
+        if r.is_finite() && r >= vlo && r <= vhi {
+            bar.draw_series(std::iter::once(PathElement::new(
+                vec![(0.0, r), (1.0, r)],
+                RED.stroke_width(3),
+            )))
+            .map_err(err)?;
+        }
+        let note =
+            format!("white dots: below {name} ({r:.4e}); red line on the colour bar: {name}");
+        note_area
+            .draw(&Text::new(note, (90, 6), ("sans-serif", 14).into_font()))
+            .map_err(err)?;
+    }
+    root.present().map_err(err)
 }
 
 /// Pairwise objective scatter: every pair (i < j) in its own panel; the
-/// population in grey, the Pareto set in red.
+/// population in grey, the Pareto set in red, the reference (passive)
+/// point as a black cross; `names` carry their units. The legend has a
+/// strip of its own below the title.
 pub fn pareto_scatter(
     path: &Path,
     title: &str,
     names: &[String],
     population: &[Vec<f64>],
     pareto: &[Vec<f64>],
+    reference: Option<&[f64]>,
 ) -> Result<(), String> {
     ensure_font();
     let m = names.len();
@@ -53,52 +472,89 @@ pub fn pareto_scatter(
         .flat_map(|i| ((i + 1)..m).map(move |j| (i, j)))
         .collect();
     let panels = pairs.len().max(1);
-    let width = 520 * panels as u32;
-    let root = BitMapBackend::new(path, (width, 520)).into_drawing_area();
+    let width = 540 * panels as u32;
+    let root = BitMapBackend::new(path, (width, 580)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
-    let areas = root.split_evenly((1, panels));
+    let (legend, body) = root.split_vertically(34);
+    let font = ("sans-serif", 15).into_font();
+    let grey = RGBColor(160, 160, 160);
+    let mut x = 20;
+    for (label, color, cross) in [
+        ("population (feasible)", grey, false),
+        ("feasible non-dominated", RED, false),
+        ("passive", BLACK, true),
+    ] {
+        if cross && reference.is_none() {
+            continue;
+        }
+        if cross {
+            legend
+                .draw(&Cross::new((x + 5, 14), 6, color.stroke_width(2)))
+                .map_err(err)?;
+        } else {
+            legend
+                .draw(&Circle::new((x + 5, 14), 4, color.filled()))
+                .map_err(err)?;
+        }
+        legend
+            .draw(&Text::new(label, (x + 16, 6), font.clone()))
+            .map_err(err)?;
+        x += 30 + 9 * label.len() as i32;
+    }
+    let areas = body.split_evenly((1, panels));
     for (area, &(i, j)) in areas.iter().zip(&pairs) {
-        let all = || population.iter().chain(pareto.iter());
+        let all = || {
+            population
+                .iter()
+                .chain(pareto.iter())
+                .map(|p| p.as_slice())
+                .chain(reference)
+        };
         let (x0, x1) = range_of(all().map(|p| p[i]));
         let (y0, y1) = range_of(all().map(|p| p[j]));
+        let (xa, ya) = (AxisTicks::new(x0, x1, false), AxisTicks::new(y0, y1, false));
         let mut chart = ChartBuilder::on(area)
             .margin(12)
-            .x_label_area_size(42)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x0..x1, y0..y1)
+            .x_label_area_size(46)
+            .y_label_area_size(80)
+            .build_cartesian_2d(coord(&xa), coord(&ya))
             .map_err(err)?;
+        let xf = |v: &f64| xa.label(*v);
+        let yf = |v: &f64| ya.label(*v);
         chart
             .configure_mesh()
             .x_desc(names[i].as_str())
             .y_desc(names[j].as_str())
+            .x_label_formatter(&xf)
+            .y_label_formatter(&yf)
+            .axis_desc_style(("sans-serif", 16))
+            .label_style(("sans-serif", 14))
             .draw()
             .map_err(err)?;
         chart
             .draw_series(
                 population
                     .iter()
-                    .map(|p| Circle::new((p[i], p[j]), 3, RGBColor(160, 160, 160).filled())),
+                    .map(|p| Circle::new((p[i], p[j]), 3, grey.filled())),
             )
-            .map_err(err)?
-            .label("population")
-            .legend(|(x, y)| Circle::new((x, y), 3, RGBColor(160, 160, 160).filled()));
+            .map_err(err)?;
         chart
             .draw_series(
                 pareto
                     .iter()
                     .map(|p| Circle::new((p[i], p[j]), 3, RED.filled())),
             )
-            .map_err(err)?
-            .label("feasible non-dominated")
-            .legend(|(x, y)| Circle::new((x, y), 3, RED.filled()));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
             .map_err(err)?;
+        if let Some(r) = reference {
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    (r[i], r[j]),
+                    7,
+                    BLACK.stroke_width(2),
+                )))
+                .map_err(err)?;
+        }
     }
     root.present().map_err(err)
 }
@@ -110,30 +566,63 @@ pub fn line_plot(
     x_name: &str,
     y_name: &str,
     points: &[(f64, f64)],
+    x_integer: bool,
 ) -> Result<(), String> {
-    ensure_font();
-    let root = BitMapBackend::new(path, (800, 520)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let (x0, x1) = range_of(points.iter().map(|p| p.0));
-    let (y0, y1) = range_of(points.iter().map(|p| p.1));
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(14)
-        .x_label_area_size(42)
-        .y_label_area_size(72)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc(x_name)
-        .y_desc(y_name)
-        .draw()
-        .map_err(err)?;
-    chart
-        .draw_series(LineSeries::new(
-            points.iter().copied().filter(|p| p.1.is_finite()),
-            BLUE.stroke_width(2),
-        ))
-        .map_err(err)?;
-    root.present().map_err(err)
+    lines_plot(
+        path,
+        title,
+        x_name,
+        y_name,
+        &[Series {
+            name: y_name.to_string(),
+            points: points.to_vec(),
+            dashed: false,
+        }],
+        x_integer,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_follow_the_scale_of_the_data() {
+        let hv = AxisTicks::new(1.02e-7, 1.31e-7, false);
+        assert!(hv.scientific);
+        let labels: Vec<String> = hv.ticks.iter().map(|v| hv.label(*v)).collect();
+        assert!(labels.len() >= 3, "{labels:?}");
+        let mut distinct = labels.clone();
+        distinct.dedup();
+        assert_eq!(
+            distinct.len(),
+            labels.len(),
+            "every tick differs: {labels:?}"
+        );
+        assert!(labels.iter().all(|l| l.contains('e')), "{labels:?}");
+        let gens = AxisTicks::new(0.5, 10.5, true);
+        assert!(
+            gens.ticks.iter().all(|t| t.fract() == 0.0),
+            "{:?}",
+            gens.ticks
+        );
+        assert!(gens.ticks.iter().all(|t| !gens.label(*t).contains('.')));
+        let small = AxisTicks::new(1.5, 2.5, true);
+        assert_eq!(small.ticks, vec![2.0]);
+        let metres = AxisTicks::new(0.0112, 0.0131, false);
+        assert!(!metres.scientific);
+        let l: Vec<String> = metres.ticks.iter().map(|v| metres.label(*v)).collect();
+        let mut d = l.clone();
+        d.dedup();
+        assert_eq!(d.len(), l.len(), "{l:?}");
+        let kg = AxisTicks::new(-250.0, 5250.0, false);
+        assert_eq!(kg.label(1000.0), "1000");
+    }
+
+    #[test]
+    fn viridis_runs_from_purple_to_yellow() {
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+        assert_eq!(viridis(f64::NAN), viridis(0.0));
+    }
 }

@@ -6,11 +6,15 @@
 //! * [`crosscheck`]: the GPU (f32) against the CPU reference (f64);
 //! * [`bench`]: lane throughput of the backends side by side;
 //! * [`optimize`]: the suspension problem for NSGA-II ([`crate::opt`]);
+//! * [`scan`]: grids and lists of parameter sets, sharded and resumable;
+//! * [`montecarlo`]: realisations over roads and uncertain parameters;
 //! * [`quarter_car`]: the linear quarter-car by frequency response, an
 //!   independent check of the full model.
 
 pub mod bench;
 pub mod crosscheck;
+pub mod montecarlo;
 pub mod optimize;
 pub mod quarter_car;
+pub mod scan;
 pub mod simulate;

@@ -147,6 +147,21 @@ impl<'a> SuspensionProblem<'a> {
 }
 
 impl Problem for SuspensionProblem<'_> {
+    fn obj_units(&self) -> Vec<String> {
+        OBJECTIVES
+            .iter()
+            .map(|n| {
+                crate::engine::metrics::METRIC_NAMES
+                    .iter()
+                    .find(|(m, _)| m == n)
+                    .map(|(_, u)| u.to_string())
+                    .unwrap_or_default()
+            })
+            .collect()
+    }
+    fn reference_objectives(&self) -> Option<Vec<f64>> {
+        Some(self.reference_point())
+    }
     fn name(&self) -> String {
         format!("suspension:{}", self.topology.name)
     }

@@ -1,0 +1,355 @@
+//! The scan commands: `scan`, `merge` and `slurm-script`.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde_json::json;
+
+use isdlab::config::{Config, Overrides};
+use isdlab::model::network::{resolve, PRESET_NAMES};
+use isdlab::studies::montecarlo::{MonteCarlo, Perturbation};
+use isdlab::studies::scan::{
+    finish, merge_shards, run_scan, scan_json, Points, ScanError, ScanRun, ScanSpec, Shard,
+};
+
+use super::args::{MergeArgs, ScanArgs, SlurmScriptArgs};
+use super::commands::parse_assignments;
+use super::failure::{new_bar, open, Failure};
+
+impl From<ScanError> for Failure {
+    fn from(e: ScanError) -> Failure {
+        Failure {
+            code: if e.is_bad_input() { 2 } else { 1 },
+            message: e.to_string(),
+        }
+    }
+}
+
+/// The topologies of `--topology` (comma separated), default passive and L1–L8.
+pub fn topologies(
+    list: Option<&str>,
+) -> Result<Vec<Arc<isdlab::model::network::Topology>>, Failure> {
+    let names: Vec<String> = match list {
+        Some(l) => l
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .map(str::to_string)
+            .collect(),
+        None => PRESET_NAMES.iter().map(|s| s.to_string()).collect(),
+    };
+    if names.is_empty() {
+        return Err(Failure::input("--topology: the list is empty"));
+    }
+    names
+        .iter()
+        .map(|n| {
+            resolve(n)
+                .map(Arc::new)
+                .map_err(|e| Failure::input(format!("--topology {n}: {e}")))
+        })
+        .collect()
+}
+
+/// The Monte Carlo set of `--roads`, `--perturb` and `--perturb-seed`.
+pub fn monte_carlo(
+    roads: usize,
+    perturb: &[String],
+    perturb_seed: u64,
+    road_seed: u64,
+) -> Result<MonteCarlo, Failure> {
+    let mc = MonteCarlo {
+        roads,
+        road_seed_base: road_seed,
+        perturb: perturb
+            .iter()
+            .map(|p| Perturbation::parse(p))
+            .collect::<Result<_, _>>()?,
+        perturb_seed,
+    };
+    mc.validate()?;
+    Ok(mc)
+}
+
+/// Builds the spec of `isdlab scan` from its arguments.
+pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
+    let params = match &args.params {
+        Some(p) => parse_assignments(p, "--params")?,
+        None => Vec::new(),
+    };
+    let overrides = Overrides {
+        maneuver: args.maneuver.clone(),
+        params,
+        road_class: args.road_class.clone(),
+        road_seed: args.road_seed,
+        dt: args.dt,
+        duration: args.duration,
+        speed: args.speed,
+        ..args.model.overrides()
+    };
+    let cfg = Config::load(args.config.as_deref(), &overrides)?;
+    cfg.validate()?;
+    let points = match (&args.inertance, &args.grid, &args.points) {
+        (Some(i), None, None) => Points::inertance(i)?,
+        (None, Some(g), None) => Points::grid(g)?,
+        (None, None, Some(p)) => Points::from_csv(p)?,
+        (None, None, None) => {
+            return Err(Failure::input(
+                "give one of --inertance START:END:COUNT, --grid NAME=START:END:COUNT,... or --points FILE.csv",
+            ))
+        }
+        _ => {
+            return Err(Failure::input(
+                "give only one of --inertance, --grid and --points",
+            ))
+        }
+    };
+    let shard = match &args.shard {
+        Some(s) => Shard::parse(s)?,
+        None => Shard::WHOLE,
+    };
+    let spec = ScanSpec {
+        mc: monte_carlo(args.roads, &args.perturb, args.perturb_seed, cfg.road.seed)?,
+        config: cfg,
+        topologies: topologies(args.topology.as_deref())?,
+        points,
+        shard,
+    };
+    spec.validate()?;
+    Ok(spec)
+}
+
+pub fn scan(args: ScanArgs) -> Result<(), Failure> {
+    if !["cpu", "gpu", "auto"].contains(&args.backend.as_str()) {
+        return Err(Failure::input(format!(
+            "--backend {}: allowed cpu, gpu, auto",
+            args.backend
+        )));
+    }
+    if let Some(t) = args.threads {
+        let cores = isdlab::engine::open::available_cpus();
+        if t == 0 || t > 4 * cores {
+            return Err(Failure::input(format!(
+                "--threads {t} is out of range: allowed 1 to {}",
+                4 * cores
+            )));
+        }
+    }
+    if let Some(b) = args.batch {
+        if b == 0 || b > 4_194_304 {
+            return Err(Failure::input(format!(
+                "--batch {b} is out of range: allowed 1 to 4194304"
+            )));
+        }
+    }
+    let spec = scan_spec(&args)?;
+    let mut backend = open(&args.backend, args.threads, 16_384)?;
+    let lanes = args.batch.unwrap_or(match backend.adapter() {
+        Some(_) => 16_384,
+        None => 512 * backend.cores().unwrap_or(1).max(1),
+    });
+    // Without perturbations every realisation of a point shares its batch.
+    let batch_points = if spec.mc.perturb.is_empty() {
+        (lanes / spec.mc.roads).max(1)
+    } else {
+        lanes
+    };
+    let backend_json = match backend.adapter() {
+        None => json!({"name": "cpu", "device": backend.device()}),
+        Some(a) => json!({"name": "gpu", "adapter": a}),
+    };
+    let backend_name = backend.name();
+    let (start, end) = spec.range();
+    let bar = if args.quiet { None } else { new_bar("scan") };
+    if let Some(b) = &bar {
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{prefix} {pos}/{len} points [{bar:40}] {per_sec} eta {eta}",
+        ) {
+            b.set_style(style.progress_chars("=> "));
+        }
+    }
+    let progress: Option<Box<dyn FnMut(u64, u64)>> = bar.clone().map(|b| {
+        Box::new(move |done: u64, total: u64| {
+            b.set_length(total);
+            b.set_position(done);
+        }) as Box<dyn FnMut(u64, u64)>
+    });
+    let started = Instant::now();
+    let outcome = run_scan(
+        &spec,
+        backend.evaluator(),
+        backend_name,
+        ScanRun {
+            out: args.out.clone(),
+            resume: args.resume,
+            batch_points,
+            progress,
+        },
+    )?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    if !outcome.ran {
+        println!(
+            "isdlab scan: {} is already complete (fingerprint {}); nothing to resume",
+            args.out.display(),
+            outcome.fingerprint
+        );
+        return Ok(());
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let json = scan_json(&spec, &outcome, backend_json, outcome.wall_time_s);
+    isdlab::studies::scan::finalize(&args.out)?;
+    let json = isdlab::report::scan::write_report(&args.out, json)?;
+    finish(&args.out)?;
+    let points = end - start;
+    let shard = if spec.shard == Shard::WHOLE {
+        String::new()
+    } else {
+        format!(" (shard {}/{})", spec.shard.index, spec.shard.count)
+    };
+    print!("{}", isdlab::report::scan::summary_table(&json));
+    println!(
+        "isdlab scan: {points} points{shard} × {} realisation(s) on {backend_name} in {wall:.2} s ({:.1} points/s); wrote {}",
+        spec.mc.roads,
+        points as f64 / wall.max(1e-9),
+        args.out.display()
+    );
+    Ok(())
+}
+
+pub fn merge(args: MergeArgs) -> Result<(), Failure> {
+    let merged = merge_shards(&args.dirs, &args.out)?;
+    let json = isdlab::report::scan::write_report(&args.out, merged)?;
+    print!("{}", isdlab::report::scan::summary_table(&json));
+    println!(
+        "isdlab merge: {} shards, {} points; wrote {}",
+        args.dirs.len(),
+        json["points"],
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// A word for a POSIX shell, single-quoted where needed.
+pub fn shell_quote(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./:=,+@%".contains(c))
+    {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
+    if args.shards == 0 || args.shards > 1_000_000 {
+        return Err(Failure::input(format!(
+            "--shards {} is out of range: allowed 1 to 1000000",
+            args.shards
+        )));
+    }
+    for forbidden in ["--shard", "--out", "--resume"] {
+        if args
+            .scan_args
+            .iter()
+            .any(|a| a == forbidden || a.starts_with(&format!("{forbidden}=")))
+        {
+            return Err(Failure::input(format!(
+                "{forbidden} is set by the script; leave it out of the scan's arguments"
+            )));
+        }
+    }
+    // The scan's arguments must make a valid scan: checked now, not on the cluster.
+    let probe = {
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct Probe {
+            #[command(flatten)]
+            scan: ScanArgs,
+        }
+        let mut argv = vec!["isdlab-scan".to_string()];
+        argv.extend(args.scan_args.iter().cloned());
+        argv.extend(["--out".into(), args.out.display().to_string()]);
+        argv.extend(["--shard".into(), format!("1/{}", args.shards)]);
+        Probe::try_parse_from(&argv)
+            .map_err(|e| Failure::input(format!("the scan's arguments: {}", e.to_string().trim())))?
+            .scan
+    };
+    scan_spec(&probe)?;
+    let exe = match &args.isdlab {
+        Some(p) => p.clone(),
+        None => std::env::current_exe().map_err(|e| Failure {
+            code: 1,
+            message: format!("locating the isdlab binary: {e}"),
+        })?,
+    };
+    let out = absolute(&args.out);
+    let n = args.shards;
+    let mut s = String::from("#!/bin/bash\n");
+    s.push_str(&format!(
+        "#SBATCH --job-name={}\n",
+        shell_quote(&args.job_name)
+    ));
+    match args.max_parallel {
+        Some(p) => s.push_str(&format!("#SBATCH --array=1-{n}%{p}\n")),
+        None => s.push_str(&format!("#SBATCH --array=1-{n}\n")),
+    }
+    s.push_str(&format!(
+        "#SBATCH --output={}/slurm-%A_%a.out\n",
+        out.display()
+    ));
+    if let Some(p) = &args.partition {
+        s.push_str(&format!("#SBATCH --partition={}\n", shell_quote(p)));
+    }
+    if let Some(t) = &args.time {
+        s.push_str(&format!("#SBATCH --time={}\n", shell_quote(t)));
+    }
+    if let Some(c) = args.cpus_per_task {
+        s.push_str(&format!("#SBATCH --cpus-per-task={c}\n"));
+    }
+    s.push_str(&format!(
+        "#\n# isdlab scan in {n} shards: task I evaluates shard I/{n} into {out}/shard-I.\n\
+         # A requeued task resumes from its last finished batch. When every task is\n\
+         # done, combine them (the result is what one unsharded run writes):\n\
+         #   {exe} merge {out}/shard-* --out {out}/merged\n\
+         # or submit the merge after the array: sbatch --dependency=afterok:JOBID --wrap \"...\"\n\
+         set -euo pipefail\n",
+        exe = shell_quote(&exe.display().to_string()),
+        out = out.display()
+    ));
+    s.push_str(&format!(
+        "OUT={}/shard-${{SLURM_ARRAY_TASK_ID}}\n",
+        shell_quote(&out.display().to_string())
+    ));
+    s.push_str("RESUME=\"\"\nif [ -f \"$OUT/scan.progress.json\" ]; then RESUME=--resume; fi\n");
+    let scan_args: Vec<String> = args.scan_args.iter().map(|a| shell_quote(a)).collect();
+    s.push_str(&format!(
+        "{} scan {} --quiet --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --out \"$OUT\" $RESUME\n",
+        shell_quote(&exe.display().to_string()),
+        scan_args.join(" ")
+    ));
+    match &args.write {
+        Some(path) => {
+            isdlab::files::write_atomic(path, s.as_bytes()).map_err(|e| Failure {
+                code: 1,
+                message: format!("{}: {e}", path.display()),
+            })?;
+            println!("isdlab slurm-script: wrote {} ({n} tasks)", path.display());
+        }
+        None => print!("{s}"),
+    }
+    Ok(())
+}
+
+fn absolute(p: &Path) -> std::path::PathBuf {
+    if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        std::env::current_dir()
+            .map(|d| d.join(p))
+            .unwrap_or_else(|_| p.to_path_buf())
+    }
+}

@@ -1,0 +1,487 @@
+//! The report of a scan, drawn from its `scan.csv` and the settings of its
+//! `scan.json` alone, so that a single run and a merge of shards write the
+//! same files:
+//! * an inertance sweep or any one-axis grid: one PNG per metric with one
+//!   line per topology against the axis (the study's figures 5–9), the
+//!   passive suspension dashed when it is not among the topologies;
+//! * a two-axis grid: a heat map per metric (and topology), the cells that
+//!   improve on the passive value marked;
+//! * a summary per topology and metric: the best point, its change against
+//!   passive, and the axis range over which it improves on passive.
+//!
+//! Rows are read one at a time and binned (at most 2000 bins on one axis,
+//! 200 × 200 on two), so memory stays bounded for any grid.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+
+use serde_json::{json, Value};
+
+use crate::engine::metrics::METRIC_NAMES;
+use crate::files::write_atomic;
+use crate::model::suspension::suspension_param;
+use crate::report::plots::{heat_map, lines_plot, Series};
+use crate::studies::scan::{ScanError, SCAN_CSV, SCAN_JSON};
+
+/// Splits one CSV line into fields (double-quoted fields may hold commas).
+pub fn split_csv(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => out.push(std::mem::take(&mut cur)),
+            (c, _) => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out
+}
+
+/// One axis of the grid as scan.json describes it.
+#[derive(Clone, Debug)]
+struct AxisInfo {
+    label: String,
+    first_param: String,
+    start: f64,
+    end: f64,
+    count: usize,
+}
+
+fn axes_of(json: &Value) -> Vec<AxisInfo> {
+    let grid = &json["grid"];
+    if grid["kind"] != "grid" {
+        return Vec::new();
+    }
+    grid["axes"]
+        .as_array()
+        .map(|axes| {
+            axes.iter()
+                .map(|a| AxisInfo {
+                    label: a["label"].as_str().unwrap_or("").to_string(),
+                    first_param: a["params"][0].as_str().unwrap_or("").to_string(),
+                    start: a["start"].as_f64().unwrap_or(0.0),
+                    end: a["end"].as_f64().unwrap_or(0.0),
+                    count: a["count"].as_u64().unwrap_or(1) as usize,
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn axis_desc(a: &AxisInfo) -> String {
+    if a.label == "inertance" {
+        "inertance b_f = b_r (kg)".into()
+    } else {
+        let unit = suspension_param(&a.first_param)
+            .map(|p| p.unit)
+            .unwrap_or("");
+        format!("{} ({unit})", a.label)
+    }
+}
+
+fn metric_desc(k: usize, statistical: bool, roads: u64) -> String {
+    let (name, unit) = METRIC_NAMES[k];
+    if statistical {
+        format!("mean {name} over {roads} realisations ({unit})")
+    } else {
+        format!("{name} ({unit})")
+    }
+}
+
+/// A file-name-safe form of a topology name.
+fn safe(name: &str) -> String {
+    name.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
+}
+
+/// Per topology, per bin: sums and counts of every metric.
+struct Bins {
+    nx: usize,
+    sums: Vec<[f64; METRIC_NAMES.len()]>,
+    counts: Vec<[u32; METRIC_NAMES.len()]>,
+}
+
+impl Bins {
+    fn new(nx: usize, ny: usize) -> Bins {
+        Bins {
+            nx,
+            sums: vec![[0.0; METRIC_NAMES.len()]; nx * ny],
+            counts: vec![[0; METRIC_NAMES.len()]; nx * ny],
+        }
+    }
+
+    fn mean(&self, cell: usize, k: usize) -> f64 {
+        if self.counts[cell][k] == 0 {
+            f64::NAN
+        } else {
+            self.sums[cell][k] / self.counts[cell][k] as f64
+        }
+    }
+}
+
+fn bin_of(a: &AxisInfo, bins: usize, v: f64) -> usize {
+    if a.count <= 1 || a.end == a.start {
+        return 0;
+    }
+    let i = ((v - a.start) / (a.end - a.start) * (a.count - 1) as f64).round();
+    let i = (i.max(0.0) as usize).min(a.count - 1);
+    i * bins / a.count
+}
+
+fn bin_centre(a: &AxisInfo, bins: usize, b: usize) -> f64 {
+    // The mean grid index of the bin, mapped back to the axis.
+    let lo = (b * a.count).div_ceil(bins);
+    let hi = ((b + 1) * a.count).div_ceil(bins).max(lo + 1) - 1;
+    let i = 0.5 * (lo + hi) as f64;
+    if a.count <= 1 {
+        a.start
+    } else {
+        a.start + (a.end - a.start) * i / (a.count - 1) as f64
+    }
+}
+
+/// Reads scan.csv once into the bins of every topology.
+fn read_bins(
+    dir: &Path,
+    axes: &[AxisInfo],
+    shape: (usize, usize),
+    statistical: bool,
+) -> Result<BTreeMap<String, Bins>, ScanError> {
+    let path = dir.join(SCAN_CSV);
+    let f = File::open(&path).map_err(|source| ScanError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    let mut lines = BufReader::new(f).lines();
+    let header = match lines.next() {
+        Some(h) => h.map_err(|source| ScanError::Io {
+            path: path.display().to_string(),
+            source,
+        })?,
+        None => return Ok(BTreeMap::new()),
+    };
+    let cols = split_csv(&header);
+    let index = |name: &str| cols.iter().position(|c| c == name);
+    let axis_cols: Vec<usize> = axes.iter().filter_map(|a| index(&a.first_param)).collect();
+    let metric_cols: Vec<Option<usize>> = METRIC_NAMES
+        .iter()
+        .map(|(n, _)| {
+            if statistical {
+                index(&format!("{n}_mean"))
+            } else {
+                index(n)
+            }
+        })
+        .collect();
+    let mut out: BTreeMap<String, Bins> = BTreeMap::new();
+    for line in lines {
+        let line = line.map_err(|source| ScanError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let f = split_csv(&line);
+        let topology = f.first().cloned().unwrap_or_default();
+        let num = |c: usize| f.get(c).and_then(|s| s.parse::<f64>().ok());
+        let bx = axis_cols
+            .first()
+            .and_then(|&c| num(c))
+            .map(|v| bin_of(&axes[0], shape.0, v))
+            .unwrap_or(0);
+        let by = axis_cols
+            .get(1)
+            .and_then(|&c| num(c))
+            .map(|v| bin_of(&axes[1], shape.1, v))
+            .unwrap_or(0);
+        let bins = out
+            .entry(topology)
+            .or_insert_with(|| Bins::new(shape.0, shape.1));
+        let cell = by * bins.nx + bx;
+        for (k, c) in metric_cols.iter().enumerate() {
+            if let Some(v) = c.and_then(num).filter(|v| v.is_finite()) {
+                bins.sums[cell][k] += v;
+                bins.counts[cell][k] += 1;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Draws the plots and the summary of a finished scan in `dir` and writes
+/// its scan.json (`json` plus "summary" and "plots"). The topologies keep
+/// the order of `json["topologies"]`.
+pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
+    let axes = axes_of(&json);
+    let statistical = json["monte_carlo"]["roads"].as_u64().unwrap_or(1) > 1
+        || json["monte_carlo"]["perturb"]
+            .as_array()
+            .is_some_and(|p| !p.is_empty());
+    let roads = json["monte_carlo"]["roads"].as_u64().unwrap_or(1);
+    let passive: Vec<f64> = METRIC_NAMES
+        .iter()
+        .map(|(n, _)| json["passive"][n].as_f64().unwrap_or(f64::NAN))
+        .collect();
+    let order: Vec<String> = json["topologies"]
+        .as_array()
+        .map(|t| {
+            t.iter()
+                .map(|t| t["name"].as_str().unwrap_or("").to_string())
+                .collect()
+        })
+        .unwrap_or_default();
+    let context = format!(
+        "{}, road {}",
+        json["maneuver"].as_str().unwrap_or(""),
+        json["road_class"].as_str().unwrap_or("")
+    );
+    let mut plots: Vec<String> = Vec::new();
+    let mut summary = Value::Null;
+    let write_png =
+        |name: &str, draw: &dyn Fn(&Path) -> Result<(), String>| -> Result<(), ScanError> {
+            let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
+            draw(&tmp).map_err(|message| ScanError::Io {
+                path: dir.join(name).display().to_string(),
+                source: std::io::Error::other(message),
+            })?;
+            let path = dir.join(name);
+            std::fs::rename(&tmp, &path).map_err(|source| ScanError::Io {
+                path: path.display().to_string(),
+                source,
+            })
+        };
+    match axes.len() {
+        1 => {
+            let a = &axes[0];
+            let nx = a.count.min(2000);
+            let bins = read_bins(dir, &axes, (nx, 1), statistical)?;
+            let xs: Vec<f64> = (0..nx).map(|b| bin_centre(a, nx, b)).collect();
+            let mut per_topology = serde_json::Map::new();
+            for t in order.iter().filter(|t| bins.contains_key(*t)) {
+                let b = &bins[t];
+                let mut metrics = serde_json::Map::new();
+                for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+                    metrics.insert(
+                        name.to_string(),
+                        improvement(&xs, |i| b.mean(i, k), passive[k]),
+                    );
+                }
+                per_topology.insert(t.clone(), Value::Object(metrics));
+            }
+            summary = json!({"axis": a.label, "against": "passive at the default parameters", "topologies": per_topology});
+            for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+                let mut series: Vec<Series> = order
+                    .iter()
+                    .filter_map(|t| bins.get(t).map(|b| (t, b)))
+                    .map(|(t, b)| Series {
+                        name: t.clone(),
+                        points: xs
+                            .iter()
+                            .enumerate()
+                            .map(|(i, x)| (*x, b.mean(i, k)))
+                            .collect(),
+                        dashed: false,
+                    })
+                    .collect();
+                if !order.iter().any(|t| t == "passive") && passive[k].is_finite() {
+                    series.push(Series {
+                        name: "passive".into(),
+                        points: vec![
+                            (xs[0], passive[k]),
+                            (*xs.last().unwrap_or(&xs[0]), passive[k]),
+                        ],
+                        dashed: true,
+                    });
+                }
+                let file = format!("{name}.png");
+                let title = format!("{} against {}, {context}", METRIC_NAMES[k].0, a.label);
+                write_png(&file, &|p| {
+                    lines_plot(
+                        p,
+                        &title,
+                        &axis_desc(a),
+                        &metric_desc(k, statistical, roads),
+                        &series,
+                        false,
+                    )
+                })?;
+                plots.push(file);
+            }
+        }
+        2 => {
+            let (ax, ay) = (&axes[0], &axes[1]);
+            let (nx, ny) = (ax.count.min(200), ay.count.min(200));
+            let bins = read_bins(dir, &axes, (nx, ny), statistical)?;
+            let xs: Vec<f64> = (0..nx).map(|b| bin_centre(ax, nx, b)).collect();
+            let ys: Vec<f64> = (0..ny).map(|b| bin_centre(ay, ny, b)).collect();
+            let several = bins.len() > 1;
+            for t in order.iter().filter(|t| bins.contains_key(*t)) {
+                let b = &bins[t];
+                for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+                    let values: Vec<f64> = (0..nx * ny).map(|c| b.mean(c, k)).collect();
+                    let file = if several {
+                        format!("{name}_{}.png", safe(t))
+                    } else {
+                        format!("{name}.png")
+                    };
+                    let title = format!("{t}: {name}, {context}");
+                    let reference = passive[k].is_finite().then_some(("passive", passive[k]));
+                    write_png(&file, &|p| {
+                        heat_map(
+                            p,
+                            &title,
+                            &axis_desc(ax),
+                            &axis_desc(ay),
+                            &metric_desc(k, statistical, roads),
+                            &xs,
+                            &ys,
+                            &values,
+                            reference,
+                        )
+                    })?;
+                    plots.push(file);
+                }
+            }
+        }
+        _ => {}
+    }
+    json["summary"] = summary;
+    json["plots"] = json!(plots);
+    let path = dir.join(SCAN_JSON);
+    let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
+    write_atomic(&path, text.as_bytes()).map_err(|source| ScanError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    Ok(json)
+}
+
+/// Where a metric along one axis beats the reference: the best point, its
+/// change in %, and the axis range (first to last improving point) with
+/// the share of points inside it that improve.
+fn improvement(xs: &[f64], value: impl Fn(usize) -> f64, reference: f64) -> Value {
+    let mut best: Option<(f64, f64)> = None;
+    let mut first = None;
+    let mut last = None;
+    let mut better = 0usize;
+    for (i, &x) in xs.iter().enumerate() {
+        let v = value(i);
+        if !v.is_finite() {
+            continue;
+        }
+        if best.is_none_or(|(_, b)| v < b) {
+            best = Some((x, v));
+        }
+        if reference.is_finite() && v < reference {
+            first.get_or_insert(x);
+            last = Some(x);
+            better += 1;
+        }
+    }
+    let pct = |v: f64| {
+        if reference.is_finite() && reference != 0.0 {
+            json!(100.0 * (v / reference - 1.0))
+        } else {
+            Value::Null
+        }
+    };
+    json!({
+        "best_at": best.map(|b| b.0),
+        "best": best.map(|b| b.1),
+        "best_change_pct": best.map(|b| pct(b.1)).unwrap_or(Value::Null),
+        "improves_from": first,
+        "improves_to": last,
+        "improving_points": better,
+        "points": xs.len(),
+    })
+}
+
+/// A readable table of a sweep's summary (BA, RA, PA, SWS, DTL).
+pub fn summary_table(json: &Value) -> String {
+    let Some(tops) = json["summary"]["topologies"].as_object() else {
+        return String::new();
+    };
+    let axis = json["summary"]["axis"].as_str().unwrap_or("");
+    let metrics = [
+        "body_acc_rms",
+        "roll_acc_rms",
+        "pitch_acc_rms",
+        "sws_rms",
+        "dtl_rms",
+    ];
+    let mut s =
+        format!("best change against passive (%) and the {axis} range that improves on it\n");
+    s.push_str(&format!("{:<10}", "topology"));
+    for m in metrics {
+        s.push_str(&format!(" {m:>24}"));
+    }
+    s.push('\n');
+    for (t, v) in tops {
+        s.push_str(&format!("{t:<10}"));
+        for m in metrics {
+            let e = &v[m];
+            let cell = match (
+                e["best_change_pct"].as_f64(),
+                e["improves_from"].as_f64(),
+                e["improves_to"].as_f64(),
+            ) {
+                (Some(p), Some(a), Some(b)) => format!("{p:+.1} [{a:.0}, {b:.0}]"),
+                (Some(p), _, _) => format!("{p:+.1} [none]"),
+                _ => "-".into(),
+            };
+            s.push_str(&format!(" {cell:>24}"));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_lines_split_with_quotes() {
+        assert_eq!(split_csv("a,\"b, c\",d"), ["a", "b, c", "d"]);
+        assert_eq!(split_csv("\"x\"\"y\",,1"), ["x\"y", "", "1"]);
+    }
+
+    #[test]
+    fn bins_cover_every_grid_index_once() {
+        let a = AxisInfo {
+            label: "bf".into(),
+            first_param: "bf".into(),
+            start: 0.0,
+            end: 100.0,
+            count: 11,
+        };
+        for bins in [1usize, 3, 11] {
+            let mut seen = vec![0; bins];
+            for i in 0..11 {
+                seen[bin_of(&a, bins, 10.0 * i as f64)] += 1;
+            }
+            assert!(seen.iter().all(|&n| n > 0), "{bins}: {seen:?}");
+        }
+        assert_eq!(bin_centre(&a, 11, 3), 30.0);
+    }
+
+    #[test]
+    fn the_improving_range_runs_from_the_first_to_the_last_point_below_the_reference() {
+        let xs = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let v = [1.0, 0.9, 0.8, 0.95, 1.1];
+        let e = improvement(&xs, |i| v[i], 1.0);
+        assert_eq!(e["best_at"], 2.0);
+        assert_eq!(e["improves_from"], 1.0);
+        assert_eq!(e["improves_to"], 3.0);
+        assert_eq!(e["improving_points"], 3);
+        assert!((e["best_change_pct"].as_f64().unwrap() + 20.0).abs() < 1e-9);
+    }
+}
