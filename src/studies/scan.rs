@@ -472,8 +472,9 @@ impl ScanSpec {
         self.shard.range(self.total_points())
     }
 
-    /// Everything that fixes the scan's rows, as JSON (shard index
-    /// excluded, shard count included): the fingerprint's text.
+    /// Everything that fixes the scan's rows, as JSON (the shard left
+    /// out, so that every shard of a scan and the unsharded run share it):
+    /// the fingerprint's text.
     pub fn identity(&self, backend: &str) -> Value {
         let points = match &self.points {
             // A list is identified by its values, not its file name.
@@ -487,7 +488,6 @@ impl ScanSpec {
             "topologies": self.topologies.iter().map(|t| &t.expression).collect::<Vec<_>>(),
             "points": points,
             "monte_carlo": self.mc,
-            "shards": self.shard.count,
             "backend": backend,
             "version": env!("CARGO_PKG_VERSION"),
         })
@@ -1036,8 +1036,18 @@ pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<Value, ScanError> {
         }
     }
     let n = shards[0].shard.count;
+    if let Some(s) = shards.iter().find(|s| s.shard.count != n) {
+        return Err(ScanError::Merge(format!(
+            "{} is shard {}/{} of a split into {} parts, {} is of a split into {n}",
+            s.dir.display(),
+            s.shard.index,
+            s.shard.count,
+            s.shard.count,
+            shards[0].dir.display()
+        )));
+    }
     shards.sort_by_key(|s| s.shard.index);
-    for (k, w) in shards.windows(2).enumerate() {
+    for w in shards.windows(2) {
         if w[0].shard.index == w[1].shard.index {
             return Err(ScanError::Merge(format!(
                 "shard {}/{n} is given twice ({} and {})",
@@ -1046,7 +1056,6 @@ pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<Value, ScanError> {
                 w[1].dir.display()
             )));
         }
-        let _ = k;
     }
     let have: Vec<u64> = shards.iter().map(|s| s.shard.index).collect();
     let missing: Vec<String> = (1..=n)

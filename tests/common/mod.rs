@@ -1,5 +1,6 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
+pub mod slurm;
 
 use std::process::Command;
 use std::sync::Arc;
