@@ -20,6 +20,8 @@ fn main() -> ExitCode {
         None => simulate(SimulateArgs {
             backend: "cpu".into(),
             every: 1,
+            roads: 1,
+            perturb_seed: 1,
             ..Default::default()
         }),
         Some(Command::Simulate(a)) => simulate(a),

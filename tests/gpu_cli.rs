@@ -180,3 +180,76 @@ fn auto_says_on_stderr_which_backend_it_took() {
         assert!(line.contains("cpu backend"), "{line}");
     }
 }
+
+/// Runs `isdlab scan` on a backend into a fresh directory; None (skipped)
+/// when the GPU has no adapter outside CI.
+fn scan_rows(backend: &str, batch: &str, name: &str) -> Option<Vec<Vec<String>>> {
+    let out = std::env::temp_dir().join(format!("isdlab-gpu-scan-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let (code, _, stderr) = isdlab(&[
+        "scan",
+        "--backend",
+        backend,
+        "--quiet",
+        "--duration",
+        "1",
+        "--inertance",
+        "0:3000:7",
+        "--topology",
+        "passive,L4,L5,L8",
+        "--roads",
+        "2",
+        "--batch",
+        batch,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    if code != 0 && stderr.contains("no GPU adapter") {
+        assert!(!under_ci(), "CI: no GPU adapter: {stderr}");
+        eprintln!("SKIPPED (no GPU adapter): {stderr}");
+        return None;
+    }
+    assert_eq!(code, 0, "{stderr}");
+    let text = std::fs::read_to_string(out.join("scan.csv")).expect("scan.csv");
+    let _ = std::fs::remove_dir_all(&out);
+    Some(
+        text.lines()
+            .map(|l| l.split(',').map(str::to_string).collect())
+            .collect(),
+    )
+}
+
+#[test]
+fn a_gpu_scan_is_independent_of_its_batches_and_matches_the_cpu_within_tolerance() {
+    let Some(small) = scan_rows("gpu", "3", "small") else {
+        return;
+    };
+    let big = scan_rows("gpu", "4096", "big").expect("gpu");
+    // Every lane is integrated on its own: batches, blocks and shards
+    // never change a GPU result.
+    assert_eq!(small, big);
+    let cpu = scan_rows("cpu", "4096", "cpu").expect("cpu");
+    assert_eq!(cpu[0], small[0], "same columns");
+    for (c, g) in cpu.iter().zip(&small).skip(1) {
+        assert_eq!(c[..3], g[..3], "same points");
+        for (k, name) in small[0].iter().enumerate() {
+            // Means of RMS metrics: the crosscheck's 1e-3 (peaks 2e-3; the
+            // spread and the interval's ends are left out: a difference of
+            // nearly equal numbers).
+            let tol = if name.ends_with("rms_mean") {
+                1e-3
+            } else if name.ends_with("peak_mean") {
+                2e-3
+            } else {
+                continue;
+            };
+            let (a, b): (f64, f64) = (c[k].parse().unwrap(), g[k].parse().unwrap());
+            assert!(
+                (a - b).abs() <= tol * a.abs(),
+                "{} {} {name}: cpu {a} gpu {b}",
+                c[0],
+                c[1]
+            );
+        }
+    }
+}

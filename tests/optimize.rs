@@ -208,3 +208,68 @@ fn the_suspension_problem_keeps_only_points_better_than_passive() {
         .iter()
         .all(|h| h.hypervolume.unwrap() >= 0.0));
 }
+
+#[test]
+fn robust_design_optimises_the_means_over_realisations_and_reports_their_spread() {
+    use isdlab::engine::{BatchEvaluator, Lane};
+    use isdlab::studies::montecarlo::MonteCarlo;
+    let mut cfg = Config::default();
+    cfg.maneuver.duration_s = Some(1.0);
+    let topology = Arc::new(preset("L6").expect("L6"));
+    let mut backend = CpuBackend::new();
+    let mc = MonteCarlo {
+        roads: 3,
+        road_seed_base: 7,
+        perturb: Vec::new(),
+        perturb_seed: 1,
+    };
+    let mut problem = SuspensionProblem::new(cfg.clone(), topology.clone(), 7, &mut backend)
+        .expect("problem")
+        .with_monte_carlo(mc)
+        .expect("robust");
+    assert_eq!(
+        problem.extra_names().len(),
+        10,
+        "{:?}",
+        problem.extra_names()
+    );
+    assert!(problem
+        .extra_names()
+        .contains(&"body_acc_rms_sd".to_string()));
+    let x = vec![1500.0, 1300.0, 400.0, 300.0];
+    assert_eq!(problem.var_names(), ["cf", "cr", "bf", "br"]);
+    let e = problem
+        .evaluate(std::slice::from_ref(&x))
+        .expect("evaluate");
+    let passive_mean = problem.passive;
+    drop(problem);
+    // The same point on the three roads, one at a time.
+    let mut p = cfg.suspension;
+    for (n, v) in ["cf", "cr", "bf", "br"].iter().zip(&x) {
+        p.set(n, *v).unwrap();
+    }
+    let lanes: Vec<Lane> = (7..10)
+        .map(|s| Lane {
+            topology: topology.clone(),
+            params: p,
+            road_seed: s,
+        })
+        .collect();
+    let runs = CpuBackend::new().evaluate(&cfg, &lanes).expect("runs");
+    let ba: Vec<f64> = runs.iter().map(|r| r.metrics.body_acc_rms).collect();
+    let mean = ba.iter().sum::<f64>() / 3.0;
+    let sd = (ba.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
+    assert!(
+        (e[0].f[0] - mean).abs() <= 1e-12 * mean,
+        "objective {} vs mean {mean}",
+        e[0].f[0]
+    );
+    assert!(
+        (e[0].extra[5] - sd).abs() <= 1e-9 * sd,
+        "spread {} vs {sd}",
+        e[0].extra[5]
+    );
+    // The constraint compares the mean with the passive mean.
+    let g0 = (mean - passive_mean.body_acc_rms) / passive_mean.body_acc_rms + 1e-9;
+    assert!((e[0].g[0] - g0).abs() <= 1e-12, "{} vs {g0}", e[0].g[0]);
+}

@@ -570,3 +570,56 @@ fn the_slurm_script_runs_the_shards_and_names_the_merge() {
     assert_eq!(code, 2);
     assert!(err.contains("--shard is set by the script"), "{err}");
 }
+
+#[test]
+fn simulate_reports_monte_carlo_statistics_a_comparison_and_plots() {
+    let out = tmp("simulate");
+    let (code, json, err) = isdlab(&[
+        "simulate",
+        "--topology",
+        "L6",
+        "--duration",
+        "1",
+        "--roads",
+        "3",
+        "--road-seed",
+        "4",
+        "--compare",
+        "passive",
+        "--out",
+        out.to_str().unwrap(),
+        "--every",
+        "5",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let cfg = one_second();
+    let runs = reference(&cfg, "L6", &[], &[4, 5, 6]);
+    for (k, (name, _)) in isdlab::engine::metrics::METRIC_NAMES.iter().enumerate() {
+        let mean = (runs[0][k] + runs[1][k] + runs[2][k]) / 3.0;
+        let got = v["monte_carlo"]["mean"][name].as_f64().unwrap();
+        assert!(
+            (got - mean).abs() <= 1e-12 * mean.abs().max(1e-300),
+            "{name}: {got} vs {mean}"
+        );
+        // "metrics" stays the nominal run: the first road.
+        assert_eq!(v["metrics"][name].as_f64().unwrap(), runs[0][k], "{name}");
+    }
+    let passive = reference(&cfg, "passive", &[], &[4]);
+    assert_eq!(v["compare"]["topology"], "passive");
+    assert_eq!(
+        v["compare"]["metrics"]["body_acc_rms"].as_f64().unwrap(),
+        passive[0][0]
+    );
+    let samples = read(&out.join("samples.csv"));
+    assert_eq!(samples.lines().count(), 4, "header and three realisations");
+    for (name, size) in [("timeseries.png", (1460, 1180)), ("psd.png", (2080, 420))] {
+        let png = std::fs::read(out.join(name)).expect("plot");
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
+        let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
+        let h = u32::from_be_bytes(png[20..24].try_into().unwrap());
+        assert_eq!((w, h), size, "{name}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -234,6 +234,15 @@ pub struct OptimizeArgs {
     /// Per-variable mutation probability (default min(0.5, 1/n)).
     #[arg(long)]
     pub pm_prob_var: Option<f64>,
+    /// Robust design (suspension problem): every point on R road realisations (seeds road-seed …), objectives and constraints on the means.
+    #[arg(long, default_value_t = 1)]
+    pub roads: usize,
+    /// An uncertain config key and its distribution for robust design, e.g. vehicle.sprung_mass=normal:1410:70 (repeatable).
+    #[arg(long)]
+    pub perturb: Vec<String>,
+    /// Seed of the perturbation draws.
+    #[arg(long, default_value_t = 1)]
+    pub perturb_seed: u64,
     #[command(flatten)]
     pub model: ModelFlags,
 }
@@ -295,6 +304,18 @@ pub struct SimulateArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also simulate this topology on the same vehicle and road (e.g. passive): metrics side by side, plots overlaid.
+    #[arg(long)]
+    pub compare: Option<String>,
+    /// Road realisations (seeds road-seed … road-seed+R−1): mean, sd and 95 % CI of every metric.
+    #[arg(long, default_value_t = 1)]
+    pub roads: usize,
+    /// An uncertain config key and its distribution, e.g. vehicle.sprung_mass=normal:1410:70 (repeatable).
+    #[arg(long)]
+    pub perturb: Vec<String>,
+    /// Seed of the perturbation draws.
+    #[arg(long, default_value_t = 1)]
+    pub perturb_seed: u64,
     #[command(flatten)]
     pub model: ModelFlags,
 }

@@ -8,7 +8,9 @@ use isdlab::config::{Config, Overrides};
 use isdlab::engine::gpu::GpuBackend;
 use isdlab::engine::open::Backend;
 use isdlab::model::network::{resolve, ElementValues};
-use isdlab::studies::simulate::{run_simulation, run_simulation_gpu, SimulationRequest};
+use isdlab::studies::simulate::{
+    run_monte_carlo, run_simulation, run_simulation_gpu, SimulationRequest,
+};
 
 use super::args::*;
 use super::failure::*;
@@ -71,16 +73,43 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     let topology = resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?;
     cfg.topology = Some(topo_name);
     cfg.validate()?;
+    let compare = match &args.compare {
+        Some(c) => Some(Arc::new(
+            resolve(c).map_err(|e| Failure::input(format!("--compare: {e}")))?,
+        )),
+        None => None,
+    };
+    let mc = super::scan::monte_carlo(args.roads, &args.perturb, args.perturb_seed, seed)?;
     let req = SimulationRequest {
         config: cfg,
         topology: Arc::new(topology),
         road_seed: seed,
         record_every: args.out.as_ref().map(|_| args.every),
     };
-    let out = match open(&args.backend, None, 1)? {
-        Backend::Cpu(_) => run_simulation(req)?,
-        Backend::Gpu(mut g) => run_simulation_gpu(req, &mut g)?,
+    let lanes_hint = if mc.is_statistical() { mc.roads } else { 1 };
+    let mut backend = open(&args.backend, None, lanes_hint)?;
+    let run = |req: SimulationRequest, backend: &mut Backend| -> Result<_, Failure> {
+        let mut out = match backend {
+            Backend::Cpu(_) => run_simulation(req)?,
+            Backend::Gpu(g) => run_simulation_gpu(req, g)?,
+        };
+        if mc.is_statistical() {
+            let started = std::time::Instant::now();
+            out.monte_carlo = Some(run_monte_carlo(
+                &out.request.config,
+                out.request.topology.clone(),
+                &mc,
+                backend.evaluator(),
+            )?);
+            out.wall_time_s += started.elapsed().as_secs_f64();
+        }
+        Ok(out)
     };
+    let mut out = run(req.clone(), &mut backend)?;
+    if let Some(c) = compare {
+        let other = SimulationRequest { topology: c, ..req };
+        out.compare = Some(Box::new(run(other, &mut backend)?));
+    }
     if let Some(dir) = &args.out {
         isdlab::report::simulate::write_simulation(&out, dir).map_err(|e| Failure {
             code: 1,
@@ -273,6 +302,11 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
     };
     settings.validate()?;
     let start = std::time::Instant::now();
+    if !suspension && (args.roads != 1 || !args.perturb.is_empty()) {
+        return Err(Failure::input(
+            "--roads and --perturb apply to the suspension problem (--topology), not to --problem",
+        ));
+    }
     let state = if let Some(name) = &args.problem {
         let mut problem = Benchmark::from_name(name)?;
         let mut req = RunRequest {
@@ -304,12 +338,14 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             None => json!({"backend": "cpu"}),
             Some(a) => json!({"backend": "gpu", "adapter": a}),
         };
+        let mc = super::scan::monte_carlo(args.roads, &args.perturb, args.perturb_seed, road_seed)?;
         let mut problem = isdlab::studies::optimize::SuspensionProblem::new(
             cfg.clone(),
             topology.clone(),
             road_seed,
             opened.evaluator(),
-        )?;
+        )?
+        .with_monte_carlo(mc.clone())?;
         std::fs::create_dir_all(&args.out).map_err(|e| Failure {
             code: 1,
             message: format!("{}: {e}", args.out.display()),
@@ -333,8 +369,14 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             reference_point: problem.reference_point(),
             out: args.out.clone(),
             resume: args.resume,
-            context: json!({"kind": "suspension", "topology": topology.name, "expression": topology.expression,
-                "maneuver": cfg.maneuver.kind.name(), "road_seed": road_seed, "backend": backend_name}),
+            context: if mc.is_statistical() {
+                json!({"kind": "suspension", "topology": topology.name, "expression": topology.expression,
+                    "maneuver": cfg.maneuver.kind.name(), "road_seed": road_seed, "backend": backend_name,
+                    "monte_carlo": mc})
+            } else {
+                json!({"kind": "suspension", "topology": topology.name, "expression": topology.expression,
+                    "maneuver": cfg.maneuver.kind.name(), "road_seed": road_seed, "backend": backend_name})
+            },
             progress: generation_bar(args.quiet),
         };
         let outcome = run_optimization(&mut problem, &mut req)?;

@@ -101,7 +101,9 @@ impl AxisTicks {
         } else {
             v
         };
-        if self.scientific {
+        if v == 0.0 {
+            "0".into()
+        } else if self.scientific {
             format!("{:.*e}", self.decimals, v)
         } else {
             format!("{:.*}", self.decimals, v)
@@ -203,21 +205,18 @@ where
     Ok(())
 }
 
-/// Lines of y against x, one per series, legend beside the plot.
-/// `x_integer`: whole-number ticks on x (generations).
-pub fn lines_plot(
-    path: &Path,
+/// Draws lines of y against x on `area`; returns the legend entries.
+fn draw_lines<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     x_desc: &str,
     y_desc: &str,
     series: &[Series],
     x_integer: bool,
-) -> Result<(), String> {
-    ensure_font();
-    let legend_width = if series.len() > 1 { 200 } else { 0 };
-    let root = BitMapBackend::new(path, (900 + legend_width, 540)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let (plot_area, legend_area) = root.split_horizontally(900);
+) -> Result<Vec<(String, RGBColor, bool)>, String>
+where
+    DB::ErrorType: 'static,
+{
     let all = || series.iter().flat_map(|s| s.points.iter());
     let (x0, x1) = range_of(all().map(|p| p.0));
     let (y0, y1) = range_of(all().map(|p| p.1));
@@ -225,8 +224,8 @@ pub fn lines_plot(
         AxisTicks::new(x0, x1, x_integer),
         AxisTicks::new(y0, y1, false),
     );
-    let mut chart = ChartBuilder::on(&plot_area)
-        .caption(title, ("sans-serif", 21))
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 19))
         .margin(14)
         .x_label_area_size(46)
         .y_label_area_size(86)
@@ -246,11 +245,13 @@ pub fn lines_plot(
         .draw()
         .map_err(err)?;
     let mut entries = Vec::new();
-    for (k, s) in series.iter().enumerate() {
+    let mut solid = 0;
+    for s in series {
         let color = if s.dashed {
             BLACK
         } else {
-            PALETTE[k % PALETTE.len()]
+            solid += 1;
+            PALETTE[(solid - 1) % PALETTE.len()]
         };
         let pts: Vec<(f64, f64)> = s
             .points
@@ -279,9 +280,65 @@ pub fn lines_plot(
         }
         entries.push((s.name.clone(), color, s.dashed));
     }
+    Ok(entries)
+}
+
+/// Lines of y against x, one per series, legend beside the plot.
+/// `x_integer`: whole-number ticks on x (generations).
+pub fn lines_plot(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    series: &[Series],
+    x_integer: bool,
+) -> Result<(), String> {
+    ensure_font();
+    let legend_width = if series.len() > 1 { 200 } else { 0 };
+    let root = BitMapBackend::new(path, (900 + legend_width, 540)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (plot_area, legend_area) = root.split_horizontally(900);
+    let entries = draw_lines(&plot_area, title, x_desc, y_desc, series, x_integer)?;
     if series.len() > 1 {
         draw_legend(&legend_area, &entries)?;
     }
+    root.present().map_err(err)
+}
+
+/// One panel of [`panels_plot`].
+pub struct Panel {
+    pub title: String,
+    pub x_desc: String,
+    pub y_desc: String,
+    pub series: Vec<Series>,
+}
+
+/// Panels in a grid of `columns` columns (each 620 × 380), one legend
+/// beside them (the first panel's series names).
+pub fn panels_plot(
+    path: &Path,
+    title: &str,
+    panels: &[Panel],
+    columns: usize,
+) -> Result<(), String> {
+    ensure_font();
+    let columns = columns.max(1);
+    let rows = panels.len().div_ceil(columns).max(1);
+    let legend_width = 220;
+    let (w, h) = (620 * columns as u32 + legend_width, 380 * rows as u32 + 40);
+    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let (grid, legend_area) = root.split_horizontally(620 * columns as u32);
+    let areas = grid.split_evenly((rows, columns));
+    let mut entries = Vec::new();
+    for (k, (area, p)) in areas.iter().zip(panels).enumerate() {
+        let e = draw_lines(area, &p.title, &p.x_desc, &p.y_desc, &p.series, false)?;
+        if k == 0 {
+            entries = e;
+        }
+    }
+    draw_legend(&legend_area, &entries)?;
     root.present().map_err(err)
 }
 

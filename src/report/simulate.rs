@@ -1,24 +1,42 @@
-//! The files of `isdlab simulate --out DIR`: `timeseries.csv` and `psd.csv`
-//! (when a time series was recorded) and `metrics.json`.
+//! The files of `isdlab simulate --out DIR`: `timeseries.csv`, `psd.csv`,
+//! `metrics.json`, `samples.csv` (with `--roads` or `--perturb`), and two
+//! plots, `timeseries.png` (body, roll and pitch acceleration, LTR, steer
+//! angle, speed) and `psd.png` (the three accelerations' PSDs over
+//! 0–15 Hz), each with the `--compare` topology dashed beside the run's.
 
 use std::path::Path;
 
+use crate::dsp::Spectrum;
+use crate::engine::timeseries::TimeSeries;
 use crate::files::write_atomic;
+use crate::report::plots::{panels_plot, Panel, Series};
 use crate::studies::simulate::SimulationOutput;
+
+/// The three accelerations' PSD columns.
+const PSD_SIGNALS: [(&str, &str, &str); 3] = [
+    ("body_acc_mps2", "body (heave) acceleration", "(m/s²)²/Hz"),
+    ("roll_acc_radps2", "roll acceleration", "(rad/s²)²/Hz"),
+    ("pitch_acc_radps2", "pitch acceleration", "(rad/s²)²/Hz"),
+];
+
+/// Welch PSDs of the three accelerations of a time series recorded every
+/// `every` steps of `dt`.
+fn spectra(ts: &TimeSeries, dt: f64) -> [Spectrum; 3] {
+    let sample_rate = 1.0 / (dt * ts.every as f64);
+    let cols = PSD_SIGNALS.map(|(c, _, _)| ts.column(c).unwrap_or_default());
+    let n = cols[0].len();
+    // Segments of about a quarter of the record (at least 16 samples,
+    // a power of two) give ~7 averages with 50 % overlap.
+    let seg = (n / 4).max(16).next_power_of_two().min(n.max(1));
+    cols.map(|c| crate::dsp::welch_psd(&c, sample_rate, seg))
+}
 
 /// Welch power spectral densities of the body heave, roll and pitch
 /// accelerations over 0–15 Hz (docs/model.md §7), from the recorded time
 /// series: CSV text with a header, or None without a time series.
 pub fn acceleration_psd_csv(out: &SimulationOutput) -> Option<String> {
     let ts = out.timeseries.as_ref()?;
-    let sample_rate = 1.0 / (out.request.config.integrator.dt * ts.every as f64);
-    let cols = ["body_acc_mps2", "roll_acc_radps2", "pitch_acc_radps2"]
-        .map(|c| ts.column(c).unwrap_or_default());
-    let n = cols[0].len();
-    // Segments of about a quarter of the record (at least 16 samples,
-    // a power of two) give ~7 averages with 50 % overlap.
-    let seg = (n / 4).max(16).next_power_of_two().min(n.max(1));
-    let spectra = cols.map(|c| crate::dsp::welch_psd(&c, sample_rate, seg));
+    let spectra = spectra(ts, out.request.config.integrator.dt);
     let mut csv = String::from("freq_hz,body_acc_psd_m2ps4_per_hz,roll_acc_psd_rad2ps4_per_hz,pitch_acc_psd_rad2ps4_per_hz\n");
     for (i, f) in spectra[0].freq.iter().enumerate() {
         if *f > 15.0 {
@@ -42,6 +60,127 @@ pub fn write_simulation(out: &SimulationOutput, dir: &Path) -> std::io::Result<(
     if let Some(psd) = acceleration_psd_csv(out) {
         write_atomic(&dir.join("psd.csv"), psd.as_bytes())?;
     }
+    if let Some(mc) = &out.monte_carlo {
+        write_atomic(&dir.join("samples.csv"), mc.samples_csv().as_bytes())?;
+    }
+    if out.timeseries.is_some() {
+        png(dir, "timeseries.png", &|p| time_histories(out, p))?;
+        png(dir, "psd.png", &|p| psd_plot(out, p))?;
+    }
     let text = serde_json::to_string_pretty(&out.to_json()).unwrap_or_default() + "\n";
     write_atomic(&dir.join("metrics.json"), text.as_bytes())
+}
+
+/// Draws a PNG to a temporary name and renames it into place.
+fn png(dir: &Path, name: &str, draw: &dyn Fn(&Path) -> Result<(), String>) -> std::io::Result<()> {
+    let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
+    draw(&tmp).map_err(|e| std::io::Error::other(format!("{name}: {e}")))?;
+    std::fs::rename(&tmp, dir.join(name))
+}
+
+/// The runs to draw: the run itself and, dashed, the comparison.
+fn runs(out: &SimulationOutput) -> Vec<(&SimulationOutput, bool)> {
+    let mut v = vec![(out, false)];
+    if let Some(c) = &out.compare {
+        if c.timeseries.is_some() {
+            v.push((c.as_ref(), true));
+        }
+    }
+    v
+}
+
+fn label(o: &SimulationOutput) -> String {
+    o.request.topology.name.clone()
+}
+
+fn time_histories(out: &SimulationOutput, path: &Path) -> Result<(), String> {
+    let signals: [(&str, &str, &str, f64); 6] = [
+        ("body_acc_mps2", "body (heave) acceleration", "m/s²", 1.0),
+        ("roll_acc_radps2", "roll acceleration", "rad/s²", 1.0),
+        ("pitch_acc_radps2", "pitch acceleration", "rad/s²", 1.0),
+        ("ltr", "load transfer ratio", "-", 1.0),
+        (
+            "steer_rad",
+            "steer angle",
+            "deg",
+            180.0 / std::f64::consts::PI,
+        ),
+        ("u_mps", "speed", "m/s", 1.0),
+    ];
+    let panels: Vec<Panel> = signals
+        .iter()
+        .map(|(col, what, unit, scale)| Panel {
+            title: what.to_string(),
+            x_desc: "time (s)".into(),
+            y_desc: format!("{what} ({unit})"),
+            series: runs(out)
+                .into_iter()
+                .filter_map(|(o, dashed)| {
+                    let ts = o.timeseries.as_ref()?;
+                    let t = ts.column("time_s")?;
+                    let y = ts.column(col)?;
+                    Some(Series {
+                        name: label(o),
+                        points: t.into_iter().zip(y).map(|(t, y)| (t, y * scale)).collect(),
+                        dashed,
+                    })
+                })
+                .collect(),
+        })
+        .collect();
+    let cfg = &out.request.config;
+    let title = format!(
+        "{}: {}, road {}, seed {}",
+        label(out),
+        cfg.maneuver.kind.name(),
+        cfg.road
+            .class
+            .map(|c| c.letter().to_string())
+            .unwrap_or_else(|| "none".into()),
+        out.request.road_seed
+    );
+    panels_plot(path, &title, &panels, 2)
+}
+
+fn psd_plot(out: &SimulationOutput, path: &Path) -> Result<(), String> {
+    let per_run: Vec<(String, bool, [Spectrum; 3])> = runs(out)
+        .into_iter()
+        .filter_map(|(o, dashed)| {
+            let ts = o.timeseries.as_ref()?;
+            Some((
+                label(o),
+                dashed,
+                spectra(ts, o.request.config.integrator.dt),
+            ))
+        })
+        .collect();
+    let panels: Vec<Panel> = PSD_SIGNALS
+        .iter()
+        .enumerate()
+        .map(|(k, (_, what, unit))| Panel {
+            title: format!("PSD of the {what}"),
+            x_desc: "frequency (Hz)".into(),
+            y_desc: format!("PSD ({unit})"),
+            series: per_run
+                .iter()
+                .map(|(name, dashed, sp)| Series {
+                    name: name.clone(),
+                    points: sp[k]
+                        .freq
+                        .iter()
+                        .zip(&sp[k].value)
+                        .filter(|(f, _)| **f <= 15.0)
+                        .map(|(f, v)| (*f, *v))
+                        .collect(),
+                    dashed: *dashed,
+                })
+                .collect(),
+        })
+        .collect();
+    panels_plot(
+        path,
+        &format!("{}: acceleration PSDs, 0–15 Hz", label(out)),
+        &panels,
+        3,
+    )
 }

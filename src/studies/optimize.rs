@@ -18,7 +18,26 @@ use crate::engine::metrics::Metrics;
 use crate::model::network::{Element, Topology};
 use crate::model::suspension::{suspension_param, SuspensionParam, OPT_BOX};
 
+use crate::engine::metrics::METRIC_NAMES;
 use crate::opt::{Evaluated, OptError, Problem};
+use crate::studies::montecarlo::MonteCarlo;
+use crate::studies::scan::{
+    evaluate_points, passive_reference, summarise, Points, ScanError, ScanSpec, Shard,
+};
+
+/// A scan error inside the optimiser: engine errors keep their kind, bad
+/// input is a setting error.
+fn scan_error(e: ScanError) -> OptError {
+    match e {
+        ScanError::Engine(e) => OptError::Engine(e),
+        ScanError::Config(c) => OptError::Engine(c.into()),
+        other => OptError::Setting {
+            field: "monte carlo".into(),
+            value: other.to_string(),
+            allowed: "a valid Monte Carlo set".into(),
+        },
+    }
+}
 
 /// The objectives (docs/model.md §7), minimised.
 pub const OBJECTIVES: [&str; 3] = ["body_acc_rms", "roll_acc_rms", "pitch_acc_rms"];
@@ -64,7 +83,15 @@ pub struct SuspensionProblem<'a> {
     /// Their table entries, resolved once: a decision vector goes straight
     /// into the lane's parameters.
     setters: Vec<&'static SuspensionParam>,
+    /// Robust design: objectives and constraints on the means over these
+    /// realisations (None: the one road of `road_seed`).
+    monte_carlo: Option<MonteCarlo>,
 }
+
+/// The metrics whose spread over the realisations a robust run reports per
+/// point (extra columns `{name}_sd`): the objectives and the constrained
+/// metrics.
+pub const SPREAD_METRICS: [&str; 5] = EXTRA_METRICS;
 
 impl<'a> SuspensionProblem<'a> {
     /// Builds the problem and simulates the passive reference.
@@ -108,7 +135,46 @@ impl<'a> SuspensionProblem<'a> {
             backend,
             vars,
             setters,
+            monte_carlo: None,
         })
+    }
+
+    /// Robust design over a Monte Carlo set: the passive reference becomes
+    /// the mean over the realisations, every point is evaluated on all of
+    /// them, objectives and constraints apply to the means, and each
+    /// point's spread (sd) is reported. A point that diverges on any
+    /// realisation is infeasible.
+    pub fn with_monte_carlo(mut self, mc: MonteCarlo) -> Result<Self, OptError> {
+        if !mc.is_statistical() {
+            return Ok(self);
+        }
+        let spec = self.spec(&mc, Vec::new());
+        let passive = passive_reference(&spec, self.backend).map_err(scan_error)?;
+        if passive.to_array().iter().any(|v| !v.is_finite()) {
+            return Err(OptError::Setting {
+                field: "passive reference".into(),
+                value: "diverged".into(),
+                allowed: "a passive run that stays stable on every realisation".into(),
+            });
+        }
+        self.passive = passive;
+        self.monte_carlo = Some(mc);
+        Ok(self)
+    }
+
+    /// The scan spec of a set of decision vectors on `mc`.
+    fn spec(&self, mc: &MonteCarlo, xs: Vec<Vec<f64>>) -> ScanSpec {
+        ScanSpec {
+            config: self.config.clone(),
+            topologies: vec![self.topology.clone()],
+            points: Points::List {
+                file: String::new(),
+                params: self.setters.iter().map(|p| p.name.to_string()).collect(),
+                rows: xs,
+            },
+            mc: mc.clone(),
+            shard: Shard::WHOLE,
+        }
     }
 
     fn evaluated(&self, r: &LaneResult) -> Evaluated {
@@ -178,17 +244,24 @@ impl Problem for SuspensionProblem<'_> {
         CONSTRAINTS.len()
     }
     fn extra_names(&self) -> Vec<String> {
-        EXTRA_METRICS.iter().map(|s| s.to_string()).collect()
+        let mut names: Vec<String> = EXTRA_METRICS.iter().map(|s| s.to_string()).collect();
+        if self.monte_carlo.is_some() {
+            names.extend(SPREAD_METRICS.iter().map(|s| format!("{s}_sd")));
+        }
+        names
     }
     fn fingerprint(&self) -> String {
-        serde_json::json!({
+        let mut v = serde_json::json!({
             "problem": self.name(),
             "expression": self.topology.expression,
             "road_seed": self.road_seed,
             "backend": self.backend.backend_name(),
             "config": self.config,
-        })
-        .to_string()
+        });
+        if let Some(mc) = &self.monte_carlo {
+            v["monte_carlo"] = serde_json::json!(mc);
+        }
+        v.to_string()
     }
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
         (
@@ -197,6 +270,34 @@ impl Problem for SuspensionProblem<'_> {
         )
     }
     fn evaluate(&mut self, xs: &[Vec<f64>]) -> Result<Vec<Evaluated>, OptError> {
+        if let Some(mc) = self.monte_carlo.clone() {
+            let n = xs.len() as u64;
+            let spec = self.spec(&mc, xs.to_vec());
+            let chunk = evaluate_points(&spec, self.backend, 0, n).map_err(scan_error)?;
+            return Ok(chunk
+                .results
+                .iter()
+                .map(|per_real| {
+                    let diverged = per_real.iter().any(|r| r.diverged);
+                    let s = summarise(per_real);
+                    let mean = LaneResult {
+                        metrics: Metrics::from_array(std::array::from_fn(|k| s[k].mean)),
+                        diverged,
+                        diverged_at_s: None,
+                    };
+                    let mut e = self.evaluated(&mean);
+                    e.extra.extend(SPREAD_METRICS.iter().map(|n| {
+                        if diverged {
+                            f64::NAN
+                        } else {
+                            let k = METRIC_NAMES.iter().position(|(m, _)| m == n).unwrap_or(0);
+                            s[k].sd
+                        }
+                    }));
+                    e
+                })
+                .collect());
+        }
         let lanes: Vec<Lane> = xs
             .iter()
             .map(|x| {

@@ -7,6 +7,7 @@ use std::time::Instant;
 use serde_json::{json, Value};
 
 use crate::config::{Config, SUSPENSION_PARAM_NAMES};
+use crate::engine::batch::BatchEvaluator;
 use crate::engine::batch::LaneResult;
 use crate::engine::cpu::{make_road, simulate_lane, RunOptions};
 use crate::engine::dynamics::ModelContext;
@@ -17,6 +18,10 @@ use crate::engine::metrics::METRIC_NAMES;
 use crate::engine::timeseries::TimeSeries;
 use crate::json::json_number;
 use crate::model::network::Topology;
+use crate::studies::montecarlo::{MonteCarlo, Summary};
+use crate::studies::scan::{
+    csv_number, evaluate_points, summarise, Points, ScanError, ScanSpec, Shard,
+};
 
 /// What to simulate.
 #[derive(Clone, Debug)]
@@ -38,6 +43,101 @@ pub struct SimulationOutput {
     /// The GPU adapter, when the GPU backend ran it.
     pub adapter: Option<AdapterSummary>,
     pub wall_time_s: f64,
+    /// Statistics over road realisations and perturbed parameters, when
+    /// asked for (`--roads`, `--perturb`).
+    pub monte_carlo: Option<MonteCarloResult>,
+    /// The same run with another topology (`--compare`), e.g. passive.
+    pub compare: Option<Box<SimulationOutput>>,
+}
+
+/// One topology and parameter set over the realisations of a Monte Carlo
+/// set.
+#[derive(Clone, Debug)]
+pub struct MonteCarloResult {
+    pub mc: MonteCarlo,
+    /// Per realisation.
+    pub results: Vec<LaneResult>,
+    /// Per realisation, the values drawn for the perturbed keys.
+    pub drawn: Vec<Vec<f64>>,
+    /// Per metric ([`METRIC_NAMES`] order), over the realisations that did
+    /// not diverge.
+    pub summaries: Vec<Summary>,
+}
+
+/// Evaluates one lane's topology and parameters on every realisation.
+pub fn run_monte_carlo(
+    config: &Config,
+    topology: Arc<Topology>,
+    mc: &MonteCarlo,
+    backend: &mut dyn BatchEvaluator,
+) -> Result<MonteCarloResult, ScanError> {
+    let spec = ScanSpec {
+        config: config.clone(),
+        topologies: vec![topology],
+        points: Points::List {
+            file: String::new(),
+            params: Vec::new(),
+            rows: vec![Vec::new()],
+        },
+        mc: mc.clone(),
+        shard: Shard::WHOLE,
+    };
+    spec.validate()?;
+    let mut chunk = evaluate_points(&spec, backend, 0, 1)?;
+    let results = chunk.results.remove(0);
+    Ok(MonteCarloResult {
+        mc: mc.clone(),
+        summaries: summarise(&results),
+        results,
+        drawn: chunk.drawn,
+    })
+}
+
+impl MonteCarloResult {
+    /// The `monte_carlo` object of `simulate --json`.
+    pub fn to_json(&self) -> Value {
+        let pick = |f: &dyn Fn(&Summary) -> f64| {
+            let mut m = serde_json::Map::new();
+            for ((name, _), s) in METRIC_NAMES.iter().zip(&self.summaries) {
+                m.insert(name.to_string(), json_number(f(s)));
+            }
+            Value::Object(m)
+        };
+        let diverged = self.results.iter().filter(|r| r.diverged).count();
+        json!({
+            "roads": self.mc.roads,
+            "road_seed_base": self.mc.road_seed_base,
+            "perturb": self.mc.perturb,
+            "perturb_seed": self.mc.perturb_seed,
+            "realisations": self.results.len() - diverged,
+            "diverged": diverged,
+            "mean": pick(&|s| s.mean),
+            "sd": pick(&|s| s.sd),
+            "ci95_low": pick(&|s| s.ci95_low),
+            "ci95_high": pick(&|s| s.ci95_high),
+        })
+    }
+
+    /// samples.csv: one row per realisation.
+    pub fn samples_csv(&self) -> String {
+        let mut cols = vec!["realisation".to_string(), "road_seed".to_string()];
+        cols.extend(self.mc.perturb.iter().map(|p| p.key.clone()));
+        cols.extend(METRIC_NAMES.iter().map(|(n, _)| n.to_string()));
+        cols.push("diverged".into());
+        let mut s = cols.join(",") + "\n";
+        for (r, res) in self.results.iter().enumerate() {
+            let mut row = vec![
+                r.to_string(),
+                self.mc.road_seed_base.wrapping_add(r as u64).to_string(),
+            ];
+            row.extend(self.drawn[r].iter().map(|v| csv_number(*v)));
+            row.extend(res.metrics.to_array().map(csv_number));
+            row.push((res.diverged as u8).to_string());
+            s.push_str(&row.join(","));
+            s.push('\n');
+        }
+        s
+    }
 }
 
 /// Runs one simulation on the CPU reference backend.
@@ -67,6 +167,8 @@ pub fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, Engine
         backend: "cpu",
         adapter: None,
         wall_time_s: start.elapsed().as_secs_f64(),
+        monte_carlo: None,
+        compare: None,
     })
 }
 
@@ -108,6 +210,8 @@ pub fn run_simulation_gpu(
         backend: "gpu",
         adapter: Some(gpu.adapter().clone()),
         wall_time_s: start.elapsed().as_secs_f64(),
+        monte_carlo: None,
+        compare: None,
     })
 }
 
@@ -144,6 +248,18 @@ impl SimulationOutput {
         if let Some(a) = &self.adapter {
             v["adapter"] = serde_json::to_value(a).unwrap_or(Value::Null);
         }
+        if let Some(mc) = &self.monte_carlo {
+            v["monte_carlo"] = mc.to_json();
+        }
+        if let Some(c) = &self.compare {
+            v["compare"] = json!({
+                "topology": c.request.topology.name,
+                "expression": c.request.topology.expression,
+                "metrics": c.result.metrics.to_json(),
+                "diverged": c.result.diverged,
+                "monte_carlo": c.monte_carlo.as_ref().map(|m| m.to_json()),
+            });
+        }
         v
     }
 
@@ -174,9 +290,53 @@ impl SimulationOutput {
                 self.result.diverged_at_s.unwrap_or(f64::NAN)
             ));
         }
-        s.push_str(&format!("{:<18} {:>14}  {}\n", "metric", "value", "unit"));
-        for ((name, unit), v) in METRIC_NAMES.iter().zip(self.result.metrics.to_array()) {
-            s.push_str(&format!("{name:<18} {v:>14.6}  {unit}\n"));
+        let compare = self.compare.as_ref().map(|c| c.result.metrics.to_array());
+        if let Some(c) = &self.compare {
+            s.push_str(&format!(
+                "{:<18} {:>14}  {:<8} {:>14} {:>9}\n",
+                "metric", self.request.topology.name, "unit", c.request.topology.name, "change"
+            ));
+        } else {
+            s.push_str(&format!("{:<18} {:>14}  {}\n", "metric", "value", "unit"));
+        }
+        for (k, ((name, unit), v)) in METRIC_NAMES
+            .iter()
+            .zip(self.result.metrics.to_array())
+            .enumerate()
+        {
+            match compare {
+                // A change relative to a speed near rest means nothing.
+                Some(c) if *name == "final_speed" || c[k].abs() < 1e-9 => s.push_str(&format!(
+                    "{name:<18} {v:>14.6}  {unit:<8} {:>14.6} {:>9}\n",
+                    c[k], "-"
+                )),
+                Some(c) => s.push_str(&format!(
+                    "{name:<18} {v:>14.6}  {unit:<8} {:>14.6} {:>+8.1}%\n",
+                    c[k],
+                    100.0 * (v / c[k] - 1.0)
+                )),
+                None => s.push_str(&format!("{name:<18} {v:>14.6}  {unit}\n")),
+            }
+        }
+        if let Some(mc) = &self.monte_carlo {
+            let diverged = mc.results.iter().filter(|r| r.diverged).count();
+            s.push_str(&format!(
+                "over {} realisations ({} diverged; roads from seed {}, {} perturbed key(s)):\n{:<18} {:>14} {:>14} {:>30}\n",
+                mc.results.len(),
+                diverged,
+                mc.mc.road_seed_base,
+                mc.mc.perturb.len(),
+                "metric",
+                "mean",
+                "sd",
+                "95 % CI of the mean"
+            ));
+            for ((name, _), sm) in METRIC_NAMES.iter().zip(&mc.summaries) {
+                s.push_str(&format!(
+                    "{name:<18} {:>14.6} {:>14.6}   [{:.6}, {:.6}]\n",
+                    sm.mean, sm.sd, sm.ci95_low, sm.ci95_high
+                ));
+            }
         }
         s.push_str(&format!("wall time {:.3} s\n", self.wall_time_s));
         s
