@@ -623,3 +623,57 @@ fn simulate_reports_monte_carlo_statistics_a_comparison_and_plots() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_perturbed_suspension_value_reaches_the_lanes() {
+    let out = tmp("perturb-suspension");
+    let (code, _, err) = scan(&[
+        "--inertance",
+        "400:400:1",
+        "--topology",
+        "L6",
+        "--roads",
+        "3",
+        "--perturb",
+        "suspension.cf=uniform:1000:3000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (h, rows) = rows(&out.join("samples.csv"));
+    let cfg = one_second();
+    for row in &rows {
+        let cf: f64 = row[column(&h, "suspension.cf")].parse().unwrap();
+        let seed: u64 = row[column(&h, "road_seed")].parse().unwrap();
+        let want = reference(
+            &cfg,
+            "L6",
+            &[("cf", cf), ("bf", 400.0), ("br", 400.0)],
+            &[seed],
+        );
+        let got: f64 = row[column(&h, "body_acc_rms")].parse().unwrap();
+        assert_eq!(got, want[0][0], "cf {cf} seed {seed}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn resuming_another_shard_into_a_finished_shard_is_refused() {
+    let out = tmp("shard-resume");
+    let args = ["--inertance", "0:1000:4", "--topology", "L4"];
+    let mut a: Vec<&str> = args.to_vec();
+    a.extend(["--shard", "1/2", "--out", out.to_str().unwrap()]);
+    assert_eq!(scan(&a).0, 0);
+    let before = read(&out.join("scan.csv"));
+    let mut a: Vec<&str> = args.to_vec();
+    a.extend(["--shard", "2/2", "--resume", "--out", out.to_str().unwrap()]);
+    let (code, _, err) = scan(&a);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no unfinished scan"), "{err}");
+    assert_eq!(
+        read(&out.join("scan.csv")),
+        before,
+        "the finished shard is untouched"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -26,8 +26,17 @@ fn a_million_point_scan_runs_in_bounded_memory() {
     let started = Instant::now();
     let mut child = Command::new(env!("CARGO_BIN_EXE_isdlab"))
         .args([
-            "scan", "--backend", "cpu", "--quiet", "--grid", "bf=0:5000:1000,cf=500:4000:1000",
-            "--topology", "L4", "--duration", "0.01", "--out",
+            "scan",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--grid",
+            "bf=0:5000:1000,cf=500:4000:1000",
+            "--topology",
+            "L4",
+            "--duration",
+            "0.01",
+            "--out",
         ])
         .arg(&out)
         .stdout(Stdio::null())

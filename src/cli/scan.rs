@@ -245,6 +245,11 @@ pub fn shell_quote(s: &str) -> String {
 }
 
 pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
+    if args.max_parallel == Some(0) {
+        return Err(Failure::input(
+            "--max-parallel 0 is out of range: allowed 1 to the number of shards",
+        ));
+    }
     if args.shards == 0 || args.shards > 1_000_000 {
         return Err(Failure::input(format!(
             "--shards {} is out of range: allowed 1 to 1000000",
@@ -287,6 +292,12 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         })?,
     };
     let out = absolute(&args.out);
+    // Slurm opens each task's --output file before the task runs: the
+    // directory must exist.
+    std::fs::create_dir_all(&out).map_err(|e| Failure {
+        code: 1,
+        message: format!("{}: {e}", out.display()),
+    })?;
     let n = args.shards;
     let mut s = String::from("#!/bin/bash\n");
     s.push_str(&format!(
@@ -326,8 +337,13 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
     ));
     s.push_str("RESUME=\"\"\nif [ -f \"$OUT/scan.progress.json\" ]; then RESUME=--resume; fi\n");
     let scan_args: Vec<String> = args.scan_args.iter().map(|a| shell_quote(a)).collect();
+    let quiet = if args.scan_args.iter().any(|a| a == "--quiet") {
+        ""
+    } else {
+        " --quiet"
+    };
     s.push_str(&format!(
-        "{} scan {} --quiet --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --out \"$OUT\" $RESUME\n",
+        "{} scan {}{quiet} --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --out \"$OUT\" $RESUME\n",
         shell_quote(&exe.display().to_string()),
         scan_args.join(" ")
     ));

@@ -98,7 +98,8 @@ impl RoadCache {
     pub const CAPACITY: usize = 256;
 
     /// The roads of `seeds` (sorted, distinct) for `cfg`, generating the
-    /// missing ones in parallel.
+    /// missing ones in parallel. Past [`RoadCache::CAPACITY`] the cache
+    /// starts afresh; a batch of more roads than that is served uncached.
     pub fn roads(
         &mut self,
         cfg: &Config,
@@ -112,16 +113,30 @@ impl RoadCache {
             .collect();
         if self.roads.len() + missing.len() > Self::CAPACITY {
             self.roads.clear();
-            return self.roads(cfg, ctx, seeds);
         }
         let made: Vec<RoadProfile> = missing
             .par_iter()
             .map(|&i| RoadProfile::generate(&specs[i]).map_err(EngineError::from))
             .collect::<Result<_, _>>()?;
+        let mut fresh: HashMap<usize, Arc<RoadProfile>> = HashMap::with_capacity(made.len());
         for (i, road) in missing.into_iter().zip(made) {
-            self.roads.insert(keys[i].clone(), Arc::new(road));
+            fresh.insert(i, Arc::new(road));
         }
-        Ok(keys.iter().map(|k| self.roads[k].clone()).collect())
+        let out = (0..keys.len())
+            .map(|i| {
+                fresh
+                    .get(&i)
+                    .unwrap_or_else(|| &self.roads[&keys[i]])
+                    .clone()
+            })
+            .collect();
+        // A batch with more roads than the cache holds is served, not cached.
+        if fresh.len() <= Self::CAPACITY {
+            for (i, road) in fresh {
+                self.roads.insert(keys[i].clone(), road);
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -405,5 +420,19 @@ mod tests {
         let mut w = x;
         w[U] = divergence::SPEED_MPS * 0.99;
         assert!(!is_diverged(&w));
+    }
+
+    #[test]
+    fn a_batch_of_more_roads_than_the_cache_holds_is_served_uncached() {
+        let mut cfg = Config::default();
+        cfg.maneuver.duration_s = Some(0.05);
+        cfg.road.length_m = 20.0;
+        let seeds: Vec<u64> = (0..(RoadCache::CAPACITY as u64 + 44)).collect();
+        let batch = lanes(seeds.len(), &seeds);
+        let mut cache = BatchCache::default();
+        let roads = cache.roads(&cfg, &batch).unwrap();
+        assert_eq!(roads.roads.len(), seeds.len());
+        let again = cache.roads(&cfg, &batch[..3]).unwrap();
+        assert_eq!(again.roads[2].left(), roads.roads[2].left());
     }
 }

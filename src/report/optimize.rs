@@ -113,9 +113,12 @@ pub fn write_results(
     // Plots are written to a temporary name and renamed, like every result.
     let plot = |name: &str, f: &dyn Fn(&Path) -> Result<(), String>| -> Result<(), OptError> {
         let tmp = out.join(format!(".{name}.{}.tmp.png", std::process::id()));
-        f(&tmp).map_err(|message| OptError::Plot {
-            file: out.join(name).display().to_string(),
-            message,
+        f(&tmp).map_err(|message| {
+            let _ = std::fs::remove_file(&tmp);
+            OptError::Plot {
+                file: out.join(name).display().to_string(),
+                message,
+            }
         })?;
         let path = out.join(name);
         std::fs::rename(&tmp, &path).map_err(io(&path))

@@ -248,9 +248,12 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
     let write_png =
         |name: &str, draw: &dyn Fn(&Path) -> Result<(), String>| -> Result<(), ScanError> {
             let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-            draw(&tmp).map_err(|message| ScanError::Io {
-                path: dir.join(name).display().to_string(),
-                source: std::io::Error::other(message),
+            draw(&tmp).map_err(|message| {
+                let _ = std::fs::remove_file(&tmp);
+                ScanError::Io {
+                    path: dir.join(name).display().to_string(),
+                    source: std::io::Error::other(message),
+                }
             })?;
             let path = dir.join(name);
             std::fs::rename(&tmp, &path).map_err(|source| ScanError::Io {
@@ -276,7 +279,7 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
                 }
                 per_topology.insert(t.clone(), Value::Object(metrics));
             }
-            summary = json!({"axis": a.label, "against": "passive at the default parameters", "topologies": per_topology});
+            summary = json!({"axis": a.label, "against": "passive at the base parameters", "topologies": per_topology});
             for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
                 let mut series: Vec<Series> = order
                     .iter()
@@ -323,12 +326,22 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
             let xs: Vec<f64> = (0..nx).map(|b| bin_centre(ax, nx, b)).collect();
             let ys: Vec<f64> = (0..ny).map(|b| bin_centre(ay, ny, b)).collect();
             let several = bins.len() > 1;
-            for t in order.iter().filter(|t| bins.contains_key(*t)) {
+            for (ti, t) in order
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| bins.contains_key(*t))
+            {
                 let b = &bins[t];
                 for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
                     let values: Vec<f64> = (0..nx * ny).map(|c| b.mean(c, k)).collect();
                     let file = if several {
-                        format!("{name}_{}.png", safe(t))
+                        // Preset names are safe as they are; an expression
+                        // gets its place in the list, which cannot collide.
+                        if safe(t) == *t {
+                            format!("{name}_{t}.png")
+                        } else {
+                            format!("{name}_topology{}.png", ti + 1)
+                        }
                     } else {
                         format!("{name}.png")
                     };

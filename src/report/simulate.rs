@@ -74,7 +74,10 @@ pub fn write_simulation(out: &SimulationOutput, dir: &Path) -> std::io::Result<(
 /// Draws a PNG to a temporary name and renames it into place.
 fn png(dir: &Path, name: &str, draw: &dyn Fn(&Path) -> Result<(), String>) -> std::io::Result<()> {
     let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-    draw(&tmp).map_err(|e| std::io::Error::other(format!("{name}: {e}")))?;
+    draw(&tmp).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        std::io::Error::other(format!("{name}: {e}"))
+    })?;
     std::fs::rename(&tmp, dir.join(name))
 }
 

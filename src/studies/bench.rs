@@ -141,7 +141,12 @@ pub fn bench_backend(
         let mut walls = Vec::with_capacity(settings.repeat);
         let mut diverged = 0;
         for rep in 0..settings.repeat.max(1) {
-            let lanes = bench_lanes(cfg, n, settings.seed.wrapping_add(rep as u64));
+            // Seeded by size and repetition: no two timed batches share lanes.
+            let seed = settings
+                .seed
+                .wrapping_add(rep as u64)
+                .wrapping_add((n as u64) << 24);
+            let lanes = bench_lanes(cfg, n, seed);
             let start = Instant::now();
             let results = backend.evaluate(cfg, &lanes)?;
             walls.push(start.elapsed().as_secs_f64());

@@ -136,7 +136,6 @@ pub struct MonteCarlo {
 /// for the perturbed keys (in `perturb` order).
 #[derive(Clone, Debug)]
 pub struct Realisation {
-    pub index: usize,
     pub road_seed: u64,
     pub config: Config,
     pub drawn: Vec<f64>,
@@ -220,7 +219,6 @@ impl MonteCarlo {
             })?;
         }
         Ok(Realisation {
-            index: r,
             road_seed,
             config,
             drawn,

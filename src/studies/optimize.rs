@@ -149,8 +149,8 @@ impl<'a> SuspensionProblem<'a> {
             return Ok(self);
         }
         let spec = self.spec(&mc, Vec::new());
-        let passive = passive_reference(&spec, self.backend).map_err(scan_error)?;
-        if passive.to_array().iter().any(|v| !v.is_finite()) {
+        let (passive, diverged) = passive_reference(&spec, self.backend).map_err(scan_error)?;
+        if diverged > 0 || passive.to_array().iter().any(|v| !v.is_finite()) {
             return Err(OptError::Setting {
                 field: "passive reference".into(),
                 value: "diverged".into(),

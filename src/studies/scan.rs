@@ -29,7 +29,7 @@ use serde_json::{json, Value};
 use thiserror::Error;
 
 use crate::config::{Config, ConfigError, SUSPENSION_PARAM_NAMES};
-use crate::engine::batch::{BatchEvaluator, LaneResult};
+use crate::engine::batch::{BatchEvaluator, LaneResult, RoadCache};
 use crate::engine::lane::Lane;
 use crate::engine::metrics::{Metrics, METRIC_NAMES};
 use crate::engine::EngineError;
@@ -118,14 +118,15 @@ impl Axis {
                 format!("'{text}' is not START:END:COUNT (e.g. 0:5000:51)"),
             ));
         }
+        let max = crate::model::suspension::ELEMENT_VALUE_MAX;
         let num = |s: &str| {
             s.parse::<f64>()
                 .ok()
-                .filter(|v| v.is_finite() && *v >= 0.0)
+                .filter(|v| v.is_finite() && (0.0..=max).contains(v))
                 .ok_or_else(|| {
                     bad(
                         flag,
-                        format!("'{s}' in '{text}' is not a finite number ≥ 0"),
+                        format!("'{s}' in '{text}' is out of range: allowed 0 to {max}"),
                     )
                 })
         };
@@ -222,9 +223,14 @@ impl Points {
     /// `--points FILE.csv`: a header of parameter names, then one row of
     /// values per parameter set.
     pub fn from_csv(path: &Path) -> Result<Points, ScanError> {
-        let f = File::open(path).map_err(io(path))?;
-        let mut lines = BufReader::new(f).lines();
         let file = path.display().to_string();
+        let f = File::open(path).map_err(|e| {
+            ScanError::Config(ConfigError::Io {
+                path: format!("--points {file}"),
+                message: e.to_string(),
+            })
+        })?;
+        let mut lines = BufReader::new(f).lines();
         let header = lines
             .next()
             .transpose()
@@ -535,11 +541,19 @@ pub struct ChunkResults {
     pub drawn: Vec<Vec<f64>>,
 }
 
-/// The lane of point `p` on realisation road seed `road_seed`.
-fn lane_of(spec: &ScanSpec, setters: &[&'static SuspensionParam], p: u64, road_seed: u64) -> Lane {
+/// The lane of point `p` on a realisation (its road seed and its
+/// configuration's suspension values, which a perturbation may change;
+/// the point's own values go on top).
+fn lane_of(
+    spec: &ScanSpec,
+    setters: &[&'static SuspensionParam],
+    p: u64,
+    road_seed: u64,
+    base: &crate::model::suspension::SuspensionParams,
+) -> Lane {
     let g = spec.points.len();
     let topology = spec.topologies[(p / g) as usize].clone();
-    let mut params = spec.config.suspension;
+    let mut params = *base;
     for (param, v) in setters.iter().zip(spec.points.values(p % g)) {
         param.assign(&mut params, v);
     }
@@ -570,23 +584,29 @@ pub fn evaluate_points(
     let mut results = vec![Vec::with_capacity(roads); n];
     let mut drawn = Vec::with_capacity(roads);
     if spec.mc.perturb.is_empty() {
-        let mut lanes = Vec::with_capacity(n * roads);
-        for p in first..end {
-            for r in 0..roads {
-                let seed = spec.mc.road_seed_base.wrapping_add(r as u64);
-                lanes.push(lane_of(spec, &setters, p, seed));
+        // Realisations in groups of at most the road cache's capacity, so
+        // a batch never holds more roads than that.
+        let group = RoadCache::CAPACITY;
+        for r0 in (0..roads).step_by(group) {
+            let r1 = (r0 + group).min(roads);
+            let mut lanes = Vec::with_capacity(n * (r1 - r0));
+            for p in first..end {
+                for r in r0..r1 {
+                    let seed = spec.mc.road_seed_base.wrapping_add(r as u64);
+                    lanes.push(lane_of(spec, &setters, p, seed, &spec.config.suspension));
+                }
             }
-        }
-        let out = backend.evaluate(&spec.config, &lanes)?;
-        for (k, res) in out.into_iter().enumerate() {
-            results[k / roads].push(res);
+            let out = backend.evaluate(&spec.config, &lanes)?;
+            for (k, res) in out.into_iter().enumerate() {
+                results[k / (r1 - r0)].push(res);
+            }
         }
         drawn.resize(roads, Vec::new());
     } else {
         for r in 0..roads {
             let real = spec.mc.realisation(&spec.config, r)?;
             let lanes: Vec<Lane> = (first..end)
-                .map(|p| lane_of(spec, &setters, p, real.road_seed))
+                .map(|p| lane_of(spec, &setters, p, real.road_seed, &real.config.suspension))
                 .collect();
             let out = backend.evaluate(&real.config, &lanes)?;
             for (j, res) in out.into_iter().enumerate() {
@@ -731,12 +751,12 @@ fn open_partial(path: &Path, header: &str, len: Option<u64>) -> Result<File, Sca
     }
 }
 
-/// The passive suspension's metrics at the base parameters, mean over
-/// the realisations.
+/// The passive suspension's metrics at the base parameters: the mean over
+/// the realisations that did not diverge, and how many did.
 pub fn passive_reference(
     spec: &ScanSpec,
     backend: &mut dyn BatchEvaluator,
-) -> Result<Metrics, ScanError> {
+) -> Result<(Metrics, usize), ScanError> {
     let passive = ScanSpec {
         topologies: vec![Arc::new(preset("passive").expect("preset passive exists"))],
         points: Points::List {
@@ -749,7 +769,11 @@ pub fn passive_reference(
     };
     let chunk = evaluate_points(&passive, backend, 0, 1)?;
     let s = summarise(&chunk.results[0]);
-    Ok(Metrics::from_array(std::array::from_fn(|k| s[k].mean)))
+    let diverged = chunk.results[0].iter().filter(|r| r.diverged).count();
+    Ok((
+        Metrics::from_array(std::array::from_fn(|k| s[k].mean)),
+        diverged,
+    ))
 }
 
 /// Runs (or resumes) this shard of the scan, streaming rows to the partial
@@ -794,12 +818,14 @@ pub fn run_scan(
                 Some(p)
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                if finished_fingerprint(out).as_deref() == Some(fingerprint.as_str()) {
+                if finished_fingerprint(out).as_deref() == Some(fingerprint.as_str())
+                    && finished_shard(out) == Some(spec.shard)
+                {
                     return Ok(ScanOutcome {
                         fingerprint,
                         range: (start, end),
                         wall_time_s: 0.0,
-                        passive: passive_reference(spec, backend)?,
+                        passive: Metrics::nan(),
                         ran: false,
                     });
                 }
@@ -815,7 +841,7 @@ pub fn run_scan(
         None
     };
     std::fs::create_dir_all(out).map_err(io(out))?;
-    let passive = passive_reference(spec, backend)?;
+    let (passive, _) = passive_reference(spec, backend)?;
     let total = end - start;
     let mut next = saved.as_ref().map(|p| p.next_point).unwrap_or(0);
     if next == total && saved.is_some() {
@@ -940,6 +966,16 @@ pub fn finished_fingerprint(dir: &Path) -> Option<String> {
         return None;
     }
     v.get("fingerprint")?.as_str().map(str::to_string)
+}
+
+/// The shard of a finished scan in `dir` (its scan.json), if any.
+pub fn finished_shard(dir: &Path) -> Option<Shard> {
+    let text = std::fs::read_to_string(dir.join(SCAN_JSON)).ok()?;
+    let v: Value = serde_json::from_str(&text).ok()?;
+    match v.get("shard")? {
+        Value::Null => Some(Shard::WHOLE),
+        s => serde_json::from_value(s.clone()).ok(),
+    }
 }
 
 /// The scan.json of a run: the settings, versions, backend and wall time.
@@ -1073,6 +1109,9 @@ pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<Value, ScanError> {
     let mut names = vec![SCAN_CSV];
     if statistical {
         names.push(SAMPLES_CSV);
+    } else {
+        // A samples.csv of an earlier merge into the same directory.
+        let _ = std::fs::remove_file(out.join(SAMPLES_CSV));
     }
     for name in names {
         let target = partial(out, name);
@@ -1157,7 +1196,7 @@ mod tests {
             ("bf=0:1:0", "allowed 1 to"),
             ("zz=0:1:2", "unknown parameter 'zz'"),
             ("bf=0:1:2,bf=0:1:2", "given twice"),
-            ("bf=-1:1:2", "≥ 0"),
+            ("bf=-1:1:2", "allowed 0 to"),
             ("bf", "NAME=START:END:COUNT"),
         ] {
             let err = Points::grid(text).unwrap_err().to_string();

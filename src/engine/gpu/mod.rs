@@ -309,7 +309,6 @@ impl GpuBackend {
         trace_every: usize,
     ) -> Result<RunPlan, EngineError> {
         self.dev.check_health()?;
-        let roads = self.cache.roads(cfg, lanes)?;
         let total_steps = cfg.step_count();
         if total_steps >= (1 << 24) {
             return Err(GpuError::TooLarge(format!(
@@ -317,6 +316,7 @@ impl GpuBackend {
             ))
             .into());
         }
+        let roads = self.cache.roads(cfg, lanes)?;
         let models = self.cache.models(cfg, lanes)?;
         let trace_every = trace_every.max(1);
         let trace_rows = total_steps / trace_every + 2;
