@@ -213,12 +213,22 @@ impl Config {
         })
     }
 
+    /// Parses a TOML configuration. Every level merges with the defaults:
+    /// a file that sets only `[tire.fx] mu = 1.0` keeps every other value
+    /// of `tire.fx` (whose defaults differ from `tire.fy`'s) and of every
+    /// other section. Unknown keys are errors naming them.
     pub fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
-        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        let parse_err = |message: String| ConfigError::Parse {
             path: "<string>".into(),
-            message: e.to_string(),
-        })?;
-        Ok(cfg)
+            message,
+        };
+        let user: toml::Table = toml::from_str(text).map_err(|e| parse_err(e.to_string()))?;
+        let mut merged = toml::Table::try_from(Config::default())
+            .map_err(|e| parse_err(format!("the defaults: {e}")))?;
+        merge_tables(&mut merged, user);
+        merged
+            .try_into::<Config>()
+            .map_err(|e| parse_err(e.to_string()))
     }
 
     /// The geometric load transfer must stay a small correction: with
@@ -287,6 +297,19 @@ impl Config {
             });
         }
         Ok(())
+    }
+}
+
+/// Lays `over` onto `base`, table by table: a key of `over` replaces the
+/// same key of `base`, except that two tables merge key by key.
+fn merge_tables(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge_tables(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
     }
 }
 
@@ -462,5 +485,22 @@ mod tests {
                 if field == "integrator.dt" && *value == -1e-3),
             "--dt -1e-3: {err:?}"
         );
+    }
+
+    #[test]
+    fn a_partial_nested_section_merges_with_its_own_defaults() {
+        let cfg = Config::from_toml_str("[tire.fx]\nmu = 1.0\n").expect("partial [tire.fx]");
+        let d = Config::default();
+        assert_eq!(cfg.tire.fx.mu, 1.0);
+        assert_eq!(
+            (cfg.tire.fx.b, cfg.tire.fx.c, cfg.tire.fx.e),
+            (d.tire.fx.b, d.tire.fx.c, d.tire.fx.e)
+        );
+        assert_eq!(cfg.tire.fy, d.tire.fy);
+        assert_eq!(cfg.vehicle, d.vehicle);
+        let err = Config::from_toml_str("[tire.fx]\nmuu = 1.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("muu"), "{err}");
     }
 }

@@ -14,7 +14,33 @@ use cli::commands::{bench, crosscheck, optimize, simulate, topology};
 use cli::failure::Failure;
 use isdlab::config::Config;
 
+/// Gives the Vulkan loader and Mesa a private runtime directory when the
+/// environment has none (a batch job, a container, `sudo`), so that stderr
+/// holds only isdlab's own messages: they print "XDG_RUNTIME_DIR is
+/// invalid or not set" otherwise. Runs first, while the process has one
+/// thread.
+fn runtime_dir_for_the_vulkan_loader() {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    let uid = std::fs::metadata("/proc/self")
+        .map(|m| m.uid())
+        .unwrap_or(0);
+    let usable = |p: &std::path::Path| {
+        std::fs::metadata(p).is_ok_and(|m| m.is_dir() && m.uid() == uid && m.mode() & 0o077 == 0)
+    };
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| usable(std::path::Path::new(&d))) {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("isdlab-runtime-{uid}"));
+    if std::fs::create_dir_all(&dir).is_ok()
+        && std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok()
+        && usable(&dir)
+    {
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    }
+}
+
 fn main() -> ExitCode {
+    runtime_dir_for_the_vulkan_loader();
     let cli = Cli::parse();
     let result = match cli.command {
         None => simulate(SimulateArgs {

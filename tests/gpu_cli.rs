@@ -253,3 +253,50 @@ fn a_gpu_scan_is_independent_of_its_batches_and_matches_the_cpu_within_tolerance
         }
     }
 }
+
+#[test]
+fn a_gpu_run_without_a_runtime_dir_prints_only_isdlabs_own_messages_and_eight_run_at_once() {
+    let bin = env!("CARGO_BIN_EXE_isdlab");
+    let spawn = || {
+        std::process::Command::new(bin)
+            .args([
+                "simulate",
+                "--backend",
+                "gpu",
+                "--duration",
+                "0.5",
+                "--json",
+            ])
+            .env_remove("XDG_RUNTIME_DIR")
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn isdlab")
+    };
+    let children: Vec<_> = (0..8).map(|_| spawn()).collect();
+    let outputs: Vec<_> = children
+        .into_iter()
+        .map(|c| c.wait_with_output().expect("wait"))
+        .collect();
+    let first_err = String::from_utf8_lossy(&outputs[0].stderr).to_string();
+    if !outputs[0].status.success() && first_err.contains("no GPU adapter") {
+        assert!(!under_ci(), "CI: no GPU adapter: {first_err}");
+        eprintln!("SKIPPED (no GPU adapter): {first_err}");
+        return;
+    }
+    let mut metrics = Vec::new();
+    for (k, o) in outputs.iter().enumerate() {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "process {k}: {err}");
+        assert!(
+            !err.contains("XDG_RUNTIME_DIR"),
+            "process {k} printed driver noise: {err}"
+        );
+        let v: Value = serde_json::from_slice(&o.stdout).expect("json");
+        metrics.push(v["metrics"].clone());
+    }
+    assert!(
+        metrics.windows(2).all(|w| w[0] == w[1]),
+        "eight identical runs"
+    );
+}

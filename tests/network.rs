@@ -814,3 +814,47 @@ fn element_symbols_round_trip() {
     }
     assert_eq!(Element::from_symbol('B'), None);
 }
+
+#[test]
+fn a_chain_of_a_hundred_elements_in_series_has_a_finite_correct_admittance() {
+    let v = ElementValues {
+        support_spring: 25_000.0,
+        spring: 20_000.0,
+        damper: 1500.0,
+        inerter: 300.0,
+    };
+    // 100 dampers: Y = c / 100.
+    let dampers = vec!["c"; 100].join(" - ");
+    let n = parse(&dampers).expect("parse");
+    let y = n.admittance(&v).expect("finite admittance");
+    let s = C::new(0.0, 2.0 * std::f64::consts::PI);
+    assert!(y
+        .numerator
+        .iter()
+        .chain(&y.denominator)
+        .all(|x| x.is_finite()));
+    assert!(
+        scalar_rel_err(y.eval(s).re, 15.0) < 1e-12,
+        "{:?}",
+        y.eval(s)
+    );
+    // 50 springs and 50 dampers alternating: 1/Y = 50 s/k + 50/c.
+    let mixed = (0..100)
+        .map(|i| if i % 2 == 0 { "k" } else { "c" })
+        .collect::<Vec<_>>()
+        .join(" - ");
+    let n = parse(&mixed).expect("parse");
+    let y = n.admittance(&v).expect("finite admittance");
+    for f in [0.1, 1.0, 10.0] {
+        let s = C::new(0.0, 2.0 * std::f64::consts::PI * f);
+        let want = C::new(1.0, 0.0) / (s * (50.0 / 20_000.0) + C::new(50.0 / 1500.0, 0.0));
+        assert!(
+            rel_err(y.eval(s), want) < 1e-9,
+            "{f} Hz: {:?} vs {want:?}",
+            y.eval(s)
+        );
+    }
+    // And it realises: a spring in series with a damper, scaled.
+    let r = n.realise(&v).expect("realisation");
+    assert_eq!(r.order(), 1);
+}

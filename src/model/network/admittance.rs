@@ -156,8 +156,30 @@ pub(super) fn compose(n: &Network, v: &ElementValues) -> (Vec<f64>, Vec<f64>) {
                 num = nn;
                 den = dd;
                 cancel_common_s(&mut num, &mut den);
+                rescale_if_extreme(&mut num, &mut den);
             }
             (num, den)
         }
+    }
+}
+
+/// Scales numerator and denominator together by a power of two (exact:
+/// Y(s) and every later product and sum are unchanged bit for bit) when
+/// their coefficients leave [2⁻⁴⁰⁰, 2⁴⁰⁰]: a long chain (100 dampers in
+/// series is c¹⁰⁰ / (100 c⁹⁹)) would otherwise overflow f64. Ordinary
+/// networks never reach that range, so their printed coefficients keep
+/// their unnormalised form.
+pub(super) fn rescale_if_extreme(num: &mut [f64], den: &mut [f64]) {
+    let m = num
+        .iter()
+        .chain(den.iter())
+        .filter(|x| x.is_finite())
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    if m == 0.0 || (m <= 2f64.powi(400) && m >= 2f64.powi(-400)) {
+        return;
+    }
+    let factor = 2f64.powi(-(m.log2().round() as i32));
+    for x in num.iter_mut().chain(den.iter_mut()) {
+        *x *= factor;
     }
 }
