@@ -6,7 +6,8 @@ use std::fs;
 use std::io::Write;
 use std::path::Path;
 
-/// Writes `bytes` to `path` atomically (temporary file + fsync + rename).
+/// Writes `bytes` to `path` atomically (temporary file + fsync + rename +
+/// fsync of the directory).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path
         .parent()
@@ -24,5 +25,204 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     }
     fs::rename(&tmp, path).inspect_err(|_| {
         let _ = fs::remove_file(&tmp);
-    })
+    })?;
+    sync_dir(dir)
+}
+
+/// Removes the temporary files that a killed isdlab left in `dir`
+/// (`.NAME.PID.tmp` and `.NAME.PID.tmp.png` of a process that no longer
+/// runs); a live process's temporaries are left alone. Returns how many
+/// were removed.
+pub fn remove_stale_temporaries(dir: &Path) -> usize {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().to_string();
+        let Some(stem) = name
+            .strip_suffix(".tmp")
+            .or_else(|| name.strip_suffix(".tmp.png"))
+        else {
+            continue;
+        };
+        if !stem.starts_with('.') {
+            continue;
+        }
+        let Some(pid) = stem.rsplit('.').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        let alive = pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists();
+        if !alive && fs::remove_file(e.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// A set of files written together into one directory: each goes to a
+/// temporary sibling first (fsynced), and only when every one is written
+/// are they renamed into place and the directory fsynced. A failure leaves
+/// the directory as it was (the temporaries removed) and names the file
+/// and the OS error.
+pub struct FileSet {
+    dir: std::path::PathBuf,
+    /// (temporary, final name)
+    staged: Vec<(std::path::PathBuf, String)>,
+}
+
+/// A failed write of a [`FileSet`]: the file and the OS error.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {source}")]
+pub struct WriteError {
+    pub path: String,
+    #[source]
+    pub source: std::io::Error,
+}
+
+impl FileSet {
+    /// A set for `dir`, which is created if missing (it must be a
+    /// directory); stale temporaries of killed runs are removed.
+    pub fn new(dir: &Path) -> Result<FileSet, WriteError> {
+        let err = |source| WriteError {
+            path: dir.display().to_string(),
+            source,
+        };
+        if dir.exists() && !dir.is_dir() {
+            return Err(err(std::io::Error::other("exists and is not a directory")));
+        }
+        fs::create_dir_all(dir).map_err(err)?;
+        remove_stale_temporaries(dir);
+        Ok(FileSet {
+            dir: dir.to_path_buf(),
+            staged: Vec::new(),
+        })
+    }
+
+    fn temporary(&self, name: &str) -> std::path::PathBuf {
+        let ext = if name.ends_with(".png") {
+            ".tmp.png"
+        } else {
+            ".tmp"
+        };
+        self.dir
+            .join(format!(".{name}.{}{ext}", std::process::id()))
+    }
+
+    fn fail(&self, name: &str, source: std::io::Error) -> WriteError {
+        WriteError {
+            path: self.dir.join(name).display().to_string(),
+            source,
+        }
+    }
+
+    /// Stages a file's bytes.
+    pub fn bytes(&mut self, name: &str, bytes: &[u8]) -> Result<(), WriteError> {
+        let tmp = self.temporary(name);
+        let write = || -> std::io::Result<()> {
+            let mut f = fs::File::create(&tmp)?;
+            f.write_all(bytes)?;
+            f.sync_all()
+        };
+        if let Err(e) = write() {
+            let _ = fs::remove_file(&tmp);
+            return Err(self.fail(name, e));
+        }
+        self.staged.push((tmp, name.to_string()));
+        Ok(())
+    }
+
+    /// Stages a file that `draw` writes to the path it is given (a PNG).
+    pub fn drawn(
+        &mut self,
+        name: &str,
+        draw: impl FnOnce(&Path) -> Result<(), String>,
+    ) -> Result<(), WriteError> {
+        let tmp = self.temporary(name);
+        let result = draw(&tmp)
+            .map_err(std::io::Error::other)
+            .and_then(|()| fs::File::open(&tmp)?.sync_all());
+        if let Err(e) = result {
+            let _ = fs::remove_file(&tmp);
+            return Err(self.fail(name, e));
+        }
+        self.staged.push((tmp, name.to_string()));
+        Ok(())
+    }
+
+    /// Renames every staged file into place and fsyncs the directory.
+    pub fn commit(mut self) -> Result<(), WriteError> {
+        let staged = std::mem::take(&mut self.staged);
+        for (k, (tmp, name)) in staged.iter().enumerate() {
+            if let Err(e) = fs::rename(tmp, self.dir.join(name)) {
+                for (t, _) in &staged[k..] {
+                    let _ = fs::remove_file(t);
+                }
+                return Err(self.fail(name, e));
+            }
+        }
+        sync_dir(&self.dir).map_err(|e| self.fail(".", e))
+    }
+}
+
+impl Drop for FileSet {
+    fn drop(&mut self) {
+        for (tmp, _) in &self.staged {
+            let _ = fs::remove_file(tmp);
+        }
+    }
+}
+
+/// Fsyncs a directory, so that renames into it survive a crash.
+pub fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    fs::File::open(dir)?.sync_all()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stale_temporaries_of_dead_processes_are_removed_and_others_kept() {
+        let dir = std::env::temp_dir().join(format!("isdlab-files-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        // PID 0 never names a user process; this process is alive.
+        let dead = dir.join(".checkpoint.json.0.tmp");
+        let dead_png = dir.join(".pareto.png.0.tmp.png");
+        let live = dir.join(format!(".scan.csv.{}.tmp", std::process::id()));
+        let keep = dir.join("scan.csv");
+        for p in [&dead, &dead_png, &live, &keep] {
+            fs::write(p, b"x").unwrap();
+        }
+        assert_eq!(remove_stale_temporaries(&dir), 2);
+        assert!(!dead.exists() && !dead_png.exists());
+        assert!(live.exists() && keep.exists());
+        write_atomic(&dir.join("a.txt"), b"hello").unwrap();
+        // A set that fails part-way changes nothing.
+        let mut set = FileSet::new(&dir).unwrap();
+        set.bytes("a.txt", b"new").unwrap();
+        let err = set.drawn("b.png", |_| Err("no plot".into())).unwrap_err();
+        assert!(
+            err.to_string().contains("b.png") && err.to_string().contains("no plot"),
+            "{err}"
+        );
+        drop(set);
+        assert_eq!(fs::read(dir.join("a.txt")).unwrap(), b"hello");
+        assert_eq!(
+            fs::read_dir(&dir).unwrap().count(),
+            3,
+            "scan.csv, a.txt and the live temporary"
+        );
+        let mut set = FileSet::new(&dir).unwrap();
+        set.bytes("a.txt", b"new").unwrap();
+        set.bytes("c.txt", b"c").unwrap();
+        set.commit().unwrap();
+        assert_eq!(fs::read(dir.join("a.txt")).unwrap(), b"new");
+        let not_dir = FileSet::new(&dir.join("a.txt"))
+            .err()
+            .expect("a file is not a directory");
+        assert!(not_dir.to_string().contains("not a directory"), "{not_dir}");
+        let _ = fs::remove_dir_all(&dir);
+    }
 }

@@ -113,7 +113,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     if let Some(dir) = &args.out {
         isdlab::report::simulate::write_simulation(&out, dir).map_err(|e| Failure {
             code: 1,
-            message: format!("writing {}: {e}", dir.display()),
+            message: format!("writing {e}"),
         })?;
     }
     if args.json {
@@ -346,6 +346,15 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             opened.evaluator(),
         )?
         .with_monte_carlo(mc.clone())?;
+        // A --resume that will be refused must not touch the run: the
+        // checkpoint is checked before passive.json is written.
+        if args.resume {
+            isdlab::opt::run::load_checkpoint(
+                &args.out.join("checkpoint.json"),
+                &problem,
+                &settings,
+            )?;
+        }
         std::fs::create_dir_all(&args.out).map_err(|e| Failure {
             code: 1,
             message: format!("{}: {e}", args.out.display()),

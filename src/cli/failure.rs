@@ -107,7 +107,7 @@ impl From<isdlab::opt::OptError> for Failure {
             OptError::Setting { .. } | OptError::Checkpoint { .. } => 2,
             OptError::Engine(inner) => Failure::from(inner.clone()).code,
             OptError::Io { .. }
-            | OptError::Plot { .. }
+            | OptError::Write(_)
             | OptError::Serialize(_)
             | OptError::EvaluationCount { .. } => 1,
         };

@@ -91,8 +91,8 @@ pub enum OptError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{file}: {message}")]
-    Plot { file: String, message: String },
+    #[error(transparent)]
+    Write(#[from] crate::files::WriteError),
     #[error("serialising the checkpoint: {0}")]
     Serialize(#[from] serde_json::Error),
     #[error("the problem returned {returned} evaluations for {points} points")]

@@ -222,6 +222,10 @@ pub struct RunState {
     pub reference_point: Vec<f64>,
     /// Position of the random stream (ChaCha8 word position, decimal).
     pub rng_word_pos: String,
+    /// FNV-1a (64 bits, hex) of the checkpoint's JSON with this field
+    /// empty: a checkpoint is trusted only when it matches.
+    #[serde(default)]
+    pub checksum: String,
 }
 
 /// `a` Pareto-dominates `b` (minimisation).
@@ -595,6 +599,7 @@ impl Nsga2 {
                 history,
                 reference_point,
                 rng_word_pos: String::new(),
+                checksum: String::new(),
             },
             rng,
         })

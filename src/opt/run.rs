@@ -22,61 +22,196 @@ pub struct RunRequest {
 }
 
 /// Names the file of an I/O error.
-pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> OptError + '_ {
+fn io(path: &Path) -> impl Fn(std::io::Error) -> OptError + '_ {
     move |source| OptError::Io {
         path: path.display().to_string(),
         source,
     }
 }
 
-pub(crate) fn write(path: &Path, text: &str) -> Result<(), OptError> {
+fn write(path: &Path, text: &str) -> Result<(), OptError> {
     write_atomic(path, text.as_bytes()).map_err(io(path))
 }
 
-/// Reads a checkpoint and checks that it belongs to this problem and these
-/// settings (only the number of generations may change).
+/// FNV-1a, 64 bits, of a text.
+fn fnv1a(text: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The checksum of a state: its JSON with the checksum field empty.
+pub fn checksum(state: &RunState) -> String {
+    let mut s = state.clone();
+    s.checksum = String::new();
+    format!(
+        "{:016x}",
+        fnv1a(&serde_json::to_string(&s).unwrap_or_default())
+    )
+}
+
+/// The checkpoint's JSON, its checksum filled in.
+pub fn checkpoint_json(state: &RunState) -> Result<String, OptError> {
+    let mut s = state.clone();
+    s.checksum = checksum(state);
+    Ok(serde_json::to_string(&s)?)
+}
+
+/// Reads a checkpoint and checks, before anything is written, that it is
+/// whole (its checksum) and belongs to this problem and these settings
+/// (only the number of generations may grow), and that its contents are
+/// those of a run of this problem: population size, vector lengths, finite
+/// values within the bounds, generation, evaluations, reference point and
+/// history.
 pub fn load_checkpoint(
     path: &Path,
     problem: &dyn Problem,
     settings: &Settings,
 ) -> Result<RunState, OptError> {
-    let text = std::fs::read_to_string(path).map_err(|e| OptError::Checkpoint {
+    let fail = |message: String| OptError::Checkpoint {
         path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let mut state: RunState = serde_json::from_str(&text).map_err(|e| OptError::Checkpoint {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
+    let mut state: RunState = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
+    if state.checksum != checksum(&state) {
+        return Err(fail(format!(
+            "its checksum {} does not match its contents ({}): the file was changed or cut short",
+            if state.checksum.is_empty() {
+                "(none)"
+            } else {
+                &state.checksum
+            },
+            checksum(&state)
+        )));
+    }
     if state.problem != problem.name() {
-        return Err(OptError::Checkpoint {
-            path: path.display().to_string(),
-            message: format!(
-                "it belongs to problem '{}', not '{}'",
-                state.problem,
-                problem.name()
-            ),
-        });
+        return Err(fail(format!(
+            "it belongs to problem '{}', not '{}'",
+            state.problem,
+            problem.name()
+        )));
     }
     if state.fingerprint != problem.fingerprint() {
-        return Err(OptError::Checkpoint {
-            path: path.display().to_string(),
-            message: "it was written for another configuration, road seed, manoeuvre or backend; resume with the original settings".into(),
-        });
+        return Err(fail("it was written for another configuration, road seed, manoeuvre or backend; resume with the original settings".into()));
     }
     let mut want = settings.clone();
     want.generations = state.settings.generations;
     if want != state.settings {
-        return Err(OptError::Checkpoint {
-            path: path.display().to_string(),
-            message: format!(
-                "its settings differ from this run's (only --gens may change): {:?}",
-                state.settings
-            ),
-        });
+        return Err(fail(format!(
+            "its settings differ from this run's (only --gens may change): {:?}",
+            state.settings
+        )));
     }
+    check_contents(&state, problem, settings).map_err(fail)?;
     state.settings.generations = settings.generations;
     Ok(state)
+}
+
+/// The checks of [`load_checkpoint`] on a state's contents.
+fn check_contents(
+    state: &RunState,
+    problem: &dyn Problem,
+    settings: &Settings,
+) -> Result<(), String> {
+    let g = state.generation;
+    if g < 1 || g > settings.generations {
+        return Err(format!(
+            "it is at generation {g}; --gens {} must be at least that (and a run starts at generation 1)",
+            settings.generations
+        ));
+    }
+    let pop = state.settings.pop_size;
+    if state.population.len() != pop {
+        return Err(format!(
+            "it holds {} individuals for a population of {pop}",
+            state.population.len()
+        ));
+    }
+    if state.evaluations < pop || state.evaluations > pop.saturating_mul(g) {
+        return Err(format!(
+            "it counts {} evaluations; generation {g} of a population of {pop} has between {pop} and {}",
+            state.evaluations,
+            pop.saturating_mul(g)
+        ));
+    }
+    let (lo, hi) = problem.bounds();
+    let (nv, nf, ng, ne) = (
+        lo.len(),
+        problem.obj_names().len(),
+        problem.n_constr(),
+        problem.extra_names().len(),
+    );
+    // Objectives and constraints of a diverged point are 1e9 and 1e3.
+    const LIMIT: f64 = 1e15;
+    for (i, ind) in state.population.iter().enumerate() {
+        let lens = (ind.x.len(), ind.f.len(), ind.g.len(), ind.extra.len());
+        if lens != (nv, nf, ng, ne) {
+            return Err(format!(
+                "individual {i} has {} variables, {} objectives, {} constraints and {} extra values; the problem has {nv}, {nf}, {ng} and {ne}",
+                lens.0, lens.1, lens.2, lens.3
+            ));
+        }
+        for (k, x) in ind.x.iter().enumerate() {
+            let slack = 1e-9 * (hi[k] - lo[k]).abs().max(1.0);
+            if !x.is_finite() || *x < lo[k] - slack || *x > hi[k] + slack {
+                return Err(format!(
+                    "individual {i}: variable {k} = {x} is outside the bounds [{}, {}]",
+                    lo[k], hi[k]
+                ));
+            }
+        }
+        for (what, v) in [("objective", &ind.f), ("constraint", &ind.g)] {
+            if let Some((k, x)) = v
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !x.is_finite() || x.abs() > LIMIT)
+            {
+                return Err(format!(
+                    "individual {i}: {what} {k} = {x} is not a finite value of this problem"
+                ));
+            }
+        }
+        let cv: f64 = ind.g.iter().map(|x| x.max(0.0)).sum();
+        if (cv - ind.cv).abs() > 1e-9 * cv.abs().max(1.0) {
+            return Err(format!(
+                "individual {i}: violation {} ≠ the sum of its constraints' {cv}",
+                ind.cv
+            ));
+        }
+    }
+    if state.reference_point.len() != nf || state.reference_point.iter().any(|x| !x.is_finite()) {
+        return Err(format!(
+            "its reference point {:?} is not {nf} finite values",
+            state.reference_point
+        ));
+    }
+    if state.history.len() != g {
+        return Err(format!(
+            "its history has {} rows for generation {g}",
+            state.history.len()
+        ));
+    }
+    for (k, row) in state.history.iter().enumerate() {
+        let ok_hv = row.hypervolume.is_none_or(|h| h.is_finite() && h >= 0.0);
+        if row.generation != k + 1 || row.feasible > pop || !ok_hv {
+            return Err(format!(
+                "history row {} is not generation {}'s",
+                k + 1,
+                k + 1
+            ));
+        }
+    }
+    if state.rng_word_pos.parse::<u128>().is_err() {
+        return Err(format!(
+            "rng_word_pos '{}' is not a number",
+            state.rng_word_pos
+        ));
+    }
+    Ok(())
 }
 
 /// A finished run.
@@ -94,6 +229,7 @@ pub fn run_optimization(
 ) -> Result<RunOutcome, OptError> {
     req.settings.validate()?;
     std::fs::create_dir_all(&req.out).map_err(io(&req.out))?;
+    crate::files::remove_stale_temporaries(&req.out);
     let checkpoint = req.out.join("checkpoint.json");
     let start = Instant::now();
     let mut nsga = if req.resume {
@@ -101,10 +237,8 @@ pub fn run_optimization(
     } else {
         Nsga2::start(problem, req.settings.clone(), req.reference_point.clone())?
     };
-    let save = |state: &RunState| -> Result<(), OptError> {
-        let text = serde_json::to_string(state)?;
-        write(&checkpoint, &text)
-    };
+    let save =
+        |state: &RunState| -> Result<(), OptError> { write(&checkpoint, &checkpoint_json(state)?) };
     save(&nsga.state)?;
     if let Some(p) = req.progress.as_mut() {
         p(nsga.state.generation, nsga.state.settings.generations);

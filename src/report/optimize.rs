@@ -3,13 +3,12 @@
 //! violation, extra values), the hypervolume history, `run.json` and two
 //! PNG plots.
 
-use std::path::Path;
-
 use serde_json::json;
 
+use crate::files::FileSet;
 use crate::json::json_number;
 use crate::opt::nsga2::{pareto_set, Individual};
-use crate::opt::run::{io, write, RunOutcome, RunRequest};
+use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::{OptError, Problem};
 
 fn csv_header(problem: &dyn Problem) -> String {
@@ -47,17 +46,18 @@ pub fn write_results(
 ) -> Result<(), OptError> {
     let state = &outcome.state;
     let wall_s = outcome.wall_time_s;
-    let out = &req.out;
+    // One set: the result files appear together or not at all.
+    let mut set = FileSet::new(&req.out)?;
     let header = csv_header(problem);
     let pareto = pareto_set(&state.population);
-    write(
-        &out.join("pareto.csv"),
-        &format!("{header}\n{}", csv_rows(&pareto)),
+    set.bytes(
+        "pareto.csv",
+        format!("{header}\n{}", csv_rows(&pareto)).as_bytes(),
     )?;
     let all: Vec<&Individual> = state.population.iter().collect();
-    write(
-        &out.join("population.csv"),
-        &format!("{header}\n{}", csv_rows(&all)),
+    set.bytes(
+        "population.csv",
+        format!("{header}\n{}", csv_rows(&all)).as_bytes(),
     )?;
     let mut hist = String::from("generation,evaluations,feasible,hypervolume\n");
     for h in &state.history {
@@ -69,7 +69,7 @@ pub fn write_results(
             h.hypervolume.map(|v| v.to_string()).unwrap_or_default()
         ));
     }
-    write(&out.join("history.csv"), &hist)?;
+    set.bytes("history.csv", hist.as_bytes())?;
     let run = json!({
         "problem": state.problem,
         "settings": state.settings,
@@ -84,9 +84,9 @@ pub fn write_results(
         "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
         "context": req.context,
     });
-    write(
-        &out.join("run.json"),
-        &(serde_json::to_string_pretty(&run).unwrap_or_default() + "\n"),
+    set.bytes(
+        "run.json",
+        (serde_json::to_string_pretty(&run).unwrap_or_default() + "\n").as_bytes(),
     )?;
     let units = problem.obj_units();
     let names: Vec<String> = problem
@@ -110,20 +110,7 @@ pub fn write_results(
         "{}: feasible non-dominated set after {} generations",
         state.problem, state.generation
     );
-    // Plots are written to a temporary name and renamed, like every result.
-    let plot = |name: &str, f: &dyn Fn(&Path) -> Result<(), String>| -> Result<(), OptError> {
-        let tmp = out.join(format!(".{name}.{}.tmp.png", std::process::id()));
-        f(&tmp).map_err(|message| {
-            let _ = std::fs::remove_file(&tmp);
-            OptError::Plot {
-                file: out.join(name).display().to_string(),
-                message,
-            }
-        })?;
-        let path = out.join(name);
-        std::fs::rename(&tmp, &path).map_err(io(&path))
-    };
-    plot("pareto.png", &|p| {
+    set.drawn("pareto.png", |p| {
         crate::report::plots::pareto_scatter(
             p,
             &title,
@@ -138,7 +125,7 @@ pub fn write_results(
         .iter()
         .filter_map(|h| h.hypervolume.map(|v| (h.generation as f64, v)))
         .collect();
-    plot("history.png", &|p| {
+    set.drawn("history.png", |p| {
         crate::report::plots::line_plot(
             p,
             &format!("{}: hypervolume per generation", state.problem),
@@ -148,5 +135,5 @@ pub fn write_results(
             true,
         )
     })?;
-    Ok(())
+    Ok(set.commit()?)
 }

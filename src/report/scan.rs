@@ -20,7 +20,7 @@ use std::path::Path;
 use serde_json::{json, Value};
 
 use crate::engine::metrics::METRIC_NAMES;
-use crate::files::write_atomic;
+use crate::files::FileSet;
 use crate::model::suspension::suspension_param;
 use crate::report::plots::{heat_map, lines_plot, Series};
 use crate::studies::scan::{ScanError, SCAN_CSV, SCAN_JSON};
@@ -245,22 +245,8 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
     );
     let mut plots: Vec<String> = Vec::new();
     let mut summary = Value::Null;
-    let write_png =
-        |name: &str, draw: &dyn Fn(&Path) -> Result<(), String>| -> Result<(), ScanError> {
-            let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-            draw(&tmp).map_err(|message| {
-                let _ = std::fs::remove_file(&tmp);
-                ScanError::Io {
-                    path: dir.join(name).display().to_string(),
-                    source: std::io::Error::other(message),
-                }
-            })?;
-            let path = dir.join(name);
-            std::fs::rename(&tmp, &path).map_err(|source| ScanError::Io {
-                path: path.display().to_string(),
-                source,
-            })
-        };
+    // One set: the plots and scan.json appear together or not at all.
+    let mut set = FileSet::new(dir)?;
     match axes.len() {
         1 => {
             let a = &axes[0];
@@ -306,7 +292,7 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
                 }
                 let file = format!("{name}.png");
                 let title = format!("{} against {}, {context}", METRIC_NAMES[k].0, a.label);
-                write_png(&file, &|p| {
+                set.drawn(&file, |p| {
                     lines_plot(
                         p,
                         &title,
@@ -347,7 +333,7 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
                     };
                     let title = format!("{t}: {name}, {context}");
                     let reference = passive[k].is_finite().then_some(("passive", passive[k]));
-                    write_png(&file, &|p| {
+                    set.drawn(&file, |p| {
                         heat_map(
                             p,
                             &title,
@@ -368,12 +354,9 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
     }
     json["summary"] = summary;
     json["plots"] = json!(plots);
-    let path = dir.join(SCAN_JSON);
     let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
-    write_atomic(&path, text.as_bytes()).map_err(|source| ScanError::Io {
-        path: path.display().to_string(),
-        source,
-    })?;
+    set.bytes(SCAN_JSON, text.as_bytes())?;
+    set.commit()?;
     Ok(json)
 }
 

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use crate::dsp::Spectrum;
 use crate::engine::timeseries::TimeSeries;
-use crate::files::write_atomic;
+use crate::files::{FileSet, WriteError};
 use crate::report::plots::{panels_plot, Panel, Series};
 use crate::studies::simulate::SimulationOutput;
 
@@ -52,33 +52,26 @@ pub fn acceleration_psd_csv(out: &SimulationOutput) -> Option<String> {
 
 /// Writes `timeseries.csv` and `psd.csv` (when recorded) and
 /// `metrics.json` into `dir`.
-pub fn write_simulation(out: &SimulationOutput, dir: &Path) -> std::io::Result<()> {
-    std::fs::create_dir_all(dir)?;
+pub fn write_simulation(out: &SimulationOutput, dir: &Path) -> Result<(), WriteError> {
+    // One set: on a full disk nothing changes, not a new timeseries.csv
+    // beside an old psd.csv.
+    let mut set = FileSet::new(dir)?;
     if let Some(ts) = &out.timeseries {
-        write_atomic(&dir.join("timeseries.csv"), ts.to_csv().as_bytes())?;
+        set.bytes("timeseries.csv", ts.to_csv().as_bytes())?;
     }
     if let Some(psd) = acceleration_psd_csv(out) {
-        write_atomic(&dir.join("psd.csv"), psd.as_bytes())?;
+        set.bytes("psd.csv", psd.as_bytes())?;
     }
     if let Some(mc) = &out.monte_carlo {
-        write_atomic(&dir.join("samples.csv"), mc.samples_csv().as_bytes())?;
+        set.bytes("samples.csv", mc.samples_csv().as_bytes())?;
     }
     if out.timeseries.is_some() {
-        png(dir, "timeseries.png", &|p| time_histories(out, p))?;
-        png(dir, "psd.png", &|p| psd_plot(out, p))?;
+        set.drawn("timeseries.png", |p| time_histories(out, p))?;
+        set.drawn("psd.png", |p| psd_plot(out, p))?;
     }
     let text = serde_json::to_string_pretty(&out.to_json()).unwrap_or_default() + "\n";
-    write_atomic(&dir.join("metrics.json"), text.as_bytes())
-}
-
-/// Draws a PNG to a temporary name and renames it into place.
-fn png(dir: &Path, name: &str, draw: &dyn Fn(&Path) -> Result<(), String>) -> std::io::Result<()> {
-    let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-    draw(&tmp).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        std::io::Error::other(format!("{name}: {e}"))
-    })?;
-    std::fs::rename(&tmp, dir.join(name))
+    set.bytes("metrics.json", text.as_bytes())?;
+    set.commit()
 }
 
 /// The runs to draw: the run itself and, dashed, the comparison.

@@ -76,6 +76,15 @@ impl ScanError {
     }
 }
 
+impl From<crate::files::WriteError> for ScanError {
+    fn from(e: crate::files::WriteError) -> ScanError {
+        ScanError::Io {
+            path: e.path,
+            source: e.source,
+        }
+    }
+}
+
 fn io(path: &Path) -> impl Fn(std::io::Error) -> ScanError + '_ {
     move |source| ScanError::Io {
         path: path.display().to_string(),
@@ -841,6 +850,7 @@ pub fn run_scan(
         None
     };
     std::fs::create_dir_all(out).map_err(io(out))?;
+    crate::files::remove_stale_temporaries(out);
     let (passive, _) = passive_reference(spec, backend)?;
     let total = end - start;
     let mut next = saved.as_ref().map(|p| p.next_point).unwrap_or(0);
