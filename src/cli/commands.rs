@@ -316,6 +316,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             resume: args.resume,
             context: json!({"kind": "benchmark"}),
             progress: generation_bar(args.quiet),
+            stop: Some(interrupt_flag()),
         };
         let outcome = run_optimization(&mut problem, &mut req)?;
         write_results(&problem, &outcome, &req)?;
@@ -387,6 +388,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
                     "maneuver": cfg.maneuver.kind.name(), "road_seed": road_seed, "backend": backend_name})
             },
             progress: generation_bar(args.quiet),
+            stop: Some(interrupt_flag()),
         };
         let outcome = run_optimization(&mut problem, &mut req)?;
         write_results(&problem, &outcome, &req)?;

@@ -106,16 +106,54 @@ impl From<isdlab::opt::OptError> for Failure {
         let code = match &e {
             OptError::Setting { .. } | OptError::Checkpoint { .. } => 2,
             OptError::Engine(inner) => Failure::from(inner.clone()).code,
+            OptError::Interrupted { .. } => 130,
             OptError::Io { .. }
             | OptError::Write(_)
             | OptError::Serialize(_)
             | OptError::EvaluationCount { .. } => 1,
         };
-        Failure {
-            code,
-            message: e.to_string(),
-        }
+        let message = match &e {
+            OptError::Interrupted { .. } => format!("{e}; resume with:\n  {}", resume_command()),
+            _ => e.to_string(),
+        };
+        Failure { code, message }
     }
+}
+
+/// A flag that Ctrl-C (SIGINT) sets: long commands stop after their
+/// current batch or generation, write their checkpoint and say how to
+/// resume. A second Ctrl-C ends the process at once.
+pub fn interrupt_flag() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::{Arc, OnceLock};
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = flag.clone();
+        let _ = ctrlc::set_handler(move || {
+            if f.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+            eprintln!(
+                "isdlab: interrupted; stopping after the current batch (Ctrl-C again to quit now)"
+            );
+        });
+        flag
+    })
+    .clone()
+}
+
+/// The command line that resumes this run: the arguments as given, with
+/// `--resume` added.
+pub fn resume_command() -> String {
+    let mut args: Vec<String> = std::env::args().collect();
+    if !args.iter().any(|a| a == "--resume") {
+        args.push("--resume".into());
+    }
+    args.iter()
+        .map(|a| super::scan::shell_quote(a))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 pub fn generation_bar(quiet: bool) -> Option<Box<dyn FnMut(usize, usize)>> {

@@ -19,9 +19,15 @@ use super::failure::{new_bar, open, Failure};
 
 impl From<ScanError> for Failure {
     fn from(e: ScanError) -> Failure {
-        Failure {
-            code: if e.is_bad_input() { 2 } else { 1 },
-            message: e.to_string(),
+        match e {
+            ScanError::Interrupted { .. } => Failure {
+                code: 130,
+                message: format!("{e}; resume with:\n  {}", super::failure::resume_command()),
+            },
+            e => Failure {
+                code: if e.is_bad_input() { 2 } else { 1 },
+                message: e.to_string(),
+            },
         }
     }
 }
@@ -185,6 +191,7 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
             resume: args.resume,
             batch_points,
             progress,
+            stop: Some(super::failure::interrupt_flag()),
         },
     )?;
     if let Some(b) = bar {

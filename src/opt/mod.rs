@@ -93,6 +93,13 @@ pub enum OptError {
     },
     #[error(transparent)]
     Write(#[from] crate::files::WriteError),
+    #[error(
+        "interrupted after generation {generation} of {generations}; the checkpoint is written"
+    )]
+    Interrupted {
+        generation: usize,
+        generations: usize,
+    },
     #[error("serialising the checkpoint: {0}")]
     Serialize(#[from] serde_json::Error),
     #[error("the problem returned {returned} evaluations for {points} points")]

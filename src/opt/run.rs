@@ -19,6 +19,10 @@ pub struct RunRequest {
     pub context: serde_json::Value,
     /// Called after every generation with (generation, generations).
     pub progress: Option<Box<dyn FnMut(usize, usize)>>,
+    /// Set (e.g. by Ctrl-C) to stop after the current generation, once its
+    /// checkpoint is written: the run then ends with
+    /// [`OptError::Interrupted`].
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// Names the file of an I/O error.
@@ -243,7 +247,18 @@ pub fn run_optimization(
     if let Some(p) = req.progress.as_mut() {
         p(nsga.state.generation, nsga.state.settings.generations);
     }
+    let stopped = || {
+        req.stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
+    };
     while !nsga.finished() {
+        if stopped() {
+            return Err(OptError::Interrupted {
+                generation: nsga.state.generation,
+                generations: nsga.state.settings.generations,
+            });
+        }
         nsga.step(problem)?;
         save(&nsga.state)?;
         if let Some(p) = req.progress.as_mut() {

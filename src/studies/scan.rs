@@ -55,6 +55,8 @@ pub enum ScanError {
     Resume { path: String, message: String },
     #[error("merge: {0}")]
     Merge(String),
+    #[error("interrupted after {done} of {total} points; the checkpoint is written")]
+    Interrupted { done: u64, total: u64 },
 }
 
 impl ScanError {
@@ -71,7 +73,7 @@ impl ScanError {
                     | EngineError::NetworkOrder { .. }
                     | EngineError::Road(_)
             ),
-            ScanError::Io { .. } => false,
+            ScanError::Io { .. } | ScanError::Interrupted { .. } => false,
         }
     }
 }
@@ -707,6 +709,10 @@ pub struct ScanRun<'a> {
     pub batch_points: usize,
     /// Called with (points done, points of this run) after every batch.
     pub progress: Option<Box<dyn FnMut(u64, u64) + 'a>>,
+    /// Set (e.g. by Ctrl-C) to stop after the current batch, once its
+    /// checkpoint is written: the run then ends with
+    /// [`ScanError::Interrupted`].
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// A finished run.
@@ -905,6 +911,13 @@ pub fn run_scan(
         p(next, total);
     }
     while next < total {
+        if run
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
+        {
+            return Err(ScanError::Interrupted { done: next, total });
+        }
         let upto = (next + batch).min(total);
         let chunk = evaluate_points(spec, backend, start + next, start + upto)?;
         let (rows, sample_rows) = chunk.rows(spec);
