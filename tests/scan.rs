@@ -412,6 +412,13 @@ fn a_killed_scan_resumes_to_the_bytes_of_an_uninterrupted_one() {
     for f in ["scan.csv", "samples.csv"] {
         assert_eq!(read(&whole.join(f)), read(&out.join(f)), "{f}");
     }
+    let debris: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.contains(".tmp") || n.ends_with(".partial") || n == "scan.progress.json")
+        .collect();
+    assert!(debris.is_empty(), "left behind: {debris:?}");
     // Resuming a finished scan does nothing; resuming with other settings is refused.
     let (code, stdout, _) = scan(&a);
     assert_eq!(code, 0);
