@@ -364,10 +364,11 @@ fn a_killed_scan_resumes_to_the_bytes_of_an_uninterrupted_one() {
     let mut a: Vec<&str> = args.to_vec();
     a.extend(["--out", whole.to_str().unwrap()]);
     assert_eq!(scan(&a).0, 0);
-    let out = tmp("killed");
-    let mut killed_mid_run = false;
-    for _attempt in 0..5 {
-        let _ = std::fs::remove_dir_all(&out);
+    // SIGKILL at several points of the run, each resumed.
+    let mut killed_at = Vec::new();
+    let mut out = tmp("killed");
+    for (k, kill_at) in [8u64, 40, 96].into_iter().enumerate() {
+        out = tmp(&format!("killed-{k}"));
         let mut child = Command::new(env!("CARGO_BIN_EXE_isdlab"))
             .args(["scan", "--backend", "cpu", "--quiet", "--duration", "1"])
             .args(args)
@@ -376,16 +377,16 @@ fn a_killed_scan_resumes_to_the_bytes_of_an_uninterrupted_one() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .expect("spawn");
-        // Kill once a few batches are on disk.
         let progress = out.join("scan.progress.json");
         let started = std::time::Instant::now();
+        let mut next = 0;
         loop {
             if let Ok(text) = std::fs::read_to_string(&progress) {
-                let next = serde_json::from_str::<serde_json::Value>(&text)
+                next = serde_json::from_str::<serde_json::Value>(&text)
                     .ok()
                     .and_then(|v| v["next_point"].as_u64())
-                    .unwrap_or(0);
-                if next >= 24 {
+                    .unwrap_or(next);
+                if next >= kill_at {
                     break;
                 }
             }
@@ -396,29 +397,39 @@ fn a_killed_scan_resumes_to_the_bytes_of_an_uninterrupted_one() {
         }
         let _ = child.kill();
         let _ = child.wait();
-        if out.join("scan.progress.json").exists() && !out.join("scan.json").exists() {
-            killed_mid_run = true;
-            break;
+        if !(out.join("scan.progress.json").exists() && !out.join("scan.json").exists()) {
+            continue; // finished before the kill
+        }
+        let mut a: Vec<&str> = args.to_vec();
+        a.extend(["--out", out.to_str().unwrap(), "--resume"]);
+        let (code, _, err) = scan(&a);
+        assert_eq!(code, 0, "{err}");
+        for f in ["scan.csv", "samples.csv"] {
+            assert_eq!(
+                read(&whole.join(f)),
+                read(&out.join(f)),
+                "kill at {next}: {f}"
+            );
+        }
+        let debris: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n.contains(".tmp") || n.ends_with(".partial") || n == "scan.progress.json")
+            .collect();
+        assert!(debris.is_empty(), "kill at {next}: left behind {debris:?}");
+        killed_at.push(next);
+        if k < 2 {
+            let _ = std::fs::remove_dir_all(&out);
         }
     }
     assert!(
-        killed_mid_run,
+        !killed_at.is_empty(),
         "the scan finished before it could be killed"
     );
+    println!("scan killed at points {killed_at:?}, each resumed to the same bytes");
     let mut a: Vec<&str> = args.to_vec();
     a.extend(["--out", out.to_str().unwrap(), "--resume"]);
-    let (code, _, err) = scan(&a);
-    assert_eq!(code, 0, "{err}");
-    for f in ["scan.csv", "samples.csv"] {
-        assert_eq!(read(&whole.join(f)), read(&out.join(f)), "{f}");
-    }
-    let debris: Vec<String> = std::fs::read_dir(&out)
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().to_string())
-        .filter(|n| n.contains(".tmp") || n.ends_with(".partial") || n == "scan.progress.json")
-        .collect();
-    assert!(debris.is_empty(), "left behind: {debris:?}");
     // Resuming a finished scan does nothing; resuming with other settings is refused.
     let (code, stdout, _) = scan(&a);
     assert_eq!(code, 0);
