@@ -397,7 +397,7 @@ fn a_killed_scan_resumes_to_the_bytes_of_an_uninterrupted_one() {
         }
         let _ = child.kill();
         let _ = child.wait();
-        if !(out.join("scan.progress.json").exists() && !out.join("scan.json").exists()) {
+        if !out.join("scan.progress.json").exists() || out.join("scan.json").exists() {
             continue; // finished before the kill
         }
         let mut a: Vec<&str> = args.to_vec();
