@@ -64,9 +64,11 @@ pub fn remove_stale_temporaries(dir: &Path) -> usize {
 
 /// A set of files written together into one directory: each goes to a
 /// temporary sibling first (fsynced), and only when every one is written
-/// are they renamed into place and the directory fsynced. A failure leaves
-/// the directory as it was (the temporaries removed) and names the file
-/// and the OS error.
+/// are they renamed into place, in the order staged, and the directory
+/// fsynced. A failure while writing (a full disk) leaves the directory as it
+/// was, the temporaries removed, and names the file and the OS error.
+/// Callers stage the set's record (metrics.json, run.json, scan.json) last:
+/// a record that is new means every file of the set is.
 pub struct FileSet {
     dir: std::path::PathBuf,
     /// (temporary, final name)

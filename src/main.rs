@@ -19,25 +19,34 @@ use isdlab::config::Config;
 /// holds only isdlab's own messages: they print "XDG_RUNTIME_DIR is
 /// invalid or not set" otherwise. Runs first, while the process has one
 /// thread.
+#[cfg(unix)]
 fn runtime_dir_for_the_vulkan_loader() {
     use std::os::unix::fs::{MetadataExt, PermissionsExt};
     let uid = std::fs::metadata("/proc/self")
         .map(|m| m.uid())
         .unwrap_or(0);
+    // Not a symbolic link (another user could plant one), a directory of
+    // ours, private.
     let usable = |p: &std::path::Path| {
-        std::fs::metadata(p).is_ok_and(|m| m.is_dir() && m.uid() == uid && m.mode() & 0o077 == 0)
+        std::fs::symlink_metadata(p)
+            .is_ok_and(|m| m.is_dir() && m.uid() == uid && m.mode() & 0o077 == 0)
     };
     if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| usable(std::path::Path::new(&d))) {
         return;
     }
     let dir = std::env::temp_dir().join(format!("isdlab-runtime-{uid}"));
-    if std::fs::create_dir_all(&dir).is_ok()
+    let _ = std::fs::create_dir(&dir);
+    let own_dir = std::fs::symlink_metadata(&dir).is_ok_and(|m| m.is_dir() && m.uid() == uid);
+    if own_dir
         && std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok()
         && usable(&dir)
     {
         std::env::set_var("XDG_RUNTIME_DIR", &dir);
     }
 }
+
+#[cfg(not(unix))]
+fn runtime_dir_for_the_vulkan_loader() {}
 
 fn main() -> ExitCode {
     runtime_dir_for_the_vulkan_loader();

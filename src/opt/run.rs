@@ -81,7 +81,9 @@ pub fn load_checkpoint(
     };
     let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
     let mut state: RunState = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
-    if state.checksum != checksum(&state) {
+    // A checkpoint of an earlier release carries no checksum: its contents
+    // are still checked below.
+    if !state.checksum.is_empty() && state.checksum != checksum(&state) {
         return Err(fail(format!(
             "its checksum {} does not match its contents ({}): the file was changed or cut short",
             if state.checksum.is_empty() {
@@ -149,7 +151,7 @@ fn check_contents(
         problem.n_constr(),
         problem.extra_names().len(),
     );
-    // Objectives and constraints of a diverged point are 1e9 and 1e3.
+    // Objectives of a diverged point are 1e9.
     const LIMIT: f64 = 1e15;
     for (i, ind) in state.population.iter().enumerate() {
         let lens = (ind.x.len(), ind.f.len(), ind.g.len(), ind.extra.len());
@@ -168,19 +170,32 @@ fn check_contents(
                 ));
             }
         }
-        for (what, v) in [("objective", &ind.f), ("constraint", &ind.g)] {
-            if let Some((k, x)) = v
-                .iter()
-                .enumerate()
-                .find(|(_, x)| !x.is_finite() || x.abs() > LIMIT)
-            {
-                return Err(format!(
-                    "individual {i}: {what} {k} = {x} is not a finite value of this problem"
-                ));
-            }
+        if let Some((k, x)) = ind
+            .f
+            .iter()
+            .enumerate()
+            .find(|(_, x)| !x.is_finite() || x.abs() > LIMIT)
+        {
+            return Err(format!(
+                "individual {i}: objective {k} = {x} is not a finite value of this problem"
+            ));
         }
-        let cv: f64 = ind.g.iter().map(|x| x.max(0.0)).sum();
-        if (cv - ind.cv).abs() > 1e-9 * cv.abs().max(1.0) {
+        if let Some((k, x)) = ind.g.iter().enumerate().find(|(_, x)| x.is_infinite()) {
+            return Err(format!(
+                "individual {i}: constraint {k} = {x} is not a value of this problem"
+            ));
+        }
+        // The violation as the optimiser computes it (a NaN constraint is
+        // an infinite violation).
+        let cv = crate::opt::Evaluated {
+            f: Vec::new(),
+            g: ind.g.clone(),
+            extra: Vec::new(),
+        }
+        .cv();
+        let same =
+            (cv.is_infinite() && ind.cv == cv) || (cv - ind.cv).abs() <= 1e-9 * cv.abs().max(1.0);
+        if !same {
             return Err(format!(
                 "individual {i}: violation {} ≠ the sum of its constraints' {cv}",
                 ind.cv

@@ -84,10 +84,7 @@ pub fn write_results(
         "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
         "context": req.context,
     });
-    set.bytes(
-        "run.json",
-        (serde_json::to_string_pretty(&run).unwrap_or_default() + "\n").as_bytes(),
-    )?;
+    let run_json = serde_json::to_string_pretty(&run).unwrap_or_default() + "\n";
     let units = problem.obj_units();
     let names: Vec<String> = problem
         .obj_names()
@@ -135,5 +132,7 @@ pub fn write_results(
             true,
         )
     })?;
+    // The record last: a new run.json means every file is new.
+    set.bytes("run.json", run_json.as_bytes())?;
     Ok(set.commit()?)
 }

@@ -178,7 +178,13 @@ pub(super) fn rescale_if_extreme(num: &mut [f64], den: &mut [f64]) {
     if m == 0.0 || (m <= 2f64.powi(400) && m >= 2f64.powi(-400)) {
         return;
     }
-    let factor = 2f64.powi(-(m.log2().round() as i32));
+    // Within f64's exponent range in two steps at most.
+    let e = (m.log2().round() as i32).clamp(-2000, 2000);
+    let (a, b) = (-e / 2, -e - (-e / 2));
+    let factor = 2f64.powi(a) * 2f64.powi(b);
+    if !factor.is_finite() || factor == 0.0 {
+        return;
+    }
     for x in num.iter_mut().chain(den.iter_mut()) {
         *x *= factor;
     }
