@@ -63,6 +63,23 @@ fn base_run() -> PathBuf {
     dir
 }
 
+/// Resumes the base run's zdt1 optimisation in `dir` to `gens` generations.
+fn resume_zdt1(dir: &Path, gens: &str) -> (i32, String, String) {
+    isdlab(&[
+        "optimize",
+        "--problem",
+        "zdt1",
+        "--pop",
+        "8",
+        "--gens",
+        gens,
+        "--out",
+        dir.to_str().unwrap(),
+        "--resume",
+        "--quiet",
+    ])
+}
+
 fn state(dir: &Path) -> RunState {
     serde_json::from_str(&std::fs::read_to_string(dir.join("checkpoint.json")).unwrap()).unwrap()
 }
@@ -189,19 +206,7 @@ fn corrupt_checkpoints_are_refused_and_the_run_directory_is_left_untouched() {
         copy_dir(&base, &dir);
         corrupt(&dir);
         let before = snapshot(&dir);
-        let (code, _, err) = isdlab(&[
-            "optimize",
-            "--problem",
-            "zdt1",
-            "--pop",
-            "8",
-            "--gens",
-            "6",
-            "--out",
-            dir.to_str().unwrap(),
-            "--resume",
-            "--quiet",
-        ]);
+        let (code, _, err) = resume_zdt1(&dir, "6");
         assert_eq!(code, 2, "{name}: {err}");
         assert!(err.contains(needle), "{name}: {err}");
         assert_eq!(snapshot(&dir), before, "{name}: the directory changed");
@@ -212,19 +217,7 @@ fn corrupt_checkpoints_are_refused_and_the_run_directory_is_left_untouched() {
     let dir = tmp("lower-gens");
     copy_dir(&base, &dir);
     let before = snapshot(&dir);
-    let (code, _, err) = isdlab(&[
-        "optimize",
-        "--problem",
-        "zdt1",
-        "--pop",
-        "8",
-        "--gens",
-        "2",
-        "--out",
-        dir.to_str().unwrap(),
-        "--resume",
-        "--quiet",
-    ]);
+    let (code, _, err) = resume_zdt1(&dir, "2");
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--gens 2 must be at least"), "{err}");
     assert_eq!(snapshot(&dir), before);

@@ -39,21 +39,49 @@ pub fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, F
     Ok(out)
 }
 
+/// The config overrides of the run flags that simulate and scan share.
+pub struct RunFlags<'a> {
+    pub params: &'a Option<String>,
+    pub maneuver: &'a Option<String>,
+    pub road_class: &'a Option<String>,
+    pub road_seed: Option<u64>,
+    pub dt: Option<f64>,
+    pub duration: Option<f64>,
+    pub speed: Option<f64>,
+    pub model: &'a ModelFlags,
+}
+
+impl RunFlags<'_> {
+    pub fn overrides(&self) -> Result<Overrides, Failure> {
+        let params = match self.params {
+            Some(p) => parse_assignments(p, "--params")?,
+            None => Vec::new(),
+        };
+        Ok(Overrides {
+            maneuver: self.maneuver.clone(),
+            params,
+            road_class: self.road_class.clone(),
+            road_seed: self.road_seed,
+            dt: self.dt,
+            duration: self.duration,
+            speed: self.speed,
+            ..self.model.overrides()
+        })
+    }
+}
+
 pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
-    let params = match &args.params {
-        Some(p) => parse_assignments(p, "--params")?,
-        None => Vec::new(),
-    };
-    let overrides = Overrides {
-        maneuver: args.maneuver.clone(),
-        params,
-        road_class: args.road_class.clone(),
+    let overrides = RunFlags {
+        params: &args.params,
+        maneuver: &args.maneuver,
+        road_class: &args.road_class,
         road_seed: args.road_seed,
         dt: args.dt,
         duration: args.duration,
         speed: args.speed,
-        ..args.model.overrides()
-    };
+        model: &args.model,
+    }
+    .overrides()?;
     let mut cfg = Config::load(args.config.as_deref(), &overrides)?;
     if !["cpu", "gpu", "auto"].contains(&args.backend.as_str()) {
         return Err(Failure::input(format!(

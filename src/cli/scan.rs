@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde_json::json;
 
-use isdlab::config::{Config, Overrides};
+use isdlab::config::Config;
 use isdlab::model::network::{resolve, PRESET_NAMES};
 use isdlab::studies::montecarlo::{MonteCarlo, Perturbation};
 use isdlab::studies::scan::{
@@ -14,7 +14,7 @@ use isdlab::studies::scan::{
 };
 
 use super::args::{MergeArgs, ScanArgs, SlurmScriptArgs};
-use super::commands::parse_assignments;
+use super::commands::RunFlags;
 use super::failure::{new_bar, open, Failure};
 
 impl From<ScanError> for Failure {
@@ -80,20 +80,17 @@ pub fn monte_carlo(
 
 /// Builds the spec of `isdlab scan` from its arguments.
 pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
-    let params = match &args.params {
-        Some(p) => parse_assignments(p, "--params")?,
-        None => Vec::new(),
-    };
-    let overrides = Overrides {
-        maneuver: args.maneuver.clone(),
-        params,
-        road_class: args.road_class.clone(),
+    let overrides = RunFlags {
+        params: &args.params,
+        maneuver: &args.maneuver,
+        road_class: &args.road_class,
         road_seed: args.road_seed,
         dt: args.dt,
         duration: args.duration,
         speed: args.speed,
-        ..args.model.overrides()
-    };
+        model: &args.model,
+    }
+    .overrides()?;
     let cfg = Config::load(args.config.as_deref(), &overrides)?;
     cfg.validate()?;
     let points = match (&args.inertance, &args.grid, &args.points) {

@@ -205,6 +205,66 @@ where
     Ok(())
 }
 
+/// Which grid lines a chart draws.
+#[derive(Clone, Copy, PartialEq)]
+enum Grid {
+    /// At the ticks only.
+    Ticks,
+    /// At the ticks and between them.
+    Fine,
+    /// None.
+    Off,
+}
+
+/// A chart on `area` with the axes of `xa` and `ya`: their ticks and
+/// labels, the axis descriptions and the grid.
+#[allow(clippy::too_many_arguments)]
+fn ticked_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, plotters::coord::Shift>,
+    caption: Option<(&str, u32)>,
+    margin: u32,
+    y_label_area: u32,
+    xa: &AxisTicks,
+    ya: &AxisTicks,
+    x_desc: &str,
+    y_desc: &str,
+    grid: Grid,
+) -> Result<ChartContext<'a, DB, plotters::coord::cartesian::Cartesian2d<Coord, Coord>>, String>
+where
+    DB::ErrorType: 'static,
+{
+    let mut builder = ChartBuilder::on(area);
+    if let Some((text, size)) = caption {
+        builder.caption(text, ("sans-serif", size));
+    }
+    let mut chart = builder
+        .margin(margin)
+        .x_label_area_size(46)
+        .y_label_area_size(y_label_area)
+        .build_cartesian_2d(coord(xa), coord(ya))
+        .map_err(err)?;
+    let xf = |v: &f64| xa.label(*v);
+    let yf = |v: &f64| ya.label(*v);
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_label_formatter(&xf)
+        .y_label_formatter(&yf)
+        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", 14));
+    match grid {
+        Grid::Ticks => {
+            mesh.light_line_style(WHITE.mix(0.0));
+        }
+        Grid::Fine => {}
+        Grid::Off => {
+            mesh.disable_mesh();
+        }
+    }
+    mesh.draw().map_err(err)?;
+    Ok(chart)
+}
+
 /// Draws lines of y against x on `area`; returns the legend entries.
 fn draw_lines<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
@@ -224,26 +284,17 @@ where
         AxisTicks::new(x0, x1, x_integer),
         AxisTicks::new(y0, y1, false),
     );
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 19))
-        .margin(14)
-        .x_label_area_size(46)
-        .y_label_area_size(86)
-        .build_cartesian_2d(coord(&xa), coord(&ya))
-        .map_err(err)?;
-    let xf = |v: &f64| xa.label(*v);
-    let yf = |v: &f64| ya.label(*v);
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
-        .axis_desc_style(("sans-serif", 16))
-        .label_style(("sans-serif", 14))
-        .light_line_style(WHITE.mix(0.0))
-        .draw()
-        .map_err(err)?;
+    let mut chart = ticked_chart(
+        area,
+        Some((title, 19)),
+        14,
+        86,
+        &xa,
+        &ya,
+        x_desc,
+        y_desc,
+        Grid::Ticks,
+    )?;
     let mut entries = Vec::new();
     let mut solid = 0;
     for s in series {
@@ -416,26 +467,17 @@ pub fn heat_map(
         vhi = vlo + vlo.abs().max(1e-12);
     }
     let t = |v: f64| (v - vlo) / (vhi - vlo);
-    let mut chart = ChartBuilder::on(&plot_area)
-        .caption(title, ("sans-serif", 20))
-        .margin(14)
-        .x_label_area_size(46)
-        .y_label_area_size(86)
-        .build_cartesian_2d(coord(&xa), coord(&ya))
-        .map_err(err)?;
-    let xf = |v: &f64| xa.label(*v);
-    let yf = |v: &f64| ya.label(*v);
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .x_label_formatter(&xf)
-        .y_label_formatter(&yf)
-        .axis_desc_style(("sans-serif", 16))
-        .label_style(("sans-serif", 14))
-        .disable_mesh()
-        .draw()
-        .map_err(err)?;
+    let mut chart = ticked_chart(
+        &plot_area,
+        Some((title, 20)),
+        14,
+        86,
+        &xa,
+        &ya,
+        x_desc,
+        y_desc,
+        Grid::Off,
+    )?;
     let mut cells = Vec::with_capacity(values.len());
     let mut better = Vec::new();
     for (j, &y) in ys.iter().enumerate() {
@@ -571,24 +613,17 @@ pub fn pareto_scatter(
         let (x0, x1) = range_of(all().map(|p| p[i]));
         let (y0, y1) = range_of(all().map(|p| p[j]));
         let (xa, ya) = (AxisTicks::new(x0, x1, false), AxisTicks::new(y0, y1, false));
-        let mut chart = ChartBuilder::on(area)
-            .margin(12)
-            .x_label_area_size(46)
-            .y_label_area_size(80)
-            .build_cartesian_2d(coord(&xa), coord(&ya))
-            .map_err(err)?;
-        let xf = |v: &f64| xa.label(*v);
-        let yf = |v: &f64| ya.label(*v);
-        chart
-            .configure_mesh()
-            .x_desc(names[i].as_str())
-            .y_desc(names[j].as_str())
-            .x_label_formatter(&xf)
-            .y_label_formatter(&yf)
-            .axis_desc_style(("sans-serif", 16))
-            .label_style(("sans-serif", 14))
-            .draw()
-            .map_err(err)?;
+        let mut chart = ticked_chart(
+            area,
+            None,
+            12,
+            80,
+            &xa,
+            &ya,
+            &names[i],
+            &names[j],
+            Grid::Fine,
+        )?;
         chart
             .draw_series(
                 population

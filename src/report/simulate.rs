@@ -35,8 +35,17 @@ fn spectra(ts: &TimeSeries, dt: f64) -> [Spectrum; 3] {
 /// accelerations over 0–15 Hz (docs/model.md §7), from the recorded time
 /// series: CSV text with a header, or None without a time series.
 pub fn acceleration_psd_csv(out: &SimulationOutput) -> Option<String> {
-    let ts = out.timeseries.as_ref()?;
-    let spectra = spectra(ts, out.request.config.integrator.dt);
+    spectra_of(out).map(|s| psd_csv(&s))
+}
+
+/// The three accelerations' PSDs of a run with a time series.
+fn spectra_of(o: &SimulationOutput) -> Option<[Spectrum; 3]> {
+    let ts = o.timeseries.as_ref()?;
+    Some(spectra(ts, o.request.config.integrator.dt))
+}
+
+/// psd.csv of the three spectra, 0–15 Hz.
+fn psd_csv(spectra: &[Spectrum; 3]) -> String {
     let mut csv = String::from("freq_hz,body_acc_psd_m2ps4_per_hz,roll_acc_psd_rad2ps4_per_hz,pitch_acc_psd_rad2ps4_per_hz\n");
     for (i, f) in spectra[0].freq.iter().enumerate() {
         if *f > 15.0 {
@@ -47,7 +56,7 @@ pub fn acceleration_psd_csv(out: &SimulationOutput) -> Option<String> {
             spectra[0].value[i], spectra[1].value[i], spectra[2].value[i]
         ));
     }
-    Some(csv)
+    csv
 }
 
 /// Writes `timeseries.csv` and `psd.csv` (when recorded) and
@@ -59,15 +68,17 @@ pub fn write_simulation(out: &SimulationOutput, dir: &Path) -> Result<(), WriteE
     if let Some(ts) = &out.timeseries {
         set.bytes("timeseries.csv", ts.to_csv().as_bytes())?;
     }
-    if let Some(psd) = acceleration_psd_csv(out) {
-        set.bytes("psd.csv", psd.as_bytes())?;
+    // The run's spectra, once: for psd.csv and for psd.png.
+    let own = spectra_of(out);
+    if let Some(sp) = &own {
+        set.bytes("psd.csv", psd_csv(sp).as_bytes())?;
     }
     if let Some(mc) = &out.monte_carlo {
         set.bytes("samples.csv", mc.samples_csv().as_bytes())?;
     }
-    if out.timeseries.is_some() {
+    if let Some(sp) = own {
         set.drawn("timeseries.png", |p| time_histories(out, p))?;
-        set.drawn("psd.png", |p| psd_plot(out, p))?;
+        set.drawn("psd.png", |p| psd_plot(out, sp, p))?;
     }
     let text = serde_json::to_string_pretty(&out.to_json()).unwrap_or_default() + "\n";
     set.bytes("metrics.json", text.as_bytes())?;
@@ -138,18 +149,13 @@ fn time_histories(out: &SimulationOutput, path: &Path) -> Result<(), String> {
     panels_plot(path, &title, &panels, 2)
 }
 
-fn psd_plot(out: &SimulationOutput, path: &Path) -> Result<(), String> {
-    let per_run: Vec<(String, bool, [Spectrum; 3])> = runs(out)
-        .into_iter()
-        .filter_map(|(o, dashed)| {
-            let ts = o.timeseries.as_ref()?;
-            Some((
-                label(o),
-                dashed,
-                spectra(ts, o.request.config.integrator.dt),
-            ))
-        })
-        .collect();
+fn psd_plot(out: &SimulationOutput, own: [Spectrum; 3], path: &Path) -> Result<(), String> {
+    let mut per_run: Vec<(String, bool, [Spectrum; 3])> = vec![(label(out), false, own)];
+    if let Some(c) = &out.compare {
+        if let Some(sp) = spectra_of(c) {
+            per_run.push((label(c), true, sp));
+        }
+    }
     let panels: Vec<Panel> = PSD_SIGNALS
         .iter()
         .enumerate()
