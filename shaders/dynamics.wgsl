@@ -28,7 +28,8 @@ struct Evaluation {
     rates: Rates,
     strut_velocity: vec4<f32>,
     // Signals (derivatives only; zero from stage_derivatives):
-    fx_slope: vec4<f32>,
+    fx: vec4<f32>,
+    fx_stiffness: vec4<f32>,
     slip_speed: vec4<f32>,
     brake_front: f32,
     brake_rear: f32,
@@ -127,12 +128,7 @@ fn right_hand_side(t: f32, x: State, with_signals: bool) -> Evaluation {
     let radius = model.wheel_radius;
     let slip = tire_slip(vxw, vyw, x.spin, radius);
     // Forces per unit load (the Magic Formula is proportional to it).
-    var unit: TireForces;
-    if (with_signals) {
-        unit = tire_forces_with_slope(vec4<f32>(1.0), slip);
-    } else {
-        unit = tire_forces(vec4<f32>(1.0), slip);
-    }
+    let unit = tire_forces(vec4<f32>(1.0), slip);
     // Vertical loads: static, deflection and geometric transfer.
     let contact = model.tire_stiffness * (zr - x.wheel);
     var geo = vec4<f32>(0.0);
@@ -143,13 +139,13 @@ fn right_hand_side(t: f32, x: State, with_signals: bool) -> Evaluation {
     }
     let ft = max(contact, -(model.static_load + geo));
     let fz = max(model.static_load + geo + ft, vec4<f32>(0.0));
-    let tf = TireForces(unit.fx * fz, unit.fy * fz, unit.mz * fz, unit.fx_slope * fz);
+    let tf = TireForces(unit.fx * fz, unit.fy * fz, unit.mz * fz);
     let fxb = tf.fx * cd - tf.fy * sd;
     let fyb = tf.fx * sd + tf.fy * cd;
     let yaw_moment = dot(model.corner_x, fyb) - dot(model.corner_y, fxb) + sum(tf.mz);
-    // Wheel spin: the brake opposes rotation and fades to zero at standstill.
-    let tb_mag = vec4<f32>(input.brake_front, input.brake_front, input.brake_rear, input.brake_rear);
-    let tb = tb_mag * tanh_stable(x.spin * model.inv_brake_spin_threshold);
+    // Wheel spin: the brake holds a stopped wheel up to its capacity.
+    let capacity = vec4<f32>(input.brake_front, input.brake_front, input.brake_rear, input.brake_rear);
+    let tb = brake_torque(capacity, x.spin, radius, tf.fx).torque;
     let spin_rate = (-tf.fx * radius - tb) * model.inv_wheel_inertia;
 
     let ax = sum(fxb) * model.inv_total_mass;
@@ -165,7 +161,8 @@ fn right_hand_side(t: f32, x: State, with_signals: bool) -> Evaluation {
     );
     ev.strut_velocity = dv;
     if (with_signals) {
-        ev.fx_slope = tf.fx_slope;
+        ev.fx = tf.fx;
+        ev.fx_stiffness = secant_stiffness(unit.fx, slip.kappa, slip.tan_alpha) * fz;
         ev.slip_speed = slip.v_ref;
         ev.brake_front = input.brake_front;
         ev.brake_rear = input.brake_rear;
@@ -192,15 +189,14 @@ fn stage_derivatives(t: f32, x: State) -> Evaluation {
     return right_hand_side(t, x, false);
 }
 
-// Stiffness of each wheel's spin λ = ∂ω̇/∂ω (1/s, ≤ 0) at the start of a step.
+// Stiffness of each wheel's spin λ ≈ ∂ω̇/∂ω (1/s, ≤ 0) at the start of a
+// step, from the tire's secant stiffness and the brake's holding share.
 fn wheel_spin_rates(x: State, ev: Evaluation) -> vec4<f32> {
     let radius = model.wheel_radius;
-    let eps = model.brake_spin_threshold;
-    let tire_part = -radius * ev.fx_slope * radius / ev.slip_speed;
-    let tb_mag = vec4<f32>(ev.brake_front, ev.brake_front, ev.brake_rear, ev.brake_rear);
-    let th = tanh_stable(x.spin / eps);
-    let brake_part = -tb_mag * (1.0 - th * th) / eps;
-    return min((tire_part + brake_part) / model.wheel_inertia, vec4<f32>(0.0));
+    let capacity = vec4<f32>(ev.brake_front, ev.brake_front, ev.brake_rear, ev.brake_rear);
+    let hold = brake_torque(capacity, x.spin, radius, ev.fx).hold;
+    let dfx_domega = ev.fx_stiffness * radius / ev.slip_speed;
+    return min(spin_stiffness(capacity, hold, radius, dfx_domega), vec4<f32>(0.0));
 }
 
 // Heights under the four wheels at CG road coordinate `distance`.

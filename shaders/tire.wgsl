@@ -30,11 +30,6 @@ fn atan_f32(x: vec4<f32>) -> vec4<f32> {
     return sign(x) * select(r, 1.5707963 - r, big);
 }
 
-fn sin_small_safe(x: vec4<f32>) -> vec4<f32> {
-    let small = abs(x) < vec4<f32>(1e-5);
-    return select(sin(select(x, vec4<f32>(1.0), small)), x, small);
-}
-
 // sin x for |x| ≤ 3π/2, the Magic Formula's range (|C atan ψ| < C π/2 and
 // C ≤ 3): one reflection sin x = sin(±π − x) into [−π/2, π/2], then the
 // Taylor polynomial to x¹¹ (error < 6e-9 there) in Horner form.
@@ -45,27 +40,9 @@ fn sin_mf(x: vec4<f32>) -> vec4<f32> {
     return r + r * (z * p);
 }
 
-fn cos_small_safe(x: vec4<f32>) -> vec4<f32> {
-    let small = abs(x) < vec4<f32>(1e-5);
-    return select(cos(select(x, vec4<f32>(1.0), small)), vec4<f32>(1.0), small);
-}
-
 fn magic_formula(x: vec4<f32>, b: f32, c: f32, d: vec4<f32>, e: f32) -> vec4<f32> {
     let bx = b * x;
     return d * sin_mf(c * atan_f32(bx - e * (bx - atan_f32(bx))));
-}
-
-struct MagicFormulaSlope {
-    value: vec4<f32>,
-    slope: vec4<f32>,
-}
-
-fn magic_formula_with_slope(x: vec4<f32>, b: f32, c: f32, d: vec4<f32>, e: f32) -> MagicFormulaSlope {
-    let bx = b * x;
-    let psi = bx - e * (bx - atan_f32(bx));
-    let arg = c * atan_f32(psi);
-    let dpsi = b * ((1.0 - e) + e / (1.0 + bx * bx));
-    return MagicFormulaSlope(d * sin_small_safe(arg), d * c * cos_small_safe(arg) * dpsi / (1.0 + psi * psi));
 }
 
 struct Slip {
@@ -75,8 +52,15 @@ struct Slip {
     v_ref: vec4<f32>,
 }
 
+// The slip denominator: |V_x| from 2 v_low up, the parabola
+// v_low + V_x²/(4 v_low) below (value and slope meet at 2 v_low).
+fn slip_speed(vx: vec4<f32>, v_low: f32) -> vec4<f32> {
+    let a = abs(vx);
+    return select(v_low + vx * vx * (0.25 / v_low), a, a > vec4<f32>(2.0 * v_low));
+}
+
 fn tire_slip(vx_wheel: vec4<f32>, vy_wheel: vec4<f32>, omega: vec4<f32>, radius: f32) -> Slip {
-    let v_ref = max(abs(vx_wheel), vec4<f32>(model.tire_low_speed));
+    let v_ref = slip_speed(vx_wheel, model.tire_low_speed);
     // One reciprocal for both slips (a division costs several products).
     let inv_v_ref = 1.0 / v_ref;
     let tan_alpha = vy_wheel * inv_v_ref;
@@ -100,8 +84,6 @@ struct TireForces {
     fx: vec4<f32>,
     fy: vec4<f32>,
     mz: vec4<f32>,
-    // dF_x/dκ (tire_forces_with_slope only; 0 from tire_forces).
-    fx_slope: vec4<f32>,
 }
 
 fn tire_forces(fz_in: vec4<f32>, slip: Slip) -> TireForces {
@@ -110,17 +92,13 @@ fn tire_forces(fz_in: vec4<f32>, slip: Slip) -> TireForces {
     return combined_forces(fz, slip, fx0);
 }
 
-fn tire_forces_with_slope(fz_in: vec4<f32>, slip: Slip) -> TireForces {
-    let fz = max(fz_in, vec4<f32>(0.0));
-    let fx0 = magic_formula_with_slope(slip.kappa, model.fx_b, model.fx_c, model.fx_mu * fz, model.fx_e);
-    var f = combined_forces(fz, slip, fx0.value);
-    let w = combined_slip_weights(slip.kappa, slip.tan_alpha);
-    // dw_x/dκ = sign(κ) tan²α/σ³ = sign(κ) w_y²/σ (no tiny intermediates).
-    let sigma = sqrt(slip.kappa * slip.kappa + slip.tan_alpha * slip.tan_alpha);
-    let some = sigma > vec4<f32>(0.0);
-    let dwx = select(vec4<f32>(0.0), sign(slip.kappa) * w.y * w.y / select(vec4<f32>(1.0), sigma, some), some);
-    f.fx_slope = w.x * fx0.slope + fx0.value * dwx;
-    return f;
+// The longitudinal secant stiffness F_x/κ per unit load of the combined
+// force fx (per unit load); at |κ| < SECANT_KAPPA_MIN its limit, the
+// combined-slip weight times B·C·μ.
+fn secant_stiffness(fx: vec4<f32>, kappa: vec4<f32>, tan_alpha: vec4<f32>) -> vec4<f32> {
+    let small = abs(kappa) < vec4<f32>(SECANT_KAPPA_MIN);
+    let w = combined_slip_weights(kappa, tan_alpha);
+    return select(fx / select(kappa, vec4<f32>(1.0), small), w.x * (model.fx_b * model.fx_c * model.fx_mu), small);
 }
 
 // The combined-slip forces from the pure longitudinal force fx0 (the
@@ -129,5 +107,5 @@ fn combined_forces(fz: vec4<f32>, slip: Slip, fx0: vec4<f32>) -> TireForces {
     let fy0 = -magic_formula(slip.alpha, model.fy_b, model.fy_c, model.fy_mu * fz, model.fy_e);
     let mz0 = magic_formula(slip.alpha, model.mz_b, model.mz_c, model.mz_mu * fz, model.mz_e);
     let w = combined_slip_weights(slip.kappa, slip.tan_alpha);
-    return TireForces(w.x * fx0, w.y * fy0, w.y * mz0, vec4<f32>(0.0));
+    return TireForces(w.x * fx0, w.y * fy0, w.y * mz0);
 }

@@ -17,11 +17,3 @@ fn all_finite3(v: vec3<f32>) -> bool {
     return all(e != vec3<u32>(0x7f800000u));
 }
 
-// tanh that stays finite for large |x| (a naive (e^2x − 1)/(e^2x + 1)
-// overflows in f32). |x| is capped at 10, where tanh is already 1 in f32,
-// so that e^{−2|x|} never turns subnormal (subnormals cost a microcode
-// assist per operation on x86 CPUs, i.e. on lavapipe).
-fn tanh_stable(x: vec4<f32>) -> vec4<f32> {
-    let e = exp(-2.0 * min(abs(x), vec4<f32>(10.0)));
-    return sign(x) * (1.0 - e) / (1.0 + e);
-}

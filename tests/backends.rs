@@ -112,6 +112,132 @@ fn physics_suite(backend: &mut dyn BatchEvaluator) {
     );
 }
 
+/// Speed below which the car counts as standing still, m/s.
+const STANDSTILL: f64 = 1e-3;
+
+/// One lane's history as (t, u, v, ω_i) rows, on either backend.
+fn history(
+    gpu: Option<&mut GpuBackend>,
+    cfg: &Config,
+    lane: &Lane,
+) -> Vec<(f64, f64, f64, [f64; 4])> {
+    use isdlab::engine::state::{OMEGA, U, V};
+    let rows: Vec<(f64, isdlab::engine::state::State)> = match gpu {
+        Some(g) => {
+            let (_, traces) = g
+                .evaluate_traced(cfg, std::slice::from_ref(lane), &[0], 1)
+                .expect("gpu traced");
+            traces[&0].clone()
+        }
+        None => {
+            let ctx = isdlab::engine::dynamics::ModelContext::new(cfg);
+            let road = isdlab::engine::cpu::make_road(cfg, &ctx, lane.road_seed).expect("road");
+            let (_, ts) = isdlab::engine::cpu::simulate_lane(
+                cfg,
+                &ctx,
+                lane,
+                &road,
+                isdlab::engine::cpu::RunOptions {
+                    record_every: Some(1),
+                },
+            )
+            .expect("simulate");
+            let ts = ts.expect("series");
+            let t = ts.column("time_s").unwrap();
+            let cols: Vec<Vec<f64>> = isdlab::engine::state::state_names()
+                .iter()
+                .map(|n| ts.column(n).unwrap())
+                .collect();
+            (0..t.len())
+                .map(|k| {
+                    let mut x = [0.0; isdlab::engine::state::N_STATE];
+                    for (j, c) in cols.iter().enumerate() {
+                        x[j] = c[k];
+                    }
+                    (t[k], x)
+                })
+                .collect()
+        }
+    };
+    rows.iter()
+        .map(|(t, x)| {
+            (
+                *t,
+                x[U],
+                x[V],
+                [x[OMEGA], x[OMEGA + 1], x[OMEGA + 2], x[OMEGA + 3]],
+            )
+        })
+        .collect()
+}
+
+/// With the brakes on, a car that has come to rest stays at rest: from the
+/// first sample whose speed |(u, v)| is below 1e-3 m/s on, |u| ≤ 1e-3 m/s
+/// and every |ω_i| ≤ 1e-2 rad/s (the brake holds each wheel; nothing
+/// drives it backwards). Returns (time of standstill, smallest u over the
+/// run).
+fn assert_stays_stopped(name: &str, case: &str, rows: &[(f64, f64, f64, [f64; 4])]) -> (f64, f64) {
+    let stop = rows
+        .iter()
+        .position(|r| r.1.hypot(r.2) < STANDSTILL)
+        .unwrap_or_else(|| panic!("{name} {case}: never stops"));
+    for &(t, u, _, w) in &rows[stop..] {
+        assert!(
+            u.abs() <= 1e-3,
+            "{name} {case}: t {t}: u = {u} m/s after standstill"
+        );
+        for (i, wi) in w.iter().enumerate() {
+            assert!(
+                wi.abs() <= 1e-2,
+                "{name} {case}: t {t}: ω_{i} = {wi} rad/s after standstill"
+            );
+        }
+    }
+    let u_min = rows.iter().map(|r| r.1).fold(f64::INFINITY, f64::min);
+    (rows[stop].0, u_min)
+}
+
+/// The standstill assertions on one backend: a straight stop on a flat and
+/// on a class-B road (where u never falls below −1e-3 m/s), and the
+/// step-steer-brake of L2 with b = 100 kg, which spins to rest.
+fn standstill_suite(mut gpu: Option<&mut GpuBackend>) {
+    let name = if gpu.is_some() { "gpu" } else { "cpu" };
+    for class in [None, Some(isdlab::model::road::RoadClass::B)] {
+        let mut cfg = common::flat(ManeuverKind::BrakeToStop);
+        cfg.road.class = class;
+        let lane = &lanes(&cfg, "passive", 1..=1)[0];
+        let rows = history(gpu.as_deref_mut(), &cfg, lane);
+        let case = format!("brake-to-stop, road {class:?}");
+        let (t_stop, u_min) = assert_stays_stopped(name, &case, &rows);
+        assert!(t_stop < 7.0, "{name} {case}: stopped at {t_stop} s");
+        assert!(u_min >= -1e-3, "{name} {case}: u fell to {u_min} m/s");
+    }
+    let mut cfg = Config::default();
+    cfg.suspension.set("bf", 100.0).unwrap();
+    cfg.suspension.set("br", 100.0).unwrap();
+    cfg.maneuver.duration_s = Some(4.5);
+    let lane = &lanes(&cfg, "L2", 1..=1)[0];
+    let rows = history(gpu, &cfg, lane);
+    let (t_stop, _) = assert_stays_stopped(name, "L2 step-steer-brake", &rows);
+    assert!(t_stop < 4.0, "{name}: L2 stopped at {t_stop} s");
+}
+
+#[test]
+fn a_braked_car_that_stops_stays_stopped_on_the_cpu() {
+    standstill_suite(None);
+}
+
+#[test]
+fn a_braked_car_that_stops_stays_stopped_on_the_gpu() {
+    match GpuBackend::new() {
+        Ok(mut g) => standstill_suite(Some(&mut g)),
+        Err(e) => {
+            assert!(!common::under_ci(), "CI: a GPU test found no adapter: {e}");
+            eprintln!("SKIPPED (no GPU adapter; install mesa-vulkan-drivers for lavapipe): {e}");
+        }
+    }
+}
+
 #[test]
 fn the_cpu_reference_passes_the_physics_suite() {
     physics_suite(&mut CpuBackend::new());

@@ -33,6 +33,7 @@ const TWINS: &[(&str, &[&str])] = &[
     ("vec4.wgsl", &["src/model/vec4.rs"]),
     ("maneuver.wgsl", &["src/model/maneuver.rs"]),
     ("tire.wgsl", &["src/model/tire.rs"]),
+    ("brake.wgsl", &["src/model/brake.rs"]),
     ("road.wgsl", &["src/model/road.rs"]),
     ("dynamics.wgsl", &["src/engine/dynamics.rs"]),
     ("exponential.wgsl", &["src/engine/exponential.rs"]),
@@ -67,22 +68,10 @@ const GPU_ONLY: &[(&str, &str)] = &[
         "all_finite3",
         "finite by exponent bits (WGSL may assume no NaN)",
     ),
-    (
-        "tanh_stable",
-        "tanh that stays finite in f32 (Rust: f64::tanh)",
-    ),
     ("atan_f32", "f32 minimax atan (Rust: Cephes atan in f64)"),
-    (
-        "sin_small_safe",
-        "f32 sine without subnormals (Rust: Cephes sin)",
-    ),
     (
         "sin_mf",
         "f32 sine over the Magic Formula's range (Rust: Cephes sin)",
-    ),
-    (
-        "cos_small_safe",
-        "f32 cosine without subnormals (Rust: Cephes cos)",
     ),
     (
         "horner9",

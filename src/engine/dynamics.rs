@@ -11,10 +11,11 @@
 use crate::config::Config;
 use crate::engine::lane::LaneModel;
 use crate::engine::state::*;
+use crate::model::brake::{brake_torque, spin_stiffness};
 use crate::model::elementary::{sin, sin_cos};
 use crate::model::maneuver::{DriverInput, ManeuverSpec};
 use crate::model::road::{RoadFrame, RoadProfile, Track};
-use crate::model::tire::{tire_forces, tire_forces_with_slope, tire_slip, TireForces, TireParams};
+use crate::model::tire::{secant_stiffness, tire_forces, tire_slip, TireForces, TireParams};
 use crate::model::vec4::Vec4;
 use crate::model::vehicle::{VehicleParams, GRAVITY};
 
@@ -105,9 +106,9 @@ pub struct Evaluation {
     pub deriv: [f64; N_DERIV],
     /// Strut relative velocity Δv_i = ż_u,i − Ż_s,i (m/s): the networks' input.
     pub strut_velocity: [f64; 4],
-    /// Slope of each tire's combined longitudinal force, dF_x/dκ (N per
-    /// unit slip), for [`wheel_spin_rates`].
-    pub fx_slope: [f64; 4],
+    /// Secant stiffness of each tire's combined longitudinal force, F_x/κ
+    /// (N per unit slip, ≥ 0; [`secant_stiffness`]), for [`wheel_spin_rates`].
+    pub fx_stiffness: [f64; 4],
     pub signals: Signals,
 }
 
@@ -352,14 +353,10 @@ fn right_hand_side(
     // Forces per unit load: the Magic Formula is proportional to the load
     // (D = μ F_z), which lets the load transfer be solved for first.
     let one = Vec4::splat(1.0);
-    let unit = match full.as_deref_mut() {
-        Some(f) => {
-            let (tf, slope) = tire_forces_with_slope(&ctx.tire, one, &slip);
-            f.fx_slope = slope.0;
-            tf
-        }
-        None => tire_forces(&ctx.tire, one, &slip),
-    };
+    let unit = tire_forces(&ctx.tire, one, &slip);
+    if let Some(f) = full.as_deref_mut() {
+        f.fx_stiffness = secant_stiffness(&ctx.tire, unit.fx, slip.kappa, slip.tan_alpha).0;
+    }
     // Vertical loads: static, deflection k_t (z_r − z_u) and geometric
     // transfer; the tire leaves the road (F_z = 0) rather than pull.
     let static_load = Vec4(ctx.static_load);
@@ -385,7 +382,7 @@ fn right_hand_side(
         mz: unit.mz * fz,
     };
     if let Some(f) = full.as_deref_mut() {
-        f.fx_slope = (Vec4(f.fx_slope) * fz).0;
+        f.fx_stiffness = (Vec4(f.fx_stiffness) * fz).0;
         f.signals.load_transfer = geo.0;
         f.signals.tire_dynamic = (fz - static_load).0;
     }
@@ -394,10 +391,21 @@ fn right_hand_side(
     let fx_body = fxb.sum();
     let fy_body = fyb.sum();
     let yaw_moment = (cx * fyb - cy * fxb + tf.mz).sum();
-    // Wheel spin: the brake opposes rotation and fades to zero at
-    // standstill, so it never reverses the wheel.
-    let tb_mag = Vec4::axles(input.brake_front, input.brake_rear);
-    let tb = tb_mag * (omega / v.brake_spin_threshold).map(f64::tanh);
+    // Wheel spin: the brake holds a stopped wheel with the torque its tire
+    // needs, up to its capacity, and slips at its capacity against the
+    // rotation otherwise (model::brake).
+    let capacity = Vec4::axles(input.brake_front, input.brake_rear);
+    let mut tb = Vec4::default();
+    for i in 0..4 {
+        tb[i] = brake_torque(
+            capacity[i],
+            omega[i],
+            v.brake_spin_threshold,
+            v.wheel_radius,
+            tf.fx[i],
+        )
+        .0;
+    }
     let spin_rate = (-tf.fx * v.wheel_radius - tb) / v.wheel_inertia;
     ev.deriv[OMEGA..OMEGA + 4].copy_from_slice(&spin_rate.0);
     if let Some(f) = full.as_deref_mut() {
@@ -453,26 +461,44 @@ fn right_hand_side(
     ev
 }
 
-/// Stiffness of each wheel's spin, `λ_i = ∂ω̇_i/∂ω_i` (1/s, ≤ 0), from the
-/// tire's longitudinal slip slope (evaluated with the forces, see
-/// [`tire_forces_with_slope`]) and the brake's fade-out slope, at the start
-/// of a step. The integrator treats ω_i's dynamics exponentially with this
-/// rate.
+/// Stiffness of each wheel's spin, `λ_i ≈ ∂ω̇_i/∂ω_i` (1/s, ≤ 0), from the
+/// tire's longitudinal secant stiffness F_x/κ ([`secant_stiffness`]) and the
+/// brake ([`spin_stiffness`]: inside its holding band the brake cancels the
+/// tire), at the start of a step. The integrator treats ω_i's dynamics
+/// exponentially with this rate. The secant, not the tangent: it is the
+/// tangent in the tire's linear range, stays positive and smooth where the
+/// tangent falls through zero at the force peak, and so the rate is a
+/// smooth function of the state and the stiff wheel (|λ| dt up to about 20
+/// at low speed) relaxes monotonically towards its slip equilibrium, or
+/// locks, instead of overshooting across the peak.
 pub fn wheel_spin_rates(ctx: &ModelContext, x: &State, ev: &Evaluation) -> [f64; 4] {
     let v = &ctx.vehicle;
     let s = &ev.signals;
     let mut rates = [0.0; 4];
     for i in 0..4 {
-        // dκ/dω = R_w / v_ref
-        let tire_part = -v.wheel_radius * ev.fx_slope[i] * v.wheel_radius / s.slip_speed[i];
-        let tb_mag = if i < 2 {
+        let capacity = if i < 2 {
             s.input.brake_front
         } else {
             s.input.brake_rear
         };
-        let th = (x[OMEGA + i] / v.brake_spin_threshold).tanh();
-        let brake_part = -tb_mag * (1.0 - th * th) / v.brake_spin_threshold;
-        rates[i] = ((tire_part + brake_part) / v.wheel_inertia).min(0.0);
+        let (_, hold) = brake_torque(
+            capacity,
+            x[OMEGA + i],
+            v.brake_spin_threshold,
+            v.wheel_radius,
+            s.fx[i],
+        );
+        // dF_x/dω ≈ (F_x/κ) · dκ/dω, dκ/dω = R_w / v_ref
+        let dfx_domega = ev.fx_stiffness[i] * v.wheel_radius / s.slip_speed[i];
+        rates[i] = spin_stiffness(
+            capacity,
+            hold,
+            v.brake_spin_threshold,
+            v.wheel_radius,
+            v.wheel_inertia,
+            dfx_domega,
+        )
+        .min(0.0);
     }
     rates
 }

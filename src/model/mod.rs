@@ -1,6 +1,7 @@
 //! The physical model: vehicle, tires, suspension networks, road and
 //! manoeuvres.
 
+pub mod brake;
 pub mod elementary;
 pub mod maneuver;
 pub mod network;

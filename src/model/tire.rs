@@ -16,16 +16,17 @@
 //! Arc tangent and sine are [`crate::model::elementary`]'s (1–2 ulp, the
 //! same bits on every platform).
 //!
-//! Low speed: both slips use the guarded denominator
-//! `max(|V_x,w|, low_speed)` so they stay finite down to standstill. Below
-//! `low_speed` the tire behaves like a stiff viscous damper on the slip
-//! velocities, which brings the vehicle to rest without chatter. The stiff
+//! Low speed: both slips use the guarded denominator [`slip_speed`], |V_x,w|
+//! above `2·low_speed` and a smooth parabola below (never under
+//! `low_speed`), so they stay finite and smooth down to standstill. There
+//! the tire behaves like a stiff viscous damper on the slip velocities,
+//! which brings the vehicle to rest without chatter. The stiff
 //! wheel-spin mode this creates is integrated exponentially by the engine
 //! (see `engine::integrator`), so the fixed step stays stable at any speed.
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::elementary::{atan4, sin4, sin_cos4};
+use crate::model::elementary::{atan4, sin4};
 use crate::model::vec4::Vec4;
 use crate::validate::{check_range, ConfigError};
 
@@ -84,7 +85,7 @@ pub struct TireParams {
     pub fy: MagicFormula,
     /// Aligning moment as a function of slip angle alpha (rad); `mu` in m.
     pub mz: MagicFormula,
-    /// Lower guard of the slip denominators, m/s.
+    /// Low-speed guard of the slip denominators ([`slip_speed`]), m/s.
     pub low_speed: f64,
 }
 
@@ -109,7 +110,7 @@ impl Default for TireParams {
                 e: -1.0,
                 mu: 0.03,
             },
-            low_speed: 0.5,
+            low_speed: 2.0,
         }
     }
 }
@@ -134,15 +135,28 @@ pub struct Slip {
     /// tan(alpha) = V_y,w / v_ref, kept so that the combined-slip weights
     /// need no tangent of the angle just taken.
     pub tan_alpha: Vec4,
-    /// The guarded denominator max(|V_x,w|, low_speed), m/s.
+    /// The guarded denominator [`slip_speed`], m/s.
     pub v_ref: Vec4,
+}
+
+/// The slip denominator `V_ref` (m/s) at wheel-frame speed `vx` (m/s), with
+/// the low-speed guard `v_low`: `|V_x|` from `2 v_low` up, and below it the
+/// parabola `v_low + V_x²/(4 v_low)`, which meets `|V_x|` with the same slope
+/// at `2 v_low` and is smooth through standstill (minimum `v_low`). So the
+/// slips, and the tire forces, are continuously differentiable in the
+/// velocities at every speed.
+#[inline(always)]
+pub fn slip_speed(vx: Vec4, v_low: f64) -> Vec4 {
+    let a = vx.abs();
+    let blend = v_low + vx * vx * (0.25 / v_low);
+    Vec4::select(a.gt(Vec4::splat(2.0 * v_low)), a, blend)
 }
 
 /// Slip from the wheel-centre velocities in the wheel frames (m/s) and the
 /// wheels' spins (rad/s) and rolling radius (m).
 #[inline(always)]
 pub fn tire_slip(p: &TireParams, vx_wheel: Vec4, vy_wheel: Vec4, omega: Vec4, radius: f64) -> Slip {
-    let v_ref = vx_wheel.abs().max(Vec4::splat(p.low_speed));
+    let v_ref = slip_speed(vx_wheel, p.low_speed);
     let tan_alpha = vy_wheel / v_ref;
     Slip {
         kappa: (radius * omega - vx_wheel) / v_ref,
@@ -183,42 +197,11 @@ pub fn combined_slip_weights(kappa: Vec4, tan_alpha: Vec4) -> (Vec4, Vec4, Vec4)
     )
 }
 
-/// The Magic Formula and its slope dY/dx, four corners at once:
-/// `Y' = D C cos(C Φ) · B [(1 − E) + E/(1 + (B x)²)] / (1 + ψ²)`, with
-/// `ψ = B x − E (B x − atan(B x))` and `Φ = atan ψ`.
-#[inline(never)]
-pub fn magic_formula_with_slope(x: Vec4, b: f64, c: f64, d: Vec4, e: f64) -> (Vec4, Vec4) {
-    let bx = b * x;
-    let psi = bx - e * (bx - atan4(bx));
-    let (sin_c, cos_c) = sin_cos4(c * atan4(psi));
-    let dpsi = b * ((1.0 - e) + e / (1.0 + bx * bx));
-    (d * sin_c, d * c * cos_c * dpsi / (1.0 + psi * psi))
-}
-
 /// Tire forces at vertical loads `fz` (N, ≥ 0) and the given slips.
 #[inline(always)]
 pub fn tire_forces(p: &TireParams, fz: Vec4, slip: &Slip) -> TireForces {
     let fz = fz.max(Vec4::splat(0.0));
     combined_forces(p, fz, slip, p.fx.eval(slip.kappa, fz)).0
-}
-
-/// [`tire_forces`] and the slope of the combined longitudinal force,
-/// `dF_x/dkappa` (N per unit slip) at fixed alpha and load:
-/// `d(w_x F_x0)/dkappa = w_x F_x0' + F_x0 dw_x/dkappa`, with
-/// `dw_x/dkappa = sign(kappa) tan²(alpha)/sigma³ = sign(kappa) w_y²/sigma`.
-/// The engine freezes it once per step as the wheel spin's stiffness.
-#[inline(always)]
-pub fn tire_forces_with_slope(p: &TireParams, fz: Vec4, slip: &Slip) -> (TireForces, Vec4) {
-    let fz = fz.max(Vec4::splat(0.0));
-    let (fx0, dfx0) = magic_formula_with_slope(slip.kappa, p.fx.b, p.fx.c, p.fx.mu * fz, p.fx.e);
-    let (forces, (wx, wy, sigma)) = combined_forces(p, fz, slip, fx0);
-    let some = sigma.gt(Vec4::splat(0.0));
-    let dwx = Vec4::select(
-        some,
-        slip.kappa.sign() * wy * wy / Vec4::select(some, sigma, Vec4::splat(1.0)),
-        Vec4::splat(0.0),
-    );
-    (forces, wx * dfx0 + fx0 * dwx)
 }
 
 /// The combined-slip forces from the pure longitudinal force `fx0` (the
@@ -241,6 +224,26 @@ fn combined_forces(
         mz: wy * mz0,
     };
     (forces, weights)
+}
+
+/// Below this |κ| the secant `F_x/κ` is taken at its limit (the Magic
+/// Formula's secant differs from its slope at the origin by a relative
+/// O((Bκ)²), about 1e-6 here; f32 keeps F_x/κ accurate down to it).
+pub const SECANT_KAPPA_MIN: f64 = 1e-4;
+
+/// The longitudinal secant stiffness `F_x/κ` per unit load (N per unit slip
+/// per N of load) of the combined force `fx` (per unit load) at slip ratio
+/// `kappa` and `tan_alpha`: what the wheel-spin integration takes as its
+/// stiffness. Unlike the tangent it is never negative (beyond the force
+/// peak the tangent is, and a wheel there is locking), never above
+/// `B·C·μ` times the combined-slip weight, and smooth in κ; at κ → 0 it is
+/// the weight times `B·C·μ`.
+#[inline(always)]
+pub fn secant_stiffness(p: &TireParams, fx: Vec4, kappa: Vec4, tan_alpha: Vec4) -> Vec4 {
+    let small = kappa.abs().lt(Vec4::splat(SECANT_KAPPA_MIN));
+    let (wx, _, _) = combined_slip_weights(kappa, tan_alpha);
+    let safe = Vec4::select(small, Vec4::splat(1.0), kappa);
+    Vec4::select(small, wx * p.fx.stiffness_per_load(), fx / safe)
 }
 
 /// The forces of one wheel at load `fz` (N), slip ratio `kappa` and slip
@@ -313,36 +316,66 @@ mod tests {
     }
 
     #[test]
-    fn slope_at_origin_is_bcd() {
+    fn secant_stiffness_is_bcd_at_the_origin_and_the_force_over_the_slip_elsewhere() {
         let p = TireParams::default();
-        let fz = 3900.0;
-        let (_, slope) = tire_forces_with_slope(&p, Vec4::splat(fz), &slip(0.0, 0.0));
-        let bcd = p.fx.stiffness_per_load() * fz;
-        assert!(
-            (slope[0] / bcd - 1.0).abs() < 1e-12,
-            "{} vs {bcd}",
-            slope[0]
-        );
+        let bcd = p.fx.stiffness_per_load();
+        let at = |kappa: f64, alpha: f64| {
+            let s = slip(kappa, alpha);
+            let f = tire_forces(&p, Vec4::splat(1.0), &s);
+            secant_stiffness(&p, f.fx, s.kappa, s.tan_alpha)[0]
+        };
+        // Straight: the limit B·C·μ, continuous across the switch at
+        // SECANT_KAPPA_MIN to the Magic Formula's O((Bκ)²) = 1e-6.
+        assert_eq!(at(0.0, 0.0), bcd);
+        for k in [
+            0.99 * SECANT_KAPPA_MIN,
+            1.01 * SECANT_KAPPA_MIN,
+            -1.01 * SECANT_KAPPA_MIN,
+        ] {
+            assert!(
+                (at(k, 0.0) / bcd - 1.0).abs() < 2e-6,
+                "κ {k}: {} vs {bcd}",
+                at(k, 0.0)
+            );
+        }
+        // Elsewhere F_x/κ: never negative (also far beyond the peak, where
+        // the tangent is), never above B·C·μ, falling with the slip.
+        let mut last = bcd;
+        for i in 1..=100 {
+            let k = -(i as f64) / 100.0;
+            let s = at(k, 0.0);
+            let want = wheel_forces(&p, 1.0, k, 0.0).0 / k;
+            assert!(
+                (s - want).abs() <= 1e-12 * want.abs(),
+                "κ {k}: {s} vs {want}"
+            );
+            assert!(
+                s > 0.0 && s <= last * (1.0 + 1e-12),
+                "κ {k}: {s} after {last}"
+            );
+            last = s;
+        }
+        // With side slip the combined weight scales it.
+        let (wx, _, _) = combined_slip_weights(Vec4::splat(-0.05), Vec4::splat(0.1f64.tan()));
+        assert!((at(-0.05, 0.1) - wheel_forces(&p, 1.0, -0.05, 0.1).0 / -0.05).abs() < 1e-12);
+        assert!(at(-0.05, 0.1) < wx[0] * bcd);
     }
 
     #[test]
-    fn analytic_slope_equals_a_fine_central_difference() {
-        let p = TireParams::default();
-        let fz = 4200.0;
-        let fx = |kappa: f64, alpha: f64| wheel_forces(&p, fz, kappa, alpha).0;
-        for &kappa in &[-0.8, -0.2, -0.07, -0.01, 0.003, 0.05, 0.3] {
-            for &alpha in &[0.0, -0.04, 0.01, 0.2] {
-                let (f, slope) = tire_forces_with_slope(&p, Vec4::splat(fz), &slip(kappa, alpha));
-                assert_eq!(f.fx[0], fx(kappa, alpha));
-                let step = 1e-6;
-                let fd = (fx(kappa + step, alpha) - fx(kappa - step, alpha)) / (2.0 * step);
-                let scale = p.fx.stiffness_per_load() * fz;
-                assert!(
-                    (slope[0] - fd).abs() <= 1e-6 * scale,
-                    "kappa {kappa} alpha {alpha}: analytic {}, difference {fd}",
-                    slope[0]
-                );
-            }
+    fn slip_speed_is_the_speed_from_twice_the_guard_and_smooth_below() {
+        let v_low = 2.0;
+        let at = |v: f64| slip_speed(Vec4::splat(v), v_low)[0];
+        assert_eq!(at(0.0), v_low);
+        for v in [4.0, 4.0 + 1e-12, 7.5, 20.0, -20.0] {
+            assert_eq!(at(v), v.abs(), "|V| from 2 v_low up");
         }
+        // Value and slope meet at 2 v_low (the parabola v_low + V²/(4 v_low)
+        // has value 2 v_low and slope 1 there) and it is even.
+        let below = at(4.0 - 1e-9);
+        assert!((below - 4.0).abs() < 2e-9, "{below}");
+        let slope = (at(4.0 - 1e-6) - at(4.0 - 2e-6)) / 1e-6;
+        assert!((slope - 1.0).abs() < 1e-5, "slope {slope}");
+        assert_eq!(at(1.3), at(-1.3));
+        assert!((at(1.0) - (2.0 + 1.0 / 8.0)).abs() < 1e-15);
     }
 }

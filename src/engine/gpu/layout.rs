@@ -411,8 +411,9 @@ pub fn wgsl_prelude() -> String {
     }
     let f = |v: f64| format!("{v:?}");
     s.push_str(&format!(
-        "const GRAVITY: f32 = {};\n",
-        f(crate::model::vehicle::GRAVITY)
+        "const GRAVITY: f32 = {};\nconst SECANT_KAPPA_MIN: f32 = {};\n",
+        f(crate::model::vehicle::GRAVITY),
+        f(crate::model::tire::SECANT_KAPPA_MIN)
     ));
     {
         use crate::engine::batch::divergence as d;
@@ -600,6 +601,7 @@ shader_files![
     "vec4.wgsl",
     "maneuver.wgsl",
     "tire.wgsl",
+    "brake.wgsl",
     "road.wgsl",
     "dynamics.wgsl",
     "exponential.wgsl",
