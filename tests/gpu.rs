@@ -13,7 +13,7 @@ use isdlab::engine::sampling::random_lanes;
 use isdlab::engine::{BatchEvaluator, CpuBackend, EngineError, Lane};
 use isdlab::model::maneuver::ManeuverKind;
 use isdlab::model::network::{preset, presets};
-use isdlab::studies::crosscheck::{run_crosscheck, tolerance_of};
+use isdlab::studies::crosscheck::{run_crosscheck, tolerance_of, SENSITIVITY_FACTOR};
 
 fn gpu() -> Option<GpuBackend> {
     match GpuBackend::new() {
@@ -36,35 +36,39 @@ fn bits(r: &[isdlab::LaneResult]) -> Vec<Vec<u64>> {
         .collect()
 }
 
-/// Every metric of the well-conditioned lanes within its tolerance, and the
-/// report's verdict a pass.
-fn assert_every_metric_within_tolerance(report: &isdlab::studies::crosscheck::CrosscheckReport) {
+/// The crosscheck's verdict, the one rule for every GPU comparison: each
+/// metric of each lane within max(tolerance, C · its own sensitivity), no
+/// lane left out, no divergence on one side only.
+fn assert_crosscheck_passes(report: &isdlab::studies::crosscheck::CrosscheckReport) {
     for (name, d) in &report.metrics {
-        assert!(
-            d.max_rel <= tolerance_of(name),
-            "{name}: max relative difference {:.3e} > {:.0e}",
-            d.max_rel,
-            tolerance_of(name)
+        assert_eq!(
+            d.failed_lanes, 0,
+            "{name}: {} lane(s) beyond max(tolerance, {} × sensitivity); worst {:.3} of the threshold",
+            d.failed_lanes, SENSITIVITY_FACTOR, d.worst_ratio
         );
     }
+    assert_eq!(report.divergence_mismatches, 0);
     assert!(report.pass);
+}
+
+fn crosscheck(
+    g: &mut GpuBackend,
+    cfg: &Config,
+    lanes: usize,
+    seed: u64,
+) -> isdlab::studies::crosscheck::CrosscheckReport {
+    let adapter = g.adapter().clone();
+    let report = run_crosscheck(g, adapter, cfg, lanes, seed).expect("crosscheck");
+    eprintln!("{}", report.table());
+    assert_eq!(report.lanes, lanes);
+    report
 }
 
 #[test]
 fn gpu_matches_the_cpu_reference_on_512_random_lanes_over_the_box() {
     let Some(mut g) = gpu() else { return };
-    let report = run_crosscheck(&mut g, &Config::default(), 512, 1).expect("crosscheck");
-    eprintln!("{}", report.table());
-    assert_eq!(report.lanes, 512);
-    assert_eq!(report.divergence_mismatches, 0);
-    // Lanes that slide to rest with locked wheels are ill-conditioned in
-    // the f64 reference itself; they must stay a small minority.
-    assert!(
-        report.ill_conditioned * 10 <= report.lanes,
-        "{} ill-conditioned",
-        report.ill_conditioned
-    );
-    assert_every_metric_within_tolerance(&report);
+    let report = crosscheck(&mut g, &Config::default(), 512, 1);
+    assert_crosscheck_passes(&report);
 }
 
 #[test]
@@ -246,13 +250,6 @@ fn the_gpu_mirrors_the_time_frame_road_the_metrics_window_and_the_papers_load_tr
     let mut cfg = Config::from_toml_file(&path).expect("configs/liu2023.toml");
     cfg.metrics.start_s = 0.3;
     cfg.road.gd_n0 = Some(1e-4);
-    let report = run_crosscheck(&mut g, &cfg, 128, 3).expect("crosscheck");
-    eprintln!("{}", report.table());
-    assert_eq!(report.divergence_mismatches, 0);
-    assert!(
-        2 * report.ill_conditioned <= report.lanes,
-        "{} ill-conditioned",
-        report.ill_conditioned
-    );
-    assert_every_metric_within_tolerance(&report);
+    let report = crosscheck(&mut g, &cfg, 128, 3);
+    assert_crosscheck_passes(&report);
 }

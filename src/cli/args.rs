@@ -258,6 +258,9 @@ pub struct CrosscheckArgs {
     /// TOML file overriding the defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// ISO 8608 road class A..H (or "none" for a flat road) of every lane, replacing the config's.
+    #[arg(long)]
+    pub road_class: Option<String>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,

@@ -445,15 +445,21 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
             args.lanes
         )));
     }
-    let cfg = Config::load(args.config.as_deref(), &Overrides::default())?;
+    let overrides = Overrides {
+        road_class: args.road_class.clone(),
+        ..Overrides::default()
+    };
+    let cfg = Config::load(args.config.as_deref(), &overrides)?;
     cfg.validate()?;
     let mut gpu = GpuBackend::new().map_err(|e| Failure {
         code: 1,
         message: format!("crosscheck needs a GPU adapter: {e}"),
     })?;
     gpu.set_progress(gpu_progress("crosscheck gpu"));
-    let report =
-        isdlab::studies::crosscheck::run_crosscheck(&mut gpu, &cfg, args.lanes, args.seed)?;
+    let adapter = gpu.adapter().clone();
+    let report = isdlab::studies::crosscheck::run_crosscheck(
+        &mut gpu, adapter, &cfg, args.lanes, args.seed,
+    )?;
     if args.json {
         println!("{}", report.to_json());
     } else {
@@ -465,7 +471,10 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
         Err(Failure {
             code: 1,
             message: format!(
-                "crosscheck failed: max relative difference {:.3e}",
+                "crosscheck failed: {} metric value(s) beyond max(tolerance, {} × sensitivity), {} divergence mismatch(es); max relative difference {:.3e}",
+                report.metrics.iter().map(|(_, d)| d.failed_lanes).sum::<usize>(),
+                isdlab::studies::crosscheck::SENSITIVITY_FACTOR,
+                report.divergence_mismatches,
                 report.max_rel
             ),
         })

@@ -11,8 +11,9 @@ use crate::config::Config;
 use crate::dsp::median;
 use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::engine::error::EngineError;
-use crate::engine::gpu::{AdapterSummary, GpuBackend};
-use crate::engine::metrics::METRIC_NAMES;
+use crate::engine::gpu::AdapterSummary;
+use crate::engine::lane::Lane;
+use crate::engine::metrics::{METRIC_COUNT, METRIC_NAMES};
 use crate::engine::sampling::random_lanes;
 use crate::engine::CpuBackend;
 use crate::model::maneuver::ManeuverKind;
@@ -23,18 +24,17 @@ pub const RMS_TOLERANCE: f64 = 1e-3;
 /// Relative tolerance of peak metrics.
 pub const PEAK_TOLERANCE: f64 = 2e-3;
 
-/// Relative change of the initial speed, and of the brake torques, with
-/// which the f64 reference is run twice more to measure each lane's
-/// conditioning (about f32's unit roundoff).
+/// Relative change of the initial speed, and separately of the brake
+/// torques, with which the f64 reference is run twice more to measure each
+/// lane's own sensitivity (about f32's unit roundoff).
 pub const PERTURBATION: f64 = 1e-7;
-/// A lane is ill-conditioned when either perturbation alone moves one of
-/// its metrics by more than `1/SENSITIVITY_FACTOR` of the metric's
-/// tolerance: in practice a lane that slides to rest with locked wheels,
-/// where the instant of standstill and the body's rocking after it depend
-/// on the last digits (the f64 reference disagrees with itself by up to
-/// 1e-1 there). Such lanes are reported, with the largest ratio of their
-/// GPU difference to their own sensitivity, but cannot be judged by a
-/// fixed tolerance; the check fails if they are more than half the lanes.
+/// The sensitivity allowance C: a metric passes when its difference is
+/// within `max(tolerance, C · sensitivity)`, where the sensitivity is the
+/// metric's own response to [`PERTURBATION`] (the larger of the two
+/// probes). An f32 run differs from the f64 one as if its inputs were
+/// perturbed by a few units of roundoff, so a well-built kernel stays within
+/// a few times its lane's sensitivity wherever that exceeds the tolerance;
+/// beyond C times it, the difference is a bug, not conditioning.
 pub const SENSITIVITY_FACTOR: f64 = 10.0;
 
 /// Tolerance of one metric.
@@ -46,13 +46,27 @@ pub fn tolerance_of(metric: &str) -> f64 {
     }
 }
 
+/// How one metric fared over every lane.
 #[derive(Clone, Debug, Serialize)]
 pub struct MetricDiff {
+    /// Largest relative difference over the judged lanes (∞ where the
+    /// candidate is not finite and the reference is).
     pub max_rel: f64,
     pub median_rel: f64,
     pub tolerance: f64,
     /// Lane index of the maximum.
     pub worst_lane: usize,
+    /// Largest sensitivity of the reference (relative response to
+    /// [`PERTURBATION`], larger probe) over the lanes.
+    pub max_sensitivity: f64,
+    /// Lanes beyond the tolerance but within `C · sensitivity`: those that
+    /// needed the sensitivity allowance.
+    pub allowance_lanes: usize,
+    /// Lanes beyond `max(tolerance, C · sensitivity)`, or not finite.
+    pub failed_lanes: usize,
+    /// Largest ratio of the difference to the lane's threshold
+    /// `max(tolerance, C · sensitivity)` (≤ 1 passes).
+    pub worst_ratio: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -60,23 +74,23 @@ pub struct CrosscheckReport {
     pub lanes: usize,
     pub seed: u64,
     pub adapter: AdapterSummary,
+    /// The candidate backend's name.
+    pub backend: String,
     pub topologies: Vec<String>,
     pub maneuvers: Vec<String>,
+    /// The road class of every lane ("config" where the configuration's
+    /// own road is used).
+    pub road: String,
     /// Per metric, in output order.
     pub metrics: Vec<(String, MetricDiff)>,
     pub max_rel: f64,
     /// Lanes where exactly one backend diverged.
     pub divergence_mismatches: usize,
-    /// Lanes that diverged on both (excluded from the statistics).
+    /// Lanes that diverged on both (nothing to compare).
     pub diverged_both: usize,
-    /// Lanes whose reference is ill-conditioned (see [`PERTURBATION`] and
-    /// [`SENSITIVITY_FACTOR`]): excluded from the per-metric statistics and
-    /// reported apart.
-    pub ill_conditioned: usize,
-    /// Largest ratio of GPU difference to the lane's own sensitivity among
-    /// the ill-conditioned lanes' metrics that differ by more than their
-    /// tolerance (0 if none does).
-    pub ill_conditioned_worst_ratio: f64,
+    /// Lanes where a perturbed reference diverged and the reference did not
+    /// (their sensitivity is infinite: within the allowance).
+    pub probe_divergences: usize,
     pub cpu_wall_s: f64,
     pub gpu_wall_s: f64,
     pub pass: bool,
@@ -94,8 +108,11 @@ fn rel_diff(gpu: f64, cpu: f64) -> f64 {
 /// result against a reference; the final speed relative to the
 /// larger of itself and 1 % of the initial speed `u0` (a car that comes to
 /// rest ends at a speed of 1e-5 m/s or so, whose relative value means
-/// nothing).
+/// nothing). Not finite where `gpu` is not finite and `cpu` is.
 pub fn metric_diff(k: usize, gpu: f64, cpu: f64, u0: f64) -> f64 {
+    if !gpu.is_finite() && cpu.is_finite() {
+        return f64::INFINITY;
+    }
     if METRIC_NAMES[k].0 == "final_speed" {
         if gpu == cpu {
             0.0
@@ -107,23 +124,14 @@ pub fn metric_diff(k: usize, gpu: f64, cpu: f64, u0: f64) -> f64 {
     }
 }
 
-/// Runs `lanes` random lanes (half step-steer-brake, half fishhook-brake)
-/// on both backends.
-pub fn run_crosscheck(
-    gpu: &mut GpuBackend,
-    base: &Config,
-    lanes: usize,
-    seed: u64,
-) -> Result<CrosscheckReport, EngineError> {
+/// The lanes of a crosscheck: `lanes` random parameter sets over the
+/// optimisation box, every preset topology in turn, eight road seeds, half
+/// step-steer-brake and half fishhook-brake; each half with its config.
+pub fn crosscheck_batches(base: &Config, lanes: usize, seed: u64) -> Vec<(Config, Vec<Lane>)> {
     let topologies: Vec<_> = presets().into_iter().map(Arc::new).collect();
     let road_seeds: Vec<u64> = (1..=8).map(|s| s + seed * 1000).collect();
-    let maneuvers = [ManeuverKind::StepSteerBrake, ManeuverKind::FishhookBrake];
-    let mut cpu = CpuBackend::new();
-    let mut cpu_all: Vec<LaneResult> = Vec::new();
-    let mut cpu_perturbed: Vec<[LaneResult; 2]> = Vec::new();
-    let mut gpu_all: Vec<LaneResult> = Vec::new();
-    let (mut cpu_wall, mut gpu_wall) = (0.0, 0.0);
-    for (m, kind) in maneuvers.iter().enumerate() {
+    let mut out = Vec::new();
+    for (m, kind) in CROSSCHECK_MANEUVERS.iter().enumerate() {
         let n = lanes / 2 + if m == 0 { lanes % 2 } else { 0 };
         if n == 0 {
             continue;
@@ -137,113 +145,206 @@ pub fn run_crosscheck(
             &topologies,
             &road_seeds,
         );
-        let t = Instant::now();
-        cpu_all.extend(cpu.evaluate(&cfg, &batch)?);
-        cpu_wall += t.elapsed().as_secs_f64();
-        // Two probes, the initial speed and the brake torques, each changed
-        // by PERTURBATION: the lane's sensitivity is the larger response.
-        let mut by_speed = cfg.clone();
-        by_speed.maneuver.speed *= 1.0 + PERTURBATION;
-        let mut by_brake = cfg.clone();
-        by_brake.maneuver.brake_front_nm *= 1.0 + PERTURBATION;
-        by_brake.maneuver.brake_rear_nm *= 1.0 + PERTURBATION;
-        let probes = [
-            cpu.evaluate(&by_speed, &batch)?,
-            cpu.evaluate(&by_brake, &batch)?,
-        ];
-        cpu_perturbed.extend((0..batch.len()).map(|i| [probes[0][i], probes[1][i]]));
-        let t = Instant::now();
-        gpu_all.extend(gpu.evaluate(&cfg, &batch)?);
-        gpu_wall += t.elapsed().as_secs_f64();
+        out.push((cfg, batch));
     }
-    let u0 = base.maneuver.speed;
+    out
+}
+
+/// The manoeuvres a crosscheck runs.
+pub const CROSSCHECK_MANEUVERS: [ManeuverKind; 2] =
+    [ManeuverKind::StepSteerBrake, ManeuverKind::FishhookBrake];
+
+/// Each lane's sensitivity per metric ([`METRIC_NAMES`] order): the larger
+/// relative response of its metrics to a [`PERTURBATION`] change of the
+/// initial speed and, separately, of both brake torques (∞ where a
+/// perturbed run diverges and the reference does not).
+pub fn sensitivities(
+    reference: &mut dyn BatchEvaluator,
+    cfg: &Config,
+    lanes: &[Lane],
+    results: &[LaneResult],
+) -> Result<Vec<[f64; METRIC_COUNT]>, EngineError> {
+    let mut by_speed = cfg.clone();
+    by_speed.maneuver.speed *= 1.0 + PERTURBATION;
+    let mut by_brake = cfg.clone();
+    by_brake.maneuver.brake_front_nm *= 1.0 + PERTURBATION;
+    by_brake.maneuver.brake_rear_nm *= 1.0 + PERTURBATION;
+    let probes = [
+        reference.evaluate(&by_speed, lanes)?,
+        reference.evaluate(&by_brake, lanes)?,
+    ];
+    let u0 = cfg.maneuver.speed;
+    Ok(results
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let base = r.metrics.to_array();
+            std::array::from_fn(|k| {
+                probes
+                    .iter()
+                    .map(|p| {
+                        if r.diverged {
+                            0.0
+                        } else if p[i].diverged {
+                            f64::INFINITY
+                        } else {
+                            metric_diff(k, p[i].metrics.to_array()[k], base[k], u0)
+                        }
+                    })
+                    .fold(0.0, f64::max)
+            })
+        })
+        .collect())
+}
+
+/// The verdict on a candidate's results against the reference's, lane by
+/// lane and metric by metric: each passes when its difference is within
+/// `max(tolerance, C · sensitivity)`; a non-finite candidate where the
+/// reference is finite fails, and so does a lane where exactly one of the
+/// two diverged. No lane is left out.
+pub struct Verdict {
+    pub metrics: Vec<(String, MetricDiff)>,
+    pub max_rel: f64,
+    pub divergence_mismatches: usize,
+    pub diverged_both: usize,
+    pub probe_divergences: usize,
+    pub pass: bool,
+}
+
+/// Judges `candidate` against `reference` with the reference's
+/// `sensitivity` per lane (see [`Verdict`]); `u0` is the initial speed.
+pub fn judge(
+    reference: &[LaneResult],
+    sensitivity: &[[f64; METRIC_COUNT]],
+    candidate: &[LaneResult],
+    u0: f64,
+) -> Verdict {
     let mut mismatches = 0;
     let mut both = 0;
-    let (mut ill, mut ill_worst) = (0usize, 0.0f64);
-    let mut diffs: Vec<Vec<(f64, usize)>> = vec![Vec::new(); METRIC_NAMES.len()];
-    for (i, (c, g)) in cpu_all.iter().zip(&gpu_all).enumerate() {
+    let mut probe_divergences = 0;
+    let mut diffs: Vec<Vec<(f64, usize)>> = vec![Vec::new(); METRIC_COUNT];
+    let mut metrics: Vec<(String, MetricDiff)> = METRIC_NAMES
+        .iter()
+        .map(|(name, _)| {
+            (
+                name.to_string(),
+                MetricDiff {
+                    max_rel: 0.0,
+                    median_rel: 0.0,
+                    tolerance: tolerance_of(name),
+                    worst_lane: 0,
+                    max_sensitivity: 0.0,
+                    allowance_lanes: 0,
+                    failed_lanes: 0,
+                    worst_ratio: 0.0,
+                },
+            )
+        })
+        .collect();
+    for (i, (c, g)) in reference.iter().zip(candidate).enumerate() {
         match (c.diverged, g.diverged) {
             (true, true) => both += 1,
             (false, false) => {
                 let (cv, gv) = (c.metrics.to_array(), g.metrics.to_array());
-                let probes = &cpu_perturbed[i];
-                let lane: Vec<(f64, f64, f64)> = (0..cv.len())
-                    .map(|k| {
-                        let sens = probes
-                            .iter()
-                            .map(|p| {
-                                if p.diverged {
-                                    f64::INFINITY
-                                } else {
-                                    metric_diff(k, p.metrics.to_array()[k], cv[k], u0)
-                                }
-                            })
-                            .fold(0.0, f64::max);
-                        (
-                            metric_diff(k, gv[k], cv[k], u0),
-                            sens,
-                            tolerance_of(METRIC_NAMES[k].0),
-                        )
-                    })
-                    .collect();
-                if lane
-                    .iter()
-                    .any(|&(_, sens, tol)| sens * SENSITIVITY_FACTOR > tol)
-                {
-                    ill += 1;
-                    for &(d, sens, tol) in &lane {
-                        if d > tol {
-                            ill_worst =
-                                ill_worst.max(if sens > 0.0 { d / sens } else { f64::INFINITY });
-                        }
+                if sensitivity[i].iter().any(|s| s.is_infinite()) {
+                    probe_divergences += 1;
+                }
+                for (k, (_, m)) in metrics.iter_mut().enumerate() {
+                    let d = metric_diff(k, gv[k], cv[k], u0);
+                    let sens = sensitivity[i][k];
+                    let threshold = m.tolerance.max(SENSITIVITY_FACTOR * sens);
+                    m.max_sensitivity = m.max_sensitivity.max(sens);
+                    let ok = d.is_finite() && d <= threshold;
+                    if !ok {
+                        m.failed_lanes += 1;
+                    } else if d > m.tolerance {
+                        m.allowance_lanes += 1;
                     }
-                } else {
-                    for (k, &(d, _, _)) in lane.iter().enumerate() {
-                        diffs[k].push((d, i));
-                    }
+                    let ratio = if d.is_finite() {
+                        d / threshold
+                    } else {
+                        f64::INFINITY
+                    };
+                    m.worst_ratio = m.worst_ratio.max(ratio);
+                    diffs[k].push((if d.is_nan() { f64::INFINITY } else { d }, i));
                 }
             }
             _ => mismatches += 1,
         }
     }
-    let mut metrics = Vec::new();
     let mut max_rel: f64 = 0.0;
-    let mut pass = mismatches == 0 && 2 * ill <= cpu_all.len();
-    for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+    let mut pass = mismatches == 0;
+    for (k, (_, m)) in metrics.iter_mut().enumerate() {
         let (max, worst) =
             diffs[k].iter().fold(
                 (0.0f64, 0usize),
                 |acc, &(d, i)| if d > acc.0 { (d, i) } else { acc },
             );
         let vals: Vec<f64> = diffs[k].iter().map(|d| d.0).collect();
-        let tol = tolerance_of(name);
-        pass &= max <= tol && vals.iter().all(|v| v.is_finite());
+        m.max_rel = max;
+        m.worst_lane = worst;
+        m.median_rel = median(&vals);
         max_rel = max_rel.max(max);
-        metrics.push((
-            name.to_string(),
-            MetricDiff {
-                max_rel: max,
-                median_rel: median(&vals),
-                tolerance: tol,
-                worst_lane: worst,
-            },
-        ));
+        pass &= m.failed_lanes == 0;
     }
-    Ok(CrosscheckReport {
-        lanes: cpu_all.len(),
-        seed,
-        adapter: gpu.adapter().clone(),
-        topologies: PRESET_NAMES.iter().map(|s| s.to_string()).collect(),
-        maneuvers: maneuvers.iter().map(|k| k.name().to_string()).collect(),
+    Verdict {
         metrics,
         max_rel,
         divergence_mismatches: mismatches,
         diverged_both: both,
-        ill_conditioned: ill,
-        ill_conditioned_worst_ratio: ill_worst,
+        probe_divergences,
+        pass,
+    }
+}
+
+/// Runs `lanes` random lanes ([`crosscheck_batches`]) on the CPU reference
+/// and on `candidate` (the GPU, or any evaluator), and judges every lane
+/// ([`judge`]). `adapter` describes the candidate's device.
+pub fn run_crosscheck(
+    candidate: &mut dyn BatchEvaluator,
+    adapter: AdapterSummary,
+    base: &Config,
+    lanes: usize,
+    seed: u64,
+) -> Result<CrosscheckReport, EngineError> {
+    let mut cpu = CpuBackend::new();
+    let mut cpu_all: Vec<LaneResult> = Vec::new();
+    let mut sens_all: Vec<[f64; METRIC_COUNT]> = Vec::new();
+    let mut gpu_all: Vec<LaneResult> = Vec::new();
+    let (mut cpu_wall, mut gpu_wall) = (0.0, 0.0);
+    for (cfg, batch) in crosscheck_batches(base, lanes, seed) {
+        let t = Instant::now();
+        let reference = cpu.evaluate(&cfg, &batch)?;
+        cpu_wall += t.elapsed().as_secs_f64();
+        sens_all.extend(sensitivities(&mut cpu, &cfg, &batch, &reference)?);
+        cpu_all.extend(reference);
+        let t = Instant::now();
+        gpu_all.extend(candidate.evaluate(&cfg, &batch)?);
+        gpu_wall += t.elapsed().as_secs_f64();
+    }
+    let v = judge(&cpu_all, &sens_all, &gpu_all, base.maneuver.speed);
+    Ok(CrosscheckReport {
+        lanes: cpu_all.len(),
+        seed,
+        adapter,
+        backend: candidate.backend_name().to_string(),
+        topologies: PRESET_NAMES.iter().map(|s| s.to_string()).collect(),
+        maneuvers: CROSSCHECK_MANEUVERS
+            .iter()
+            .map(|k| k.name().to_string())
+            .collect(),
+        road: match base.road.class {
+            Some(c) => format!("{c:?}"),
+            None => "flat".to_string(),
+        },
+        metrics: v.metrics,
+        max_rel: v.max_rel,
+        divergence_mismatches: v.divergence_mismatches,
+        diverged_both: v.diverged_both,
+        probe_divergences: v.probe_divergences,
         cpu_wall_s: cpu_wall,
         gpu_wall_s: gpu_wall,
-        pass,
+        pass: v.pass,
     })
 }
 
@@ -252,22 +353,39 @@ impl CrosscheckReport {
     pub fn to_json(&self) -> serde_json::Value {
         let mut m = serde_json::Map::new();
         for (name, d) in &self.metrics {
-            m.insert(name.clone(), serde_json::json!({"max_rel": d.max_rel, "median_rel": d.median_rel, "tolerance": d.tolerance, "worst_lane": d.worst_lane}));
+            m.insert(
+                name.clone(),
+                serde_json::json!({
+                    "max_rel": crate::json::json_number(d.max_rel),
+                    "median_rel": crate::json::json_number(d.median_rel),
+                    "tolerance": d.tolerance,
+                    "worst_lane": d.worst_lane,
+                    "max_sensitivity": crate::json::json_number(d.max_sensitivity),
+                    "allowance_lanes": d.allowance_lanes,
+                    "failed_lanes": d.failed_lanes,
+                    "worst_ratio": crate::json::json_number(d.worst_ratio),
+                }),
+            );
         }
         serde_json::json!({
             "lanes": self.lanes,
             "seed": self.seed,
             "adapter": self.adapter,
+            "backend": self.backend,
             "topologies": self.topologies,
             "maneuvers": self.maneuvers,
+            "road": self.road,
             "metrics": m,
-            "max_rel": self.max_rel,
+            "max_rel": crate::json::json_number(self.max_rel),
             "tolerance": {"rms": RMS_TOLERANCE, "peak": PEAK_TOLERANCE},
+            "threshold": {
+                "rule": "|candidate - cpu| <= max(tolerance, sensitivity_factor * sensitivity), relative",
+                "perturbation": PERTURBATION,
+                "sensitivity_factor": SENSITIVITY_FACTOR,
+            },
             "divergence_mismatches": self.divergence_mismatches,
             "diverged_both": self.diverged_both,
-            "ill_conditioned": {"lanes": self.ill_conditioned,
-                "worst_ratio_to_sensitivity": self.ill_conditioned_worst_ratio,
-                "perturbation": PERTURBATION, "sensitivity_factor": SENSITIVITY_FACTOR},
+            "probe_divergences": self.probe_divergences,
             "cpu_wall_s": self.cpu_wall_s,
             "gpu_wall_s": self.gpu_wall_s,
             "pass": self.pass,
@@ -277,42 +395,53 @@ impl CrosscheckReport {
     /// A readable table.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "isdlab crosscheck: {} lanes (seed {}), topologies {}, manoeuvres {}\nadapter: {} ({}, {}, {})\n",
+            "isdlab crosscheck: {} lanes (seed {}), topologies {}, manoeuvres {}, road {}\n\
+             adapter: {} ({}, {}, {})\n\
+             threshold per lane and metric: max(tolerance, {SENSITIVITY_FACTOR} × sensitivity), \
+             sensitivity = relative response of the f64 reference to a {PERTURBATION:.0e} change \
+             of the initial speed or the brake torques\n",
             self.lanes,
             self.seed,
             self.topologies.join(" "),
             self.maneuvers.join(", "),
+            self.road,
             self.adapter.name,
             self.adapter.driver,
             self.adapter.backend,
             self.adapter.device_type
         );
         s.push_str(&format!(
-            "{:<18} {:>12} {:>12} {:>10}  {}\n",
-            "metric", "max rel", "median rel", "tolerance", ""
+            "{:<16} {:>10} {:>10} {:>9} {:>10} {:>9} {:>6} {:>9}  {}\n",
+            "metric",
+            "max rel",
+            "median rel",
+            "tolerance",
+            "max sens",
+            "allowance",
+            "failed",
+            "worst/thr",
+            ""
         ));
         for (name, d) in &self.metrics {
-            let ok = if d.max_rel <= d.tolerance {
-                "ok"
-            } else {
-                "FAIL"
-            };
+            let ok = if d.failed_lanes == 0 { "ok" } else { "FAIL" };
             s.push_str(&format!(
-                "{name:<18} {:>12.3e} {:>12.3e} {:>10.0e}  {ok}\n",
-                d.max_rel, d.median_rel, d.tolerance
+                "{name:<16} {:>10.3e} {:>10.3e} {:>9.0e} {:>10.2e} {:>9} {:>6} {:>9.3}  {ok}\n",
+                d.max_rel,
+                d.median_rel,
+                d.tolerance,
+                d.max_sensitivity,
+                d.allowance_lanes,
+                d.failed_lanes,
+                d.worst_ratio
             ));
         }
         s.push_str(&format!(
-            "ill-conditioned lanes {} of {} (a {PERTURBATION:.0e} change of the initial speed or the \
-             brake torques moves a metric by over a tenth of its tolerance; not in the table): \
-             worst GPU difference beyond tolerance {:.1}× the lane's own sensitivity\n",
-            self.ill_conditioned, self.lanes, self.ill_conditioned_worst_ratio
-        ));
-        s.push_str(&format!(
-            "divergence mismatches {}, diverged on both {}; cpu {:.2} s, gpu {:.2} s\n{}\n",
+            "divergence mismatches {}, diverged on both {}, perturbed reference diverged {}; cpu {:.2} s, {} {:.2} s\n{}\n",
             self.divergence_mismatches,
             self.diverged_both,
+            self.probe_divergences,
             self.cpu_wall_s,
+            self.backend,
             self.gpu_wall_s,
             if self.pass { "PASS" } else { "FAIL" }
         ));

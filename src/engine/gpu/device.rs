@@ -30,6 +30,18 @@ impl AdapterSummary {
         }
     }
 
+    /// A summary for an evaluator that has no graphics adapter (a CPU
+    /// backend, or a test's own evaluator), named `name`.
+    pub fn without_adapter(name: &str) -> AdapterSummary {
+        AdapterSummary {
+            name: name.to_string(),
+            driver: "none".to_string(),
+            driver_info: String::new(),
+            backend: "none".to_string(),
+            device_type: "Cpu".to_string(),
+        }
+    }
+
     /// True for a software adapter (lavapipe / llvmpipe and the like).
     pub fn is_cpu(&self) -> bool {
         self.device_type == "Cpu"
