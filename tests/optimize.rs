@@ -34,6 +34,80 @@ fn front(n: &Nsga2) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// Non-dominated subset (minimisation) of a sampled front.
+fn non_dominated(points: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    let dominates = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x <= y) && a != b;
+    points
+        .iter()
+        .filter(|p| !points.iter().any(|q| dominates(q, p)))
+        .cloned()
+        .collect()
+}
+
+/// The analytic Pareto front of a constrained benchmark, sampled at `n`
+/// points per piece of its known Pareto-optimal set (Deb, "Multi-Objective
+/// Optimization using Evolutionary Algorithms", 2001; the sets pymoo's
+/// `pareto_front()` evaluates), through the problem's own objectives:
+/// * BNH: x1 = x2 ∈ [0, 3], and x1 ∈ [3, 5] with x2 = 3;
+/// * TNK: the boundary r(θ)² = 1 + 0.1 cos 16θ of its first constraint
+///   (x = r cos θ, y = r sin θ) where the second holds, non-dominated;
+/// * OSY: its five pieces AB, BC, CD, DE, EF.
+fn analytic_front(problem: Benchmark, n: usize) -> Vec<Vec<f64>> {
+    let lin = |a: f64, b: f64| (0..n).map(move |i| a + (b - a) * i as f64 / (n - 1) as f64);
+    let xs: Vec<Vec<f64>> = match problem {
+        Benchmark::Bnh => lin(0.0, 3.0)
+            .map(|x| vec![x, x])
+            .chain(lin(3.0, 5.0).map(|x| vec![x, 3.0]))
+            .collect(),
+        Benchmark::Tnk => lin(1e-6, std::f64::consts::FRAC_PI_2 - 1e-6)
+            .map(|t| {
+                let r = (1.0 + 0.1 * (16.0 * t).cos()).sqrt();
+                vec![r * t.cos(), r * t.sin()]
+            })
+            .filter(|x| (x[0] - 0.5).powi(2) + (x[1] - 0.5).powi(2) <= 0.5)
+            .collect(),
+        Benchmark::Osy => lin(1.0, 5.0)
+            .flat_map(|x3| {
+                [
+                    vec![5.0, 1.0, x3, 0.0, 5.0, 0.0],
+                    vec![5.0, 1.0, x3, 0.0, 1.0, 0.0],
+                ]
+            })
+            .chain(lin(4.056, 5.0).map(|x1| vec![x1, (x1 - 2.0) / 3.0, 1.0, 0.0, 1.0, 0.0]))
+            .chain(lin(1.0, 3.732).map(|x3| vec![0.0, 2.0, x3, 0.0, 1.0, 0.0]))
+            .chain(lin(0.0, 1.0).map(|x1| vec![x1, 2.0 - x1, 1.0, 0.0, 1.0, 0.0]))
+            .collect(),
+        _ => unreachable!("analytic fronts of the constrained benchmarks only"),
+    };
+    // The Pareto-optimal sets are feasible (to rounding at their edges).
+    for x in &xs {
+        let e = problem.eval(x);
+        assert!(
+            e.g.iter().all(|g| *g <= 1e-9),
+            "{}: {x:?} infeasible: {:?}",
+            problem.name(),
+            e.g
+        );
+    }
+    non_dominated(xs.iter().map(|x| problem.eval(x).f).collect())
+}
+
+#[test]
+fn the_sampled_analytic_fronts_are_fine_enough_to_bound_with() {
+    // Doubling the sampling changes each front's hypervolume by under
+    // 1e-3: the sampled value is the continuous front's to that precision.
+    for problem in [Benchmark::Bnh, Benchmark::Tnk, Benchmark::Osy] {
+        let reference = problem.reference_point();
+        let coarse = hypervolume(&analytic_front(problem, 1000), &reference).unwrap();
+        let fine = hypervolume(&analytic_front(problem, 2000), &reference).unwrap();
+        assert!(
+            (fine - coarse).abs() <= 1e-3 * fine,
+            "{}: {coarse} vs {fine}",
+            problem.name()
+        );
+    }
+}
+
 #[test]
 fn zdt1_converges_to_the_analytical_front() {
     // 100 × 250 = 25 000 evaluations, as the reference budget.
@@ -43,16 +117,25 @@ fn zdt1_converges_to_the_analytical_front() {
     eprintln!("ZDT1 IGD after 25 000 evaluations: {d:.5}");
     assert!(d < 0.01, "IGD {d}");
     let hv = hypervolume(&front(&n), &[1.1, 1.1]).unwrap();
-    // The true front's hypervolume is 1.1² − 1/3·… ≈ 0.8716.
-    assert!(hv > 0.866 && hv < 0.8717, "hypervolume {hv}");
+    // Upper bound, analytic: the front f2 = 1 − √f1, f1 ∈ [0, 1], dominates
+    // 1.1² − ∫₀¹ (1 − √f1) df1 = 1.21 − 1/3 of the box up to (1.1, 1.1); no
+    // finite set exceeds it.
+    let analytic = 1.21 - 1.0 / 3.0;
+    // Lower bound: 100 points of the analytic front evenly spaced in f1 (as
+    // many as the population), less 0.5 %.
+    let even = hypervolume(&zdt1_front(100), &[1.1, 1.1]).unwrap();
+    eprintln!("ZDT1 hypervolume {hv:.5}: analytic {analytic:.5}, 100 even points {even:.5}");
+    assert!(hv <= analytic && hv >= 0.995 * even, "hypervolume {hv}");
 }
 
 #[test]
 fn every_reported_point_of_a_constrained_problem_is_feasible() {
-    for (problem, min_hv) in [
-        (Benchmark::Bnh, 5900.0),
-        (Benchmark::Tnk, 0.42),
-        (Benchmark::Osy, 15_000.0),
+    // Least share of the analytic front's hypervolume a converged 100-point
+    // run reaches (measured: BNH 99.4 %, TNK 98.7 %, OSY 97.9 %).
+    for (problem, floor) in [
+        (Benchmark::Bnh, 0.98),
+        (Benchmark::Tnk, 0.97),
+        (Benchmark::Osy, 0.95),
     ] {
         let n = run(problem, 100, 100, 3);
         let set = pareto_set(&n.state.population);
@@ -72,11 +155,22 @@ fn every_reported_point_of_a_constrained_problem_is_feasible() {
                 .all(|(x, (l, u))| x >= l && x <= u));
         }
         let hv = hypervolume(&front(&n), &problem.reference_point()).unwrap();
+        // Bounds from the analytic front (see analytic_front; its sampled
+        // hypervolume is the continuous front's to 1e-3): no feasible set
+        // exceeds it (1e-3 for the sampling), and the run reaches `floor`
+        // of it.
+        let analytic =
+            hypervolume(&analytic_front(problem, 2000), &problem.reference_point()).unwrap();
         eprintln!(
-            "{}: hypervolume {hv:.4} after 10 000 evaluations",
+            "{}: hypervolume {hv:.4} after 10 000 evaluations, analytic front {analytic:.4} ({:.2} %)",
+            problem.name(),
+            100.0 * hv / analytic
+        );
+        assert!(
+            hv <= analytic * (1.0 + 1e-3) && hv >= floor * analytic,
+            "{}: hypervolume {hv} vs analytic {analytic}",
             problem.name()
         );
-        assert!(hv > min_hv, "{}: hypervolume {hv}", problem.name());
     }
 }
 
@@ -88,8 +182,25 @@ fn dtlz2_spreads_over_the_sphere() {
         assert!((r - 1.0).abs() < 0.1, "point off the unit sphere: r = {r}");
     }
     let hv = hypervolume(&front(&n), &[1.1, 1.1, 1.1]).unwrap();
-    // The sphere octant's hypervolume against 1.1³ is 1.331 − π/6 ≈ 0.8074.
-    assert!(hv > 0.65 && hv < 0.8074, "hypervolume {hv}");
+    // Upper bound, analytic: the octant of the unit sphere dominates
+    // 1.1³ − π/6 of the box up to (1.1, 1.1, 1.1).
+    let analytic = 1.331 - std::f64::consts::PI / 6.0;
+    // Lower bound: the 91 points of the true front on the simplex lattice
+    // with 12 divisions (Das & Dennis; pymoo's reference directions for
+    // DTLZ2) projected onto the sphere, less 10 %: NSGA-II's crowding
+    // distance spreads three objectives less evenly than a lattice (the
+    // reason NSGA-III exists; measured here 94 % of the lattice's value).
+    let mut lattice = Vec::new();
+    for i in 0..=12 {
+        for j in 0..=12 - i {
+            let w = [i as f64, j as f64, (12 - i - j) as f64];
+            let norm = w.iter().map(|v| v * v).sum::<f64>().sqrt();
+            lattice.push(w.iter().map(|v| v / norm).collect::<Vec<f64>>());
+        }
+    }
+    let even = hypervolume(&lattice, &[1.1, 1.1, 1.1]).unwrap();
+    eprintln!("DTLZ2 hypervolume {hv:.4}: analytic {analytic:.4}, 91 lattice points {even:.4}");
+    assert!(hv <= analytic && hv >= 0.90 * even, "hypervolume {hv}");
 }
 
 #[test]
