@@ -83,7 +83,9 @@ fn physics_suite(backend: &mut dyn BatchEvaluator) {
     );
 
     // On a rough straight road the front corner matches the linear
-    // quarter-car (mean of 20 road seeds, within 12 %).
+    // quarter-car (mean of 20 road seeds). Measured on both backends: SWS
+    // 2.6 % and DTL 1.9 % below the quarter-car (the full car couples its
+    // corners through pitch, roll and the bars); the bounds are about 3×.
     let mut cfg = Config::default();
     cfg.maneuver.kind = ManeuverKind::Straight;
     cfg.road.fade_start_m = cfg.vehicle.wheelbase();
@@ -100,13 +102,20 @@ fn physics_suite(backend: &mut dyn BatchEvaluator) {
     .expect("Y(s)");
     let sws = mean(&|x| x.metrics.sws_rms);
     let dtl = mean(&|x| x.metrics.dtl_rms);
+    eprintln!(
+        "{name}: quarter-car SWS {sws:.5} / {:.5} = {:.4}, DTL {dtl:.5} / {:.5} = {:.4}",
+        q.sws,
+        sws / q.sws,
+        q.dtl_kn,
+        dtl / q.dtl_kn
+    );
     assert!(
-        (sws / q.sws - 1.0).abs() < 0.12,
+        (sws / q.sws - 1.0).abs() < 0.08,
         "{name}: SWS {sws} vs {}",
         q.sws
     );
     assert!(
-        (dtl / q.dtl_kn - 1.0).abs() < 0.12,
+        (dtl / q.dtl_kn - 1.0).abs() < 0.06,
         "{name}: DTL {dtl} vs {}",
         q.dtl_kn
     );

@@ -63,17 +63,19 @@ fn braking_moment(geometric: bool) -> (f64, f64, f64) {
 #[test]
 fn in_steady_braking_the_tire_loads_carry_m_t_a_h1_plus_the_pitched_body_weight_shift() {
     let (moment, expected, _) = braking_moment(true);
+    // Measured 0.14 % (3496.2 against 3491.2 N·m); the bound is about 3×.
     assert!(
-        (moment - expected).abs() <= 0.02 * expected.abs(),
-        "tire-load moment {moment} N·m, expected {expected} N·m (2 %)"
+        (moment - expected).abs() <= 0.005 * expected.abs(),
+        "tire-load moment {moment} N·m, expected {expected} N·m (0.5 %)"
     );
 }
 
 #[test]
 fn without_geometric_transfer_braking_moves_only_the_papers_elastic_share() {
     let (moment, expected, elastic) = braking_moment(false);
+    // Measured 0.29 % (1790.7 against 1785.6 N·m); the bound is about 3×.
     assert!(
-        (moment - elastic).abs() <= 0.02 * elastic.abs(),
+        (moment - elastic).abs() <= 0.009 * elastic.abs(),
         "tire-load moment {moment} N·m, the paper's m_t a h3 + weight shift {elastic} N·m"
     );
     assert!(moment < 0.8 * expected, "{moment} vs complete {expected}");
@@ -108,17 +110,19 @@ fn cornering_moment(geometric: bool) -> (f64, f64, f64) {
 #[test]
 fn in_steady_cornering_the_tire_loads_carry_m_t_a_h1_plus_the_rolled_body_weight_shift() {
     let (moment, expected, _) = cornering_moment(true);
+    // Measured 0.25 % (3103.3 against 3111.1 N·m); the bound is about 3×.
     assert!(
-        (moment - expected).abs() <= 0.02 * expected.abs(),
-        "tire-load moment {moment} N·m, expected {expected} N·m (2 %)"
+        (moment - expected).abs() <= 0.0075 * expected.abs(),
+        "tire-load moment {moment} N·m, expected {expected} N·m (0.75 %)"
     );
 }
 
 #[test]
 fn without_geometric_transfer_cornering_moves_only_the_papers_elastic_share() {
     let (moment, _, elastic) = cornering_moment(false);
+    // Measured 0.31 % (2508.7 against 2516.5 N·m); the bound is about 3×.
     assert!(
-        (moment - elastic).abs() <= 0.02 * elastic.abs(),
+        (moment - elastic).abs() <= 0.01 * elastic.abs(),
         "tire-load moment {moment} N·m, the paper's share {elastic} N·m"
     );
 }

@@ -20,11 +20,19 @@ fn long_spec(class: RoadClass, seed: u64) -> RoadSpec {
 }
 
 /// Octave-band averages of the estimated PSD and of the target over the same
-/// bins, for bands from 0.05 to 5 cycle/m.
-fn band_ratios(spec: &RoadSpec, x: &[f64]) -> Vec<(f64, f64)> {
+/// bins, for bands from 0.05 to 5 cycle/m, with each band's statistical
+/// bound: (centre, estimate/target, bound on |ratio − 1|).
+///
+/// The bound is four standard errors of a Welch estimate averaged over a
+/// band: each periodogram bin of a Gaussian process is χ²₂/2, relative
+/// standard deviation 1; averaging M bins of K independent segments gives
+/// 1/√(K·M). K counts only non-overlapping segments (the 50 %-overlapped
+/// Hann segments add less than that), so the bound is conservative.
+fn band_ratios(spec: &RoadSpec, x: &[f64]) -> Vec<(f64, f64, f64)> {
     let fs = 1.0 / spec.spacing_m;
+    const SEGMENT: usize = 4096;
     // 4096 samples = 204.8 m segments, bin spacing 0.0049 cycle/m.
-    let est = welch_psd(x, fs, 4096);
+    let est = welch_psd(x, fs, SEGMENT);
     let target = Spectrum {
         freq: est.freq.clone(),
         value: est.freq.iter().map(|&n| spec.psd(n)).collect(),
@@ -33,30 +41,35 @@ fn band_ratios(spec: &RoadSpec, x: &[f64]) -> Vec<(f64, f64)> {
     let t = octave_band_average(&target, 0.05, 5.0);
     assert_eq!(e.len(), t.len());
     assert_eq!(e.len(), 7, "bands 0.05-0.1-…-3.2-5 cycle/m");
+    let independent = (x.len() / SEGMENT) as f64;
     e.iter()
         .zip(&t)
         .map(|(&(c, ev), &(ct, tv))| {
             assert_eq!(c, ct);
-            (c, ev / tv)
+            // The band [lo, hi) with geometric centre c: hi = 2 lo, or 5 at the top.
+            let lo = if c > 4.0 { 3.2 } else { c / 2f64.sqrt() };
+            let hi = if c > 4.0 { 5.0 } else { 2.0 * lo };
+            let bins = est.freq.iter().filter(|&&f| f >= lo && f < hi).count() as f64;
+            (c, ev / tv, 4.0 / (independent * bins).sqrt())
         })
         .collect()
 }
 
 #[test]
-fn class_b_psd_matches_iso_8608_within_25_percent() {
+fn class_b_psd_matches_iso_8608_within_four_standard_errors() {
     for (class, seed) in [(RoadClass::B, 1), (RoadClass::B, 7), (RoadClass::D, 3)] {
         let spec = long_spec(class, seed);
         let road = RoadProfile::generate(&spec).unwrap();
         for track in [Track::Left, Track::Right] {
             let ratios = band_ratios(&spec, &stationary(&road, &spec, track));
-            for (centre, ratio) in &ratios {
+            for (centre, ratio, bound) in &ratios {
                 println!(
-                    "class {} seed {seed} {track:?}: band {centre:.3} cycle/m estimate/target = {ratio:.3}",
+                    "class {} seed {seed} {track:?}: band {centre:.3} cycle/m estimate/target = {ratio:.3} (bound ±{bound:.3})",
                     class.letter()
                 );
                 assert!(
-                    (0.75..=1.25).contains(ratio),
-                    "class {class:?} seed {seed} {track:?} band {centre}: ratio {ratio}"
+                    (ratio - 1.0).abs() <= *bound,
+                    "class {class:?} seed {seed} {track:?} band {centre}: ratio {ratio}, bound ±{bound}"
                 );
             }
         }
