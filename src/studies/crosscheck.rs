@@ -30,8 +30,8 @@ pub const PEAK_TOLERANCE: f64 = 2e-3;
 pub const PERTURBATION: f64 = 1e-7;
 /// The sensitivity allowance C: a metric passes when its difference is
 /// within `max(tolerance, C · sensitivity)`, where the sensitivity is the
-/// metric's own response to [`PERTURBATION`] (the larger of the two
-/// probes). An f32 run differs from the f64 one as if its inputs were
+/// metric's own response to ±[`PERTURBATION`] (the largest of the four
+/// probes of [`sensitivities`]). An f32 run differs from the f64 one as if its inputs were
 /// perturbed by a few units of roundoff, so a well-built kernel stays within
 /// a few times its lane's sensitivity wherever that exceeds the tolerance;
 /// beyond C times it, the difference is a bug, not conditioning.
@@ -57,7 +57,7 @@ pub struct MetricDiff {
     /// Lane index of the maximum.
     pub worst_lane: usize,
     /// Largest sensitivity of the reference (relative response to
-    /// [`PERTURBATION`], larger probe) over the lanes.
+    /// ±[`PERTURBATION`], largest probe) over the lanes.
     pub max_sensitivity: f64,
     /// Lanes beyond the tolerance but within `C · sensitivity`: those that
     /// needed the sensitivity allowance.
@@ -91,6 +91,11 @@ pub struct CrosscheckReport {
     /// Lanes where a perturbed reference diverged and the reference did not
     /// (their sensitivity is infinite: within the allowance).
     pub probe_divergences: usize,
+    /// Lanes where at least one metric needed the sensitivity allowance, and
+    /// the largest ratio of a difference beyond its tolerance to the lane's
+    /// own sensitivity.
+    pub allowance_lanes: usize,
+    pub worst_ratio_to_sensitivity: f64,
     pub cpu_wall_s: f64,
     pub gpu_wall_s: f64,
     pub pass: bool,
@@ -154,25 +159,29 @@ pub fn crosscheck_batches(base: &Config, lanes: usize, seed: u64) -> Vec<(Config
 pub const CROSSCHECK_MANEUVERS: [ManeuverKind; 2] =
     [ManeuverKind::StepSteerBrake, ManeuverKind::FishhookBrake];
 
-/// Each lane's sensitivity per metric ([`METRIC_NAMES`] order): the larger
-/// relative response of its metrics to a [`PERTURBATION`] change of the
-/// initial speed and, separately, of both brake torques (∞ where a
-/// perturbed run diverges and the reference does not).
+/// Each lane's sensitivity per metric ([`METRIC_NAMES`] order): the largest
+/// relative response of its metrics to a change of ±[`PERTURBATION`] of the
+/// initial speed and, separately, of both brake torques (four probes; ∞
+/// where a perturbed run diverges and the reference does not). Both signs,
+/// because near an event (a wheel that just leaves the road, or just does
+/// not) the response can be one-sided: a lane measured at +10⁻⁷ only
+/// responded 20 times less than at −10⁻⁷.
 pub fn sensitivities(
     reference: &mut dyn BatchEvaluator,
     cfg: &Config,
     lanes: &[Lane],
     results: &[LaneResult],
 ) -> Result<Vec<[f64; METRIC_COUNT]>, EngineError> {
-    let mut by_speed = cfg.clone();
-    by_speed.maneuver.speed *= 1.0 + PERTURBATION;
-    let mut by_brake = cfg.clone();
-    by_brake.maneuver.brake_front_nm *= 1.0 + PERTURBATION;
-    by_brake.maneuver.brake_rear_nm *= 1.0 + PERTURBATION;
-    let probes = [
-        reference.evaluate(&by_speed, lanes)?,
-        reference.evaluate(&by_brake, lanes)?,
-    ];
+    let mut probes = Vec::new();
+    for sign in [1.0, -1.0] {
+        let mut by_speed = cfg.clone();
+        by_speed.maneuver.speed *= 1.0 + sign * PERTURBATION;
+        probes.push(reference.evaluate(&by_speed, lanes)?);
+        let mut by_brake = cfg.clone();
+        by_brake.maneuver.brake_front_nm *= 1.0 + sign * PERTURBATION;
+        by_brake.maneuver.brake_rear_nm *= 1.0 + sign * PERTURBATION;
+        probes.push(reference.evaluate(&by_brake, lanes)?);
+    }
     let u0 = cfg.maneuver.speed;
     Ok(results
         .iter()
@@ -208,6 +217,11 @@ pub struct Verdict {
     pub divergence_mismatches: usize,
     pub diverged_both: usize,
     pub probe_divergences: usize,
+    /// Lanes where at least one metric needed the sensitivity allowance.
+    pub allowance_lanes: usize,
+    /// Largest ratio of a difference beyond the tolerance to its lane's own
+    /// sensitivity (0 if none is beyond the tolerance).
+    pub worst_ratio_to_sensitivity: f64,
     pub pass: bool,
 }
 
@@ -222,6 +236,8 @@ pub fn judge(
     let mut mismatches = 0;
     let mut both = 0;
     let mut probe_divergences = 0;
+    let mut allowance_lanes = 0;
+    let mut worst_ratio_to_sensitivity: f64 = 0.0;
     let mut diffs: Vec<Vec<(f64, usize)>> = vec![Vec::new(); METRIC_COUNT];
     let mut metrics: Vec<(String, MetricDiff)> = METRIC_NAMES
         .iter()
@@ -249,6 +265,7 @@ pub fn judge(
                 if sensitivity[i].iter().any(|s| s.is_infinite()) {
                     probe_divergences += 1;
                 }
+                let mut needed_allowance = false;
                 for (k, (_, m)) in metrics.iter_mut().enumerate() {
                     let d = metric_diff(k, gv[k], cv[k], u0);
                     let sens = sensitivity[i][k];
@@ -259,6 +276,11 @@ pub fn judge(
                         m.failed_lanes += 1;
                     } else if d > m.tolerance {
                         m.allowance_lanes += 1;
+                        needed_allowance = true;
+                    }
+                    if d > m.tolerance {
+                        worst_ratio_to_sensitivity = worst_ratio_to_sensitivity
+                            .max(if sens > 0.0 { d / sens } else { f64::INFINITY });
                     }
                     let ratio = if d.is_finite() {
                         d / threshold
@@ -267,6 +289,9 @@ pub fn judge(
                     };
                     m.worst_ratio = m.worst_ratio.max(ratio);
                     diffs[k].push((if d.is_nan() { f64::INFINITY } else { d }, i));
+                }
+                if needed_allowance {
+                    allowance_lanes += 1;
                 }
             }
             _ => mismatches += 1,
@@ -293,6 +318,8 @@ pub fn judge(
         divergence_mismatches: mismatches,
         diverged_both: both,
         probe_divergences,
+        allowance_lanes,
+        worst_ratio_to_sensitivity,
         pass,
     }
 }
@@ -342,6 +369,8 @@ pub fn run_crosscheck(
         divergence_mismatches: v.divergence_mismatches,
         diverged_both: v.diverged_both,
         probe_divergences: v.probe_divergences,
+        allowance_lanes: v.allowance_lanes,
+        worst_ratio_to_sensitivity: v.worst_ratio_to_sensitivity,
         cpu_wall_s: cpu_wall,
         gpu_wall_s: gpu_wall,
         pass: v.pass,
@@ -386,6 +415,14 @@ impl CrosscheckReport {
             "divergence_mismatches": self.divergence_mismatches,
             "diverged_both": self.diverged_both,
             "probe_divergences": self.probe_divergences,
+            // Kept from the releases that left such lanes out: now the lanes
+            // that needed the allowance (judged, not excluded).
+            "ill_conditioned": {
+                "lanes": self.allowance_lanes,
+                "worst_ratio_to_sensitivity": crate::json::json_number(self.worst_ratio_to_sensitivity),
+                "perturbation": PERTURBATION,
+                "sensitivity_factor": SENSITIVITY_FACTOR,
+            },
             "cpu_wall_s": self.cpu_wall_s,
             "gpu_wall_s": self.gpu_wall_s,
             "pass": self.pass,
@@ -398,7 +435,7 @@ impl CrosscheckReport {
             "isdlab crosscheck: {} lanes (seed {}), topologies {}, manoeuvres {}, road {}\n\
              adapter: {} ({}, {}, {})\n\
              threshold per lane and metric: max(tolerance, {SENSITIVITY_FACTOR} × sensitivity), \
-             sensitivity = relative response of the f64 reference to a {PERTURBATION:.0e} change \
+             sensitivity = largest relative response of the f64 reference to a ±{PERTURBATION:.0e} change \
              of the initial speed or the brake torques\n",
             self.lanes,
             self.seed,
@@ -436,7 +473,11 @@ impl CrosscheckReport {
             ));
         }
         s.push_str(&format!(
-            "divergence mismatches {}, diverged on both {}, perturbed reference diverged {}; cpu {:.2} s, {} {:.2} s\n{}\n",
+            "lanes that needed the sensitivity allowance {} of {} (worst difference beyond tolerance {:.1}× the lane's own sensitivity)\n\
+             divergence mismatches {}, diverged on both {}, perturbed reference diverged {}; cpu {:.2} s, {} {:.2} s\n{}\n",
+            self.allowance_lanes,
+            self.lanes,
+            self.worst_ratio_to_sensitivity,
             self.divergence_mismatches,
             self.diverged_both,
             self.probe_divergences,
