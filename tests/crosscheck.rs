@@ -64,9 +64,9 @@ fn scale_metric(m: &mut Metrics, k: usize, factor: f64) {
 #[test]
 fn the_reference_against_itself_passes_with_no_allowance() {
     let report = check(&mut CpuBackend::new());
-    assert!(report.pass, "{}", report.table());
+    assert!(report.verdict.pass, "{}", report.table());
     assert_eq!(report.lanes, LANES);
-    for (name, d) in &report.metrics {
+    for (name, d) in &report.verdict.metrics {
         assert_eq!(d.max_rel, 0.0, "{name}");
         assert_eq!((d.allowance_lanes, d.failed_lanes), (0, 0), "{name}");
     }
@@ -94,13 +94,13 @@ fn one_metric_of_one_lane_off_by_3e_3_fails() {
         }
     });
     let report = check(&mut f);
-    assert!(!report.pass, "{}", report.table());
-    let (name, d) = &report.metrics[k];
+    assert!(!report.verdict.pass, "{}", report.table());
+    let (name, d) = &report.verdict.metrics[k];
     assert_eq!(name, METRIC_NAMES[k].0);
     assert_eq!(d.failed_lanes, 1, "{}", report.table());
     assert_eq!(d.worst_lane, lane);
     assert!((d.max_rel - 3e-3).abs() < 1e-12, "{}", d.max_rel);
-    for (other, d) in report.metrics.iter().filter(|(n, _)| n != name) {
+    for (other, d) in report.verdict.metrics.iter().filter(|(n, _)| n != name) {
         assert_eq!(d.failed_lanes, 0, "{other}");
     }
 }
@@ -113,8 +113,8 @@ fn a_nan_lane_fails() {
         }
     });
     let report = check(&mut f);
-    assert!(!report.pass, "{}", report.table());
-    for (name, d) in &report.metrics {
+    assert!(!report.verdict.pass, "{}", report.table());
+    for (name, d) in &report.verdict.metrics {
         assert_eq!(
             d.failed_lanes, 1,
             "{name}: a NaN where the reference is finite fails"
@@ -132,7 +132,7 @@ fn a_nan_lane_fails() {
             r.metrics = Metrics::from_array(a);
         }
     });
-    assert!(!check(&mut f).pass);
+    assert!(!check(&mut f).verdict.pass);
 }
 
 #[test]
@@ -148,8 +148,8 @@ fn noise_below_the_tolerance_passes() {
         r.metrics = Metrics::from_array(a);
     });
     let report = check(&mut f);
-    assert!(report.pass, "{}", report.table());
-    for (name, d) in &report.metrics {
+    assert!(report.verdict.pass, "{}", report.table());
+    for (name, d) in &report.verdict.metrics {
         assert!(d.max_rel > 0.0 && d.worst_ratio <= 0.31, "{name}: {d:?}");
     }
 }
@@ -164,8 +164,8 @@ fn a_lane_that_diverges_on_one_side_only_fails() {
         }
     });
     let report = check(&mut f);
-    assert!(!report.pass);
-    assert_eq!(report.divergence_mismatches, 1);
+    assert!(!report.verdict.pass);
+    assert_eq!(report.verdict.divergence_mismatches, 1);
 }
 
 /// Every RMS metric within 1e-4 relative and every peak within 1e-3 when

@@ -40,15 +40,15 @@ fn bits(r: &[isdlab::LaneResult]) -> Vec<Vec<u64>> {
 /// metric of each lane within max(tolerance, C · its own sensitivity), no
 /// lane left out, no divergence on one side only.
 fn assert_crosscheck_passes(report: &isdlab::studies::crosscheck::CrosscheckReport) {
-    for (name, d) in &report.metrics {
+    for (name, d) in &report.verdict.metrics {
         assert_eq!(
             d.failed_lanes, 0,
             "{name}: {} lane(s) beyond max(tolerance, {} × sensitivity); worst {:.3} of the threshold",
             d.failed_lanes, SENSITIVITY_FACTOR, d.worst_ratio
         );
     }
-    assert_eq!(report.divergence_mismatches, 0);
-    assert!(report.pass);
+    assert_eq!(report.verdict.divergence_mismatches, 0);
+    assert!(report.verdict.pass);
 }
 
 fn crosscheck(

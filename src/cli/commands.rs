@@ -465,17 +465,17 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     } else {
         print!("{}", report.table());
     }
-    if report.pass {
+    if report.verdict.pass {
         Ok(())
     } else {
         Err(Failure {
             code: 1,
             message: format!(
                 "crosscheck failed: {} metric value(s) beyond max(tolerance, {} × sensitivity), {} divergence mismatch(es); max relative difference {:.3e}",
-                report.metrics.iter().map(|(_, d)| d.failed_lanes).sum::<usize>(),
+                report.verdict.metrics.iter().map(|(_, d)| d.failed_lanes).sum::<usize>(),
                 isdlab::studies::crosscheck::SENSITIVITY_FACTOR,
-                report.divergence_mismatches,
-                report.max_rel
+                report.verdict.divergence_mismatches,
+                report.verdict.max_rel
             ),
         })
     }

@@ -78,27 +78,12 @@ pub struct CrosscheckReport {
     pub backend: String,
     pub topologies: Vec<String>,
     pub maneuvers: Vec<String>,
-    /// The road class of every lane ("config" where the configuration's
-    /// own road is used).
+    /// The road class of every lane (A–H, or "flat").
     pub road: String,
-    /// Per metric, in output order.
-    pub metrics: Vec<(String, MetricDiff)>,
-    pub max_rel: f64,
-    /// Lanes where exactly one backend diverged.
-    pub divergence_mismatches: usize,
-    /// Lanes that diverged on both (nothing to compare).
-    pub diverged_both: usize,
-    /// Lanes where a perturbed reference diverged and the reference did not
-    /// (their sensitivity is infinite: within the allowance).
-    pub probe_divergences: usize,
-    /// Lanes where at least one metric needed the sensitivity allowance, and
-    /// the largest ratio of a difference beyond its tolerance to the lane's
-    /// own sensitivity.
-    pub allowance_lanes: usize,
-    pub worst_ratio_to_sensitivity: f64,
+    /// The verdict on every lane and metric.
+    pub verdict: Verdict,
     pub cpu_wall_s: f64,
     pub gpu_wall_s: f64,
-    pub pass: bool,
 }
 
 fn rel_diff(gpu: f64, cpu: f64) -> f64 {
@@ -211,6 +196,7 @@ pub fn sensitivities(
 /// `max(tolerance, C · sensitivity)`; a non-finite candidate where the
 /// reference is finite fails, and so does a lane where exactly one of the
 /// two diverged. No lane is left out.
+#[derive(Clone, Debug, Serialize)]
 pub struct Verdict {
     pub metrics: Vec<(String, MetricDiff)>,
     pub max_rel: f64,
@@ -364,16 +350,9 @@ pub fn run_crosscheck(
             Some(c) => format!("{c:?}"),
             None => "flat".to_string(),
         },
-        metrics: v.metrics,
-        max_rel: v.max_rel,
-        divergence_mismatches: v.divergence_mismatches,
-        diverged_both: v.diverged_both,
-        probe_divergences: v.probe_divergences,
-        allowance_lanes: v.allowance_lanes,
-        worst_ratio_to_sensitivity: v.worst_ratio_to_sensitivity,
+        verdict: v,
         cpu_wall_s: cpu_wall,
         gpu_wall_s: gpu_wall,
-        pass: v.pass,
     })
 }
 
@@ -381,7 +360,7 @@ impl CrosscheckReport {
     /// The `crosscheck --json` object.
     pub fn to_json(&self) -> serde_json::Value {
         let mut m = serde_json::Map::new();
-        for (name, d) in &self.metrics {
+        for (name, d) in &self.verdict.metrics {
             m.insert(
                 name.clone(),
                 serde_json::json!({
@@ -405,27 +384,27 @@ impl CrosscheckReport {
             "maneuvers": self.maneuvers,
             "road": self.road,
             "metrics": m,
-            "max_rel": crate::json::json_number(self.max_rel),
+            "max_rel": crate::json::json_number(self.verdict.max_rel),
             "tolerance": {"rms": RMS_TOLERANCE, "peak": PEAK_TOLERANCE},
             "threshold": {
                 "rule": "|candidate - cpu| <= max(tolerance, sensitivity_factor * sensitivity), relative",
                 "perturbation": PERTURBATION,
                 "sensitivity_factor": SENSITIVITY_FACTOR,
             },
-            "divergence_mismatches": self.divergence_mismatches,
-            "diverged_both": self.diverged_both,
-            "probe_divergences": self.probe_divergences,
+            "divergence_mismatches": self.verdict.divergence_mismatches,
+            "diverged_both": self.verdict.diverged_both,
+            "probe_divergences": self.verdict.probe_divergences,
             // Kept from the releases that left such lanes out: now the lanes
             // that needed the allowance (judged, not excluded).
             "ill_conditioned": {
-                "lanes": self.allowance_lanes,
-                "worst_ratio_to_sensitivity": crate::json::json_number(self.worst_ratio_to_sensitivity),
+                "lanes": self.verdict.allowance_lanes,
+                "worst_ratio_to_sensitivity": crate::json::json_number(self.verdict.worst_ratio_to_sensitivity),
                 "perturbation": PERTURBATION,
                 "sensitivity_factor": SENSITIVITY_FACTOR,
             },
             "cpu_wall_s": self.cpu_wall_s,
             "gpu_wall_s": self.gpu_wall_s,
-            "pass": self.pass,
+            "pass": self.verdict.pass,
         })
     }
 
@@ -459,7 +438,7 @@ impl CrosscheckReport {
             "worst/thr",
             ""
         ));
-        for (name, d) in &self.metrics {
+        for (name, d) in &self.verdict.metrics {
             let ok = if d.failed_lanes == 0 { "ok" } else { "FAIL" };
             s.push_str(&format!(
                 "{name:<16} {:>10.3e} {:>10.3e} {:>9.0e} {:>10.2e} {:>9} {:>6} {:>9.3}  {ok}\n",
@@ -475,16 +454,16 @@ impl CrosscheckReport {
         s.push_str(&format!(
             "lanes that needed the sensitivity allowance {} of {} (worst difference beyond tolerance {:.1}× the lane's own sensitivity)\n\
              divergence mismatches {}, diverged on both {}, perturbed reference diverged {}; cpu {:.2} s, {} {:.2} s\n{}\n",
-            self.allowance_lanes,
+            self.verdict.allowance_lanes,
             self.lanes,
-            self.worst_ratio_to_sensitivity,
-            self.divergence_mismatches,
-            self.diverged_both,
-            self.probe_divergences,
+            self.verdict.worst_ratio_to_sensitivity,
+            self.verdict.divergence_mismatches,
+            self.verdict.diverged_both,
+            self.verdict.probe_divergences,
             self.cpu_wall_s,
             self.backend,
             self.gpu_wall_s,
-            if self.pass { "PASS" } else { "FAIL" }
+            if self.verdict.pass { "PASS" } else { "FAIL" }
         ));
         s
     }
