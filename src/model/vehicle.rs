@@ -52,9 +52,9 @@ pub struct VehicleParams {
     /// Anti-roll bar roll stiffness front (k_1) / rear (k_2), N·m/rad.
     pub roll_stiffness_front: f64,
     pub roll_stiffness_rear: f64,
-    /// Spin rate below which brake torque fades linearly-smoothly
-    /// (tanh(ω/ω_ε)) so that it opposes rotation but never reverses a
-    /// wheel, rad/s.
+    /// Width ω_ε of the brake's holding band, rad/s: a wheel turning slower
+    /// than about this is held with the torque its tire needs, up to the
+    /// brake's capacity ([`crate::model::brake`]).
     pub brake_spin_threshold: f64,
     /// Geometric load transfer through the pitch and roll centres (on by
     /// default): the part of the steady-state transfer m_t·a·h_1 that the
