@@ -353,6 +353,7 @@ fn bad_input_across_every_command_is_exit_2_naming_the_field_and_writes_nothing(
         (s(&["bench", "--backend", "fpga"]), "fpga"),
         (s(&["bench", "--maneuver", "hop"]), "maneuver"),
         (s(&["crosscheck", "--lanes", "1"]), "--lanes"),
+        (s(&["crosscheck", "--road-class", "Z"]), "--road-class"),
         (
             vec![
                 "optimize".into(),
