@@ -28,8 +28,8 @@ struct Evaluation {
     rates: Rates,
     strut_velocity: vec4<f32>,
     // Signals (derivatives only; zero from stage_derivatives):
-    fx: vec4<f32>,
     fx_stiffness: vec4<f32>,
+    brake_hold: vec4<f32>,
     slip_speed: vec4<f32>,
     brake_front: f32,
     brake_rear: f32,
@@ -145,7 +145,8 @@ fn right_hand_side(t: f32, x: State, with_signals: bool) -> Evaluation {
     let yaw_moment = dot(model.corner_x, fyb) - dot(model.corner_y, fxb) + sum(tf.mz);
     // Wheel spin: the brake holds a stopped wheel up to its capacity.
     let capacity = vec4<f32>(input.brake_front, input.brake_front, input.brake_rear, input.brake_rear);
-    let tb = brake_torque(capacity, x.spin, radius, tf.fx).torque;
+    let brake = brake_torque(capacity, x.spin, radius, tf.fx);
+    let tb = brake.torque;
     let spin_rate = (-tf.fx * radius - tb) * model.inv_wheel_inertia;
 
     let ax = sum(fxb) * model.inv_total_mass;
@@ -161,7 +162,7 @@ fn right_hand_side(t: f32, x: State, with_signals: bool) -> Evaluation {
     );
     ev.strut_velocity = dv;
     if (with_signals) {
-        ev.fx = tf.fx;
+        ev.brake_hold = brake.hold;
         ev.fx_stiffness = secant_stiffness(unit.fx, slip.kappa, slip.tan_alpha) * fz;
         ev.slip_speed = slip.v_ref;
         ev.brake_front = input.brake_front;
@@ -191,12 +192,11 @@ fn stage_derivatives(t: f32, x: State) -> Evaluation {
 
 // Stiffness of each wheel's spin λ ≈ ∂ω̇/∂ω (1/s, ≤ 0) at the start of a
 // step, from the tire's secant stiffness and the brake's holding share.
-fn wheel_spin_rates(x: State, ev: Evaluation) -> vec4<f32> {
+fn wheel_spin_rates(ev: Evaluation) -> vec4<f32> {
     let radius = model.wheel_radius;
     let capacity = vec4<f32>(ev.brake_front, ev.brake_front, ev.brake_rear, ev.brake_rear);
-    let hold = brake_torque(capacity, x.spin, radius, ev.fx).hold;
     let dfx_domega = ev.fx_stiffness * radius / ev.slip_speed;
-    return min(spin_stiffness(capacity, hold, radius, dfx_domega), vec4<f32>(0.0));
+    return min(spin_stiffness(capacity, ev.brake_hold, radius, dfx_domega), vec4<f32>(0.0));
 }
 
 // Heights under the four wheels at CG road coordinate `distance`.

@@ -44,7 +44,7 @@ fn compensated_add3(x: vec3<f32>, delta: vec3<f32>, comp: ptr<function, vec3<f32
 // the compensations of the explicitly integrated states (f32 only; the f64
 // reference needs none).
 fn step(t: f32, h: f32, x: State, k1: Evaluation, comp: ptr<function, Rates>) -> State {
-    let lam = wheel_spin_rates(x, k1);
+    let lam = wheel_spin_rates(k1);
     let w = scalar_etd(lam, h);
     // N(x) for the wheels: ω̇ − λ ω.
     let n1 = k1.rates.spin - lam * x.spin;

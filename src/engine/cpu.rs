@@ -33,7 +33,7 @@ pub fn step(
     x: &State,
     k1: &Evaluation,
 ) -> State {
-    let lam = wheel_spin_rates(ctx, x, k1);
+    let lam = wheel_spin_rates(ctx, k1);
     let w = lam.map(|l| scalar_etd(l, h));
     // N(x) for the wheels: ω̇ − λ ω.
     let n_wheel =

@@ -109,6 +109,9 @@ pub struct Evaluation {
     /// Secant stiffness of each tire's combined longitudinal force, F_x/κ
     /// (N per unit slip, ≥ 0; [`secant_stiffness`]), for [`wheel_spin_rates`].
     pub fx_stiffness: [f64; 4],
+    /// The brake's holding share sat′(x) per wheel ([`brake_torque`]), for
+    /// [`wheel_spin_rates`].
+    pub brake_hold: [f64; 4],
     pub signals: Signals,
 }
 
@@ -396,15 +399,15 @@ fn right_hand_side(
     // rotation otherwise (model::brake).
     let capacity = Vec4::axles(input.brake_front, input.brake_rear);
     let mut tb = Vec4::default();
+    let mut hold = [0.0; 4];
     for i in 0..4 {
-        tb[i] = brake_torque(
+        (tb[i], hold[i]) = brake_torque(
             capacity[i],
             omega[i],
             v.brake_spin_threshold,
             v.wheel_radius,
             tf.fx[i],
-        )
-        .0;
+        );
     }
     let spin_rate = (-tf.fx * v.wheel_radius - tb) / v.wheel_inertia;
     ev.deriv[OMEGA..OMEGA + 4].copy_from_slice(&spin_rate.0);
@@ -419,6 +422,7 @@ fn right_hand_side(
         s.fy = tf.fy.0;
         s.mz = tf.mz.0;
         s.brake_torque = tb.0;
+        f.brake_hold = hold;
     }
     let ax = fx_body / v.total_mass;
     let ay = fy_body / v.total_mass;
@@ -471,36 +475,28 @@ fn right_hand_side(
 /// smooth function of the state and the stiff wheel (|λ| dt up to about 20
 /// at low speed) relaxes monotonically towards its slip equilibrium, or
 /// locks, instead of overshooting across the peak.
-pub fn wheel_spin_rates(ctx: &ModelContext, x: &State, ev: &Evaluation) -> [f64; 4] {
+pub fn wheel_spin_rates(ctx: &ModelContext, ev: &Evaluation) -> [f64; 4] {
     let v = &ctx.vehicle;
     let s = &ev.signals;
-    let mut rates = [0.0; 4];
-    for i in 0..4 {
-        let capacity = if i < 2 {
-            s.input.brake_front
-        } else {
-            s.input.brake_rear
-        };
-        let (_, hold) = brake_torque(
-            capacity,
-            x[OMEGA + i],
-            v.brake_spin_threshold,
-            v.wheel_radius,
-            s.fx[i],
-        );
+    let capacity = [
+        s.input.brake_front,
+        s.input.brake_front,
+        s.input.brake_rear,
+        s.input.brake_rear,
+    ];
+    std::array::from_fn(|i| {
         // dF_x/dω ≈ (F_x/κ) · dκ/dω, dκ/dω = R_w / v_ref
         let dfx_domega = ev.fx_stiffness[i] * v.wheel_radius / s.slip_speed[i];
-        rates[i] = spin_stiffness(
-            capacity,
-            hold,
+        spin_stiffness(
+            capacity[i],
+            ev.brake_hold[i],
             v.brake_spin_threshold,
             v.wheel_radius,
             v.wheel_inertia,
             dfx_domega,
         )
-        .min(0.0);
-    }
-    rates
+        .min(0.0)
+    })
 }
 
 /// The initial state: static equilibrium, straight at the manoeuvre's speed,

@@ -24,17 +24,18 @@ pub const RMS_TOLERANCE: f64 = 1e-3;
 /// Relative tolerance of peak metrics.
 pub const PEAK_TOLERANCE: f64 = 2e-3;
 
-/// Relative change of the initial speed, and separately of the brake
-/// torques, with which the f64 reference is run twice more to measure each
-/// lane's own sensitivity (about f32's unit roundoff).
+/// Relative change (either sign) of the initial speed, and separately of
+/// the brake torques, with which the f64 reference is run four times more
+/// to measure each lane's own sensitivity (about f32's unit roundoff).
 pub const PERTURBATION: f64 = 1e-7;
 /// The sensitivity allowance C: a metric passes when its difference is
 /// within `max(tolerance, C · sensitivity)`, where the sensitivity is the
 /// metric's own response to ±[`PERTURBATION`] (the largest of the four
-/// probes of [`sensitivities`]). An f32 run differs from the f64 one as if its inputs were
-/// perturbed by a few units of roundoff, so a well-built kernel stays within
-/// a few times its lane's sensitivity wherever that exceeds the tolerance;
-/// beyond C times it, the difference is a bug, not conditioning.
+/// probes of [`sensitivities`]). An f32 run differs from the f64 one as if
+/// its inputs were perturbed by a few units of roundoff, so a well-built
+/// kernel stays within a few times its lane's sensitivity wherever that
+/// exceeds the tolerance; beyond C times it, the difference is a bug, not
+/// conditioning.
 pub const SENSITIVITY_FACTOR: f64 = 10.0;
 
 /// Tolerance of one metric.
@@ -97,7 +98,7 @@ fn rel_diff(gpu: f64, cpu: f64) -> f64 {
 /// Relative difference of metric `k` (index into [`METRIC_NAMES`]) of a
 /// result against a reference; the final speed relative to the
 /// larger of itself and 1 % of the initial speed `u0` (a car that comes to
-/// rest ends at a speed of 1e-5 m/s or so, whose relative value means
+/// rest ends at a speed of 1e-50 m/s or so, whose relative value means
 /// nothing). Not finite where `gpu` is not finite and `cpu` is.
 pub fn metric_diff(k: usize, gpu: f64, cpu: f64, u0: f64) -> f64 {
     if !gpu.is_finite() && cpu.is_finite() {
