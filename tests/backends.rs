@@ -124,60 +124,43 @@ fn physics_suite(backend: &mut dyn BatchEvaluator) {
 /// Speed below which the car counts as standing still, m/s.
 const STANDSTILL: f64 = 1e-3;
 
-/// One lane's history as (t, u, v, ω_i) rows, on either backend.
+/// The history of `topology` on `cfg` (its suspension and road seed) as
+/// (t, u, v, ω_i) rows, on the GPU when given, else on the CPU reference.
 fn history(
     gpu: Option<&mut GpuBackend>,
     cfg: &Config,
-    lane: &Lane,
+    topology: &str,
 ) -> Vec<(f64, f64, f64, [f64; 4])> {
     use isdlab::engine::state::{OMEGA, U, V};
-    let rows: Vec<(f64, isdlab::engine::state::State)> = match gpu {
+    match gpu {
         Some(g) => {
-            let (_, traces) = g
-                .evaluate_traced(cfg, std::slice::from_ref(lane), &[0], 1)
-                .expect("gpu traced");
-            traces[&0].clone()
-        }
-        None => {
-            let ctx = isdlab::engine::dynamics::ModelContext::new(cfg);
-            let road = isdlab::engine::cpu::make_road(cfg, &ctx, lane.road_seed).expect("road");
-            let (_, ts) = isdlab::engine::cpu::simulate_lane(
-                cfg,
-                &ctx,
-                lane,
-                &road,
-                isdlab::engine::cpu::RunOptions {
-                    record_every: Some(1),
-                },
-            )
-            .expect("simulate");
-            let ts = ts.expect("series");
-            let t = ts.column("time_s").unwrap();
-            let cols: Vec<Vec<f64>> = isdlab::engine::state::state_names()
+            let lane = lanes(cfg, topology, cfg.road.seed..=cfg.road.seed);
+            let (_, traces) = g.evaluate_traced(cfg, &lane, &[0], 1).expect("gpu traced");
+            traces[&0]
                 .iter()
-                .map(|n| ts.column(n).unwrap())
-                .collect();
-            (0..t.len())
-                .map(|k| {
-                    let mut x = [0.0; isdlab::engine::state::N_STATE];
-                    for (j, c) in cols.iter().enumerate() {
-                        x[j] = c[k];
-                    }
-                    (t[k], x)
+                .map(|(t, x)| {
+                    (
+                        *t,
+                        x[U],
+                        x[V],
+                        [x[OMEGA], x[OMEGA + 1], x[OMEGA + 2], x[OMEGA + 3]],
+                    )
                 })
                 .collect()
         }
-    };
-    rows.iter()
-        .map(|(t, x)| {
-            (
-                *t,
-                x[U],
-                x[V],
-                [x[OMEGA], x[OMEGA + 1], x[OMEGA + 2], x[OMEGA + 3]],
-            )
-        })
-        .collect()
+        None => {
+            let (_, ts) = common::run(cfg, topology);
+            let c = |name: &str| common::col(&ts, name);
+            let (t, u, v) = (c("time_s"), c("u_mps"), c("v_mps"));
+            let w: Vec<Vec<f64>> = ["fl", "fr", "rl", "rr"]
+                .iter()
+                .map(|k| c(&format!("omega_{k}_radps")))
+                .collect();
+            (0..t.len())
+                .map(|k| (t[k], u[k], v[k], [w[0][k], w[1][k], w[2][k], w[3][k]]))
+                .collect()
+        }
+    }
 }
 
 /// With the brakes on, a car that has come to rest stays at rest: from the
@@ -214,8 +197,7 @@ fn standstill_suite(mut gpu: Option<&mut GpuBackend>) {
     for class in [None, Some(isdlab::model::road::RoadClass::B)] {
         let mut cfg = common::flat(ManeuverKind::BrakeToStop);
         cfg.road.class = class;
-        let lane = &lanes(&cfg, "passive", 1..=1)[0];
-        let rows = history(gpu.as_deref_mut(), &cfg, lane);
+        let rows = history(gpu.as_deref_mut(), &cfg, "passive");
         let case = format!("brake-to-stop, road {class:?}");
         let (t_stop, u_min) = assert_stays_stopped(name, &case, &rows);
         assert!(t_stop < 7.0, "{name} {case}: stopped at {t_stop} s");
@@ -225,10 +207,25 @@ fn standstill_suite(mut gpu: Option<&mut GpuBackend>) {
     cfg.suspension.set("bf", 100.0).unwrap();
     cfg.suspension.set("br", 100.0).unwrap();
     cfg.maneuver.duration_s = Some(4.5);
-    let lane = &lanes(&cfg, "L2", 1..=1)[0];
-    let rows = history(gpu, &cfg, lane);
+    let rows = history(gpu, &cfg, "L2");
     let (t_stop, _) = assert_stays_stopped(name, "L2 step-steer-brake", &rows);
     assert!(t_stop < 4.0, "{name}: L2 stopped at {t_stop} s");
+    // While the car still slides (u > 2 m/s), the inner wheels lock and the
+    // brake holds them at rest with the torque their tires need: |ω| < 1e-3
+    // rad/s (measured on the cpu: 0.73 s for fl, 0.91 s for rl). A brake that
+    // only fades near ω = 0 (T·tanh(ω/ω_ε)) lets them creep at 0.1–0.5 rad/s.
+    let held = |i: usize| {
+        rows.iter()
+            .filter(|r| r.1 > 2.0 && r.3[i].abs() < 1e-3)
+            .count() as f64
+            * 1e-3
+    };
+    assert!(
+        held(0) > 0.5 && held(2) > 0.5,
+        "{name}: locked wheels held for {} s (fl) and {} s (rl)",
+        held(0),
+        held(2)
+    );
 }
 
 #[test]
