@@ -201,29 +201,21 @@ pub fn combined_slip_weights(kappa: Vec4, tan_alpha: Vec4) -> (Vec4, Vec4, Vec4)
 #[inline(always)]
 pub fn tire_forces(p: &TireParams, fz: Vec4, slip: &Slip) -> TireForces {
     let fz = fz.max(Vec4::splat(0.0));
-    combined_forces(p, fz, slip, p.fx.eval(slip.kappa, fz)).0
+    combined_forces(p, fz, slip, p.fx.eval(slip.kappa, fz))
 }
 
 /// The combined-slip forces from the pure longitudinal force `fx0` (the
-/// lateral force and aligning moment are evaluated here), with the weights
-/// (w_x, w_y, sigma).
+/// lateral force and aligning moment are evaluated here).
 #[inline(always)]
-fn combined_forces(
-    p: &TireParams,
-    fz: Vec4,
-    slip: &Slip,
-    fx0: Vec4,
-) -> (TireForces, (Vec4, Vec4, Vec4)) {
+fn combined_forces(p: &TireParams, fz: Vec4, slip: &Slip, fx0: Vec4) -> TireForces {
     let fy0 = -p.fy.eval(slip.alpha, fz);
     let mz0 = p.mz.eval(slip.alpha, fz);
-    let weights = combined_slip_weights(slip.kappa, slip.tan_alpha);
-    let (wx, wy, _) = weights;
-    let forces = TireForces {
+    let (wx, wy, _) = combined_slip_weights(slip.kappa, slip.tan_alpha);
+    TireForces {
         fx: wx * fx0,
         fy: wy * fy0,
         mz: wy * mz0,
-    };
-    (forces, weights)
+    }
 }
 
 /// Below this |κ| the secant `F_x/κ` is taken at its limit (the Magic
