@@ -1,10 +1,11 @@
 //! Continuity of every metric in its inputs, on the CPU reference: the
 //! crosscheck's lanes (random parameter sets over the optimisation box, every
-//! preset topology, step-steer-brake and fishhook-brake), each run three
-//! times: as given, with the initial speed changed by 1e-7 relative, and with
-//! both brake torques changed by 1e-7 relative. Prints, per configuration and
-//! metric, the worst relative response of the two probes (the sensitivity the
-//! crosscheck allows for) and the lane it came from, as a Markdown table.
+//! preset topology, step-steer-brake and fishhook-brake), each run five
+//! times: as given, with the initial speed changed by ±1e-7 relative, and
+//! with both brake torques changed by ±1e-7 relative. Prints, per
+//! configuration and metric, the worst relative response of the four probes
+//! (the sensitivity the crosscheck allows for) and the lane it came from, as
+//! a Markdown table, and counts the lanes beyond `continuity_bound`.
 //!
 //! ```sh
 //! cargo run --release --example continuity            # 512 lanes, defaults and configs/liu2023.toml
@@ -14,7 +15,9 @@
 use isdlab::config::Config;
 use isdlab::engine::metrics::{METRIC_COUNT, METRIC_NAMES};
 use isdlab::engine::{BatchEvaluator, CpuBackend};
-use isdlab::studies::crosscheck::{crosscheck_batches, sensitivities, PERTURBATION};
+use isdlab::studies::crosscheck::{
+    continuity_bound, crosscheck_batches, sensitivities, PERTURBATION,
+};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -31,7 +34,7 @@ fn main() {
     let mut cpu = CpuBackend::new();
     println!(
         "Worst relative response of each metric to a {PERTURBATION:.0e} relative change of the \
-         initial speed or of the brake torques, {lanes} lanes (seed {seed}), CPU reference (f64)\n"
+         initial speed or of the brake torques (±), {lanes} lanes (seed {seed}), CPU reference (f64)\n"
     );
     let names: Vec<&str> = configs.iter().map(|c| c.0).collect();
     println!("| metric | {} |", names.join(" | "));
@@ -46,15 +49,9 @@ fn main() {
             diverged[c] += results.iter().filter(|r| r.diverged).count();
             let sens = sensitivities(&mut cpu, &cfg, &batch, &results).expect("probes");
             for (i, s) in sens.iter().enumerate() {
-                // The bounds the test holds: 1e-4 for RMS metrics, 1e-3 for
-                // peaks (the final speed is not bounded).
-                if (0..METRIC_COUNT - 1).any(|k| {
-                    s[k] > if METRIC_NAMES[k].0.ends_with("_peak") {
-                        1e-3
-                    } else {
-                        1e-4
-                    }
-                }) {
+                if (0..METRIC_COUNT)
+                    .any(|k| continuity_bound(METRIC_NAMES[k].0).is_some_and(|b| s[k] > b))
+                {
                     over[c] += 1;
                 }
                 for k in 0..METRIC_COUNT {

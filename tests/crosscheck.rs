@@ -8,7 +8,8 @@ use isdlab::engine::gpu::AdapterSummary;
 use isdlab::engine::metrics::{Metrics, METRIC_COUNT, METRIC_NAMES};
 use isdlab::engine::{BatchEvaluator, CpuBackend, EngineError, Lane, LaneResult};
 use isdlab::studies::crosscheck::{
-    crosscheck_batches, run_crosscheck, sensitivities, tolerance_of, SENSITIVITY_FACTOR,
+    continuity_bound, crosscheck_batches, run_crosscheck, sensitivities, tolerance_of,
+    SENSITIVITY_FACTOR,
 };
 
 /// The CPU reference with a fault applied to its results.
@@ -190,8 +191,10 @@ fn every_metric_is_continuous_in_the_speed_and_the_brake_torque() {
             assert!(r.iter().all(|x| !x.diverged), "{label}: a lane diverged");
             let sens = sensitivities(&mut cpu, &cfg, &batch, &r).expect("probes");
             for (i, s) in sens.iter().enumerate() {
-                for (k, (name, _)) in METRIC_NAMES.iter().enumerate().take(METRIC_COUNT - 1) {
-                    let bound = if name.ends_with("_peak") { 1e-3 } else { 1e-4 };
+                for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+                    let Some(bound) = continuity_bound(name) else {
+                        continue;
+                    };
                     assert!(
                         s[k] <= bound,
                         "{label} {} lane {i} ({}): {name} moves by {:.3e} (bound {bound:.0e})",

@@ -38,6 +38,20 @@ pub const PERTURBATION: f64 = 1e-7;
 /// conditioning.
 pub const SENSITIVITY_FACTOR: f64 = 10.0;
 
+/// The continuity bound of one metric: the largest relative response to a
+/// ±[`PERTURBATION`] change of the speed or the brake torques that a smooth
+/// model gives (10⁻⁴ for RMS metrics, 10⁻³ for peaks); `None` for the final
+/// speed, which a car at rest leaves at about 10⁻⁵⁰ m/s.
+pub fn continuity_bound(metric: &str) -> Option<f64> {
+    if metric == "final_speed" {
+        None
+    } else if metric.ends_with("_peak") {
+        Some(1e-3)
+    } else {
+        Some(1e-4)
+    }
+}
+
 /// Tolerance of one metric.
 pub fn tolerance_of(metric: &str) -> f64 {
     if metric.ends_with("_peak") {
