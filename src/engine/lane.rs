@@ -153,21 +153,23 @@ impl CornerNetwork {
 
 /// Element values of one axle's corner, from the two-axle parameters.
 pub fn axle_values(p: &SuspensionParams, front: bool) -> ElementValues {
-    if front {
-        ElementValues {
-            support_spring: p.support_spring_front,
-            spring: p.spring_front(),
-            damper: p.damper_front,
-            inerter: p.inerter_front,
-        }
+    let mut v = if front {
+        ElementValues::new(
+            p.support_spring_front,
+            p.spring_front(),
+            p.damper_front,
+            p.inerter_front,
+        )
     } else {
-        ElementValues {
-            support_spring: p.support_spring_rear,
-            spring: p.spring_rear(),
-            damper: p.damper_rear,
-            inerter: p.inerter_rear,
-        }
-    }
+        ElementValues::new(
+            p.support_spring_rear,
+            p.spring_rear(),
+            p.damper_rear,
+            p.inerter_rear,
+        )
+    };
+    v.indexed = p.indexed[usize::from(!front)];
+    v
 }
 
 /// How the inerters across the struts couple the body and the wheels,

@@ -4,8 +4,11 @@
 //! random sampling and the JSON outputs all read; and the per-run values of
 //! both axles ([`SuspensionParams`]).
 
+use std::sync::LazyLock;
+
 use serde::{Deserialize, Serialize};
 
+use crate::model::network::{indexed_row, Element, Symbol, MAX_INDEX};
 use crate::validate::{check_range, ConfigError};
 
 /// Inertance used where none is given (kg). The paper gives no default
@@ -30,8 +33,25 @@ pub struct SuspensionParam {
     /// Range in the paper's optimisation box (docs/model.md §7); `None`
     /// for the supporting springs, which stay fixed.
     pub box_range: Option<(f64, f64)>,
-    get: fn(&SuspensionParams) -> f64,
-    set: fn(&mut SuspensionParams, f64),
+    access: Access,
+}
+
+/// Where a parameter's value lives.
+#[derive(Clone, Copy, Debug)]
+enum Access {
+    /// A field of [`SuspensionParams`].
+    Field {
+        get: fn(&SuspensionParams) -> f64,
+        set: fn(&mut SuspensionParams, f64),
+    },
+    /// An indexed element's own value (`k1f`): axle 0 front, 1 rear; row
+    /// k 0, c 1, b 2; index 1–9. Unset, it is the plain element's value on
+    /// that axle (`k1f` is `kf`).
+    Indexed { axle: usize, row: usize, index: usize },
+}
+
+const fn field(get: fn(&SuspensionParams) -> f64, set: fn(&mut SuspensionParams, f64)) -> Access {
+    Access::Field { get, set }
 }
 
 /// Every suspension parameter, in the order of the optimisation vector
@@ -43,8 +63,7 @@ pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "auxiliary spring k, front",
         default: None,
         box_range: Some((0.0, 30_000.0)),
-        get: |p| p.spring_front(),
-        set: |p, v| p.spring_front = Some(v),
+        access: field(|p| p.spring_front(), |p, v| p.spring_front = Some(v)),
     },
     SuspensionParam {
         name: "kr",
@@ -52,8 +71,7 @@ pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "auxiliary spring k, rear",
         default: None,
         box_range: Some((0.0, 30_000.0)),
-        get: |p| p.spring_rear(),
-        set: |p, v| p.spring_rear = Some(v),
+        access: field(|p| p.spring_rear(), |p, v| p.spring_rear = Some(v)),
     },
     SuspensionParam {
         name: "cf",
@@ -61,8 +79,7 @@ pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "damper c, front",
         default: Some(1800.0),
         box_range: Some((0.0, 5000.0)),
-        get: |p| p.damper_front,
-        set: |p, v| p.damper_front = v,
+        access: field(|p| p.damper_front, |p, v| p.damper_front = v),
     },
     SuspensionParam {
         name: "cr",
@@ -70,8 +87,7 @@ pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "damper c, rear",
         default: Some(1500.0),
         box_range: Some((0.0, 5000.0)),
-        get: |p| p.damper_rear,
-        set: |p, v| p.damper_rear = v,
+        access: field(|p| p.damper_rear, |p, v| p.damper_rear = v),
     },
     SuspensionParam {
         name: "bf",
@@ -79,8 +95,7 @@ pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "inerter b, front",
         default: Some(DEFAULT_INERTANCE),
         box_range: Some((0.0, 5000.0)),
-        get: |p| p.inerter_front,
-        set: |p, v| p.inerter_front = v,
+        access: field(|p| p.inerter_front, |p, v| p.inerter_front = v),
     },
     SuspensionParam {
         name: "br",
@@ -88,8 +103,7 @@ pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "inerter b, rear",
         default: Some(DEFAULT_INERTANCE),
         box_range: Some((0.0, 5000.0)),
-        get: |p| p.inerter_rear,
-        set: |p, v| p.inerter_rear = v,
+        access: field(|p| p.inerter_rear, |p, v| p.inerter_rear = v),
     },
     SuspensionParam {
         name: "Kf",
@@ -97,8 +111,7 @@ pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "supporting spring K, front",
         default: Some(25_000.0),
         box_range: None,
-        get: |p| p.support_spring_front,
-        set: |p, v| p.support_spring_front = v,
+        access: field(|p| p.support_spring_front, |p, v| p.support_spring_front = v),
     },
     SuspensionParam {
         name: "Kr",
@@ -106,8 +119,7 @@ pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "supporting spring K, rear",
         default: Some(22_000.0),
         box_range: None,
-        get: |p| p.support_spring_rear,
-        set: |p, v| p.support_spring_rear = v,
+        access: field(|p| p.support_spring_rear, |p, v| p.support_spring_rear = v),
     },
 ];
 
@@ -141,19 +153,109 @@ pub const OPT_BOX: [(&str, f64, f64, &str); 6] = {
 impl SuspensionParam {
     /// This parameter's value in `p`.
     pub fn value(&self, p: &SuspensionParams) -> f64 {
-        (self.get)(p)
+        match self.access {
+            Access::Field { get, .. } => get(p),
+            Access::Indexed { axle, row, index } => p.indexed[axle][row][index - 1]
+                .unwrap_or_else(|| SUSPENSION_PARAMS[2 * row + axle].value(p)),
+        }
     }
 
     /// Sets this parameter in `p` (unchecked: [`SuspensionParams::validate`]
     /// checks the whole set).
     pub fn assign(&self, p: &mut SuspensionParams, v: f64) {
-        (self.set)(p, v)
+        match self.access {
+            Access::Field { set, .. } => set(p, v),
+            Access::Indexed { axle, row, index } => p.indexed[axle][row][index - 1] = Some(v),
+        }
+    }
+
+    /// Whether the value is set in `p` (not following a default).
+    fn is_set(&self, p: &SuspensionParams) -> bool {
+        match self.access {
+            Access::Field { .. } => true,
+            Access::Indexed { axle, row, index } => p.indexed[axle][row][index - 1].is_some(),
+        }
     }
 }
 
-/// The table entry of a parameter name.
+/// The per-axle parameters of the indexed elements, `k1f, k1r, …, b9r`
+/// (kind k, c, b; index 1–9; front, rear). Each takes its kind's unit,
+/// box and (until set) value: `k2f` is `kf` until given.
+pub static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new(|| {
+    let mut out = Vec::with_capacity(54);
+    for (row, kind) in ["k", "c", "b"].iter().enumerate() {
+        for index in 1..=MAX_INDEX as usize {
+            for (axle, side) in [("f", "front"), ("r", "rear")].iter().enumerate().map(|(a, s)| (a, *s)) {
+                let base = &SUSPENSION_PARAMS[2 * row + axle];
+                let what = base.meaning.split(' ').next().unwrap_or(kind);
+                out.push(SuspensionParam {
+                    name: Box::leak(format!("{kind}{index}{}", side.0).into_boxed_str()),
+                    unit: base.unit,
+                    meaning: Box::leak(
+                        format!("{what} {kind}{index}, {}", side.1).into_boxed_str(),
+                    ),
+                    default: None,
+                    box_range: base.box_range,
+                    access: Access::Indexed { axle, row, index },
+                });
+            }
+        }
+    }
+    out
+});
+
+/// The table entry of a parameter name: one of [`SUSPENSION_PARAMS`] or of
+/// [`INDEXED_PARAMS`].
 pub fn suspension_param(name: &str) -> Option<&'static SuspensionParam> {
-    SUSPENSION_PARAMS.iter().find(|p| p.name == name)
+    SUSPENSION_PARAMS
+        .iter()
+        .find(|p| p.name == name)
+        .or_else(|| INDEXED_PARAMS.iter().find(|p| p.name == name))
+}
+
+/// The parameter of a network symbol on one axle (`k1`, front: `k1f`).
+pub fn symbol_param(symbol: Symbol, front: bool) -> &'static SuspensionParam {
+    let axle = usize::from(!front);
+    match indexed_row(symbol.element) {
+        None => &SUSPENSION_PARAMS[6 + axle],
+        Some(row) if symbol.index == 0 => &SUSPENSION_PARAMS[2 * row + axle],
+        Some(row) => &INDEXED_PARAMS[(row * MAX_INDEX as usize + symbol.index as usize - 1) * 2 + axle],
+    }
+}
+
+/// The optimised parameters of a network: for every element symbol but
+/// the supporting spring K (which stays fixed), in symbol order (springs,
+/// dampers, inerters; plain before indexed), its front and rear values.
+/// A network without any inerter still optimises b (bf, br) when it uses
+/// plain symbols only, as the optimisation of the paper's layouts always
+/// has; a network of indexed symbols optimises exactly its elements.
+pub fn network_params(network: &crate::model::network::Network) -> Vec<&'static SuspensionParam> {
+    let symbols = network.symbols();
+    let mut chosen: Vec<Symbol> = symbols
+        .iter()
+        .copied()
+        .filter(|s| s.element != Element::SupportSpring)
+        .collect();
+    let plain_only = chosen.iter().all(|s| s.index == 0);
+    for e in [Element::Damper, Element::Inerter] {
+        if plain_only && !chosen.iter().any(|s| s.element == e) {
+            chosen.push(Symbol::plain(e));
+        }
+    }
+    chosen.sort();
+    chosen
+        .into_iter()
+        .flat_map(|s| [symbol_param(s, true), symbol_param(s, false)])
+        .collect()
+}
+
+/// Every parameter name `--params` takes, for messages: the table's and
+/// the indexed pattern.
+pub fn param_names_help() -> String {
+    format!(
+        "{}, and per indexed element k1f…k9f, k1r…k9r, c1f…c9r, b1f…b9r",
+        SUSPENSION_PARAM_NAMES.join(", ")
+    )
 }
 
 /// A table default, for the parameters that have a fixed one.
@@ -166,30 +268,76 @@ const fn default_of(i: usize) -> f64 {
 
 /// Suspension element values of both axles (one corner's network is
 /// mirrored left/right). An element that a topology lacks is ignored.
-/// Defaults: [`SUSPENSION_PARAMS`].
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+/// Defaults: [`SUSPENSION_PARAMS`]; the indexed elements follow their
+/// kind ([`INDEXED_PARAMS`]). In a config file and in JSON the keys are the
+/// parameter names (`Kf`, `kf`, …, `k1f`, …); an unknown key is an error.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SuspensionParams {
     /// Supporting spring K, front / rear (N/m).
-    #[serde(rename = "Kf")]
     pub support_spring_front: f64,
-    #[serde(rename = "Kr")]
     pub support_spring_rear: f64,
     /// Auxiliary spring k, front / rear (N/m). Default: K of that axle.
-    #[serde(rename = "kf")]
     pub spring_front: Option<f64>,
-    #[serde(rename = "kr")]
     pub spring_rear: Option<f64>,
     /// Damper c, front / rear (N·s/m).
-    #[serde(rename = "cf")]
     pub damper_front: f64,
-    #[serde(rename = "cr")]
     pub damper_rear: f64,
     /// Inerter b, front / rear (kg).
-    #[serde(rename = "bf")]
     pub inerter_front: f64,
-    #[serde(rename = "br")]
     pub inerter_rear: f64,
+    /// Own values of the indexed elements, [axle front 0, rear 1][kind k 0,
+    /// c 1, b 2][index − 1]; `None` follows the plain element of the axle.
+    pub indexed: [[[Option<f64>; MAX_INDEX as usize]; 3]; 2],
+}
+
+impl Serialize for SuspensionParams {
+    /// The table's keys in table order (`kf`, `kr` as null while they follow
+    /// K), then the indexed values that are set.
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("Kf", &self.support_spring_front)?;
+        m.serialize_entry("Kr", &self.support_spring_rear)?;
+        m.serialize_entry("kf", &self.spring_front)?;
+        m.serialize_entry("kr", &self.spring_rear)?;
+        m.serialize_entry("cf", &self.damper_front)?;
+        m.serialize_entry("cr", &self.damper_rear)?;
+        m.serialize_entry("bf", &self.inerter_front)?;
+        m.serialize_entry("br", &self.inerter_rear)?;
+        for p in INDEXED_PARAMS.iter().filter(|p| p.is_set(self)) {
+            m.serialize_entry(p.name, &p.value(self))?;
+        }
+        m.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for SuspensionParams {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let map: std::collections::BTreeMap<String, Option<f64>> =
+            std::collections::BTreeMap::deserialize(d)?;
+        let mut p = SuspensionParams::default();
+        for (key, value) in map {
+            let param = suspension_param(&key).ok_or_else(|| {
+                D::Error::custom(format!(
+                    "unknown suspension parameter `{key}`; allowed: {}",
+                    param_names_help()
+                ))
+            })?;
+            match (value, key.as_str()) {
+                (Some(v), _) => param.assign(&mut p, v),
+                (None, "kf") => p.spring_front = None,
+                (None, "kr") => p.spring_rear = None,
+                (None, _) => {
+                    return Err(D::Error::custom(format!(
+                        "suspension parameter `{key}` must be a number ({})",
+                        param.unit
+                    )))
+                }
+            }
+        }
+        Ok(p)
+    }
 }
 
 impl Default for SuspensionParams {
@@ -203,6 +351,7 @@ impl Default for SuspensionParams {
             damper_rear: default_of(3),
             inerter_front: default_of(4),
             inerter_rear: default_of(5),
+            indexed: [[[None; MAX_INDEX as usize]; 3]; 2],
         }
     }
 }
@@ -220,25 +369,25 @@ impl SuspensionParams {
         check_range(name, value, 0.0, ELEMENT_VALUE_MAX)?;
         let param = suspension_param(name).ok_or_else(|| ConfigError::Invalid {
             field: name.to_string(),
-            message: format!(
-                "unknown suspension parameter; allowed: {}",
-                SUSPENSION_PARAM_NAMES.join(", ")
-            ),
+            message: format!("unknown suspension parameter; allowed: {}", param_names_help()),
         })?;
-        (param.set)(self, value);
+        param.assign(self, value);
         Ok(())
     }
 
     /// Value by `--params` name.
     pub fn get(&self, name: &str) -> Option<f64> {
-        suspension_param(name).map(|p| (p.get)(self))
+        suspension_param(name).map(|p| p.value(self))
     }
 
     pub fn validate(&self) -> Result<(), ConfigError> {
-        for p in &SUSPENSION_PARAMS {
+        for p in SUSPENSION_PARAMS
+            .iter()
+            .chain(INDEXED_PARAMS.iter().filter(|p| p.is_set(self)))
+        {
             check_range(
                 &format!("suspension.{}", p.name),
-                (p.get)(self),
+                p.value(self),
                 0.0,
                 ELEMENT_VALUE_MAX,
             )?;

@@ -1,8 +1,10 @@
 //! The paper's suspension optimisation (docs/model.md §7) as a [`Problem`]: one
 //! batch of lanes per generation through any [`BatchEvaluator`].
 //!
-//! Variables [k_f, k_r, c_f, c_r, b_f, b_r] within the box (a topology
-//! without an auxiliary spring optimises only c and b); objectives BA, RA,
+//! Variables: the front and rear values of the network's elements within
+//! the box ([`network_params`]: [k_f, k_r, c_f, c_r, b_f, b_r] for the
+//! paper's layouts, c and b only without an auxiliary spring; k1f, k1r, …
+//! for indexed elements); objectives BA, RA,
 //! PA; constraints BA < BA_p, RA < RA_p, PA < PA_p, DTL ≤ DTL_p, SWS ≤ SWS_p
 //! against the passive suspension on the same vehicle and road, written as
 //! g = metric/passive − 1 ≤ 0 (relative, so the five are comparable). A
@@ -15,8 +17,8 @@ use crate::config::Config;
 use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::engine::lane::Lane;
 use crate::engine::metrics::Metrics;
-use crate::model::network::{Element, Topology};
-use crate::model::suspension::{suspension_param, SuspensionParam, OPT_BOX};
+use crate::model::network::Topology;
+use crate::model::suspension::{network_params, SuspensionParam};
 
 use crate::engine::metrics::METRIC_NAMES;
 use crate::opt::{Evaluated, OptError, Problem};
@@ -78,10 +80,9 @@ pub struct SuspensionProblem<'a> {
     pub road_seed: u64,
     pub passive: Metrics,
     backend: &'a mut dyn BatchEvaluator,
-    /// Indices into OPT_BOX of the optimised variables.
-    vars: Vec<usize>,
-    /// Their table entries, resolved once: a decision vector goes straight
-    /// into the lane's parameters.
+    /// The optimised parameters' table entries ([`network_params`]),
+    /// resolved once: a decision vector goes straight into the lane's
+    /// parameters.
     setters: Vec<&'static SuspensionParam>,
     /// Robust design: objectives and constraints on the means over these
     /// realisations (None: the one road of `road_seed`).
@@ -119,21 +120,13 @@ impl<'a> SuspensionProblem<'a> {
                 allowed: "a passive run that stays stable (check the manoeuvre and vehicle)".into(),
             });
         }
-        let has_spring = topology.network.uses(Element::Spring);
-        let vars: Vec<usize> = (0..OPT_BOX.len())
-            .filter(|&i| has_spring || i >= 2)
-            .collect();
-        let setters = vars
-            .iter()
-            .map(|&i| suspension_param(OPT_BOX[i].0).expect("OPT_BOX names come from the table"))
-            .collect();
+        let setters = network_params(&topology.network);
         Ok(SuspensionProblem {
             passive: r[0].metrics,
             config,
             topology,
             road_seed,
             backend,
-            vars,
             setters,
             monte_carlo: None,
         })
@@ -232,10 +225,7 @@ impl Problem for SuspensionProblem<'_> {
         format!("suspension:{}", self.topology.name)
     }
     fn var_names(&self) -> Vec<String> {
-        self.vars
-            .iter()
-            .map(|&i| OPT_BOX[i].0.to_string())
-            .collect()
+        self.setters.iter().map(|p| p.name.to_string()).collect()
     }
     fn obj_names(&self) -> Vec<String> {
         OBJECTIVES.iter().map(|s| s.to_string()).collect()
@@ -264,9 +254,10 @@ impl Problem for SuspensionProblem<'_> {
         v.to_string()
     }
     fn bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        let range = |p: &&SuspensionParam| p.box_range.unwrap_or((0.0, 0.0));
         (
-            self.vars.iter().map(|&i| OPT_BOX[i].1).collect(),
-            self.vars.iter().map(|&i| OPT_BOX[i].2).collect(),
+            self.setters.iter().map(|p| range(p).0).collect(),
+            self.setters.iter().map(|p| range(p).1).collect(),
         )
     }
     fn evaluate(&mut self, xs: &[Vec<f64>]) -> Result<Vec<Evaluated>, OptError> {

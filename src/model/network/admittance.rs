@@ -126,8 +126,8 @@ pub(super) fn single_or(mut members: Vec<Network>, make: fn(Vec<Network>) -> Net
 pub(super) fn compose(n: &Network, v: &ElementValues) -> (Vec<f64>, Vec<f64>) {
     match n {
         Network::Element(e) => {
-            let x = v.get(*e);
-            match e {
+            let x = v.value(*e);
+            match e.element {
                 Element::SupportSpring | Element::Spring => (vec![x], vec![1.0, 0.0]),
                 Element::Damper => (vec![x], vec![1.0]),
                 Element::Inerter => (vec![x, 0.0], vec![1.0]),

@@ -40,6 +40,10 @@
 //! * `K` supporting spring, `k` auxiliary spring, `c` damper, `b` inerter
 //!   (case-sensitive). A symbol may appear more than once; every occurrence is
 //!   a separate physical element with the same value.
+//! * Indexed symbols `k1`…`k9`, `c1`…`c9`, `b1`…`b9` are elements of their
+//!   kind with values of their own (`k1` and `k2` are two springs that can
+//!   differ). An indexed value that is not given is the plain symbol's
+//!   (`k1` is `k` until set). `K` takes no index.
 //! * `-` joins in series, `|` in parallel; `-` binds tighter than `|`.
 //! * Parentheses group; whitespace is ignored.
 //!
@@ -81,7 +85,7 @@ pub enum Expected {
 impl fmt::Display for Expected {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Expected::Operand => f.write_str("one of K, k, c, b or '('"),
+            Expected::Operand => f.write_str("one of K, k, c, b (k, c, b may carry an index 1-9) or '('"),
             Expected::OperatorOrEnd => f.write_str("'|', '-' or the end of the expression"),
             Expected::OperatorOrClose => f.write_str("'|', '-' or ')'"),
         }
@@ -170,6 +174,19 @@ pub enum NetworkError {
         expression: String,
     },
 
+    /// An index that is not 1-9, or an index after `K`.
+    #[error("bad index {found:?} after '{symbol}' at position {position} in {expression:?}; allowed: k1…k9, c1…c9, b1…b9 (K takes no index)")]
+    BadIndex {
+        /// The element symbol before the index.
+        symbol: char,
+        /// The offending digit.
+        found: char,
+        /// Its 0-based character index.
+        position: usize,
+        /// The expression as given.
+        expression: String,
+    },
+
     /// Neither a preset name nor a parseable expression.
     #[error("unknown topology {name:?}; expected one of passive, L1, L2, L3, L4, L5, L6, L7, L8 or a network expression such as \"K | b - (k | c)\"")]
     UnknownTopology {
@@ -178,10 +195,10 @@ pub enum NetworkError {
     },
 
     /// An element value that is negative, NaN or infinite.
-    #[error("invalid value {value} for element '{}' ({}, {}); allowed range: finite and >= 0", .element.symbol(), .element.name(), .element.unit())]
+    #[error("invalid value {value} for element '{element}' ({}, {}); allowed range: finite and >= 0", .element.element.name(), .element.element.unit())]
     InvalidValue {
         /// The element whose value is invalid.
-        element: Element,
+        element: Symbol,
         /// The rejected value.
         value: f64,
     },
@@ -224,7 +241,7 @@ pub enum NetworkError {
 // ---------------------------------------------------------------------------
 
 /// One of the four kinds of two-terminal element.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Element {
     /// `K`: the main (supporting) spring, N/m. Admittance `K/s`.
     SupportSpring,
@@ -292,9 +309,51 @@ impl fmt::Display for Element {
     }
 }
 
-/// Values of the four element kinds. Every occurrence of a symbol in a
-/// network uses the same value. A value of exactly 0 removes the element
-/// (it becomes an open circuit, see [`Network::admittance`]).
+/// Highest index of an indexed symbol (`k9`).
+pub const MAX_INDEX: u8 = 9;
+
+/// One element symbol of an expression: a kind and an index (0 for the
+/// plain symbols `K`, `k`, `c`, `b`; 1–9 for `k1`…`b9`). Ordered by kind
+/// (K, k, c, b), then index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Symbol {
+    pub element: Element,
+    pub index: u8,
+}
+
+impl Symbol {
+    /// The plain symbol of a kind (`k`).
+    pub const fn plain(element: Element) -> Symbol {
+        Symbol { element, index: 0 }
+    }
+
+    /// An indexed symbol (`k2`); `None` for an index outside 1–9 or for `K`.
+    pub fn indexed(element: Element, index: u8) -> Option<Symbol> {
+        (element != Element::SupportSpring && (1..=MAX_INDEX).contains(&index))
+            .then_some(Symbol { element, index })
+    }
+}
+
+impl From<Element> for Symbol {
+    fn from(element: Element) -> Symbol {
+        Symbol::plain(element)
+    }
+}
+
+impl fmt::Display for Symbol {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.index == 0 {
+            write!(f, "{}", self.element.symbol())
+        } else {
+            write!(f, "{}{}", self.element.symbol(), self.index)
+        }
+    }
+}
+
+/// Values of the four element kinds and of the indexed symbols. Every
+/// occurrence of a symbol in a network uses the same value. A value of
+/// exactly 0 removes the element (it becomes an open circuit, see
+/// [`Network::admittance`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ElementValues {
     /// `K`, supporting spring stiffness, N/m.
@@ -305,6 +364,19 @@ pub struct ElementValues {
     pub damper: f64,
     /// `b`, inertance, kg.
     pub inerter: f64,
+    /// Values of `k1`…`k9`, `c1`…`c9`, `b1`…`b9` ([kind k, c, b][index − 1]);
+    /// `None` is the plain symbol's value.
+    pub indexed: [[Option<f64>; MAX_INDEX as usize]; 3],
+}
+
+/// Row of an indexed kind in [`ElementValues::indexed`] (k 0, c 1, b 2).
+pub fn indexed_row(element: Element) -> Option<usize> {
+    match element {
+        Element::SupportSpring => None,
+        Element::Spring => Some(0),
+        Element::Damper => Some(1),
+        Element::Inerter => Some(2),
+    }
 }
 
 impl ElementValues {
@@ -315,10 +387,11 @@ impl ElementValues {
             spring,
             damper,
             inerter,
+            indexed: [[None; MAX_INDEX as usize]; 3],
         }
     }
 
-    /// The value of one element kind, in its SI unit.
+    /// The value of one plain element kind, in its SI unit.
     pub fn get(&self, element: Element) -> f64 {
         match element {
             Element::SupportSpring => self.support_spring,
@@ -328,9 +401,32 @@ impl ElementValues {
         }
     }
 
-    /// Checks that `element`'s value is finite and non-negative.
-    pub fn check(&self, element: Element) -> Result<f64, NetworkError> {
-        let value = self.get(element);
+    /// The value of a symbol: an indexed symbol's own, or else its kind's.
+    pub fn value(&self, symbol: Symbol) -> f64 {
+        match (indexed_row(symbol.element), symbol.index) {
+            (Some(row), i @ 1..=MAX_INDEX) => self.indexed[row][i as usize - 1]
+                .unwrap_or_else(|| self.get(symbol.element)),
+            _ => self.get(symbol.element),
+        }
+    }
+
+    /// Sets an indexed symbol's own value (a plain symbol sets its kind's).
+    pub fn set(&mut self, symbol: Symbol, value: f64) {
+        match (indexed_row(symbol.element), symbol.index) {
+            (Some(row), i @ 1..=MAX_INDEX) => self.indexed[row][i as usize - 1] = Some(value),
+            _ => match symbol.element {
+                Element::SupportSpring => self.support_spring = value,
+                Element::Spring => self.spring = value,
+                Element::Damper => self.damper = value,
+                Element::Inerter => self.inerter = value,
+            },
+        }
+    }
+
+    /// Checks that a symbol's value is finite and non-negative.
+    pub fn check(&self, element: impl Into<Symbol>) -> Result<f64, NetworkError> {
+        let element = element.into();
+        let value = self.value(element);
         if value.is_finite() && value >= 0.0 {
             Ok(value)
         } else {
@@ -359,7 +455,7 @@ pub const MAX_NESTING: usize = 128;
 #[derive(Clone, Debug, PartialEq)]
 pub enum Network {
     /// A single element.
-    Element(Element),
+    Element(Symbol),
     /// Members joined end to end: impedances add.
     Series(Vec<Network>),
     /// Members side by side: admittances add.
@@ -380,12 +476,28 @@ impl Network {
         out
     }
 
-    /// Whether the network contains at least one `e`.
+    /// Whether the network contains at least one element of kind `e`
+    /// (plain or indexed).
     pub fn uses(&self, e: Element) -> bool {
         match self {
-            Network::Element(x) => *x == e,
+            Network::Element(x) => x.element == e,
             Network::Series(m) | Network::Parallel(m) => m.iter().any(|n| n.uses(e)),
         }
+    }
+
+    /// The distinct symbols of the network, in [`Symbol`] order.
+    pub fn symbols(&self) -> Vec<Symbol> {
+        fn walk(n: &Network, out: &mut std::collections::BTreeSet<Symbol>) {
+            match n {
+                Network::Element(s) => {
+                    out.insert(*s);
+                }
+                Network::Series(m) | Network::Parallel(m) => m.iter().for_each(|c| walk(c, out)),
+            }
+        }
+        let mut set = std::collections::BTreeSet::new();
+        walk(self, &mut set);
+        set.into_iter().collect()
     }
 
     /// Number of element occurrences in the network.
@@ -460,10 +572,8 @@ impl Network {
     }
 
     fn check_values(&self, v: &ElementValues) -> Result<(), NetworkError> {
-        for e in Element::ALL {
-            if self.uses(e) {
-                v.check(e)?;
-            }
+        for s in self.symbols() {
+            v.check(s)?;
         }
         Ok(())
     }
@@ -504,7 +614,7 @@ fn group(members: Vec<Network>, series: bool) -> Network {
 
 fn write_expression(n: &Network, out: &mut String) {
     match n {
-        Network::Element(e) => out.push(e.symbol()),
+        Network::Element(e) => out.push_str(&e.to_string()),
         Network::Series(m) | Network::Parallel(m) if m.is_empty() => out.push_str("()"),
         Network::Series(m) => {
             for (i, child) in m.iter().enumerate() {

@@ -105,7 +105,18 @@ impl Parser<'_> {
         };
         if let Some(e) = Element::from_symbol(ch) {
             self.pos += 1;
-            return Ok(Network::Element(e));
+            let mut symbol = Symbol::plain(e);
+            if let Some((at, digit)) = self.peek().filter(|(at, d)| d.is_ascii_digit() && *at == position + 1) {
+                let index = digit as u8 - b'0';
+                symbol = Symbol::indexed(e, index).ok_or_else(|| NetworkError::BadIndex {
+                    symbol: ch,
+                    found: digit,
+                    position: at,
+                    expression: self.expr.to_string(),
+                })?;
+                self.pos += 1;
+            }
+            return Ok(Network::Element(symbol));
         }
         if ch != '(' {
             return Err(NetworkError::UnexpectedCharacter {
