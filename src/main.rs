@@ -64,6 +64,7 @@ fn main() -> ExitCode {
         Some(Command::Bench(a)) => bench(a),
         Some(Command::Crosscheck(a)) => crosscheck(a),
         Some(Command::Optimize(a)) => optimize(a),
+        Some(Command::Networks(a)) => cli::networks::networks(a),
         Some(Command::Scan(a)) => cli::scan::scan(a),
         Some(Command::Merge(a)) => cli::scan::merge(a),
         Some(Command::SlurmScript(a)) => cli::scan::slurm_script(a),

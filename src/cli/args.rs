@@ -21,17 +21,19 @@ pub enum Command {
     Topology(TopologyArgs),
     /// Measure lane throughput at several batch sizes.
     Bench(BenchArgs),
-    /// NSGA-II: a benchmark problem (--problem) or the suspension problem (--topology).
+    /// NSGA-II: a benchmark problem (--problem), the suspension problem (--topology), or a topology search over many networks (--networks).
     Optimize(OptimizeArgs),
+    /// List every distinct series-parallel network within an element budget.
+    Networks(NetworksArgs),
     /// Run random lanes on both backends and compare every metric (exit 0 only when within tolerance).
     Crosscheck(CrosscheckArgs),
     /// Print the full default configuration as TOML (a starting point for --config).
     Config,
     /// Scan parameter grids (the inertance sweep, any grid, or a list of points) over topologies, with Monte Carlo and shards.
     Scan(ScanArgs),
-    /// Combine the output directories of a sharded scan into what a single run writes.
+    /// Combine the output directories of a sharded scan or network search into what a single run writes.
     Merge(MergeArgs),
-    /// Write a Slurm job-array batch script that runs a scan in shards.
+    /// Write a Slurm job-array batch script that runs a scan (or a network search) in shards.
     SlurmScript(SlurmScriptArgs),
 }
 
@@ -109,6 +111,25 @@ pub struct ScanArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct NetworksArgs {
+    /// Element budget: at most this many inerters (b), springs (k) and dampers (c), each 0-9, e.g. b=1,k=2,c=2.
+    #[arg(long)]
+    pub elements: String,
+    /// Networks on their own, without the supporting spring K in parallel.
+    #[arg(long)]
+    pub no_support: bool,
+    /// Print JSON.
+    #[arg(long, conflicts_with = "csv")]
+    pub json: bool,
+    /// Print CSV.
+    #[arg(long)]
+    pub csv: bool,
+    /// Most networks a listing may hold.
+    #[arg(long, default_value_t = isdlab::model::network::MAX_NETWORKS)]
+    pub max: usize,
+}
+
+#[derive(Args, Debug)]
 pub struct MergeArgs {
     /// The shard output directories (any order).
     #[arg(required = true)]
@@ -147,7 +168,10 @@ pub struct SlurmScriptArgs {
     /// Write the script here instead of printing it.
     #[arg(long)]
     pub write: Option<PathBuf>,
-    /// The scan's arguments (after --), e.g. -- --inertance 0:5000:51 --backend cpu.
+    /// What the tasks run: scan, or optimize (a network search, --networks).
+    #[arg(long, default_value = "scan")]
+    pub command: String,
+    /// The scan's (or the search's) arguments (after --), e.g. -- --inertance 0:5000:51 --backend cpu.
     #[arg(last = true)]
     pub scan_args: Vec<String>,
 }
@@ -191,6 +215,15 @@ pub struct OptimizeArgs {
     /// Suspension problem for this topology (preset or expression).
     #[arg(long)]
     pub topology: Option<String>,
+    /// Topology search: every network within an element budget (b=1,k=2,c=2, as `isdlab networks --elements`), or a comma-separated list of presets and expressions; each network is an island, all evaluated as one batch per generation.
+    #[arg(long)]
+    pub networks: Option<String>,
+    /// With a --networks budget: networks without the supporting spring K.
+    #[arg(long)]
+    pub no_support: bool,
+    /// With --networks: run the I-th of N deterministic, disjoint parts of the networks, e.g. --shard 2/4 (combine with isdlab merge).
+    #[arg(long)]
+    pub shard: Option<String>,
     /// Manoeuvre of the suspension problem (default: the config's, step-steer-brake).
     #[arg(long)]
     pub maneuver: Option<String>,

@@ -312,7 +312,13 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
     use isdlab::opt::problems::Benchmark;
     use isdlab::opt::run::{run_optimization, RunRequest};
     use isdlab::report::optimize::write_results;
+    if args.networks.is_none() && (args.shard.is_some() || args.no_support) {
+        return Err(Failure::input(
+            "--shard and --no-support apply to a network search (--networks)",
+        ));
+    }
     let suspension = match (&args.problem, &args.topology) {
+        _ if args.networks.is_some() => true,
         (Some(_), Some(_)) => return Err(Failure::input("give either --problem or --topology, not both")),
         (None, None) => return Err(Failure::input("give --problem (zdt1, zdt2, zdt3, dtlz2, bnh, tnk, osy) or --topology (the suspension problem)")),
         (None, Some(_)) => true,
@@ -329,6 +335,9 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         ..Settings::default()
     };
     settings.validate()?;
+    if args.networks.is_some() {
+        return super::networks::search(args, settings);
+    }
     let start = std::time::Instant::now();
     if !suspension && (args.roads != 1 || !args.perturb.is_empty()) {
         return Err(Failure::input(

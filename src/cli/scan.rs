@@ -224,6 +224,9 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
 }
 
 pub fn merge(args: MergeArgs) -> Result<(), Failure> {
+    if args.dirs.first().is_some_and(|d| super::networks::is_search(d)) {
+        return super::networks::merge_search(&args.dirs, &args.out);
+    }
     let merged = merge_shards(&args.dirs, &args.out)?;
     let json = isdlab::report::scan::write_report(&args.out, merged)?;
     print!("{}", isdlab::report::scan::summary_table(&json));
@@ -271,23 +274,53 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
             )));
         }
     }
-    // The scan's arguments must make a valid scan: checked now, not on the cluster.
-    let probe = {
+    // The arguments must make a valid scan (or search): checked now, not on
+    // the cluster.
+    let search = match args.command.as_str() {
+        "scan" => false,
+        "optimize" => true,
+        other => {
+            return Err(Failure::input(format!(
+                "--command {other} is not allowed: allowed scan, optimize (a network search)"
+            )))
+        }
+    };
+    let mut argv = vec!["isdlab".to_string()];
+    argv.extend(args.scan_args.iter().cloned());
+    argv.extend(["--out".into(), args.out.display().to_string()]);
+    argv.extend(["--shard".into(), format!("1/{}", args.shards)]);
+    let what = if search { "the search's" } else { "the scan's" };
+    let parse_error = |e: clap::Error| Failure::input(format!("{what} arguments: {}", e.to_string().trim()));
+    if search {
+        use clap::Parser;
+        #[derive(clap::Parser)]
+        struct Probe {
+            #[command(flatten)]
+            optimize: super::args::OptimizeArgs,
+        }
+        let probe = Probe::try_parse_from(&argv).map_err(parse_error)?.optimize;
+        if probe.networks.is_none() {
+            return Err(Failure::input(
+                "the search's arguments need --networks (a budget such as b=1,k=2,c=2, or a list)",
+            ));
+        }
+        let settings = isdlab::opt::nsga2::Settings {
+            pop_size: probe.pop.unwrap_or(200),
+            generations: probe.gens.unwrap_or(100),
+            seed: probe.seed,
+            ..Default::default()
+        };
+        settings.validate()?;
+        super::networks::search_spec(&probe, &settings)?;
+    } else {
         use clap::Parser;
         #[derive(clap::Parser)]
         struct Probe {
             #[command(flatten)]
             scan: ScanArgs,
         }
-        let mut argv = vec!["isdlab-scan".to_string()];
-        argv.extend(args.scan_args.iter().cloned());
-        argv.extend(["--out".into(), args.out.display().to_string()]);
-        argv.extend(["--shard".into(), format!("1/{}", args.shards)]);
-        Probe::try_parse_from(&argv)
-            .map_err(|e| Failure::input(format!("the scan's arguments: {}", e.to_string().trim())))?
-            .scan
-    };
-    scan_spec(&probe)?;
+        scan_spec(&Probe::try_parse_from(&argv).map_err(parse_error)?.scan)?;
+    }
     let exe = match &args.isdlab {
         Some(p) => p.clone(),
         None => std::env::current_exe().map_err(|e| Failure {
@@ -326,20 +359,24 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         s.push_str(&format!("#SBATCH --cpus-per-task={c}\n"));
     }
     s.push_str(&format!(
-        "#\n# isdlab scan in {n} shards: task I evaluates shard I/{n} into {out}/shard-I.\n\
-         # A requeued task resumes from its last finished batch. When every task is\n\
+        "#\n# isdlab {what} in {n} shards: task I runs shard I/{n} into {out}/shard-I.\n\
+         # A requeued task resumes from its last checkpoint. When every task is\n\
          # done, combine them (the result is what one unsharded run writes):\n\
          #   {exe} merge {out}/shard-* --out {out}/merged\n\
          # or submit the merge after the array: sbatch --dependency=afterok:JOBID --wrap \"...\"\n\
          set -euo pipefail\n",
         exe = shell_quote(&exe.display().to_string()),
-        out = out.display()
+        out = out.display(),
+        what = if search { "optimize --networks" } else { "scan" },
     ));
     s.push_str(&format!(
         "OUT={}/shard-${{SLURM_ARRAY_TASK_ID}}\n",
         shell_quote(&out.display().to_string())
     ));
-    s.push_str("RESUME=\"\"\nif [ -f \"$OUT/scan.progress.json\" ]; then RESUME=--resume; fi\n");
+    let marker = if search { "search.json" } else { "scan.progress.json" };
+    s.push_str(&format!(
+        "RESUME=\"\"\nif [ -f \"$OUT/{marker}\" ]; then RESUME=--resume; fi\n"
+    ));
     let scan_args: Vec<String> = args.scan_args.iter().map(|a| shell_quote(a)).collect();
     let quiet = if args.scan_args.iter().any(|a| a == "--quiet") {
         ""
@@ -347,8 +384,9 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         " --quiet"
     };
     s.push_str(&format!(
-        "{} scan {}{quiet} --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --out \"$OUT\" $RESUME\n",
+        "{} {} {}{quiet} --shard \"${{SLURM_ARRAY_TASK_ID}}/{n}\" --out \"$OUT\" $RESUME\n",
         shell_quote(&exe.display().to_string()),
+        if search { "optimize" } else { "scan" },
         scan_args.join(" ")
     ));
     match &args.write {

@@ -537,8 +537,8 @@ fn history_row(
     }
 }
 
-fn evaluate_all(problem: &mut dyn Problem, xs: Vec<Vec<f64>>) -> Result<Vec<Individual>, OptError> {
-    let evals = problem.evaluate(&xs)?;
+/// Pairs decision vectors with their evaluations.
+fn individuals(xs: Vec<Vec<f64>>, evals: Vec<Evaluated>) -> Result<Vec<Individual>, OptError> {
     if evals.len() != xs.len() {
         return Err(OptError::EvaluationCount {
             returned: evals.len(),
@@ -565,9 +565,29 @@ impl Nsga2 {
         settings: Settings,
         reference_point: Vec<f64>,
     ) -> Result<Nsga2, OptError> {
+        let (rng, xs) = Nsga2::initial(&settings, &problem.bounds())?;
+        let evals = problem.evaluate(&xs)?;
+        Nsga2::from_initial(
+            problem.name(),
+            problem.fingerprint(),
+            settings,
+            reference_point,
+            rng,
+            xs,
+            evals,
+        )
+    }
+
+    /// The first half of [`Nsga2::start`]: the random stream and the initial
+    /// population's decision vectors, to be evaluated (in any batch) and
+    /// handed to [`Nsga2::from_initial`].
+    pub fn initial(
+        settings: &Settings,
+        bounds: &(Vec<f64>, Vec<f64>),
+    ) -> Result<(ChaCha8Rng, Vec<Vec<f64>>), OptError> {
         settings.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-        let (xl, xu) = problem.bounds();
+        let (xl, xu) = bounds;
         let mut xs: Vec<Vec<f64>> = Vec::with_capacity(settings.pop_size);
         let mut attempts = 0;
         while xs.len() < settings.pop_size && attempts < 100 {
@@ -575,7 +595,7 @@ impl Nsga2 {
             while xs.len() < settings.pop_size {
                 let x: Vec<f64> = xl
                     .iter()
-                    .zip(&xu)
+                    .zip(xu)
                     .map(|(l, u)| l + (u - l) * rng.random::<f64>())
                     .collect();
                 let refs: Vec<&[f64]> = xs.iter().map(|v| v.as_slice()).collect();
@@ -584,28 +604,39 @@ impl Nsga2 {
                 }
             }
         }
-        let pop = evaluate_all(problem, xs)?;
+        Ok((rng, xs))
+    }
+
+    /// The second half of [`Nsga2::start`]: survival of the evaluated
+    /// initial population.
+    pub fn from_initial(
+        problem: String,
+        fingerprint: String,
+        settings: Settings,
+        reference_point: Vec<f64>,
+        mut rng: ChaCha8Rng,
+        xs: Vec<Vec<f64>>,
+        evals: Vec<Evaluated>,
+    ) -> Result<Nsga2, OptError> {
+        let pop = individuals(xs, evals)?;
         let evaluations = pop.len();
         let pop = survive(pop, settings.pop_size, &mut rng);
         let history = vec![history_row(&pop, 1, evaluations, &reference_point)];
+        let rng_word_pos = rng.get_word_pos().to_string();
         Ok(Nsga2 {
             state: RunState {
-                problem: problem.name(),
-                fingerprint: problem.fingerprint(),
+                problem,
+                fingerprint,
                 settings,
                 generation: 1,
                 evaluations,
                 population: pop,
                 history,
                 reference_point,
-                rng_word_pos: String::new(),
+                rng_word_pos,
                 checksum: String::new(),
             },
             rng,
-        })
-        .map(|mut n| {
-            n.state.rng_word_pos = n.rng.get_word_pos().to_string();
-            n
         })
     }
 
@@ -631,8 +662,16 @@ impl Nsga2 {
 
     /// Runs one generation: mating, one batch evaluation, survival.
     pub fn step(&mut self, problem: &mut dyn Problem) -> Result<(), OptError> {
+        let off = self.offspring(&problem.bounds());
+        let evals = problem.evaluate(&off)?;
+        self.accept(off, evals)
+    }
+
+    /// The first part of [`Nsga2::step`]: the offspring's decision vectors,
+    /// to be evaluated (in any batch) and handed to [`Nsga2::accept`].
+    pub fn offspring(&mut self, bounds: &(Vec<f64>, Vec<f64>)) -> Vec<Vec<f64>> {
         let s = self.state.settings.clone();
-        let (xl, xu) = problem.bounds();
+        let (xl, xu) = bounds;
         let pop = &self.state.population;
         let n_off = s.pop_size;
         let mut off: Vec<Vec<f64>> = Vec::with_capacity(n_off);
@@ -643,9 +682,9 @@ impl Nsga2 {
             let pairs = select_parents(pop, n_pairs, &mut self.rng);
             let mut batch: Vec<Vec<f64>> = Vec::with_capacity(2 * n_pairs);
             for (a, b) in pairs {
-                let (mut c1, mut c2) = sbx(&pop[a].x, &pop[b].x, &xl, &xu, &s, &mut self.rng);
-                polynomial_mutation(&mut c1, &xl, &xu, &s, &mut self.rng);
-                polynomial_mutation(&mut c2, &xl, &xu, &s, &mut self.rng);
+                let (mut c1, mut c2) = sbx(&pop[a].x, &pop[b].x, xl, xu, &s, &mut self.rng);
+                polynomial_mutation(&mut c1, xl, xu, &s, &mut self.rng);
+                polynomial_mutation(&mut c2, xl, xu, &s, &mut self.rng);
                 batch.push(c1);
                 batch.push(c2);
             }
@@ -663,11 +702,18 @@ impl Nsga2 {
                 off.push(x);
             }
         }
-        let offspring = evaluate_all(problem, off)?;
+        off
+    }
+
+    /// The second part of [`Nsga2::step`]: survival over the population and
+    /// the evaluated offspring, and the generation's history row.
+    pub fn accept(&mut self, off: Vec<Vec<f64>>, evals: Vec<Evaluated>) -> Result<(), OptError> {
+        let offspring = individuals(off, evals)?;
+        let pop_size = self.state.settings.pop_size;
         self.state.evaluations += offspring.len();
         let mut pool = self.state.population.clone();
         pool.extend(offspring);
-        self.state.population = survive(pool, s.pop_size, &mut self.rng);
+        self.state.population = survive(pool, pop_size, &mut self.rng);
         self.state.generation += 1;
         self.state.rng_word_pos = self.rng.get_word_pos().to_string();
         let row = history_row(

@@ -6,6 +6,8 @@
 //! * [`crosscheck`]: the GPU (f32) against the CPU reference (f64);
 //! * [`bench`]: lane throughput of the backends side by side;
 //! * [`optimize`]: the suspension problem for NSGA-II ([`crate::opt`]);
+//! * [`networks`]: the topology search, every network an island, one batch
+//!   per generation;
 //! * [`scan`]: grids and lists of parameter sets, sharded and resumable;
 //! * [`montecarlo`]: realisations over roads and uncertain parameters;
 //! * [`quarter_car`]: the linear quarter-car by frequency response, an
@@ -14,6 +16,7 @@
 pub mod bench;
 pub mod crosscheck;
 pub mod montecarlo;
+pub mod networks;
 pub mod optimize;
 pub mod quarter_car;
 pub mod scan;

@@ -23,9 +23,7 @@ use crate::model::suspension::{network_params, SuspensionParam};
 use crate::engine::metrics::METRIC_NAMES;
 use crate::opt::{Evaluated, OptError, Problem};
 use crate::studies::montecarlo::MonteCarlo;
-use crate::studies::scan::{
-    evaluate_points, passive_reference, summarise, Points, ScanError, ScanSpec, Shard,
-};
+use crate::studies::scan::{passive_reference, summarise, Points, ScanError, ScanSpec, Shard};
 
 /// A scan error inside the optimiser: engine errors keep their kind, bad
 /// input is a setting error.
@@ -74,12 +72,20 @@ fn metric(m: &Metrics, name: &str) -> f64 {
 /// Margin that turns the strict "<" constraints into "≤ −margin".
 const STRICT: f64 = 1e-9;
 
-pub struct SuspensionProblem<'a> {
+/// Everything that defines the suspension problem of one network except
+/// the backend that evaluates it: the configuration, network, road,
+/// passive reference, optimised parameters and Monte Carlo set. Islands of
+/// a network search share one backend, so each holds a model and the
+/// search evaluates their lanes together ([`SuspensionModel::lane_requests`],
+/// [`SuspensionModel::evaluations`]).
+#[derive(Clone, Debug)]
+pub struct SuspensionModel {
     pub config: Config,
     pub topology: Arc<Topology>,
     pub road_seed: u64,
     pub passive: Metrics,
-    backend: &'a mut dyn BatchEvaluator,
+    /// The backend's name ("cpu" or "gpu"), part of the fingerprint.
+    pub backend_name: &'static str,
     /// The optimised parameters' table entries ([`network_params`]),
     /// resolved once: a decision vector goes straight into the lane's
     /// parameters.
@@ -89,10 +95,85 @@ pub struct SuspensionProblem<'a> {
     monte_carlo: Option<MonteCarlo>,
 }
 
+/// One backend call that an evaluation needs: a configuration and lanes.
+#[derive(Clone, Debug)]
+pub struct LaneRequest {
+    pub config: Config,
+    pub lanes: Vec<Lane>,
+}
+
+/// The suspension problem of one network on a backend.
+pub struct SuspensionProblem<'a> {
+    model: SuspensionModel,
+    backend: &'a mut dyn BatchEvaluator,
+}
+
+impl std::ops::Deref for SuspensionProblem<'_> {
+    type Target = SuspensionModel;
+    fn deref(&self) -> &SuspensionModel {
+        &self.model
+    }
+}
+
 /// The metrics whose spread over the realisations a robust run reports per
 /// point (extra columns `{name}_sd`): the objectives and the constrained
 /// metrics.
 pub const SPREAD_METRICS: [&str; 5] = EXTRA_METRICS;
+
+/// The passive reference on one road: one lane.
+pub fn passive_metrics(
+    config: &Config,
+    road_seed: u64,
+    backend: &mut dyn BatchEvaluator,
+) -> Result<Metrics, OptError> {
+    config
+        .validate()
+        .map_err(crate::engine::EngineError::from)?;
+    let passive_topology =
+        Arc::new(crate::model::network::preset("passive").expect("preset passive exists"));
+    let lane = Lane {
+        topology: passive_topology,
+        params: config.suspension,
+        road_seed,
+    };
+    let r = backend.evaluate(config, &[lane])?;
+    if r[0].diverged {
+        return Err(OptError::Setting {
+            field: "passive reference".into(),
+            value: "diverged".into(),
+            allowed: "a passive run that stays stable (check the manoeuvre and vehicle)".into(),
+        });
+    }
+    Ok(r[0].metrics)
+}
+
+/// The passive reference of robust design: the mean over the realisations.
+pub fn passive_mean(
+    config: &Config,
+    mc: &MonteCarlo,
+    backend: &mut dyn BatchEvaluator,
+) -> Result<Metrics, OptError> {
+    let spec = ScanSpec {
+        config: config.clone(),
+        topologies: Vec::new(),
+        points: Points::List {
+            file: String::new(),
+            params: Vec::new(),
+            rows: Vec::new(),
+        },
+        mc: mc.clone(),
+        shard: Shard::WHOLE,
+    };
+    let (passive, diverged) = passive_reference(&spec, backend).map_err(scan_error)?;
+    if diverged > 0 || passive.to_array().iter().any(|v| !v.is_finite()) {
+        return Err(OptError::Setting {
+            field: "passive reference".into(),
+            value: "diverged".into(),
+            allowed: "a passive run that stays stable on every realisation".into(),
+        });
+    }
+    Ok(passive)
+}
 
 impl<'a> SuspensionProblem<'a> {
     /// Builds the problem and simulates the passive reference.
@@ -102,34 +183,14 @@ impl<'a> SuspensionProblem<'a> {
         road_seed: u64,
         backend: &'a mut dyn BatchEvaluator,
     ) -> Result<SuspensionProblem<'a>, OptError> {
-        config
-            .validate()
-            .map_err(crate::engine::EngineError::from)?;
-        let passive_topology =
-            Arc::new(crate::model::network::preset("passive").expect("preset passive exists"));
-        let lane = Lane {
-            topology: passive_topology,
-            params: config.suspension,
-            road_seed,
-        };
-        let r = backend.evaluate(&config, &[lane])?;
-        if r[0].diverged {
-            return Err(OptError::Setting {
-                field: "passive reference".into(),
-                value: "diverged".into(),
-                allowed: "a passive run that stays stable (check the manoeuvre and vehicle)".into(),
-            });
-        }
-        let setters = network_params(&topology.network);
-        Ok(SuspensionProblem {
-            passive: r[0].metrics,
-            config,
-            topology,
-            road_seed,
-            backend,
-            setters,
-            monte_carlo: None,
-        })
+        let passive = passive_metrics(&config, road_seed, backend)?;
+        let model = SuspensionModel::new(config, topology, road_seed, passive, backend.backend_name());
+        Ok(SuspensionProblem { model, backend })
+    }
+
+    /// A problem of a model built before (an island of a network search).
+    pub fn of_model(model: SuspensionModel, backend: &'a mut dyn BatchEvaluator) -> Self {
+        SuspensionProblem { model, backend }
     }
 
     /// Robust design over a Monte Carlo set: the passive reference becomes
@@ -141,33 +202,158 @@ impl<'a> SuspensionProblem<'a> {
         if !mc.is_statistical() {
             return Ok(self);
         }
-        let spec = self.spec(&mc, Vec::new());
-        let (passive, diverged) = passive_reference(&spec, self.backend).map_err(scan_error)?;
-        if diverged > 0 || passive.to_array().iter().any(|v| !v.is_finite()) {
-            return Err(OptError::Setting {
-                field: "passive reference".into(),
-                value: "diverged".into(),
-                allowed: "a passive run that stays stable on every realisation".into(),
-            });
-        }
-        self.passive = passive;
-        self.monte_carlo = Some(mc);
+        let passive = passive_mean(&self.model.config, &mc, self.backend)?;
+        self.model = self.model.with_monte_carlo(mc, passive);
         Ok(self)
     }
+}
 
-    /// The scan spec of a set of decision vectors on `mc`.
-    fn spec(&self, mc: &MonteCarlo, xs: Vec<Vec<f64>>) -> ScanSpec {
-        ScanSpec {
-            config: self.config.clone(),
-            topologies: vec![self.topology.clone()],
-            points: Points::List {
-                file: String::new(),
-                params: self.setters.iter().map(|p| p.name.to_string()).collect(),
-                rows: xs,
-            },
-            mc: mc.clone(),
-            shard: Shard::WHOLE,
+impl SuspensionModel {
+    /// The problem of `topology` against a passive reference simulated
+    /// before ([`passive_metrics`]).
+    pub fn new(
+        config: Config,
+        topology: Arc<Topology>,
+        road_seed: u64,
+        passive: Metrics,
+        backend_name: &'static str,
+    ) -> SuspensionModel {
+        let setters = network_params(&topology.network);
+        SuspensionModel {
+            passive,
+            config,
+            topology,
+            road_seed,
+            backend_name,
+            setters,
+            monte_carlo: None,
         }
+    }
+
+    /// Robust design on `mc` (statistical) against its passive mean
+    /// ([`passive_mean`]); a non-statistical set changes nothing.
+    pub fn with_monte_carlo(mut self, mc: MonteCarlo, passive_mean: Metrics) -> SuspensionModel {
+        if mc.is_statistical() {
+            self.passive = passive_mean;
+            self.monte_carlo = Some(mc);
+        }
+        self
+    }
+
+    /// The lane of decision vector `x` on a road, from base parameters.
+    fn lane(&self, x: &[f64], road_seed: u64, base: &crate::config::SuspensionParams) -> Lane {
+        let mut p = *base;
+        for (param, &v) in self.setters.iter().zip(x) {
+            // Inside the box (the optimiser bounds it); the lane's build
+            // validates the whole set.
+            param.assign(&mut p, v);
+        }
+        Lane {
+            topology: self.topology.clone(),
+            params: p,
+            road_seed,
+        }
+    }
+
+    /// The backend calls that evaluate `xs`: one call on the problem's road;
+    /// with Monte Carlo, one call per group of road realisations (point
+    /// major) or, with perturbed keys, one per realisation. Two models of
+    /// the same configuration, road and Monte Carlo set give requests of the
+    /// same configurations in the same order, so their lanes can share the
+    /// calls.
+    pub fn lane_requests(&self, xs: &[Vec<f64>]) -> Result<Vec<LaneRequest>, OptError> {
+        let base = &self.config.suspension;
+        let Some(mc) = &self.monte_carlo else {
+            return Ok(vec![LaneRequest {
+                config: self.config.clone(),
+                lanes: xs.iter().map(|x| self.lane(x, self.road_seed, base)).collect(),
+            }]);
+        };
+        let mut out = Vec::new();
+        if mc.perturb.is_empty() {
+            let group = crate::engine::batch::RoadCache::CAPACITY;
+            for r0 in (0..mc.roads).step_by(group) {
+                let r1 = (r0 + group).min(mc.roads);
+                let mut lanes = Vec::with_capacity(xs.len() * (r1 - r0));
+                for x in xs {
+                    for r in r0..r1 {
+                        lanes.push(self.lane(x, mc.road_seed_base.wrapping_add(r as u64), base));
+                    }
+                }
+                out.push(LaneRequest {
+                    config: self.config.clone(),
+                    lanes,
+                });
+            }
+        } else {
+            for r in 0..mc.roads {
+                let real = mc
+                    .realisation(&self.config, r)
+                    .map_err(|e| scan_error(ScanError::Config(e)))?;
+                let lanes = xs
+                    .iter()
+                    .map(|x| self.lane(x, real.road_seed, &real.config.suspension))
+                    .collect();
+                out.push(LaneRequest {
+                    config: real.config,
+                    lanes,
+                });
+            }
+        }
+        Ok(out)
+    }
+
+    /// The evaluations of `n` points from the results of their
+    /// [`SuspensionModel::lane_requests`], in request order.
+    pub fn evaluations(
+        &self,
+        n: usize,
+        results: Vec<Vec<LaneResult>>,
+    ) -> Result<Vec<Evaluated>, OptError> {
+        let Some(mc) = &self.monte_carlo else {
+            return Ok(results
+                .first()
+                .map(|r| r.iter().map(|r| self.evaluated(r)).collect())
+                .unwrap_or_default());
+        };
+        // Every point's results on every realisation, in realisation order.
+        let mut per_point: Vec<Vec<LaneResult>> = vec![Vec::with_capacity(mc.roads); n];
+        if mc.perturb.is_empty() {
+            for out in results {
+                let per = out.len() / n.max(1);
+                for (k, res) in out.into_iter().enumerate() {
+                    per_point[k / per.max(1)].push(res);
+                }
+            }
+        } else {
+            for out in results {
+                for (j, res) in out.into_iter().enumerate() {
+                    per_point[j].push(res);
+                }
+            }
+        }
+        Ok(per_point
+            .iter()
+            .map(|per_real| {
+                let diverged = per_real.iter().any(|r| r.diverged);
+                let s = summarise(per_real);
+                let mean = LaneResult {
+                    metrics: Metrics::from_array(std::array::from_fn(|k| s[k].mean)),
+                    diverged,
+                    diverged_at_s: None,
+                };
+                let mut e = self.evaluated(&mean);
+                e.extra.extend(SPREAD_METRICS.iter().map(|n| {
+                    if diverged {
+                        f64::NAN
+                    } else {
+                        let k = METRIC_NAMES.iter().position(|(m, _)| m == n).unwrap_or(0);
+                        s[k].sd
+                    }
+                }));
+                e
+            })
+            .collect())
     }
 
     fn evaluated(&self, r: &LaneResult) -> Evaluated {
@@ -202,6 +388,11 @@ impl<'a> SuspensionProblem<'a> {
             .iter()
             .map(|n| metric(&self.passive, n))
             .collect()
+    }
+
+    /// Whether this is robust design over several realisations.
+    pub fn is_robust(&self) -> bool {
+        self.monte_carlo.is_some()
     }
 }
 
@@ -245,7 +436,7 @@ impl Problem for SuspensionProblem<'_> {
             "problem": self.name(),
             "expression": self.topology.expression,
             "road_seed": self.road_seed,
-            "backend": self.backend.backend_name(),
+            "backend": self.backend_name,
             "config": self.config,
         });
         if let Some(mc) = &self.monte_carlo {
@@ -261,52 +452,12 @@ impl Problem for SuspensionProblem<'_> {
         )
     }
     fn evaluate(&mut self, xs: &[Vec<f64>]) -> Result<Vec<Evaluated>, OptError> {
-        if let Some(mc) = self.monte_carlo.clone() {
-            let n = xs.len() as u64;
-            let spec = self.spec(&mc, xs.to_vec());
-            let chunk = evaluate_points(&spec, self.backend, 0, n).map_err(scan_error)?;
-            return Ok(chunk
-                .results
-                .iter()
-                .map(|per_real| {
-                    let diverged = per_real.iter().any(|r| r.diverged);
-                    let s = summarise(per_real);
-                    let mean = LaneResult {
-                        metrics: Metrics::from_array(std::array::from_fn(|k| s[k].mean)),
-                        diverged,
-                        diverged_at_s: None,
-                    };
-                    let mut e = self.evaluated(&mean);
-                    e.extra.extend(SPREAD_METRICS.iter().map(|n| {
-                        if diverged {
-                            f64::NAN
-                        } else {
-                            let k = METRIC_NAMES.iter().position(|(m, _)| m == n).unwrap_or(0);
-                            s[k].sd
-                        }
-                    }));
-                    e
-                })
-                .collect());
+        let requests = self.model.lane_requests(xs)?;
+        let mut results = Vec::with_capacity(requests.len());
+        for r in &requests {
+            results.push(self.backend.evaluate(&r.config, &r.lanes)?);
         }
-        let lanes: Vec<Lane> = xs
-            .iter()
-            .map(|x| {
-                let mut p = self.config.suspension;
-                for (param, &v) in self.setters.iter().zip(x) {
-                    // Inside the box (the optimiser bounds it); the lane's
-                    // build validates the whole set.
-                    param.assign(&mut p, v);
-                }
-                Lane {
-                    topology: self.topology.clone(),
-                    params: p,
-                    road_seed: self.road_seed,
-                }
-            })
-            .collect();
-        let results = self.backend.evaluate(&self.config, &lanes)?;
-        Ok(results.iter().map(|r| self.evaluated(r)).collect())
+        self.model.evaluations(xs.len(), results)
     }
 }
 

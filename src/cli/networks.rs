@@ -1,0 +1,421 @@
+//! `isdlab networks` (the listing of every network within a budget),
+//! `isdlab optimize --networks` (the topology search) and the merge of a
+//! sharded search.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde_json::json;
+
+use isdlab::config::{Config, Overrides};
+use isdlab::engine::batch::BatchEvaluator;
+use isdlab::engine::state::NET_MAX;
+use isdlab::model::network::{
+    canonical_key, enumerate, preset_of, resolve, Budget, Enumerated, Topology, MAX_NETWORKS,
+};
+use isdlab::model::suspension::network_params;
+use isdlab::opt::nsga2::{RunState, Settings};
+use isdlab::studies::networks::{
+    island_dir, run_search, SearchNetwork, SearchOutcome, SearchRecord, SearchRun, SearchSpec,
+};
+use isdlab::studies::scan::Shard;
+
+use super::args::*;
+use super::failure::*;
+
+fn enumerate_error(e: isdlab::model::network::EnumerateError) -> Failure {
+    Failure::input(e.to_string())
+}
+
+fn parameters_of(e: &Enumerated) -> Vec<String> {
+    network_params(&e.network)
+        .iter()
+        .map(|p| p.name.to_string())
+        .collect()
+}
+
+pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
+    let budget = Budget::parse(&args.elements).map_err(enumerate_error)?;
+    let support = !args.no_support;
+    let list = enumerate(budget, support, args.max).map_err(enumerate_error)?;
+    let with = if support {
+        "with the supporting spring K"
+    } else {
+        "without the supporting spring"
+    };
+    if args.json {
+        let nets: Vec<serde_json::Value> = list
+            .iter()
+            .map(|e| {
+                json!({
+                    "id": e.id,
+                    "expression": e.expression,
+                    "preset": e.preset,
+                    "states": e.order,
+                    "elements": e.elements,
+                    "parameters": parameters_of(e),
+                })
+            })
+            .collect();
+        let out = json!({
+            "budget": budget.to_text(),
+            "support": support,
+            "networks": nets,
+            "count": list.len(),
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&out).unwrap_or_default()
+        );
+    } else if args.csv {
+        println!("id,expression,preset,states,elements,parameters");
+        for e in &list {
+            println!(
+                "{},{},{},{},{},{}",
+                e.id,
+                e.expression,
+                e.preset.unwrap_or(""),
+                e.order,
+                e.elements,
+                parameters_of(e).join(" ")
+            );
+        }
+        eprintln!("{} networks", list.len());
+    } else {
+        let width = list
+            .iter()
+            .map(|e| e.expression.chars().count())
+            .max()
+            .unwrap_or(10)
+            .max(10);
+        println!(
+            "{:<12}  {:>6}  {:<7}  {:<width$}  parameters",
+            "id", "states", "preset", "expression"
+        );
+        for e in &list {
+            println!(
+                "{:<12}  {:>6}  {:<7}  {:<width$}  {}",
+                e.id,
+                e.order,
+                e.preset.unwrap_or("-"),
+                e.expression,
+                parameters_of(e).join(" ")
+            );
+        }
+        println!(
+            "{} networks within b={}, k={}, c={}, {with}",
+            list.len(),
+            budget.inerters,
+            budget.springs,
+            budget.dampers
+        );
+    }
+    Ok(())
+}
+
+/// The networks of `--networks`: a budget or a list, in a stable order,
+/// with the preset each equals.
+pub fn search_networks(
+    text: &str,
+    support: bool,
+) -> Result<Vec<(Topology, Option<&'static str>)>, Failure> {
+    let looks_like_budget = text.contains('=');
+    let out: Vec<(Topology, Option<&'static str>)> = if looks_like_budget {
+        let budget = Budget::parse(text).map_err(enumerate_error)?;
+        enumerate(budget, support, MAX_NETWORKS)
+            .map_err(enumerate_error)?
+            .into_iter()
+            .map(|e| {
+                if e.order > NET_MAX {
+                    return Err(Failure::input(format!(
+                        "--networks {text}: network {} has {} states; the engine simulates at most {NET_MAX} per corner: lower a count",
+                        e.expression, e.order
+                    )));
+                }
+                Ok((
+                    Topology {
+                        name: e.expression.clone(),
+                        expression: e.expression.clone(),
+                        network: e.network,
+                    },
+                    e.preset,
+                ))
+            })
+            .collect::<Result<_, _>>()?
+    } else {
+        let mut out: Vec<(Topology, Option<&'static str>)> = Vec::new();
+        for item in text.split(',').map(str::trim) {
+            if item.is_empty() {
+                return Err(Failure::input(format!(
+                    "--networks '{text}': an empty entry; give presets and expressions separated by commas, or a budget such as b=1,k=2,c=2"
+                )));
+            }
+            let t = resolve(item).map_err(|e| Failure::input(format!("--networks: {e}")))?;
+            let key = canonical_key(&t.network);
+            if let Some((other, _)) = out.iter().find(|(o, _)| canonical_key(&o.network) == key) {
+                return Err(Failure::input(format!(
+                    "--networks: '{}' and '{}' are the same network; give each once",
+                    other.name, t.name
+                )));
+            }
+            let preset = preset_of(&t.network);
+            out.push((t, preset));
+        }
+        out
+    };
+    if out.is_empty() {
+        return Err(Failure::input(format!("--networks '{text}' names no network")));
+    }
+    Ok(out)
+}
+
+/// The search's definition from optimize's arguments.
+pub fn search_spec(args: &OptimizeArgs, settings: &Settings) -> Result<SearchSpec, Failure> {
+    let text = args.networks.clone().unwrap_or_default();
+    if args.no_support && !text.contains('=') {
+        return Err(Failure::input(
+            "--no-support applies to a --networks budget (b=…,k=…,c=…), not to a list",
+        ));
+    }
+    let overrides = Overrides {
+        maneuver: args.maneuver.clone(),
+        road_seed: args.road_seed,
+        ..args.model.overrides()
+    };
+    let config = Config::load(args.config.as_deref(), &overrides)?;
+    config.validate()?;
+    let road_seed = config.road.seed;
+    let mc = super::scan::monte_carlo(args.roads, &args.perturb, args.perturb_seed, road_seed)?;
+    let shard = match &args.shard {
+        Some(s) => Shard::parse(s)?,
+        None => Shard::WHOLE,
+    };
+    let networks = search_networks(&text, !args.no_support)?
+        .into_iter()
+        .map(|(t, preset)| {
+            (
+                SearchNetwork::new(&t, preset, settings.seed),
+                Arc::new(t),
+            )
+        })
+        .collect::<Vec<_>>();
+    let mut ids: Vec<&str> = networks.iter().map(|(n, _)| n.id.as_str()).collect();
+    ids.sort_unstable();
+    if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+        return Err(Failure::input(format!(
+            "--networks: two networks share the id {}; this is a hash collision, please report it",
+            w[0]
+        )));
+    }
+    let source = if text.contains('=') {
+        format!(
+            "{}{}",
+            text.trim(),
+            if args.no_support { " (no support)" } else { "" }
+        )
+    } else {
+        text.trim().to_string()
+    };
+    Ok(SearchSpec {
+        config,
+        road_seed,
+        mc,
+        networks,
+        settings: settings.clone(),
+        source,
+        shard,
+    })
+}
+
+/// `isdlab optimize --networks`.
+pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
+    if args.problem.is_some() || args.topology.is_some() {
+        return Err(Failure::input(
+            "give one of --problem, --topology and --networks",
+        ));
+    }
+    let start = std::time::Instant::now();
+    let spec = search_spec(&args, &settings)?;
+    let (first, end) = spec.shard_range();
+    let lanes = (end - first) * settings.pop_size;
+    let mut opened = open(&args.backend, None, lanes.max(1))?;
+    let backend_name = match opened.adapter() {
+        None => json!({"backend": "cpu"}),
+        Some(a) => json!({"backend": "gpu", "adapter": a}),
+    };
+    let backend: &mut dyn BatchEvaluator = opened.evaluator();
+    let passive = if spec.mc.is_statistical() {
+        isdlab::studies::optimize::passive_mean(&spec.config, &spec.mc, backend)?
+    } else {
+        isdlab::studies::optimize::passive_metrics(&spec.config, spec.road_seed, backend)?
+    };
+    let mut context = json!({
+        "kind": "network-search",
+        "source": spec.source,
+        "maneuver": spec.config.maneuver.kind.name(),
+        "road_seed": spec.road_seed,
+        "backend": backend_name,
+    });
+    if spec.mc.is_statistical() {
+        context["monte_carlo"] = json!(spec.mc);
+    }
+    let run = SearchRun {
+        out: args.out.clone(),
+        resume: args.resume,
+        context,
+        progress: generation_bar(args.quiet),
+        stop: Some(interrupt_flag()),
+    };
+    let outcome = run_search(&spec, backend, passive, run)?;
+    print_summary(&outcome, &args.out, start.elapsed().as_secs_f64(), &spec.shard);
+    Ok(())
+}
+
+fn print_summary(outcome: &SearchOutcome, out: &Path, wall: f64, shard: &Shard) {
+    let front = isdlab::report::networks::combined_front(&outcome.states);
+    let ranked = isdlab::report::networks::summaries(&outcome.states, &front);
+    println!("rank  hypervolume   front  preset   expression");
+    for (k, r) in ranked.iter().take(10).enumerate() {
+        let net = &outcome.networks[r.index];
+        println!(
+            "{:>4}  {:>11}  {:>6}  {:<7}  {}",
+            k + 1,
+            r.hypervolume
+                .map(|v| format!("{v:.4e}"))
+                .unwrap_or_else(|| "-".into()),
+            r.front_points,
+            net.preset.as_deref().unwrap_or("-"),
+            net.expression
+        );
+    }
+    let evaluations: usize = outcome.states.iter().map(|s| s.evaluations).sum();
+    println!(
+        "isdlab optimize --networks: {} networks{}, {} evaluations, combined front {} points, {:.2} s; wrote {}",
+        outcome.networks.len(),
+        if shard.count > 1 {
+            format!(" (shard {}/{})", shard.index, shard.count)
+        } else {
+            String::new()
+        },
+        evaluations,
+        front.len(),
+        wall,
+        out.display()
+    );
+}
+
+fn fail(path: &Path, message: impl std::fmt::Display) -> Failure {
+    Failure::input(format!("{}: {message}", path.display()))
+}
+
+fn read_record(dir: &Path) -> Result<SearchRecord, Failure> {
+    let path = dir.join("search.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| fail(&path, e))?;
+    serde_json::from_str(&text).map_err(|e| fail(&path, format!("not a network search's record: {e}")))
+}
+
+/// Whether `dir` holds a network search (its `search.json`).
+pub fn is_search(dir: &Path) -> bool {
+    dir.join("search.json").exists()
+}
+
+/// `isdlab merge` of a sharded network search: every shard of one search
+/// once, finished; writes exactly what the unsharded search writes (but
+/// the wall time).
+pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
+    let records: Vec<SearchRecord> = dirs.iter().map(|d| read_record(d)).collect::<Result<_, _>>()?;
+    let first = &records[0];
+    let count = Shard::parse(&first.shard).map_err(|e| fail(&dirs[0], e))?.count;
+    let mut seen: Vec<Option<PathBuf>> = vec![None; count as usize];
+    for (dir, r) in dirs.iter().zip(&records) {
+        if r.fingerprint != first.fingerprint || r.networks != first.networks || r.settings != first.settings {
+            return Err(fail(dir, format!("it is a shard of another search than {}", dirs[0].display())));
+        }
+        let shard = Shard::parse(&r.shard).map_err(|e| fail(dir, e))?;
+        if shard.count != count {
+            return Err(fail(dir, format!("it is shard {} of a split into {}, not {count}", r.shard, shard.count)));
+        }
+        if !r.finished {
+            return Err(fail(dir, format!("shard {} is unfinished (generation {}); run it to the end (--resume) first", r.shard, r.generation)));
+        }
+        if let Some(other) = &seen[shard.index as usize - 1] {
+            return Err(fail(dir, format!("shard {} is given twice (also {})", r.shard, other.display())));
+        }
+        seen[shard.index as usize - 1] = Some(dir.clone());
+    }
+    if let Some(i) = seen.iter().position(Option::is_none) {
+        return Err(Failure::input(format!("shard {}/{count} is missing", i + 1)));
+    }
+    let n = first.networks.len();
+    let mut states: Vec<Option<RunState>> = vec![None; n];
+    let mut wall: f64 = 0.0;
+    let mut context = serde_json::Value::Null;
+    for (dir, r) in dirs.iter().zip(&records) {
+        for k in r.first..r.end.min(n) {
+            let id = &first.networks[k].id;
+            let src = island_dir(dir, id);
+            let path = src.join("checkpoint.json");
+            let text = std::fs::read_to_string(&path).map_err(|e| fail(&path, e))?;
+            let state: RunState = serde_json::from_str(&text).map_err(|e| fail(&path, e))?;
+            if state.checksum != isdlab::opt::run::checksum(&state) {
+                return Err(fail(&path, "its checksum does not match its contents"));
+            }
+            if state.generation != r.generation {
+                return Err(fail(&path, format!("it is at generation {}, the shard at {}", state.generation, r.generation)));
+            }
+            states[k] = Some(state);
+        }
+        let run_path = dir.join("run.json");
+        let run: serde_json::Value = std::fs::read_to_string(&run_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .ok_or_else(|| fail(&run_path, "missing or not JSON; the shard did not finish"))?;
+        wall = wall.max(run["wall_time_s"].as_f64().unwrap_or(0.0));
+        context = run["context"].clone();
+    }
+    let states: Vec<RunState> = states
+        .into_iter()
+        .enumerate()
+        .map(|(k, s)| s.ok_or_else(|| Failure::input(format!("network {} is in no shard", first.networks[k].id))))
+        .collect::<Result<_, _>>()?;
+    let generation = states.iter().map(|s| s.generation).min().unwrap_or(0);
+    std::fs::create_dir_all(out).map_err(|e| fail(out, e))?;
+    // Each island's files, copied byte for byte.
+    for (dir, r) in dirs.iter().zip(&records) {
+        for k in r.first..r.end.min(n) {
+            let id = &first.networks[k].id;
+            let (src, dst) = (island_dir(dir, id), island_dir(out, id));
+            std::fs::create_dir_all(&dst).map_err(|e| fail(&dst, e))?;
+            let entries = std::fs::read_dir(&src).map_err(|e| fail(&src, e))?;
+            let mut names: Vec<String> = entries
+                .flatten()
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .filter(|n| !n.starts_with('.'))
+                .collect();
+            names.sort();
+            for name in names {
+                let bytes = std::fs::read(src.join(&name)).map_err(|e| fail(&src.join(&name), e))?;
+                isdlab::files::write_atomic(&dst.join(&name), &bytes).map_err(|e| fail(&dst.join(&name), e))?;
+            }
+        }
+    }
+    let record = SearchRecord {
+        shard: "1/1".into(),
+        first: 0,
+        end: n,
+        generation,
+        finished: true,
+        ..first.clone()
+    };
+    let outcome = SearchOutcome {
+        networks: first.networks.clone(),
+        states,
+        wall_time_s: wall,
+    };
+    isdlab::report::networks::write_search_results(out, &record, &outcome, &context)?;
+    let text = serde_json::to_string_pretty(&record).unwrap_or_default() + "\n";
+    isdlab::files::write_atomic(&out.join("search.json"), text.as_bytes()).map_err(|e| fail(out, e))?;
+    print_summary(&outcome, out, wall, &Shard::WHOLE);
+    println!("isdlab merge: {} shards of a network search; wrote {}", dirs.len(), out.display());
+    Ok(())
+}

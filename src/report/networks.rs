@@ -1,0 +1,363 @@
+//! The result files of a network search (`isdlab optimize --networks`)
+//! that span the networks: `networks.csv` (one row per network, ranked by
+//! hypervolume), `combined_pareto.csv` (the non-dominated set over every
+//! network), `history.csv` (every island's generations), `run.json` and two
+//! plots (the combined front coloured by network, the hypervolume per
+//! network as a ranked bar chart). Each network's own files are under
+//! `networks/ID/` ([`crate::report::optimize::write_results`]). The same
+//! function writes a run's files and a merge's, from the islands' states
+//! alone, so a merged search has exactly a single run's bytes (but the
+//! wall time).
+
+use std::path::Path;
+
+use plotters::style::RGBColor;
+use serde_json::json;
+
+use crate::engine::metrics::METRIC_NAMES;
+use crate::files::FileSet;
+use crate::json::json_number;
+use crate::opt::nsga2::{dominates, pareto_set, Individual, RunState};
+use crate::opt::OptError;
+use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
+use crate::studies::networks::{SearchNetwork, SearchOutcome, SearchRecord};
+use crate::studies::optimize::{EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS};
+
+/// How many networks the combined-front plot names (the rest are grey).
+pub const NAMED_NETWORKS: usize = 8;
+
+/// How many networks the hypervolume bar chart shows.
+pub const RANKED_BARS: usize = 40;
+
+/// A network's summary row.
+#[derive(Clone, Debug)]
+pub struct NetworkSummary {
+    pub index: usize,
+    pub feasible: usize,
+    pub pareto_points: usize,
+    pub hypervolume: Option<f64>,
+    pub front_points: usize,
+    /// Per objective: the best value on the feasible front relative to
+    /// passive, % (negative is better).
+    pub best_change_pct: Vec<Option<f64>>,
+}
+
+fn number(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        String::new()
+    }
+}
+
+fn csv_text(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// Names of a point's extra values (the five metrics, and their spreads
+/// in robust design).
+fn extra_names(states: &[RunState]) -> Vec<String> {
+    let mut names: Vec<String> = EXTRA_METRICS.iter().map(|s| s.to_string()).collect();
+    let robust = states
+        .iter()
+        .flat_map(|s| s.population.first())
+        .any(|i| i.extra.len() > EXTRA_METRICS.len());
+    if robust {
+        names.extend(SPREAD_METRICS.iter().map(|s| format!("{s}_sd")));
+    }
+    names
+}
+
+fn unit_of(name: &str) -> &'static str {
+    METRIC_NAMES
+        .iter()
+        .find(|(m, _)| *m == name)
+        .map(|(_, u)| *u)
+        .unwrap_or("")
+}
+
+/// The combined front: the feasible non-dominated points over every
+/// network, as (network index, point), sorted by the objectives, then by
+/// network order.
+pub fn combined_front<'a>(states: &'a [RunState]) -> Vec<(usize, &'a Individual)> {
+    let all: Vec<(usize, &Individual)> = states
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| pareto_set(&s.population).into_iter().map(move |i| (k, i)))
+        .collect();
+    let mut front: Vec<(usize, &Individual)> = all
+        .iter()
+        .filter(|(_, a)| !all.iter().any(|(_, b)| dominates(&b.f, &a.f)))
+        .copied()
+        .collect();
+    front.sort_by(|(ka, a), (kb, b)| {
+        a.f.iter()
+            .zip(&b.f)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(ka.cmp(kb))
+    });
+    front
+}
+
+/// Every network's summary, ranked: by hypervolume (larger first; none
+/// last), then by search order.
+pub fn summaries(states: &[RunState], front: &[(usize, &Individual)]) -> Vec<NetworkSummary> {
+    let mut rows: Vec<NetworkSummary> = states
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let pareto = pareto_set(&s.population);
+            let best_change_pct = (0..s.reference_point.len())
+                .map(|j| {
+                    pareto
+                        .iter()
+                        .map(|i| i.f[j])
+                        .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.min(v))))
+                        .map(|v| (v / s.reference_point[j] - 1.0) * 100.0)
+                })
+                .collect();
+            NetworkSummary {
+                index: k,
+                feasible: s.population.iter().filter(|i| i.feasible()).count(),
+                pareto_points: pareto.len(),
+                hypervolume: s.history.last().and_then(|h| h.hypervolume),
+                front_points: front.iter().filter(|(n, _)| *n == k).count(),
+                best_change_pct,
+            }
+        })
+        .collect();
+    rows.sort_by(|a, b| {
+        let hv = |r: &NetworkSummary| r.hypervolume.unwrap_or(f64::NEG_INFINITY);
+        hv(b).total_cmp(&hv(a)).then(a.index.cmp(&b.index))
+    });
+    rows
+}
+
+/// Writes the search-wide files into `out`, as one set.
+pub fn write_search_results(
+    out: &Path,
+    record: &SearchRecord,
+    outcome: &SearchOutcome,
+    context: &serde_json::Value,
+) -> Result<(), OptError> {
+    let nets: &[SearchNetwork] = &outcome.networks;
+    let states = &outcome.states;
+    let front = combined_front(states);
+    let ranked = summaries(states, &front);
+    let mut set = FileSet::new(out)?;
+
+    // networks.csv
+    let mut csv = String::from("rank,id,expression,preset,parameters,island_seed,feasible,pareto_points,hypervolume,front_points,front_share");
+    for o in OBJECTIVES {
+        csv.push_str(&format!(",best_{}_change_pct", o.trim_end_matches("_rms")));
+    }
+    csv.push('\n');
+    let share = |n: usize| {
+        if front.is_empty() {
+            0.0
+        } else {
+            n as f64 / front.len() as f64
+        }
+    };
+    for (rank, r) in ranked.iter().enumerate() {
+        let net = &nets[r.index];
+        let mut cols = vec![
+            (rank + 1).to_string(),
+            net.id.clone(),
+            csv_text(&net.expression),
+            net.preset.clone().unwrap_or_default(),
+            net.parameters.join(" "),
+            net.island_seed.to_string(),
+            r.feasible.to_string(),
+            r.pareto_points.to_string(),
+            r.hypervolume.map(number).unwrap_or_default(),
+            r.front_points.to_string(),
+            number(share(r.front_points)),
+        ];
+        cols.extend(
+            r.best_change_pct
+                .iter()
+                .map(|v| v.map(number).unwrap_or_default()),
+        );
+        csv.push_str(&cols.join(","));
+        csv.push('\n');
+    }
+    set.bytes("networks.csv", csv.as_bytes())?;
+
+    // combined_pareto.csv: the objectives once, then the other extra
+    // values (the constrained metrics that are not objectives, spreads).
+    let extras: Vec<(usize, String)> = extra_names(states)
+        .into_iter()
+        .enumerate()
+        .filter(|(_, n)| !OBJECTIVES.contains(&n.as_str()))
+        .collect();
+    let mut csv = String::from("network,expression");
+    for o in OBJECTIVES {
+        csv.push_str(&format!(",{o}"));
+    }
+    csv.push_str(",cv");
+    for (_, e) in &extras {
+        csv.push_str(&format!(",{e}"));
+    }
+    csv.push_str(",parameters\n");
+    for (k, ind) in &front {
+        let net = &nets[*k];
+        let mut cols = vec![net.id.clone(), csv_text(&net.expression)];
+        cols.extend(ind.f.iter().map(|v| number(*v)));
+        cols.push(number(ind.cv));
+        cols.extend(
+            extras
+                .iter()
+                .map(|(k, _)| ind.extra.get(*k).copied().map(number).unwrap_or_default()),
+        );
+        let params: Vec<String> = net
+            .parameters
+            .iter()
+            .zip(&ind.x)
+            .map(|(n, v)| format!("{n}={v}"))
+            .collect();
+        cols.push(params.join(" "));
+        csv.push_str(&cols.join(","));
+        csv.push('\n');
+    }
+    set.bytes("combined_pareto.csv", csv.as_bytes())?;
+
+    // history.csv: every island's generations, generation major.
+    let mut csv = String::from("generation,network,evaluations,feasible,hypervolume\n");
+    let gens = states.iter().map(|s| s.history.len()).max().unwrap_or(0);
+    for g in 0..gens {
+        for (k, s) in states.iter().enumerate() {
+            if let Some(h) = s.history.get(g) {
+                csv.push_str(&format!(
+                    "{},{},{},{},{}\n",
+                    h.generation,
+                    nets[k].id,
+                    h.evaluations,
+                    h.feasible,
+                    h.hypervolume.map(number).unwrap_or_default()
+                ));
+            }
+        }
+    }
+    set.bytes("history.csv", csv.as_bytes())?;
+
+    // The plots.
+    let names: Vec<String> = OBJECTIVES
+        .iter()
+        .map(|o| format!("{o} ({})", unit_of(o)))
+        .collect();
+    let leading: Vec<usize> = {
+        let mut by_share: Vec<&NetworkSummary> =
+            ranked.iter().filter(|r| r.front_points > 0).collect();
+        by_share.sort_by(|a, b| b.front_points.cmp(&a.front_points).then(a.index.cmp(&b.index)));
+        by_share.iter().take(NAMED_NETWORKS).map(|r| r.index).collect()
+    };
+    let mut groups = vec![PointGroup {
+        label: "other networks".into(),
+        color: RGBColor(175, 175, 175),
+        points: front
+            .iter()
+            .filter(|(k, _)| !leading.contains(k))
+            .map(|(_, i)| i.f.clone())
+            .collect(),
+    }];
+    for (c, &k) in leading.iter().enumerate() {
+        let net = &nets[k];
+        let label = match &net.preset {
+            Some(p) => format!("{} ({p})", net.expression),
+            None => net.expression.clone(),
+        };
+        groups.push(PointGroup {
+            label,
+            color: crate::report::plots::PALETTE[[0, 1, 2, 3, 4, 5, 6, 8][c % NAMED_NETWORKS]],
+            points: front
+                .iter()
+                .filter(|(n, _)| *n == k)
+                .map(|(_, i)| i.f.clone())
+                .collect(),
+        });
+    }
+    if groups[0].points.is_empty() {
+        groups.remove(0);
+    }
+    let reference = states.first().map(|s| s.reference_point.clone());
+    let title = format!(
+        "combined feasible front of {} networks ({} points), generation {}",
+        nets.len(),
+        front.len(),
+        gens
+    );
+    set.drawn("combined_pareto.png", |p| {
+        grouped_scatter(p, &title, &names, &groups, reference.as_deref())
+    })?;
+    let bars: Vec<(String, f64, bool)> = ranked
+        .iter()
+        .take(RANKED_BARS)
+        .map(|r| {
+            let net = &nets[r.index];
+            let label = match &net.preset {
+                Some(p) => format!("{} ({p})", net.expression),
+                None => net.expression.clone(),
+            };
+            (label, r.hypervolume.unwrap_or(0.0), net.preset.is_some())
+        })
+        .collect();
+    let title = format!(
+        "hypervolume against passive, the best {} of {} networks (presets in red)",
+        bars.len(),
+        nets.len()
+    );
+    set.drawn("hypervolume.png", |p| {
+        ranked_bars(p, &title, "hypervolume of the feasible front", &bars)
+    })?;
+
+    // run.json, last.
+    let best_preset = ranked
+        .iter()
+        .find(|r| nets[r.index].preset.as_deref().is_some_and(|p| p != "passive"));
+    let best = ranked.first();
+    let entry = |r: &NetworkSummary| {
+        json!({
+            "id": nets[r.index].id,
+            "expression": nets[r.index].expression,
+            "preset": nets[r.index].preset,
+            "hypervolume": r.hypervolume.map(json_number),
+            "front_points": r.front_points,
+        })
+    };
+    let run = json!({
+        "kind": "network-search",
+        "source": record.source,
+        "networks": nets.len(),
+        "shard": record.shard,
+        "settings": record.settings,
+        "seed": record.settings.seed,
+        "generations": gens,
+        "evaluations": states.iter().map(|s| s.evaluations).sum::<usize>(),
+        "lanes_per_generation": nets.len() * record.settings.pop_size,
+        "combined_front_points": front.len(),
+        "reference_point": reference,
+        "best": best.map(entry),
+        "best_preset": best_preset.map(entry),
+        "hypervolume_over_best_preset": match (best.and_then(|b| b.hypervolume), best_preset.and_then(|b| b.hypervolume)) {
+            (Some(a), Some(b)) if b > 0.0 => Some(json_number(a / b)),
+            _ => None,
+        },
+        "leading": leading.iter().map(|&k| json!({"id": nets[k].id, "expression": nets[k].expression,
+            "front_points": front.iter().filter(|(n, _)| *n == k).count()})).collect::<Vec<_>>(),
+        "wall_time_s": outcome.wall_time_s,
+        "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
+        "context": context,
+    });
+    set.bytes(
+        "run.json",
+        (serde_json::to_string_pretty(&run).unwrap_or_default() + "\n").as_bytes(),
+    )?;
+    Ok(set.commit()?)
+}

@@ -1,0 +1,508 @@
+//! The topology search: the suspension problem for many networks at once,
+//! each network its own NSGA-II island, the offspring of every island
+//! evaluated together as one batch per generation
+//! (`isdlab optimize --networks`).
+//!
+//! Batching does not change results: an island's populations are those of
+//! `isdlab optimize --topology EXPR --seed S` with the island's seed `S`
+//! (every lane is simulated on its own, so the same lanes give the same
+//! results in any batch on the cpu backend). Every island checkpoints
+//! after every generation into `networks/ID/checkpoint.json`, the search's
+//! record (`search.json`) names the islands and their settings, and a
+//! killed search resumes to the same bytes. A shard (`--shard I/N`) runs a
+//! deterministic, disjoint part of the networks; `isdlab merge` combines
+//! the shards into what one run writes.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::Config;
+use crate::engine::batch::{BatchEvaluator, LaneResult};
+use crate::files::write_atomic;
+use crate::model::network::{canonical_key, Topology};
+use crate::model::suspension::network_params;
+use crate::opt::nsga2::{Nsga2, RunState, Settings};
+use crate::opt::run::{checkpoint_json, load_checkpoint, RunOutcome, RunRequest};
+use crate::opt::{Evaluated, OptError, Problem};
+use crate::studies::montecarlo::MonteCarlo;
+use crate::studies::optimize::{LaneRequest, SuspensionModel, SuspensionProblem};
+use crate::studies::scan::Shard;
+
+/// One network of a search.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SearchNetwork {
+    /// Stable id (see [`network_id`]): the directory `networks/ID/`.
+    pub id: String,
+    /// The canonical expression (indexed symbols for enumerated networks).
+    pub expression: String,
+    /// The name `--topology` takes: the preset's for a listed preset, else
+    /// the expression.
+    pub topology: String,
+    /// The preset it equals, if any.
+    pub preset: Option<String>,
+    /// The island's optimiser seed ([`island_seed`]).
+    pub island_seed: u64,
+    /// Its optimised parameters, in decision-vector order.
+    pub parameters: Vec<String>,
+}
+
+/// FNV-1a, 64 bits.
+pub fn fnv1a(text: &str) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// A network's stable id: 12 hex digits of FNV-1a of its canonical form
+/// (indices ignored), the same in every budget and list.
+pub fn network_id(topology: &Topology) -> String {
+    format!(
+        "{:012x}",
+        fnv1a(&canonical_key(&topology.network)) & 0xffff_ffff_ffff
+    )
+}
+
+/// The optimiser seed of a network's island: FNV-1a of the search's seed
+/// and the network's canonical form, so that islands differ and a network
+/// gets the same seed in every search with the same `--seed`.
+pub fn island_seed(seed: u64, topology: &Topology) -> u64 {
+    fnv1a(&format!("{seed}:{}", canonical_key(&topology.network)))
+}
+
+impl SearchNetwork {
+    /// The search's record of a topology (`preset`: the preset it equals).
+    pub fn new(topology: &Topology, preset: Option<&str>, seed: u64) -> SearchNetwork {
+        SearchNetwork {
+            id: network_id(topology),
+            expression: topology.expression.clone(),
+            topology: topology.name.clone(),
+            preset: preset.map(str::to_string),
+            island_seed: island_seed(seed, topology),
+            parameters: network_params(&topology.network)
+                .iter()
+                .map(|p| p.name.to_string())
+                .collect(),
+        }
+    }
+}
+
+/// A whole search's definition.
+#[derive(Clone, Debug)]
+pub struct SearchSpec {
+    /// The base configuration (validated).
+    pub config: Config,
+    pub road_seed: u64,
+    pub mc: MonteCarlo,
+    /// Every network of the search, in order (all shards').
+    pub networks: Vec<(SearchNetwork, Arc<Topology>)>,
+    /// Settings of every island but the seed (each island has its own).
+    pub settings: Settings,
+    /// What the networks are: the budget (`b=1,k=2,c=2`) or the list.
+    pub source: String,
+    pub shard: Shard,
+}
+
+impl SearchSpec {
+    /// This shard's networks: indices [start, end) into `networks`.
+    pub fn shard_range(&self) -> (usize, usize) {
+        let (a, b) = self.shard.range(self.networks.len() as u64);
+        (a as usize, b as usize)
+    }
+
+    /// The island settings of network `i`.
+    pub fn island_settings(&self, net: &SearchNetwork) -> Settings {
+        Settings {
+            seed: net.island_seed,
+            ..self.settings.clone()
+        }
+    }
+}
+
+/// The search's record in `search.json`: what defines it (a resume or a
+/// merge accepts only the same) and how far it has come.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SearchRecord {
+    pub kind: String,
+    pub source: String,
+    /// Everything that defines every island's values: configuration, road,
+    /// Monte Carlo set, backend, settings (but the number of generations)
+    /// and the whole network list.
+    pub fingerprint: String,
+    pub settings: Settings,
+    pub networks: Vec<SearchNetwork>,
+    /// `I/N`.
+    pub shard: String,
+    /// This shard's networks: [first, end) of `networks`.
+    pub first: usize,
+    pub end: usize,
+    /// The generation every island of this shard has finished.
+    pub generation: usize,
+    pub finished: bool,
+}
+
+/// The search's fingerprint (see [`SearchRecord::fingerprint`]).
+pub fn search_fingerprint(spec: &SearchSpec, backend: &str) -> String {
+    let mut settings = spec.settings.clone();
+    settings.generations = 0;
+    serde_json::json!({
+        "config": spec.config,
+        "road_seed": spec.road_seed,
+        "monte_carlo": spec.mc,
+        "backend": backend,
+        "settings": settings,
+        "networks": spec.networks.iter().map(|(n, _)| &n.expression).collect::<Vec<_>>(),
+    })
+    .to_string()
+}
+
+/// An island: its network, its problem model and its optimiser.
+struct Island {
+    net: SearchNetwork,
+    model: SuspensionModel,
+    nsga: Option<Nsga2>,
+}
+
+/// What a search run needs besides its definition.
+pub struct SearchRun {
+    pub out: PathBuf,
+    pub resume: bool,
+    /// Extra fields for run.json (backend, maneuver, …).
+    pub context: serde_json::Value,
+    /// Called after every generation with (generation, generations).
+    pub progress: Option<Box<dyn FnMut(usize, usize)>>,
+    /// Set (e.g. by Ctrl-C) to stop after the current generation, once
+    /// every checkpoint is written.
+    pub stop: Option<Arc<std::sync::atomic::AtomicBool>>,
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> OptError + '_ {
+    move |source| OptError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// The directory of a network's island.
+pub fn island_dir(out: &Path, id: &str) -> PathBuf {
+    out.join("networks").join(id)
+}
+
+/// Evaluates the decision vectors of several islands together: the k-th
+/// request of every island shares one backend call (they have the same
+/// configuration by construction; a request that does not is evaluated on
+/// its own).
+fn evaluate_together(
+    models: &[&SuspensionModel],
+    xs: &[Vec<Vec<f64>>],
+    backend: &mut dyn BatchEvaluator,
+) -> Result<Vec<Vec<Evaluated>>, OptError> {
+    let requests: Vec<Vec<LaneRequest>> = models
+        .iter()
+        .zip(xs)
+        .map(|(m, x)| m.lane_requests(x))
+        .collect::<Result<_, _>>()?;
+    let calls = requests.first().map(Vec::len).unwrap_or(0);
+    let mut results: Vec<Vec<Vec<LaneResult>>> = vec![Vec::with_capacity(calls); models.len()];
+    for k in 0..calls {
+        let config = &requests[0][k].config;
+        let (shared, alone): (Vec<usize>, Vec<usize>) = (0..models.len())
+            .partition(|&i| requests[i].len() == calls && requests[i][k].config == *config);
+        let lanes: Vec<_> = shared
+            .iter()
+            .flat_map(|&i| requests[i][k].lanes.iter().cloned())
+            .collect();
+        let mut out = backend.evaluate(config, &lanes)?.into_iter();
+        for &i in &shared {
+            results[i].push(out.by_ref().take(requests[i][k].lanes.len()).collect());
+        }
+        for i in alone {
+            if let Some(r) = requests[i].get(k) {
+                results[i].push(backend.evaluate(&r.config, &r.lanes)?);
+            }
+        }
+    }
+    models
+        .iter()
+        .zip(xs)
+        .zip(results)
+        .map(|((m, x), r)| {
+            let e = m.evaluations(x.len(), r)?;
+            if e.len() != x.len() {
+                return Err(OptError::EvaluationCount {
+                    returned: e.len(),
+                    points: x.len(),
+                });
+            }
+            Ok(e)
+        })
+        .collect()
+}
+
+/// A finished search (this shard's islands).
+pub struct SearchOutcome {
+    pub networks: Vec<SearchNetwork>,
+    pub states: Vec<RunState>,
+    pub wall_time_s: f64,
+}
+
+fn write_record(out: &Path, record: &SearchRecord) -> Result<(), OptError> {
+    let path = out.join("search.json");
+    let text = serde_json::to_string_pretty(record)? + "\n";
+    write_atomic(&path, text.as_bytes()).map_err(io(&path))
+}
+
+/// Reads and checks `search.json` against this search: the same
+/// definition (only `--gens` may grow).
+pub fn load_record(out: &Path, want: &SearchRecord) -> Result<SearchRecord, OptError> {
+    let path = out.join("search.json");
+    let fail = |message: String| OptError::Checkpoint {
+        path: path.display().to_string(),
+        message,
+    };
+    let text = std::fs::read_to_string(&path).map_err(|e| fail(e.to_string()))?;
+    let rec: SearchRecord = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
+    if rec.kind != want.kind {
+        return Err(fail(format!("it is a '{}' record, not a network search's", rec.kind)));
+    }
+    if rec.fingerprint != want.fingerprint || rec.networks != want.networks {
+        return Err(fail("it was written for another network list, configuration, road, Monte Carlo set, backend or optimiser setting; resume with the original settings".into()));
+    }
+    if rec.shard != want.shard {
+        return Err(fail(format!(
+            "it is shard {}, not {}",
+            rec.shard, want.shard
+        )));
+    }
+    if rec.generation > want.settings.generations {
+        return Err(fail(format!(
+            "it is at generation {}; --gens {} must be at least that",
+            rec.generation, want.settings.generations
+        )));
+    }
+    Ok(rec)
+}
+
+/// Runs (or resumes) this shard of the search, checkpointing every island
+/// after every generation, and writes the results into `run.out`.
+pub fn run_search(
+    spec: &SearchSpec,
+    backend: &mut dyn BatchEvaluator,
+    passive: crate::engine::metrics::Metrics,
+    mut run: SearchRun,
+) -> Result<SearchOutcome, OptError> {
+    spec.settings.validate()?;
+    let start = Instant::now();
+    let backend_name = backend.backend_name();
+    let (first, end) = spec.shard_range();
+    let mut record = SearchRecord {
+        kind: "network-search".into(),
+        source: spec.source.clone(),
+        fingerprint: search_fingerprint(spec, backend_name),
+        settings: spec.settings.clone(),
+        networks: spec.networks.iter().map(|(n, _)| n.clone()).collect(),
+        shard: format!("{}/{}", spec.shard.index, spec.shard.count),
+        first,
+        end,
+        generation: 0,
+        finished: false,
+    };
+    let mut islands: Vec<Island> = spec.networks[first..end]
+        .iter()
+        .map(|(net, topology)| Island {
+            net: net.clone(),
+            model: SuspensionModel::new(
+                spec.config.clone(),
+                topology.clone(),
+                spec.road_seed,
+                passive,
+                backend_name,
+            ),
+            nsga: None,
+        })
+        .collect();
+    if spec.mc.is_statistical() {
+        for i in &mut islands {
+            i.model = i.model.clone().with_monte_carlo(spec.mc.clone(), passive);
+        }
+    }
+    // Checks every island's checkpoint before anything is written.
+    if run.resume {
+        load_record(&run.out, &record)?;
+        for island in &mut islands {
+            let dir = island_dir(&run.out, &island.net.id);
+            let path = dir.join("checkpoint.json");
+            if !path.exists() {
+                continue;
+            }
+            let settings = spec.island_settings(&island.net);
+            let problem = SuspensionProblem::of_model(island.model.clone(), backend);
+            let state = load_checkpoint(&path, &problem, &settings)?;
+            island.nsga = Some(Nsga2::resume(state)?);
+        }
+    }
+    std::fs::create_dir_all(&run.out).map_err(io(&run.out))?;
+    crate::files::remove_stale_temporaries(&run.out);
+    write_record(&run.out, &record)?;
+    let generations = spec.settings.generations;
+    let save = |island: &Island| -> Result<(), OptError> {
+        let dir = island_dir(&run.out, &island.net.id);
+        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+        let path = dir.join("checkpoint.json");
+        let state = &island.nsga.as_ref().expect("saved after a generation").state;
+        write_atomic(&path, checkpoint_json(state)?.as_bytes()).map_err(io(&path))
+    };
+    let stopped = || {
+        run.stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
+    };
+    // Islands without a checkpoint start: their initial populations are
+    // one batch.
+    let fresh: Vec<usize> = (0..islands.len())
+        .filter(|&i| islands[i].nsga.is_none())
+        .collect();
+    if !fresh.is_empty() {
+        let mut rngs = Vec::with_capacity(fresh.len());
+        let mut xs = Vec::with_capacity(fresh.len());
+        for &i in &fresh {
+            let problem = SuspensionProblem::of_model(islands[i].model.clone(), backend);
+            let (rng, x) = Nsga2::initial(&spec.island_settings(&islands[i].net), &problem.bounds())?;
+            rngs.push(rng);
+            xs.push(x);
+        }
+        let models: Vec<&SuspensionModel> = fresh.iter().map(|&i| &islands[i].model).collect();
+        let evals = evaluate_together(&models, &xs, backend)?;
+        for (((&i, rng), x), e) in fresh.iter().zip(rngs).zip(xs).zip(evals) {
+            let problem = SuspensionProblem::of_model(islands[i].model.clone(), backend);
+            let nsga = Nsga2::from_initial(
+                problem.name(),
+                problem.fingerprint(),
+                spec.island_settings(&islands[i].net),
+                problem.reference_point(),
+                rng,
+                x,
+                e,
+            )?;
+            islands[i].nsga = Some(nsga);
+            save(&islands[i])?;
+        }
+    }
+    let generation_of = |i: &Island| i.nsga.as_ref().map(|n| n.state.generation).unwrap_or(0);
+    loop {
+        let lowest = islands.iter().map(generation_of).min().unwrap_or(generations);
+        record.generation = lowest;
+        write_record(&run.out, &record)?;
+        if let Some(p) = run.progress.as_mut() {
+            p(lowest.min(generations), generations);
+        }
+        if lowest >= generations {
+            break;
+        }
+        if stopped() {
+            return Err(OptError::Interrupted {
+                generation: lowest,
+                generations,
+            });
+        }
+        // One generation of every island that is behind: one batch.
+        let behind: Vec<usize> = (0..islands.len())
+            .filter(|&i| generation_of(&islands[i]) == lowest)
+            .collect();
+        let mut xs = Vec::with_capacity(behind.len());
+        for &i in &behind {
+            let problem = SuspensionProblem::of_model(islands[i].model.clone(), backend);
+            let bounds = problem.bounds();
+            let nsga = islands[i].nsga.as_mut().expect("started");
+            nsga.state.settings.generations = generations;
+            xs.push(nsga.offspring(&bounds));
+        }
+        let models: Vec<&SuspensionModel> = behind.iter().map(|&i| &islands[i].model).collect();
+        let evals = evaluate_together(&models, &xs, backend)?;
+        for ((&i, x), e) in behind.iter().zip(xs).zip(evals) {
+            islands[i].nsga.as_mut().expect("started").accept(x, e)?;
+            save(&islands[i])?;
+        }
+    }
+    record.finished = true;
+    let wall = start.elapsed().as_secs_f64();
+    // Each island's own files, as `isdlab optimize --topology` writes them.
+    for island in &islands {
+        let dir = island_dir(&run.out, &island.net.id);
+        let mut problem = SuspensionProblem::of_model(island.model.clone(), backend);
+        let state = island.nsga.as_ref().expect("run").state.clone();
+        let mut req = RunRequest {
+            settings: state.settings.clone(),
+            reference_point: problem.reference_point(),
+            out: dir.clone(),
+            resume: false,
+            context: island_context(&run.context, &island.net, &spec.mc),
+            progress: None,
+            stop: None,
+        };
+        let _ = &mut problem;
+        write_passive(&dir, &island.model, spec)?;
+        crate::report::optimize::write_results(
+            &problem,
+            &RunOutcome {
+                state,
+                wall_time_s: wall,
+            },
+            &req,
+        )?;
+        req.progress = None;
+    }
+    let outcome = SearchOutcome {
+        networks: islands.iter().map(|i| i.net.clone()).collect(),
+        states: islands
+            .iter()
+            .map(|i| i.nsga.as_ref().expect("run").state.clone())
+            .collect(),
+        wall_time_s: wall,
+    };
+    crate::report::networks::write_search_results(&run.out, &record, &outcome, &run.context)?;
+    write_record(&run.out, &record)?;
+    Ok(outcome)
+}
+
+/// The run.json context of an island: what `isdlab optimize --topology`
+/// writes for the same run.
+pub fn island_context(
+    search: &serde_json::Value,
+    net: &SearchNetwork,
+    mc: &MonteCarlo,
+) -> serde_json::Value {
+    let mut c = serde_json::json!({
+        "kind": "suspension",
+        "topology": net.topology,
+        "expression": net.expression,
+        "maneuver": search.get("maneuver").cloned().unwrap_or_default(),
+        "road_seed": search.get("road_seed").cloned().unwrap_or_default(),
+        "backend": search.get("backend").cloned().unwrap_or_default(),
+    });
+    if mc.is_statistical() {
+        c["monte_carlo"] = serde_json::json!(mc);
+    }
+    c
+}
+
+/// passive.json of an island, as `isdlab optimize` writes it.
+fn write_passive(dir: &Path, model: &SuspensionModel, spec: &SearchSpec) -> Result<(), OptError> {
+    let passive = serde_json::json!({
+        "topology": "passive",
+        "maneuver": spec.config.maneuver.kind.name(),
+        "road_seed": spec.road_seed,
+        "metrics": model.passive.to_json(),
+    });
+    let path = dir.join("passive.json");
+    write_atomic(
+        &path,
+        (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes(),
+    )
+    .map_err(io(&path))
+}

@@ -1,0 +1,287 @@
+//! The topology search (`isdlab optimize --networks`): an island gives
+//! exactly the bytes of a separate `optimize --topology EXPR --seed S` run
+//! on the cpu backend; shards merge to exactly the unsharded search; a
+//! killed search resumes to the same bytes; a resume of another search is
+//! refused before anything is written.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use common::isdlab;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("isdlab-search-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A short manoeuvre (1.5 s) so that the searches stay quick.
+fn short_config() -> PathBuf {
+    let path = std::env::temp_dir().join(format!("isdlab-search-{}-short.toml", std::process::id()));
+    std::fs::write(&path, "[maneuver]\nduration_s = 1.5\n").unwrap();
+    path
+}
+
+/// Every file under `dir` (recursively) with its bytes, by relative path.
+fn tree(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel = p.strip_prefix(root).unwrap().to_string_lossy().to_string();
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// The bytes with the wall time (the one value that differs between two
+/// runs of the same search) blanked.
+fn without_wall_time(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes)
+        .lines()
+        .map(|l| {
+            if l.trim_start().starts_with("\"wall_time_s\"") {
+                "\"wall_time_s\": _".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn assert_same_trees(a: &Path, b: &Path, what: &str) {
+    let (ta, tb) = (tree(a), tree(b));
+    assert_eq!(
+        ta.keys().collect::<Vec<_>>(),
+        tb.keys().collect::<Vec<_>>(),
+        "{what}: the file lists differ"
+    );
+    for (name, bytes) in &ta {
+        let other = &tb[name];
+        if name.ends_with("run.json") {
+            assert_eq!(without_wall_time(bytes), without_wall_time(other), "{what}: {name}");
+        } else {
+            assert!(bytes == other, "{what}: {name} differs");
+        }
+    }
+}
+
+const NETWORKS: &str = "b=1,k=1,c=1";
+
+fn search(out: &Path, extra: &[&str]) -> (i32, String, String) {
+    let config = short_config();
+    let mut args = vec![
+        "optimize",
+        "--networks",
+        NETWORKS,
+        "--pop",
+        "8",
+        "--gens",
+        "3",
+        "--seed",
+        "5",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend(extra);
+    isdlab(&args)
+}
+
+fn csv_rows(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .zip(l.split(','))
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn every_island_gives_the_bytes_of_a_separate_run_with_its_seed() {
+    let dir = tmp("islands");
+    let (code, stdout, err) = search(&dir, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("12 networks"), "{stdout}");
+    let rows = csv_rows(&dir.join("networks.csv"));
+    assert_eq!(rows.len(), 12, "b=1,k=1,c=1 with support lists 12 networks");
+    let presets: Vec<&str> = rows.iter().map(|r| r["preset"].as_str()).filter(|p| !p.is_empty()).collect();
+    assert_eq!(presets.len(), 9, "passive and L1–L8 each once: {presets:?}");
+    // Three islands, each against its own separate run: one preset, one
+    // network that is no preset, and the one with the fewest parameters.
+    let config = short_config();
+    let chosen: Vec<&BTreeMap<String, String>> = ["L4", "", "passive"]
+        .iter()
+        .filter_map(|p| rows.iter().find(|r| r["preset"] == *p))
+        .collect();
+    assert_eq!(chosen.len(), 3);
+    for row in chosen {
+        let alone = tmp(&format!("alone-{}", row["id"]));
+        let (code, _, err) = isdlab(&[
+            "optimize",
+            "--topology",
+            &row["expression"],
+            "--pop",
+            "8",
+            "--gens",
+            "3",
+            "--seed",
+            &row["island_seed"],
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            alone.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let island = dir.join("networks").join(&row["id"]);
+        assert_same_trees(&island, &alone, &format!("island {}", row["expression"]));
+        let _ = std::fs::remove_dir_all(&alone);
+    }
+    // The search-wide files are there and agree with the islands.
+    for f in ["combined_pareto.csv", "history.csv", "run.json", "search.json", "combined_pareto.png", "hypervolume.png"] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let history = csv_rows(&dir.join("history.csv"));
+    assert_eq!(history.len(), 12 * 3, "one row per network and generation");
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["networks"], 12);
+    assert_eq!(run["lanes_per_generation"], 12 * 8);
+    assert_eq!(run["evaluations"], 12 * 8 * 3);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn shards_merge_to_exactly_the_unsharded_search() {
+    let whole = tmp("whole");
+    assert_eq!(search(&whole, &[]).0, 0);
+    let mut shards = Vec::new();
+    for i in 1..=3 {
+        let d = tmp(&format!("shard-{i}"));
+        let (code, _, err) = search(&d, &["--shard", &format!("{i}/3")]);
+        assert_eq!(code, 0, "{err}");
+        shards.push(d);
+    }
+    let merged = tmp("merged");
+    // Shards in any order.
+    let (code, _, err) = isdlab(&[
+        "merge",
+        shards[2].to_str().unwrap(),
+        shards[0].to_str().unwrap(),
+        shards[1].to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert_same_trees(&whole, &merged, "merged against whole");
+    // A missing shard, a shard given twice and a shard of another search
+    // are refused.
+    let (code, _, err) = isdlab(&["merge", shards[0].to_str().unwrap(), shards[1].to_str().unwrap(), "--out", tmp("m2").to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("shard 3/3 is missing"), "{err}");
+    let (code, _, err) = isdlab(&["merge", shards[0].to_str().unwrap(), shards[0].to_str().unwrap(), shards[1].to_str().unwrap(), "--out", tmp("m3").to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("given twice"), "{err}");
+    let other = tmp("other-shard");
+    let config = short_config();
+    let (code, _, err) = isdlab(&[
+        "optimize", "--networks", NETWORKS, "--pop", "8", "--gens", "3", "--seed", "6",
+        "--config", config.to_str().unwrap(), "--out", other.to_str().unwrap(), "--quiet", "--shard", "3/3",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = isdlab(&["merge", shards[0].to_str().unwrap(), shards[1].to_str().unwrap(), other.to_str().unwrap(), "--out", tmp("m4").to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("another search"), "{err}");
+    for d in shards.iter().chain([&whole, &merged, &other]) {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_search_resumed_from_any_generation_and_any_mix_of_islands_gives_the_same_bytes() {
+    let whole = tmp("resume-whole");
+    assert_eq!(search(&whole, &[]).0, 0);
+    // Stopped after generation 1 (as --gens 1), then resumed to 3.
+    let part = tmp("resume-part");
+    let config = short_config();
+    let first = |out: &Path, gens: &str| {
+        isdlab(&[
+            "optimize", "--networks", NETWORKS, "--pop", "8", "--gens", gens, "--seed", "5",
+            "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet",
+        ])
+    };
+    assert_eq!(first(&part, "1").0, 0);
+    // A kill between two islands' checkpoints leaves islands one
+    // generation apart: put two islands of a generation-2 search into it.
+    let two = tmp("resume-two");
+    assert_eq!(first(&two, "2").0, 0);
+    let ids: Vec<String> = csv_rows(&whole.join("networks.csv")).iter().map(|r| r["id"].clone()).collect();
+    for id in &ids[..2] {
+        std::fs::copy(
+            two.join("networks").join(id).join("checkpoint.json"),
+            part.join("networks").join(id).join("checkpoint.json"),
+        )
+        .unwrap();
+    }
+    let (code, _, err) = search(&part, &["--resume"]);
+    assert_eq!(code, 0, "{err}");
+    assert_same_trees(&whole, &part, "resumed against whole");
+    // Another population, seed or network list is refused, and the
+    // directory is left as it was.
+    let before = tree(&part);
+    for (flag, value) in [("--pop", "10"), ("--seed", "6"), ("--networks", "b=1,k=1,c=0")] {
+        let config = short_config();
+        let mut args = vec![
+            "optimize", "--networks", NETWORKS, "--pop", "8", "--gens", "3", "--seed", "5",
+            "--config", config.to_str().unwrap(), "--out", part.to_str().unwrap(), "--quiet", "--resume",
+        ];
+        let k = args.iter().position(|a| *a == flag).unwrap();
+        args[k + 1] = value;
+        let (code, _, err) = isdlab(&args);
+        assert_ne!(code, 0, "{flag} {value} resumed: {err}");
+        assert!(err.contains("search.json") || err.contains("checkpoint"), "{flag}: {err}");
+        assert!(tree(&part) == before, "{flag} {value}: the refused resume changed the directory");
+    }
+    for d in [whole, part, two] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn bad_search_input_is_named() {
+    let out = tmp("bad");
+    for (args, needle) in [
+        (vec!["optimize", "--networks", "b=10", "--out"], "b"),
+        (vec!["optimize", "--networks", "L4,L9", "--out"], "L9"),
+        (vec!["optimize", "--networks", "L4,K | b1 - (k1 | c1)", "--out"], "same network"),
+        (vec!["optimize", "--networks", "L4", "--topology", "L4", "--out"], "--topology"),
+        (vec!["optimize", "--topology", "L4", "--shard", "1/2", "--out"], "--shard"),
+        (vec!["optimize", "--networks", "L4", "--shard", "3/2", "--out"], "--shard"),
+        (vec!["optimize", "--networks", "b=3,k=4,c=4", "--out"], "10000"),
+    ] {
+        let mut a = args.clone();
+        a.push(out.to_str().unwrap());
+        let (code, _, err) = isdlab(&a);
+        assert_eq!(code, 2, "{a:?}: {err}");
+        assert!(err.contains(needle), "{a:?}: '{err}' should name '{needle}'");
+        assert!(!out.exists(), "{a:?} wrote {}", out.display());
+    }
+}
