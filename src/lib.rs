@@ -14,6 +14,7 @@ pub mod config;
 pub mod dsp;
 pub mod engine;
 pub mod files;
+pub mod hash;
 pub mod json;
 pub mod model;
 pub mod opt;

@@ -32,11 +32,13 @@ impl SplitMix {
 fn random_values(seed: u64, n: usize) -> Vec<ElementValues> {
     let mut rng = SplitMix(seed);
     (0..n)
-        .map(|_| ElementValues {
-            support_spring: rng.uniform(1.0, 30000.0),
-            spring: rng.uniform(1.0, 30000.0),
-            damper: rng.uniform(1.0, 5000.0),
-            inerter: rng.uniform(1.0, 5000.0),
+        .map(|_| {
+            ElementValues::new(
+                rng.uniform(1.0, 30000.0),
+                rng.uniform(1.0, 30000.0),
+                rng.uniform(1.0, 5000.0),
+                rng.uniform(1.0, 5000.0),
+            )
         })
         .collect()
 }
@@ -330,7 +332,7 @@ fn negative_or_non_finite_values_are_rejected_with_symbol_and_value() {
     assert_eq!(
         err,
         NetworkError::InvalidValue {
-            element: Element::Damper,
+            element: Element::Damper.into(),
             value: -2.5
         }
     );
@@ -528,7 +530,7 @@ fn realisation_scaling_uses_powers_of_two_and_balances_b_and_c() {
 // ---------------------------------------------------------------------------
 
 fn el(e: Element) -> Network {
-    Network::Element(e)
+    Network::Element(e.into())
 }
 
 #[test]
@@ -817,12 +819,7 @@ fn element_symbols_round_trip() {
 
 #[test]
 fn a_chain_of_a_hundred_elements_in_series_has_a_finite_correct_admittance() {
-    let v = ElementValues {
-        support_spring: 25_000.0,
-        spring: 20_000.0,
-        damper: 1500.0,
-        inerter: 300.0,
-    };
+    let v = ElementValues::new(25_000.0, 20_000.0, 1500.0, 300.0);
     // 100 dampers: Y = c / 100.
     let dampers = vec!["c"; 100].join(" - ");
     let n = parse(&dampers).expect("parse");

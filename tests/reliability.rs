@@ -813,12 +813,8 @@ fn the_parser_toml_loader_and_checkpoint_loader_survive_random_input() {
         },
         |t| {
             if let Ok(n) = isdlab::model::network::parse(t) {
-                let v = isdlab::model::network::ElementValues {
-                    support_spring: 25_000.0,
-                    spring: 20_000.0,
-                    damper: 1500.0,
-                    inerter: 300.0,
-                };
+                let v =
+                    isdlab::model::network::ElementValues::new(25_000.0, 20_000.0, 1500.0, 300.0);
                 let _ = n.realise(&v);
             }
         },

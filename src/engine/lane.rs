@@ -336,12 +336,12 @@ mod tests {
         for name in PRESET_NAMES {
             let expr = preset(name).unwrap().expression;
             for _ in 0..5 {
-                let v = ElementValues {
-                    support_spring: 10_000.0 + 20_000.0 * rng.next(),
-                    spring: 1.0 + 30_000.0 * rng.next(),
-                    damper: 1.0 + 5000.0 * rng.next(),
-                    inerter: 1.0 + 5000.0 * rng.next(),
-                };
+                let v = ElementValues::new(
+                    10_000.0 + 20_000.0 * rng.next(),
+                    1.0 + 30_000.0 * rng.next(),
+                    1.0 + 5000.0 * rng.next(),
+                    1.0 + 5000.0 * rng.next(),
+                );
                 for omega in [2.0, 10.0, 60.0] {
                     let err = worst_force_error(&expr, &v, omega, 1e-3, 3.0);
                     // ETDRK4 at ω h ≤ 0.06: local error O((ω h)^5), far below 1e-6.
@@ -361,12 +361,7 @@ mod tests {
     fn stiff_series_branches_stay_exact_at_the_default_step() {
         // k = 30 000 N/m in series with c = 1 N·s/m: an internal mode at −30 000 1/s,
         // 30 times faster than the step. Plain RK4 would blow up here.
-        let v = ElementValues {
-            support_spring: 25_000.0,
-            spring: 30_000.0,
-            damper: 1.0,
-            inerter: 1e-3,
-        };
+        let v = ElementValues::new(25_000.0, 30_000.0, 1.0, 1e-3);
         for expr in [
             "K | k - c",
             "K | k - b - c",

@@ -8,6 +8,7 @@ use std::time::Instant;
 use super::nsga2::{Nsga2, RunState, Settings};
 use super::{OptError, Problem};
 use crate::files::write_atomic;
+use crate::hash::fnv1a;
 
 /// What a run needs besides the problem.
 pub struct RunRequest {
@@ -35,16 +36,6 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> OptError + '_ {
 
 fn write(path: &Path, text: &str) -> Result<(), OptError> {
     write_atomic(path, text.as_bytes()).map_err(io(path))
-}
-
-/// FNV-1a, 64 bits, of a text.
-fn fnv1a(text: &str) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
 }
 
 /// The checksum of a state: its JSON with the checksum field empty.

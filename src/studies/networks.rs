@@ -22,7 +22,8 @@ use serde::{Deserialize, Serialize};
 use crate::config::Config;
 use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::files::write_atomic;
-use crate::model::network::{canonical_key, Topology};
+use crate::hash::fnv1a;
+use crate::model::network::{canonical_key, network_id, Topology};
 use crate::model::suspension::network_params;
 use crate::opt::nsga2::{Nsga2, RunState, Settings};
 use crate::opt::run::{checkpoint_json, load_checkpoint, RunOutcome, RunRequest};
@@ -34,7 +35,7 @@ use crate::studies::scan::Shard;
 /// One network of a search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SearchNetwork {
-    /// Stable id (see [`network_id`]): the directory `networks/ID/`.
+    /// Stable id ([`network_id`]): the directory `networks/ID/`.
     pub id: String,
     /// The canonical expression (indexed symbols for enumerated networks).
     pub expression: String,
@@ -49,24 +50,6 @@ pub struct SearchNetwork {
     pub parameters: Vec<String>,
 }
 
-/// FNV-1a, 64 bits.
-pub fn fnv1a(text: &str) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
-}
-
-/// A network's stable id: 12 hex digits of FNV-1a of its canonical form
-/// (indices ignored), the same in every budget and list.
-pub fn network_id(topology: &Topology) -> String {
-    format!(
-        "{:012x}",
-        fnv1a(&canonical_key(&topology.network)) & 0xffff_ffff_ffff
-    )
-}
 
 /// The optimiser seed of a network's island: FNV-1a of the search's seed
 /// and the network's canonical form, so that islands differ and a network
@@ -79,7 +62,7 @@ impl SearchNetwork {
     /// The search's record of a topology (`preset`: the preset it equals).
     pub fn new(topology: &Topology, preset: Option<&str>, seed: u64) -> SearchNetwork {
         SearchNetwork {
-            id: network_id(topology),
+            id: network_id(&topology.network),
             expression: topology.expression.clone(),
             topology: topology.name.clone(),
             preset: preset.map(str::to_string),

@@ -54,6 +54,7 @@ use std::fmt;
 use std::str::FromStr;
 
 mod admittance;
+mod enumerate;
 mod parser;
 mod poly;
 mod presets;
@@ -61,6 +62,7 @@ mod realisation;
 mod roots;
 
 pub use admittance::*;
+pub use enumerate::*;
 pub use parser::*;
 use poly::*;
 pub use presets::*;
