@@ -11,7 +11,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 const LAYERS: [(&str, &[&str]); 7] = [
-    ("foundations", &["validate", "dsp", "files", "json"]),
+    ("foundations", &["validate", "dsp", "files", "hash", "json"]),
     ("model", &["model"]),
     ("config", &["config"]),
     ("engine", &["engine"]),

@@ -196,6 +196,9 @@ pub struct BenchArgs {
     /// Integration step, s (default: the config's, 0.001).
     #[arg(long)]
     pub dt: Option<f64>,
+    /// The networks the lanes take in turn, as optimize --networks takes them (a budget such as b=1,k=2,c=2 or a list) [default: passive, L1–L8].
+    #[arg(long)]
+    pub networks: Option<String>,
     /// Repetitions per backend and size; the median is reported.
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,

@@ -265,10 +265,18 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     };
     let cfg = Config::load(None, &overrides)?;
     cfg.validate()?;
+    let topologies = match &args.networks {
+        Some(text) => super::networks::search_networks(text, true)?
+            .into_iter()
+            .map(|(t, _)| Arc::new(t))
+            .collect(),
+        None => Vec::new(),
+    };
     let settings = BenchSettings {
         sizes: sizes.clone(),
         repeat: args.repeat,
         seed: args.seed,
+        topologies,
     };
     let mut report = BenchReport {
         machine: Machine::probe(),

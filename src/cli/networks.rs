@@ -16,7 +16,8 @@ use isdlab::model::network::{
 use isdlab::model::suspension::network_params;
 use isdlab::opt::nsga2::{RunState, Settings};
 use isdlab::studies::networks::{
-    island_dir, run_search, SearchNetwork, SearchOutcome, SearchRecord, SearchRun, SearchSpec,
+    finish_record, island_dir, run_search, SearchNetwork, SearchOutcome, SearchRecord, SearchRun,
+    SearchSpec,
 };
 use isdlab::studies::scan::Shard;
 
@@ -266,7 +267,11 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
         progress: generation_bar(args.quiet),
         stop: Some(interrupt_flag()),
     };
+    let context = run.context.clone();
     let outcome = run_search(&spec, backend, passive, run)?;
+    isdlab::report::networks::write_island_results(&args.out, &outcome, &context, &spec.mc, backend)?;
+    isdlab::report::networks::write_search_results(&args.out, &outcome, &context)?;
+    finish_record(&args.out, &outcome.record)?;
     print_summary(&outcome, &args.out, start.elapsed().as_secs_f64(), &spec.shard);
     Ok(())
 }
@@ -404,17 +409,18 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
         first: 0,
         end: n,
         generation,
-        finished: true,
+        finished: false,
         ..first.clone()
     };
     let outcome = SearchOutcome {
         networks: first.networks.clone(),
         states,
+        models: Vec::new(),
+        record,
         wall_time_s: wall,
     };
-    isdlab::report::networks::write_search_results(out, &record, &outcome, &context)?;
-    let text = serde_json::to_string_pretty(&record).unwrap_or_default() + "\n";
-    isdlab::files::write_atomic(&out.join("search.json"), text.as_bytes()).map_err(|e| fail(out, e))?;
+    isdlab::report::networks::write_search_results(out, &outcome, &context)?;
+    finish_record(out, &outcome.record)?;
     print_summary(&outcome, out, wall, &Shard::WHOLE);
     println!("isdlab merge: {} shards of a network search; wrote {}", dirs.len(), out.display());
     Ok(())

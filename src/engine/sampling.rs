@@ -14,9 +14,12 @@ use crate::model::network::Topology;
 /// Bounds of the optimisation variables [k_f, k_r, c_f, c_r, b_f, b_r]:
 /// (name, lower, upper, unit), from the suspension-parameter table.
 pub use crate::model::suspension::OPT_BOX;
+use crate::model::suspension::network_params;
 
-/// `n` lanes with parameters drawn uniformly over [`OPT_BOX`], topologies
-/// taken in turn from `topologies`, road seeds in turn from `road_seeds`.
+/// `n` lanes with parameters drawn uniformly over [`OPT_BOX`] (and, for a
+/// network of indexed elements, its own parameters over their boxes after
+/// those), topologies taken in turn from `topologies`, road seeds in turn
+/// from `road_seeds`.
 pub fn random_lanes(
     n: usize,
     seed: u64,
@@ -33,8 +36,14 @@ pub fn random_lanes(
                 // Names and ranges are fixed above, so this cannot fail.
                 let _ = p.set(name, v);
             }
+            let topology = topologies[i % topologies.len().max(1)].clone();
+            for param in network_params(&topology.network) {
+                if let (true, Some((lo, hi))) = (param.is_indexed(), param.box_range) {
+                    param.assign(&mut p, lo + (hi - lo) * rng.random::<f64>());
+                }
+            }
             Lane {
-                topology: topologies[i % topologies.len().max(1)].clone(),
+                topology,
                 params: p,
                 road_seed: road_seeds[i % road_seeds.len().max(1)],
             }

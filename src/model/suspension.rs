@@ -169,6 +169,11 @@ impl SuspensionParam {
         }
     }
 
+    /// Whether this is an indexed element's parameter (`k1f`).
+    pub fn is_indexed(&self) -> bool {
+        matches!(self.access, Access::Indexed { .. })
+    }
+
     /// Whether the value is set in `p` (not following a default).
     fn is_set(&self, p: &SuspensionParams) -> bool {
         match self.access {

@@ -20,8 +20,11 @@ use crate::json::json_number;
 use crate::opt::nsga2::{dominates, pareto_set, Individual, RunState};
 use crate::opt::OptError;
 use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
-use crate::studies::networks::{SearchNetwork, SearchOutcome, SearchRecord};
-use crate::studies::optimize::{EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS};
+use crate::engine::batch::BatchEvaluator;
+use crate::opt::run::{RunOutcome, RunRequest};
+use crate::studies::montecarlo::MonteCarlo;
+use crate::studies::networks::{island_context, island_dir, SearchNetwork, SearchOutcome};
+use crate::studies::optimize::{SuspensionProblem, EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS};
 
 /// How many networks the combined-front plot names (the rest are grey).
 pub const NAMED_NETWORKS: usize = 8;
@@ -139,13 +142,59 @@ pub fn summaries(states: &[RunState], front: &[(usize, &Individual)]) -> Vec<Net
     rows
 }
 
+/// Writes each island's own files into `networks/ID/`, exactly as
+/// `isdlab optimize --topology EXPR --seed S` writes them (`backend` only
+/// stands behind the problem's interface; nothing is evaluated).
+pub fn write_island_results(
+    out: &Path,
+    outcome: &SearchOutcome,
+    context: &serde_json::Value,
+    mc: &MonteCarlo,
+    backend: &mut dyn BatchEvaluator,
+) -> Result<(), OptError> {
+    for ((net, state), model) in outcome.networks.iter().zip(&outcome.states).zip(&outcome.models) {
+        let dir = island_dir(out, &net.id);
+        let problem = SuspensionProblem::of_model(model.clone(), backend);
+        let req = RunRequest {
+            settings: state.settings.clone(),
+            reference_point: problem.reference_point(),
+            out: dir.clone(),
+            resume: false,
+            context: island_context(context, net, mc),
+            progress: None,
+            stop: None,
+        };
+        let passive = json!({
+            "topology": "passive",
+            "maneuver": model.config.maneuver.kind.name(),
+            "road_seed": model.road_seed,
+            "metrics": model.passive.to_json(),
+        });
+        let path = dir.join("passive.json");
+        crate::files::write_atomic(
+            &path,
+            (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes(),
+        )
+        .map_err(|source| OptError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let run = RunOutcome {
+            state: state.clone(),
+            wall_time_s: outcome.wall_time_s,
+        };
+        crate::report::optimize::write_results(&problem, &run, &req)?;
+    }
+    Ok(())
+}
+
 /// Writes the search-wide files into `out`, as one set.
 pub fn write_search_results(
     out: &Path,
-    record: &SearchRecord,
     outcome: &SearchOutcome,
     context: &serde_json::Value,
 ) -> Result<(), OptError> {
+    let record = &outcome.record;
     let nets: &[SearchNetwork] = &outcome.networks;
     let states = &outcome.states;
     let front = combined_front(states);

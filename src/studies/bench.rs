@@ -27,7 +27,6 @@ use crate::engine::batch::{step_count, BatchEvaluator};
 use crate::engine::error::EngineError;
 use crate::engine::gpu::AdapterSummary;
 use crate::engine::sampling::random_lanes;
-use crate::model::network::presets;
 
 /// The machine the numbers came from.
 #[derive(Clone, Debug, Serialize)]
@@ -106,15 +105,31 @@ pub struct BenchSettings {
     pub sizes: Vec<usize>,
     pub repeat: usize,
     pub seed: u64,
+    /// The networks the lanes take in turn (empty: passive and L1–L8).
+    pub topologies: Vec<Arc<crate::model::network::Topology>>,
 }
 
 /// The lanes of one batch size: random parameters over the optimisation
-/// box, every preset topology in turn, 8 road seeds. The same for every
-/// backend.
-pub fn bench_lanes(cfg: &Config, n: usize, seed: u64) -> Vec<crate::engine::Lane> {
-    let topologies: Vec<_> = presets().into_iter().map(Arc::new).collect();
+/// box, the settings' networks (or every preset) in turn, 8 road seeds.
+/// The same for every backend.
+pub fn bench_lanes(
+    cfg: &Config,
+    n: usize,
+    seed: u64,
+    topologies: &[Arc<crate::model::network::Topology>],
+) -> Vec<crate::engine::Lane> {
+    let presets: Vec<_>;
+    let topologies = if topologies.is_empty() {
+        presets = crate::model::network::presets()
+            .into_iter()
+            .map(Arc::new)
+            .collect();
+        &presets[..]
+    } else {
+        topologies
+    };
     let seeds: Vec<u64> = (1..=8).collect();
-    random_lanes(n, seed, &cfg.suspension, &topologies, &seeds)
+    random_lanes(n, seed, &cfg.suspension, topologies, &seeds)
 }
 
 /// Measures one backend: a warm-up batch, then every size `repeat` times.
@@ -134,7 +149,12 @@ pub fn bench_backend(
     // NSGA-II generation does: a backend's cache of lane models never
     // serves a timed batch, while roads (8 seeds) are reused as they are in
     // real runs.
-    let warmup = bench_lanes(cfg, largest.min(256), settings.seed.wrapping_sub(1));
+    let warmup = bench_lanes(
+        cfg,
+        largest.min(256),
+        settings.seed.wrapping_sub(1),
+        &settings.topologies,
+    );
     backend.evaluate(cfg, &warmup)?;
     let mut out = Vec::new();
     for &n in &settings.sizes {
@@ -146,7 +166,7 @@ pub fn bench_backend(
                 .seed
                 .wrapping_add(rep as u64)
                 .wrapping_add((n as u64) << 24);
-            let lanes = bench_lanes(cfg, n, seed);
+            let lanes = bench_lanes(cfg, n, seed, &settings.topologies);
             let start = Instant::now();
             let results = backend.evaluate(cfg, &lanes)?;
             walls.push(start.elapsed().as_secs_f64());

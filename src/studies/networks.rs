@@ -26,7 +26,7 @@ use crate::hash::fnv1a;
 use crate::model::network::{canonical_key, network_id, Topology};
 use crate::model::suspension::network_params;
 use crate::opt::nsga2::{Nsga2, RunState, Settings};
-use crate::opt::run::{checkpoint_json, load_checkpoint, RunOutcome, RunRequest};
+use crate::opt::run::{checkpoint_json, load_checkpoint};
 use crate::opt::{Evaluated, OptError, Problem};
 use crate::studies::montecarlo::MonteCarlo;
 use crate::studies::optimize::{LaneRequest, SuspensionModel, SuspensionProblem};
@@ -227,10 +227,15 @@ fn evaluate_together(
         .collect()
 }
 
-/// A finished search (this shard's islands).
+/// A finished search (this shard's islands), its result files not yet
+/// written.
 pub struct SearchOutcome {
     pub networks: Vec<SearchNetwork>,
     pub states: Vec<RunState>,
+    /// Each island's problem (empty after a merge, which needs none).
+    pub models: Vec<SuspensionModel>,
+    /// The search's record (not yet marked finished).
+    pub record: SearchRecord,
     pub wall_time_s: f64,
 }
 
@@ -272,7 +277,9 @@ pub fn load_record(out: &Path, want: &SearchRecord) -> Result<SearchRecord, OptE
 }
 
 /// Runs (or resumes) this shard of the search, checkpointing every island
-/// after every generation, and writes the results into `run.out`.
+/// after every generation into `run.out`; the result files are written by
+/// [`crate::report::networks`], then [`finish_record`] marks the search
+/// finished.
 pub fn run_search(
     spec: &SearchSpec,
     backend: &mut dyn BatchEvaluator,
@@ -412,45 +419,25 @@ pub fn run_search(
             save(&islands[i])?;
         }
     }
-    record.finished = true;
-    let wall = start.elapsed().as_secs_f64();
-    // Each island's own files, as `isdlab optimize --topology` writes them.
-    for island in &islands {
-        let dir = island_dir(&run.out, &island.net.id);
-        let mut problem = SuspensionProblem::of_model(island.model.clone(), backend);
-        let state = island.nsga.as_ref().expect("run").state.clone();
-        let mut req = RunRequest {
-            settings: state.settings.clone(),
-            reference_point: problem.reference_point(),
-            out: dir.clone(),
-            resume: false,
-            context: island_context(&run.context, &island.net, &spec.mc),
-            progress: None,
-            stop: None,
-        };
-        let _ = &mut problem;
-        write_passive(&dir, &island.model, spec)?;
-        crate::report::optimize::write_results(
-            &problem,
-            &RunOutcome {
-                state,
-                wall_time_s: wall,
-            },
-            &req,
-        )?;
-        req.progress = None;
-    }
     let outcome = SearchOutcome {
         networks: islands.iter().map(|i| i.net.clone()).collect(),
         states: islands
             .iter()
             .map(|i| i.nsga.as_ref().expect("run").state.clone())
             .collect(),
-        wall_time_s: wall,
+        models: islands.into_iter().map(|i| i.model).collect(),
+        record,
+        wall_time_s: start.elapsed().as_secs_f64(),
     };
-    crate::report::networks::write_search_results(&run.out, &record, &outcome, &run.context)?;
-    write_record(&run.out, &record)?;
     Ok(outcome)
+}
+
+/// Marks the search finished in `search.json`, once its result files are
+/// written (a merge takes only finished shards).
+pub fn finish_record(out: &Path, record: &SearchRecord) -> Result<(), OptError> {
+    let mut r = record.clone();
+    r.finished = true;
+    write_record(out, &r)
 }
 
 /// The run.json context of an island: what `isdlab optimize --topology`
@@ -474,18 +461,3 @@ pub fn island_context(
     c
 }
 
-/// passive.json of an island, as `isdlab optimize` writes it.
-fn write_passive(dir: &Path, model: &SuspensionModel, spec: &SearchSpec) -> Result<(), OptError> {
-    let passive = serde_json::json!({
-        "topology": "passive",
-        "maneuver": spec.config.maneuver.kind.name(),
-        "road_seed": spec.road_seed,
-        "metrics": model.passive.to_json(),
-    });
-    let path = dir.join("passive.json");
-    write_atomic(
-        &path,
-        (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes(),
-    )
-    .map_err(io(&path))
-}
