@@ -721,7 +721,7 @@ fn unexpected_characters_are_errors_naming_position_and_expectation() {
 
     assert_eq!(
         parse_error("K | x").to_string(),
-        "unexpected character 'x' at position 4 in \"K | x\"; expected one of K, k, c, b or '('"
+        "unexpected character 'x' at position 4 in \"K | x\"; expected one of K, k, c, b (k, c, b may carry an index 1-9) or '('"
     );
 
     let err = parse_error("(K c)");
@@ -854,4 +854,64 @@ fn a_chain_of_a_hundred_elements_in_series_has_a_finite_correct_admittance() {
     // And it realises: a spring in series with a damper, scaled.
     let r = n.realise(&v).expect("realisation");
     assert_eq!(r.order(), 1);
+}
+
+#[test]
+fn indexed_symbols_are_elements_with_values_of_their_own() {
+    // K | k1 - c1 | k2 - c2: two spring-damper branches with their own
+    // values; Y = K/s + Σ k_i c_i / (c_i s + k_i).
+    let n = parse("K | k1 - c1 | k2 - c2").expect("parse");
+    assert_eq!(n.to_expression(), "K | k1 - c1 | k2 - c2");
+    assert_eq!(n.symbols().len(), 5);
+    let mut v = ElementValues::new(25_000.0, 1.0, 1.0, 0.0);
+    let k1 = Symbol::indexed(Element::Spring, 1).unwrap();
+    let k2 = Symbol::indexed(Element::Spring, 2).unwrap();
+    let c1 = Symbol::indexed(Element::Damper, 1).unwrap();
+    let c2 = Symbol::indexed(Element::Damper, 2).unwrap();
+    for (s, x) in [(k1, 12_000.0), (k2, 30_000.0), (c1, 800.0), (c2, 2500.0)] {
+        v.set(s, x);
+    }
+    let y = n.admittance(&v).expect("admittance");
+    for s in test_frequencies() {
+        let want = C::new(25_000.0, 0.0) / s
+            + C::new(12_000.0 * 800.0, 0.0) / (s * 800.0 + 12_000.0)
+            + C::new(30_000.0 * 2500.0, 0.0) / (s * 2500.0 + 30_000.0);
+        assert!(rel_err(y.eval(s), want) < 1e-12, "s = {s}");
+    }
+    // An indexed symbol that is not set takes its kind's value: with none
+    // set, k1 - c1 | k2 - c2 is the same as k - c | k - c (two equal
+    // branches, Y doubled).
+    let plain = ElementValues::new(25_000.0, 20_000.0, 1500.0, 0.0);
+    let a = n.admittance(&plain).unwrap();
+    let b = parse("K | k - c | k - c").unwrap().admittance(&plain).unwrap();
+    for s in test_frequencies() {
+        assert!(rel_err(a.eval(s), b.eval(s)) < 1e-12);
+    }
+    // A bad indexed value is named with its index.
+    let mut bad = plain;
+    bad.set(c2, -1.0);
+    let err = n.admittance(&bad).unwrap_err();
+    assert!(err.to_string().contains("'c2'"), "{err}");
+}
+
+#[test]
+fn bad_indices_are_errors_naming_the_symbol_and_position() {
+    for (expr, found, position) in [("K | k0", '0', 5), ("K1 | c", '1', 1), ("K | b - c0", '0', 9)] {
+        match parse(expr) {
+            Err(NetworkError::BadIndex { found: f, position: p, .. }) => {
+                assert_eq!((f, p), (found, position), "{expr}");
+            }
+            other => panic!("{expr}: {other:?}"),
+        }
+    }
+    // Two digits: the second is an unexpected character.
+    assert!(matches!(
+        parse("k12"),
+        Err(NetworkError::UnexpectedCharacter { found: '2', position: 2, .. })
+    ));
+    // A digit apart from its symbol is not an index.
+    assert!(matches!(
+        parse("k 1"),
+        Err(NetworkError::UnexpectedCharacter { found: '1', .. })
+    ));
 }

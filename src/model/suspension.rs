@@ -445,6 +445,38 @@ mod tests {
     }
 
     #[test]
+    fn indexed_parameters_follow_their_kind_until_set_and_round_trip() {
+        let mut s = SuspensionParams::default();
+        assert_eq!(s.get("k3f"), s.get("Kf"), "k3f follows kf, which follows Kf");
+        assert_eq!(s.get("c1r"), s.get("cr"));
+        assert_eq!(s.get("b9f"), s.get("bf"));
+        s.set("kf", 18_000.0).unwrap();
+        assert_eq!(s.get("k3f"), Some(18_000.0));
+        s.set("k3f", 9_000.0).unwrap();
+        s.set("b2r", 700.0).unwrap();
+        assert_eq!((s.get("k3f"), s.get("k3r"), s.get("kf")), (Some(9_000.0), Some(22_000.0), Some(18_000.0)));
+        assert_eq!(s.get("b2r"), Some(700.0));
+        // The config and JSON forms carry exactly the set values.
+        let text = toml::to_string(&s).unwrap();
+        assert!(text.contains("k3f = 9000.0") && !text.contains("k4f"), "{text}");
+        let back: SuspensionParams = toml::from_str(&text).unwrap();
+        assert_eq!(back, s);
+        let json: SuspensionParams = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        assert_eq!(json, s);
+        // Unknown and out-of-range names are errors naming them.
+        assert!(s.set("k0f", 1.0).unwrap_err().to_string().contains("k0f"));
+        assert!(s.set("K1f", 1.0).is_err());
+        assert!(s.set("k10f", 1.0).is_err());
+        let err = toml::from_str::<SuspensionParams>("k1x = 3.0").unwrap_err().to_string();
+        assert!(err.contains("k1x"), "{err}");
+        assert!(s.set("c4f", -1.0).unwrap_err().to_string().contains("c4f"));
+        // The box of an indexed parameter is its kind's.
+        let k = suspension_param("k5r").unwrap();
+        assert_eq!(k.box_range, suspension_param("kr").unwrap().box_range);
+        assert_eq!(INDEXED_PARAMS.len(), 54);
+    }
+
+    #[test]
     fn every_table_name_is_the_config_key_of_its_field() {
         for (i, p) in SUSPENSION_PARAMS.iter().enumerate() {
             let v = 2000.0 + i as f64;
