@@ -285,3 +285,41 @@ fn bad_search_input_is_named() {
         assert!(!out.exists(), "{a:?} wrote {}", out.display());
     }
 }
+
+#[test]
+fn the_networks_listing_names_every_preset_once_and_counts_last() {
+    let (code, stdout, err) = isdlab(&["networks", "--elements", "b=1,k=1,c=1", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let nets = v["networks"].as_array().unwrap();
+    assert_eq!(v["count"], nets.len());
+    assert_eq!(nets.len(), 12);
+    assert!(stdout.trim_end().trim_end_matches('}').trim_end().ends_with("\"count\": 12"), "{stdout}");
+    for preset in ["passive", "L1", "L2", "L3", "L4", "L5", "L6", "L7", "L8"] {
+        let n = nets.iter().filter(|n| n["preset"] == preset).count();
+        assert_eq!(n, 1, "{preset}");
+    }
+    // The listed states are the engine's realisation orders: L4 has 2
+    // (two poles of the strictly proper part after K/s).
+    let l4 = nets.iter().find(|n| n["preset"] == "L4").unwrap();
+    assert_eq!(l4["states"], 2);
+    assert_eq!(l4["expression"], "K | b1 - (k1 | c1)");
+    // The table ends with the count; the CSV is one table.
+    let (code, stdout, _) = isdlab(&["networks", "--elements", "k=2,c=1"]);
+    assert_eq!(code, 0);
+    assert!(stdout.trim_end().ends_with("with the supporting spring K"), "{stdout}");
+    assert!(stdout.trim_end().lines().last().unwrap().starts_with("3 networks"), "{stdout}");
+    let (code, stdout, _) = isdlab(&["networks", "--elements", "k=2,c=1", "--no-support", "--csv"]);
+    assert_eq!(code, 0);
+    assert_eq!(stdout.lines().count(), 1 + 6, "{stdout}");
+    assert!(stdout.starts_with("id,expression,preset,states,elements,parameters\n"));
+    for (args, needle) in [
+        (vec!["networks", "--elements", "b=10"], "b"),
+        (vec!["networks", "--elements", "x=1"], "x"),
+        (vec!["networks", "--elements", "b=2,k=3,c=3"], "10332"),
+    ] {
+        let (code, _, err) = isdlab(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}

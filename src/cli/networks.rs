@@ -58,15 +58,14 @@ pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
                 })
             })
             .collect();
-        let out = json!({
-            "budget": budget.to_text(),
-            "support": support,
-            "networks": nets,
-            "count": list.len(),
-        });
+        // Written by hand so that the count comes last.
+        let nets = serde_json::to_string_pretty(&nets)
+            .unwrap_or_default()
+            .replace('\n', "\n  ");
         println!(
-            "{}",
-            serde_json::to_string_pretty(&out).unwrap_or_default()
+            "{{\n  \"budget\": {},\n  \"support\": {support},\n  \"networks\": {nets},\n  \"count\": {}\n}}",
+            json!(budget.to_text()),
+            list.len()
         );
     } else if args.csv {
         println!("id,expression,preset,states,elements,parameters");
@@ -375,7 +374,7 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
             .ok_or_else(|| fail(&run_path, "missing or not JSON; the shard did not finish"))?;
-        wall = wall.max(run["wall_time_s"].as_f64().unwrap_or(0.0));
+        wall += run["wall_time_s"].as_f64().unwrap_or(0.0);
         context = run["context"].clone();
     }
     let states: Vec<RunState> = states

@@ -39,6 +39,9 @@ pub struct NetworkSummary {
     pub feasible: usize,
     pub pareto_points: usize,
     pub hypervolume: Option<f64>,
+    /// The hypervolume as a share of the box between the origin and the
+    /// passive point (1 would be every objective at 0).
+    pub hypervolume_share: Option<f64>,
     pub front_points: usize,
     /// Per objective: the best value on the feasible front relative to
     /// passive, % (negative is better).
@@ -130,6 +133,12 @@ pub fn summaries(states: &[RunState], front: &[(usize, &Individual)]) -> Vec<Net
                 feasible: s.population.iter().filter(|i| i.feasible()).count(),
                 pareto_points: pareto.len(),
                 hypervolume: s.history.last().and_then(|h| h.hypervolume),
+                hypervolume_share: s
+                    .history
+                    .last()
+                    .and_then(|h| h.hypervolume)
+                    .map(|v| v / s.reference_point.iter().product::<f64>())
+                    .filter(|v| v.is_finite()),
                 front_points: front.iter().filter(|(n, _)| *n == k).count(),
                 best_change_pct,
             }
@@ -202,7 +211,7 @@ pub fn write_search_results(
     let mut set = FileSet::new(out)?;
 
     // networks.csv
-    let mut csv = String::from("rank,id,expression,preset,parameters,island_seed,feasible,pareto_points,hypervolume,front_points,front_share");
+    let mut csv = String::from("rank,id,expression,preset,parameters,island_seed,feasible,pareto_points,hypervolume,hypervolume_share,front_points,front_share");
     for o in OBJECTIVES {
         csv.push_str(&format!(",best_{}_change_pct", o.trim_end_matches("_rms")));
     }
@@ -226,6 +235,7 @@ pub fn write_search_results(
             r.feasible.to_string(),
             r.pareto_points.to_string(),
             r.hypervolume.map(number).unwrap_or_default(),
+            r.hypervolume_share.map(number).unwrap_or_default(),
             r.front_points.to_string(),
             number(share(r.front_points)),
         ];
@@ -354,7 +364,7 @@ pub fn write_search_results(
                 Some(p) => format!("{} ({p})", net.expression),
                 None => net.expression.clone(),
             };
-            (label, r.hypervolume.unwrap_or(0.0), net.preset.is_some())
+            (label, 100.0 * r.hypervolume_share.unwrap_or(0.0), net.preset.is_some())
         })
         .collect();
     let title = format!(
@@ -363,7 +373,12 @@ pub fn write_search_results(
         nets.len()
     );
     set.drawn("hypervolume.png", |p| {
-        ranked_bars(p, &title, "hypervolume of the feasible front", &bars)
+        ranked_bars(
+            p,
+            &title,
+            "hypervolume of the feasible front, % of the passive box",
+            &bars,
+        )
     })?;
 
     // run.json, last.
@@ -377,6 +392,7 @@ pub fn write_search_results(
             "expression": nets[r.index].expression,
             "preset": nets[r.index].preset,
             "hypervolume": r.hypervolume.map(json_number),
+            "hypervolume_share": r.hypervolume_share.map(json_number),
             "front_points": r.front_points,
         })
     };
