@@ -253,3 +253,76 @@ fn the_gpu_mirrors_the_time_frame_road_the_metrics_window_and_the_papers_load_tr
     let report = crosscheck(&mut g, &cfg, 128, 3);
     assert_crosscheck_passes(&report);
 }
+
+#[test]
+fn indexed_elements_reach_the_gpu_with_values_of_their_own() {
+    let Some(mut g) = gpu() else { return };
+    // Networks of the search with two springs and two dampers, each element
+    // its own value; the same batch on both backends, and again with one
+    // indexed value changed. A backend that ignored the indexed values (or
+    // shared one lane model between lanes that differ only in them) fails.
+    let mut cfg = Config::default();
+    cfg.maneuver.kind = ManeuverKind::Straight;
+    cfg.maneuver.duration_s = Some(3.0);
+    cfg.road.class = Some(isdlab::model::road::RoadClass::A);
+    let budget = isdlab::model::network::Budget::parse("b=1,k=2,c=2").unwrap();
+    let nets: Vec<_> = isdlab::model::network::enumerate(budget, true, 10_000)
+        .unwrap()
+        .into_iter()
+        .filter(|e| e.expression.contains("k2") && e.expression.contains("c2"))
+        .take(6)
+        .collect();
+    assert_eq!(nets.len(), 6);
+    let mut lanes = Vec::new();
+    for (i, e) in nets.iter().enumerate() {
+        let topology = Arc::new(isdlab::model::network::resolve(&e.expression).unwrap());
+        for k2f in [8_000.0, 21_000.0] {
+            let mut params = cfg.suspension;
+            for (name, v) in [
+                ("k1f", 15_000.0),
+                ("k1r", 14_000.0),
+                ("k2r", 9_000.0),
+                ("c1f", 900.0),
+                ("c1r", 1100.0),
+                ("c2f", 2500.0),
+                ("c2r", 2200.0),
+                ("b1f", 300.0),
+                ("b1r", 250.0),
+            ] {
+                params.set(name, v).unwrap();
+            }
+            params.set("k2f", k2f).unwrap();
+            lanes.push(Lane {
+                topology: topology.clone(),
+                params,
+                road_seed: 3 + i as u64,
+            });
+        }
+    }
+    let c = CpuBackend::new().evaluate(&cfg, &lanes).expect("cpu");
+    let r = g.evaluate(&cfg, &lanes).expect("gpu");
+    for (i, (a, b)) in c.iter().zip(&r).enumerate() {
+        assert!(!a.diverged && !b.diverged, "lane {i}");
+        for ((name, _), (x, y)) in isdlab::engine::metrics::METRIC_NAMES
+            .iter()
+            .zip(a.metrics.to_array().into_iter().zip(b.metrics.to_array()))
+        {
+            assert!(
+                (x - y).abs() <= tolerance_of(name) * x.abs().max(1e-9),
+                "{} k2f lane {i} {name}: cpu {x} gpu {y}",
+                lanes[i].topology.expression
+            );
+        }
+    }
+    // k2f moves the body: the pairs differ on both backends.
+    for (k, (cpu, gpu)) in c.chunks(2).zip(r.chunks(2)).enumerate() {
+        for side in [cpu, gpu] {
+            let (a, b) = (side[0].metrics.body_acc_rms, side[1].metrics.body_acc_rms);
+            assert!(
+                (a - b).abs() > 1e-4 * a,
+                "{}: k2f changed nothing ({a} {b})",
+                nets[k].expression
+            );
+        }
+    }
+}

@@ -883,7 +883,10 @@ fn indexed_symbols_are_elements_with_values_of_their_own() {
     // branches, Y doubled).
     let plain = ElementValues::new(25_000.0, 20_000.0, 1500.0, 0.0);
     let a = n.admittance(&plain).unwrap();
-    let b = parse("K | k - c | k - c").unwrap().admittance(&plain).unwrap();
+    let b = parse("K | k - c | k - c")
+        .unwrap()
+        .admittance(&plain)
+        .unwrap();
     for s in test_frequencies() {
         assert!(rel_err(a.eval(s), b.eval(s)) < 1e-12);
     }
@@ -896,9 +899,17 @@ fn indexed_symbols_are_elements_with_values_of_their_own() {
 
 #[test]
 fn bad_indices_are_errors_naming_the_symbol_and_position() {
-    for (expr, found, position) in [("K | k0", '0', 5), ("K1 | c", '1', 1), ("K | b - c0", '0', 9)] {
+    for (expr, found, position) in [
+        ("K | k0", '0', 5),
+        ("K1 | c", '1', 1),
+        ("K | b - c0", '0', 9),
+    ] {
         match parse(expr) {
-            Err(NetworkError::BadIndex { found: f, position: p, .. }) => {
+            Err(NetworkError::BadIndex {
+                found: f,
+                position: p,
+                ..
+            }) => {
                 assert_eq!((f, p), (found, position), "{expr}");
             }
             other => panic!("{expr}: {other:?}"),
@@ -907,7 +918,11 @@ fn bad_indices_are_errors_naming_the_symbol_and_position() {
     // Two digits: the second is an unexpected character.
     assert!(matches!(
         parse("k12"),
-        Err(NetworkError::UnexpectedCharacter { found: '2', position: 2, .. })
+        Err(NetworkError::UnexpectedCharacter {
+            found: '2',
+            position: 2,
+            ..
+        })
     ));
     // A digit apart from its symbol is not an index.
     assert!(matches!(

@@ -19,7 +19,8 @@ fn tmp(name: &str) -> PathBuf {
 
 /// A short manoeuvre (1.5 s) so that the searches stay quick.
 fn short_config() -> PathBuf {
-    let path = std::env::temp_dir().join(format!("isdlab-search-{}-short.toml", std::process::id()));
+    let path =
+        std::env::temp_dir().join(format!("isdlab-search-{}-short.toml", std::process::id()));
     std::fs::write(&path, "[maneuver]\nduration_s = 1.5\n").unwrap();
     path
 }
@@ -68,7 +69,11 @@ fn assert_same_trees(a: &Path, b: &Path, what: &str) {
     for (name, bytes) in &ta {
         let other = &tb[name];
         if name.ends_with("run.json") {
-            assert_eq!(without_wall_time(bytes), without_wall_time(other), "{what}: {name}");
+            assert_eq!(
+                without_wall_time(bytes),
+                without_wall_time(other),
+                "{what}: {name}"
+            );
         } else {
             assert!(bytes == other, "{what}: {name} differs");
         }
@@ -122,7 +127,11 @@ fn every_island_gives_the_bytes_of_a_separate_run_with_its_seed() {
     assert!(stdout.contains("12 networks"), "{stdout}");
     let rows = csv_rows(&dir.join("networks.csv"));
     assert_eq!(rows.len(), 12, "b=1,k=1,c=1 with support lists 12 networks");
-    let presets: Vec<&str> = rows.iter().map(|r| r["preset"].as_str()).filter(|p| !p.is_empty()).collect();
+    let presets: Vec<&str> = rows
+        .iter()
+        .map(|r| r["preset"].as_str())
+        .filter(|p| !p.is_empty())
+        .collect();
     assert_eq!(presets.len(), 9, "passive and L1–L8 each once: {presets:?}");
     // Three islands, each against its own separate run: one preset, one
     // network that is no preset, and the one with the fewest parameters.
@@ -156,7 +165,14 @@ fn every_island_gives_the_bytes_of_a_separate_run_with_its_seed() {
         let _ = std::fs::remove_dir_all(&alone);
     }
     // The search-wide files are there and agree with the islands.
-    for f in ["combined_pareto.csv", "history.csv", "run.json", "search.json", "combined_pareto.png", "hypervolume.png"] {
+    for f in [
+        "combined_pareto.csv",
+        "history.csv",
+        "run.json",
+        "search.json",
+        "combined_pareto.png",
+        "hypervolume.png",
+    ] {
         assert!(dir.join(f).is_file(), "{f}");
     }
     let history = csv_rows(&dir.join("history.csv"));
@@ -194,20 +210,54 @@ fn shards_merge_to_exactly_the_unsharded_search() {
     assert_same_trees(&whole, &merged, "merged against whole");
     // A missing shard, a shard given twice and a shard of another search
     // are refused.
-    let (code, _, err) = isdlab(&["merge", shards[0].to_str().unwrap(), shards[1].to_str().unwrap(), "--out", tmp("m2").to_str().unwrap()]);
+    let (code, _, err) = isdlab(&[
+        "merge",
+        shards[0].to_str().unwrap(),
+        shards[1].to_str().unwrap(),
+        "--out",
+        tmp("m2").to_str().unwrap(),
+    ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("shard 3/3 is missing"), "{err}");
-    let (code, _, err) = isdlab(&["merge", shards[0].to_str().unwrap(), shards[0].to_str().unwrap(), shards[1].to_str().unwrap(), "--out", tmp("m3").to_str().unwrap()]);
+    let (code, _, err) = isdlab(&[
+        "merge",
+        shards[0].to_str().unwrap(),
+        shards[0].to_str().unwrap(),
+        shards[1].to_str().unwrap(),
+        "--out",
+        tmp("m3").to_str().unwrap(),
+    ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("given twice"), "{err}");
     let other = tmp("other-shard");
     let config = short_config();
     let (code, _, err) = isdlab(&[
-        "optimize", "--networks", NETWORKS, "--pop", "8", "--gens", "3", "--seed", "6",
-        "--config", config.to_str().unwrap(), "--out", other.to_str().unwrap(), "--quiet", "--shard", "3/3",
+        "optimize",
+        "--networks",
+        NETWORKS,
+        "--pop",
+        "8",
+        "--gens",
+        "3",
+        "--seed",
+        "6",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        other.to_str().unwrap(),
+        "--quiet",
+        "--shard",
+        "3/3",
     ]);
     assert_eq!(code, 0, "{err}");
-    let (code, _, err) = isdlab(&["merge", shards[0].to_str().unwrap(), shards[1].to_str().unwrap(), other.to_str().unwrap(), "--out", tmp("m4").to_str().unwrap()]);
+    let (code, _, err) = isdlab(&[
+        "merge",
+        shards[0].to_str().unwrap(),
+        shards[1].to_str().unwrap(),
+        other.to_str().unwrap(),
+        "--out",
+        tmp("m4").to_str().unwrap(),
+    ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("another search"), "{err}");
     for d in shards.iter().chain([&whole, &merged, &other]) {
@@ -224,8 +274,20 @@ fn a_search_resumed_from_any_generation_and_any_mix_of_islands_gives_the_same_by
     let config = short_config();
     let first = |out: &Path, gens: &str| {
         isdlab(&[
-            "optimize", "--networks", NETWORKS, "--pop", "8", "--gens", gens, "--seed", "5",
-            "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet",
+            "optimize",
+            "--networks",
+            NETWORKS,
+            "--pop",
+            "8",
+            "--gens",
+            gens,
+            "--seed",
+            "5",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
         ])
     };
     assert_eq!(first(&part, "1").0, 0);
@@ -233,7 +295,10 @@ fn a_search_resumed_from_any_generation_and_any_mix_of_islands_gives_the_same_by
     // generation apart: put two islands of a generation-2 search into it.
     let two = tmp("resume-two");
     assert_eq!(first(&two, "2").0, 0);
-    let ids: Vec<String> = csv_rows(&whole.join("networks.csv")).iter().map(|r| r["id"].clone()).collect();
+    let ids: Vec<String> = csv_rows(&whole.join("networks.csv"))
+        .iter()
+        .map(|r| r["id"].clone())
+        .collect();
     for id in &ids[..2] {
         std::fs::copy(
             two.join("networks").join(id).join("checkpoint.json"),
@@ -247,18 +312,41 @@ fn a_search_resumed_from_any_generation_and_any_mix_of_islands_gives_the_same_by
     // Another population, seed or network list is refused, and the
     // directory is left as it was.
     let before = tree(&part);
-    for (flag, value) in [("--pop", "10"), ("--seed", "6"), ("--networks", "b=1,k=1,c=0")] {
+    for (flag, value) in [
+        ("--pop", "10"),
+        ("--seed", "6"),
+        ("--networks", "b=1,k=1,c=0"),
+    ] {
         let config = short_config();
         let mut args = vec![
-            "optimize", "--networks", NETWORKS, "--pop", "8", "--gens", "3", "--seed", "5",
-            "--config", config.to_str().unwrap(), "--out", part.to_str().unwrap(), "--quiet", "--resume",
+            "optimize",
+            "--networks",
+            NETWORKS,
+            "--pop",
+            "8",
+            "--gens",
+            "3",
+            "--seed",
+            "5",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            part.to_str().unwrap(),
+            "--quiet",
+            "--resume",
         ];
         let k = args.iter().position(|a| *a == flag).unwrap();
         args[k + 1] = value;
         let (code, _, err) = isdlab(&args);
         assert_ne!(code, 0, "{flag} {value} resumed: {err}");
-        assert!(err.contains("search.json") || err.contains("checkpoint"), "{flag}: {err}");
-        assert!(tree(&part) == before, "{flag} {value}: the refused resume changed the directory");
+        assert!(
+            err.contains("search.json") || err.contains("checkpoint"),
+            "{flag}: {err}"
+        );
+        assert!(
+            tree(&part) == before,
+            "{flag} {value}: the refused resume changed the directory"
+        );
     }
     for d in [whole, part, two] {
         let _ = std::fs::remove_dir_all(d);
@@ -271,17 +359,35 @@ fn bad_search_input_is_named() {
     for (args, needle) in [
         (vec!["optimize", "--networks", "b=10", "--out"], "b"),
         (vec!["optimize", "--networks", "L4,L9", "--out"], "L9"),
-        (vec!["optimize", "--networks", "L4,K | b1 - (k1 | c1)", "--out"], "same network"),
-        (vec!["optimize", "--networks", "L4", "--topology", "L4", "--out"], "--topology"),
-        (vec!["optimize", "--topology", "L4", "--shard", "1/2", "--out"], "--shard"),
-        (vec!["optimize", "--networks", "L4", "--shard", "3/2", "--out"], "--shard"),
-        (vec!["optimize", "--networks", "b=3,k=4,c=4", "--out"], "10000"),
+        (
+            vec!["optimize", "--networks", "L4,K | b1 - (k1 | c1)", "--out"],
+            "same network",
+        ),
+        (
+            vec!["optimize", "--networks", "L4", "--topology", "L4", "--out"],
+            "--topology",
+        ),
+        (
+            vec!["optimize", "--topology", "L4", "--shard", "1/2", "--out"],
+            "--shard",
+        ),
+        (
+            vec!["optimize", "--networks", "L4", "--shard", "3/2", "--out"],
+            "--shard",
+        ),
+        (
+            vec!["optimize", "--networks", "b=3,k=4,c=4", "--out"],
+            "10000",
+        ),
     ] {
         let mut a = args.clone();
         a.push(out.to_str().unwrap());
         let (code, _, err) = isdlab(&a);
         assert_eq!(code, 2, "{a:?}: {err}");
-        assert!(err.contains(needle), "{a:?}: '{err}' should name '{needle}'");
+        assert!(
+            err.contains(needle),
+            "{a:?}: '{err}' should name '{needle}'"
+        );
         assert!(!out.exists(), "{a:?} wrote {}", out.display());
     }
 }
@@ -294,7 +400,14 @@ fn the_networks_listing_names_every_preset_once_and_counts_last() {
     let nets = v["networks"].as_array().unwrap();
     assert_eq!(v["count"], nets.len());
     assert_eq!(nets.len(), 12);
-    assert!(stdout.trim_end().trim_end_matches('}').trim_end().ends_with("\"count\": 12"), "{stdout}");
+    assert!(
+        stdout
+            .trim_end()
+            .trim_end_matches('}')
+            .trim_end()
+            .ends_with("\"count\": 12"),
+        "{stdout}"
+    );
     for preset in ["passive", "L1", "L2", "L3", "L4", "L5", "L6", "L7", "L8"] {
         let n = nets.iter().filter(|n| n["preset"] == preset).count();
         assert_eq!(n, 1, "{preset}");
@@ -307,8 +420,19 @@ fn the_networks_listing_names_every_preset_once_and_counts_last() {
     // The table ends with the count; the CSV is one table.
     let (code, stdout, _) = isdlab(&["networks", "--elements", "k=2,c=1"]);
     assert_eq!(code, 0);
-    assert!(stdout.trim_end().ends_with("with the supporting spring K"), "{stdout}");
-    assert!(stdout.trim_end().lines().last().unwrap().starts_with("3 networks"), "{stdout}");
+    assert!(
+        stdout.trim_end().ends_with("with the supporting spring K"),
+        "{stdout}"
+    );
+    assert!(
+        stdout
+            .trim_end()
+            .lines()
+            .last()
+            .unwrap()
+            .starts_with("3 networks"),
+        "{stdout}"
+    );
     let (code, stdout, _) = isdlab(&["networks", "--elements", "k=2,c=1", "--no-support", "--csv"]);
     assert_eq!(code, 0);
     assert_eq!(stdout.lines().count(), 1 + 6, "{stdout}");
@@ -321,5 +445,149 @@ fn the_networks_listing_names_every_preset_once_and_counts_last() {
         let (code, _, err) = isdlab(&args);
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn the_slurm_script_of_a_search_runs_its_shards_and_resumes_requeued_tasks() {
+    let out = tmp("slurm");
+    let (code, script, err) = isdlab(&[
+        "slurm-script",
+        "--command",
+        "optimize",
+        "--shards",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+        "--",
+        "--networks",
+        "b=1,k=2,c=2",
+        "--pop",
+        "16",
+        "--gens",
+        "5",
+        "--backend",
+        "cpu",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(script.contains("#SBATCH --array=1-4\n"), "{script}");
+    assert!(
+        script.contains("if [ -f \"$OUT/search.json\" ]; then RESUME=--resume; fi"),
+        "{script}"
+    );
+    assert!(
+        script.contains(" optimize --networks b=1,k=2,c=2 --pop 16 --gens 5 --backend cpu --quiet --shard \"${SLURM_ARRAY_TASK_ID}/4\" --out \"$OUT\" $RESUME"),
+        "{script}"
+    );
+    // The search's arguments are checked before the script is written.
+    for (args, needle) in [
+        (vec!["--networks", "b=12"], "b"),
+        (vec!["--topology", "L4"], "--networks"),
+        (vec!["--networks", "L4", "--shard", "1/2"], "--shard"),
+    ] {
+        let mut a = vec![
+            "slurm-script",
+            "--command",
+            "optimize",
+            "--shards",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+            "--",
+        ];
+        a.extend(args.iter());
+        let (code, _, err) = isdlab(&a);
+        assert_eq!(code, 2, "{a:?}: {err}");
+        assert!(err.contains(needle), "{a:?}: {err}");
+    }
+    let (code, _, err) = isdlab(&[
+        "slurm-script",
+        "--command",
+        "simulate",
+        "--shards",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--command simulate"), "{err}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn robust_islands_give_the_bytes_of_separate_robust_runs() {
+    // Monte Carlo shares the batches too: over road realisations alone (one
+    // batch per group of roads) and with a perturbed key (one batch per
+    // realisation).
+    let config = short_config();
+    let list = "L6,K | b1 - (k1 | c1)";
+    for mc in [
+        vec!["--roads", "2"],
+        vec![
+            "--roads",
+            "2",
+            "--perturb",
+            "vehicle.sprung_mass=normal:1410:70",
+        ],
+    ] {
+        let dir = tmp("robust");
+        let mut args = vec![
+            "optimize",
+            "--networks",
+            list,
+            "--pop",
+            "6",
+            "--gens",
+            "2",
+            "--seed",
+            "9",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--quiet",
+        ];
+        args.extend(mc.iter());
+        let (code, _, err) = isdlab(&args);
+        assert_eq!(code, 0, "{mc:?}: {err}");
+        for row in csv_rows(&dir.join("networks.csv")) {
+            let alone = tmp("robust-alone");
+            let topology = if row["preset"] == "L6" {
+                "L6".to_string()
+            } else {
+                row["expression"].clone()
+            };
+            let mut args = vec![
+                "optimize",
+                "--topology",
+                &topology,
+                "--pop",
+                "6",
+                "--gens",
+                "2",
+                "--seed",
+                &row["island_seed"],
+                "--config",
+                config.to_str().unwrap(),
+                "--out",
+                alone.to_str().unwrap(),
+                "--quiet",
+            ];
+            args.extend(mc.iter());
+            let (code, _, err) = isdlab(&args);
+            assert_eq!(code, 0, "{err}");
+            assert_same_trees(
+                &dir.join("networks").join(&row["id"]),
+                &alone,
+                &format!("{mc:?} {topology}"),
+            );
+            let header = std::fs::read_to_string(alone.join("pareto.csv")).unwrap();
+            assert!(
+                header.lines().next().unwrap().ends_with("sws_rms_sd"),
+                "{header}"
+            );
+            let _ = std::fs::remove_dir_all(&alone);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

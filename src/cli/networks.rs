@@ -164,7 +164,9 @@ pub fn search_networks(
         out
     };
     if out.is_empty() {
-        return Err(Failure::input(format!("--networks '{text}' names no network")));
+        return Err(Failure::input(format!(
+            "--networks '{text}' names no network"
+        )));
     }
     Ok(out)
 }
@@ -192,12 +194,7 @@ pub fn search_spec(args: &OptimizeArgs, settings: &Settings) -> Result<SearchSpe
     };
     let networks = search_networks(&text, !args.no_support)?
         .into_iter()
-        .map(|(t, preset)| {
-            (
-                SearchNetwork::new(&t, preset, settings.seed),
-                Arc::new(t),
-            )
-        })
+        .map(|(t, preset)| (SearchNetwork::new(&t, preset, settings.seed), Arc::new(t)))
         .collect::<Vec<_>>();
     let mut ids: Vec<&str> = networks.iter().map(|(n, _)| n.id.as_str()).collect();
     ids.sort_unstable();
@@ -268,10 +265,17 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
     };
     let context = run.context.clone();
     let outcome = run_search(&spec, backend, passive, run)?;
-    isdlab::report::networks::write_island_results(&args.out, &outcome, &context, &spec.mc, backend)?;
+    isdlab::report::networks::write_island_results(
+        &args.out, &outcome, &context, &spec.mc, backend,
+    )?;
     isdlab::report::networks::write_search_results(&args.out, &outcome, &context)?;
     finish_record(&args.out, &outcome.record)?;
-    print_summary(&outcome, &args.out, start.elapsed().as_secs_f64(), &spec.shard);
+    print_summary(
+        &outcome,
+        &args.out,
+        start.elapsed().as_secs_f64(),
+        &spec.shard,
+    );
     Ok(())
 }
 
@@ -315,7 +319,8 @@ fn fail(path: &Path, message: impl std::fmt::Display) -> Failure {
 fn read_record(dir: &Path) -> Result<SearchRecord, Failure> {
     let path = dir.join("search.json");
     let text = std::fs::read_to_string(&path).map_err(|e| fail(&path, e))?;
-    serde_json::from_str(&text).map_err(|e| fail(&path, format!("not a network search's record: {e}")))
+    serde_json::from_str(&text)
+        .map_err(|e| fail(&path, format!("not a network search's record: {e}")))
 }
 
 /// Whether `dir` holds a network search (its `search.json`).
@@ -327,28 +332,61 @@ pub fn is_search(dir: &Path) -> bool {
 /// once, finished; writes exactly what the unsharded search writes (but
 /// the wall time).
 pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
-    let records: Vec<SearchRecord> = dirs.iter().map(|d| read_record(d)).collect::<Result<_, _>>()?;
+    let records: Vec<SearchRecord> = dirs
+        .iter()
+        .map(|d| read_record(d))
+        .collect::<Result<_, _>>()?;
     let first = &records[0];
-    let count = Shard::parse(&first.shard).map_err(|e| fail(&dirs[0], e))?.count;
+    let count = Shard::parse(&first.shard)
+        .map_err(|e| fail(&dirs[0], e))?
+        .count;
     let mut seen: Vec<Option<PathBuf>> = vec![None; count as usize];
     for (dir, r) in dirs.iter().zip(&records) {
-        if r.fingerprint != first.fingerprint || r.networks != first.networks || r.settings != first.settings {
-            return Err(fail(dir, format!("it is a shard of another search than {}", dirs[0].display())));
+        if r.fingerprint != first.fingerprint
+            || r.networks != first.networks
+            || r.settings != first.settings
+        {
+            return Err(fail(
+                dir,
+                format!("it is a shard of another search than {}", dirs[0].display()),
+            ));
         }
         let shard = Shard::parse(&r.shard).map_err(|e| fail(dir, e))?;
         if shard.count != count {
-            return Err(fail(dir, format!("it is shard {} of a split into {}, not {count}", r.shard, shard.count)));
+            return Err(fail(
+                dir,
+                format!(
+                    "it is shard {} of a split into {}, not {count}",
+                    r.shard, shard.count
+                ),
+            ));
         }
         if !r.finished {
-            return Err(fail(dir, format!("shard {} is unfinished (generation {}); run it to the end (--resume) first", r.shard, r.generation)));
+            return Err(fail(
+                dir,
+                format!(
+                    "shard {} is unfinished (generation {}); run it to the end (--resume) first",
+                    r.shard, r.generation
+                ),
+            ));
         }
         if let Some(other) = &seen[shard.index as usize - 1] {
-            return Err(fail(dir, format!("shard {} is given twice (also {})", r.shard, other.display())));
+            return Err(fail(
+                dir,
+                format!(
+                    "shard {} is given twice (also {})",
+                    r.shard,
+                    other.display()
+                ),
+            ));
         }
         seen[shard.index as usize - 1] = Some(dir.clone());
     }
     if let Some(i) = seen.iter().position(Option::is_none) {
-        return Err(Failure::input(format!("shard {}/{count} is missing", i + 1)));
+        return Err(Failure::input(format!(
+            "shard {}/{count} is missing",
+            i + 1
+        )));
     }
     let n = first.networks.len();
     let mut states: Vec<Option<RunState>> = vec![None; n];
@@ -365,7 +403,13 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
                 return Err(fail(&path, "its checksum does not match its contents"));
             }
             if state.generation != r.generation {
-                return Err(fail(&path, format!("it is at generation {}, the shard at {}", state.generation, r.generation)));
+                return Err(fail(
+                    &path,
+                    format!(
+                        "it is at generation {}, the shard at {}",
+                        state.generation, r.generation
+                    ),
+                ));
             }
             states[k] = Some(state);
         }
@@ -380,7 +424,11 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
     let states: Vec<RunState> = states
         .into_iter()
         .enumerate()
-        .map(|(k, s)| s.ok_or_else(|| Failure::input(format!("network {} is in no shard", first.networks[k].id))))
+        .map(|(k, s)| {
+            s.ok_or_else(|| {
+                Failure::input(format!("network {} is in no shard", first.networks[k].id))
+            })
+        })
         .collect::<Result<_, _>>()?;
     let generation = states.iter().map(|s| s.generation).min().unwrap_or(0);
     std::fs::create_dir_all(out).map_err(|e| fail(out, e))?;
@@ -398,8 +446,10 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
                 .collect();
             names.sort();
             for name in names {
-                let bytes = std::fs::read(src.join(&name)).map_err(|e| fail(&src.join(&name), e))?;
-                isdlab::files::write_atomic(&dst.join(&name), &bytes).map_err(|e| fail(&dst.join(&name), e))?;
+                let bytes =
+                    std::fs::read(src.join(&name)).map_err(|e| fail(&src.join(&name), e))?;
+                isdlab::files::write_atomic(&dst.join(&name), &bytes)
+                    .map_err(|e| fail(&dst.join(&name), e))?;
             }
         }
     }
@@ -421,6 +471,10 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
     isdlab::report::networks::write_search_results(out, &outcome, &context)?;
     finish_record(out, &outcome.record)?;
     print_summary(&outcome, out, wall, &Shard::WHOLE);
-    println!("isdlab merge: {} shards of a network search; wrote {}", dirs.len(), out.display());
+    println!(
+        "isdlab merge: {} shards of a network search; wrote {}",
+        dirs.len(),
+        out.display()
+    );
     Ok(())
 }

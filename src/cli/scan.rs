@@ -224,7 +224,11 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
 }
 
 pub fn merge(args: MergeArgs) -> Result<(), Failure> {
-    if args.dirs.first().is_some_and(|d| super::networks::is_search(d)) {
+    if args
+        .dirs
+        .first()
+        .is_some_and(|d| super::networks::is_search(d))
+    {
         return super::networks::merge_search(&args.dirs, &args.out);
     }
     let merged = merge_shards(&args.dirs, &args.out)?;
@@ -290,7 +294,8 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
     argv.extend(["--out".into(), args.out.display().to_string()]);
     argv.extend(["--shard".into(), format!("1/{}", args.shards)]);
     let what = if search { "the search's" } else { "the scan's" };
-    let parse_error = |e: clap::Error| Failure::input(format!("{what} arguments: {}", e.to_string().trim()));
+    let parse_error =
+        |e: clap::Error| Failure::input(format!("{what} arguments: {}", e.to_string().trim()));
     if search {
         use clap::Parser;
         #[derive(clap::Parser)]
@@ -367,13 +372,21 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
          set -euo pipefail\n",
         exe = shell_quote(&exe.display().to_string()),
         out = out.display(),
-        what = if search { "optimize --networks" } else { "scan" },
+        what = if search {
+            "optimize --networks"
+        } else {
+            "scan"
+        },
     ));
     s.push_str(&format!(
         "OUT={}/shard-${{SLURM_ARRAY_TASK_ID}}\n",
         shell_quote(&out.display().to_string())
     ));
-    let marker = if search { "search.json" } else { "scan.progress.json" };
+    let marker = if search {
+        "search.json"
+    } else {
+        "scan.progress.json"
+    };
     s.push_str(&format!(
         "RESUME=\"\"\nif [ -f \"$OUT/{marker}\" ]; then RESUME=--resume; fi\n"
     ));

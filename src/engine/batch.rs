@@ -175,24 +175,33 @@ pub struct BatchModels {
 }
 
 /// What identifies a lane model beyond the vehicle and step: the network
-/// expression and the suspension parameters' bits.
-type ModelKey = (String, [u64; 8]);
+/// expression and the bits of every suspension value, the indexed
+/// elements' included (unset ones as a pattern no value has), so that two
+/// lanes share a model only when their parameters are the same bit for bit
+/// (a lane is validated when its model is built).
+type ModelKey = (String, Vec<u64>);
 
 fn model_key(l: &Lane) -> ModelKey {
+    const UNSET: u64 = 0x7ff8_dead_beef_0001;
     let p = &l.params;
-    (
-        l.topology.expression.clone(),
-        [
-            p.support_spring_front.to_bits(),
-            p.support_spring_rear.to_bits(),
-            p.spring_front().to_bits(),
-            p.spring_rear().to_bits(),
-            p.damper_front.to_bits(),
-            p.damper_rear.to_bits(),
-            p.inerter_front.to_bits(),
-            p.inerter_rear.to_bits(),
-        ],
-    )
+    let mut bits = vec![
+        p.support_spring_front.to_bits(),
+        p.support_spring_rear.to_bits(),
+        p.spring_front().to_bits(),
+        p.spring_rear().to_bits(),
+        p.damper_front.to_bits(),
+        p.damper_rear.to_bits(),
+        p.inerter_front.to_bits(),
+        p.inerter_rear.to_bits(),
+    ];
+    bits.extend(
+        p.indexed
+            .iter()
+            .flatten()
+            .flatten()
+            .map(|v| v.map_or(UNSET, f64::to_bits)),
+    );
+    (l.topology.expression.clone(), bits)
 }
 
 /// A backend's memory of the batches it ran: the configuration last
@@ -321,6 +330,33 @@ mod tests {
                 }
             })
             .collect()
+    }
+
+    #[test]
+    fn lanes_that_differ_only_in_an_indexed_element_get_models_of_their_own() {
+        let cfg = Config::default();
+        let topology = Arc::new(crate::model::network::resolve("K | b1 - (k1 | c1)").unwrap());
+        let mut batch = Vec::new();
+        for k1f in [12_000.0, 24_000.0, 24_000.0] {
+            let mut params = cfg.suspension;
+            params.set("k1f", k1f).unwrap();
+            batch.push(Lane {
+                topology: topology.clone(),
+                params,
+                road_seed: 1,
+            });
+        }
+        let models = BatchCache::default().models(&cfg, &batch).unwrap();
+        assert_eq!(models.models.len(), 2, "two distinct k1f values");
+        assert_ne!(models.model_of[0], models.model_of[1]);
+        assert_eq!(models.model_of[1], models.model_of[2]);
+        let front = |i: usize| models.models[models.model_of[i]].corners[0];
+        assert!(front(0) != front(1), "the front network follows k1f");
+        assert!(
+            models.models[models.model_of[0]].corners[2]
+                == models.models[models.model_of[1]].corners[2],
+            "the rear network does not"
+        );
     }
 
     #[test]

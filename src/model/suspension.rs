@@ -47,7 +47,11 @@ enum Access {
     /// An indexed element's own value (`k1f`): axle 0 front, 1 rear; row
     /// k 0, c 1, b 2; index 1–9. Unset, it is the plain element's value on
     /// that axle (`k1f` is `kf`).
-    Indexed { axle: usize, row: usize, index: usize },
+    Indexed {
+        axle: usize,
+        row: usize,
+        index: usize,
+    },
 }
 
 const fn field(get: fn(&SuspensionParams) -> f64, set: fn(&mut SuspensionParams, f64)) -> Access {
@@ -111,7 +115,10 @@ pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "supporting spring K, front",
         default: Some(25_000.0),
         box_range: None,
-        access: field(|p| p.support_spring_front, |p, v| p.support_spring_front = v),
+        access: field(
+            |p| p.support_spring_front,
+            |p, v| p.support_spring_front = v,
+        ),
     },
     SuspensionParam {
         name: "Kr",
@@ -190,7 +197,11 @@ pub static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new(|| {
     let mut out = Vec::with_capacity(54);
     for (row, kind) in ["k", "c", "b"].iter().enumerate() {
         for index in 1..=MAX_INDEX as usize {
-            for (axle, side) in [("f", "front"), ("r", "rear")].iter().enumerate().map(|(a, s)| (a, *s)) {
+            for (axle, side) in [("f", "front"), ("r", "rear")]
+                .iter()
+                .enumerate()
+                .map(|(a, s)| (a, *s))
+            {
                 let base = &SUSPENSION_PARAMS[2 * row + axle];
                 let what = base.meaning.split(' ').next().unwrap_or(kind);
                 out.push(SuspensionParam {
@@ -224,7 +235,9 @@ pub fn symbol_param(symbol: Symbol, front: bool) -> &'static SuspensionParam {
     match indexed_row(symbol.element) {
         None => &SUSPENSION_PARAMS[6 + axle],
         Some(row) if symbol.index == 0 => &SUSPENSION_PARAMS[2 * row + axle],
-        Some(row) => &INDEXED_PARAMS[(row * MAX_INDEX as usize + symbol.index as usize - 1) * 2 + axle],
+        Some(row) => {
+            &INDEXED_PARAMS[(row * MAX_INDEX as usize + symbol.index as usize - 1) * 2 + axle]
+        }
     }
 }
 
@@ -374,7 +387,10 @@ impl SuspensionParams {
         check_range(name, value, 0.0, ELEMENT_VALUE_MAX)?;
         let param = suspension_param(name).ok_or_else(|| ConfigError::Invalid {
             field: name.to_string(),
-            message: format!("unknown suspension parameter; allowed: {}", param_names_help()),
+            message: format!(
+                "unknown suspension parameter; allowed: {}",
+                param_names_help()
+            ),
         })?;
         param.assign(self, value);
         Ok(())
@@ -447,27 +463,40 @@ mod tests {
     #[test]
     fn indexed_parameters_follow_their_kind_until_set_and_round_trip() {
         let mut s = SuspensionParams::default();
-        assert_eq!(s.get("k3f"), s.get("Kf"), "k3f follows kf, which follows Kf");
+        assert_eq!(
+            s.get("k3f"),
+            s.get("Kf"),
+            "k3f follows kf, which follows Kf"
+        );
         assert_eq!(s.get("c1r"), s.get("cr"));
         assert_eq!(s.get("b9f"), s.get("bf"));
         s.set("kf", 18_000.0).unwrap();
         assert_eq!(s.get("k3f"), Some(18_000.0));
         s.set("k3f", 9_000.0).unwrap();
         s.set("b2r", 700.0).unwrap();
-        assert_eq!((s.get("k3f"), s.get("k3r"), s.get("kf")), (Some(9_000.0), Some(22_000.0), Some(18_000.0)));
+        assert_eq!(
+            (s.get("k3f"), s.get("k3r"), s.get("kf")),
+            (Some(9_000.0), Some(22_000.0), Some(18_000.0))
+        );
         assert_eq!(s.get("b2r"), Some(700.0));
         // The config and JSON forms carry exactly the set values.
         let text = toml::to_string(&s).unwrap();
-        assert!(text.contains("k3f = 9000.0") && !text.contains("k4f"), "{text}");
+        assert!(
+            text.contains("k3f = 9000.0") && !text.contains("k4f"),
+            "{text}"
+        );
         let back: SuspensionParams = toml::from_str(&text).unwrap();
         assert_eq!(back, s);
-        let json: SuspensionParams = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        let json: SuspensionParams =
+            serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
         assert_eq!(json, s);
         // Unknown and out-of-range names are errors naming them.
         assert!(s.set("k0f", 1.0).unwrap_err().to_string().contains("k0f"));
         assert!(s.set("K1f", 1.0).is_err());
         assert!(s.set("k10f", 1.0).is_err());
-        let err = toml::from_str::<SuspensionParams>("k1x = 3.0").unwrap_err().to_string();
+        let err = toml::from_str::<SuspensionParams>("k1x = 3.0")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("k1x"), "{err}");
         assert!(s.set("c4f", -1.0).unwrap_err().to_string().contains("c4f"));
         // The box of an indexed parameter is its kind's.

@@ -14,14 +14,14 @@ use std::path::Path;
 use plotters::style::RGBColor;
 use serde_json::json;
 
+use crate::engine::batch::BatchEvaluator;
 use crate::engine::metrics::METRIC_NAMES;
 use crate::files::FileSet;
 use crate::json::json_number;
 use crate::opt::nsga2::{dominates, pareto_set, Individual, RunState};
+use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::OptError;
 use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
-use crate::engine::batch::BatchEvaluator;
-use crate::opt::run::{RunOutcome, RunRequest};
 use crate::studies::montecarlo::MonteCarlo;
 use crate::studies::networks::{island_context, island_dir, SearchNetwork, SearchOutcome};
 use crate::studies::optimize::{SuspensionProblem, EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS};
@@ -161,7 +161,12 @@ pub fn write_island_results(
     mc: &MonteCarlo,
     backend: &mut dyn BatchEvaluator,
 ) -> Result<(), OptError> {
-    for ((net, state), model) in outcome.networks.iter().zip(&outcome.states).zip(&outcome.models) {
+    for ((net, state), model) in outcome
+        .networks
+        .iter()
+        .zip(&outcome.states)
+        .zip(&outcome.models)
+    {
         let dir = island_dir(out, &net.id);
         let problem = SuspensionProblem::of_model(model.clone(), backend);
         let req = RunRequest {
@@ -314,8 +319,16 @@ pub fn write_search_results(
     let leading: Vec<usize> = {
         let mut by_share: Vec<&NetworkSummary> =
             ranked.iter().filter(|r| r.front_points > 0).collect();
-        by_share.sort_by(|a, b| b.front_points.cmp(&a.front_points).then(a.index.cmp(&b.index)));
-        by_share.iter().take(NAMED_NETWORKS).map(|r| r.index).collect()
+        by_share.sort_by(|a, b| {
+            b.front_points
+                .cmp(&a.front_points)
+                .then(a.index.cmp(&b.index))
+        });
+        by_share
+            .iter()
+            .take(NAMED_NETWORKS)
+            .map(|r| r.index)
+            .collect()
     };
     let mut groups = vec![PointGroup {
         label: "other networks".into(),
@@ -364,7 +377,11 @@ pub fn write_search_results(
                 Some(p) => format!("{} ({p})", net.expression),
                 None => net.expression.clone(),
             };
-            (label, 100.0 * r.hypervolume_share.unwrap_or(0.0), net.preset.is_some())
+            (
+                label,
+                100.0 * r.hypervolume_share.unwrap_or(0.0),
+                net.preset.is_some(),
+            )
         })
         .collect();
     let title = format!(
@@ -382,9 +399,12 @@ pub fn write_search_results(
     })?;
 
     // run.json, last.
-    let best_preset = ranked
-        .iter()
-        .find(|r| nets[r.index].preset.as_deref().is_some_and(|p| p != "passive"));
+    let best_preset = ranked.iter().find(|r| {
+        nets[r.index]
+            .preset
+            .as_deref()
+            .is_some_and(|p| p != "passive")
+    });
     let best = ranked.first();
     let entry = |r: &NetworkSummary| {
         json!({

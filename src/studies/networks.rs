@@ -50,7 +50,6 @@ pub struct SearchNetwork {
     pub parameters: Vec<String>,
 }
 
-
 /// The optimiser seed of a network's island: FNV-1a of the search's seed
 /// and the network's canonical form, so that islands differ and a network
 /// gets the same seed in every search with the same `--seed`.
@@ -256,7 +255,10 @@ pub fn load_record(out: &Path, want: &SearchRecord) -> Result<SearchRecord, OptE
     let text = std::fs::read_to_string(&path).map_err(|e| fail(e.to_string()))?;
     let rec: SearchRecord = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
     if rec.kind != want.kind {
-        return Err(fail(format!("it is a '{}' record, not a network search's", rec.kind)));
+        return Err(fail(format!(
+            "it is a '{}' record, not a network search's",
+            rec.kind
+        )));
     }
     if rec.fingerprint != want.fingerprint || rec.networks != want.networks {
         return Err(fail("it was written for another network list, configuration, road, Monte Carlo set, backend or optimiser setting; resume with the original settings".into()));
@@ -344,7 +346,11 @@ pub fn run_search(
         let dir = island_dir(&run.out, &island.net.id);
         std::fs::create_dir_all(&dir).map_err(io(&dir))?;
         let path = dir.join("checkpoint.json");
-        let state = &island.nsga.as_ref().expect("saved after a generation").state;
+        let state = &island
+            .nsga
+            .as_ref()
+            .expect("saved after a generation")
+            .state;
         write_atomic(&path, checkpoint_json(state)?.as_bytes()).map_err(io(&path))
     };
     let stopped = || {
@@ -362,7 +368,8 @@ pub fn run_search(
         let mut xs = Vec::with_capacity(fresh.len());
         for &i in &fresh {
             let problem = SuspensionProblem::of_model(islands[i].model.clone(), backend);
-            let (rng, x) = Nsga2::initial(&spec.island_settings(&islands[i].net), &problem.bounds())?;
+            let (rng, x) =
+                Nsga2::initial(&spec.island_settings(&islands[i].net), &problem.bounds())?;
             rngs.push(rng);
             xs.push(x);
         }
@@ -385,7 +392,11 @@ pub fn run_search(
     }
     let generation_of = |i: &Island| i.nsga.as_ref().map(|n| n.state.generation).unwrap_or(0);
     loop {
-        let lowest = islands.iter().map(generation_of).min().unwrap_or(generations);
+        let lowest = islands
+            .iter()
+            .map(generation_of)
+            .min()
+            .unwrap_or(generations);
         record.generation = lowest;
         write_record(&run.out, &record)?;
         if let Some(p) = run.progress.as_mut() {
@@ -460,4 +471,3 @@ pub fn island_context(
     }
     c
 }
-

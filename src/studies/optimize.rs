@@ -184,7 +184,8 @@ impl<'a> SuspensionProblem<'a> {
         backend: &'a mut dyn BatchEvaluator,
     ) -> Result<SuspensionProblem<'a>, OptError> {
         let passive = passive_metrics(&config, road_seed, backend)?;
-        let model = SuspensionModel::new(config, topology, road_seed, passive, backend.backend_name());
+        let model =
+            SuspensionModel::new(config, topology, road_seed, passive, backend.backend_name());
         Ok(SuspensionProblem { model, backend })
     }
 
@@ -266,7 +267,10 @@ impl SuspensionModel {
         let Some(mc) = &self.monte_carlo else {
             return Ok(vec![LaneRequest {
                 config: self.config.clone(),
-                lanes: xs.iter().map(|x| self.lane(x, self.road_seed, base)).collect(),
+                lanes: xs
+                    .iter()
+                    .map(|x| self.lane(x, self.road_seed, base))
+                    .collect(),
             }]);
         };
         let mut out = Vec::new();

@@ -87,7 +87,9 @@ pub enum Expected {
 impl fmt::Display for Expected {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Expected::Operand => f.write_str("one of K, k, c, b (k, c, b may carry an index 1-9) or '('"),
+            Expected::Operand => {
+                f.write_str("one of K, k, c, b (k, c, b may carry an index 1-9) or '('")
+            }
             Expected::OperatorOrEnd => f.write_str("'|', '-' or the end of the expression"),
             Expected::OperatorOrClose => f.write_str("'|', '-' or ')'"),
         }
@@ -406,8 +408,9 @@ impl ElementValues {
     /// The value of a symbol: an indexed symbol's own, or else its kind's.
     pub fn value(&self, symbol: Symbol) -> f64 {
         match (indexed_row(symbol.element), symbol.index) {
-            (Some(row), i @ 1..=MAX_INDEX) => self.indexed[row][i as usize - 1]
-                .unwrap_or_else(|| self.get(symbol.element)),
+            (Some(row), i @ 1..=MAX_INDEX) => {
+                self.indexed[row][i as usize - 1].unwrap_or_else(|| self.get(symbol.element))
+            }
             _ => self.get(symbol.element),
         }
     }

@@ -106,7 +106,10 @@ impl Parser<'_> {
         if let Some(e) = Element::from_symbol(ch) {
             self.pos += 1;
             let mut symbol = Symbol::plain(e);
-            if let Some((at, digit)) = self.peek().filter(|(at, d)| d.is_ascii_digit() && *at == position + 1) {
+            if let Some((at, digit)) = self
+                .peek()
+                .filter(|(at, d)| d.is_ascii_digit() && *at == position + 1)
+            {
                 let index = digit as u8 - b'0';
                 symbol = Symbol::indexed(e, index).ok_or_else(|| NetworkError::BadIndex {
                     symbol: ch,
