@@ -82,9 +82,12 @@ fn assert_same_trees(a: &Path, b: &Path, what: &str) {
 
 const NETWORKS: &str = "b=1,k=1,c=1";
 
-fn search(out: &Path, extra: &[&str]) -> (i32, String, String) {
+/// The arguments of the tests' search into `out` (b=1,k=1,c=1, pop 8,
+/// 3 generations, seed 5, the short manoeuvre), with flags replaced by
+/// `set` and `extra` appended.
+fn search_args(out: &Path, set: &[(&str, &str)], extra: &[&str]) -> Vec<String> {
     let config = short_config();
-    let mut args = vec![
+    let mut args: Vec<String> = [
         "optimize",
         "--networks",
         NETWORKS,
@@ -99,9 +102,28 @@ fn search(out: &Path, extra: &[&str]) -> (i32, String, String) {
         "--out",
         out.to_str().unwrap(),
         "--quiet",
-    ];
-    args.extend(extra);
-    isdlab(&args)
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for (flag, value) in set {
+        let k = args
+            .iter()
+            .position(|a| a == flag)
+            .expect("a flag of the search");
+        args[k + 1] = value.to_string();
+    }
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn run(args: &[String]) -> (i32, String, String) {
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    isdlab(&a)
+}
+
+fn search(out: &Path, extra: &[&str]) -> (i32, String, String) {
+    run(&search_args(out, &[], extra))
 }
 
 fn csv_rows(path: &Path) -> Vec<BTreeMap<String, String>> {
@@ -230,25 +252,11 @@ fn shards_merge_to_exactly_the_unsharded_search() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("given twice"), "{err}");
     let other = tmp("other-shard");
-    let config = short_config();
-    let (code, _, err) = isdlab(&[
-        "optimize",
-        "--networks",
-        NETWORKS,
-        "--pop",
-        "8",
-        "--gens",
-        "3",
-        "--seed",
-        "6",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        other.to_str().unwrap(),
-        "--quiet",
-        "--shard",
-        "3/3",
-    ]);
+    let (code, _, err) = run(&search_args(
+        &other,
+        &[("--seed", "6")],
+        &["--shard", "3/3"],
+    ));
     assert_eq!(code, 0, "{err}");
     let (code, _, err) = isdlab(&[
         "merge",
@@ -271,25 +279,7 @@ fn a_search_resumed_from_any_generation_and_any_mix_of_islands_gives_the_same_by
     assert_eq!(search(&whole, &[]).0, 0);
     // Stopped after generation 1 (as --gens 1), then resumed to 3.
     let part = tmp("resume-part");
-    let config = short_config();
-    let first = |out: &Path, gens: &str| {
-        isdlab(&[
-            "optimize",
-            "--networks",
-            NETWORKS,
-            "--pop",
-            "8",
-            "--gens",
-            gens,
-            "--seed",
-            "5",
-            "--config",
-            config.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-    };
+    let first = |out: &Path, gens: &str| run(&search_args(out, &[("--gens", gens)], &[]));
     assert_eq!(first(&part, "1").0, 0);
     // A kill between two islands' checkpoints leaves islands one
     // generation apart: put two islands of a generation-2 search into it.
@@ -317,27 +307,7 @@ fn a_search_resumed_from_any_generation_and_any_mix_of_islands_gives_the_same_by
         ("--seed", "6"),
         ("--networks", "b=1,k=1,c=0"),
     ] {
-        let config = short_config();
-        let mut args = vec![
-            "optimize",
-            "--networks",
-            NETWORKS,
-            "--pop",
-            "8",
-            "--gens",
-            "3",
-            "--seed",
-            "5",
-            "--config",
-            config.to_str().unwrap(),
-            "--out",
-            part.to_str().unwrap(),
-            "--quiet",
-            "--resume",
-        ];
-        let k = args.iter().position(|a| *a == flag).unwrap();
-        args[k + 1] = value;
-        let (code, _, err) = isdlab(&args);
+        let (code, _, err) = run(&search_args(&part, &[(flag, value)], &["--resume"]));
         assert_ne!(code, 0, "{flag} {value} resumed: {err}");
         assert!(
             err.contains("search.json") || err.contains("checkpoint"),
@@ -590,4 +560,51 @@ fn robust_islands_give_the_bytes_of_separate_robust_runs() {
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
+}
+
+#[test]
+fn a_killed_search_resumes_to_the_bytes_of_an_uninterrupted_one() {
+    let set = [("--gens", "8")];
+    let whole = tmp("kill-whole");
+    assert_eq!(run(&search_args(&whole, &set, &[])).0, 0);
+    let mut tested = Vec::new();
+    for kill_at in [2usize, 5] {
+        let dir = tmp(&format!("kill-{kill_at}"));
+        let args = search_args(&dir, &set, &[]);
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isdlab"))
+            .args(&args[..])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn");
+        let started = std::time::Instant::now();
+        let generation = || {
+            std::fs::read_to_string(dir.join("search.json"))
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .and_then(|v| v["generation"].as_u64())
+                .unwrap_or(0) as usize
+        };
+        while generation() < kill_at
+            && child.try_wait().ok().flatten().is_none()
+            && started.elapsed() < std::time::Duration::from_secs(60)
+        {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        let _ = child.kill();
+        let _ = child.wait();
+        if dir.join("networks.csv").exists() {
+            continue; // finished before the kill
+        }
+        let (code, _, err) = run(&search_args(&dir, &set, &["--resume"]));
+        assert_eq!(code, 0, "killed at {}: {err}", generation());
+        assert_same_trees(&whole, &dir, &format!("killed at generation {kill_at}"));
+        tested.push(kill_at);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+    assert!(
+        !tested.is_empty(),
+        "every search finished before it could be killed"
+    );
+    let _ = std::fs::remove_dir_all(&whole);
 }

@@ -352,6 +352,16 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
             ));
         }
         let shard = Shard::parse(&r.shard).map_err(|e| fail(dir, e))?;
+        let (a, b) = shard.range(first.networks.len() as u64);
+        if (r.first, r.end) != (a as usize, b as usize) {
+            return Err(fail(
+                dir,
+                format!(
+                    "shard {} holds networks {}..{}, not the {a}..{b} of its split",
+                    r.shard, r.first, r.end
+                ),
+            ));
+        }
         if shard.count != count {
             return Err(fail(
                 dir,
@@ -393,7 +403,7 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
     let mut wall: f64 = 0.0;
     let mut context = serde_json::Value::Null;
     for (dir, r) in dirs.iter().zip(&records) {
-        for k in r.first..r.end.min(n) {
+        for (k, slot) in states.iter_mut().enumerate().take(r.end).skip(r.first) {
             let id = &first.networks[k].id;
             let src = island_dir(dir, id);
             let path = src.join("checkpoint.json");
@@ -411,7 +421,7 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
                     ),
                 ));
             }
-            states[k] = Some(state);
+            *slot = Some(state);
         }
         let run_path = dir.join("run.json");
         let run: serde_json::Value = std::fs::read_to_string(&run_path)
@@ -434,8 +444,8 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
     std::fs::create_dir_all(out).map_err(|e| fail(out, e))?;
     // Each island's files, copied byte for byte.
     for (dir, r) in dirs.iter().zip(&records) {
-        for k in r.first..r.end.min(n) {
-            let id = &first.networks[k].id;
+        for net in &first.networks[r.first..r.end] {
+            let id = &net.id;
             let (src, dst) = (island_dir(dir, id), island_dir(out, id));
             std::fs::create_dir_all(&dst).map_err(|e| fail(&dst, e))?;
             let entries = std::fs::read_dir(&src).map_err(|e| fail(&src, e))?;

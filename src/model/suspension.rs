@@ -203,7 +203,7 @@ pub static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new(|| {
                 .map(|(a, s)| (a, *s))
             {
                 let base = &SUSPENSION_PARAMS[2 * row + axle];
-                let what = base.meaning.split(' ').next().unwrap_or(kind);
+                let what = ["spring", "damper", "inerter"][row];
                 out.push(SuspensionParam {
                     name: Box::leak(format!("{kind}{index}{}", side.0).into_boxed_str()),
                     unit: base.unit,

@@ -89,7 +89,7 @@ fn unit_of(name: &str) -> &'static str {
 /// The combined front: the feasible non-dominated points over every
 /// network, as (network index, point), sorted by the objectives, then by
 /// network order.
-pub fn combined_front<'a>(states: &'a [RunState]) -> Vec<(usize, &'a Individual)> {
+pub fn combined_front(states: &[RunState]) -> Vec<(usize, &Individual)> {
     let all: Vec<(usize, &Individual)> = states
         .iter()
         .enumerate()

@@ -340,6 +340,9 @@ pub fn run_search(
     }
     std::fs::create_dir_all(&run.out).map_err(io(&run.out))?;
     crate::files::remove_stale_temporaries(&run.out);
+    for island in &islands {
+        crate::files::remove_stale_temporaries(&island_dir(&run.out, &island.net.id));
+    }
     write_record(&run.out, &record)?;
     let generations = spec.settings.generations;
     let save = |island: &Island| -> Result<(), OptError> {

@@ -226,6 +226,12 @@ impl SimulationOutput {
                 json_number(cfg.suspension.get(name).unwrap_or(f64::NAN)),
             );
         }
+        // The indexed elements' values of the network (k1f, …), as used.
+        for p in crate::model::suspension::network_params(&self.request.topology.network) {
+            if p.is_indexed() {
+                params.insert(p.name.to_string(), json_number(p.value(&cfg.suspension)));
+            }
+        }
         let mut v = json!({
             "topology": self.request.topology.name,
             "expression": self.request.topology.expression,
