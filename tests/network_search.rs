@@ -126,6 +126,32 @@ fn search(out: &Path, extra: &[&str]) -> (i32, String, String) {
     run(&search_args(out, &[], extra))
 }
 
+/// Runs `isdlab optimize --topology TOPOLOGY --seed S` with the island's
+/// seed and the search's `settings`, and asserts that its files are the
+/// island's, byte for byte (run.json but its wall time).
+fn assert_island_is_a_separate_run(
+    search: &Path,
+    row: &BTreeMap<String, String>,
+    topology: &str,
+    settings: &[&str],
+) {
+    let alone = tmp(&format!("alone-{}", row["id"]));
+    let mut args = vec![
+        "optimize",
+        "--topology",
+        topology,
+        "--seed",
+        &row["island_seed"],
+    ];
+    args.extend(settings);
+    args.extend(["--out", alone.to_str().unwrap(), "--quiet"]);
+    let (code, _, err) = isdlab(&args);
+    assert_eq!(code, 0, "{err}");
+    let island = search.join("networks").join(&row["id"]);
+    assert_same_trees(&island, &alone, &format!("island {topology} {settings:?}"));
+    let _ = std::fs::remove_dir_all(&alone);
+}
+
 fn csv_rows(path: &Path) -> Vec<BTreeMap<String, String>> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
@@ -164,27 +190,15 @@ fn every_island_gives_the_bytes_of_a_separate_run_with_its_seed() {
         .collect();
     assert_eq!(chosen.len(), 3);
     for row in chosen {
-        let alone = tmp(&format!("alone-{}", row["id"]));
-        let (code, _, err) = isdlab(&[
-            "optimize",
-            "--topology",
-            &row["expression"],
+        let settings = [
             "--pop",
             "8",
             "--gens",
             "3",
-            "--seed",
-            &row["island_seed"],
             "--config",
             config.to_str().unwrap(),
-            "--out",
-            alone.to_str().unwrap(),
-            "--quiet",
-        ]);
-        assert_eq!(code, 0, "{err}");
-        let island = dir.join("networks").join(&row["id"]);
-        assert_same_trees(&island, &alone, &format!("island {}", row["expression"]));
-        let _ = std::fs::remove_dir_all(&alone);
+        ];
+        assert_island_is_a_separate_run(&dir, row, &row["expression"], &settings);
     }
     // The search-wide files are there and agree with the islands.
     for f in [
@@ -521,42 +535,27 @@ fn robust_islands_give_the_bytes_of_separate_robust_runs() {
         let (code, _, err) = isdlab(&args);
         assert_eq!(code, 0, "{mc:?}: {err}");
         for row in csv_rows(&dir.join("networks.csv")) {
-            let alone = tmp("robust-alone");
             let topology = if row["preset"] == "L6" {
                 "L6".to_string()
             } else {
                 row["expression"].clone()
             };
-            let mut args = vec![
-                "optimize",
-                "--topology",
-                &topology,
+            let mut settings = vec![
                 "--pop",
                 "6",
                 "--gens",
                 "2",
-                "--seed",
-                &row["island_seed"],
                 "--config",
                 config.to_str().unwrap(),
-                "--out",
-                alone.to_str().unwrap(),
-                "--quiet",
             ];
-            args.extend(mc.iter());
-            let (code, _, err) = isdlab(&args);
-            assert_eq!(code, 0, "{err}");
-            assert_same_trees(
-                &dir.join("networks").join(&row["id"]),
-                &alone,
-                &format!("{mc:?} {topology}"),
-            );
-            let header = std::fs::read_to_string(alone.join("pareto.csv")).unwrap();
+            settings.extend(mc.iter());
+            assert_island_is_a_separate_run(&dir, &row, &topology, &settings);
+            let island = dir.join("networks").join(&row["id"]);
+            let header = std::fs::read_to_string(island.join("pareto.csv")).unwrap();
             assert!(
                 header.lines().next().unwrap().ends_with("sws_rms_sd"),
                 "{header}"
             );
-            let _ = std::fs::remove_dir_all(&alone);
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
