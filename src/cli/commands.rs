@@ -285,6 +285,12 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         dt: cfg.integrator.dt,
         repeat: args.repeat,
         seed: args.seed,
+        networks: args.networks.clone().unwrap_or_else(|| "presets".into()),
+        network_count: if settings.topologies.is_empty() {
+            isdlab::model::network::PRESET_NAMES.len()
+        } else {
+            settings.topologies.len()
+        },
         results: Vec::new(),
         ratio_gpu_cpu: Default::default(),
     };

@@ -94,6 +94,10 @@ pub struct BenchReport {
     pub dt: f64,
     pub repeat: usize,
     pub seed: u64,
+    /// The networks the lanes took in turn (`--networks`; "presets":
+    /// passive and L1–L8) and how many.
+    pub networks: String,
+    pub network_count: usize,
     pub results: Vec<BenchResult>,
     /// gpu lane-s/s over cpu lane-s/s per batch size (both measured).
     pub ratio_gpu_cpu: BTreeMap<String, f64>,
@@ -212,12 +216,14 @@ impl BenchReport {
     /// A readable table.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "isdlab bench: {}, {} s at dt {} s ({} steps per lane), median of {}; {} CPUs ({})\n",
+            "isdlab bench: {}, {} s at dt {} s ({} steps per lane), median of {}, lanes over {} network(s) ({}); {} CPUs ({})\n",
             self.maneuver,
             self.duration_s,
             self.dt,
             self.results.first().map(|r| r.steps).unwrap_or(0),
             self.repeat,
+            self.network_count,
+            self.networks,
             self.machine.cpus,
             self.machine.cpu_model
         );
