@@ -50,13 +50,10 @@
 //! least two members summing to `v`: that is `P(v)`. Arithmetic saturates at
 //! `u128::MAX`.
 
-use std::cmp::Ordering;
 use std::collections::HashMap;
-use std::sync::OnceLock;
 
-use super::{
-    parse, Element, ElementValues, Network, NetworkError, Symbol, PRESET_EXPRESSIONS, PRESET_NAMES,
-};
+use super::canonical::{canon, id_of, make_group, preset_keys, Node};
+use super::{Element, ElementValues, Network, NetworkError, Symbol};
 
 // ---------------------------------------------------------------------------
 // Errors
@@ -281,125 +278,6 @@ impl Budget {
 
 /// The default bound on a listing.
 pub const MAX_NETWORKS: usize = 10_000;
-
-// ---------------------------------------------------------------------------
-// Canonical form
-// ---------------------------------------------------------------------------
-
-/// A canonical (sorted, flattened, unindexed) network with its key.
-#[derive(Clone, Debug)]
-struct Node {
-    net: Network,
-    key: String,
-    size: usize,
-}
-
-impl Node {
-    fn element(e: Element) -> Node {
-        Node {
-            net: Network::Element(Symbol::plain(e)),
-            key: e.symbol().to_string(),
-            size: 1,
-        }
-    }
-}
-
-/// The canonical member order (see the module documentation).
-fn member_order(a: &Node, b: &Node) -> Ordering {
-    match (&a.net, &b.net) {
-        (Network::Element(x), Network::Element(y)) => x.element.cmp(&y.element),
-        (Network::Element(_), _) => Ordering::Less,
-        (_, Network::Element(_)) => Ordering::Greater,
-        _ => a.size.cmp(&b.size).then_with(|| a.key.cmp(&b.key)),
-    }
-}
-
-/// A group of canonical members that are already non-series (for a series
-/// group) or non-parallel (for a parallel group): sorts them and writes the
-/// key as [`Network::to_expression`] would.
-fn make_group(mut members: Vec<Node>, series: bool) -> Node {
-    members.sort_by(member_order);
-    let mut key = String::new();
-    if members.is_empty() {
-        key.push_str("()");
-    }
-    for (i, m) in members.iter().enumerate() {
-        if i > 0 {
-            key.push_str(if series { " - " } else { " | " });
-        }
-        let paren = match m.net {
-            Network::Element(_) => false,
-            Network::Series(_) => series,
-            Network::Parallel(_) => true,
-        };
-        if paren {
-            key.push('(');
-            key.push_str(&m.key);
-            key.push(')');
-        } else {
-            key.push_str(&m.key);
-        }
-    }
-    let size = members.iter().map(|m| m.size).sum();
-    let nets = members.into_iter().map(|m| m.net).collect();
-    Node {
-        net: if series {
-            Network::Series(nets)
-        } else {
-            Network::Parallel(nets)
-        },
-        key,
-        size,
-    }
-}
-
-/// Canonical form of a normalised network.
-fn canon(n: &Network) -> Node {
-    match n {
-        Network::Element(s) => Node::element(s.element),
-        Network::Series(m) => make_group(m.iter().map(canon).collect(), true),
-        Network::Parallel(m) => make_group(m.iter().map(canon).collect(), false),
-    }
-}
-
-/// The unindexed canonical key of any network (indices ignored, children sorted, groups flattened); equal keys ⇔ equal canonical form.
-///
-/// The key is the canonical expression of that form, e.g.
-/// `canonical_key(&parse("(c1 | k2) - b | K")?) == "K | b - (k | c)"`.
-pub fn canonical_key(n: &Network) -> String {
-    canon(&n.normalised()).key
-}
-
-/// FNV-1a 64 of a key, as 12 lowercase hex digits (the top 48 bits).
-fn id_of(key: &str) -> String {
-    format!("{:016x}", crate::hash::fnv1a(key))[..12].to_string()
-}
-
-/// A network's stable id: 12 hex digits of FNV-1a of its canonical key
-/// (indices ignored), the same in every budget and list.
-pub fn network_id(n: &Network) -> String {
-    id_of(&canonical_key(n))
-}
-
-fn preset_keys() -> &'static [(String, &'static str)] {
-    static KEYS: OnceLock<Vec<(String, &'static str)>> = OnceLock::new();
-    KEYS.get_or_init(|| {
-        PRESET_NAMES
-            .iter()
-            .zip(PRESET_EXPRESSIONS.iter())
-            .filter_map(|(name, expr)| parse(expr).ok().map(|n| (canonical_key(&n), *name)))
-            .collect()
-    })
-}
-
-/// The preset whose canonical form equals n's, if any.
-pub fn preset_of(n: &Network) -> Option<&'static str> {
-    let key = canonical_key(n);
-    preset_keys()
-        .iter()
-        .find(|(k, _)| *k == key)
-        .map(|(_, name)| *name)
-}
 
 // ---------------------------------------------------------------------------
 // Element-count vectors

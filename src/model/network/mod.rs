@@ -54,6 +54,7 @@ use std::fmt;
 use std::str::FromStr;
 
 mod admittance;
+mod canonical;
 mod enumerate;
 mod parser;
 mod poly;
@@ -62,6 +63,7 @@ mod realisation;
 mod roots;
 
 pub use admittance::*;
+pub use canonical::{canonical_key, network_id, preset_of};
 pub use enumerate::*;
 pub use parser::*;
 use poly::*;
