@@ -1,0 +1,210 @@
+//! Scatter and bar charts: pairwise objective scatters of point groups
+//! (the Pareto plots of optimize and the combined front of a network
+//! search) and ranked horizontal bars.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use super::{coord, ensure_font, err, range_of, ticked_chart, AxisTicks, Grid};
+
+/// Pairwise objective scatter: every pair (i < j) in its own panel; the
+/// population in grey, the Pareto set in red, the reference (passive)
+/// point as a black cross; `names` carry their units. The legend has a
+/// strip of its own below the title.
+pub fn pareto_scatter(
+    path: &Path,
+    title: &str,
+    names: &[String],
+    population: &[Vec<f64>],
+    pareto: &[Vec<f64>],
+    reference: Option<&[f64]>,
+) -> Result<(), String> {
+    let groups = [
+        PointGroup {
+            label: "population (feasible)".into(),
+            color: RGBColor(160, 160, 160),
+            points: population.to_vec(),
+        },
+        PointGroup {
+            label: "feasible non-dominated".into(),
+            color: RED,
+            points: pareto.to_vec(),
+        },
+    ];
+    grouped_scatter(path, title, names, &groups, reference)
+}
+
+/// Points of one colour in a [`grouped_scatter`].
+pub struct PointGroup {
+    pub label: String,
+    pub color: RGBColor,
+    pub points: Vec<Vec<f64>>,
+}
+
+/// Pairwise scatter of point groups: every pair of coordinates (i < j) in
+/// its own panel, the groups drawn in order (later ones on top), the
+/// reference point as a black cross, the legend in strips of its own below
+/// the title (as many rows as the labels need).
+pub fn grouped_scatter(
+    path: &Path,
+    title: &str,
+    names: &[String],
+    groups: &[PointGroup],
+    reference: Option<&[f64]>,
+) -> Result<(), String> {
+    ensure_font();
+    let m = names.len();
+    let pairs: Vec<(usize, usize)> = (0..m)
+        .flat_map(|i| ((i + 1)..m).map(move |j| (i, j)))
+        .collect();
+    let panels = pairs.len().max(1);
+    let width = 540 * panels as u32;
+    let mut entries: Vec<(String, RGBColor, bool)> = groups
+        .iter()
+        .map(|g| (g.label.clone(), g.color, false))
+        .collect();
+    if reference.is_some() {
+        entries.push(("passive".into(), BLACK, true));
+    }
+    // Legend rows: entries side by side until the width is used.
+    let entry_width = |label: &str| 30 + 9 * label.chars().count() as i32;
+    let mut rows = vec![Vec::new()];
+    let mut x = 20;
+    for e in &entries {
+        if x + entry_width(&e.0) > width as i32 - 20 && !rows.last().is_some_and(Vec::is_empty) {
+            rows.push(Vec::new());
+            x = 20;
+        }
+        rows.last_mut().expect("a row").push((x, e.clone()));
+        x += entry_width(&e.0);
+    }
+    let strip = 12 + 22 * rows.len() as u32;
+    let root = BitMapBackend::new(path, (width, 546 + strip)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let (legend, body) = root.split_vertically(strip);
+    let font = ("sans-serif", 15).into_font();
+    for (r, row) in rows.iter().enumerate() {
+        let y = 14 + 22 * r as i32;
+        for (x, (label, color, cross)) in row {
+            if *cross {
+                legend
+                    .draw(&Cross::new((x + 5, y), 6, color.stroke_width(2)))
+                    .map_err(err)?;
+            } else {
+                legend
+                    .draw(&Circle::new((x + 5, y), 4, color.filled()))
+                    .map_err(err)?;
+            }
+            legend
+                .draw(&Text::new(label.clone(), (x + 16, y - 8), font.clone()))
+                .map_err(err)?;
+        }
+    }
+    let areas = body.split_evenly((1, panels));
+    for (area, &(i, j)) in areas.iter().zip(&pairs) {
+        let all = || {
+            groups
+                .iter()
+                .flat_map(|g| g.points.iter())
+                .map(|p| p.as_slice())
+                .chain(reference)
+        };
+        let (x0, x1) = range_of(all().map(|p| p[i]));
+        let (y0, y1) = range_of(all().map(|p| p[j]));
+        let (xa, ya) = (AxisTicks::new(x0, x1, false), AxisTicks::new(y0, y1, false));
+        let mut chart = ticked_chart(
+            area,
+            None,
+            12,
+            80,
+            &xa,
+            &ya,
+            &names[i],
+            &names[j],
+            Grid::Fine,
+        )?;
+        for g in groups {
+            chart
+                .draw_series(
+                    g.points
+                        .iter()
+                        .map(|p| Circle::new((p[i], p[j]), 3, g.color.filled())),
+                )
+                .map_err(err)?;
+        }
+        if let Some(r) = reference {
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    (r[i], r[j]),
+                    7,
+                    BLACK.stroke_width(2),
+                )))
+                .map_err(err)?;
+        }
+    }
+    root.present().map_err(err)
+}
+
+/// A ranked horizontal bar chart: one bar per (label, value), the first at
+/// the top, labels left of the bars; `highlight` bars in red, the rest in
+/// blue.
+pub fn ranked_bars(
+    path: &Path,
+    title: &str,
+    value_name: &str,
+    bars: &[(String, f64, bool)],
+) -> Result<(), String> {
+    ensure_font();
+    let n = bars.len().max(1);
+    let label_width = bars
+        .iter()
+        .map(|b| b.0.chars().count())
+        .max()
+        .unwrap_or(4)
+        .clamp(4, 48) as u32
+        * 8
+        + 20;
+    let height = 120 + 22 * n as u32;
+    let full = BitMapBackend::new(path, (label_width + 760, height)).into_drawing_area();
+    full.fill(&WHITE).map_err(err)?;
+    let root = full.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let (x0, x1) = range_of(bars.iter().map(|b| b.1).chain(std::iter::once(0.0)));
+    let xa = AxisTicks::new(x0.min(0.0), x1, false);
+    let xf = |v: &f64| xa.label(*v);
+    let mut chart = ChartBuilder::on(&root)
+        .margin(12)
+        .x_label_area_size(46)
+        .y_label_area_size(label_width)
+        .build_cartesian_2d(coord(&xa), 0f64..n as f64)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc(value_name)
+        .x_label_formatter(&xf)
+        .y_label_formatter(&|_| String::new())
+        .disable_y_mesh()
+        .axis_desc_style(("sans-serif", 16))
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(err)?;
+    // The labels beside their bars, in the label area (pixel positions of
+    // the bars' centres).
+    let font = ("sans-serif", 13).into_font();
+    for (k, (label, _, _)) in bars.iter().enumerate() {
+        let (_, py) = chart.backend_coord(&(xa.lo, n as f64 - k as f64 - 0.5));
+        let text: String = label.chars().take(48).collect();
+        full.draw(&Text::new(text, (14, py - 7), font.clone()))
+            .map_err(err)?;
+    }
+    let blue = RGBColor(70, 110, 180);
+    chart
+        .draw_series(bars.iter().enumerate().map(|(k, (_, v, hi))| {
+            let top = n as f64 - k as f64 - 0.15;
+            let color = if *hi { RED } else { blue };
+            Rectangle::new([(0.0, top - 0.7), (v.max(0.0), top)], color.filled())
+        }))
+        .map_err(err)?;
+    root.present().map_err(err)
+}
