@@ -373,24 +373,14 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         write_results(&problem, &outcome, &req)?;
         outcome.state
     } else {
-        let overrides = Overrides {
-            maneuver: args.maneuver.clone(),
-            road_seed: args.road_seed,
-            ..args.model.overrides()
-        };
-        let cfg = Config::load(args.config.as_deref(), &overrides)?;
+        let (cfg, mc) = suspension_setup(&args)?;
         let road_seed = cfg.road.seed;
-        cfg.validate()?;
         let topo_name = args.topology.clone().unwrap_or_default();
         let topology =
             Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
         let pop = args.pop.unwrap_or(200);
         let mut opened = open(&args.backend, None, pop)?;
-        let backend_name = match opened.adapter() {
-            None => json!({"backend": "cpu"}),
-            Some(a) => json!({"backend": "gpu", "adapter": a}),
-        };
-        let mc = super::scan::monte_carlo(args.roads, &args.perturb, args.perturb_seed, road_seed)?;
+        let backend_name = backend_context(&opened);
         let mut problem = isdlab::studies::optimize::SuspensionProblem::new(
             cfg.clone(),
             topology.clone(),
@@ -411,33 +401,13 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             code: 1,
             message: format!("{}: {e}", args.out.display()),
         })?;
-        let passive = json!({
-            "topology": "passive",
-            "maneuver": cfg.maneuver.kind.name(),
-            "road_seed": road_seed,
-            "metrics": problem.passive.to_json(),
-        });
-        isdlab::files::write_atomic(
-            &args.out.join("passive.json"),
-            (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes(),
-        )
-        .map_err(|e| Failure {
-            code: 1,
-            message: format!("passive.json: {e}"),
-        })?;
+        isdlab::report::optimize::write_passive(&args.out, &problem)?;
         let mut req = RunRequest {
             settings,
             reference_point: problem.reference_point(),
             out: args.out.clone(),
             resume: args.resume,
-            context: if mc.is_statistical() {
-                json!({"kind": "suspension", "topology": topology.name, "expression": topology.expression,
-                    "maneuver": cfg.maneuver.kind.name(), "road_seed": road_seed, "backend": backend_name,
-                    "monte_carlo": mc})
-            } else {
-                json!({"kind": "suspension", "topology": topology.name, "expression": topology.expression,
-                    "maneuver": cfg.maneuver.kind.name(), "road_seed": road_seed, "backend": backend_name})
-            },
+            context: problem.run_context(&backend_name),
             progress: generation_bar(args.quiet),
             stop: Some(interrupt_flag()),
         };

@@ -95,6 +95,42 @@ pub fn open(name: &str, threads: Option<usize>, batch_lanes: usize) -> Result<Ba
     })
 }
 
+/// The backend as run.json's context records it: `{"backend": "cpu"}` or
+/// `{"backend": "gpu", "adapter": …}`.
+pub fn backend_context(backend: &Backend) -> serde_json::Value {
+    match backend.adapter() {
+        None => serde_json::json!({"backend": "cpu"}),
+        Some(a) => serde_json::json!({"backend": "gpu", "adapter": a}),
+    }
+}
+
+/// The configuration and Monte Carlo set of the suspension problem from
+/// optimize's arguments (`--topology` and `--networks` alike).
+pub fn suspension_setup(
+    args: &super::args::OptimizeArgs,
+) -> Result<
+    (
+        isdlab::config::Config,
+        isdlab::studies::montecarlo::MonteCarlo,
+    ),
+    Failure,
+> {
+    let overrides = isdlab::config::Overrides {
+        maneuver: args.maneuver.clone(),
+        road_seed: args.road_seed,
+        ..args.model.overrides()
+    };
+    let config = isdlab::config::Config::load(args.config.as_deref(), &overrides)?;
+    config.validate()?;
+    let mc = super::scan::monte_carlo(
+        args.roads,
+        &args.perturb,
+        args.perturb_seed,
+        config.road.seed,
+    )?;
+    Ok((config, mc))
+}
+
 /// Shows progress bars on stderr (only when it is a terminal).
 pub fn show_progress(backend: &mut Backend, label: &str) {
     backend.set_progress(cpu_progress(label), gpu_progress(label));

@@ -7,7 +7,6 @@ use std::sync::Arc;
 
 use serde_json::json;
 
-use isdlab::config::{Config, Overrides};
 use isdlab::engine::batch::BatchEvaluator;
 use isdlab::engine::state::NET_MAX;
 use isdlab::model::network::{
@@ -179,15 +178,8 @@ pub fn search_spec(args: &OptimizeArgs, settings: &Settings) -> Result<SearchSpe
             "--no-support applies to a --networks budget (b=…,k=…,c=…), not to a list",
         ));
     }
-    let overrides = Overrides {
-        maneuver: args.maneuver.clone(),
-        road_seed: args.road_seed,
-        ..args.model.overrides()
-    };
-    let config = Config::load(args.config.as_deref(), &overrides)?;
-    config.validate()?;
+    let (config, mc) = suspension_setup(args)?;
     let road_seed = config.road.seed;
-    let mc = super::scan::monte_carlo(args.roads, &args.perturb, args.perturb_seed, road_seed)?;
     let shard = match &args.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::WHOLE,
@@ -236,10 +228,7 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
     let (first, end) = spec.shard_range();
     let lanes = (end - first) * settings.pop_size;
     let mut opened = open(&args.backend, None, lanes.max(1))?;
-    let backend_name = match opened.adapter() {
-        None => json!({"backend": "cpu"}),
-        Some(a) => json!({"backend": "gpu", "adapter": a}),
-    };
+    let backend_name = backend_context(&opened);
     let backend: &mut dyn BatchEvaluator = opened.evaluator();
     let passive = if spec.mc.is_statistical() {
         isdlab::studies::optimize::passive_mean(&spec.config, &spec.mc, backend)?
@@ -265,9 +254,7 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
     };
     let context = run.context.clone();
     let outcome = run_search(&spec, backend, passive, run)?;
-    isdlab::report::networks::write_island_results(
-        &args.out, &outcome, &context, &spec.mc, backend,
-    )?;
+    isdlab::report::networks::write_island_results(&args.out, &outcome, &context, backend)?;
     isdlab::report::networks::write_search_results(&args.out, &outcome, &context)?;
     finish_record(&args.out, &outcome.record)?;
     print_summary(

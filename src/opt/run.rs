@@ -27,7 +27,7 @@ pub struct RunRequest {
 }
 
 /// Names the file of an I/O error.
-fn io(path: &Path) -> impl Fn(std::io::Error) -> OptError + '_ {
+pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> OptError + '_ {
     move |source| OptError::Io {
         path: path.display().to_string(),
         source,

@@ -22,9 +22,9 @@ use crate::opt::nsga2::{dominates, pareto_set, Individual, RunState};
 use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::OptError;
 use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
-use crate::studies::montecarlo::MonteCarlo;
-use crate::studies::networks::{island_context, island_dir, SearchNetwork, SearchOutcome};
+use crate::studies::networks::{island_dir, SearchNetwork, SearchOutcome};
 use crate::studies::optimize::{SuspensionProblem, EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS};
+use crate::studies::scan::{csv_number as number, csv_text};
 
 /// How many networks the combined-front plot names (the rest are grey).
 pub const NAMED_NETWORKS: usize = 8;
@@ -46,22 +46,6 @@ pub struct NetworkSummary {
     /// Per objective: the best value on the feasible front relative to
     /// passive, % (negative is better).
     pub best_change_pct: Vec<Option<f64>>,
-}
-
-fn number(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v}")
-    } else {
-        String::new()
-    }
-}
-
-fn csv_text(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
 }
 
 /// Names of a point's extra values (the five metrics, and their spreads
@@ -158,7 +142,6 @@ pub fn write_island_results(
     out: &Path,
     outcome: &SearchOutcome,
     context: &serde_json::Value,
-    mc: &MonteCarlo,
     backend: &mut dyn BatchEvaluator,
 ) -> Result<(), OptError> {
     for ((net, state), model) in outcome
@@ -174,25 +157,11 @@ pub fn write_island_results(
             reference_point: problem.reference_point(),
             out: dir.clone(),
             resume: false,
-            context: island_context(context, net, mc),
+            context: model.run_context(&context["backend"]),
             progress: None,
             stop: None,
         };
-        let passive = json!({
-            "topology": "passive",
-            "maneuver": model.config.maneuver.kind.name(),
-            "road_seed": model.road_seed,
-            "metrics": model.passive.to_json(),
-        });
-        let path = dir.join("passive.json");
-        crate::files::write_atomic(
-            &path,
-            (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes(),
-        )
-        .map_err(|source| OptError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        crate::report::optimize::write_passive(&dir, model)?;
         let run = RunOutcome {
             state: state.clone(),
             wall_time_s: outcome.wall_time_s,

@@ -37,6 +37,26 @@ fn csv_rows(members: &[&Individual]) -> String {
     s
 }
 
+/// Writes `passive.json` into `dir`: the suspension problem's constraint
+/// reference (its manoeuvre, road seed and passive metrics).
+pub fn write_passive(
+    dir: &std::path::Path,
+    model: &crate::studies::optimize::SuspensionModel,
+) -> Result<(), OptError> {
+    let passive = json!({
+        "topology": "passive",
+        "maneuver": model.config.maneuver.kind.name(),
+        "road_seed": model.road_seed,
+        "metrics": model.passive.to_json(),
+    });
+    let path = dir.join("passive.json");
+    crate::files::write_atomic(
+        &path,
+        (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes(),
+    )
+    .map_err(crate::opt::run::io(&path))
+}
+
 /// Writes `pareto.csv`, `population.csv`, `history.csv`, `run.json`,
 /// `pareto.png` and `history.png` of a finished run into `req.out`.
 pub fn write_results(

@@ -26,7 +26,7 @@ use crate::hash::fnv1a;
 use crate::model::network::{canonical_key, network_id, Topology};
 use crate::model::suspension::network_params;
 use crate::opt::nsga2::{Nsga2, RunState, Settings};
-use crate::opt::run::{checkpoint_json, load_checkpoint};
+use crate::opt::run::{checkpoint_json, io, load_checkpoint};
 use crate::opt::{Evaluated, OptError, Problem};
 use crate::studies::montecarlo::MonteCarlo;
 use crate::studies::optimize::{LaneRequest, SuspensionModel, SuspensionProblem};
@@ -161,13 +161,6 @@ pub struct SearchRun {
     /// Set (e.g. by Ctrl-C) to stop after the current generation, once
     /// every checkpoint is written.
     pub stop: Option<Arc<std::sync::atomic::AtomicBool>>,
-}
-
-fn io(path: &Path) -> impl Fn(std::io::Error) -> OptError + '_ {
-    move |source| OptError::Io {
-        path: path.display().to_string(),
-        source,
-    }
 }
 
 /// The directory of a network's island.
@@ -452,25 +445,4 @@ pub fn finish_record(out: &Path, record: &SearchRecord) -> Result<(), OptError> 
     let mut r = record.clone();
     r.finished = true;
     write_record(out, &r)
-}
-
-/// The run.json context of an island: what `isdlab optimize --topology`
-/// writes for the same run.
-pub fn island_context(
-    search: &serde_json::Value,
-    net: &SearchNetwork,
-    mc: &MonteCarlo,
-) -> serde_json::Value {
-    let mut c = serde_json::json!({
-        "kind": "suspension",
-        "topology": net.topology,
-        "expression": net.expression,
-        "maneuver": search.get("maneuver").cloned().unwrap_or_default(),
-        "road_seed": search.get("road_seed").cloned().unwrap_or_default(),
-        "backend": search.get("backend").cloned().unwrap_or_default(),
-    });
-    if mc.is_statistical() {
-        c["monte_carlo"] = serde_json::json!(mc);
-    }
-    c
 }

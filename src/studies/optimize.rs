@@ -394,6 +394,25 @@ impl SuspensionModel {
             .collect()
     }
 
+    /// The run.json context of this problem (`isdlab optimize --topology`
+    /// and every island of a network search write the same): topology,
+    /// expression, manoeuvre, road seed, `backend` as given, and the Monte
+    /// Carlo set of robust design.
+    pub fn run_context(&self, backend: &serde_json::Value) -> serde_json::Value {
+        let mut c = serde_json::json!({
+            "kind": "suspension",
+            "topology": self.topology.name,
+            "expression": self.topology.expression,
+            "maneuver": self.config.maneuver.kind.name(),
+            "road_seed": self.road_seed,
+            "backend": backend,
+        });
+        if let Some(mc) = &self.monte_carlo {
+            c["monte_carlo"] = serde_json::json!(mc);
+        }
+        c
+    }
+
     /// Whether this is robust design over several realisations.
     pub fn is_robust(&self) -> bool {
         self.monte_carlo.is_some()

@@ -442,16 +442,6 @@ pub fn csv_text(s: &str) -> String {
     }
 }
 
-/// FNV-1a, 64 bits: a stable fingerprint of a text.
-fn fnv1a(text: &str) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
-}
-
 impl ScanSpec {
     /// Checks the spec's sizes.
     pub fn validate(&self) -> Result<(), ScanError> {
@@ -512,7 +502,10 @@ impl ScanSpec {
 
     /// The scan's fingerprint: 16 hex digits of the identity's hash.
     pub fn fingerprint(&self, backend: &str) -> String {
-        format!("{:016x}", fnv1a(&self.identity(backend).to_string()))
+        format!(
+            "{:016x}",
+            crate::hash::fnv1a(&self.identity(backend).to_string())
+        )
     }
 
     /// The header of scan.csv.
