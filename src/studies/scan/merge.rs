@@ -1,0 +1,143 @@
+//! `isdlab merge` of a sharded scan: every shard of one scan once,
+//! finished, into exactly the files of one unsharded run.
+
+use super::*;
+
+/// One shard's output directory, as merge reads it.
+struct ShardDir {
+    dir: PathBuf,
+    json: Value,
+    shard: Shard,
+}
+
+/// Combines the outputs of shards 1 … N of one scan into `out`: exactly
+/// the files a single run writes (scan.csv, samples.csv, scan.json with
+/// `shard` null and the range of the whole), apart from the wall time,
+/// which is the shards' sum. Refuses shards of different scans, a missing
+/// or duplicated shard and an unfinished one.
+pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<Value, ScanError> {
+    if dirs.is_empty() {
+        return Err(ScanError::Merge("no shard directories given".into()));
+    }
+    let mut shards = Vec::new();
+    for dir in dirs {
+        let path = dir.join(SCAN_JSON);
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            ScanError::Merge(format!(
+                "{}: {e} (an unfinished or missing shard)",
+                path.display()
+            ))
+        })?;
+        if dir.join(PROGRESS).exists() {
+            return Err(ScanError::Merge(format!(
+                "{}: the shard is unfinished (it has {PROGRESS})",
+                dir.display()
+            )));
+        }
+        let json: Value = serde_json::from_str(&text)
+            .map_err(|e| ScanError::Merge(format!("{}: {e}", path.display())))?;
+        let shard: Shard = match json.get("shard") {
+            Some(Value::Null) | None => Shard::WHOLE,
+            Some(s) => serde_json::from_value(s.clone())
+                .map_err(|e| ScanError::Merge(format!("{}: shard: {e}", path.display())))?,
+        };
+        shards.push(ShardDir {
+            dir: dir.clone(),
+            json,
+            shard,
+        });
+    }
+    let fp = |s: &ShardDir| {
+        s.json
+            .get("fingerprint")
+            .and_then(Value::as_str)
+            .unwrap_or("")
+            .to_string()
+    };
+    let first = fp(&shards[0]);
+    for s in &shards[1..] {
+        if fp(s) != first {
+            return Err(ScanError::Merge(format!(
+                "{} belongs to another scan (fingerprint {} ≠ {first} of {})",
+                s.dir.display(),
+                fp(s),
+                shards[0].dir.display()
+            )));
+        }
+    }
+    let n = shards[0].shard.count;
+    if let Some(s) = shards.iter().find(|s| s.shard.count != n) {
+        return Err(ScanError::Merge(format!(
+            "{} is shard {}/{} of a split into {} parts, {} is of a split into {n}",
+            s.dir.display(),
+            s.shard.index,
+            s.shard.count,
+            s.shard.count,
+            shards[0].dir.display()
+        )));
+    }
+    shards.sort_by_key(|s| s.shard.index);
+    for w in shards.windows(2) {
+        if w[0].shard.index == w[1].shard.index {
+            return Err(ScanError::Merge(format!(
+                "shard {}/{n} is given twice ({} and {})",
+                w[0].shard.index,
+                w[0].dir.display(),
+                w[1].dir.display()
+            )));
+        }
+    }
+    let have: Vec<u64> = shards.iter().map(|s| s.shard.index).collect();
+    let missing: Vec<String> = (1..=n)
+        .filter(|i| !have.contains(i))
+        .map(|i| format!("{i}/{n}"))
+        .collect();
+    if !missing.is_empty() {
+        return Err(ScanError::Merge(format!(
+            "missing shard(s) {}",
+            missing.join(", ")
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let statistical = shards[0].dir.join(SAMPLES_CSV).exists();
+    let mut names = vec![SCAN_CSV];
+    if statistical {
+        names.push(SAMPLES_CSV);
+    } else {
+        // A samples.csv of an earlier merge into the same directory.
+        let _ = std::fs::remove_file(out.join(SAMPLES_CSV));
+    }
+    for name in names {
+        let target = partial(out, name);
+        let mut w = std::io::BufWriter::new(File::create(&target).map_err(io(&target))?);
+        for (k, s) in shards.iter().enumerate() {
+            let path = s.dir.join(name);
+            let mut r = BufReader::new(File::open(&path).map_err(io(&path))?);
+            let mut header = String::new();
+            r.read_line(&mut header).map_err(io(&path))?;
+            if k == 0 {
+                w.write_all(header.as_bytes()).map_err(io(&target))?;
+            }
+            std::io::copy(&mut r, &mut w).map_err(io(&path))?;
+        }
+        let f = w.into_inner().map_err(|e| io(&target)(e.into_error()))?;
+        f.sync_all().map_err(io(&target))?;
+        drop(f);
+        std::fs::rename(&target, out.join(name)).map_err(io(&out.join(name)))?;
+    }
+    let mut merged = shards[0].json.clone();
+    let wall: f64 = shards
+        .iter()
+        .map(|s| {
+            s.json
+                .get("wall_time_s")
+                .and_then(Value::as_f64)
+                .unwrap_or(0.0)
+        })
+        .sum();
+    let points = merged.get("points").and_then(Value::as_u64).unwrap_or(0);
+    merged["shard"] = Value::Null;
+    merged["range"] = json!([0, points]);
+    merged["wall_time_s"] = json!(wall);
+    Ok(merged)
+}
