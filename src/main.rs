@@ -68,6 +68,7 @@ fn main() -> ExitCode {
         Some(Command::Scan(a)) => cli::scan::scan(a),
         Some(Command::Merge(a)) => cli::scan::merge(a),
         Some(Command::SlurmScript(a)) => cli::scan::slurm_script(a),
+        Some(Command::Reproduce(a)) => cli::reproduce::reproduce(a),
         Some(Command::Config) => match toml::to_string_pretty(&Config::default()) {
             Ok(text) => {
                 print!("{text}");

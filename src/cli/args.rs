@@ -35,6 +35,8 @@ pub enum Command {
     Merge(MergeArgs),
     /// Write a Slurm job-array batch script that runs a scan (or a network search) in shards.
     SlurmScript(SlurmScriptArgs),
+    /// Reproduce a published study beside its printed values: liu2023 (Tables 2 and 4, the quarter-car, the fishhook, the 0.4–4 Hz spectra).
+    Reproduce(super::reproduce::ReproduceArgs),
 }
 
 #[derive(Args, Debug, Default, Clone)]

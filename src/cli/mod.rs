@@ -4,4 +4,5 @@ pub mod args;
 pub mod commands;
 pub mod failure;
 pub mod networks;
+pub mod reproduce;
 pub mod scan;

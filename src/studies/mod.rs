@@ -10,11 +10,14 @@
 //!   per generation;
 //! * [`scan`]: grids and lists of parameter sets, sharded and resumable;
 //! * [`montecarlo`]: realisations over roads and uncertain parameters;
+//! * [`liu2023`]: the reproduction of Liu et al. (2023), Tables 2 and 4,
+//!   fishhook and spectra, beside the paper's values;
 //! * [`quarter_car`]: the linear quarter-car by frequency response, an
 //!   independent check of the full model.
 
 pub mod bench;
 pub mod crosscheck;
+pub mod liu2023;
 pub mod montecarlo;
 pub mod networks;
 pub mod optimize;

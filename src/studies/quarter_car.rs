@@ -74,12 +74,31 @@ pub fn front_corner(
     topology: &Topology,
     params: &SuspensionParams,
 ) -> Result<QuarterCarRms, NetworkError> {
+    corner(cfg, topology, params, true)
+}
+
+/// A front (`front`) or rear corner of `cfg`'s vehicle as a quarter-car:
+/// the axle's share of the sprung mass over its two corners (m_s l_r/(2L)
+/// in front, m_s l_f/(2L) behind), that axle's unsprung mass and strut
+/// values, with `topology` at `params`, on `cfg`'s road at its manoeuvre's
+/// initial speed.
+pub fn corner(
+    cfg: &Config,
+    topology: &Topology,
+    params: &SuspensionParams,
+    front: bool,
+) -> Result<QuarterCarRms, NetworkError> {
     let v = &cfg.vehicle;
-    let adm = topology.network.admittance(&axle_values(params, true))?;
+    let adm = topology.network.admittance(&axle_values(params, front))?;
     let y = |s: Complex<f64>| adm.eval(s);
+    let (arm, unsprung) = if front {
+        (v.cg_to_rear, v.unsprung_mass_front)
+    } else {
+        (v.cg_to_front, v.unsprung_mass_rear)
+    };
     Ok(quarter_car_rms(
-        v.sprung_mass * v.cg_to_rear / (2.0 * v.wheelbase()),
-        v.unsprung_mass_front,
+        v.sprung_mass * arm / (2.0 * v.wheelbase()),
+        unsprung,
         v.tire_stiffness,
         &y,
         cfg.road.gd_n0_effective(),
