@@ -107,12 +107,66 @@ pub fn corner(
     ))
 }
 
+/// A strut at one frequency: its dynamic stiffness Re(s·Y(s)) (N/m) and
+/// damping Re(Y(s)) (N·s/m) at s = j2πf.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StrutAt {
+    pub freq_hz: f64,
+    pub stiffness: f64,
+    pub damping: f64,
+}
+
+/// The body-mode frequency of a corner of `cfg`'s vehicle with its
+/// supporting spring alone, Hz: √(K/m)/(2π), m the corner's sprung mass
+/// as [`corner`] takes it (the tire in series ignored).
+pub fn body_mode_hz(cfg: &Config, params: &SuspensionParams, front: bool) -> f64 {
+    let v = &cfg.vehicle;
+    let (arm, k) = if front {
+        (v.cg_to_rear, params.support_spring_front)
+    } else {
+        (v.cg_to_front, params.support_spring_rear)
+    };
+    let m = v.sprung_mass * arm / (2.0 * v.wheelbase());
+    (k / m).sqrt() / std::f64::consts::TAU
+}
+
+/// A front (`front`) or rear strut of `topology` at `params`, at `freq_hz`.
+pub fn strut_at(
+    topology: &Topology,
+    params: &SuspensionParams,
+    front: bool,
+    freq_hz: f64,
+) -> Result<StrutAt, NetworkError> {
+    let adm = topology.network.admittance(&axle_values(params, front))?;
+    let s = Complex::new(0.0, std::f64::consts::TAU * freq_hz);
+    let y = adm.eval(s);
+    Ok(StrutAt {
+        freq_hz,
+        stiffness: (s * y).re,
+        damping: y.re,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     // The full model's straight run checks the numbers themselves
     // (tests/physics.rs); here, the scaling laws.
+    #[test]
+    fn a_passive_strut_is_its_spring_and_its_damper_at_every_frequency() {
+        let cfg = Config::default();
+        let passive = crate::model::network::resolve("passive").expect("preset");
+        let p = &cfg.suspension;
+        for f in [0.3, 1.2, 9.0] {
+            let s = strut_at(&passive, p, true, f).expect("admittance");
+            assert!((s.stiffness - p.support_spring_front).abs() < 1e-6 * p.support_spring_front);
+            assert!((s.damping - p.damper_front).abs() < 1e-9 * p.damper_front);
+        }
+        // 25 kN/m on 1410 · 1.430 / (2 · 2.708) kg = 372.3 kg: 1.304 Hz.
+        assert!((body_mode_hz(&cfg, p, true) - 1.3043).abs() < 1e-3);
+    }
+
     #[test]
     fn the_response_scales_with_the_square_root_of_the_roughness() {
         let y = |s: Complex<f64>| (Complex::new(1800.0, 0.0) * s + 25_000.0) / s;

@@ -75,6 +75,7 @@ pub fn markdown(r: &Liu2023Results) -> String {
     table4(&mut s, r);
     consistency(&mut s);
     quarter_car(&mut s, r);
+    struts(&mut s, r);
     fishhook(&mut s, r);
     spectra(&mut s, r);
     summary(&mut s, r);
@@ -287,6 +288,37 @@ fn quarter_car(s: &mut String, r: &Liu2023Results) {
             mine.len()
         );
     }
+}
+
+fn struts(s: &mut String, r: &Liu2023Results) {
+    let _ = writeln!(
+        s,
+        "## The struts at the body mode\n\n\
+         Each strut's dynamic stiffness Re(s·Y) and damping Re(Y) at s = j2πf, f the \
+         corner's body mode with its supporting spring alone (√(K/m)/2π), against passive's \
+         K and c. On a random road the body acceleration above the body mode grows with the \
+         damping.\n\n\
+         | network | corner | f Hz | stiffness N/m | × passive | damping N·s/m | × passive |\n\
+         |---|---|---|---|---|---|---|"
+    );
+    let Some(passive) = r.struts.first() else {
+        return;
+    };
+    for (c, st) in r.spec.candidates.iter().zip(r.struts.iter().skip(1)) {
+        for (k, corner) in ["front", "rear"].iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "| {} | {corner} | {:.2} | {:.0} | {:.2} | {:.0} | {:.2} |",
+                c.name(),
+                st[k].freq_hz,
+                st[k].stiffness,
+                st[k].stiffness / passive[k].stiffness,
+                st[k].damping,
+                st[k].damping / passive[k].damping
+            );
+        }
+    }
+    s.push('\n');
 }
 
 fn fishhook(s: &mut String, r: &Liu2023Results) {

@@ -2,8 +2,9 @@
 //!
 //! * `report.md`: every table, the paper's values beside isdlab's (what the
 //!   command prints);
-//! * `table2.csv`, `table4.csv`, `quarter_car.csv`, `fishhook.csv`,
-//!   `psd_band.csv`: the tables' numbers, one row per comparison;
+//! * `table2.csv`, `table4.csv`, `quarter_car.csv`, `struts.csv`,
+//!   `fishhook.csv`, `psd_band.csv`: the tables' numbers, one row per
+//!   comparison;
 //! * `psd_mean.csv` and `psd.png`: the mean acceleration PSDs over the
 //!   roads, per set-up and suspension (passive black);
 //! * `run.json`: what ran.
@@ -115,6 +116,26 @@ fn quarter_car_csv(r: &Liu2023Results) -> String {
             csv_text(&row.network),
             row.models_agree()
         ));
+    }
+    s
+}
+
+fn struts_csv(r: &Liu2023Results) -> String {
+    let mut s = String::from("network,corner,freq_hz,stiffness_n_per_m,damping_ns_per_m,stiffness_ratio,damping_ratio\n");
+    for (name, st) in names(r).iter().zip(&r.struts) {
+        for (k, corner) in ["front", "rear"].iter().enumerate() {
+            let p = &r.struts[0][k];
+            let nums = [
+                st[k].freq_hz,
+                st[k].stiffness,
+                st[k].damping,
+                st[k].stiffness / p.stiffness,
+                st[k].damping / p.damping,
+            ]
+            .map(csv_number)
+            .join(",");
+            s.push_str(&format!("{},{corner},{nums}\n", csv_text(name)));
+        }
     }
     s
 }
@@ -259,11 +280,12 @@ pub fn run_json(r: &Liu2023Results, wall_time_s: f64) -> Value {
 }
 
 /// The files [`write_reproduction`] writes.
-pub const FILES: [&str; 9] = [
+pub const FILES: [&str; 10] = [
     "report.md",
     "table2.csv",
     "table4.csv",
     "quarter_car.csv",
+    "struts.csv",
     "fishhook.csv",
     "psd_band.csv",
     "psd_mean.csv",
@@ -282,6 +304,7 @@ pub fn write_reproduction(
     set.bytes("table2.csv", table2_csv(r).as_bytes())?;
     set.bytes("table4.csv", table4_csv(r).as_bytes())?;
     set.bytes("quarter_car.csv", quarter_car_csv(r).as_bytes())?;
+    set.bytes("struts.csv", struts_csv(r).as_bytes())?;
     set.bytes("fishhook.csv", fishhook_csv(r).as_bytes())?;
     set.bytes("psd_band.csv", psd_band_csv(r).as_bytes())?;
     set.bytes("psd_mean.csv", psd_mean_csv(r).as_bytes())?;

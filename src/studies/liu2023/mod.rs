@@ -28,9 +28,9 @@ use crate::engine::dynamics::ModelContext;
 use crate::engine::metrics::METRIC_COUNT;
 use crate::engine::{EngineError, Lane};
 use crate::model::maneuver::ManeuverKind;
-use crate::model::network::{resolve, Topology};
+use crate::model::network::{resolve, NetworkError, Topology};
 use crate::studies::montecarlo::Summary;
-use crate::studies::quarter_car::{corner, QuarterCarRms};
+use crate::studies::quarter_car::{body_mode_hz, corner, strut_at, QuarterCarRms, StrutAt};
 use crate::validate::ConfigError;
 
 pub use paper::Optimum;
@@ -111,12 +111,7 @@ impl Candidate {
             .iter()
             .map(|o| {
                 Ok(Candidate {
-                    topology: Arc::new(resolve(o.network).map_err(|source| {
-                        EngineError::Network {
-                            topology: o.network.to_string(),
-                            source,
-                        }
-                    })?),
+                    topology: Arc::new(resolve(o.network).map_err(network_error(o.network))?),
                     values: o.values.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
                     paper: Some(*o),
                 })
@@ -323,6 +318,9 @@ pub struct Liu2023Results {
     /// The factor on G_d(n₀) that would give the paper's passive BA.
     pub roughness_factor: f64,
     pub setups: Vec<SetupRuns>,
+    /// Passive's and each candidate's front and rear strut at that
+    /// corner's body mode (its supporting spring on its sprung mass).
+    pub struts: Vec<[StrutAt; 2]>,
 }
 
 impl Liu2023Results {
@@ -480,6 +478,27 @@ fn spectra_of(lanes: &[LaneOut]) -> Spectra {
     out
 }
 
+/// Passive and every candidate with `cfg`'s values beneath theirs.
+fn suspensions(
+    passive: &Arc<Topology>,
+    spec: &Liu2023Spec,
+    cfg: &Config,
+) -> Result<Vec<(Arc<Topology>, SuspensionParams)>, ConfigError> {
+    let mut out = vec![(passive.clone(), cfg.suspension)];
+    for c in &spec.candidates {
+        out.push((c.topology.clone(), c.params(&cfg.suspension)?));
+    }
+    Ok(out)
+}
+
+/// A network error as the engine reports it, naming the topology.
+fn network_error(topology: &str) -> impl Fn(NetworkError) -> EngineError + '_ {
+    move |source| EngineError::Network {
+        topology: topology.to_string(),
+        source,
+    }
+}
+
 /// Runs the study. `progress` is told (lanes done, lanes total).
 pub fn run(
     spec: &Liu2023Spec,
@@ -491,10 +510,7 @@ pub fn run(
         total: spec.lane_count(),
         progress,
     };
-    let passive = Arc::new(resolve("passive").map_err(|source| EngineError::Network {
-        topology: "passive".into(),
-        source,
-    })?);
+    let passive = Arc::new(resolve("passive").map_err(network_error("passive"))?);
     let metrics_of = |outs: Vec<Vec<LaneOut>>| -> Vec<PerRoad> {
         outs.into_iter()
             .map(|lanes| lanes.into_iter().map(|l| l.metrics).collect())
@@ -503,10 +519,7 @@ pub fn run(
     let mut setups = Vec::new();
     for setup in [Setup::Defaults, Setup::Liu2023] {
         let cfg = setup.config()?;
-        let mut suspensions = vec![(passive.clone(), cfg.suspension)];
-        for c in &spec.candidates {
-            suspensions.push((c.topology.clone(), c.params(&cfg.suspension)?));
-        }
+        let suspensions = suspensions(&passive, spec, &cfg)?;
         let step_lanes = run_lanes(&cfg, &suspensions, &seeds, true, &counter)?;
         let spectra = step_lanes.iter().map(|l| spectra_of(l)).collect();
         let step = metrics_of(step_lanes);
@@ -519,12 +532,7 @@ pub fn run(
         let quarter_car = suspensions
             .iter()
             .map(|(t, p)| {
-                let q = |front| {
-                    corner(&cfg, t, p, front).map_err(|source| EngineError::Network {
-                        topology: t.name.clone(),
-                        source,
-                    })
-                };
+                let q = |front| corner(&cfg, t, p, front).map_err(network_error(&t.name));
                 Ok([q(true)?, q(false)?])
             })
             .collect::<Result<Vec<_>, EngineError>>()?;
@@ -539,6 +547,17 @@ pub fn run(
     }
     let (table2, roughness_factor, quarter_car_default_cutoff) =
         table2(&passive, &seeds, &setups[0], &setups[1], &counter)?;
+    let cfg = Setup::Defaults.config()?;
+    let struts = suspensions(&passive, spec, &cfg)?
+        .iter()
+        .map(|(t, p)| {
+            let at = |front| {
+                strut_at(t, p, front, body_mode_hz(&cfg, &cfg.suspension, front))
+                    .map_err(network_error(&t.name))
+            };
+            Ok([at(true)?, at(false)?])
+        })
+        .collect::<Result<Vec<_>, EngineError>>()?;
     Ok(Liu2023Results {
         spec: spec.clone(),
         road_seeds: seeds,
@@ -546,6 +565,7 @@ pub fn run(
         quarter_car_default_cutoff,
         roughness_factor,
         setups,
+        struts,
     })
 }
 
@@ -612,12 +632,7 @@ fn table2(
     ];
     let mut cutoff = study.clone();
     cutoff.road.n_min = Config::default().road.n_min;
-    let q = corner(&cutoff, passive, &study.suspension, true).map_err(|source| {
-        EngineError::Network {
-            topology: passive.name.clone(),
-            source,
-        }
-    })?;
+    let q = corner(&cutoff, passive, &study.suspension, true).map_err(network_error(&passive.name))?;
     Ok((rows, factor, q))
 }
 
