@@ -16,7 +16,10 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let spec = Liu2023Spec::paper().and_then(|mut spec| {
         if let [topology, values] = args.as_slice() {
-            spec.candidates = vec![Candidate::parse(&format!("{topology}:{values}"), "arguments")?];
+            spec.candidates = vec![Candidate::parse(
+                &format!("{topology}:{values}"),
+                "arguments",
+            )?];
         }
         Ok(spec)
     });

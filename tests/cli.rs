@@ -1,19 +1,9 @@
 //! The command-line contract: JSON fields, exit statuses, output files.
 
 mod common;
-use common::isdlab;
+use common::{assert_bad_input, isdlab};
 
 use serde_json::Value;
-
-/// The command exits 2 with a message that names `needle`.
-fn assert_bad_input(args: &[&str], needle: &str) {
-    let (code, _, stderr) = isdlab(args);
-    assert_eq!(code, 2, "{args:?}: {stderr}");
-    assert!(
-        stderr.contains(needle),
-        "{args:?}: message '{stderr}' should name '{needle}'"
-    );
-}
 
 fn json(args: &[&str]) -> Value {
     let (code, stdout, stderr) = isdlab(args);

@@ -4,7 +4,7 @@
 //! `isdlab reproduce liu2023`'s files and errors.
 
 mod common;
-use common::isdlab;
+use common::{assert_bad_input, isdlab};
 
 use isdlab::config::Config;
 use isdlab::engine::{BatchEvaluator, CpuBackend, Lane};
@@ -122,7 +122,13 @@ fn reproduce_writes_every_file_and_prints_its_report() {
     let _ = std::fs::remove_dir_all(&dir);
     let d = dir.to_string_lossy().to_string();
     let (code, stdout, stderr) = isdlab(&[
-        "reproduce", "liu2023", "--seeds", "3", "--out", &d, "--quiet",
+        "reproduce",
+        "liu2023",
+        "--seeds",
+        "3",
+        "--out",
+        &d,
+        "--quiet",
     ]);
     assert_eq!(code, 0, "{stderr}");
     for f in isdlab::report::liu2023::FILES {
@@ -144,14 +150,27 @@ fn reproduce_writes_every_file_and_prints_its_report() {
     }
     let csv = std::fs::read_to_string(dir.join("table4.csv")).expect("table4.csv");
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 1 + 2 * 4 * 5, "header and 2 set-ups × 4 networks × 5 metrics");
-    assert!(lines[0].starts_with("setup,network,metric,unit,paper_rms,paper_change_pct,passive_mean"));
+    assert_eq!(
+        lines.len(),
+        1 + 2 * 4 * 5,
+        "header and 2 set-ups × 4 networks × 5 metrics"
+    );
+    assert!(
+        lines[0].starts_with("setup,network,metric,unit,paper_rms,paper_change_pct,passive_mean")
+    );
     // The paper's Table 4 beside isdlab's: L4's BA, 0.6542 and −24.67 %.
     assert!(
-        lines.iter().any(|l| l.starts_with("liu2023,L4,body_acc_rms,m/s²,0.6542,-24.67")),
+        lines
+            .iter()
+            .any(|l| l.starts_with("liu2023,L4,body_acc_rms,m/s²,0.6542,-24.67")),
         "{csv}"
     );
-    let rows = |f: &str| std::fs::read_to_string(dir.join(f)).expect(f).lines().count();
+    let rows = |f: &str| {
+        std::fs::read_to_string(dir.join(f))
+            .expect(f)
+            .lines()
+            .count()
+    };
     assert_eq!(rows("fishhook.csv"), 1 + 2 * 4 * 3);
     assert_eq!(rows("quarter_car.csv"), 1 + 2 * 4 * 3);
     assert_eq!(rows("psd_band.csv"), 1 + 2 * 4 * 3 * 2);
@@ -191,8 +210,6 @@ fn reproduce_rejects_bad_input_by_name() {
         (vec!["reproduce", "liu2023", "--network", "L4:kq=5"], "kq"),
         (vec!["reproduce", "liu2024"], "liu2024"),
     ] {
-        let (code, _, stderr) = isdlab(&args);
-        assert_eq!(code, 2, "{args:?}: {stderr}");
-        assert!(stderr.contains(needle), "{args:?}: '{stderr}' should name '{needle}'");
+        assert_bad_input(&args, needle);
     }
 }

@@ -124,6 +124,16 @@ pub fn isdlab(args: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// The command exits 2 with a message that names `needle`.
+pub fn assert_bad_input(args: &[&str], needle: &str) {
+    let (code, _, stderr) = isdlab(args);
+    assert_eq!(code, 2, "{args:?}: {stderr}");
+    assert!(
+        stderr.contains(needle),
+        "{args:?}: message '{stderr}' should name '{needle}'"
+    );
+}
+
 /// True under CI (CI set, and not "false" or "0"): a GPU test that finds
 /// no adapter must fail there, not skip.
 pub fn under_ci() -> bool {

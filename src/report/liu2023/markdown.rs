@@ -50,6 +50,16 @@ fn change(p: &Paired) -> String {
     format!("{} [{:+.1}, {:+.1}]", pct(p.change_pct()), lo, hi).replace('-', "−")
 }
 
+/// "passive mean ± sd | network mean ± sd | change [CI]".
+fn paired_cells(p: &Paired) -> String {
+    format!(
+        "{} | {} | {}",
+        mean_sd(&p.passive),
+        mean_sd(&p.network),
+        change(p)
+    )
+}
+
 fn verdict(v: Option<Verdict>) -> &'static str {
     v.map(|v| v.name()).unwrap_or("")
 }
@@ -179,17 +189,12 @@ fn table4(s: &mut String, r: &Liu2023Results) {
         );
         for row in rows.iter().filter(|x| x.setup == setup) {
             let (_, short, unit) = METRICS[row.metric];
-            let (prms, pchange) = row
-                .paper
-                .map(|(a, b)| (num(a), pct(b)))
-                .unwrap_or_default();
+            let (prms, pchange) = row.paper.map(|(a, b)| (num(a), pct(b))).unwrap_or_default();
             let _ = writeln!(
                 s,
-                "| {} | {short} {unit} | {prms} | {pchange} | {} | {} | {} | {} |",
+                "| {} | {short} {unit} | {prms} | {pchange} | {} | {} |",
                 row.network,
-                mean_sd(&row.isdlab.passive),
-                mean_sd(&row.isdlab.network),
-                change(&row.isdlab),
+                paired_cells(&row.isdlab),
                 verdict(row.verdict)
             );
         }
@@ -338,11 +343,9 @@ fn fishhook(s: &mut String, r: &Liu2023Results) {
             let (_, label, unit) = row.metric;
             let _ = writeln!(
                 s,
-                "| {} | {label} {unit} | {} | {} | {} | {} |",
+                "| {} | {label} {unit} | {} | {} |",
                 row.network,
-                mean_sd(&row.isdlab.passive),
-                mean_sd(&row.isdlab.network),
-                change(&row.isdlab),
+                paired_cells(&row.isdlab),
                 row.verdict.name()
             );
         }
@@ -445,7 +448,11 @@ fn summary(s: &mut String, r: &Liu2023Results) {
                 .filter(|x| x.setup == setup && x.signal == k)
                 .flat_map(|x| [x.band_verdict, x.point_verdict])
                 .collect();
-            let _ = writeln!(s, "* {short} spectrum (band and 1 Hz): {}.", tally(v.iter()));
+            let _ = writeln!(
+                s,
+                "* {short} spectrum (band and 1 Hz): {}.",
+                tally(v.iter())
+            );
         }
         s.push('\n');
     }

@@ -21,7 +21,9 @@ use crate::files::{FileSet, WriteError};
 use crate::json::json_number;
 use crate::report::plots::{panels_plot, Panel, Series};
 use crate::studies::liu2023::paper::{METRICS, TABLE2_PASSIVE};
-use crate::studies::liu2023::{Liu2023Results, Paired, Setup, PSD_BAND_HZ, PSD_POINT_HZ, PSD_SIGNALS};
+use crate::studies::liu2023::{
+    Liu2023Results, Paired, Setup, PSD_BAND_HZ, PSD_POINT_HZ, PSD_SIGNALS,
+};
 use crate::studies::montecarlo::Summary;
 use crate::studies::scan::{csv_number, csv_text};
 
@@ -66,7 +68,8 @@ fn table2_csv(r: &Liu2023Results) -> String {
 }
 
 fn table4_csv(r: &Liu2023Results) -> String {
-    let mut s = format!("setup,network,metric,unit,paper_rms,paper_change_pct,{PAIRED_FIELDS},verdict\n");
+    let mut s =
+        format!("setup,network,metric,unit,paper_rms,paper_change_pct,{PAIRED_FIELDS},verdict\n");
     for row in r.table4() {
         let (name, _, unit) = METRICS[row.metric];
         let (a, b) = row.paper.unwrap_or((f64::NAN, f64::NAN));
@@ -121,7 +124,9 @@ fn quarter_car_csv(r: &Liu2023Results) -> String {
 }
 
 fn struts_csv(r: &Liu2023Results) -> String {
-    let mut s = String::from("network,corner,freq_hz,stiffness_n_per_m,damping_ns_per_m,stiffness_ratio,damping_ratio\n");
+    let mut s = String::from(
+        "network,corner,freq_hz,stiffness_n_per_m,damping_ns_per_m,stiffness_ratio,damping_ratio\n",
+    );
     for (name, st) in names(r).iter().zip(&r.struts) {
         for (k, corner) in ["front", "rear"].iter().enumerate() {
             let p = &r.struts[0][k];
@@ -163,7 +168,12 @@ fn psd_band_csv(r: &Liu2023Results) -> String {
     for row in r.spectra() {
         let (column, _, unit) = PSD_SIGNALS[row.signal];
         for (quantity, p, v, u) in [
-            ("band_power", &row.band, row.band_verdict, unit.trim_end_matches("/Hz")),
+            (
+                "band_power",
+                &row.band,
+                row.band_verdict,
+                unit.trim_end_matches("/Hz"),
+            ),
             ("psd_at_point", &row.at_point, row.point_verdict, unit),
         ] {
             s.push_str(&format!(
@@ -192,7 +202,10 @@ fn psd_mean_csv(r: &Liu2023Results) -> String {
     for runs in &r.setups {
         for (name, sp) in names.iter().zip(&runs.spectra) {
             for (i, f) in sp.mean[0].freq.iter().enumerate() {
-                let v = sp.mean.each_ref().map(|m| m.value.get(i).copied().unwrap_or(f64::NAN));
+                let v = sp
+                    .mean
+                    .each_ref()
+                    .map(|m| m.value.get(i).copied().unwrap_or(f64::NAN));
                 s.push_str(&format!(
                     "{},{},{},{}\n",
                     runs.setup.name(),

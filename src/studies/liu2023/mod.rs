@@ -141,10 +141,13 @@ impl Candidate {
             let (name, value) = part
                 .split_once('=')
                 .ok_or_else(|| bad(format!("'{part}' is not NAME=VALUE")))?;
-            let value: f64 = value
-                .trim()
-                .parse()
-                .map_err(|_| bad(format!("{} = '{}' is not a number", name.trim(), value.trim())))?;
+            let value: f64 = value.trim().parse().map_err(|_| {
+                bad(format!(
+                    "{} = '{}' is not a number",
+                    name.trim(),
+                    value.trim()
+                ))
+            })?;
             candidate.values.push((name.trim().to_string(), value));
         }
         // Names and ranges, as every set-up will apply them.
@@ -170,7 +173,11 @@ impl Candidate {
 
     /// "kf=11395, kr=17269, …".
     pub fn values_text(&self) -> String {
-        let v: Vec<String> = self.values.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        let v: Vec<String> = self
+            .values
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
         v.join(", ")
     }
 }
@@ -438,7 +445,11 @@ pub fn band_power(s: &Spectrum, lo: f64, hi: f64) -> f64 {
 pub fn psd_at(s: &Spectrum, f: f64) -> f64 {
     let k = s.freq.partition_point(|x| *x < f);
     if k == 0 || k >= s.len() {
-        return s.value.get(k.min(s.len().saturating_sub(1))).copied().unwrap_or(f64::NAN);
+        return s
+            .value
+            .get(k.min(s.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(f64::NAN);
     }
     let (f0, f1) = (s.freq[k - 1], s.freq[k]);
     let w = (f - f0) / (f1 - f0);
@@ -632,7 +643,8 @@ fn table2(
     ];
     let mut cutoff = study.clone();
     cutoff.road.n_min = Config::default().road.n_min;
-    let q = corner(&cutoff, passive, &study.suspension, true).map_err(network_error(&passive.name))?;
+    let q =
+        corner(&cutoff, passive, &study.suspension, true).map_err(network_error(&passive.name))?;
     Ok((rows, factor, q))
 }
 
