@@ -285,13 +285,30 @@ fn quarter_car(s: &mut String, r: &Liu2023Results) {
                     .is_some_and(|p| (p < 0.0) == (x.straight.direction() < 0))
             })
             .count();
+        let against: Vec<String> = mine
+            .iter()
+            .filter(|x| x.models_agree())
+            .filter(|x| {
+                x.paper_change_pct
+                    .is_some_and(|p| (p < 0.0) != (x.straight.direction() < 0))
+            })
+            .map(|x| format!("{} {}", x.network, METRICS[x.metric].1))
+            .collect();
         let _ = writeln!(
             s,
             "\nThe quarter-car and the 14-DOF straight run change {agree} of the {} \
              metrics the same way; {with_paper} of those {agree} the way the paper's Table 4 \
-             says.\n",
+             says.",
             mine.len()
         );
+        if !against.is_empty() {
+            let _ = writeln!(
+                s,
+                "The two models agree with each other and not with Table 4 on {}.",
+                against.join(", ")
+            );
+        }
+        s.push('\n');
     }
 }
 
