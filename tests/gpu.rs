@@ -118,7 +118,7 @@ fn a_traced_lane_history_ends_in_the_reported_state() {
             last.1[0], results[i].metrics.final_speed,
             "final speed is the last traced u"
         );
-        let ts = GpuBackend::trace_to_timeseries(&cfg, &lanes[i], rows, 10).expect("series");
+        let ts = GpuBackend::trace_to_timeseries(&cfg, &lanes[i], rows, 10, 10).expect("series");
         assert_eq!(ts.rows.len(), 101);
     }
 }

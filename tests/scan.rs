@@ -124,7 +124,10 @@ fn scan_rows_equal_single_runs_of_the_same_parameters() {
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}.png signature");
         let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
         let h = u32::from_be_bytes(png[20..24].try_into().unwrap());
-        assert_eq!((w, h), (1100, 540), "{name}.png size");
+        // The metric and its change against passive side by side; the
+        // final speed (not lower-is-better) alone.
+        let size = if name == "final_speed" { (860, 420) } else { (1480, 420) };
+        assert_eq!((w, h), size, "{name}.png size");
     }
     let json: serde_json::Value = serde_json::from_str(&read(&out.join("scan.json"))).unwrap();
     assert_eq!(json["points"], 12);
@@ -632,7 +635,7 @@ fn simulate_reports_monte_carlo_statistics_a_comparison_and_plots() {
     );
     let samples = read(&out.join("samples.csv"));
     assert_eq!(samples.lines().count(), 4, "header and three realisations");
-    for (name, size) in [("timeseries.png", (1460, 1180)), ("psd.png", (2080, 420))] {
+    for (name, size) in [("timeseries.png", (1480, 1180)), ("psd.png", (2100, 420))] {
         let png = std::fs::read(out.join(name)).expect("plot");
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}");
         let w = u32::from_be_bytes(png[16..20].try_into().unwrap());

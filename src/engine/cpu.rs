@@ -135,7 +135,9 @@ pub fn simulate_lane(
     let n = step_count(cfg);
     let mut x = initial_state(ctx, &cfg.initial);
     let mut acc = MetricAccumulator::default();
-    let mut ts = opts.record_every.map(|every| TimeSeries::new(every.max(1)));
+    let mut ts = opts
+        .record_every
+        .map(|every| TimeSeries::new(every.max(1), h));
     let mut diverged_at = None;
     for k in 0..=n {
         let t = k as f64 * h;
@@ -144,6 +146,7 @@ pub fn simulate_lane(
             acc.add(&ev.signals, x[PHI]);
         }
         if let Some(ts) = ts.as_mut() {
+            ts.push_accelerations(&ev.signals);
             if k % ts.every == 0 || k == n {
                 ts.push(t, &x, &ev.signals);
             }

@@ -132,6 +132,35 @@ impl Metrics {
     }
 }
 
+/// Readable descriptions of the metrics, in [`METRIC_NAMES`] order
+/// (without units).
+pub const METRIC_LABELS: [&str; METRIC_COUNT] = [
+    "Body acceleration RMS",
+    "Roll acceleration RMS",
+    "Pitch acceleration RMS",
+    "Suspension working space RMS, front left",
+    "Dynamic tire load RMS, front left",
+    "Peak load transfer ratio",
+    "Peak roll angle",
+    "Peak roll acceleration",
+    "Final speed",
+];
+
+/// "Body acceleration RMS (m/s²)" for `body_acc_rms`; the name itself
+/// for anything else.
+pub fn metric_label(name: &str) -> String {
+    match METRIC_NAMES.iter().position(|(n, _)| *n == name) {
+        Some(k) => format!("{} ({})", METRIC_LABELS[k], METRIC_NAMES[k].1),
+        None => name.to_string(),
+    }
+}
+
+/// Whether less of a metric is better: every metric but the final speed,
+/// which says how far the car got, not how well it rode.
+pub fn lower_is_better(name: &str) -> bool {
+    name != "final_speed"
+}
+
 /// Running sums of squares and peaks, in schema order.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct MetricAccumulator {

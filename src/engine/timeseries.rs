@@ -5,12 +5,18 @@ use crate::engine::dynamics::Signals;
 use crate::engine::state::{state_names, State, N_STATE};
 use crate::model::vehicle::CORNERS;
 
-/// Rows of (time, states, signals).
+/// Rows of (time, states, signals), and the three body accelerations at
+/// every step.
 #[derive(Clone, Debug)]
 pub struct TimeSeries {
     /// Recording interval in steps.
     pub every: usize,
+    /// The integration step, s.
+    pub dt: f64,
     pub rows: Vec<Vec<f64>>,
+    /// Heave, roll and pitch acceleration (m/s², rad/s², rad/s²) at every
+    /// step, whatever `every` is: the input of spectra.
+    pub accelerations: Vec<[f64; 3]>,
 }
 
 fn signal_names() -> Vec<String> {
@@ -85,11 +91,19 @@ fn signal_values(s: &Signals) -> Vec<f64> {
 }
 
 impl TimeSeries {
-    pub fn new(every: usize) -> TimeSeries {
+    pub fn new(every: usize, dt: f64) -> TimeSeries {
         TimeSeries {
             every,
+            dt,
             rows: Vec::new(),
+            accelerations: Vec::new(),
         }
+    }
+
+    /// Records the accelerations of one step (every step).
+    pub fn push_accelerations(&mut self, s: &Signals) {
+        self.accelerations
+            .push([s.heave_acc, s.roll_acc, s.pitch_acc]);
     }
 
     /// Column names with units.
@@ -114,15 +128,32 @@ impl TimeSeries {
         Some(self.rows.iter().map(|r| r[idx]).collect())
     }
 
-    /// CSV text.
+    /// CSV text. The time is the step index times dt, with as many
+    /// decimals as dt needs (1 ms: three), the same in every row.
     pub fn to_csv(&self) -> String {
         let mut out = Self::header().join(",");
         out.push('\n');
+        let decimals = decimals_of(self.dt);
         for r in &self.rows {
-            let line: Vec<String> = r.iter().map(|v| format!("{v}")).collect();
+            let mut line: Vec<String> = Vec::with_capacity(r.len());
+            if let Some(t) = r.first() {
+                let step = if self.dt > 0.0 { (t / self.dt).round() } else { 0.0 };
+                line.push(format!("{:.*}", decimals, step * self.dt));
+            }
+            line.extend(r.iter().skip(1).map(|v| format!("{v}")));
             out.push_str(&line.join(","));
             out.push('\n');
         }
         out
     }
+}
+
+/// The decimals a time step needs to be written exactly (at most 9).
+fn decimals_of(dt: f64) -> usize {
+    (0..=9)
+        .find(|&d| {
+            let scaled = dt * 10f64.powi(d as i32);
+            (scaled - scaled.round()).abs() < 1e-6 * scaled.abs().max(1.0)
+        })
+        .unwrap_or(9)
 }

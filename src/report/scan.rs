@@ -19,10 +19,10 @@ use std::path::Path;
 
 use serde_json::{json, Value};
 
-use crate::engine::metrics::METRIC_NAMES;
+use crate::engine::metrics::{lower_is_better, metric_label, METRIC_LABELS, METRIC_NAMES};
 use crate::files::FileSet;
 use crate::model::suspension::suspension_param;
-use crate::report::plots::{heat_map, lines_plot, Series};
+use crate::report::plots::{heat_map, panels_plot, Panel, Series, YAxis};
 use crate::studies::scan::{ScanError, SCAN_CSV, SCAN_JSON};
 
 /// Splits one CSV line into fields (double-quoted fields may hold commas).
@@ -89,12 +89,132 @@ fn axis_desc(a: &AxisInfo) -> String {
 }
 
 fn metric_desc(k: usize, statistical: bool, roads: u64) -> String {
-    let (name, unit) = METRIC_NAMES[k];
+    let label = metric_label(METRIC_NAMES[k].0);
     if statistical {
-        format!("mean {name} over {roads} realisations ({unit})")
+        format!("{label}, mean over {roads} roads")
     } else {
-        format!("{name} ({unit})")
+        label
     }
+}
+
+/// How far a change may go and stay on the change panel's scale, %.
+const SENSIBLE_CHANGE_PCT: f64 = 50.0;
+
+/// The change panel's range, %: the span of the changes within ±50 % of
+/// the networks whose median change lies within ±50 % (at least ±5 %,
+/// padded by a tenth). Everything beyond it is clipped to it and marked:
+/// the networks that leave it, and the single points of the others that do
+/// (a network that degenerates at one end of the axis).
+fn change_range(changes: &[Vec<(f64, f64)>]) -> (f64, f64) {
+    let (mut lo, mut hi) = (-5.0f64, 5.0f64);
+    for c in changes {
+        let mut values: Vec<f64> = c.iter().map(|p| p.1).filter(|v| v.is_finite()).collect();
+        if values.is_empty() {
+            continue;
+        }
+        values.sort_by(f64::total_cmp);
+        if values[values.len() / 2].abs() > SENSIBLE_CHANGE_PCT {
+            continue;
+        }
+        for v in values.into_iter().filter(|v| v.abs() <= SENSIBLE_CHANGE_PCT) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    let pad = 0.1 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+/// The panels of one metric of a sweep: its value against the axis (the
+/// passive reference dashed black on top; with realisations, the mean and
+/// its 95 % band) and, for a lower-is-better metric, its change against
+/// passive in % (clipped to [`change_range`]).
+#[allow(clippy::too_many_arguments)]
+fn sweep_panels(
+    order: &[String],
+    bins: &BTreeMap<String, Bins>,
+    xs: &[f64],
+    k: usize,
+    passive: f64,
+    statistical: bool,
+    roads: u64,
+    a: &AxisInfo,
+) -> Vec<Panel> {
+    let name = METRIC_NAMES[k].0;
+    let present: Vec<(&String, &Bins)> = order
+        .iter()
+        .filter_map(|t| bins.get(t).map(|b| (t, b)))
+        .collect();
+    let line = |b: &Bins| -> Vec<(f64, f64)> {
+        xs.iter().enumerate().map(|(i, x)| (*x, b.mean(i, k))).collect()
+    };
+    let mut series: Vec<Series> = present
+        .iter()
+        .map(|(t, b)| Series {
+            name: t.to_string(),
+            points: line(b),
+            dashed: t.as_str() == "passive",
+            band: xs
+                .iter()
+                .enumerate()
+                .filter_map(|(i, x)| b.interval(i, k).map(|(lo, hi)| (*x, lo, hi)))
+                .collect(),
+        })
+        .collect();
+    let ends = (xs[0], *xs.last().unwrap_or(&xs[0]));
+    if !order.iter().any(|t| t == "passive") && passive.is_finite() {
+        series.push(Series {
+            name: "passive".into(),
+            points: vec![(ends.0, passive), (ends.1, passive)],
+            dashed: true,
+            ..Series::default()
+        });
+    }
+    let mut panels = vec![Panel {
+        title: METRIC_LABELS[k].to_string(),
+        x_desc: axis_desc(a),
+        y_desc: metric_desc(k, statistical, roads),
+        series,
+        ..Panel::default()
+    }];
+    if lower_is_better(name) && passive.is_finite() && passive != 0.0 {
+        let mut changes: Vec<Series> = present
+            .iter()
+            .filter(|(t, _)| t.as_str() != "passive")
+            .map(|(t, b)| Series {
+                name: t.to_string(),
+                points: line(b)
+                    .into_iter()
+                    .map(|(x, v)| (x, 100.0 * (v / passive - 1.0)))
+                    .collect(),
+                ..Series::default()
+            })
+            .collect();
+        let range = change_range(&changes.iter().map(|s| s.points.clone()).collect::<Vec<_>>());
+        // Passive in the legend's place of the first panel, at 0 %.
+        let at = order.iter().position(|t| t == "passive").unwrap_or(changes.len());
+        changes.insert(
+            at.min(changes.len()),
+            Series {
+                name: "passive".into(),
+                points: vec![(ends.0, 0.0), (ends.1, 0.0)],
+                dashed: true,
+                ..Series::default()
+            },
+        );
+        panels.push(Panel {
+            title: format!("{} against passive", METRIC_LABELS[k]),
+            x_desc: axis_desc(a),
+            y_desc: if statistical {
+                format!("change of the mean over {roads} roads (%)")
+            } else {
+                "change against passive (%)".into()
+            },
+            series: changes,
+            y_axis: YAxis::Clip(range.0, range.1),
+        });
+    }
+    panels
 }
 
 /// A file-name-safe form of a topology name.
@@ -104,11 +224,16 @@ fn safe(name: &str) -> String {
         .collect()
 }
 
-/// Per topology, per bin: sums and counts of every metric.
+/// Per topology, per bin: sums and counts of every metric (of its mean
+/// over the realisations, in a statistical scan) and of its 95 % interval's
+/// bounds.
 struct Bins {
     nx: usize,
     sums: Vec<[f64; METRIC_NAMES.len()]>,
     counts: Vec<[u32; METRIC_NAMES.len()]>,
+    /// Sums of the interval's low and high bounds (statistical scans).
+    ci: Vec<[(f64, f64); METRIC_NAMES.len()]>,
+    ci_counts: Vec<[u32; METRIC_NAMES.len()]>,
 }
 
 impl Bins {
@@ -117,6 +242,8 @@ impl Bins {
             nx,
             sums: vec![[0.0; METRIC_NAMES.len()]; nx * ny],
             counts: vec![[0; METRIC_NAMES.len()]; nx * ny],
+            ci: vec![[(0.0, 0.0); METRIC_NAMES.len()]; nx * ny],
+            ci_counts: vec![[0; METRIC_NAMES.len()]; nx * ny],
         }
     }
 
@@ -126,6 +253,15 @@ impl Bins {
         } else {
             self.sums[cell][k] / self.counts[cell][k] as f64
         }
+    }
+
+    /// The bin's mean 95 % interval, where the scan has one.
+    fn interval(&self, cell: usize, k: usize) -> Option<(f64, f64)> {
+        let n = self.ci_counts[cell][k];
+        (n > 0).then(|| {
+            let (lo, hi) = self.ci[cell][k];
+            (lo / n as f64, hi / n as f64)
+        })
     }
 }
 
@@ -183,6 +319,16 @@ fn read_bins(
             }
         })
         .collect();
+    let ci_cols: Vec<Option<(usize, usize)>> = METRIC_NAMES
+        .iter()
+        .map(|(n, _)| {
+            if statistical {
+                index(&format!("{n}_ci95_low")).zip(index(&format!("{n}_ci95_high")))
+            } else {
+                None
+            }
+        })
+        .collect();
     let mut out: BTreeMap<String, Bins> = BTreeMap::new();
     for line in lines {
         let line = line.map_err(|source| ScanError::Io {
@@ -210,6 +356,14 @@ fn read_bins(
             if let Some(v) = c.and_then(num).filter(|v| v.is_finite()) {
                 bins.sums[cell][k] += v;
                 bins.counts[cell][k] += 1;
+            }
+            if let Some((lo, hi)) = ci_cols[k]
+                .and_then(|(a, b)| num(a).zip(num(b)))
+                .filter(|(a, b)| a.is_finite() && b.is_finite())
+            {
+                bins.ci[cell][k].0 += lo;
+                bins.ci[cell][k].1 += hi;
+                bins.ci_counts[cell][k] += 1;
             }
         }
     }
@@ -258,6 +412,9 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
                 let b = &bins[t];
                 let mut metrics = serde_json::Map::new();
                 for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+                    if !lower_is_better(name) {
+                        continue;
+                    }
                     metrics.insert(
                         name.to_string(),
                         improvement(&xs, |i| b.mean(i, k), passive[k]),
@@ -267,41 +424,10 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
             }
             summary = json!({"axis": a.label, "against": "passive at the base parameters", "topologies": per_topology});
             for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
-                let mut series: Vec<Series> = order
-                    .iter()
-                    .filter_map(|t| bins.get(t).map(|b| (t, b)))
-                    .map(|(t, b)| Series {
-                        name: t.clone(),
-                        points: xs
-                            .iter()
-                            .enumerate()
-                            .map(|(i, x)| (*x, b.mean(i, k)))
-                            .collect(),
-                        dashed: false,
-                    })
-                    .collect();
-                if !order.iter().any(|t| t == "passive") && passive[k].is_finite() {
-                    series.push(Series {
-                        name: "passive".into(),
-                        points: vec![
-                            (xs[0], passive[k]),
-                            (*xs.last().unwrap_or(&xs[0]), passive[k]),
-                        ],
-                        dashed: true,
-                    });
-                }
                 let file = format!("{name}.png");
-                let title = format!("{} against {}, {context}", METRIC_NAMES[k].0, a.label);
-                set.drawn(&file, |p| {
-                    lines_plot(
-                        p,
-                        &title,
-                        &axis_desc(a),
-                        &metric_desc(k, statistical, roads),
-                        &series,
-                        false,
-                    )
-                })?;
+                let panels = sweep_panels(&order, &bins, &xs, k, passive[k], statistical, roads, a);
+                let title = format!("{} against {}, {context}", METRIC_LABELS[k], a.label);
+                set.drawn(&file, |p| panels_plot(p, &title, &panels, panels.len()))?;
                 plots.push(file);
             }
         }
@@ -331,8 +457,9 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
                     } else {
                         format!("{name}.png")
                     };
-                    let title = format!("{t}: {name}, {context}");
-                    let reference = passive[k].is_finite().then_some(("passive", passive[k]));
+                    let title = format!("{t}: {}, {context}", METRIC_LABELS[k]);
+                    let reference = (passive[k].is_finite() && lower_is_better(name))
+                        .then_some(("passive", passive[k]));
                     set.drawn(&file, |p| {
                         heat_map(
                             p,
@@ -443,6 +570,20 @@ pub fn summary_table(json: &Value) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_change_panel_spans_the_sensible_networks_and_clips_the_rest() {
+        let line = |v: &[f64]| v.iter().enumerate().map(|(i, v)| (i as f64, *v)).collect();
+        // A network within ±20 % but +260 % at one end, one near −3 %, one
+        // far off (+1500 %): the range covers −5 … +20 (at least ±5 %),
+        // padded by a tenth.
+        let (lo, hi) = change_range(&[
+            line(&[260.0, 20.0, 10.0, 5.0]),
+            line(&[-3.0, -2.0, -1.0, -1.0]),
+            line(&[1500.0, 2000.0, 1800.0, 1700.0]),
+        ]);
+        assert!((lo - (-5.0 - 2.5)).abs() < 1e-9 && (hi - (20.0 + 2.5)).abs() < 1e-9, "{lo} {hi}");
+    }
 
     #[test]
     fn csv_lines_split_with_quotes() {

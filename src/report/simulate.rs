@@ -9,7 +9,7 @@ use std::path::Path;
 use crate::dsp::Spectrum;
 use crate::engine::timeseries::TimeSeries;
 use crate::files::{FileSet, WriteError};
-use crate::report::plots::{panels_plot, Panel, Series};
+use crate::report::plots::{panels_plot, Panel, Series, YAxis};
 use crate::studies::simulate::SimulationOutput;
 
 /// The three accelerations' PSD columns.
@@ -19,16 +19,24 @@ const PSD_SIGNALS: [(&str, &str, &str); 3] = [
     ("pitch_acc_radps2", "pitch acceleration", "(rad/s²)²/Hz"),
 ];
 
-/// Welch PSDs of the three accelerations of a time series recorded every
-/// `every` steps of `dt`.
-fn spectra(ts: &TimeSeries, dt: f64) -> [Spectrum; 3] {
-    let sample_rate = 1.0 / (dt * ts.every as f64);
-    let cols = PSD_SIGNALS.map(|(c, _, _)| ts.column(c).unwrap_or_default());
-    let n = cols[0].len();
-    // Segments of about a quarter of the record (at least 16 samples,
-    // a power of two) give ~7 averages with 50 % overlap.
-    let seg = (n / 4).max(16).next_power_of_two().min(n.max(1));
-    cols.map(|c| crate::dsp::welch_psd(&c, sample_rate, seg))
+/// The finest bin spacing the spectra may have, Hz.
+pub const PSD_RESOLUTION_HZ: f64 = 0.25;
+
+/// Welch PSDs of the three accelerations of a time series, from their
+/// full-rate samples (every step, whatever `every` is): segments of the
+/// power of two that resolves [`PSD_RESOLUTION_HZ`] (4096 samples at 1 ms),
+/// or the whole record where it is shorter (0.25 Hz over 4 s).
+fn spectra(ts: &TimeSeries) -> [Spectrum; 3] {
+    let sample_rate = 1.0 / ts.dt;
+    let seg = ((sample_rate / PSD_RESOLUTION_HZ).ceil() as usize)
+        .next_power_of_two()
+        .max(16);
+    let n = ts.accelerations.len();
+    let seg = seg.min(n.max(1));
+    [0, 1, 2].map(|k| {
+        let x: Vec<f64> = ts.accelerations.iter().map(|a| a[k]).collect();
+        crate::dsp::welch_psd(&x, sample_rate, seg)
+    })
 }
 
 /// Welch power spectral densities of the body heave, roll and pitch
@@ -40,8 +48,7 @@ pub fn acceleration_psd_csv(out: &SimulationOutput) -> Option<String> {
 
 /// The three accelerations' PSDs of a run with a time series.
 fn spectra_of(o: &SimulationOutput) -> Option<[Spectrum; 3]> {
-    let ts = o.timeseries.as_ref()?;
-    Some(spectra(ts, o.request.config.integrator.dt))
+    Some(spectra(o.timeseries.as_ref()?))
 }
 
 /// psd.csv of the three spectra, 0–15 Hz.
@@ -130,9 +137,11 @@ fn time_histories(out: &SimulationOutput, path: &Path) -> Result<(), String> {
                         name: label(o),
                         points: t.into_iter().zip(y).map(|(t, y)| (t, y * scale)).collect(),
                         dashed,
+                        ..Series::default()
                     })
                 })
                 .collect(),
+            ..Panel::default()
         })
         .collect();
     let cfg = &out.request.config;
@@ -175,8 +184,10 @@ fn psd_plot(out: &SimulationOutput, own: [Spectrum; 3], path: &Path) -> Result<(
                         .map(|(f, v)| (*f, *v))
                         .collect(),
                     dashed: *dashed,
+                    ..Series::default()
                 })
                 .collect(),
+            y_axis: YAxis::Log,
         })
         .collect();
     panels_plot(

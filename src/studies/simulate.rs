@@ -172,6 +172,10 @@ pub fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, Engine
     })
 }
 
+/// The most steps a GPU time series traces at every step (about 70 MB of
+/// states); longer runs trace every `--every` steps.
+pub const FULL_RATE_TRACE_STEPS: usize = 200_000;
+
 /// Runs one simulation on the GPU backend. With a time series requested,
 /// the lane's states come from the GPU and its derived signals are
 /// evaluated from them on the host.
@@ -193,12 +197,20 @@ pub fn run_simulation_gpu(
     } else {
         vec![]
     };
-    let (results, traces) = gpu.evaluate_traced(&req.config, &lanes, &traced, every)?;
+    // Every step where the trace stays small, so that the spectra see the
+    // full-rate signal whatever `every` is; beyond, every `every` steps.
+    let trace_every = if req.config.step_count() <= FULL_RATE_TRACE_STEPS {
+        1
+    } else {
+        every
+    };
+    let (results, traces) = gpu.evaluate_traced(&req.config, &lanes, &traced, trace_every)?;
     let timeseries = match traces.get(&0) {
         Some(rows) => Some(GpuBackend::trace_to_timeseries(
             &req.config,
             &lane,
             rows,
+            trace_every,
             every,
         )?),
         None => None,

@@ -638,21 +638,30 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// A lane's time series from its GPU state history: the states are the
-    /// GPU's (f32), the derived signals are evaluated from them on the host.
+    /// A lane's time series from its GPU state history (`rows`, recorded
+    /// every `traced` steps): the states are the GPU's (f32), the derived
+    /// signals are evaluated from them on the host. Every row's
+    /// accelerations are kept; the rows themselves every `every` steps
+    /// (a multiple of `traced`) and the last.
     pub fn trace_to_timeseries(
         cfg: &Config,
         lane: &Lane,
         rows: &[(f64, State)],
+        traced: usize,
         every: usize,
     ) -> Result<TimeSeries, EngineError> {
         let ctx = ModelContext::new(cfg);
         let model = LaneModel::build(lane, &cfg.vehicle, cfg.integrator.dt)?;
         let road = make_road(cfg, &ctx, lane.road_seed)?;
-        let mut ts = TimeSeries::new(every.max(1));
-        for (t, x) in rows {
+        let traced = traced.max(1);
+        let keep = (every.max(1) / traced).max(1);
+        let mut ts = TimeSeries::new(keep * traced, cfg.integrator.dt);
+        for (i, (t, x)) in rows.iter().enumerate() {
             let ev = derivatives(&ctx, &model, &road, *t, x);
-            ts.push(*t, x, &ev.signals);
+            ts.push_accelerations(&ev.signals);
+            if i % keep == 0 || i + 1 == rows.len() {
+                ts.push(*t, x, &ev.signals);
+            }
         }
         Ok(ts)
     }

@@ -7,38 +7,12 @@ use crate::studies::liu2023::paper::{self, METRICS, OPTIMA, TABLE2_PASSIVE};
 use crate::studies::liu2023::{
     Liu2023Results, Paired, Setup, Verdict, PSD_BAND_HZ, PSD_POINT_HZ, PSD_SIGNALS,
 };
+use crate::report::format::{num, pct};
 use crate::studies::montecarlo::Summary;
-
-/// A number to 4 significant digits (scientific below 10⁻³); "—" where
-/// not finite.
-pub fn num(v: f64) -> String {
-    if !v.is_finite() {
-        return "—".into();
-    }
-    if v != 0.0 && v.abs() < 1e-3 {
-        return format!("{v:.3e}");
-    }
-    let digits = if v == 0.0 {
-        0
-    } else {
-        v.abs().log10().floor() as i32
-    };
-    let decimals = (3 - digits).clamp(0, 8) as usize;
-    format!("{v:.decimals$}").replace('-', "−")
-}
 
 /// "mean ± sd".
 fn mean_sd(s: &Summary) -> String {
     format!("{} ± {}", num(s.mean), num(s.sd))
-}
-
-/// A change in %, signed, one decimal.
-pub fn pct(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:+.1} %").replace('-', "−")
-    } else {
-        "—".into()
-    }
 }
 
 /// The change and its 95 % interval: "−24.7 % [−26.0, −23.4]".
@@ -472,22 +446,5 @@ fn summary(s: &mut String, r: &Liu2023Results) {
             );
         }
         s.push('\n');
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn numbers_keep_four_significant_digits() {
-        assert_eq!(num(0.39664), "0.3966");
-        assert_eq!(num(1.0921), "1.092");
-        assert_eq!(num(0.012215), "0.01222");
-        assert_eq!(num(-24.66), "−24.66");
-        assert_eq!(num(0.00032), "3.200e-4");
-        assert_eq!(num(f64::NAN), "—");
-        assert_eq!(pct(-24.66), "−24.7 %");
-        assert_eq!(pct(3.0), "+3.0 %");
     }
 }

@@ -19,7 +19,7 @@ use serde_json::{json, Value};
 
 use crate::files::{FileSet, WriteError};
 use crate::json::json_number;
-use crate::report::plots::{panels_plot, Panel, Series};
+use crate::report::plots::{panels_plot, Panel, Series, YAxis};
 use crate::studies::liu2023::paper::{METRICS, TABLE2_PASSIVE};
 use crate::studies::liu2023::{
     Liu2023Results, Paired, Setup, PSD_BAND_HZ, PSD_POINT_HZ, PSD_SIGNALS,
@@ -240,6 +240,7 @@ fn psd_plot(r: &Liu2023Results, path: &Path) -> Result<(), String> {
                         .map(|(f, v)| (*f, *v))
                         .collect(),
                     dashed: i == 0,
+                    ..Series::default()
                 })
                 .collect();
             panels.push(Panel {
@@ -247,6 +248,7 @@ fn psd_plot(r: &Liu2023Results, path: &Path) -> Result<(), String> {
                 x_desc: "frequency (Hz)".into(),
                 y_desc: format!("PSD ({unit})"),
                 series,
+                y_axis: YAxis::Log,
             });
         }
     }

@@ -14,7 +14,9 @@ use std::sync::Once;
 
 use plotters::prelude::*;
 
+mod lines;
 mod scatter;
+pub use lines::*;
 pub use scatter::*;
 
 static FONT: Once = Once::new();
@@ -58,6 +60,8 @@ pub struct AxisTicks {
     /// Digits after the point (of the mantissa, when scientific).
     pub decimals: usize,
     pub scientific: bool,
+    /// A decade axis: positions are log10 of the values, labels the values.
+    pub log: bool,
 }
 
 impl AxisTicks {
@@ -94,11 +98,50 @@ impl AxisTicks {
             ticks,
             decimals,
             scientific,
+            log: false,
         }
     }
 
-    /// The label of a value.
+    /// A decade axis over log10 positions `lo` … `hi`: ticks at 1 × 10^k,
+    /// and at 2 and 5 × 10^k where the range spans less than three
+    /// decades.
+    pub fn log(lo: f64, hi: f64) -> AxisTicks {
+        let (a, b) = (lo.floor() as i64, hi.ceil() as i64);
+        let fine = hi - lo < 3.0;
+        let mut ticks = Vec::new();
+        for k in a..=b {
+            for m in [1.0f64, 2.0, 5.0] {
+                if m > 1.0 && !fine {
+                    continue;
+                }
+                let t = k as f64 + m.log10();
+                if t >= lo - 1e-9 && t <= hi + 1e-9 {
+                    ticks.push(t);
+                }
+            }
+        }
+        AxisTicks {
+            lo,
+            hi,
+            ticks,
+            decimals: 0,
+            scientific: false,
+            log: true,
+        }
+    }
+
+    /// The label of a value (of a position, on a decade axis).
     pub fn label(&self, v: f64) -> String {
+        if self.log {
+            let value = 10f64.powf(v);
+            let k = (v + 1e-9).floor();
+            let mantissa = (value / 10f64.powf(k)).round();
+            return if (-3.0..5.0).contains(&k) {
+                format!("{:.*}", (-k).max(0.0) as usize, mantissa * 10f64.powf(k))
+            } else {
+                format!("{mantissa}e{k}")
+            };
+        }
         let v = if v.abs() < 1e-12 * (self.hi - self.lo).abs() {
             0.0
         } else {
@@ -169,45 +212,6 @@ pub const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
-/// One series of a line plot.
-pub struct Series {
-    pub name: String,
-    pub points: Vec<(f64, f64)>,
-    /// Dashed (a reference such as the passive suspension).
-    pub dashed: bool,
-}
-
-fn draw_legend<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    entries: &[(String, RGBColor, bool)],
-) -> Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
-    let font = ("sans-serif", 15).into_font();
-    for (k, (name, color, dashed)) in entries.iter().enumerate() {
-        let y = 70 + 24 * k as i32;
-        if *dashed {
-            for s in 0..3 {
-                area.draw(&PathElement::new(
-                    vec![(8 + 10 * s, y), (14 + 10 * s, y)],
-                    color.stroke_width(2),
-                ))
-                .map_err(err)?;
-            }
-        } else {
-            area.draw(&PathElement::new(
-                vec![(8, y), (36, y)],
-                color.stroke_width(3),
-            ))
-            .map_err(err)?;
-        }
-        area.draw(&Text::new(name.clone(), (44, y - 8), font.clone()))
-            .map_err(err)?;
-    }
-    Ok(())
-}
-
 /// Which grid lines a chart draws.
 #[derive(Clone, Copy, PartialEq)]
 enum Grid {
@@ -266,134 +270,6 @@ where
     }
     mesh.draw().map_err(err)?;
     Ok(chart)
-}
-
-/// Draws lines of y against x on `area`; returns the legend entries.
-fn draw_lines<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    title: &str,
-    x_desc: &str,
-    y_desc: &str,
-    series: &[Series],
-    x_integer: bool,
-) -> Result<Vec<(String, RGBColor, bool)>, String>
-where
-    DB::ErrorType: 'static,
-{
-    let all = || series.iter().flat_map(|s| s.points.iter());
-    let (x0, x1) = range_of(all().map(|p| p.0));
-    let (y0, y1) = range_of(all().map(|p| p.1));
-    let (xa, ya) = (
-        AxisTicks::new(x0, x1, x_integer),
-        AxisTicks::new(y0, y1, false),
-    );
-    let mut chart = ticked_chart(
-        area,
-        Some((title, 19)),
-        14,
-        86,
-        &xa,
-        &ya,
-        x_desc,
-        y_desc,
-        Grid::Ticks,
-    )?;
-    let mut entries = Vec::new();
-    let mut solid = 0;
-    for s in series {
-        let color = if s.dashed {
-            BLACK
-        } else {
-            solid += 1;
-            PALETTE[(solid - 1) % PALETTE.len()]
-        };
-        let pts: Vec<(f64, f64)> = s
-            .points
-            .iter()
-            .copied()
-            .filter(|p| p.1.is_finite())
-            .collect();
-        if s.dashed {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    pts.clone(),
-                    8,
-                    5,
-                    color.stroke_width(2),
-                ))
-                .map_err(err)?;
-        } else {
-            chart
-                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                .map_err(err)?;
-        }
-        if pts.len() <= 60 && !s.dashed {
-            chart
-                .draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))
-                .map_err(err)?;
-        }
-        entries.push((s.name.clone(), color, s.dashed));
-    }
-    Ok(entries)
-}
-
-/// Lines of y against x, one per series, legend beside the plot.
-/// `x_integer`: whole-number ticks on x (generations).
-pub fn lines_plot(
-    path: &Path,
-    title: &str,
-    x_desc: &str,
-    y_desc: &str,
-    series: &[Series],
-    x_integer: bool,
-) -> Result<(), String> {
-    ensure_font();
-    let legend_width = if series.len() > 1 { 200 } else { 0 };
-    let root = BitMapBackend::new(path, (900 + legend_width, 540)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let (plot_area, legend_area) = root.split_horizontally(900);
-    let entries = draw_lines(&plot_area, title, x_desc, y_desc, series, x_integer)?;
-    if series.len() > 1 {
-        draw_legend(&legend_area, &entries)?;
-    }
-    root.present().map_err(err)
-}
-
-/// One panel of [`panels_plot`].
-pub struct Panel {
-    pub title: String,
-    pub x_desc: String,
-    pub y_desc: String,
-    pub series: Vec<Series>,
-}
-
-/// Panels in a grid of `columns` columns (each 620 × 380), one legend
-/// beside them (the first panel's series names).
-pub fn panels_plot(
-    path: &Path,
-    title: &str,
-    panels: &[Panel],
-    columns: usize,
-) -> Result<(), String> {
-    ensure_font();
-    let columns = columns.max(1);
-    let rows = panels.len().div_ceil(columns).max(1);
-    let legend_width = 220;
-    let (w, h) = (620 * columns as u32 + legend_width, 380 * rows as u32 + 40);
-    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
-    let (grid, legend_area) = root.split_horizontally(620 * columns as u32);
-    let areas = grid.split_evenly((rows, columns));
-    let mut entries = Vec::new();
-    for (k, (area, p)) in areas.iter().zip(panels).enumerate() {
-        let e = draw_lines(area, &p.title, &p.x_desc, &p.y_desc, &p.series, false)?;
-        if k == 0 {
-            entries = e;
-        }
-    }
-    draw_legend(&legend_area, &entries)?;
-    root.present().map_err(err)
 }
 
 /// A colour of the viridis map, t in [0, 1].
@@ -513,22 +389,20 @@ pub fn heat_map(
             (i % stride_x == 0 && j % stride_y == 0).then(|| Circle::new((x, y), 2, WHITE.filled()))
         }))
         .map_err(err)?;
-    // Colour bar.
+    // Colour bar: ticks on its left, its description beside it on the right.
     let bar_ticks = AxisTicks::new(vlo, vhi, false);
     let mut bar = ChartBuilder::on(&bar_area)
         .margin_top(60)
         .margin_bottom(60)
-        .margin_right(20)
-        .y_label_area_size(110)
+        .margin_right(60)
+        .y_label_area_size(80)
         .build_cartesian_2d(0.0..1.0, coord(&bar_ticks))
         .map_err(err)?;
     let bf = |v: &f64| bar_ticks.label(*v);
     bar.configure_mesh()
         .disable_x_axis()
         .disable_mesh()
-        .y_desc(value_desc)
         .y_label_formatter(&bf)
-        .axis_desc_style(("sans-serif", 16))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(err)?;
@@ -539,6 +413,21 @@ pub fn heat_map(
         Rectangle::new([(0.0, a), (1.0, b)], viridis(t(a)).filled())
     }))
     .map_err(err)?;
+    let (bw, bh) = bar_area.dim_in_pixel();
+    let desc_font = ("sans-serif", 16)
+        .into_font()
+        .transform(FontTransform::Rotate90);
+    let desc_width = bar_area
+        .estimate_text_size(value_desc, &("sans-serif", 16).into_text_style(&bar_area))
+        .map(|(w, _)| w as i32)
+        .unwrap_or(0);
+    bar_area
+        .draw(&Text::new(
+            value_desc.to_string(),
+            (bw as i32 - 40, (bh as i32 - desc_width) / 2),
+            desc_font,
+        ))
+        .map_err(err)?;
     if let Some((name, r)) = reference {
         if r.is_finite() && r >= vlo && r <= vhi {
             bar.draw_series(std::iter::once(PathElement::new(
@@ -547,36 +436,15 @@ pub fn heat_map(
             )))
             .map_err(err)?;
         }
-        let note =
-            format!("white dots: below {name} ({r:.4e}); red line on the colour bar: {name}");
+        let note = format!(
+            "white dots: below {name} ({}); red line on the colour bar: {name}",
+            crate::report::format::num(r)
+        );
         note_area
             .draw(&Text::new(note, (90, 6), ("sans-serif", 14).into_font()))
             .map_err(err)?;
     }
     root.present().map_err(err)
-}
-
-/// A line plot of y against x (e.g. hypervolume per generation).
-pub fn line_plot(
-    path: &Path,
-    title: &str,
-    x_name: &str,
-    y_name: &str,
-    points: &[(f64, f64)],
-    x_integer: bool,
-) -> Result<(), String> {
-    lines_plot(
-        path,
-        title,
-        x_name,
-        y_name,
-        &[Series {
-            name: y_name.to_string(),
-            points: points.to_vec(),
-            dashed: false,
-        }],
-        x_integer,
-    )
 }
 
 #[cfg(test)]
