@@ -370,10 +370,16 @@ fn optimize_the_suspension_writes_passive_and_metric_columns() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     let pareto = std::fs::read_to_string(dir.join("pareto.csv")).unwrap();
+    // Every column name once: the objectives, then the other metrics.
+    let header = pareto.lines().next().unwrap();
     assert_eq!(
-        pareto.lines().next().unwrap(),
-        "kf,kr,cf,cr,bf,br,body_acc_rms,roll_acc_rms,pitch_acc_rms,cv,body_acc_rms,roll_acc_rms,pitch_acc_rms,dtl_rms,sws_rms"
+        header,
+        "kf,kr,cf,cr,bf,br,body_acc_rms,roll_acc_rms,pitch_acc_rms,cv,dtl_rms,sws_rms"
     );
+    let mut names: Vec<&str> = header.split(',').collect();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), header.split(',').count(), "{header}");
     let passive: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("passive.json")).unwrap()).unwrap();
     assert!(passive["metrics"]["body_acc_rms"].as_f64().unwrap() > 0.0);

@@ -56,6 +56,19 @@ pub trait Problem {
     fn obj_units(&self) -> Vec<String> {
         Vec::new()
     }
+    /// Axis labels of the objectives, in order (default: each name with
+    /// its unit).
+    fn obj_labels(&self) -> Vec<String> {
+        let units = self.obj_units();
+        self.obj_names()
+            .into_iter()
+            .enumerate()
+            .map(|(k, n)| match units.get(k) {
+                Some(u) if !u.is_empty() => format!("{n} ({u})"),
+                _ => n,
+            })
+            .collect()
+    }
     /// A reference point to mark in the plots, in objective space (the
     /// suspension problem's passive suspension; default none).
     fn reference_objectives(&self) -> Option<Vec<f64>> {

@@ -15,7 +15,6 @@ use plotters::style::RGBColor;
 use serde_json::json;
 
 use crate::engine::batch::BatchEvaluator;
-use crate::engine::metrics::METRIC_NAMES;
 use crate::files::FileSet;
 use crate::json::json_number;
 use crate::opt::nsga2::{dominates, pareto_set, Individual, RunState};
@@ -23,7 +22,9 @@ use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::OptError;
 use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
 use crate::studies::networks::{island_dir, SearchNetwork, SearchOutcome};
-use crate::studies::optimize::{SuspensionProblem, EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS};
+use crate::studies::optimize::{
+    objective_labels, SuspensionProblem, EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS,
+};
 use crate::studies::scan::{csv_number as number, csv_text};
 
 /// How many networks the combined-front plot names (the rest are grey).
@@ -60,14 +61,6 @@ fn extra_names(states: &[RunState]) -> Vec<String> {
         names.extend(SPREAD_METRICS.iter().map(|s| format!("{s}_sd")));
     }
     names
-}
-
-fn unit_of(name: &str) -> &'static str {
-    METRIC_NAMES
-        .iter()
-        .find(|(m, _)| *m == name)
-        .map(|(_, u)| *u)
-        .unwrap_or("")
 }
 
 /// The combined front: the feasible non-dominated points over every
@@ -281,10 +274,16 @@ pub fn write_search_results(
     set.bytes("history.csv", csv.as_bytes())?;
 
     // The plots.
-    let names: Vec<String> = OBJECTIVES
-        .iter()
-        .map(|o| format!("{o} ({})", unit_of(o)))
-        .collect();
+    // From the record, which a merge has too.
+    let fingerprint: serde_json::Value =
+        serde_json::from_str(&record.fingerprint).unwrap_or_default();
+    let mc = &fingerprint["monte_carlo"];
+    let names = objective_labels(mc["roads"].as_u64().map(|r| {
+        (
+            r as usize,
+            mc["perturb"].as_array().is_some_and(|p| !p.is_empty()),
+        )
+    }));
     let leading: Vec<usize> = {
         let mut by_share: Vec<&NetworkSummary> =
             ranked.iter().filter(|r| r.front_points > 0).collect();

@@ -11,20 +11,38 @@ use crate::opt::nsga2::{pareto_set, Individual};
 use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::{OptError, Problem};
 
+/// The extra values that go into the CSV: those not named like a variable
+/// or an objective (the suspension problem's extras repeat its objectives,
+/// and a column name appears once).
+fn kept_extras(problem: &dyn Problem) -> Vec<usize> {
+    let mut seen = problem.var_names();
+    seen.extend(problem.obj_names());
+    seen.push("cv".into());
+    problem
+        .extra_names()
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| !seen.contains(n))
+        .map(|(k, _)| k)
+        .collect()
+}
+
 fn csv_header(problem: &dyn Problem) -> String {
     let mut cols = problem.var_names();
     cols.extend(problem.obj_names());
     cols.push("cv".into());
-    cols.extend(problem.extra_names());
+    let extras = problem.extra_names();
+    cols.extend(kept_extras(problem).into_iter().map(|k| extras[k].clone()));
     cols.join(",")
 }
 
-fn csv_rows(members: &[&Individual]) -> String {
+fn csv_rows(members: &[&Individual], extras: &[usize]) -> String {
     let mut s = String::new();
     for m in members {
         let mut vals: Vec<String> = m.x.iter().chain(&m.f).map(|v| format!("{v}")).collect();
         vals.push(format!("{}", m.cv));
-        vals.extend(m.extra.iter().map(|v| {
+        vals.extend(extras.iter().map(|&k| {
+            let v = m.extra.get(k).copied().unwrap_or(f64::NAN);
             if v.is_finite() {
                 format!("{v}")
             } else {
@@ -69,15 +87,16 @@ pub fn write_results(
     // One set: the result files appear together or not at all.
     let mut set = FileSet::new(&req.out)?;
     let header = csv_header(problem);
+    let extras = kept_extras(problem);
     let pareto = pareto_set(&state.population);
     set.bytes(
         "pareto.csv",
-        format!("{header}\n{}", csv_rows(&pareto)).as_bytes(),
+        format!("{header}\n{}", csv_rows(&pareto, &extras)).as_bytes(),
     )?;
     let all: Vec<&Individual> = state.population.iter().collect();
     set.bytes(
         "population.csv",
-        format!("{header}\n{}", csv_rows(&all)).as_bytes(),
+        format!("{header}\n{}", csv_rows(&all, &extras)).as_bytes(),
     )?;
     let mut hist = String::from("generation,evaluations,feasible,hypervolume\n");
     for h in &state.history {
@@ -105,16 +124,7 @@ pub fn write_results(
         "context": req.context,
     });
     let run_json = serde_json::to_string_pretty(&run).unwrap_or_default() + "\n";
-    let units = problem.obj_units();
-    let names: Vec<String> = problem
-        .obj_names()
-        .into_iter()
-        .enumerate()
-        .map(|(k, n)| match units.get(k) {
-            Some(u) if !u.is_empty() => format!("{n} ({u})"),
-            _ => n,
-        })
-        .collect();
+    let names = problem.obj_labels();
     let reference = problem.reference_objectives();
     let pop_f: Vec<Vec<f64>> = state
         .population

@@ -419,7 +419,32 @@ impl SuspensionModel {
     }
 }
 
+impl SuspensionModel {
+    /// The objectives' axis labels (see [`objective_labels`]).
+    pub fn objective_labels(&self) -> Vec<String> {
+        objective_labels(self.monte_carlo.as_ref().map(|mc| (mc.roads, !mc.perturb.is_empty())))
+    }
+}
+
+/// The objectives' axis labels: "Body acceleration RMS (m/s²)", with
+/// ", mean over R roads" on a robust problem of R roads (", mean over R
+/// realisations" where parameters are perturbed too).
+pub fn objective_labels(robust: Option<(usize, bool)>) -> Vec<String> {
+    let over = match robust {
+        Some((roads, false)) => format!(", mean over {roads} roads"),
+        Some((roads, true)) => format!(", mean over {roads} realisations"),
+        None => String::new(),
+    };
+    OBJECTIVES
+        .iter()
+        .map(|o| format!("{}{over}", crate::engine::metrics::metric_label(o)))
+        .collect()
+}
+
 impl Problem for SuspensionProblem<'_> {
+    fn obj_labels(&self) -> Vec<String> {
+        self.objective_labels()
+    }
     fn obj_units(&self) -> Vec<String> {
         OBJECTIVES
             .iter()
