@@ -488,26 +488,28 @@ pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
 }
 
 /// Where a metric along one axis beats the reference: the best point, its
-/// change in %, and the axis range (first to last improving point) with
-/// the share of points inside it that improve.
+/// change in %, the intervals of consecutive points that improve on the
+/// reference (`improving_intervals`, [from, to] each), their outer ends
+/// (`improves_from`, `improves_to`) and the number of improving points.
 fn improvement(xs: &[f64], value: impl Fn(usize) -> f64, reference: f64) -> Value {
     let mut best: Option<(f64, f64)> = None;
-    let mut first = None;
-    let mut last = None;
+    let mut intervals: Vec<[f64; 2]> = Vec::new();
+    let mut open = false;
     let mut better = 0usize;
     for (i, &x) in xs.iter().enumerate() {
         let v = value(i);
-        if !v.is_finite() {
-            continue;
-        }
-        if best.is_none_or(|(_, b)| v < b) {
+        if v.is_finite() && best.is_none_or(|(_, b)| v < b) {
             best = Some((x, v));
         }
-        if reference.is_finite() && v < reference {
-            first.get_or_insert(x);
-            last = Some(x);
+        let improves = v.is_finite() && reference.is_finite() && v < reference;
+        if improves {
             better += 1;
+            match intervals.last_mut() {
+                Some(last) if open => last[1] = x,
+                _ => intervals.push([x, x]),
+            }
         }
+        open = improves;
     }
     let pct = |v: f64| {
         if reference.is_finite() && reference != 0.0 {
@@ -520,14 +522,17 @@ fn improvement(xs: &[f64], value: impl Fn(usize) -> f64, reference: f64) -> Valu
         "best_at": best.map(|b| b.0),
         "best": best.map(|b| b.1),
         "best_change_pct": best.map(|b| pct(b.1)).unwrap_or(Value::Null),
-        "improves_from": first,
-        "improves_to": last,
+        "improving_intervals": intervals,
+        "improves_from": intervals.first().map(|i| i[0]),
+        "improves_to": intervals.last().map(|i| i[1]),
         "improving_points": better,
         "points": xs.len(),
     })
 }
 
-/// A readable table of a sweep's summary (BA, RA, PA, SWS, DTL).
+/// A readable table of a sweep's summary (BA, RA, PA, SWS, DTL): per
+/// topology and metric the best change against passive, where it lies,
+/// and every interval of the axis that improves on passive.
 pub fn summary_table(json: &Value) -> String {
     let Some(tops) = json["summary"]["topologies"].as_object() else {
         return String::new();
@@ -540,29 +545,44 @@ pub fn summary_table(json: &Value) -> String {
         "sws_rms",
         "dtl_rms",
     ];
-    let mut s =
-        format!("best change against passive (%) and the {axis} range that improves on it\n");
-    s.push_str(&format!("{:<10}", "topology"));
-    for m in metrics {
-        s.push_str(&format!(" {m:>24}"));
-    }
-    s.push('\n');
+    // Axis values as the grid states them (500, 1.5).
+    let number = |v: f64| format!("{v}");
+    let mut s = format!(
+        "{:<10} {:<14} {:>12} {:>10}  {axis} intervals that improve on passive\n",
+        "topology", "metric", "best change", "at"
+    );
     for (t, v) in tops {
-        s.push_str(&format!("{t:<10}"));
         for m in metrics {
             let e = &v[m];
-            let cell = match (
-                e["best_change_pct"].as_f64(),
-                e["improves_from"].as_f64(),
-                e["improves_to"].as_f64(),
-            ) {
-                (Some(p), Some(a), Some(b)) => format!("{p:+.1} [{a:.0}, {b:.0}]"),
-                (Some(p), _, _) => format!("{p:+.1} [none]"),
-                _ => "-".into(),
+            let (change, at) = match (e["best_change_pct"].as_f64(), e["best_at"].as_f64()) {
+                (Some(p), Some(a)) => (format!("{p:+.1} %"), number(a)),
+                _ => ("-".into(), "-".into()),
             };
-            s.push_str(&format!(" {cell:>24}"));
+            let intervals: Vec<String> = e["improving_intervals"]
+                .as_array()
+                .map(|a| {
+                    a.iter()
+                        .map(|i| {
+                            let (lo, hi) = (
+                                i[0].as_f64().unwrap_or(f64::NAN),
+                                i[1].as_f64().unwrap_or(f64::NAN),
+                            );
+                            if lo == hi {
+                                number(lo)
+                            } else {
+                                format!("{}–{}", number(lo), number(hi))
+                            }
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
+            let improves = if intervals.is_empty() {
+                "none".to_string()
+            } else {
+                intervals.join(", ")
+            };
+            s.push_str(&format!("{t:<10} {m:<14} {change:>12} {at:>10}  {improves}\n"));
         }
-        s.push('\n');
     }
     s
 }
@@ -619,6 +639,20 @@ mod tests {
         assert_eq!(e["improves_from"], 1.0);
         assert_eq!(e["improves_to"], 3.0);
         assert_eq!(e["improving_points"], 3);
+        assert_eq!(e["improving_intervals"], json!([[1.0, 3.0]]));
         assert!((e["best_change_pct"].as_f64().unwrap() + 20.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_gap_splits_the_improving_intervals() {
+        // Improves at 1–2 and 4, not at 3 (nor where the value is NaN).
+        let xs = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0];
+        let v = [1.0, 0.9, 0.8, 1.2, 0.95, f64::NAN];
+        let e = improvement(&xs, |i| v[i], 1.0);
+        assert_eq!(e["improving_intervals"], json!([[1.0, 2.0], [4.0, 4.0]]));
+        assert_eq!((e["improves_from"].as_f64(), e["improves_to"].as_f64()), (Some(1.0), Some(4.0)));
+        assert_eq!(e["improving_points"], 3);
+        let table = summary_table(&json!({"summary": {"axis": "inertance", "topologies": {"L1": {"sws_rms": e}}}}));
+        assert!(table.contains("1–2, 4"), "{table}");
     }
 }
