@@ -564,6 +564,52 @@ fn the_slurm_script_runs_the_shards_and_names_the_merge() {
         "{script}"
     );
     assert!(script.contains(" merge "), "{script}");
+    // One backend, written once; the cpu tasks take the task's CPUs.
+    assert_eq!(script.matches("--backend").count(), 2, "the comment and the command: {script}");
+    assert!(script.contains("--backend cpu"), "{script}");
+    assert!(
+        script.contains("${SLURM_CPUS_PER_TASK:+--threads \"$SLURM_CPUS_PER_TASK\"}"),
+        "{script}"
+    );
+    // Without --backend the script still names it (cpu, every command's
+    // default), so no task decides for itself.
+    let (code, script, err) = isdlab(&[
+        "slurm-script",
+        "--shards",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--isdlab",
+        env!("CARGO_BIN_EXE_isdlab"),
+        "--",
+        "--inertance",
+        "0:5000:3",
+        "--topology",
+        "L4",
+        "--duration",
+        "0.2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(script.contains("--backend cpu"), "{script}");
+    // A task requeued after it finished does not compute its shard again.
+    let job = out.join("job.sh");
+    std::fs::write(&job, &script).unwrap();
+    let task = || {
+        let status = std::process::Command::new("bash")
+            .arg(&job)
+            .env("SLURM_ARRAY_TASK_ID", "1")
+            .env_remove("SLURM_CPUS_PER_TASK")
+            .status()
+            .expect("bash");
+        assert!(status.success());
+    };
+    task();
+    let csv = out.join("shard-1").join("scan.csv");
+    let first = std::fs::metadata(&csv).and_then(|m| m.modified()).expect("scan.csv");
+    std::thread::sleep(std::time::Duration::from_millis(20));
+    task();
+    let again = std::fs::metadata(&csv).and_then(|m| m.modified()).expect("scan.csv");
+    assert_eq!(first, again, "the finished shard was computed again");
     let (code, _, err) = isdlab(&[
         "slurm-script",
         "--shards",

@@ -68,8 +68,8 @@ pub struct ScanArgs {
     /// TOML file overriding any default.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Backend: cpu, gpu or auto (the fastest on this machine).
-    #[arg(long, default_value = "auto")]
+    /// Backend: cpu (the default of every command: the f64 reference), gpu (f32, the best adapter) or auto (the fastest on this machine).
+    #[arg(long, default_value = "cpu")]
     pub backend: String,
     /// Integration step, s.
     #[arg(long)]
@@ -248,7 +248,7 @@ pub struct OptimizeArgs {
     /// Seed of the optimiser.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Backend of the suspension problem: cpu, gpu or auto.
+    /// Backend of the suspension problem: cpu (the default of every command: the f64 reference), gpu (f32, the best adapter) or auto (the fastest on this machine).
     #[arg(long, default_value = "cpu")]
     pub backend: String,
     /// Output directory.
@@ -333,7 +333,7 @@ pub struct SimulateArgs {
     /// Initial speed, m/s.
     #[arg(long)]
     pub speed: Option<f64>,
-    /// Backend: cpu, gpu or auto (a real GPU when present, else cpu).
+    /// Backend: cpu (the default of every command: the f64 reference), gpu (f32, the best adapter) or auto (a real GPU when present, else cpu).
     #[arg(long, default_value = "cpu")]
     pub backend: String,
     /// Directory for timeseries.csv and metrics.json.

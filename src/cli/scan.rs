@@ -291,6 +291,8 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
     };
     let mut argv = vec!["isdlab".to_string()];
     argv.extend(args.scan_args.iter().cloned());
+    let backend: String;
+    let mut takes_threads = false;
     argv.extend(["--out".into(), args.out.display().to_string()]);
     argv.extend(["--shard".into(), format!("1/{}", args.shards)]);
     let what = if search { "the search's" } else { "the scan's" };
@@ -304,6 +306,7 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
             optimize: super::args::OptimizeArgs,
         }
         let probe = Probe::try_parse_from(&argv).map_err(parse_error)?.optimize;
+        backend = probe.backend.clone();
         if probe.networks.is_none() {
             return Err(Failure::input(
                 "the search's arguments need --networks (a budget such as b=1,k=2,c=2, or a list)",
@@ -324,8 +327,21 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
             #[command(flatten)]
             scan: ScanArgs,
         }
-        scan_spec(&Probe::try_parse_from(&argv).map_err(parse_error)?.scan)?;
+        let probe = Probe::try_parse_from(&argv).map_err(parse_error)?.scan;
+        scan_spec(&probe)?;
+        backend = probe.backend.clone();
+        takes_threads = probe.threads.is_none();
     }
+    // One backend for every task: `auto` is resolved here, once, and the
+    // script names the result (a node that calibrates for itself could
+    // choose another, and a merge refuses a mixed set).
+    let backend = if backend == "auto" {
+        let chosen = super::failure::open("auto", None, 1024)?.name();
+        eprintln!("isdlab: --backend auto chose {chosen} on this machine; every task runs --backend {chosen}");
+        chosen.to_string()
+    } else {
+        backend
+    };
     let exe = match &args.isdlab {
         Some(p) => p.clone(),
         None => std::env::current_exe().map_err(|e| Failure {
@@ -365,13 +381,15 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
     }
     s.push_str(&format!(
         "#\n# isdlab {what} in {n} shards: task I runs shard I/{n} into {out}/shard-I.\n\
-         # A requeued task resumes from its last checkpoint. When every task is\n\
+         # A requeued task resumes from its last checkpoint; one that had finished\n\
+         # returns at once. Every task runs --backend {backend}. When every task is\n\
          # done, combine them (the result is what one unsharded run writes):\n\
          #   {exe} merge {out}/shard-* --out {out}/merged\n\
          # or submit the merge after the array: sbatch --dependency=afterok:JOBID --wrap \"...\"\n\
          set -euo pipefail\n",
         exe = shell_quote(&exe.display().to_string()),
         out = out.display(),
+        backend = backend,
         what = if search {
             "optimize --networks"
         } else {
@@ -382,15 +400,24 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         "OUT={}/shard-${{SLURM_ARRAY_TASK_ID}}\n",
         shell_quote(&out.display().to_string())
     ));
+    // A checkpoint resumes; a finished shard, resumed, returns at once
+    // without computing anything again (a task requeued after it finished).
     let marker = if search {
-        "search.json"
+        "[ -f \"$OUT/search.json\" ]".to_string()
     } else {
-        "scan.progress.json"
+        "[ -f \"$OUT/scan.progress.json\" ] || [ -f \"$OUT/scan.json\" ]".to_string()
     };
     s.push_str(&format!(
-        "RESUME=\"\"\nif [ -f \"$OUT/{marker}\" ]; then RESUME=--resume; fi\n"
+        "RESUME=\"\"\nif {marker}; then RESUME=--resume; fi\n"
     ));
-    let scan_args: Vec<String> = args.scan_args.iter().map(|a| shell_quote(a)).collect();
+    let mut scan_args: Vec<String> = without_backend(&args.scan_args)
+        .iter()
+        .map(|a| shell_quote(a))
+        .collect();
+    scan_args.extend(["--backend".to_string(), shell_quote(&backend)]);
+    if takes_threads && backend == "cpu" {
+        scan_args.push("${SLURM_CPUS_PER_TASK:+--threads \"$SLURM_CPUS_PER_TASK\"}".into());
+    }
     let quiet = if args.scan_args.iter().any(|a| a == "--quiet") {
         ""
     } else {
@@ -413,6 +440,22 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         None => print!("{s}"),
     }
     Ok(())
+}
+
+/// The arguments without `--backend X` (or `--backend=X`).
+fn without_backend(args: &[String]) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut skip = false;
+    for a in args {
+        if skip {
+            skip = false;
+        } else if a == "--backend" {
+            skip = true;
+        } else if !a.starts_with("--backend=") {
+            out.push(a.clone());
+        }
+    }
+    out
 }
 
 fn absolute(p: &Path) -> std::path::PathBuf {
