@@ -493,6 +493,17 @@ fn bad_scan_input_is_an_error_naming_the_flag() {
             "vehicle.nope",
         ),
         (
+            vec![
+                "--inertance",
+                "0:10:3",
+                "--perturb",
+                "vehicle.h1=uniform:0.45:0.55",
+                "--out",
+                o,
+            ],
+            "add --roads R",
+        ),
+        (
             vec!["--inertance", "0:10:3", "--batch", "0", "--out", o],
             "--batch",
         ),

@@ -75,6 +75,12 @@ pub fn monte_carlo(
         perturb_seed,
     };
     mc.validate()?;
+    if !mc.perturb.is_empty() && roads < 2 {
+        return Err(Failure::input(format!(
+            "--perturb draws the uncertain parameters once per realisation; with --roads {roads} \
+             there is one draw and no spread to report: add --roads R (R ≥ 2)"
+        )));
+    }
     Ok(mc)
 }
 
