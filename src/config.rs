@@ -186,6 +186,58 @@ impl Overrides {
 }
 
 impl Config {
+    /// The settings that differ from the defaults, as (dotted key, value)
+    /// in key order (the topology and suspension values left out: a run
+    /// names those itself).
+    pub fn differences_from_default(&self) -> Vec<(String, String)> {
+        fn flatten(
+            prefix: &str,
+            v: &serde_json::Value,
+            out: &mut Vec<(String, serde_json::Value)>,
+        ) {
+            match v {
+                serde_json::Value::Object(m) => {
+                    for (k, x) in m {
+                        let key = if prefix.is_empty() {
+                            k.clone()
+                        } else {
+                            format!("{prefix}.{k}")
+                        };
+                        flatten(&key, x, out);
+                    }
+                }
+                other => out.push((prefix.to_string(), other.clone())),
+            }
+        }
+        let (mut mine, mut base) = (Vec::new(), Vec::new());
+        flatten(
+            "",
+            &serde_json::to_value(self).unwrap_or_default(),
+            &mut mine,
+        );
+        flatten(
+            "",
+            &serde_json::to_value(Config::default()).unwrap_or_default(),
+            &mut base,
+        );
+        let base: std::collections::BTreeMap<String, serde_json::Value> =
+            base.into_iter().collect();
+        let mut out: Vec<(String, String)> = mine
+            .into_iter()
+            .filter(|(k, _)| k != "topology" && !k.starts_with("suspension."))
+            .filter(|(k, v)| base.get(k) != Some(v))
+            .map(|(k, v)| {
+                let text = match &v {
+                    serde_json::Value::String(s) => s.clone(),
+                    other => other.to_string(),
+                };
+                (k, text)
+            })
+            .collect();
+        out.sort();
+        out
+    }
+
     /// The config of a run: the TOML file if one is given (fields left out
     /// keep their defaults), else the defaults, with `overrides` applied.
     /// Not yet validated.
@@ -316,6 +368,26 @@ fn merge_tables(base: &mut toml::Table, over: toml::Table) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_differences_from_the_defaults_name_each_changed_key() {
+        assert!(Config::default().differences_from_default().is_empty());
+        let mut cfg = Config::default();
+        cfg.vehicle.geometric_load_transfer = false;
+        cfg.integrator.dt = 0.0005;
+        cfg.topology = Some("L4".into());
+        let d = cfg.differences_from_default();
+        assert_eq!(
+            d,
+            vec![
+                ("integrator.dt".to_string(), "0.0005".to_string()),
+                (
+                    "vehicle.geometric_load_transfer".to_string(),
+                    "false".to_string()
+                ),
+            ]
+        );
+    }
     use crate::model::road::{RoadClass, RoadFrame};
 
     #[test]

@@ -2,6 +2,7 @@
 //! fsynced and renamed into place, so a crash or a full disk never leaves a
 //! half-written result behind.
 
+use std::collections::BTreeSet;
 use std::fs;
 use std::io::Write;
 use std::path::Path;
@@ -154,7 +155,9 @@ impl FileSet {
         Ok(())
     }
 
-    /// Renames every staged file into place and fsyncs the directory.
+    /// Renames every staged file into place, removes what an earlier run
+    /// wrote here and this one did not (see [`MANIFEST`]) and fsyncs the
+    /// directory.
     pub fn commit(mut self) -> Result<(), WriteError> {
         let staged = std::mem::take(&mut self.staged);
         for (k, (tmp, name)) in staged.iter().enumerate() {
@@ -165,8 +168,60 @@ impl FileSet {
                 return Err(self.fail(name, e));
             }
         }
+        let names: BTreeSet<String> = staged.into_iter().map(|(_, n)| n).collect();
+        self.own(names)?;
         sync_dir(&self.dir).map_err(|e| self.fail(".", e))
     }
+
+    /// Records the set's names in the directory's manifest. The first set
+    /// this process commits into a directory replaces the manifest of an
+    /// earlier run and removes the files it listed that this set did not
+    /// write (a heat map of an earlier grid beside a new sweep); later sets
+    /// of the same process add to it.
+    fn own(&self, names: BTreeSet<String>) -> Result<(), WriteError> {
+        let manifest = self.dir.join(MANIFEST);
+        let earlier: BTreeSet<String> = fs::read_to_string(&manifest)
+            .unwrap_or_default()
+            .lines()
+            .filter(|n| plain_name(n))
+            .map(str::to_string)
+            .collect();
+        let key = fs::canonicalize(&self.dir).unwrap_or_else(|_| self.dir.clone());
+        let first = OWNED
+            .lock()
+            .map(|mut owned| owned.insert(key))
+            .unwrap_or(true);
+        let keep: BTreeSet<String> = if first {
+            for stale in earlier.difference(&names) {
+                match fs::remove_file(self.dir.join(stale)) {
+                    Ok(()) => {}
+                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                    Err(e) => return Err(self.fail(stale, e)),
+                }
+            }
+            names
+        } else {
+            earlier.union(&names).cloned().collect()
+        };
+        let text: String = keep.iter().map(|n| format!("{n}\n")).collect();
+        write_atomic(&manifest, text.as_bytes()).map_err(|e| self.fail(MANIFEST, e))
+    }
+}
+
+/// The file in an output directory that names the files its last run
+/// wrote through [`FileSet`]s, one per line: what the next run into the
+/// directory removes where it writes other files. Files written otherwise
+/// (checkpoints, a scan's streamed rows) and a user's own files are never
+/// listed, so never removed.
+pub const MANIFEST: &str = ".isdlab-files";
+
+/// The directories this process has committed a set into.
+static OWNED: std::sync::Mutex<BTreeSet<std::path::PathBuf>> =
+    std::sync::Mutex::new(BTreeSet::new());
+
+/// A manifest line that names a file of the directory itself.
+fn plain_name(n: &str) -> bool {
+    !n.is_empty() && !n.starts_with('.') && !n.contains(['/', '\\']) && n != MANIFEST
 }
 
 impl Drop for FileSet {

@@ -59,7 +59,10 @@ fn crosscheck(
 ) -> isdlab::studies::crosscheck::CrosscheckReport {
     let adapter = g.adapter().clone();
     let report = run_crosscheck(g, adapter, cfg, lanes, seed).expect("crosscheck");
-    eprintln!("{}", report.table());
+    let table = report.table();
+    eprintln!("{table}");
+    // The allowance line names what the ratio is compared with.
+    assert!(table.contains("the threshold is 10×"), "{table}");
     assert_eq!(report.lanes, lanes);
     report
 }

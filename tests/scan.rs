@@ -126,7 +126,11 @@ fn scan_rows_equal_single_runs_of_the_same_parameters() {
         let h = u32::from_be_bytes(png[20..24].try_into().unwrap());
         // The metric and its change against passive side by side; the
         // final speed (not lower-is-better) alone.
-        let size = if name == "final_speed" { (860, 420) } else { (1480, 420) };
+        let size = if name == "final_speed" {
+            (860, 420)
+        } else {
+            (1480, 420)
+        };
         assert_eq!((w, h), size, "{name}.png size");
     }
     let json: serde_json::Value = serde_json::from_str(&read(&out.join("scan.json"))).unwrap();
@@ -576,7 +580,11 @@ fn the_slurm_script_runs_the_shards_and_names_the_merge() {
     );
     assert!(script.contains(" merge "), "{script}");
     // One backend, written once; the cpu tasks take the task's CPUs.
-    assert_eq!(script.matches("--backend").count(), 2, "the comment and the command: {script}");
+    assert_eq!(
+        script.matches("--backend").count(),
+        2,
+        "the comment and the command: {script}"
+    );
     assert!(script.contains("--backend cpu"), "{script}");
     assert!(
         script.contains("${SLURM_CPUS_PER_TASK:+--threads \"$SLURM_CPUS_PER_TASK\"}"),
@@ -616,10 +624,14 @@ fn the_slurm_script_runs_the_shards_and_names_the_merge() {
     };
     task();
     let csv = out.join("shard-1").join("scan.csv");
-    let first = std::fs::metadata(&csv).and_then(|m| m.modified()).expect("scan.csv");
+    let first = std::fs::metadata(&csv)
+        .and_then(|m| m.modified())
+        .expect("scan.csv");
     std::thread::sleep(std::time::Duration::from_millis(20));
     task();
-    let again = std::fs::metadata(&csv).and_then(|m| m.modified()).expect("scan.csv");
+    let again = std::fs::metadata(&csv)
+        .and_then(|m| m.modified())
+        .expect("scan.csv");
     assert_eq!(first, again, "the finished shard was computed again");
     let (code, _, err) = isdlab(&[
         "slurm-script",

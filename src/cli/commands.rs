@@ -134,6 +134,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         Ok(out)
     };
     let mut out = run(req.clone(), &mut backend)?;
+    out.config_file = args.config.as_ref().map(|p| p.display().to_string());
     if let Some(c) = compare {
         let other = SimulationRequest { topology: c, ..req };
         out.compare = Some(Box::new(run(other, &mut backend)?));

@@ -439,7 +439,9 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
             let mut names: Vec<String> = entries
                 .flatten()
                 .map(|e| e.file_name().to_string_lossy().to_string())
-                .filter(|n| !n.starts_with('.'))
+                // Temporaries left out; the list of what the island's run
+                // wrote comes along with its files.
+                .filter(|n| !n.starts_with('.') || n == isdlab::files::MANIFEST)
                 .collect();
             names.sort();
             for name in names {

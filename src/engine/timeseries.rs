@@ -137,7 +137,11 @@ impl TimeSeries {
         for r in &self.rows {
             let mut line: Vec<String> = Vec::with_capacity(r.len());
             if let Some(t) = r.first() {
-                let step = if self.dt > 0.0 { (t / self.dt).round() } else { 0.0 };
+                let step = if self.dt > 0.0 {
+                    (t / self.dt).round()
+                } else {
+                    0.0
+                };
                 line.push(format!("{:.*}", decimals, step * self.dt));
             }
             line.extend(r.iter().skip(1).map(|v| format!("{v}")));

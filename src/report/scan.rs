@@ -116,7 +116,10 @@ fn change_range(changes: &[Vec<(f64, f64)>]) -> (f64, f64) {
         if values[values.len() / 2].abs() > SENSIBLE_CHANGE_PCT {
             continue;
         }
-        for v in values.into_iter().filter(|v| v.abs() <= SENSIBLE_CHANGE_PCT) {
+        for v in values
+            .into_iter()
+            .filter(|v| v.abs() <= SENSIBLE_CHANGE_PCT)
+        {
             lo = lo.min(v);
             hi = hi.max(v);
         }
@@ -146,7 +149,10 @@ fn sweep_panels(
         .filter_map(|t| bins.get(t).map(|b| (t, b)))
         .collect();
     let line = |b: &Bins| -> Vec<(f64, f64)> {
-        xs.iter().enumerate().map(|(i, x)| (*x, b.mean(i, k))).collect()
+        xs.iter()
+            .enumerate()
+            .map(|(i, x)| (*x, b.mean(i, k)))
+            .collect()
     };
     let mut series: Vec<Series> = present
         .iter()
@@ -192,7 +198,10 @@ fn sweep_panels(
             .collect();
         let range = change_range(&changes.iter().map(|s| s.points.clone()).collect::<Vec<_>>());
         // Passive in the legend's place of the first panel, at 0 %.
-        let at = order.iter().position(|t| t == "passive").unwrap_or(changes.len());
+        let at = order
+            .iter()
+            .position(|t| t == "passive")
+            .unwrap_or(changes.len());
         changes.insert(
             at.min(changes.len()),
             Series {
@@ -581,7 +590,9 @@ pub fn summary_table(json: &Value) -> String {
             } else {
                 intervals.join(", ")
             };
-            s.push_str(&format!("{t:<10} {m:<14} {change:>12} {at:>10}  {improves}\n"));
+            s.push_str(&format!(
+                "{t:<10} {m:<14} {change:>12} {at:>10}  {improves}\n"
+            ));
         }
     }
     s
@@ -602,7 +613,10 @@ mod tests {
             line(&[-3.0, -2.0, -1.0, -1.0]),
             line(&[1500.0, 2000.0, 1800.0, 1700.0]),
         ]);
-        assert!((lo - (-5.0 - 2.5)).abs() < 1e-9 && (hi - (20.0 + 2.5)).abs() < 1e-9, "{lo} {hi}");
+        assert!(
+            (lo - (-5.0 - 2.5)).abs() < 1e-9 && (hi - (20.0 + 2.5)).abs() < 1e-9,
+            "{lo} {hi}"
+        );
     }
 
     #[test]
@@ -650,9 +664,14 @@ mod tests {
         let v = [1.0, 0.9, 0.8, 1.2, 0.95, f64::NAN];
         let e = improvement(&xs, |i| v[i], 1.0);
         assert_eq!(e["improving_intervals"], json!([[1.0, 2.0], [4.0, 4.0]]));
-        assert_eq!((e["improves_from"].as_f64(), e["improves_to"].as_f64()), (Some(1.0), Some(4.0)));
+        assert_eq!(
+            (e["improves_from"].as_f64(), e["improves_to"].as_f64()),
+            (Some(1.0), Some(4.0))
+        );
         assert_eq!(e["improving_points"], 3);
-        let table = summary_table(&json!({"summary": {"axis": "inertance", "topologies": {"L1": {"sws_rms": e}}}}));
+        let table = summary_table(
+            &json!({"summary": {"axis": "inertance", "topologies": {"L1": {"sws_rms": e}}}}),
+        );
         assert!(table.contains("1–2, 4"), "{table}");
     }
 }

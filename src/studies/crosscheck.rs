@@ -467,7 +467,8 @@ impl CrosscheckReport {
             ));
         }
         s.push_str(&format!(
-            "lanes that needed the sensitivity allowance {} of {} (worst difference beyond tolerance {:.1}× the lane's own sensitivity)\n\
+            "lanes that needed the sensitivity allowance {} of {} (the worst difference beyond the tolerance is {:.1}× its lane's own \
+             sensitivity; the threshold is {SENSITIVITY_FACTOR}×)\n\
              divergence mismatches {}, diverged on both {}, perturbed reference diverged {}; cpu {:.2} s, {} {:.2} s\n{}\n",
             self.verdict.allowance_lanes,
             self.lanes,

@@ -422,7 +422,11 @@ impl SuspensionModel {
 impl SuspensionModel {
     /// The objectives' axis labels (see [`objective_labels`]).
     pub fn objective_labels(&self) -> Vec<String> {
-        objective_labels(self.monte_carlo.as_ref().map(|mc| (mc.roads, !mc.perturb.is_empty())))
+        objective_labels(
+            self.monte_carlo
+                .as_ref()
+                .map(|mc| (mc.roads, !mc.perturb.is_empty())),
+        )
     }
 }
 

@@ -45,6 +45,9 @@ pub struct SimulationOutput {
     pub wall_time_s: f64,
     /// Statistics over road realisations and perturbed parameters, when
     /// asked for (`--roads`, `--perturb`).
+    /// The config file the run's settings came from, if any (for the
+    /// table's header).
+    pub config_file: Option<String>,
     pub monte_carlo: Option<MonteCarloResult>,
     /// The same run with another topology (`--compare`), e.g. passive.
     pub compare: Option<Box<SimulationOutput>>,
@@ -167,6 +170,7 @@ pub fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, Engine
         backend: "cpu",
         adapter: None,
         wall_time_s: start.elapsed().as_secs_f64(),
+        config_file: None,
         monte_carlo: None,
         compare: None,
     })
@@ -222,9 +226,20 @@ pub fn run_simulation_gpu(
         backend: "gpu",
         adapter: Some(gpu.adapter().clone()),
         wall_time_s: start.elapsed().as_secs_f64(),
+        config_file: None,
         monte_carlo: None,
         compare: None,
     })
+}
+
+/// Six decimals, and no sign on a value that rounds to zero (a final
+/// speed of −1.9e-8 m/s prints 0.000000, not -0.000000).
+fn fixed(v: f64) -> String {
+    let s = format!("{v:.6}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
 }
 
 impl SimulationOutput {
@@ -296,6 +311,14 @@ impl SimulationOutput {
             cfg.maneuver.duration(),
             self.backend
         ));
+        if let Some(f) = &self.config_file {
+            s.push_str(&format!("config: {f}\n"));
+        }
+        let differs = cfg.differences_from_default();
+        if !differs.is_empty() {
+            let d: Vec<String> = differs.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            s.push_str(&format!("differs from the defaults: {}\n", d.join(", ")));
+        }
         if let Some(a) = &self.adapter {
             s.push_str(&format!(
                 "adapter: {} ({}, {}, {})\n",
@@ -325,15 +348,18 @@ impl SimulationOutput {
             match compare {
                 // A change relative to a speed near rest means nothing.
                 Some(c) if *name == "final_speed" || c[k].abs() < 1e-9 => s.push_str(&format!(
-                    "{name:<18} {v:>14.6}  {unit:<8} {:>14.6} {:>9}\n",
-                    c[k], "-"
+                    "{name:<18} {:>14}  {unit:<8} {:>14} {:>9}\n",
+                    fixed(v),
+                    fixed(c[k]),
+                    "-"
                 )),
                 Some(c) => s.push_str(&format!(
-                    "{name:<18} {v:>14.6}  {unit:<8} {:>14.6} {:>+8.1}%\n",
-                    c[k],
+                    "{name:<18} {:>14}  {unit:<8} {:>14} {:>+8.1}%\n",
+                    fixed(v),
+                    fixed(c[k]),
                     100.0 * (v / c[k] - 1.0)
                 )),
-                None => s.push_str(&format!("{name:<18} {v:>14.6}  {unit}\n")),
+                None => s.push_str(&format!("{name:<18} {:>14}  {unit}\n", fixed(v))),
             }
         }
         if let Some(mc) = &self.monte_carlo {
@@ -351,8 +377,11 @@ impl SimulationOutput {
             ));
             for ((name, _), sm) in METRIC_NAMES.iter().zip(&mc.summaries) {
                 s.push_str(&format!(
-                    "{name:<18} {:>14.6} {:>14.6}   [{:.6}, {:.6}]\n",
-                    sm.mean, sm.sd, sm.ci95_low, sm.ci95_high
+                    "{name:<18} {:>14} {:>14}   [{}, {}]\n",
+                    fixed(sm.mean),
+                    fixed(sm.sd),
+                    fixed(sm.ci95_low),
+                    fixed(sm.ci95_high)
                 ));
             }
         }

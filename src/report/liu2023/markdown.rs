@@ -3,11 +3,11 @@
 
 use std::fmt::Write;
 
+use crate::report::format::{num, pct};
 use crate::studies::liu2023::paper::{self, METRICS, OPTIMA, TABLE2_PASSIVE};
 use crate::studies::liu2023::{
     Liu2023Results, Paired, Setup, Verdict, PSD_BAND_HZ, PSD_POINT_HZ, PSD_SIGNALS,
 };
-use crate::report::format::{num, pct};
 use crate::studies::montecarlo::Summary;
 
 /// "mean ± sd".

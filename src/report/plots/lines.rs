@@ -132,7 +132,12 @@ fn map_series(s: &Series, y_axis: YAxis) -> Mapped {
     match y_axis {
         YAxis::Linear => Mapped {
             points: s.points.iter().copied().filter(finite).collect(),
-            band: s.band.iter().copied().filter(|b| b.1.is_finite() && b.2.is_finite()).collect(),
+            band: s
+                .band
+                .iter()
+                .copied()
+                .filter(|b| b.1.is_finite() && b.2.is_finite())
+                .collect(),
             clipped: Vec::new(),
         },
         YAxis::Log => Mapped {
@@ -253,7 +258,10 @@ where
         let mut outline: Vec<(f64, f64)> = m.band.iter().map(|b| (b.0, b.1)).collect();
         outline.extend(m.band.iter().rev().map(|b| (b.0, b.2)));
         chart
-            .draw_series(std::iter::once(Polygon::new(outline, color.mix(0.18).filled())))
+            .draw_series(std::iter::once(Polygon::new(
+                outline,
+                color.mix(0.18).filled(),
+            )))
             .map_err(err)?;
     }
     // Solid lines, then the dashed references on top.
@@ -265,7 +273,12 @@ where
         let pts = envelope(&m.points, x0, x1, columns);
         if s.dashed {
             chart
-                .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, color.stroke_width(2)))
+                .draw_series(DashedLineSeries::new(
+                    pts.clone(),
+                    8,
+                    5,
+                    color.stroke_width(2),
+                ))
                 .map_err(err)?;
         } else {
             chart

@@ -1,0 +1,280 @@
+//! What a reader sees: plots checked pixel by pixel (a dense trace drawn
+//! solid with its peaks, the reference black on top, confidence bands),
+//! and the files and tables of the commands (spectra from the full-rate
+//! signal, times as written, no "-0.000000", the config named, no stale
+//! files of an earlier run).
+
+mod common;
+use common::isdlab;
+
+use std::path::{Path, PathBuf};
+
+use isdlab::report::plots::{lines_plot, Series, PALETTE};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("isdlab-outputs-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// An RGB image: width, height, pixels row by row.
+struct Image {
+    w: usize,
+    h: usize,
+    px: Vec<[u8; 3]>,
+}
+
+impl Image {
+    fn read(path: &Path) -> Image {
+        let decoder = png::Decoder::new(std::fs::File::open(path).expect("png"));
+        let mut reader = decoder.read_info().expect("png header");
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).expect("png frame");
+        let channels = info.color_type.samples();
+        let px = buf[..info.buffer_size()]
+            .chunks(channels)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        Image {
+            w: info.width as usize,
+            h: info.height as usize,
+            px,
+        }
+    }
+
+    fn at(&self, x: usize, y: usize) -> [u8; 3] {
+        self.px[y * self.w + x]
+    }
+
+    /// Pixels within `tol` of `c` in every channel.
+    fn count(&self, c: [u8; 3], tol: u8) -> usize {
+        self.px.iter().filter(|p| close(**p, c, tol)).count()
+    }
+}
+
+fn close(p: [u8; 3], c: [u8; 3], tol: u8) -> bool {
+    p.iter().zip(c).all(|(a, b)| a.abs_diff(b) <= tol)
+}
+
+fn rgb(c: plotters::style::RGBColor) -> [u8; 3] {
+    [c.0, c.1, c.2]
+}
+
+#[test]
+fn a_dense_trace_is_drawn_solid_and_keeps_its_peaks() {
+    // 200 000 samples of five sine periods on 900 pixels, with and
+    // without a one-sample spike.
+    let dir = tmp("dense");
+    let trace = |spike: bool| -> Vec<(f64, f64)> {
+        (0..200_000)
+            .map(|k| {
+                let x = k as f64 / 200_000.0;
+                let y = (std::f64::consts::TAU * 5.0 * x).sin();
+                (x, if spike && k == 123_456 { 3.0 } else { y })
+            })
+            .collect()
+    };
+    let blue = rgb(PALETTE[0]);
+    let mut peaks = Vec::new();
+    for spike in [false, true] {
+        let path = dir.join(format!("spike-{spike}.png"));
+        let series = [Series {
+            name: "trace".into(),
+            points: trace(spike),
+            ..Series::default()
+        }];
+        lines_plot(&path, "dense", "x", "y", &series, false).expect("plot");
+        let img = Image::read(&path);
+        // Every column the trace crosses holds one unbroken run of its
+        // colour: a line, not a hollow outline.
+        let (mut columns, mut solid) = (0, 0);
+        let mut tops = Vec::new();
+        for x in 0..img.w {
+            let rows: Vec<usize> = (0..img.h)
+                .filter(|&y| close(img.at(x, y), blue, 40))
+                .collect();
+            if rows.is_empty() {
+                continue;
+            }
+            tops.push(rows[0]);
+            columns += 1;
+            if rows.windows(2).all(|w| w[1] == w[0] + 1) {
+                solid += 1;
+            }
+        }
+        assert!(columns > 600, "the trace spans the plot: {columns} columns");
+        assert!(
+            solid as f64 >= 0.97 * columns as f64,
+            "{solid} of {columns} columns unbroken (spike {spike})"
+        );
+        // The columns that reach the top of the drawn data.
+        let top = *tops.iter().min().unwrap();
+        peaks.push(tops.iter().filter(|&&t| t <= top + 5).count());
+    }
+    // Without the spike the five crests reach the top, many columns wide;
+    // with it (three times the sine's amplitude) only the spike's own
+    // column or two do: its one sample is drawn, joined to the trace.
+    assert!(peaks[0] >= 20, "{} columns at the crests", peaks[0]);
+    assert!(
+        (1..=3).contains(&peaks[1]),
+        "{} columns at the spike",
+        peaks[1]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_reference_is_black_and_on_top_and_bands_are_shaded() {
+    let dir = tmp("reference");
+    let line: Vec<(f64, f64)> = (0..=50).map(|k| (k as f64, 0.2)).collect();
+    let path = dir.join("ref.png");
+    let series = [
+        Series {
+            name: "passive".into(),
+            points: line.clone(),
+            dashed: true,
+            ..Series::default()
+        },
+        Series {
+            name: "L6".into(),
+            points: line.clone(),
+            band: line.iter().map(|&(x, y)| (x, y - 0.05, y + 0.05)).collect(),
+            ..Series::default()
+        },
+        Series {
+            name: "L4".into(),
+            points: line.iter().map(|&(x, y)| (x, y + 0.1)).collect(),
+            ..Series::default()
+        },
+    ];
+    lines_plot(&path, "reference", "x", "y", &series, false).expect("plot");
+    let img = Image::read(&path);
+    // The dashed passive line lies exactly on L6's: its dashes, drawn
+    // last, stay black over the blue.
+    let black_on_line = (0..img.w)
+        .filter(|&x| (0..img.h).any(|y| close(img.at(x, y), [0, 0, 0], 30)))
+        .count();
+    assert!(black_on_line > 300, "{black_on_line} columns show black");
+    // L6's band: its colour at 18 % on white, over a wide area.
+    let c = PALETTE[0];
+    let tint = |v: u8| (0.18 * v as f64 + 0.82 * 255.0).round() as u8;
+    let band = img.count([tint(c.0), tint(c.1), tint(c.2)], 4);
+    assert!(band > 5_000, "{band} band pixels");
+    // L4 keeps the second colour of the palette (passive takes none).
+    assert!(img.count(rgb(PALETTE[1]), 20) > 500);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn spectra_come_from_the_full_rate_signal_at_a_quarter_hertz() {
+    let dir = tmp("psd");
+    let mut psd = Vec::new();
+    for every in ["1", "10"] {
+        let out = dir.join(every);
+        let (code, _, err) =
+            isdlab(&["simulate", "--every", every, "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 0, "{err}");
+        psd.push(std::fs::read_to_string(out.join("psd.csv")).expect("psd.csv"));
+    }
+    assert_eq!(psd[0], psd[1], "--every changes the spectra");
+    let freqs: Vec<f64> = psd[0]
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    let df = freqs[1] - freqs[0];
+    assert!(df <= 0.25 + 1e-9, "bins {df} Hz apart");
+    assert!(*freqs.last().unwrap() >= 14.9, "to 15 Hz");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn tables_and_files_write_numbers_as_people_do() {
+    let dir = tmp("numbers");
+    let (code, stdout, err) = isdlab(&[
+        "simulate",
+        "--duration",
+        "1.2",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!stdout.contains("-0.000000"), "{stdout}");
+    // The time column: the step index times dt, three decimals at 1 ms.
+    let ts = std::fs::read_to_string(dir.join("timeseries.csv")).expect("timeseries.csv");
+    let times: Vec<&str> = ts
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(times.len(), 1201);
+    assert_eq!(times[1001], "1.001");
+    assert!(
+        times
+            .iter()
+            .all(|t| t.split('.').nth(1).is_some_and(|d| d.len() == 3)),
+        "{:?}",
+        &times[..3]
+    );
+    // A run from a config file names it and what differs from the defaults.
+    let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/liu2023.toml");
+    let (code, stdout, err) = isdlab(&["simulate", "--config", cfg.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("config: "), "{stdout}");
+    assert!(stdout.contains("road.frame = time"), "{stdout}");
+    assert!(
+        stdout.contains("vehicle.geometric_load_transfer = false"),
+        "{stdout}"
+    );
+    let (_, plain, _) = isdlab(&["simulate"]);
+    assert!(!plain.contains("differs from the defaults"), "{plain}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_new_run_removes_what_an_earlier_run_wrote_and_keeps_the_rest() {
+    let dir = tmp("stale");
+    let d = dir.to_str().unwrap();
+    let grid = [
+        "scan",
+        "--grid",
+        "bf=0:5000:3,br=0:5000:3",
+        "--topology",
+        "L4,L6",
+        "--duration",
+        "0.2",
+        "--quiet",
+        "--out",
+        d,
+    ];
+    let (code, _, err) = isdlab(&grid);
+    assert_eq!(code, 0, "{err}");
+    assert!(dir.join("body_acc_rms_L4.png").exists());
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    let (code, _, err) = isdlab(&[
+        "scan",
+        "--inertance",
+        "0:5000:3",
+        "--topology",
+        "L4",
+        "--duration",
+        "0.2",
+        "--quiet",
+        "--out",
+        d,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(dir.join("body_acc_rms.png").exists());
+    for stale in ["body_acc_rms_L4.png", "sws_rms_L6.png"] {
+        assert!(
+            !dir.join(stale).exists(),
+            "{stale} of the earlier grid is still there"
+        );
+    }
+    assert_eq!(
+        std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
