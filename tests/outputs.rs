@@ -63,15 +63,19 @@ fn rgb(c: plotters::style::RGBColor) -> [u8; 3] {
 
 #[test]
 fn a_dense_trace_is_drawn_solid_and_keeps_its_peaks() {
-    // 200 000 samples of five sine periods on 900 pixels, with and
-    // without a one-sample spike.
+    // 200 000 samples of five sine periods with a fast ripple (about three
+    // cycles per pixel column, as a road-driven acceleration has) on 900
+    // pixels, with and without a one-sample spike. Drawn sample by sample
+    // as a thick line this renders as hollow outlines: 43 of 716 columns
+    // unbroken.
     let dir = tmp("dense");
     let trace = |spike: bool| -> Vec<(f64, f64)> {
         (0..200_000)
             .map(|k| {
                 let x = k as f64 / 200_000.0;
-                let y = (std::f64::consts::TAU * 5.0 * x).sin();
-                (x, if spike && k == 123_456 { 3.0 } else { y })
+                let y = (std::f64::consts::TAU * 5.0 * x).sin()
+                    + 0.3 * (std::f64::consts::TAU * 3001.0 * x).sin();
+                (x, if spike && k == 123_456 { 4.0 } else { y })
             })
             .collect()
     };
@@ -113,7 +117,7 @@ fn a_dense_trace_is_drawn_solid_and_keeps_its_peaks() {
         peaks.push(tops.iter().filter(|&&t| t <= top + 5).count());
     }
     // Without the spike the five crests reach the top, many columns wide;
-    // with it (three times the sine's amplitude) only the spike's own
+    // with it (three times the trace's amplitude) only the spike's own
     // column or two do: its one sample is drawn, joined to the trace.
     assert!(peaks[0] >= 20, "{} columns at the crests", peaks[0]);
     assert!(
@@ -121,6 +125,19 @@ fn a_dense_trace_is_drawn_solid_and_keeps_its_peaks() {
         "{} columns at the spike",
         peaks[1]
     );
+    // A dense flat trace (a steer angle that stays 0) is drawn too.
+    let path = dir.join("flat.png");
+    let flat = [Series {
+        name: "flat".into(),
+        points: (0..100_000).map(|k| (k as f64, 0.0)).collect(),
+        ..Series::default()
+    }];
+    lines_plot(&path, "flat", "x", "y", &flat, false).expect("plot");
+    let img = Image::read(&path);
+    let columns = (0..img.w)
+        .filter(|&x| (0..img.h).any(|y| close(img.at(x, y), blue, 40)))
+        .count();
+    assert!(columns > 600, "the flat trace spans {columns} columns");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

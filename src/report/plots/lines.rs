@@ -81,41 +81,45 @@ where
     Ok(())
 }
 
-/// The points of a trace sorted by x, reduced to at most two per pixel
-/// column over `x0` … `x1` (`columns` wide): each column's lowest and
-/// highest point, in the order they occur. Fewer points than two per
-/// column, or x not ascending, come back unchanged.
-pub fn envelope(points: &[(f64, f64)], x0: f64, x1: f64, columns: usize) -> Vec<(f64, f64)> {
+/// A trace sorted by x with more than two samples per pixel column, as
+/// one vertical span per column over `x0` … `x1` (`columns` wide): (the
+/// column's centre, its lowest and highest value), each span reaching to
+/// the previous column's last sample so that the trace stays joined. None
+/// for a sparser trace, or one whose x does not ascend: it is drawn as it
+/// is.
+pub fn envelope(
+    points: &[(f64, f64)],
+    x0: f64,
+    x1: f64,
+    columns: usize,
+) -> Option<Vec<(f64, f64, f64)>> {
     let sorted = points.windows(2).all(|w| w[0].0 <= w[1].0);
     if points.len() <= 2 * columns || !sorted || columns == 0 || x1 <= x0 {
-        return points.to_vec();
+        return None;
     }
-    let column = |x: f64| {
-        (((x - x0) / (x1 - x0) * columns as f64).floor().max(0.0) as usize).min(columns - 1)
-    };
-    let mut out = Vec::with_capacity(2 * columns + 2);
+    let width = (x1 - x0) / columns as f64;
+    let column = |x: f64| (((x - x0) / width).floor().max(0.0) as usize).min(columns - 1);
+    let mut out: Vec<(f64, f64, f64)> = Vec::with_capacity(columns);
+    let mut previous: Option<f64> = None;
     let mut k = 0;
     while k < points.len() {
         let c = column(points[k].0);
-        let (mut lo, mut hi) = (k, k);
+        let (mut lo, mut hi) = (points[k].1, points[k].1);
+        if let Some(p) = previous {
+            lo = lo.min(p);
+            hi = hi.max(p);
+        }
         let mut j = k;
         while j < points.len() && column(points[j].0) == c {
-            if points[j].1 < points[lo].1 {
-                lo = j;
-            }
-            if points[j].1 > points[hi].1 {
-                hi = j;
-            }
+            lo = lo.min(points[j].1);
+            hi = hi.max(points[j].1);
             j += 1;
         }
-        let (a, b) = if lo <= hi { (lo, hi) } else { (hi, lo) };
-        out.push(points[a]);
-        if b != a {
-            out.push(points[b]);
-        }
+        previous = Some(points[j - 1].1);
+        out.push((x0 + (c as f64 + 0.5) * width, lo, hi));
         k = j;
     }
-    out
+    Some(out)
 }
 
 /// A series' points and band on the panel's axis: log10 values on a
@@ -270,8 +274,20 @@ where
         .chain((0..mapped.len()).filter(|&i| panel.series[i].dashed));
     for i in order {
         let (m, s, color) = (&mapped[i], &panel.series[i], colors[i]);
-        let pts = envelope(&m.points, x0, x1, columns);
-        if s.dashed {
+        let pts = m.points.clone();
+        if let Some(spans) = envelope(&pts, x0, x1, columns).filter(|_| !s.dashed) {
+            // One 2-pixel vertical stroke per column, at least two pixels
+            // tall: solid however the trace turns within the column, and
+            // visible where it is flat.
+            let rows = chart.plotting_area().dim_in_pixel().1.max(1);
+            let px = (ya.hi - ya.lo).abs() / f64::from(rows);
+            chart
+                .draw_series(spans.iter().map(|&(x, lo, hi)| {
+                    let pad = ((2.0 * px - (hi - lo)) / 2.0).max(0.0);
+                    PathElement::new(vec![(x, lo - pad), (x, hi + pad)], color.stroke_width(2))
+                }))
+                .map_err(err)?;
+        } else if s.dashed {
             chart
                 .draw_series(DashedLineSeries::new(
                     pts.clone(),
@@ -411,7 +427,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn an_envelope_keeps_every_column_s_extremes_in_order() {
+    fn an_envelope_keeps_every_column_s_extremes_joined() {
         // 10 000 samples of a sine with one spike, onto 100 columns.
         let pts: Vec<(f64, f64)> = (0..10_000)
             .map(|k| {
@@ -420,13 +436,17 @@ mod tests {
                 (x, y)
             })
             .collect();
-        let e = envelope(&pts, 0.0, 1.0, 100);
-        assert!(e.len() <= 200 && e.len() >= 100, "{}", e.len());
-        assert!(e.contains(&pts[4321]), "the spike survives");
-        assert!(e.windows(2).all(|w| w[0].0 <= w[1].0), "x stays ascending");
-        let lo = e.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        let e = envelope(&pts, 0.0, 1.0, 100).expect("dense");
+        assert_eq!(e.len(), 100);
+        assert!(e.iter().any(|s| s.2 == 5.0), "the spike survives");
+        let lo = e.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
         assert!((lo + 1.0).abs() < 1e-3, "the troughs survive: {lo}");
-        // Few points pass unchanged.
-        assert_eq!(envelope(&pts[..150], 0.0, 1.0, 100), pts[..150].to_vec());
+        // Each span reaches the previous column's last sample.
+        for w in e.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            assert!(b.1 <= a.2 && b.2 >= a.1, "{a:?} {b:?} are joined");
+        }
+        // A sparse trace is drawn as it is.
+        assert!(envelope(&pts[..150], 0.0, 1.0, 100).is_none());
     }
 }
