@@ -654,6 +654,20 @@ fn the_slurm_script_runs_the_shards_and_names_the_merge() {
         "--",
         "--inertance",
         "0:1:2",
+        "--backend",
+        "tpu",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--backend tpu"), "{err}");
+    let (code, _, err) = isdlab(&[
+        "slurm-script",
+        "--shards",
+        "4",
+        "--out",
+        "x",
+        "--",
+        "--inertance",
+        "0:1:2",
         "--shard",
         "1/2",
     ]);

@@ -338,6 +338,11 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         backend = probe.backend.clone();
         takes_threads = probe.threads.is_none();
     }
+    if !["cpu", "gpu", "auto"].contains(&backend.as_str()) {
+        return Err(Failure::input(format!(
+            "{what} arguments: --backend {backend}: allowed cpu, gpu, auto"
+        )));
+    }
     // One backend for every task: `auto` is resolved here, once, and the
     // script names the result (a node that calibrates for itself could
     // choose another, and a merge refuses a mixed set).
