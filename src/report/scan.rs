@@ -198,9 +198,9 @@ fn sweep_panels(
             .collect();
         let range = change_range(&changes.iter().map(|s| s.points.clone()).collect::<Vec<_>>());
         // Passive in the legend's place of the first panel, at 0 %.
-        let at = order
+        let at = present
             .iter()
-            .position(|t| t == "passive")
+            .position(|(t, _)| t.as_str() == "passive")
             .unwrap_or(changes.len());
         changes.insert(
             at.min(changes.len()),
