@@ -9,7 +9,7 @@ use common::isdlab;
 
 use std::path::{Path, PathBuf};
 
-use isdlab::report::plots::{lines_plot, Series, PALETTE};
+use isdlab::report::plots::{lines_plot, pareto_scatter, Series, PALETTE};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("isdlab-outputs-{name}-{}", std::process::id()));
@@ -293,5 +293,26 @@ fn a_new_run_removes_what_an_earlier_run_wrote_and_keeps_the_rest() {
         std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
         "mine"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_robust_pareto_set_carries_its_error_bars() {
+    let dir = tmp("pareto");
+    let names: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+    let points: Vec<Vec<f64>> = (0..10)
+        .map(|k| vec![1.0 + 0.1 * k as f64, 2.0 - 0.1 * k as f64, 3.0])
+        .collect();
+    let errors: Vec<Vec<f64>> = points.iter().map(|_| vec![0.2, 0.2, 0.2]).collect();
+    // Red at 30 % on white: the bars' tint.
+    let tint = [255, 179, 179];
+    let mut counts = Vec::new();
+    for (name, e) in [("plain", &[][..]), ("bars", &errors[..])] {
+        let path = dir.join(format!("{name}.png"));
+        pareto_scatter(&path, "robust", &names, &[], &points, e, None).expect("plot");
+        counts.push(Image::read(&path).count(tint, 6));
+    }
+    assert!(counts[0] < 50, "no bars without errors: {}", counts[0]);
+    assert!(counts[1] > 1_000, "{} bar pixels", counts[1]);
     let _ = std::fs::remove_dir_all(&dir);
 }

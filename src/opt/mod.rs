@@ -69,6 +69,11 @@ pub trait Problem {
             })
             .collect()
     }
+    /// The 95 % half-widths of a point's objectives, from its extra values,
+    /// where the objectives are means over realisations (default none).
+    fn obj_errors(&self, _extra: &[f64]) -> Option<Vec<f64>> {
+        None
+    }
     /// A reference point to mark in the plots, in objective space (the
     /// suspension problem's passive suspension; default none).
     fn reference_objectives(&self) -> Option<Vec<f64>> {

@@ -301,6 +301,7 @@ pub fn write_search_results(
     let mut groups = vec![PointGroup {
         label: "other networks".into(),
         color: RGBColor(175, 175, 175),
+        errors: Vec::new(),
         points: front
             .iter()
             .filter(|(k, _)| !leading.contains(k))
@@ -316,6 +317,7 @@ pub fn write_search_results(
         groups.push(PointGroup {
             label,
             color: crate::report::plots::PALETTE[[0, 1, 2, 3, 4, 5, 6, 8][c % NAMED_NETWORKS]],
+            errors: Vec::new(),
             points: front
                 .iter()
                 .filter(|(n, _)| *n == k)

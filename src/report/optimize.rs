@@ -133,6 +133,12 @@ pub fn write_results(
         .map(|i| i.f.clone())
         .collect();
     let par_f: Vec<Vec<f64>> = pareto.iter().map(|i| i.f.clone()).collect();
+    // 95 % error bars on a robust problem's points (every point or none).
+    let par_errors: Vec<Vec<f64>> = pareto
+        .iter()
+        .map(|i| problem.obj_errors(&i.extra))
+        .collect::<Option<_>>()
+        .unwrap_or_default();
     let title = format!(
         "{}: feasible non-dominated set after {} generations",
         state.problem, state.generation
@@ -144,6 +150,7 @@ pub fn write_results(
             &names,
             &pop_f,
             &par_f,
+            &par_errors,
             reference.as_deref(),
         )
     })?;

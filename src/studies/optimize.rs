@@ -449,6 +449,19 @@ impl Problem for SuspensionProblem<'_> {
     fn obj_labels(&self) -> Vec<String> {
         self.objective_labels()
     }
+    fn obj_errors(&self, extra: &[f64]) -> Option<Vec<f64>> {
+        let mc = self.monte_carlo.as_ref().filter(|mc| mc.roads >= 2)?;
+        let names = self.extra_names();
+        let t = crate::studies::montecarlo::student_t_975(mc.roads - 1);
+        OBJECTIVES
+            .iter()
+            .map(|o| {
+                let k = names.iter().position(|n| *n == format!("{o}_sd"))?;
+                let sd = *extra.get(k)?;
+                sd.is_finite().then(|| t * sd / (mc.roads as f64).sqrt())
+            })
+            .collect()
+    }
     fn obj_units(&self) -> Vec<String> {
         OBJECTIVES
             .iter()

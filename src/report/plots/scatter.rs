@@ -9,15 +9,17 @@ use plotters::prelude::*;
 use super::{coord, ensure_font, err, range_of, ticked_chart, AxisTicks, Grid};
 
 /// Pairwise objective scatter: every pair (i < j) in its own panel; the
-/// population in grey, the Pareto set in red, the reference (passive)
-/// point as a black cross; `names` carry their units. The legend has a
-/// strip of its own below the title.
+/// population in grey, the Pareto set in red (with 95 % error bars where
+/// `pareto_errors` gives their half-widths, one per point), the reference
+/// (passive) point as a black cross; `names` carry their units. The legend
+/// has a strip of its own below the title.
 pub fn pareto_scatter(
     path: &Path,
     title: &str,
     names: &[String],
     population: &[Vec<f64>],
     pareto: &[Vec<f64>],
+    pareto_errors: &[Vec<f64>],
     reference: Option<&[f64]>,
 ) -> Result<(), String> {
     let groups = [
@@ -25,11 +27,18 @@ pub fn pareto_scatter(
             label: "population (feasible)".into(),
             color: RGBColor(160, 160, 160),
             points: population.to_vec(),
+            errors: Vec::new(),
         },
         PointGroup {
-            label: "feasible non-dominated".into(),
+            label: if pareto_errors.is_empty() {
+                "feasible non-dominated".into()
+            } else {
+                "feasible non-dominated (bars: 95 % CI of each mean; the points share their roads)"
+                    .into()
+            },
             color: RED,
             points: pareto.to_vec(),
+            errors: pareto_errors.to_vec(),
         },
     ];
     grouped_scatter(path, title, names, &groups, reference)
@@ -40,6 +49,9 @@ pub struct PointGroup {
     pub label: String,
     pub color: RGBColor,
     pub points: Vec<Vec<f64>>,
+    /// Per point, the 95 % half-width of each coordinate (drawn as error
+    /// bars); empty for none.
+    pub errors: Vec<Vec<f64>>,
 }
 
 /// Pairwise scatter of point groups: every pair of coordinates (i < j) in
@@ -111,8 +123,17 @@ pub fn grouped_scatter(
                 .map(|p| p.as_slice())
                 .chain(reference)
         };
-        let (x0, x1) = range_of(all().map(|p| p[i]));
-        let (y0, y1) = range_of(all().map(|p| p[j]));
+        // The error bars' ends too.
+        let ends = |c: usize| {
+            groups.iter().flat_map(move |g| {
+                g.points
+                    .iter()
+                    .zip(&g.errors)
+                    .flat_map(move |(p, e)| [p[c] - e[c], p[c] + e[c]])
+            })
+        };
+        let (x0, x1) = range_of(all().map(|p| p[i]).chain(ends(i)));
+        let (y0, y1) = range_of(all().map(|p| p[j]).chain(ends(j)));
         let (xa, ya) = (AxisTicks::new(x0, x1, false), AxisTicks::new(y0, y1, false));
         let mut chart = ticked_chart(
             area,
@@ -126,6 +147,15 @@ pub fn grouped_scatter(
             Grid::Fine,
         )?;
         for g in groups {
+            let bar = g.color.mix(0.3).stroke_width(1);
+            chart
+                .draw_series(g.points.iter().zip(&g.errors).flat_map(|(p, e)| {
+                    [
+                        PathElement::new(vec![(p[i] - e[i], p[j]), (p[i] + e[i], p[j])], bar),
+                        PathElement::new(vec![(p[i], p[j] - e[j]), (p[i], p[j] + e[j])], bar),
+                    ]
+                }))
+                .map_err(err)?;
             chart
                 .draw_series(
                     g.points
