@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Arc;
 
-use common::isdlab;
+use common::{assert_bad_input, isdlab};
 use isdlab::config::Config;
 use isdlab::engine::{BatchEvaluator, CpuBackend, Lane};
 use isdlab::model::network::resolve;
@@ -633,46 +633,25 @@ fn the_slurm_script_runs_the_shards_and_names_the_merge() {
         .and_then(|m| m.modified())
         .expect("scan.csv");
     assert_eq!(first, again, "the finished shard was computed again");
-    let (code, _, err) = isdlab(&[
-        "slurm-script",
-        "--shards",
-        "4",
-        "--out",
-        "x",
-        "--",
-        "--grid",
-        "zz=0:1:2",
-    ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("unknown parameter 'zz'"), "{err}");
-    let (code, _, err) = isdlab(&[
-        "slurm-script",
-        "--shards",
-        "4",
-        "--out",
-        "x",
-        "--",
-        "--inertance",
-        "0:1:2",
-        "--backend",
-        "tpu",
-    ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("--backend tpu"), "{err}");
-    let (code, _, err) = isdlab(&[
-        "slurm-script",
-        "--shards",
-        "4",
-        "--out",
-        "x",
-        "--",
-        "--inertance",
-        "0:1:2",
-        "--shard",
-        "1/2",
-    ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("--shard is set by the script"), "{err}");
+    // The scan's arguments are checked before a script is written.
+    let script = |extra: &[&'static str]| {
+        let mut a = vec!["slurm-script", "--shards", "4", "--out", "x", "--"];
+        a.extend_from_slice(extra);
+        a
+    };
+    for (args, needle) in [
+        (script(&["--grid", "zz=0:1:2"]), "unknown parameter 'zz'"),
+        (
+            script(&["--inertance", "0:1:2", "--backend", "tpu"]),
+            "--backend tpu",
+        ),
+        (
+            script(&["--inertance", "0:1:2", "--shard", "1/2"]),
+            "--shard is set by the script",
+        ),
+    ] {
+        assert_bad_input(&args, needle);
+    }
 }
 
 #[test]
