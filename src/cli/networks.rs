@@ -72,7 +72,7 @@ pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
             println!(
                 "{},{},{},{},{},{}",
                 e.id,
-                e.expression,
+                isdlab::studies::scan::csv_text(&e.expression),
                 e.preset.unwrap_or(""),
                 e.order,
                 e.elements,

@@ -23,7 +23,7 @@ use rayon::prelude::*;
 
 use crate::config::{Config, SuspensionParams};
 use crate::dsp::{welch_psd, Spectrum};
-use crate::engine::cpu::{make_road, simulate_lane, LaneProgress, RunOptions};
+use crate::engine::cpu::{make_road, simulate_lane, step_count, LaneProgress, RunOptions};
 use crate::engine::dynamics::ModelContext;
 use crate::engine::metrics::METRIC_COUNT;
 use crate::engine::{EngineError, Lane};
@@ -45,8 +45,9 @@ pub const PSD_BAND_HZ: (f64, f64) = (0.4, 4.0);
 pub const PSD_POINT_HZ: f64 = 1.0;
 /// The spectra kept for plots and files reach this frequency, Hz.
 pub const PSD_MAX_HZ: f64 = 15.0;
-/// The accelerations whose spectra the paper compares: the time-series
-/// column, a short name and the PSD's unit.
+/// The accelerations whose spectra the paper compares, in the order of
+/// `TimeSeries::accelerations`: the time-series column, a short name and
+/// the PSD's unit.
 pub const PSD_SIGNALS: [(&str, &str, &str); 3] = [
     ("body_acc_mps2", "BA", "(m/s²)²/Hz"),
     ("roll_acc_radps2", "RA", "(rad/s²)²/Hz"),
@@ -377,7 +378,9 @@ fn run_lanes(
     let jobs: Vec<(usize, usize)> = (0..suspensions.len())
         .flat_map(|i| (0..seeds.len()).map(move |j| (i, j)))
         .collect();
-    let record_every = with_spectra.then_some(1);
+    // The spectra need only the accelerations a time series keeps at every
+    // step: its rows (every state and signal) are kept at the ends alone.
+    let record_every = with_spectra.then(|| step_count(cfg).max(1));
     let outs = jobs
         .par_iter()
         .map(|&(i, j)| {
@@ -391,17 +394,13 @@ fn run_lanes(
                 simulate_lane(cfg, &ctx, &lane, &roads[j], RunOptions { record_every })?;
             counter.tick();
             let spectra = ts.filter(|_| !result.diverged).map(|ts| {
-                let from = cfg.metrics.start_s - 0.5 * cfg.integrator.dt;
-                PSD_SIGNALS.map(|(column, _, _)| {
-                    let t = ts.column("time_s").unwrap_or_default();
-                    let x: Vec<f64> = ts
-                        .column(column)
-                        .unwrap_or_default()
-                        .into_iter()
-                        .zip(t)
-                        .filter(|(_, t)| *t >= from)
-                        .map(|(x, _)| x)
-                        .collect();
+                // The metrics' window, as the metrics take it.
+                let window = ts
+                    .accelerations
+                    .get(ctx.metrics_first_sample..)
+                    .unwrap_or(&[]);
+                [0, 1, 2].map(|k| {
+                    let x: Vec<f64> = window.iter().map(|a| a[k]).collect();
                     record_psd(&x, 1.0 / cfg.integrator.dt)
                 })
             });
