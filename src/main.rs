@@ -9,10 +9,8 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use cli::args::{Cli, Command, SimulateArgs};
-use cli::commands::{bench, crosscheck, optimize, simulate, topology};
-use cli::failure::Failure;
-use isdlab::config::Config;
+use cli::args::{Cli, Command};
+use cli::commands::{bench, config, crosscheck, optimize, simulate, topology};
 
 /// Gives the Vulkan loader and Mesa a private runtime directory when the
 /// environment has none (a batch job, a container, `sudo`), so that stderr
@@ -50,35 +48,20 @@ fn runtime_dir_for_the_vulkan_loader() {}
 
 fn main() -> ExitCode {
     runtime_dir_for_the_vulkan_loader();
-    let cli = Cli::parse();
-    let result = match cli.command {
-        None => simulate(SimulateArgs {
-            backend: "cpu".into(),
-            every: 1,
-            roads: 1,
-            perturb_seed: 1,
-            ..Default::default()
-        }),
-        Some(Command::Simulate(a)) => simulate(a),
-        Some(Command::Topology(a)) => topology(a),
-        Some(Command::Bench(a)) => bench(a),
-        Some(Command::Crosscheck(a)) => crosscheck(a),
-        Some(Command::Optimize(a)) => optimize(a),
-        Some(Command::Networks(a)) => cli::networks::networks(a),
-        Some(Command::Scan(a)) => cli::scan::scan(a),
-        Some(Command::Merge(a)) => cli::scan::merge(a),
-        Some(Command::SlurmScript(a)) => cli::scan::slurm_script(a),
-        Some(Command::Reproduce(a)) => cli::reproduce::reproduce(a),
-        Some(Command::Config) => match toml::to_string_pretty(&Config::default()) {
-            Ok(text) => {
-                print!("{text}");
-                Ok(())
-            }
-            Err(e) => Err(Failure {
-                code: 1,
-                message: format!("serialising the default config: {e}"),
-            }),
-        },
+    // Bare `isdlab` is `isdlab simulate` on its defaults.
+    let command = Cli::parse().command.unwrap_or_else(Cli::bare);
+    let result = match command {
+        Command::Simulate(a) => simulate(a),
+        Command::Topology(a) => topology(a),
+        Command::Bench(a) => bench(a),
+        Command::Crosscheck(a) => crosscheck(a),
+        Command::Optimize(a) => optimize(a),
+        Command::Networks(a) => cli::networks::networks(a),
+        Command::Scan(a) => cli::scan::scan(a),
+        Command::Merge(a) => cli::scan::merge(a),
+        Command::SlurmScript(a) => cli::scan::slurm_script(a),
+        Command::Reproduce(a) => cli::reproduce::reproduce(a),
+        Command::Config => config(),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,14 +3,15 @@
 //! layer or one below, and no two modules may import each other, directly
 //! or through others.
 //!
-//! Layers, bottom up: foundations (validate, dsp, files, json) → model →
-//! config → engine → opt → studies → report; the binary's `cli` sits on top
-//! and uses the library only through `isdlab::`.
+//! Layers, bottom up: foundations (validate, dsp, files, hash, json) →
+//! model → config → engine → opt → studies → report → the binary (`main`
+//! and `cli`), which uses the library only through `isdlab::` and whose
+//! own modules import each other (`super::`) without a circle either.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-const LAYERS: [(&str, &[&str]); 7] = [
+const LAYERS: [(&str, &[&str]); 8] = [
     ("foundations", &["validate", "dsp", "files", "hash", "json"]),
     ("model", &["model"]),
     ("config", &["config"]),
@@ -18,6 +19,7 @@ const LAYERS: [(&str, &[&str]); 7] = [
     ("opt", &["opt"]),
     ("studies", &["studies"]),
     ("report", &["report"]),
+    ("binary", &["main", "cli"]),
 ];
 
 fn layer_of(module: &str) -> Option<usize> {
@@ -36,7 +38,8 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The library's modules (path → source without comments and test modules).
+/// The crate's modules, the library's and the binary's (path → source
+/// without comments and test modules).
 fn library_modules() -> BTreeMap<String, String> {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let mut files = Vec::new();
@@ -45,9 +48,6 @@ fn library_modules() -> BTreeMap<String, String> {
     for f in files {
         let rel = f.strip_prefix(&src).expect("under src").with_extension("");
         let mut m = rel.to_string_lossy().replace('/', "::");
-        if m == "main" || m.starts_with("cli") {
-            continue;
-        }
         if let Some(stripped) = m.strip_suffix("::mod") {
             m = stripped.to_string();
         }
@@ -63,23 +63,41 @@ fn library_modules() -> BTreeMap<String, String> {
     out
 }
 
-/// The modules a source refers to by `crate::` paths (resolved to the
-/// longest known module prefix), and `super::` of a child module.
+/// The modules a source refers to: by `crate::` paths (resolved to the
+/// longest known module prefix); in the binary also by `super::` (from a
+/// `cli` module), `cli::` (from main) and `isdlab::` (the library).
 fn imports(module: &str, code: &str, known: &BTreeSet<String>) -> BTreeSet<String> {
+    let binary = module == "main" || module.starts_with("cli::");
+    let mut prefixes: Vec<(&str, &str)> = vec![("crate::", "")];
+    if binary {
+        prefixes = vec![("crate::", ""), ("isdlab::", ""), ("super::", "cli::")];
+        if module == "main" {
+            prefixes.push(("cli::", "cli::"));
+        }
+    }
     let mut out = BTreeSet::new();
-    for (i, _) in code.match_indices("crate::") {
-        let path: String = code[i + 7..]
-            .chars()
-            .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == ':')
-            .collect();
-        let parts: Vec<&str> = path.split("::").filter(|p| !p.is_empty()).collect();
-        for k in (1..=parts.len()).rev() {
-            let candidate = parts[..k].join("::");
-            if known.contains(&candidate) {
-                if candidate != module && !module.starts_with(&format!("{candidate}::")) {
-                    out.insert(candidate);
+    for (prefix, root) in prefixes {
+        for (i, _) in code.match_indices(prefix) {
+            // A whole path segment: `isdlab::` inside `crate::isdlab::`
+            // or `xsuper::` is not one.
+            let before = code[..i].chars().next_back();
+            if before.is_some_and(|c| c.is_alphanumeric() || c == '_' || c == ':') {
+                continue;
+            }
+            let path: String = code[i + prefix.len()..]
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == ':')
+                .collect();
+            let path = format!("{root}{path}");
+            let parts: Vec<&str> = path.split("::").filter(|p| !p.is_empty()).collect();
+            for k in (1..=parts.len()).rev() {
+                let candidate = parts[..k].join("::");
+                if known.contains(&candidate) {
+                    if candidate != module && !module.starts_with(&format!("{candidate}::")) {
+                        out.insert(candidate);
+                    }
+                    break;
                 }
-                break;
             }
         }
     }
@@ -150,4 +168,26 @@ fn no_two_modules_import_each_other_directly_or_through_others() {
         "import circles:\n{}",
         circles.join("\n")
     );
+}
+
+#[test]
+fn the_binary_is_read_too() {
+    // The reading above must see the binary's modules and their imports,
+    // or its circles would pass unseen.
+    let modules = library_modules();
+    let known: BTreeSet<String> = modules.keys().cloned().collect();
+    for m in [
+        "main",
+        "cli::args",
+        "cli::commands",
+        "cli::scan",
+        "cli::failure",
+    ] {
+        assert!(known.contains(m), "{m} not read: {known:?}");
+    }
+    let scan = imports("cli::scan", &modules["cli::scan"], &known);
+    assert!(scan.contains("cli::failure"), "cli::scan imports {scan:?}");
+    assert!(scan.contains("studies::scan"), "cli::scan imports {scan:?}");
+    let main = imports("main", &modules["main"], &known);
+    assert!(main.contains("cli::commands"), "main imports {main:?}");
 }

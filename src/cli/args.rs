@@ -1,16 +1,30 @@
-//! The command line's arguments (clap): one struct per command.
+//! The command line's arguments (clap): one struct per command, the run
+//! flags that simulate, scan and optimize share ([`RunArgs`]), and the
+//! closed sets of names as value enums (clap lists them and refuses any
+//! other, with exit status 2).
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use isdlab::config::Overrides;
+use isdlab::model::maneuver::ManeuverKind;
 
 #[derive(Parser, Debug)]
 #[command(name = "isdlab", version, about = "Inerter-spring-damper suspension lab: batched 14-DOF vehicle simulation", long_about = None)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
+}
+
+impl Cli {
+    /// Bare `isdlab`: `isdlab simulate` with every default, parsed from the
+    /// same definitions.
+    pub fn bare() -> Command {
+        Cli::parse_from(["isdlab", "simulate"])
+            .command
+            .expect("`isdlab simulate` is a command")
+    }
 }
 
 #[derive(Subcommand, Debug)]
@@ -36,10 +50,10 @@ pub enum Command {
     /// Write a Slurm job-array batch script that runs a scan (or a network search) in shards.
     SlurmScript(SlurmScriptArgs),
     /// Reproduce a published study beside its printed values: liu2023 (Tables 2 and 4, the quarter-car, the fishhook, the 0.4–4 Hz spectra).
-    Reproduce(super::reproduce::ReproduceArgs),
+    Reproduce(ReproduceArgs),
 }
 
-#[derive(Args, Debug, Default, Clone)]
+#[derive(Args, Debug, Clone)]
 pub struct ScanArgs {
     /// The inertance sweep: b_f = b_r from START to END in COUNT values, e.g. 0:5000:51 (kg).
     #[arg(long)]
@@ -56,30 +70,8 @@ pub struct ScanArgs {
     /// Fixed element values of every point, e.g. cf=1500 (names: kf kr cf cr bf br Kf Kr).
     #[arg(long)]
     pub params: Option<String>,
-    /// Manoeuvre: step-steer-brake, fishhook-brake, straight, brake-to-stop, step-steer.
-    #[arg(long)]
-    pub maneuver: Option<String>,
-    /// ISO 8608 road class A..H, or "none" for a flat road.
-    #[arg(long)]
-    pub road_class: Option<String>,
-    /// Road seed (the first realisation's, with --roads).
-    #[arg(long)]
-    pub road_seed: Option<u64>,
-    /// TOML file overriding any default.
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Backend: cpu (the default of every command: the f64 reference), gpu (f32, the best adapter) or auto (the fastest on this machine).
-    #[arg(long, default_value = "cpu")]
-    pub backend: String,
-    /// Integration step, s.
-    #[arg(long)]
-    pub dt: Option<f64>,
-    /// Duration, s.
-    #[arg(long)]
-    pub duration: Option<f64>,
-    /// Initial speed, m/s.
-    #[arg(long)]
-    pub speed: Option<f64>,
+    #[command(flatten)]
+    pub run: RunArgs,
     /// Evaluate the I-th of N deterministic, disjoint parts, e.g. --shard 2/4 (I from 1; in a Slurm array, --shard ${SLURM_ARRAY_TASK_ID}/4).
     #[arg(long)]
     pub shard: Option<String>,
@@ -92,24 +84,12 @@ pub struct ScanArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Road realisations per parameter set (seeds road-seed … road-seed+R−1, common to all sets).
-    #[arg(long, default_value_t = 1)]
-    pub roads: usize,
-    /// An uncertain config key and its distribution, e.g. vehicle.sprung_mass=normal:1410:70,
-    /// vehicle.h1=uniform:0.45:0.55 or tire.fx.mu=lognormal:0:0.05 (repeatable).
-    #[arg(long)]
-    pub perturb: Vec<String>,
-    /// Seed of the perturbation draws.
-    #[arg(long, default_value_t = 1)]
-    pub perturb_seed: u64,
     /// Lanes per batch [default: 16384 on a GPU adapter, 512 per CPU thread].
     #[arg(long)]
     pub batch: Option<usize>,
     /// Worker threads of the cpu backend (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    #[command(flatten)]
-    pub model: ModelFlags,
 }
 
 #[derive(Args, Debug)]
@@ -180,9 +160,9 @@ pub struct SlurmScriptArgs {
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Backends to measure side by side, comma separated: cpu, gpu, auto.
-    #[arg(long, default_value = "cpu,gpu")]
-    pub backend: String,
+    /// Backends to measure side by side, comma separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "cpu,gpu")]
+    pub backend: Vec<BackendName>,
     /// Batch sizes, comma separated.
     #[arg(long, default_value = "1024,16384")]
     pub lanes: String,
@@ -190,8 +170,8 @@ pub struct BenchArgs {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Manoeuvre to simulate.
-    #[arg(long, default_value = "step-steer-brake")]
-    pub maneuver: String,
+    #[arg(long, value_enum, default_value = "step-steer-brake")]
+    pub maneuver: Maneuver,
     /// Simulated duration, s (default: the manoeuvre's).
     #[arg(long)]
     pub duration: Option<f64>,
@@ -229,15 +209,6 @@ pub struct OptimizeArgs {
     /// With --networks: run the I-th of N deterministic, disjoint parts of the networks, e.g. --shard 2/4 (combine with isdlab merge).
     #[arg(long)]
     pub shard: Option<String>,
-    /// Manoeuvre of the suspension problem (default: the config's, step-steer-brake).
-    #[arg(long)]
-    pub maneuver: Option<String>,
-    /// Road seed of the suspension problem (default: the config's, 1).
-    #[arg(long)]
-    pub road_seed: Option<u64>,
-    /// TOML file overriding the model defaults (suspension problem).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
     /// Population size (default 100 for benchmarks, 200 for the suspension problem).
     #[arg(long)]
     pub pop: Option<usize>,
@@ -248,9 +219,6 @@ pub struct OptimizeArgs {
     /// Seed of the optimiser.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Backend of the suspension problem: cpu (the default of every command: the f64 reference), gpu (f32, the best adapter) or auto (the fastest on this machine).
-    #[arg(long, default_value = "cpu")]
-    pub backend: String,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -272,17 +240,10 @@ pub struct OptimizeArgs {
     /// Per-variable mutation probability (default min(0.5, 1/n)).
     #[arg(long)]
     pub pm_prob_var: Option<f64>,
-    /// Robust design (suspension problem): every point on R road realisations (seeds road-seed …), objectives and constraints on the means.
-    #[arg(long, default_value_t = 1)]
-    pub roads: usize,
-    /// An uncertain config key and its distribution for robust design, e.g. vehicle.sprung_mass=normal:1410:70 (repeatable).
-    #[arg(long)]
-    pub perturb: Vec<String>,
-    /// Seed of the perturbation draws.
-    #[arg(long, default_value_t = 1)]
-    pub perturb_seed: u64,
+    /// The suspension problem's vehicle, road and backend (robust design
+    /// with --roads and --perturb: objectives and constraints on the means).
     #[command(flatten)]
-    pub model: ModelFlags,
+    pub run: RunArgs,
 }
 
 #[derive(Args, Debug)]
@@ -296,46 +257,24 @@ pub struct CrosscheckArgs {
     /// TOML file overriding the defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// ISO 8608 road class A..H (or "none" for a flat road) of every lane, replacing the config's.
-    #[arg(long)]
-    pub road_class: Option<String>,
+    /// ISO 8608 road class of every lane, replacing the config's: A..H, or none for a flat road.
+    #[arg(long, value_enum, ignore_case = true)]
+    pub road_class: Option<RoadClass>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
 }
 
-#[derive(Args, Debug, Default)]
+#[derive(Args, Debug)]
 pub struct SimulateArgs {
     /// Topology: passive, L1..L8, or a network expression such as "K | b - (k | c)".
     #[arg(long)]
     pub topology: Option<String>,
-    /// Manoeuvre: step-steer-brake, fishhook-brake, straight, brake-to-stop, step-steer.
-    #[arg(long)]
-    pub maneuver: Option<String>,
     /// Element values, e.g. kf=20000,cf=1500,bf=300 (names: kf kr cf cr bf br Kf Kr).
     #[arg(long)]
     pub params: Option<String>,
-    /// ISO 8608 road class A..H, or "none" for a flat road.
-    #[arg(long)]
-    pub road_class: Option<String>,
-    /// Road realisation seed.
-    #[arg(long)]
-    pub road_seed: Option<u64>,
-    /// TOML file overriding any default (vehicle, tire, suspension, maneuver, road, integrator, initial).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Integration step, s.
-    #[arg(long)]
-    pub dt: Option<f64>,
-    /// Duration, s.
-    #[arg(long)]
-    pub duration: Option<f64>,
-    /// Initial speed, m/s.
-    #[arg(long)]
-    pub speed: Option<f64>,
-    /// Backend: cpu (the default of every command: the f64 reference), gpu (f32, the best adapter) or auto (a real GPU when present, else cpu).
-    #[arg(long, default_value = "cpu")]
-    pub backend: String,
+    #[command(flatten)]
+    pub run: RunArgs,
     /// Directory for timeseries.csv and metrics.json.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -348,10 +287,42 @@ pub struct SimulateArgs {
     /// Also simulate this topology on the same vehicle and road (e.g. passive): metrics side by side, plots overlaid.
     #[arg(long)]
     pub compare: Option<String>,
-    /// Road realisations (seeds road-seed … road-seed+R−1): mean, sd and 95 % CI of every metric.
+}
+
+/// The run flags of simulate, scan and optimize: the vehicle's
+/// configuration, manoeuvre, road, integration, backend and Monte Carlo
+/// set (each overrides the config file's value).
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
+    /// Manoeuvre [default: the config's, step-steer-brake].
+    #[arg(long, value_enum)]
+    pub maneuver: Option<Maneuver>,
+    /// ISO 8608 road class: A..H, or none for a flat road [default: the config's, B].
+    #[arg(long, value_enum, ignore_case = true)]
+    pub road_class: Option<RoadClass>,
+    /// Road seed (the first realisation's, with --roads) [default: the config's, 1].
+    #[arg(long)]
+    pub road_seed: Option<u64>,
+    /// TOML file overriding any default (vehicle, tire, suspension, maneuver, road, integrator, initial; `isdlab config` prints them all).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Integration step, s.
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Duration, s.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Initial speed, m/s.
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Backend (every output records the one it used).
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: BackendName,
+    /// Road realisations (seeds road-seed … road-seed+R−1, common to every parameter set): mean, sd and 95 % CI of every metric.
     #[arg(long, default_value_t = 1)]
     pub roads: usize,
-    /// An uncertain config key and its distribution, e.g. vehicle.sprung_mass=normal:1410:70 (repeatable).
+    /// An uncertain config key and its distribution, e.g. vehicle.sprung_mass=normal:1410:70,
+    /// vehicle.h1=uniform:0.45:0.55 or tire.fx.mu=lognormal:0:0.05 (repeatable; needs --roads R ≥ 2).
     #[arg(long)]
     pub perturb: Vec<String>,
     /// Seed of the perturbation draws.
@@ -361,14 +332,122 @@ pub struct SimulateArgs {
     pub model: ModelFlags,
 }
 
-/// Road, metric and load-transfer knobs shared by simulate and optimize
-/// (each overrides the config file's value).
+/// A backend.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BackendName {
+    /// The f64 reference on the CPU cores: the default of every command.
+    Cpu,
+    /// WGSL compute shaders in f32 on the best adapter.
+    Gpu,
+    /// The fastest on this machine: a real GPU when present, else the cpu backend (or the software adapter where it measures faster).
+    Auto,
+}
+
+impl BackendName {
+    /// The name `isdlab::engine::open` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendName::Cpu => "cpu",
+            BackendName::Gpu => "gpu",
+            BackendName::Auto => "auto",
+        }
+    }
+}
+
+/// A manoeuvre (docs/model.md §5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Maneuver {
+    /// A steer step, then braking: the paper's steering-braking condition.
+    StepSteerBrake,
+    /// A fishhook steer (one way, then the other), then braking.
+    FishhookBrake,
+    /// Straight ahead at constant drive.
+    Straight,
+    /// Straight-line braking to a stop.
+    BrakeToStop,
+    /// A steer step without braking (steady cornering).
+    StepSteer,
+}
+
+impl Maneuver {
+    /// The library's manoeuvre.
+    pub fn kind(self) -> ManeuverKind {
+        match self {
+            Maneuver::StepSteerBrake => ManeuverKind::StepSteerBrake,
+            Maneuver::FishhookBrake => ManeuverKind::FishhookBrake,
+            Maneuver::Straight => ManeuverKind::Straight,
+            Maneuver::BrakeToStop => ManeuverKind::BrakeToStop,
+            Maneuver::StepSteer => ManeuverKind::StepSteer,
+        }
+    }
+}
+
+/// An ISO 8608 road class, or a flat road.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RoadClass {
+    #[value(name = "A")]
+    A,
+    #[value(name = "B")]
+    B,
+    #[value(name = "C")]
+    C,
+    #[value(name = "D")]
+    D,
+    #[value(name = "E")]
+    E,
+    #[value(name = "F")]
+    F,
+    #[value(name = "G")]
+    G,
+    #[value(name = "H")]
+    H,
+    /// A flat road.
+    #[value(name = "none", alias = "flat")]
+    None,
+}
+
+impl RoadClass {
+    /// The name the configuration takes: a letter, or "none".
+    pub fn name(self) -> &'static str {
+        match self {
+            RoadClass::A => "A",
+            RoadClass::B => "B",
+            RoadClass::C => "C",
+            RoadClass::D => "D",
+            RoadClass::E => "E",
+            RoadClass::F => "F",
+            RoadClass::G => "G",
+            RoadClass::H => "H",
+            RoadClass::None => "none",
+        }
+    }
+}
+
+/// How the wheels read the road.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RoadFrame {
+    /// By travelled distance: the rear follows the front, also while braking slows the car.
+    Path,
+    /// By time at the initial speed: the paper's fixed-speed time signal.
+    Time,
+}
+
+impl RoadFrame {
+    pub fn name(self) -> &'static str {
+        match self {
+            RoadFrame::Path => "path",
+            RoadFrame::Time => "time",
+        }
+    }
+}
+
+/// Road, metric and load-transfer knobs of the run flags (each overrides
+/// the config file's value).
 #[derive(Args, Debug, Default, Clone)]
 pub struct ModelFlags {
-    /// How the wheels read the road: path (travelled distance) or time
-    /// (fixed initial speed, the paper's time signal) [config: road.frame].
-    #[arg(long)]
-    pub road_frame: Option<String>,
+    /// How the wheels read the road [config: road.frame].
+    #[arg(long, value_enum, ignore_case = true)]
+    pub road_frame: Option<RoadFrame>,
     /// Length of the road's fade-in ramp, m (0: none) [config: road.fade_in_m].
     #[arg(long, allow_negative_numbers = true)]
     pub fade_in: Option<f64>,
@@ -388,7 +467,7 @@ impl ModelFlags {
     /// These flags as config overrides.
     pub fn overrides(&self) -> Overrides {
         Overrides {
-            road_frame: self.road_frame.clone(),
+            road_frame: self.road_frame.map(|f| f.name().to_string()),
             fade_in: self.fade_in,
             gd_n0: self.gd_n0,
             metrics_start: self.metrics_start,
@@ -408,4 +487,78 @@ pub struct TopologyArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The studies `reproduce` knows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Study {
+    /// Liu, Shi, Du, Yang and Zhu (2023), "Topological Optimization of Vehicle ISD Suspension under Steering Braking Condition".
+    Liu2023,
+}
+
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// The study to reproduce.
+    #[arg(value_enum)]
+    pub study: Study,
+    /// Road seeds per comparison (every suspension drives the same ones).
+    #[arg(long, default_value_t = 20)]
+    pub seeds: usize,
+    /// The first road seed.
+    #[arg(long, default_value_t = 1)]
+    pub first_seed: u64,
+    /// A network and its element values to compare with passive instead of the paper's Table 3 optima (repeatable), e.g. --network "L4:kf=15500,kr=11900,cf=1380,cr=1000,bf=225,br=109".
+    #[arg(long)]
+    pub network: Vec<String>,
+    /// Directory for report.md, the tables as CSV, psd_mean.csv, psd.png and run.json.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_value_enums_name_what_the_library_takes() {
+        use isdlab::model::road::{RoadClass as Class, RoadFrame as Frame};
+        // Every library manoeuvre has its value, under its own name.
+        for kind in ManeuverKind::ALL {
+            let m = Maneuver::from_str(kind.name(), false).expect("a value per manoeuvre");
+            assert_eq!(m.kind(), kind);
+        }
+        assert_eq!(Maneuver::value_variants().len(), ManeuverKind::ALL.len());
+        for c in RoadClass::value_variants() {
+            if *c != RoadClass::None {
+                assert_eq!(
+                    Class::from_letter(c.name())
+                        .expect("a class")
+                        .letter()
+                        .to_string(),
+                    c.name()
+                );
+            }
+        }
+        for f in RoadFrame::value_variants() {
+            assert_eq!(
+                Frame::from_name(f.name()).expect("a frame").name(),
+                f.name()
+            );
+        }
+        for b in BackendName::value_variants() {
+            assert_eq!(b.to_possible_value().expect("named").get_name(), b.name());
+        }
+    }
+
+    #[test]
+    fn bare_isdlab_is_simulate_on_the_same_definitions() {
+        let Command::Simulate(a) = Cli::bare() else {
+            panic!("bare isdlab is not simulate");
+        };
+        assert_eq!(a.run.backend, BackendName::Cpu);
+        assert_eq!((a.every, a.run.roads, a.run.perturb_seed), (1, 1, 1));
+    }
 }

@@ -13,82 +13,12 @@ use isdlab::studies::simulate::{
 };
 
 use super::args::*;
+use super::backend::*;
 use super::failure::*;
-
-/// Parses "a=1,b=2" into (name, value) pairs; values must be finite numbers.
-pub fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, Failure> {
-    let mut out = Vec::new();
-    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let (name, value) = part
-            .split_once('=')
-            .ok_or_else(|| Failure::input(format!("{flag}: '{part}' is not NAME=VALUE")))?;
-        let name = name.trim();
-        let value: f64 = value.trim().parse().map_err(|_| {
-            Failure::input(format!(
-                "{flag}: {name} = '{}' is not a number",
-                value.trim()
-            ))
-        })?;
-        if !value.is_finite() || value < 0.0 {
-            return Err(Failure::input(format!(
-                "{flag}: {name} = {value} is out of range: allowed finite, ≥ 0"
-            )));
-        }
-        out.push((name.to_string(), value));
-    }
-    Ok(out)
-}
-
-/// The config overrides of the run flags that simulate and scan share.
-pub struct RunFlags<'a> {
-    pub params: &'a Option<String>,
-    pub maneuver: &'a Option<String>,
-    pub road_class: &'a Option<String>,
-    pub road_seed: Option<u64>,
-    pub dt: Option<f64>,
-    pub duration: Option<f64>,
-    pub speed: Option<f64>,
-    pub model: &'a ModelFlags,
-}
-
-impl RunFlags<'_> {
-    pub fn overrides(&self) -> Result<Overrides, Failure> {
-        let params = match self.params {
-            Some(p) => parse_assignments(p, "--params")?,
-            None => Vec::new(),
-        };
-        Ok(Overrides {
-            maneuver: self.maneuver.clone(),
-            params,
-            road_class: self.road_class.clone(),
-            road_seed: self.road_seed,
-            dt: self.dt,
-            duration: self.duration,
-            speed: self.speed,
-            ..self.model.overrides()
-        })
-    }
-}
+use super::run::parse_assignments;
 
 pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
-    let overrides = RunFlags {
-        params: &args.params,
-        maneuver: &args.maneuver,
-        road_class: &args.road_class,
-        road_seed: args.road_seed,
-        dt: args.dt,
-        duration: args.duration,
-        speed: args.speed,
-        model: &args.model,
-    }
-    .overrides()?;
-    let mut cfg = Config::load(args.config.as_deref(), &overrides)?;
-    if !["cpu", "gpu", "auto"].contains(&args.backend.as_str()) {
-        return Err(Failure::input(format!(
-            "--backend {}: allowed cpu, gpu, auto",
-            args.backend
-        )));
-    }
+    let mut cfg = args.run.load_config(args.params.as_deref())?;
     if args.every == 0 {
         return Err(Failure::input("--every 0 is out of range: allowed ≥ 1"));
     }
@@ -107,7 +37,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         )),
         None => None,
     };
-    let mc = super::scan::monte_carlo(args.roads, &args.perturb, args.perturb_seed, seed)?;
+    let mc = args.run.monte_carlo(seed)?;
     let req = SimulationRequest {
         config: cfg,
         topology: Arc::new(topology),
@@ -115,7 +45,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         record_every: args.out.as_ref().map(|_| args.every),
     };
     let lanes_hint = if mc.is_statistical() { mc.roads } else { 1 };
-    let mut backend = open(&args.backend, None, lanes_hint)?;
+    let mut backend = open(args.run.backend, None, lanes_hint)?;
     let run = |req: SimulationRequest, backend: &mut Backend| -> Result<_, Failure> {
         let mut out = match backend {
             Backend::Cpu(_) => run_simulation(req)?,
@@ -134,7 +64,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         Ok(out)
     };
     let mut out = run(req.clone(), &mut backend)?;
-    out.config_file = args.config.as_ref().map(|p| p.display().to_string());
+    out.config_file = args.run.config.as_ref().map(|p| p.display().to_string());
     if let Some(c) = compare {
         let other = SimulationRequest { topology: c, ..req };
         out.compare = Some(Box::new(run(other, &mut backend)?));
@@ -246,20 +176,8 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
             args.repeat
         )));
     }
-    let backends: Vec<String> = args
-        .backend
-        .split(',')
-        .map(|b| b.trim().to_string())
-        .collect();
-    for b in &backends {
-        if !["cpu", "gpu", "auto"].contains(&b.as_str()) {
-            return Err(Failure::input(format!(
-                "--backend: '{b}' is not a backend; allowed: a comma-separated list of cpu, gpu, auto"
-            )));
-        }
-    }
     let overrides = Overrides {
-        maneuver: Some(args.maneuver.clone()),
+        maneuver: Some(args.maneuver.kind().name().to_string()),
         duration: args.duration,
         dt: args.dt,
         ..Overrides::default()
@@ -296,7 +214,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         ratio_gpu_cpu: Default::default(),
     };
     let largest = sizes.iter().copied().max().unwrap_or(1);
-    for name in &backends {
+    for &name in &args.backend {
         let mut backend = open(name, args.threads, largest)?;
         if let Some(a) = backend.adapter() {
             report.machine.adapter = Some(a.clone());
@@ -354,7 +272,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         return super::networks::search(args, settings);
     }
     let start = std::time::Instant::now();
-    if !suspension && (args.roads != 1 || !args.perturb.is_empty()) {
+    if !suspension && (args.run.roads != 1 || !args.run.perturb.is_empty()) {
         return Err(Failure::input(
             "--roads and --perturb apply to the suspension problem (--topology), not to --problem",
         ));
@@ -374,13 +292,13 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         write_results(&problem, &outcome, &req)?;
         outcome.state
     } else {
-        let (cfg, mc) = suspension_setup(&args)?;
+        let (cfg, mc) = args.run.setup(None)?;
         let road_seed = cfg.road.seed;
         let topo_name = args.topology.clone().unwrap_or_default();
         let topology =
             Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
         let pop = args.pop.unwrap_or(200);
-        let mut opened = open(&args.backend, None, pop)?;
+        let mut opened = open(args.run.backend, None, pop)?;
         let backend_name = backend_context(&opened);
         let mut problem = isdlab::studies::optimize::SuspensionProblem::new(
             cfg.clone(),
@@ -440,7 +358,7 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
         )));
     }
     let overrides = Overrides {
-        road_class: args.road_class.clone(),
+        road_class: args.road_class.map(|c| c.name().to_string()),
         ..Overrides::default()
     };
     let cfg = Config::load(args.config.as_deref(), &overrides)?;
@@ -473,4 +391,14 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
             ),
         })
     }
+}
+
+/// `isdlab config`: every default as TOML.
+pub fn config() -> Result<(), Failure> {
+    let text = toml::to_string_pretty(&Config::default()).map_err(|e| Failure {
+        code: 1,
+        message: format!("serialising the default config: {e}"),
+    })?;
+    print!("{text}");
+    Ok(())
 }

@@ -1,8 +1,13 @@
-//! The `isdlab` binary's modules: arguments, shared plumbing, commands.
+//! The `isdlab` binary's modules, bottom up: arguments (clap), shell
+//! quoting, the error with its exit status, the run flags as library
+//! settings, backends and progress bars, then the commands.
 
 pub mod args;
+pub mod backend;
 pub mod commands;
 pub mod failure;
 pub mod networks;
 pub mod reproduce;
+pub mod run;
 pub mod scan;
+pub mod shell;

@@ -21,6 +21,7 @@ use isdlab::studies::networks::{
 use isdlab::studies::scan::Shard;
 
 use super::args::*;
+use super::backend::*;
 use super::failure::*;
 
 fn enumerate_error(e: isdlab::model::network::EnumerateError) -> Failure {
@@ -178,7 +179,7 @@ pub fn search_spec(args: &OptimizeArgs, settings: &Settings) -> Result<SearchSpe
             "--no-support applies to a --networks budget (b=…,k=…,c=…), not to a list",
         ));
     }
-    let (config, mc) = suspension_setup(args)?;
+    let (config, mc) = args.run.setup(None)?;
     let road_seed = config.road.seed;
     let shard = match &args.shard {
         Some(s) => Shard::parse(s)?,
@@ -227,7 +228,7 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
     let spec = search_spec(&args, &settings)?;
     let (first, end) = spec.shard_range();
     let lanes = (end - first) * settings.pop_size;
-    let mut opened = open(&args.backend, None, lanes.max(1))?;
+    let mut opened = open(args.run.backend, None, lanes.max(1))?;
     let backend_name = backend_context(&opened);
     let backend: &mut dyn BatchEvaluator = opened.evaluator();
     let passive = if spec.mc.is_statistical() {

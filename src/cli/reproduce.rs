@@ -2,43 +2,13 @@
 //! the fishhook and the 0.4–4 Hz spectra beside isdlab's, as Markdown on
 //! stdout and, with `--out`, as files.
 
-use std::path::PathBuf;
 use std::time::Instant;
-
-use clap::{Args, ValueEnum};
 
 use isdlab::studies::liu2023::{self, Candidate, Liu2023Spec};
 
-use super::failure::{cpu_progress, Failure};
-
-/// The studies `reproduce` knows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Study {
-    /// Liu, Shi, Du, Yang and Zhu (2023), "Topological Optimization of Vehicle ISD Suspension under Steering Braking Condition".
-    Liu2023,
-}
-
-#[derive(Args, Debug)]
-pub struct ReproduceArgs {
-    /// The study to reproduce.
-    #[arg(value_enum)]
-    pub study: Study,
-    /// Road seeds per comparison (every suspension drives the same ones).
-    #[arg(long, default_value_t = 20)]
-    pub seeds: usize,
-    /// The first road seed.
-    #[arg(long, default_value_t = 1)]
-    pub first_seed: u64,
-    /// A network and its element values to compare with passive instead of the paper's Table 3 optima (repeatable), e.g. --network "L4:kf=15500,kr=11900,cf=1380,cr=1000,bf=225,br=109".
-    #[arg(long)]
-    pub network: Vec<String>,
-    /// Directory for report.md, the tables as CSV, psd_mean.csv, psd.png and run.json.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
-}
+use super::args::{ReproduceArgs, Study};
+use super::backend::cpu_progress;
+use super::failure::Failure;
 
 /// Road seeds a comparison may take.
 const SEEDS: (usize, usize) = (2, 1000);

@@ -6,31 +6,15 @@ use std::time::Instant;
 
 use serde_json::json;
 
-use isdlab::config::Config;
 use isdlab::model::network::{resolve, PRESET_NAMES};
-use isdlab::studies::montecarlo::{MonteCarlo, Perturbation};
 use isdlab::studies::scan::{
-    finish, merge_shards, run_scan, scan_json, Points, ScanError, ScanRun, ScanSpec, Shard,
+    finish, merge_shards, run_scan, scan_json, Points, ScanRun, ScanSpec, Shard,
 };
 
-use super::args::{MergeArgs, ScanArgs, SlurmScriptArgs};
-use super::commands::RunFlags;
-use super::failure::{new_bar, open, Failure};
-
-impl From<ScanError> for Failure {
-    fn from(e: ScanError) -> Failure {
-        match e {
-            ScanError::Interrupted { .. } => Failure {
-                code: 130,
-                message: format!("{e}; resume with:\n  {}", super::failure::resume_command()),
-            },
-            e => Failure {
-                code: if e.is_bad_input() { 2 } else { 1 },
-                message: e.to_string(),
-            },
-        }
-    }
-}
+use super::args::{BackendName, MergeArgs, OptimizeArgs, ScanArgs, SlurmScriptArgs};
+use super::backend::{interrupt_flag, new_bar, open};
+use super::failure::Failure;
+use super::shell::shell_quote;
 
 /// The topologies of `--topology` (comma separated), default passive and L1–L8.
 pub fn topologies(
@@ -58,46 +42,9 @@ pub fn topologies(
         .collect()
 }
 
-/// The Monte Carlo set of `--roads`, `--perturb` and `--perturb-seed`.
-pub fn monte_carlo(
-    roads: usize,
-    perturb: &[String],
-    perturb_seed: u64,
-    road_seed: u64,
-) -> Result<MonteCarlo, Failure> {
-    let mc = MonteCarlo {
-        roads,
-        road_seed_base: road_seed,
-        perturb: perturb
-            .iter()
-            .map(|p| Perturbation::parse(p))
-            .collect::<Result<_, _>>()?,
-        perturb_seed,
-    };
-    mc.validate()?;
-    if !mc.perturb.is_empty() && roads < 2 {
-        return Err(Failure::input(format!(
-            "--perturb draws the uncertain parameters once per realisation; with --roads {roads} \
-             there is one draw and no spread to report: add --roads R (R ≥ 2)"
-        )));
-    }
-    Ok(mc)
-}
-
 /// Builds the spec of `isdlab scan` from its arguments.
 pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
-    let overrides = RunFlags {
-        params: &args.params,
-        maneuver: &args.maneuver,
-        road_class: &args.road_class,
-        road_seed: args.road_seed,
-        dt: args.dt,
-        duration: args.duration,
-        speed: args.speed,
-        model: &args.model,
-    }
-    .overrides()?;
-    let cfg = Config::load(args.config.as_deref(), &overrides)?;
+    let cfg = args.run.load_config(args.params.as_deref())?;
     cfg.validate()?;
     let points = match (&args.inertance, &args.grid, &args.points) {
         (Some(i), None, None) => Points::inertance(i)?,
@@ -119,7 +66,7 @@ pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
         None => Shard::WHOLE,
     };
     let spec = ScanSpec {
-        mc: monte_carlo(args.roads, &args.perturb, args.perturb_seed, cfg.road.seed)?,
+        mc: args.run.monte_carlo(cfg.road.seed)?,
         config: cfg,
         topologies: topologies(args.topology.as_deref())?,
         points,
@@ -130,12 +77,6 @@ pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
 }
 
 pub fn scan(args: ScanArgs) -> Result<(), Failure> {
-    if !["cpu", "gpu", "auto"].contains(&args.backend.as_str()) {
-        return Err(Failure::input(format!(
-            "--backend {}: allowed cpu, gpu, auto",
-            args.backend
-        )));
-    }
     if let Some(t) = args.threads {
         let cores = isdlab::engine::open::available_cpus();
         if t == 0 || t > 4 * cores {
@@ -153,7 +94,7 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
         }
     }
     let spec = scan_spec(&args)?;
-    let mut backend = open(&args.backend, args.threads, 16_384)?;
+    let mut backend = open(args.run.backend, args.threads, 16_384)?;
     let lanes = args.batch.unwrap_or(match backend.adapter() {
         Some(_) => 16_384,
         None => 512 * backend.cores().unwrap_or(1).max(1),
@@ -194,7 +135,7 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
             resume: args.resume,
             batch_points,
             progress,
-            stop: Some(super::failure::interrupt_flag()),
+            stop: Some(interrupt_flag()),
         },
     )?;
     if let Some(b) = bar {
@@ -249,19 +190,53 @@ pub fn merge(args: MergeArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// A word for a POSIX shell, single-quoted where needed.
-pub fn shell_quote(s: &str) -> String {
-    if !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./:=,+@%".contains(c))
-    {
-        s.to_string()
-    } else {
-        format!("'{}'", s.replace('\'', "'\\''"))
+pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
+    let search = check_slurm_args(&args)?;
+    let (backend, takes_threads) = probe_task_args(&args, search)?;
+    let backend = resolve_backend(backend)?;
+    let exe = match &args.isdlab {
+        Some(p) => p.clone(),
+        None => std::env::current_exe().map_err(|e| Failure {
+            code: 1,
+            message: format!("locating the isdlab binary: {e}"),
+        })?,
+    };
+    let out = absolute(&args.out);
+    // Slurm opens each task's --output file before the task runs: the
+    // directory must exist.
+    std::fs::create_dir_all(&out).map_err(|e| Failure {
+        code: 1,
+        message: format!("{}: {e}", out.display()),
+    })?;
+    let mut s = script_header(&args, &out, &exe, backend, search);
+    s.push_str(&task_lines(
+        &args,
+        &out,
+        &exe,
+        backend,
+        search,
+        takes_threads,
+    ));
+    match &args.write {
+        Some(path) => {
+            isdlab::files::write_atomic(path, s.as_bytes()).map_err(|e| Failure {
+                code: 1,
+                message: format!("{}: {e}", path.display()),
+            })?;
+            println!(
+                "isdlab slurm-script: wrote {} ({} tasks)",
+                path.display(),
+                args.shards
+            );
+        }
+        None => print!("{s}"),
     }
+    Ok(())
 }
 
-pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
+/// Checks the script's own flags; true when the tasks run a network
+/// search (`--command optimize`), false for a scan.
+fn check_slurm_args(args: &SlurmScriptArgs) -> Result<bool, Failure> {
     if args.max_parallel == Some(0) {
         return Err(Failure::input(
             "--max-parallel 0 is out of range: allowed 1 to the number of shards",
@@ -284,35 +259,34 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
             )));
         }
     }
-    // The arguments must make a valid scan (or search): checked now, not on
-    // the cluster.
-    let search = match args.command.as_str() {
-        "scan" => false,
-        "optimize" => true,
-        other => {
-            return Err(Failure::input(format!(
-                "--command {other} is not allowed: allowed scan, optimize (a network search)"
-            )))
-        }
-    };
+    match args.command.as_str() {
+        "scan" => Ok(false),
+        "optimize" => Ok(true),
+        other => Err(Failure::input(format!(
+            "--command {other} is not allowed: allowed scan, optimize (a network search)"
+        ))),
+    }
+}
+
+/// The tasks' arguments must make a valid scan (or search): checked now,
+/// not on the cluster. Returns their backend and whether the script may
+/// pass `--threads` (a scan that does not set it).
+fn probe_task_args(args: &SlurmScriptArgs, search: bool) -> Result<(BackendName, bool), Failure> {
+    use clap::Parser;
     let mut argv = vec!["isdlab".to_string()];
     argv.extend(args.scan_args.iter().cloned());
-    let backend: String;
-    let mut takes_threads = false;
     argv.extend(["--out".into(), args.out.display().to_string()]);
     argv.extend(["--shard".into(), format!("1/{}", args.shards)]);
     let what = if search { "the search's" } else { "the scan's" };
     let parse_error =
         |e: clap::Error| Failure::input(format!("{what} arguments: {}", e.to_string().trim()));
     if search {
-        use clap::Parser;
         #[derive(clap::Parser)]
         struct Probe {
             #[command(flatten)]
-            optimize: super::args::OptimizeArgs,
+            optimize: OptimizeArgs,
         }
         let probe = Probe::try_parse_from(&argv).map_err(parse_error)?.optimize;
-        backend = probe.backend.clone();
         if probe.networks.is_none() {
             return Err(Failure::input(
                 "the search's arguments need --networks (a budget such as b=1,k=2,c=2, or a list)",
@@ -326,8 +300,8 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         };
         settings.validate()?;
         super::networks::search_spec(&probe, &settings)?;
+        Ok((probe.run.backend, false))
     } else {
-        use clap::Parser;
         #[derive(clap::Parser)]
         struct Probe {
             #[command(flatten)]
@@ -335,38 +309,32 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         }
         let probe = Probe::try_parse_from(&argv).map_err(parse_error)?.scan;
         scan_spec(&probe)?;
-        backend = probe.backend.clone();
-        takes_threads = probe.threads.is_none();
+        Ok((probe.run.backend, probe.threads.is_none()))
     }
-    if !["cpu", "gpu", "auto"].contains(&backend.as_str()) {
-        return Err(Failure::input(format!(
-            "{what} arguments: --backend {backend}: allowed cpu, gpu, auto"
-        )));
+}
+
+/// One backend for every task: `auto` is resolved here, once, and the
+/// script names the result (a node that calibrates for itself could
+/// choose another, and a merge refuses a mixed set).
+fn resolve_backend(backend: BackendName) -> Result<&'static str, Failure> {
+    if backend != BackendName::Auto {
+        return Ok(backend.name());
     }
-    // One backend for every task: `auto` is resolved here, once, and the
-    // script names the result (a node that calibrates for itself could
-    // choose another, and a merge refuses a mixed set).
-    let backend = if backend == "auto" {
-        let chosen = super::failure::open("auto", None, 1024)?.name();
-        eprintln!("isdlab: --backend auto chose {chosen} on this machine; every task runs --backend {chosen}");
-        chosen.to_string()
-    } else {
-        backend
-    };
-    let exe = match &args.isdlab {
-        Some(p) => p.clone(),
-        None => std::env::current_exe().map_err(|e| Failure {
-            code: 1,
-            message: format!("locating the isdlab binary: {e}"),
-        })?,
-    };
-    let out = absolute(&args.out);
-    // Slurm opens each task's --output file before the task runs: the
-    // directory must exist.
-    std::fs::create_dir_all(&out).map_err(|e| Failure {
-        code: 1,
-        message: format!("{}: {e}", out.display()),
-    })?;
+    let chosen = open(BackendName::Auto, None, 1024)?.name();
+    eprintln!(
+        "isdlab: --backend auto chose {chosen} on this machine; every task runs --backend {chosen}"
+    );
+    Ok(chosen)
+}
+
+/// The script's `#SBATCH` lines and the comment that says how to merge.
+fn script_header(
+    args: &SlurmScriptArgs,
+    out: &Path,
+    exe: &Path,
+    backend: &str,
+    search: bool,
+) -> String {
     let n = args.shards;
     let mut s = String::from("#!/bin/bash\n");
     s.push_str(&format!(
@@ -407,10 +375,24 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
             "scan"
         },
     ));
-    s.push_str(&format!(
+    s
+}
+
+/// The task's lines: its output directory, whether it resumes, and the
+/// command.
+fn task_lines(
+    args: &SlurmScriptArgs,
+    out: &Path,
+    exe: &Path,
+    backend: &str,
+    search: bool,
+    takes_threads: bool,
+) -> String {
+    let n = args.shards;
+    let mut s = format!(
         "OUT={}/shard-${{SLURM_ARRAY_TASK_ID}}\n",
         shell_quote(&out.display().to_string())
-    ));
+    );
     // A checkpoint resumes; a finished shard, resumed, returns at once
     // without computing anything again (a task requeued after it finished).
     let marker = if search {
@@ -425,7 +407,7 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         .iter()
         .map(|a| shell_quote(a))
         .collect();
-    scan_args.extend(["--backend".to_string(), shell_quote(&backend)]);
+    scan_args.extend(["--backend".to_string(), shell_quote(backend)]);
     if takes_threads && backend == "cpu" {
         scan_args.push("${SLURM_CPUS_PER_TASK:+--threads \"$SLURM_CPUS_PER_TASK\"}".into());
     }
@@ -440,17 +422,7 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         if search { "optimize" } else { "scan" },
         scan_args.join(" ")
     ));
-    match &args.write {
-        Some(path) => {
-            isdlab::files::write_atomic(path, s.as_bytes()).map_err(|e| Failure {
-                code: 1,
-                message: format!("{}: {e}", path.display()),
-            })?;
-            println!("isdlab slurm-script: wrote {} ({n} tasks)", path.display());
-        }
-        None => print!("{s}"),
-    }
-    Ok(())
+    s
 }
 
 /// The arguments without `--backend X` (or `--backend=X`).

@@ -10,6 +10,8 @@
 //!   per generation;
 //! * [`scan`]: grids and lists of parameter sets, sharded and resumable;
 //! * [`montecarlo`]: realisations over roads and uncertain parameters;
+//! * [`ensemble`]: lanes × realisations → results, the Monte Carlo engine
+//!   that simulate, scan and optimize share;
 //! * [`liu2023`]: the reproduction of Liu et al. (2023), Tables 2 and 4,
 //!   fishhook and spectra, beside the paper's values;
 //! * [`quarter_car`]: the linear quarter-car by frequency response, an
@@ -17,6 +19,7 @@
 
 pub mod bench;
 pub mod crosscheck;
+pub mod ensemble;
 pub mod liu2023;
 pub mod montecarlo;
 pub mod networks;

@@ -28,8 +28,9 @@ use crate::model::suspension::network_params;
 use crate::opt::nsga2::{Nsga2, RunState, Settings};
 use crate::opt::run::{checkpoint_json, io, load_checkpoint};
 use crate::opt::{Evaluated, OptError, Problem};
+use crate::studies::ensemble::LaneRequest;
 use crate::studies::montecarlo::MonteCarlo;
-use crate::studies::optimize::{LaneRequest, SuspensionModel, SuspensionProblem};
+use crate::studies::optimize::{SuspensionModel, SuspensionProblem};
 use crate::studies::scan::Shard;
 
 /// One network of a search.

@@ -22,20 +22,17 @@ use crate::model::suspension::{network_params, SuspensionParam};
 
 use crate::engine::metrics::METRIC_NAMES;
 use crate::opt::{Evaluated, OptError, Problem};
+use crate::studies::ensemble::{summarise, Ensemble, EnsembleError, LaneRequest};
 use crate::studies::montecarlo::MonteCarlo;
-use crate::studies::scan::{passive_reference, summarise, Points, ScanError, ScanSpec, Shard};
 
-/// A scan error inside the optimiser: engine errors keep their kind, bad
-/// input is a setting error.
-fn scan_error(e: ScanError) -> OptError {
-    match e {
-        ScanError::Engine(e) => OptError::Engine(e),
-        ScanError::Config(c) => OptError::Engine(c.into()),
-        other => OptError::Setting {
-            field: "monte carlo".into(),
-            value: other.to_string(),
-            allowed: "a valid Monte Carlo set".into(),
-        },
+/// An ensemble's error inside the optimiser: engine errors keep their
+/// kind, a bad configuration is the engine's configuration error.
+impl From<EnsembleError> for OptError {
+    fn from(e: EnsembleError) -> OptError {
+        match e {
+            EnsembleError::Engine(e) => OptError::Engine(e),
+            EnsembleError::Config(c) => OptError::Engine(c.into()),
+        }
     }
 }
 
@@ -95,13 +92,6 @@ pub struct SuspensionModel {
     monte_carlo: Option<MonteCarlo>,
 }
 
-/// One backend call that an evaluation needs: a configuration and lanes.
-#[derive(Clone, Debug)]
-pub struct LaneRequest {
-    pub config: Config,
-    pub lanes: Vec<Lane>,
-}
-
 /// The suspension problem of one network on a backend.
 pub struct SuspensionProblem<'a> {
     model: SuspensionModel,
@@ -153,18 +143,7 @@ pub fn passive_mean(
     mc: &MonteCarlo,
     backend: &mut dyn BatchEvaluator,
 ) -> Result<Metrics, OptError> {
-    let spec = ScanSpec {
-        config: config.clone(),
-        topologies: Vec::new(),
-        points: Points::List {
-            file: String::new(),
-            params: Vec::new(),
-            rows: Vec::new(),
-        },
-        mc: mc.clone(),
-        shard: Shard::WHOLE,
-    };
-    let (passive, diverged) = passive_reference(&spec, backend).map_err(scan_error)?;
+    let (passive, diverged) = Ensemble::new(config, mc)?.passive(backend)?;
     if diverged > 0 || passive.to_array().iter().any(|v| !v.is_finite()) {
         return Err(OptError::Setting {
             field: "passive reference".into(),
@@ -273,38 +252,11 @@ impl SuspensionModel {
                     .collect(),
             }]);
         };
-        let mut out = Vec::new();
-        if mc.perturb.is_empty() {
-            let group = crate::engine::batch::RoadCache::CAPACITY;
-            for r0 in (0..mc.roads).step_by(group) {
-                let r1 = (r0 + group).min(mc.roads);
-                let mut lanes = Vec::with_capacity(xs.len() * (r1 - r0));
-                for x in xs {
-                    for r in r0..r1 {
-                        lanes.push(self.lane(x, mc.road_seed_base.wrapping_add(r as u64), base));
-                    }
-                }
-                out.push(LaneRequest {
-                    config: self.config.clone(),
-                    lanes,
-                });
-            }
-        } else {
-            for r in 0..mc.roads {
-                let real = mc
-                    .realisation(&self.config, r)
-                    .map_err(|e| scan_error(ScanError::Config(e)))?;
-                let lanes = xs
-                    .iter()
-                    .map(|x| self.lane(x, real.road_seed, &real.config.suspension))
-                    .collect();
-                out.push(LaneRequest {
-                    config: real.config,
-                    lanes,
-                });
-            }
-        }
-        Ok(out)
+        let requests = Ensemble::new(&self.config, mc)?
+            .requests(xs.len(), |j, road_seed, base| {
+                self.lane(&xs[j], road_seed, base)
+            })?;
+        Ok(requests.calls)
     }
 
     /// The evaluations of `n` points from the results of their
@@ -321,21 +273,7 @@ impl SuspensionModel {
                 .unwrap_or_default());
         };
         // Every point's results on every realisation, in realisation order.
-        let mut per_point: Vec<Vec<LaneResult>> = vec![Vec::with_capacity(mc.roads); n];
-        if mc.perturb.is_empty() {
-            for out in results {
-                let per = out.len() / n.max(1);
-                for (k, res) in out.into_iter().enumerate() {
-                    per_point[k / per.max(1)].push(res);
-                }
-            }
-        } else {
-            for out in results {
-                for (j, res) in out.into_iter().enumerate() {
-                    per_point[j].push(res);
-                }
-            }
-        }
+        let per_point = Ensemble::new(&self.config, mc)?.gather(n, results);
         Ok(per_point
             .iter()
             .map(|per_real| {

@@ -18,10 +18,9 @@ use crate::engine::metrics::METRIC_NAMES;
 use crate::engine::timeseries::TimeSeries;
 use crate::json::json_number;
 use crate::model::network::Topology;
+use crate::studies::ensemble::{summarise, Ensemble, EnsembleError};
 use crate::studies::montecarlo::{MonteCarlo, Summary};
-use crate::studies::scan::{
-    csv_number, evaluate_points, summarise, Points, ScanError, ScanSpec, Shard,
-};
+use crate::studies::scan::csv_number;
 
 /// What to simulate.
 #[derive(Clone, Debug)]
@@ -73,26 +72,18 @@ pub fn run_monte_carlo(
     topology: Arc<Topology>,
     mc: &MonteCarlo,
     backend: &mut dyn BatchEvaluator,
-) -> Result<MonteCarloResult, ScanError> {
-    let spec = ScanSpec {
-        config: config.clone(),
-        topologies: vec![topology],
-        points: Points::List {
-            file: String::new(),
-            params: Vec::new(),
-            rows: vec![Vec::new()],
-        },
-        mc: mc.clone(),
-        shard: Shard::WHOLE,
-    };
-    spec.validate()?;
-    let mut chunk = evaluate_points(&spec, backend, 0, 1)?;
-    let results = chunk.results.remove(0);
+) -> Result<MonteCarloResult, EnsembleError> {
+    let mut out = Ensemble::new(config, mc)?.evaluate(backend, 1, |_, road_seed, base| Lane {
+        topology: topology.clone(),
+        params: *base,
+        road_seed,
+    })?;
+    let results = out.results.remove(0);
     Ok(MonteCarloResult {
         mc: mc.clone(),
         summaries: summarise(&results),
         results,
-        drawn: chunk.drawn,
+        drawn: out.drawn,
     })
 }
 

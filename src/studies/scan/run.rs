@@ -80,31 +80,6 @@ fn open_partial(path: &Path, header: &str, len: Option<u64>) -> Result<File, Sca
     }
 }
 
-/// The passive suspension's metrics at the base parameters: the mean over
-/// the realisations that did not diverge, and how many did.
-pub fn passive_reference(
-    spec: &ScanSpec,
-    backend: &mut dyn BatchEvaluator,
-) -> Result<(Metrics, usize), ScanError> {
-    let passive = ScanSpec {
-        topologies: vec![Arc::new(preset("passive").expect("preset passive exists"))],
-        points: Points::List {
-            file: String::new(),
-            params: Vec::new(),
-            rows: vec![Vec::new()],
-        },
-        shard: Shard::WHOLE,
-        ..spec.clone()
-    };
-    let chunk = evaluate_points(&passive, backend, 0, 1)?;
-    let s = summarise(&chunk.results[0]);
-    let diverged = chunk.results[0].iter().filter(|r| r.diverged).count();
-    Ok((
-        Metrics::from_array(std::array::from_fn(|k| s[k].mean)),
-        diverged,
-    ))
-}
-
 /// Runs (or resumes) this shard of the scan, streaming rows to the partial
 /// files and checkpointing after every batch; at the end the partial files
 /// are renamed into place.
@@ -171,7 +146,7 @@ pub fn run_scan(
     };
     std::fs::create_dir_all(out).map_err(io(out))?;
     crate::files::remove_stale_temporaries(out);
-    let (passive, _) = passive_reference(spec, backend)?;
+    let (passive, _) = Ensemble::new(&spec.config, &spec.mc)?.passive(backend)?;
     let total = end - start;
     let mut next = saved.as_ref().map(|p| p.next_point).unwrap_or(0);
     if next == total && saved.is_some() {

@@ -1,0 +1,95 @@
+//! The run flags ([`RunArgs`]) as the library takes them: config
+//! overrides, the configuration and the Monte Carlo set.
+
+use isdlab::config::{Config, Overrides};
+use isdlab::studies::montecarlo::{MonteCarlo, Perturbation};
+
+use super::args::RunArgs;
+use super::failure::Failure;
+
+/// Parses "a=1,b=2" into (name, value) pairs; values must be finite numbers.
+pub fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, Failure> {
+    let mut out = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (name, value) = part
+            .split_once('=')
+            .ok_or_else(|| Failure::input(format!("{flag}: '{part}' is not NAME=VALUE")))?;
+        let name = name.trim();
+        let value: f64 = value.trim().parse().map_err(|_| {
+            Failure::input(format!(
+                "{flag}: {name} = '{}' is not a number",
+                value.trim()
+            ))
+        })?;
+        if !value.is_finite() || value < 0.0 {
+            return Err(Failure::input(format!(
+                "{flag}: {name} = {value} is out of range: allowed finite, ≥ 0"
+            )));
+        }
+        out.push((name.to_string(), value));
+    }
+    Ok(out)
+}
+
+impl RunArgs {
+    /// The config overrides of these flags, with element values
+    /// (`--params`) where the command takes them.
+    pub fn overrides(&self, params: Option<&str>) -> Result<Overrides, Failure> {
+        let params = match params {
+            Some(p) => parse_assignments(p, "--params")?,
+            None => Vec::new(),
+        };
+        Ok(Overrides {
+            maneuver: self.maneuver.map(|m| m.kind().name().to_string()),
+            params,
+            road_class: self.road_class.map(|c| c.name().to_string()),
+            road_seed: self.road_seed,
+            dt: self.dt,
+            duration: self.duration,
+            speed: self.speed,
+            ..self.model.overrides()
+        })
+    }
+
+    /// The configuration: the defaults, the `--config` file, these flags
+    /// on top (not yet validated).
+    pub fn load_config(&self, params: Option<&str>) -> Result<Config, Failure> {
+        Ok(Config::load(
+            self.config.as_deref(),
+            &self.overrides(params)?,
+        )?)
+    }
+
+    /// The Monte Carlo set of `--roads`, `--perturb` and `--perturb-seed`,
+    /// its first road `road_seed`.
+    pub fn monte_carlo(&self, road_seed: u64) -> Result<MonteCarlo, Failure> {
+        let mc = MonteCarlo {
+            roads: self.roads,
+            road_seed_base: road_seed,
+            perturb: self
+                .perturb
+                .iter()
+                .map(|p| Perturbation::parse(p))
+                .collect::<Result<_, _>>()?,
+            perturb_seed: self.perturb_seed,
+        };
+        mc.validate()?;
+        if !mc.perturb.is_empty() && self.roads < 2 {
+            return Err(Failure::input(format!(
+                "--perturb draws the uncertain parameters once per realisation; with --roads {} \
+                 there is one draw and no spread to report: add --roads R (R ≥ 2)",
+                self.roads
+            )));
+        }
+        Ok(mc)
+    }
+
+    /// The validated configuration and its Monte Carlo set (the
+    /// suspension problem's, of `--topology` and `--networks` alike).
+    pub fn setup(&self, params: Option<&str>) -> Result<(Config, MonteCarlo), Failure> {
+        let config = self.load_config(params)?;
+        config.validate()?;
+        let mc = self.monte_carlo(config.road.seed)?;
+        Ok((config, mc))
+    }
+}
