@@ -4,7 +4,46 @@
 //!
 //! Data flows one way: [`config::Config`] → [`model`] → lanes
 //! ([`engine::Lane`]) → a backend ([`engine::BatchEvaluator`]) → metrics
-//! per lane → [`report`] writers.
+//! per lane → [`report`] writers. The studies ([`studies`]) sit on top:
+//! [`studies::ensemble`] runs lanes on every realisation of a Monte Carlo
+//! set, and simulate, scan and optimize go through it.
+//!
+//! # Example
+//!
+//! A batch of three lanes on the CPU reference (f64): the passive
+//! suspension and the paper's L4 network with two inerter values, in a
+//! short step-steer-brake on road seed 1, and their RMS roll acceleration.
+//! The GPU backend ([`engine::gpu::GpuBackend`]) takes the same call.
+//!
+//! ```
+//! use std::sync::Arc;
+//! use isdlab::model::network::resolve;
+//! use isdlab::{BatchEvaluator, Config, CpuBackend, Lane};
+//!
+//! let mut config = Config::default();
+//! config.maneuver.duration_s = Some(1.0); // s
+//! config.validate()?;
+//! let lane = |name: &str, inerter_kg: f64| -> Result<Lane, Box<dyn std::error::Error>> {
+//!     let mut params = config.suspension;
+//!     params.inerter_front = inerter_kg;
+//!     params.inerter_rear = inerter_kg;
+//!     Ok(Lane { topology: Arc::new(resolve(name)?), params, road_seed: 1 })
+//! };
+//! let lanes = [lane("passive", 0.0)?, lane("L4", 300.0)?, lane("L4", 600.0)?];
+//! let results = CpuBackend::new().evaluate(&config, &lanes)?;
+//! assert_eq!(results.len(), 3);
+//! for (lane, r) in lanes.iter().zip(&results) {
+//!     assert!(!r.diverged);
+//!     let roll = r.metrics.get("roll_acc_rms").unwrap(); // rad/s²
+//!     assert!(roll.is_finite() && roll > 0.0);
+//!     println!("{} b = {} kg: roll acceleration RMS {roll:.4} rad/s²",
+//!              lane.topology.name, lane.params.inerter_front);
+//! }
+//! // The inerter changes L4's response: the two values differ.
+//! let roll = |i: usize| results[i].metrics.get("roll_acc_rms").unwrap();
+//! assert!((roll(1) - roll(2)).abs() > 1e-6 * roll(1));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 // Index loops are kept on purpose: the model code mirrors the WGSL shaders
 // loop for loop, so the two can be read side by side.

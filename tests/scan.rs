@@ -643,7 +643,7 @@ fn the_slurm_script_runs_the_shards_and_names_the_merge() {
         (script(&["--grid", "zz=0:1:2"]), "unknown parameter 'zz'"),
         (
             script(&["--inertance", "0:1:2", "--backend", "tpu"]),
-            "--backend tpu",
+            "the scan's arguments: invalid value 'tpu' for '--backend <BACKEND>' [possible values: cpu, gpu, auto]",
         ),
         (
             script(&["--inertance", "0:1:2", "--shard", "1/2"]),

@@ -258,7 +258,7 @@ pub struct CrosscheckArgs {
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// ISO 8608 road class of every lane, replacing the config's: A..H, or none for a flat road.
-    #[arg(long, value_enum, ignore_case = true)]
+    #[arg(long, value_enum, ignore_case = true, hide_possible_values = true)]
     pub road_class: Option<RoadClass>,
     /// Print JSON.
     #[arg(long)]
@@ -298,7 +298,7 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub maneuver: Option<Maneuver>,
     /// ISO 8608 road class: A..H, or none for a flat road [default: the config's, B].
-    #[arg(long, value_enum, ignore_case = true)]
+    #[arg(long, value_enum, ignore_case = true, hide_possible_values = true)]
     pub road_class: Option<RoadClass>,
     /// Road seed (the first realisation's, with --roads) [default: the config's, 1].
     #[arg(long)]

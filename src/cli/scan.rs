@@ -8,7 +8,7 @@ use serde_json::json;
 
 use isdlab::model::network::{resolve, PRESET_NAMES};
 use isdlab::studies::scan::{
-    finish, merge_shards, run_scan, scan_json, Points, ScanRun, ScanSpec, Shard,
+    finish, merge_shards, run_scan, scan_record, Points, ScanRun, ScanSpec, Shard,
 };
 
 use super::args::{BackendName, MergeArgs, OptimizeArgs, ScanArgs, SlurmScriptArgs};
@@ -150,9 +150,9 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
         return Ok(());
     }
     let wall = started.elapsed().as_secs_f64();
-    let json = scan_json(&spec, &outcome, backend_json, outcome.wall_time_s);
+    let record = scan_record(&spec, &outcome, backend_json, outcome.wall_time_s);
     isdlab::studies::scan::finalize(&args.out)?;
-    let json = isdlab::report::scan::write_report(&args.out, json)?;
+    let record = isdlab::report::scan::write_report(&args.out, record)?;
     finish(&args.out)?;
     let points = end - start;
     let shard = if spec.shard == Shard::WHOLE {
@@ -160,7 +160,7 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
     } else {
         format!(" (shard {}/{})", spec.shard.index, spec.shard.count)
     };
-    print!("{}", isdlab::report::scan::summary_table(&json));
+    print!("{}", isdlab::report::scan::summary_table(&record));
     println!(
         "isdlab scan: {points} points{shard} × {} realisation(s) on {backend_name} in {wall:.2} s ({:.1} points/s); wrote {}",
         spec.mc.roads,
@@ -179,12 +179,12 @@ pub fn merge(args: MergeArgs) -> Result<(), Failure> {
         return super::networks::merge_search(&args.dirs, &args.out);
     }
     let merged = merge_shards(&args.dirs, &args.out)?;
-    let json = isdlab::report::scan::write_report(&args.out, merged)?;
-    print!("{}", isdlab::report::scan::summary_table(&json));
+    let record = isdlab::report::scan::write_report(&args.out, merged)?;
+    print!("{}", isdlab::report::scan::summary_table(&record));
     println!(
         "isdlab merge: {} shards, {} points; wrote {}",
         args.dirs.len(),
-        json["points"],
+        record.points,
         args.out.display()
     );
     Ok(())
@@ -278,8 +278,19 @@ fn probe_task_args(args: &SlurmScriptArgs, search: bool) -> Result<(BackendName,
     argv.extend(["--out".into(), args.out.display().to_string()]);
     argv.extend(["--shard".into(), format!("1/{}", args.shards)]);
     let what = if search { "the search's" } else { "the scan's" };
-    let parse_error =
-        |e: clap::Error| Failure::input(format!("{what} arguments: {}", e.to_string().trim()));
+    // clap's message on one line, without its "error:" and its pointer
+    // to --help (the tasks' help is not this command's).
+    let parse_error = |e: clap::Error| {
+        let text = e.to_string();
+        let lines: Vec<&str> = text
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+            .collect();
+        let message = lines.join(" ");
+        let message = message.strip_prefix("error: ").unwrap_or(&message);
+        Failure::input(format!("{what} arguments: {message}"))
+    };
     if search {
         #[derive(clap::Parser)]
         struct Probe {

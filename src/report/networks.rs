@@ -275,15 +275,11 @@ pub fn write_search_results(
 
     // The plots.
     // From the record, which a merge has too.
-    let fingerprint: serde_json::Value =
-        serde_json::from_str(&record.fingerprint).unwrap_or_default();
-    let mc = &fingerprint["monte_carlo"];
-    let names = objective_labels(mc["roads"].as_u64().map(|r| {
-        (
-            r as usize,
-            mc["perturb"].as_array().is_some_and(|p| !p.is_empty()),
-        )
-    }));
+    let mc = record.identity()?.monte_carlo;
+    let names = objective_labels(
+        mc.is_statistical()
+            .then(|| (mc.roads, !mc.perturb.is_empty())),
+    );
     let leading: Vec<usize> = {
         let mut by_share: Vec<&NetworkSummary> =
             ranked.iter().filter(|r| r.front_points > 0).collect();

@@ -23,7 +23,7 @@ use crate::engine::metrics::{lower_is_better, metric_label, METRIC_LABELS, METRI
 use crate::files::FileSet;
 use crate::model::suspension::suspension_param;
 use crate::report::plots::{heat_map, panels_plot, Panel, Series, YAxis};
-use crate::studies::scan::{ScanError, SCAN_CSV, SCAN_JSON};
+use crate::studies::scan::{Axis, ScanError, ScanRecord, SCAN_CSV, SCAN_JSON};
 
 /// Splits one CSV line into fields (double-quoted fields may hold commas).
 pub fn split_csv(line: &str) -> Vec<String> {
@@ -56,25 +56,14 @@ struct AxisInfo {
     count: usize,
 }
 
-fn axes_of(json: &Value) -> Vec<AxisInfo> {
-    let grid = &json["grid"];
-    if grid["kind"] != "grid" {
-        return Vec::new();
+fn axis_info(a: &Axis) -> AxisInfo {
+    AxisInfo {
+        label: a.label.clone(),
+        first_param: a.params.first().cloned().unwrap_or_default(),
+        start: a.start,
+        end: a.end,
+        count: a.count,
     }
-    grid["axes"]
-        .as_array()
-        .map(|axes| {
-            axes.iter()
-                .map(|a| AxisInfo {
-                    label: a["label"].as_str().unwrap_or("").to_string(),
-                    first_param: a["params"][0].as_str().unwrap_or("").to_string(),
-                    start: a["start"].as_f64().unwrap_or(0.0),
-                    end: a["end"].as_f64().unwrap_or(0.0),
-                    count: a["count"].as_u64().unwrap_or(1) as usize,
-                })
-                .collect()
-        })
-        .unwrap_or_default()
 }
 
 fn axis_desc(a: &AxisInfo) -> String {
@@ -379,121 +368,153 @@ fn read_bins(
     Ok(out)
 }
 
+/// What the plots and the summary of a scan take from its record.
+struct View {
+    statistical: bool,
+    roads: u64,
+    /// Per metric ([`METRIC_NAMES`] order).
+    passive: Vec<f64>,
+    /// The topologies in the record's order.
+    order: Vec<String>,
+    /// "manoeuvre, road class", for the titles.
+    context: String,
+}
+
 /// Draws the plots and the summary of a finished scan in `dir` and writes
-/// its scan.json (`json` plus "summary" and "plots"). The topologies keep
-/// the order of `json["topologies"]`.
-pub fn write_report(dir: &Path, mut json: Value) -> Result<Value, ScanError> {
-    let axes = axes_of(&json);
-    let statistical = json["monte_carlo"]["roads"].as_u64().unwrap_or(1) > 1
-        || json["monte_carlo"]["perturb"]
-            .as_array()
-            .is_some_and(|p| !p.is_empty());
-    let roads = json["monte_carlo"]["roads"].as_u64().unwrap_or(1);
-    let passive: Vec<f64> = METRIC_NAMES
-        .iter()
-        .map(|(n, _)| json["passive"][n].as_f64().unwrap_or(f64::NAN))
-        .collect();
-    let order: Vec<String> = json["topologies"]
-        .as_array()
-        .map(|t| {
-            t.iter()
-                .map(|t| t["name"].as_str().unwrap_or("").to_string())
-                .collect()
-        })
-        .unwrap_or_default();
-    let context = format!(
-        "{}, road {}",
-        json["maneuver"].as_str().unwrap_or(""),
-        json["road_class"].as_str().unwrap_or("")
-    );
-    let mut plots: Vec<String> = Vec::new();
-    let mut summary = Value::Null;
+/// its scan.json (the record with its summary and plots). The topologies
+/// keep the record's order.
+pub fn write_report(dir: &Path, mut record: ScanRecord) -> Result<ScanRecord, ScanError> {
+    let axes: Vec<AxisInfo> = record.axes().iter().map(axis_info).collect();
+    let view = View {
+        statistical: record.monte_carlo.is_statistical(),
+        roads: record.monte_carlo.roads as u64,
+        passive: (0..METRIC_NAMES.len())
+            .map(|k| record.passive_value(k))
+            .collect(),
+        order: record.topologies.iter().map(|t| t.name.clone()).collect(),
+        context: format!("{}, road {}", record.maneuver, record.road_class),
+    };
     // One set: the plots and scan.json appear together or not at all.
     let mut set = FileSet::new(dir)?;
-    match axes.len() {
-        1 => {
-            let a = &axes[0];
-            let nx = a.count.min(2000);
-            let bins = read_bins(dir, &axes, (nx, 1), statistical)?;
-            let xs: Vec<f64> = (0..nx).map(|b| bin_centre(a, nx, b)).collect();
-            let mut per_topology = serde_json::Map::new();
-            for t in order.iter().filter(|t| bins.contains_key(*t)) {
-                let b = &bins[t];
-                let mut metrics = serde_json::Map::new();
-                for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
-                    if !lower_is_better(name) {
-                        continue;
-                    }
-                    metrics.insert(
-                        name.to_string(),
-                        improvement(&xs, |i| b.mean(i, k), passive[k]),
-                    );
-                }
-                per_topology.insert(t.clone(), Value::Object(metrics));
-            }
-            summary = json!({"axis": a.label, "against": "passive at the base parameters", "topologies": per_topology});
-            for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
-                let file = format!("{name}.png");
-                let panels = sweep_panels(&order, &bins, &xs, k, passive[k], statistical, roads, a);
-                let title = format!("{} against {}, {context}", METRIC_LABELS[k], a.label);
-                set.drawn(&file, |p| panels_plot(p, &title, &panels, panels.len()))?;
-                plots.push(file);
-            }
-        }
-        2 => {
-            let (ax, ay) = (&axes[0], &axes[1]);
-            let (nx, ny) = (ax.count.min(200), ay.count.min(200));
-            let bins = read_bins(dir, &axes, (nx, ny), statistical)?;
-            let xs: Vec<f64> = (0..nx).map(|b| bin_centre(ax, nx, b)).collect();
-            let ys: Vec<f64> = (0..ny).map(|b| bin_centre(ay, ny, b)).collect();
-            let several = bins.len() > 1;
-            for (ti, t) in order
-                .iter()
-                .enumerate()
-                .filter(|(_, t)| bins.contains_key(*t))
-            {
-                let b = &bins[t];
-                for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
-                    let values: Vec<f64> = (0..nx * ny).map(|c| b.mean(c, k)).collect();
-                    let file = if several {
-                        // Preset names are safe as they are; an expression
-                        // gets its place in the list, which cannot collide.
-                        if safe(t) == *t {
-                            format!("{name}_{t}.png")
-                        } else {
-                            format!("{name}_topology{}.png", ti + 1)
-                        }
-                    } else {
-                        format!("{name}.png")
-                    };
-                    let title = format!("{t}: {}, {context}", METRIC_LABELS[k]);
-                    let reference = (passive[k].is_finite() && lower_is_better(name))
-                        .then_some(("passive", passive[k]));
-                    set.drawn(&file, |p| {
-                        heat_map(
-                            p,
-                            &title,
-                            &axis_desc(ax),
-                            &axis_desc(ay),
-                            &metric_desc(k, statistical, roads),
-                            &xs,
-                            &ys,
-                            &values,
-                            reference,
-                        )
-                    })?;
-                    plots.push(file);
-                }
-            }
-        }
-        _ => {}
-    }
-    json["summary"] = summary;
-    json["plots"] = json!(plots);
-    let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
-    set.bytes(SCAN_JSON, text.as_bytes())?;
+    let (summary, plots) = match axes.as_slice() {
+        [a] => sweep_report(dir, &mut set, &view, a)?,
+        [ax, ay] => grid_report(dir, &mut set, &view, ax, ay)?,
+        _ => (Value::Null, Vec::new()),
+    };
+    record.summary = Some(summary);
+    record.plots = Some(plots);
+    set.bytes(SCAN_JSON, record.to_json_text().as_bytes())?;
     set.commit()?;
-    Ok(json)
+    Ok(record)
+}
+
+/// A one-axis scan: a plot per metric (the value and its change against
+/// passive) and the summary of where each topology improves on passive.
+fn sweep_report(
+    dir: &Path,
+    set: &mut FileSet,
+    view: &View,
+    a: &AxisInfo,
+) -> Result<(Value, Vec<String>), ScanError> {
+    let (statistical, roads, passive, order, context) = (
+        view.statistical,
+        view.roads,
+        &view.passive,
+        &view.order,
+        &view.context,
+    );
+    let axes = [a.clone()];
+    let mut plots = Vec::new();
+    let nx = a.count.min(2000);
+    let bins = read_bins(dir, &axes, (nx, 1), statistical)?;
+    let xs: Vec<f64> = (0..nx).map(|b| bin_centre(a, nx, b)).collect();
+    let mut per_topology = serde_json::Map::new();
+    for t in order.iter().filter(|t| bins.contains_key(*t)) {
+        let b = &bins[t];
+        let mut metrics = serde_json::Map::new();
+        for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+            if !lower_is_better(name) {
+                continue;
+            }
+            metrics.insert(
+                name.to_string(),
+                improvement(&xs, |i| b.mean(i, k), passive[k]),
+            );
+        }
+        per_topology.insert(t.clone(), Value::Object(metrics));
+    }
+    let summary = json!({"axis": a.label, "against": "passive at the base parameters", "topologies": per_topology});
+    for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+        let file = format!("{name}.png");
+        let panels = sweep_panels(&order, &bins, &xs, k, passive[k], statistical, roads, a);
+        let title = format!("{} against {}, {context}", METRIC_LABELS[k], a.label);
+        set.drawn(&file, |p| panels_plot(p, &title, &panels, panels.len()))?;
+        plots.push(file);
+    }
+    Ok((summary, plots))
+}
+
+/// A two-axis scan: a heat map per metric and topology.
+fn grid_report(
+    dir: &Path,
+    set: &mut FileSet,
+    view: &View,
+    ax: &AxisInfo,
+    ay: &AxisInfo,
+) -> Result<(Value, Vec<String>), ScanError> {
+    let (statistical, roads, passive, order, context) = (
+        view.statistical,
+        view.roads,
+        &view.passive,
+        &view.order,
+        &view.context,
+    );
+    let axes = [ax.clone(), ay.clone()];
+    let mut plots = Vec::new();
+    let (nx, ny) = (ax.count.min(200), ay.count.min(200));
+    let bins = read_bins(dir, &axes, (nx, ny), statistical)?;
+    let xs: Vec<f64> = (0..nx).map(|b| bin_centre(ax, nx, b)).collect();
+    let ys: Vec<f64> = (0..ny).map(|b| bin_centre(ay, ny, b)).collect();
+    let several = bins.len() > 1;
+    for (ti, t) in order
+        .iter()
+        .enumerate()
+        .filter(|(_, t)| bins.contains_key(*t))
+    {
+        let b = &bins[t];
+        for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
+            let values: Vec<f64> = (0..nx * ny).map(|c| b.mean(c, k)).collect();
+            let file = if several {
+                // Preset names are safe as they are; an expression
+                // gets its place in the list, which cannot collide.
+                if safe(t) == *t {
+                    format!("{name}_{t}.png")
+                } else {
+                    format!("{name}_topology{}.png", ti + 1)
+                }
+            } else {
+                format!("{name}.png")
+            };
+            let title = format!("{t}: {}, {context}", METRIC_LABELS[k]);
+            let reference = (passive[k].is_finite() && lower_is_better(name))
+                .then_some(("passive", passive[k]));
+            set.drawn(&file, |p| {
+                heat_map(
+                    p,
+                    &title,
+                    &axis_desc(ax),
+                    &axis_desc(ay),
+                    &metric_desc(k, statistical, roads),
+                    &xs,
+                    &ys,
+                    &values,
+                    reference,
+                )
+            })?;
+            plots.push(file);
+        }
+    }
+    Ok((Value::Null, plots))
 }
 
 /// Where a metric along one axis beats the reference: the best point, its
@@ -542,11 +563,20 @@ fn improvement(xs: &[f64], value: impl Fn(usize) -> f64, reference: f64) -> Valu
 /// A readable table of a sweep's summary (BA, RA, PA, SWS, DTL): per
 /// topology and metric the best change against passive, where it lies,
 /// and every interval of the axis that improves on passive.
-pub fn summary_table(json: &Value) -> String {
-    let Some(tops) = json["summary"]["topologies"].as_object() else {
+pub fn summary_table(record: &ScanRecord) -> String {
+    record
+        .summary
+        .as_ref()
+        .map(sweep_summary_table)
+        .unwrap_or_default()
+}
+
+/// [`summary_table`] of a sweep's summary (as [`write_report`] makes it).
+fn sweep_summary_table(summary: &Value) -> String {
+    let Some(tops) = summary["topologies"].as_object() else {
         return String::new();
     };
-    let axis = json["summary"]["axis"].as_str().unwrap_or("");
+    let axis = summary["axis"].as_str().unwrap_or("");
     let metrics = [
         "body_acc_rms",
         "roll_acc_rms",
@@ -669,8 +699,8 @@ mod tests {
             (Some(1.0), Some(4.0))
         );
         assert_eq!(e["improving_points"], 3);
-        let table = summary_table(
-            &json!({"summary": {"axis": "inertance", "topologies": {"L1": {"sws_rms": e}}}}),
+        let table = sweep_summary_table(
+            &json!({"axis": "inertance", "topologies": {"L1": {"sws_rms": e}}}),
         );
         assert!(table.contains("1–2, 4"), "{table}");
     }

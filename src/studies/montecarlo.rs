@@ -9,13 +9,13 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::config::{Config, ConfigError};
 
 /// A distribution of an uncertain parameter.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum Distribution {
     /// Normal with mean and standard deviation.
@@ -86,7 +86,7 @@ fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
 }
 
 /// An uncertain configuration key and its distribution.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Perturbation {
     /// A numeric config key, e.g. `vehicle.sprung_mass`.
     pub key: String,
@@ -124,7 +124,7 @@ fn lookup<'a>(v: &'a Value, key: &str) -> Option<&'a Value> {
 
 /// The Monte Carlo set of a study: R realisations, the base road seed and
 /// the perturbations.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MonteCarlo {
     pub roads: usize,
     pub road_seed_base: u64,

@@ -129,6 +129,25 @@ pub struct SearchRecord {
     pub finished: bool,
 }
 
+/// What a search's record says of its set-up (the parts of its
+/// fingerprint a report reads).
+#[derive(Clone, Debug, Deserialize)]
+pub struct SearchIdentity {
+    pub road_seed: u64,
+    pub monte_carlo: MonteCarlo,
+    pub backend: String,
+}
+
+impl SearchRecord {
+    /// The set-up this record's fingerprint holds.
+    pub fn identity(&self) -> Result<SearchIdentity, OptError> {
+        serde_json::from_str(&self.fingerprint).map_err(|e| OptError::Checkpoint {
+            path: "search.json".into(),
+            message: format!("fingerprint: {e}"),
+        })
+    }
+}
+
 /// The search's fingerprint (see [`SearchRecord::fingerprint`]).
 pub fn search_fingerprint(spec: &SearchSpec, backend: &str) -> String {
     let mut settings = spec.settings.clone();

@@ -6,7 +6,7 @@ use super::*;
 /// One shard's output directory, as merge reads it.
 struct ShardDir {
     dir: PathBuf,
-    json: Value,
+    record: ScanRecord,
     shard: Shard,
 }
 
@@ -15,45 +15,33 @@ struct ShardDir {
 /// `shard` null and the range of the whole), apart from the wall time,
 /// which is the shards' sum. Refuses shards of different scans, a missing
 /// or duplicated shard and an unfinished one.
-pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<Value, ScanError> {
+pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<ScanRecord, ScanError> {
     if dirs.is_empty() {
         return Err(ScanError::Merge("no shard directories given".into()));
     }
     let mut shards = Vec::new();
     for dir in dirs {
-        let path = dir.join(SCAN_JSON);
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            ScanError::Merge(format!(
-                "{}: {e} (an unfinished or missing shard)",
-                path.display()
-            ))
-        })?;
+        if !dir.join(SCAN_JSON).exists() {
+            return Err(ScanError::Merge(format!(
+                "{}: no such file (an unfinished or missing shard)",
+                dir.join(SCAN_JSON).display()
+            )));
+        }
         if dir.join(PROGRESS).exists() {
             return Err(ScanError::Merge(format!(
                 "{}: the shard is unfinished (it has {PROGRESS})",
                 dir.display()
             )));
         }
-        let json: Value = serde_json::from_str(&text)
-            .map_err(|e| ScanError::Merge(format!("{}: {e}", path.display())))?;
-        let shard: Shard = match json.get("shard") {
-            Some(Value::Null) | None => Shard::WHOLE,
-            Some(s) => serde_json::from_value(s.clone())
-                .map_err(|e| ScanError::Merge(format!("{}: shard: {e}", path.display())))?,
-        };
+        let record = ScanRecord::read(dir).map_err(ScanError::Merge)?;
+        let shard = record.shard.unwrap_or(Shard::WHOLE);
         shards.push(ShardDir {
             dir: dir.clone(),
-            json,
+            record,
             shard,
         });
     }
-    let fp = |s: &ShardDir| {
-        s.json
-            .get("fingerprint")
-            .and_then(Value::as_str)
-            .unwrap_or("")
-            .to_string()
-    };
+    let fp = |s: &ShardDir| s.record.fingerprint.clone();
     let first = fp(&shards[0]);
     for s in &shards[1..] {
         if fp(s) != first {
@@ -125,19 +113,9 @@ pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<Value, ScanError> {
         drop(f);
         std::fs::rename(&target, out.join(name)).map_err(io(&out.join(name)))?;
     }
-    let mut merged = shards[0].json.clone();
-    let wall: f64 = shards
-        .iter()
-        .map(|s| {
-            s.json
-                .get("wall_time_s")
-                .and_then(Value::as_f64)
-                .unwrap_or(0.0)
-        })
-        .sum();
-    let points = merged.get("points").and_then(Value::as_u64).unwrap_or(0);
-    merged["shard"] = Value::Null;
-    merged["range"] = json!([0, points]);
-    merged["wall_time_s"] = json!(wall);
+    let mut merged = shards[0].record.clone();
+    merged.wall_time_s = shards.iter().map(|s| s.record.wall_time_s).sum();
+    merged.shard = None;
+    merged.range = [0, merged.points];
     Ok(merged)
 }

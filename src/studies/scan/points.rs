@@ -20,7 +20,7 @@ pub const MAX_AXIS_POINTS: usize = 10_000_000;
 
 /// One axis of a grid: the parameters it sets (several for the inertance
 /// sweep, b_f = b_r) and its values.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Axis {
     /// The axis's name in plots: a parameter name, or "inertance".
     pub label: String,

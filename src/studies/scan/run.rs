@@ -92,110 +92,177 @@ pub fn run_scan(
     spec.validate()?;
     let fingerprint = spec.fingerprint(backend_name);
     let (start, end) = spec.range();
-    let out = &run.out;
-    let progress_path = out.join(PROGRESS);
+    let out = run.out.clone();
     let started = Instant::now();
-    let saved: Option<ScanProgressFile> = if run.resume {
-        match std::fs::read_to_string(&progress_path) {
-            Ok(text) => {
-                let p: ScanProgressFile =
-                    serde_json::from_str(&text).map_err(|e| ScanError::Resume {
-                        path: progress_path.display().to_string(),
-                        message: format!("unreadable checkpoint: {e}"),
-                    })?;
-                if p.fingerprint != fingerprint || p.shard != spec.shard {
-                    return Err(ScanError::Resume {
-                        path: progress_path.display().to_string(),
-                        message: "it belongs to another scan (settings, grid, topologies, roads, backend or shard differ); resume with the original arguments".into(),
-                    });
-                }
-                if p.next_point > end - start {
-                    return Err(ScanError::Resume {
-                        path: progress_path.display().to_string(),
-                        message: format!(
-                            "next point {} is beyond the shard's {} points",
-                            p.next_point,
-                            end - start
-                        ),
-                    });
-                }
-                Some(p)
-            }
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                if finished_fingerprint(out).as_deref() == Some(fingerprint.as_str())
-                    && finished_shard(out) == Some(spec.shard)
-                {
-                    return Ok(ScanOutcome {
-                        fingerprint,
-                        range: (start, end),
-                        wall_time_s: 0.0,
-                        passive: Metrics::nan(),
-                        ran: false,
-                    });
-                }
-                return Err(ScanError::Resume {
-                    path: progress_path.display().to_string(),
-                    message: "there is no unfinished scan to resume here; run without --resume"
-                        .into(),
-                });
-            }
-            Err(e) => return Err(io(&progress_path)(e)),
+    let outcome = |passive: Metrics, ran: bool| ScanOutcome {
+        fingerprint: fingerprint.clone(),
+        range: (start, end),
+        wall_time_s: if ran {
+            started.elapsed().as_secs_f64()
+        } else {
+            0.0
+        },
+        passive,
+        ran,
+    };
+    let saved = if run.resume {
+        match saved_progress(spec, &out, &fingerprint)? {
+            Saved::Finished => return Ok(outcome(Metrics::nan(), false)),
+            Saved::At(p) => Some(p),
         }
     } else {
         None
     };
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    crate::files::remove_stale_temporaries(out);
+    std::fs::create_dir_all(&out).map_err(io(&out))?;
+    crate::files::remove_stale_temporaries(&out);
     let (passive, _) = Ensemble::new(&spec.config, &spec.mc)?.passive(backend)?;
     let total = end - start;
-    let mut next = saved.as_ref().map(|p| p.next_point).unwrap_or(0);
+    let next = saved.as_ref().map(|p| p.next_point).unwrap_or(0);
     if next == total && saved.is_some() {
         // Killed after its last batch: only the finishing steps remain.
-        return Ok(ScanOutcome {
-            fingerprint,
-            range: (start, end),
-            wall_time_s: started.elapsed().as_secs_f64(),
-            passive,
-            ran: true,
-        });
+        return Ok(outcome(passive, true));
     }
-    let scan_path = partial(out, SCAN_CSV);
-    let samples_path = partial(out, SAMPLES_CSV);
-    let mut scan_file = open_partial(
-        &scan_path,
-        &spec.header(),
-        saved.as_ref().map(|p| p.scan_bytes),
-    )?;
-    let mut samples_file = match spec.samples_header() {
-        Some(h) => Some(open_partial(
-            &samples_path,
-            &h,
-            saved.as_ref().map(|p| p.samples_bytes),
-        )?),
-        None => None,
+    let mut files = PartialFiles::open(spec, &out, saved.as_ref(), fingerprint.clone())?;
+    stream_batches(spec, backend, &mut run, &mut files, next)?;
+    Ok(outcome(passive, true))
+}
+
+/// Where `--resume` starts.
+enum Saved {
+    /// The run had finished: nothing to do.
+    Finished,
+    /// From this checkpoint.
+    At(ScanProgressFile),
+}
+
+/// The checkpoint `--resume` continues from, checked against this scan.
+fn saved_progress(spec: &ScanSpec, out: &Path, fingerprint: &str) -> Result<Saved, ScanError> {
+    let progress_path = out.join(PROGRESS);
+    let (start, end) = spec.range();
+    let refuse = |message: String| ScanError::Resume {
+        path: progress_path.display().to_string(),
+        message,
     };
-    let batch = run.batch_points.max(1) as u64;
-    let checkpoint =
-        |next: u64, scan_file: &File, samples_file: &Option<File>| -> Result<(), ScanError> {
-            scan_file.sync_data().map_err(io(&scan_path))?;
-            let samples_bytes = match samples_file {
-                Some(f) => {
-                    f.sync_data().map_err(io(&samples_path))?;
-                    f.metadata().map_err(io(&samples_path))?.len()
-                }
-                None => 0,
-            };
-            let p = ScanProgressFile {
-                fingerprint: fingerprint.clone(),
-                shard: spec.shard,
-                next_point: next,
-                scan_bytes: scan_file.metadata().map_err(io(&scan_path))?.len(),
-                samples_bytes,
-            };
-            let text = serde_json::to_string(&p).unwrap_or_default();
-            write_atomic(&progress_path, text.as_bytes()).map_err(io(&progress_path))
+    match std::fs::read_to_string(&progress_path) {
+        Ok(text) => {
+            let p: ScanProgressFile = serde_json::from_str(&text)
+                .map_err(|e| refuse(format!("unreadable checkpoint: {e}")))?;
+            if p.fingerprint != fingerprint || p.shard != spec.shard {
+                return Err(refuse("it belongs to another scan (settings, grid, topologies, roads, backend or shard differ); resume with the original arguments".into()));
+            }
+            if p.next_point > end - start {
+                return Err(refuse(format!(
+                    "next point {} is beyond the shard's {} points",
+                    p.next_point,
+                    end - start
+                )));
+            }
+            Ok(Saved::At(p))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if finished_fingerprint(out).as_deref() == Some(fingerprint)
+                && finished_shard(out) == Some(spec.shard)
+            {
+                return Ok(Saved::Finished);
+            }
+            Err(refuse(
+                "there is no unfinished scan to resume here; run without --resume".into(),
+            ))
+        }
+        Err(e) => Err(io(&progress_path)(e)),
+    }
+}
+
+/// The partial files of a run and its checkpoint.
+struct PartialFiles {
+    scan_path: PathBuf,
+    scan: File,
+    samples_path: PathBuf,
+    samples: Option<File>,
+    progress_path: PathBuf,
+    fingerprint: String,
+    shard: Shard,
+}
+
+impl PartialFiles {
+    /// Opens the partial files where the checkpoint left them (or anew),
+    /// and writes the first checkpoint.
+    fn open(
+        spec: &ScanSpec,
+        out: &Path,
+        saved: Option<&ScanProgressFile>,
+        fingerprint: String,
+    ) -> Result<PartialFiles, ScanError> {
+        let scan_path = partial(out, SCAN_CSV);
+        let samples_path = partial(out, SAMPLES_CSV);
+        let scan = open_partial(&scan_path, &spec.header(), saved.map(|p| p.scan_bytes))?;
+        let samples = match spec.samples_header() {
+            Some(h) => Some(open_partial(
+                &samples_path,
+                &h,
+                saved.map(|p| p.samples_bytes),
+            )?),
+            None => None,
         };
-    checkpoint(next, &scan_file, &samples_file)?;
+        let files = PartialFiles {
+            scan_path,
+            scan,
+            samples_path,
+            samples,
+            progress_path: out.join(PROGRESS),
+            fingerprint,
+            shard: spec.shard,
+        };
+        files.checkpoint(saved.map(|p| p.next_point).unwrap_or(0))?;
+        Ok(files)
+    }
+
+    /// Appends a batch's rows.
+    fn append(&mut self, rows: &str, sample_rows: &str) -> Result<(), ScanError> {
+        self.scan
+            .write_all(rows.as_bytes())
+            .map_err(io(&self.scan_path))?;
+        if let Some(f) = self.samples.as_mut() {
+            f.write_all(sample_rows.as_bytes())
+                .map_err(io(&self.samples_path))?;
+        }
+        Ok(())
+    }
+
+    /// Syncs the partial files and records that `next` points are in them.
+    fn checkpoint(&self, next: u64) -> Result<(), ScanError> {
+        self.scan.sync_data().map_err(io(&self.scan_path))?;
+        let samples_bytes = match &self.samples {
+            Some(f) => {
+                f.sync_data().map_err(io(&self.samples_path))?;
+                f.metadata().map_err(io(&self.samples_path))?.len()
+            }
+            None => 0,
+        };
+        let p = ScanProgressFile {
+            fingerprint: self.fingerprint.clone(),
+            shard: self.shard,
+            next_point: next,
+            scan_bytes: self.scan.metadata().map_err(io(&self.scan_path))?.len(),
+            samples_bytes,
+        };
+        let text = serde_json::to_string(&p).unwrap_or_default();
+        write_atomic(&self.progress_path, text.as_bytes()).map_err(io(&self.progress_path))
+    }
+}
+
+/// Evaluates the shard's points from `next` on, batch by batch, each
+/// batch's rows appended and checkpointed before the next.
+fn stream_batches(
+    spec: &ScanSpec,
+    backend: &mut dyn BatchEvaluator,
+    run: &mut ScanRun,
+    files: &mut PartialFiles,
+    mut next: u64,
+) -> Result<(), ScanError> {
+    let (start, end) = spec.range();
+    let total = end - start;
+    let batch = run.batch_points.max(1) as u64;
     if let Some(p) = run.progress.as_mut() {
         p(next, total);
     }
@@ -210,26 +277,14 @@ pub fn run_scan(
         let upto = (next + batch).min(total);
         let chunk = evaluate_points(spec, backend, start + next, start + upto)?;
         let (rows, sample_rows) = chunk.rows(spec);
-        scan_file
-            .write_all(rows.as_bytes())
-            .map_err(io(&scan_path))?;
-        if let Some(f) = samples_file.as_mut() {
-            f.write_all(sample_rows.as_bytes())
-                .map_err(io(&samples_path))?;
-        }
+        files.append(&rows, &sample_rows)?;
         next = upto;
-        checkpoint(next, &scan_file, &samples_file)?;
+        files.checkpoint(next)?;
         if let Some(p) = run.progress.as_mut() {
             p(next, total);
         }
     }
-    Ok(ScanOutcome {
-        fingerprint,
-        range: (start, end),
-        wall_time_s: started.elapsed().as_secs_f64(),
-        passive,
-        ran: true,
-    })
+    Ok(())
 }
 
 /// Renames a finished run's partial files into place (scan.csv and, with
@@ -270,53 +325,179 @@ pub fn finish(out: &Path) -> Result<(), ScanError> {
     }
 }
 
+/// One topology as a scan's record names it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TopologyRecord {
+    pub name: String,
+    pub expression: String,
+}
+
+/// The points of a scan's record: a grid's axes, or a list's file and
+/// size.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum GridRecord {
+    Grid {
+        axes: Vec<Axis>,
+    },
+    Points {
+        file: String,
+        params: Vec<String>,
+        count: usize,
+    },
+}
+
+/// The versions that wrote a record.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Versions {
+    pub isdlab: String,
+}
+
+/// scan.json: what a scan ran, on what, and its passive reference, as the
+/// scan writes it and the report and merge read it; the report adds its
+/// summary and the names of its plots. Every field is required: a record
+/// that lacks one is refused, not read as a default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScanRecord {
+    pub fingerprint: String,
+    /// None for the whole scan (or a merge of its shards).
+    pub shard: Option<Shard>,
+    /// Points of the whole scan.
+    pub points: u64,
+    /// This run's points [first, end).
+    pub range: [u64; 2],
+    pub topologies: Vec<TopologyRecord>,
+    pub grid: GridRecord,
+    pub columns: Vec<String>,
+    pub monte_carlo: MonteCarlo,
+    pub maneuver: String,
+    pub road_class: String,
+    pub config: Config,
+    /// Every metric of the passive reference (null where not finite).
+    pub passive: std::collections::BTreeMap<String, Option<f64>>,
+    /// The backend as run: `{"name": "cpu", "device": …}` or `{"name":
+    /// "gpu", "adapter": …}`.
+    pub backend: Value,
+    pub wall_time_s: f64,
+    pub versions: Versions,
+    /// The report's summary (null where it has none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub summary: Option<Value>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plots: Option<Vec<String>>,
+}
+
+impl ScanRecord {
+    /// Reads `dir`'s scan.json; an error names the file and what is
+    /// wrong with it.
+    pub fn read(dir: &Path) -> Result<ScanRecord, String> {
+        let path = dir.join(SCAN_JSON);
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let record: ScanRecord =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        if let Some((name, _)) = METRIC_NAMES
+            .iter()
+            .find(|(n, _)| !record.passive.contains_key(*n))
+        {
+            return Err(format!(
+                "{}: passive: no value for the metric {name}",
+                path.display()
+            ));
+        }
+        Ok(record)
+    }
+
+    /// The passive reference's value of metric `k` ([`METRIC_NAMES`]
+    /// order), NaN where it was not finite.
+    pub fn passive_value(&self, k: usize) -> f64 {
+        self.passive
+            .get(METRIC_NAMES[k].0)
+            .copied()
+            .flatten()
+            .unwrap_or(f64::NAN)
+    }
+
+    /// The axes of a grid (none for a list of points).
+    pub fn axes(&self) -> &[Axis] {
+        match &self.grid {
+            GridRecord::Grid { axes } => axes,
+            GridRecord::Points { .. } => &[],
+        }
+    }
+
+    /// The record as scan.json holds it: keys in sorted order, pretty.
+    pub fn to_json_text(&self) -> String {
+        let value = serde_json::to_value(self).unwrap_or_default();
+        serde_json::to_string_pretty(&value).unwrap_or_default() + "\n"
+    }
+}
+
 /// The fingerprint of a finished scan in `dir` (its scan.json), if any.
 pub fn finished_fingerprint(dir: &Path) -> Option<String> {
-    let text = std::fs::read_to_string(dir.join(SCAN_JSON)).ok()?;
-    let v: Value = serde_json::from_str(&text).ok()?;
+    let record = ScanRecord::read(dir).ok()?;
     if dir.join(PROGRESS).exists() || !dir.join(SCAN_CSV).exists() {
         return None;
     }
-    v.get("fingerprint")?.as_str().map(str::to_string)
+    Some(record.fingerprint)
 }
 
 /// The shard of a finished scan in `dir` (its scan.json), if any.
 pub fn finished_shard(dir: &Path) -> Option<Shard> {
-    let text = std::fs::read_to_string(dir.join(SCAN_JSON)).ok()?;
-    let v: Value = serde_json::from_str(&text).ok()?;
-    match v.get("shard")? {
-        Value::Null => Some(Shard::WHOLE),
-        s => serde_json::from_value(s.clone()).ok(),
-    }
+    Some(ScanRecord::read(dir).ok()?.shard.unwrap_or(Shard::WHOLE))
 }
 
-/// The scan.json of a run: the settings, versions, backend and wall time.
-pub fn scan_json(
+/// The record of a run: the settings, versions, backend and wall time.
+pub fn scan_record(
     spec: &ScanSpec,
     outcome: &ScanOutcome,
     backend: Value,
     wall_time_s: f64,
-) -> Value {
-    let shard = if spec.shard == Shard::WHOLE {
-        Value::Null
-    } else {
-        json!(spec.shard)
+) -> ScanRecord {
+    let grid = match &spec.points {
+        Points::Grid(axes) => GridRecord::Grid { axes: axes.clone() },
+        Points::List { file, params, rows } => GridRecord::Points {
+            file: file.clone(),
+            params: params.clone(),
+            count: rows.len(),
+        },
     };
-    json!({
-        "fingerprint": outcome.fingerprint,
-        "shard": shard,
-        "points": spec.total_points(),
-        "range": [outcome.range.0, outcome.range.1],
-        "topologies": spec.topologies.iter().map(|t| json!({"name": t.name, "expression": t.expression})).collect::<Vec<_>>(),
-        "grid": spec.points.to_json(),
-        "columns": spec.points.columns(),
-        "monte_carlo": spec.mc,
-        "maneuver": spec.config.maneuver.kind.name(),
-        "road_class": spec.config.road.class.map(|c| c.letter().to_string()).unwrap_or_else(|| "none".into()),
-        "config": spec.config,
-        "passive": outcome.passive.to_json(),
-        "backend": backend,
-        "wall_time_s": wall_time_s,
-        "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
-    })
+    let passive = METRIC_NAMES
+        .iter()
+        .zip(outcome.passive.to_array())
+        .map(|((n, _), v)| (n.to_string(), v.is_finite().then_some(v)))
+        .collect();
+    ScanRecord {
+        fingerprint: outcome.fingerprint.clone(),
+        shard: (spec.shard != Shard::WHOLE).then_some(spec.shard),
+        points: spec.total_points(),
+        range: [outcome.range.0, outcome.range.1],
+        topologies: spec
+            .topologies
+            .iter()
+            .map(|t| TopologyRecord {
+                name: t.name.clone(),
+                expression: t.expression.clone(),
+            })
+            .collect(),
+        grid,
+        columns: spec.points.columns(),
+        monte_carlo: spec.mc.clone(),
+        maneuver: spec.config.maneuver.kind.name().to_string(),
+        road_class: spec
+            .config
+            .road
+            .class
+            .map(|c| c.letter().to_string())
+            .unwrap_or_else(|| "none".into()),
+        config: spec.config.clone(),
+        passive,
+        backend,
+        wall_time_s,
+        versions: Versions {
+            isdlab: env!("CARGO_PKG_VERSION").to_string(),
+        },
+        summary: None,
+        plots: None,
+    }
 }
