@@ -9,7 +9,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{ensure_font, err, range_of, ticked_chart, AxisTicks, Grid, PALETTE};
+use super::{ensure_font, err, range_of, ticked_chart, AxisTicks, Coord, Grid, PALETTE};
 
 /// One series of a line plot.
 #[derive(Clone, Debug, Default)]
@@ -204,31 +204,7 @@ where
         .iter()
         .map(|s| map_series(s, panel.y_axis))
         .collect();
-    let xs = || mapped.iter().flat_map(|m| m.points.iter().map(|p| p.0));
-    let ys = || {
-        mapped.iter().flat_map(|m| {
-            m.points
-                .iter()
-                .map(|p| p.1)
-                .chain(m.band.iter().flat_map(|b| [b.1, b.2]))
-        })
-    };
-    let (x0, x1) = range_of(xs());
-    let ya = match panel.y_axis {
-        YAxis::Linear => {
-            let (y0, y1) = range_of(ys());
-            AxisTicks::new(y0, y1, false)
-        }
-        YAxis::Log => {
-            let (y0, y1) = range_of(ys());
-            AxisTicks::log(y0, y1)
-        }
-        YAxis::Clip(lo, hi) => {
-            let pad = 0.04 * (hi - lo);
-            AxisTicks::new(lo - pad, hi + pad, false)
-        }
-    };
-    let xa = AxisTicks::new(x0, x1, x_integer);
+    let (x_range, xa, ya) = panel_axes(&mapped, panel.y_axis, x_integer);
     let mut chart = ticked_chart(
         area,
         Some((&panel.title, 19)),
@@ -240,20 +216,7 @@ where
         &panel.y_desc,
         Grid::Ticks,
     )?;
-    let columns = chart.plotting_area().dim_in_pixel().0 as usize;
-    let mut solid = 0;
-    let colors: Vec<RGBColor> = panel
-        .series
-        .iter()
-        .map(|s| {
-            if s.dashed {
-                BLACK
-            } else {
-                solid += 1;
-                PALETTE[(solid - 1) % PALETTE.len()]
-            }
-        })
-        .collect();
+    let colors = series_colors(panel);
     // Bands first, beneath every line.
     for (m, color) in mapped.iter().zip(&colors) {
         if m.band.len() < 2 {
@@ -273,50 +236,14 @@ where
         .filter(|&i| !panel.series[i].dashed)
         .chain((0..mapped.len()).filter(|&i| panel.series[i].dashed));
     for i in order {
-        let (m, s, color) = (&mapped[i], &panel.series[i], colors[i]);
-        let pts = m.points.clone();
-        if let Some(spans) = envelope(&pts, x0, x1, columns).filter(|_| !s.dashed) {
-            // One 2-pixel vertical stroke per column, at least two pixels
-            // tall: solid however the trace turns within the column, and
-            // visible where it is flat.
-            let rows = chart.plotting_area().dim_in_pixel().1.max(1);
-            let px = (ya.hi - ya.lo).abs() / f64::from(rows);
-            chart
-                .draw_series(spans.iter().map(|&(x, lo, hi)| {
-                    let pad = ((2.0 * px - (hi - lo)) / 2.0).max(0.0);
-                    PathElement::new(vec![(x, lo - pad), (x, hi + pad)], color.stroke_width(2))
-                }))
-                .map_err(err)?;
-        } else if s.dashed {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    pts.clone(),
-                    8,
-                    5,
-                    color.stroke_width(2),
-                ))
-                .map_err(err)?;
-        } else {
-            chart
-                .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-                .map_err(err)?;
-            if pts.len() <= 60 {
-                chart
-                    .draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))
-                    .map_err(err)?;
-            }
-        }
-        chart
-            .draw_series(m.clipped.iter().map(|&(x, y, above)| {
-                let size = 7;
-                let tip = if above { -size } else { size };
-                EmptyElement::at((x, y))
-                    + Polygon::new(
-                        vec![(-size, -tip / 2), (size, -tip / 2), (0, tip)],
-                        color.filled(),
-                    )
-            }))
-            .map_err(err)?;
+        draw_line(
+            &mut chart,
+            &mapped[i],
+            panel.series[i].dashed,
+            colors[i],
+            x_range,
+            &ya,
+        )?;
     }
     Ok(panel
         .series
@@ -332,6 +259,120 @@ where
             (name, *c, s.dashed)
         })
         .collect())
+}
+
+/// A panel's axes: the range of x over every series and its ticks, and y
+/// over every line and band (a decade axis for [`YAxis::Log`], the clip
+/// range for [`YAxis::Clip`]).
+fn panel_axes(
+    mapped: &[Mapped],
+    y_axis: YAxis,
+    x_integer: bool,
+) -> ((f64, f64), AxisTicks, AxisTicks) {
+    let xs = || mapped.iter().flat_map(|m| m.points.iter().map(|p| p.0));
+    let ys = || {
+        mapped.iter().flat_map(|m| {
+            m.points
+                .iter()
+                .map(|p| p.1)
+                .chain(m.band.iter().flat_map(|b| [b.1, b.2]))
+        })
+    };
+    let (x0, x1) = range_of(xs());
+    let ya = match y_axis {
+        YAxis::Linear => {
+            let (y0, y1) = range_of(ys());
+            AxisTicks::new(y0, y1, false)
+        }
+        YAxis::Log => {
+            let (y0, y1) = range_of(ys());
+            AxisTicks::log(y0, y1)
+        }
+        YAxis::Clip(lo, hi) => {
+            let pad = 0.04 * (hi - lo);
+            AxisTicks::new(lo - pad, hi + pad, false)
+        }
+    };
+    ((x0, x1), AxisTicks::new(x0, x1, x_integer), ya)
+}
+
+/// Each series' colour: the palette in turn for the solid ones, black for
+/// the dashed references.
+fn series_colors(panel: &Panel) -> Vec<RGBColor> {
+    let mut solid = 0;
+    panel
+        .series
+        .iter()
+        .map(|s| {
+            if s.dashed {
+                BLACK
+            } else {
+                solid += 1;
+                PALETTE[(solid - 1) % PALETTE.len()]
+            }
+        })
+        .collect()
+}
+
+/// One series' line: a dense trace as its columns' envelope, a dashed
+/// reference, or a line with its points (up to 60); then the triangles of
+/// its clipped points.
+fn draw_line<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, plotters::coord::cartesian::Cartesian2d<Coord, Coord>>,
+    m: &Mapped,
+    dashed: bool,
+    color: RGBColor,
+    (x0, x1): (f64, f64),
+    ya: &AxisTicks,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let columns = chart.plotting_area().dim_in_pixel().0 as usize;
+    let pts = m.points.clone();
+    if let Some(spans) = envelope(&pts, x0, x1, columns).filter(|_| !dashed) {
+        // One 2-pixel vertical stroke per column, at least two pixels
+        // tall: solid however the trace turns within the column, and
+        // visible where it is flat.
+        let rows = chart.plotting_area().dim_in_pixel().1.max(1);
+        let px = (ya.hi - ya.lo).abs() / f64::from(rows);
+        chart
+            .draw_series(spans.iter().map(|&(x, lo, hi)| {
+                let pad = ((2.0 * px - (hi - lo)) / 2.0).max(0.0);
+                PathElement::new(vec![(x, lo - pad), (x, hi + pad)], color.stroke_width(2))
+            }))
+            .map_err(err)?;
+    } else if dashed {
+        chart
+            .draw_series(DashedLineSeries::new(
+                pts.clone(),
+                8,
+                5,
+                color.stroke_width(2),
+            ))
+            .map_err(err)?;
+    } else {
+        chart
+            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
+            .map_err(err)?;
+        if pts.len() <= 60 {
+            chart
+                .draw_series(pts.iter().map(|p| Circle::new(*p, 3, color.filled())))
+                .map_err(err)?;
+        }
+    }
+    chart
+        .draw_series(m.clipped.iter().map(|&(x, y, above)| {
+            let size = 7;
+            let tip = if above { -size } else { size };
+            EmptyElement::at((x, y))
+                + Polygon::new(
+                    vec![(-size, -tip / 2), (size, -tip / 2), (0, tip)],
+                    color.filled(),
+                )
+        }))
+        .map_err(err)?;
+    Ok(())
 }
 
 /// Lines of y against x, one per series, legend beside the plot.

@@ -315,37 +315,12 @@ pub fn heat_map(
     root.fill(&WHITE).map_err(err)?;
     let (main, note_area) = root.split_vertically(760);
     let (plot_area, bar_area) = main.split_horizontally(780);
-    let half = |v: &[f64]| {
-        if v.len() > 1 {
-            (v[1] - v[0]).abs() / 2.0
-        } else {
-            0.5 * v.first().map(|x| x.abs()).unwrap_or(1.0).max(1.0)
-        }
-    };
-    let (hx, hy) = (half(xs), half(ys));
-    let x0 = xs.iter().copied().fold(f64::INFINITY, f64::min) - hx;
-    let x1 = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + hx;
-    let y0 = ys.iter().copied().fold(f64::INFINITY, f64::min) - hy;
-    let y1 = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max) + hy;
-    let (xa, ya) = (AxisTicks::new(x0, x1, false), AxisTicks::new(y0, y1, false));
-    let mut vlo = f64::INFINITY;
-    let mut vhi = f64::NEG_INFINITY;
-    for v in values.iter().copied().filter(|v| v.is_finite()) {
-        vlo = vlo.min(v);
-        vhi = vhi.max(v);
-    }
-    if !vlo.is_finite() {
-        (vlo, vhi) = (0.0, 1.0);
-    }
-    // The reference is always on the colour bar.
-    if let Some((_, r)) = reference.filter(|(_, r)| r.is_finite()) {
-        vlo = vlo.min(r);
-        vhi = vhi.max(r);
-    }
-    if vhi <= vlo {
-        vhi = vlo + vlo.abs().max(1e-12);
-    }
-    let t = |v: f64| (v - vlo) / (vhi - vlo);
+    let cells = Cells::new(xs, ys);
+    let (xa, ya) = (
+        AxisTicks::new(cells.x0, cells.x1, false),
+        AxisTicks::new(cells.y0, cells.y1, false),
+    );
+    let range = value_range(values, reference);
     let mut chart = ticked_chart(
         &plot_area,
         Some((title, 20)),
@@ -357,41 +332,148 @@ pub fn heat_map(
         y_desc,
         Grid::Off,
     )?;
-    let mut cells = Vec::with_capacity(values.len());
-    let mut better = Vec::new();
-    for (j, &y) in ys.iter().enumerate() {
-        for (i, &x) in xs.iter().enumerate() {
-            let v = values[j * xs.len() + i];
-            let color = if v.is_finite() {
-                viridis(t(v))
+    chart
+        .draw_series(cells.rectangles(values, range))
+        .map_err(err)?;
+    chart
+        .draw_series(cells.dots_below(values, reference))
+        .map_err(err)?;
+    colour_bar(&bar_area, range, value_desc, reference)?;
+    if let Some((name, r)) = reference {
+        let note = format!(
+            "white dots: below {name} ({}); red line on the colour bar: {name}",
+            crate::report::format::num(r)
+        );
+        note_area
+            .draw(&Text::new(note, (90, 6), ("sans-serif", 14).into_font()))
+            .map_err(err)?;
+    }
+    root.present().map_err(err)
+}
+
+/// The cells of a heat map: centres, half-widths and the extent of the
+/// whole.
+struct Cells<'a> {
+    xs: &'a [f64],
+    ys: &'a [f64],
+    hx: f64,
+    hy: f64,
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+}
+
+impl<'a> Cells<'a> {
+    fn new(xs: &'a [f64], ys: &'a [f64]) -> Cells<'a> {
+        let half = |v: &[f64]| {
+            if v.len() > 1 {
+                (v[1] - v[0]).abs() / 2.0
             } else {
-                RGBColor(190, 190, 190)
-            };
-            cells.push(Rectangle::new(
-                [(x - hx, y - hy), (x + hx, y + hy)],
-                color.filled(),
-            ));
-            if let Some((_, r)) = reference {
-                if v.is_finite() && v < r {
-                    better.push((x, y));
+                0.5 * v.first().map(|x| x.abs()).unwrap_or(1.0).max(1.0)
+            }
+        };
+        let (hx, hy) = (half(xs), half(ys));
+        Cells {
+            xs,
+            ys,
+            hx,
+            hy,
+            x0: xs.iter().copied().fold(f64::INFINITY, f64::min) - hx,
+            x1: xs.iter().copied().fold(f64::NEG_INFINITY, f64::max) + hx,
+            y0: ys.iter().copied().fold(f64::INFINITY, f64::min) - hy,
+            y1: ys.iter().copied().fold(f64::NEG_INFINITY, f64::max) + hy,
+        }
+    }
+
+    /// One filled rectangle per cell, coloured by its value on `range`
+    /// (grey where not finite).
+    fn rectangles(&self, values: &[f64], range: (f64, f64)) -> Vec<Rectangle<(f64, f64)>> {
+        let mut out = Vec::with_capacity(values.len());
+        for (j, &y) in self.ys.iter().enumerate() {
+            for (i, &x) in self.xs.iter().enumerate() {
+                let v = values[j * self.xs.len() + i];
+                let color = if v.is_finite() {
+                    viridis(unit(range, v))
+                } else {
+                    RGBColor(190, 190, 190)
+                };
+                out.push(Rectangle::new(
+                    [(x - self.hx, y - self.hy), (x + self.hx, y + self.hy)],
+                    color.filled(),
+                ));
+            }
+        }
+        out
+    }
+
+    /// A white dot on the cells below the reference: at most about 40 × 40,
+    /// so the map stays readable.
+    fn dots_below(
+        &self,
+        values: &[f64],
+        reference: Option<(&str, f64)>,
+    ) -> Vec<Circle<(f64, f64), i32>> {
+        let Some((_, r)) = reference else {
+            return Vec::new();
+        };
+        let stride_x = self.xs.len().div_ceil(40).max(1);
+        let stride_y = self.ys.len().div_ceil(40).max(1);
+        let mut out = Vec::new();
+        for (j, &y) in self.ys.iter().enumerate() {
+            for (i, &x) in self.xs.iter().enumerate() {
+                let v = values[j * self.xs.len() + i];
+                // The first cell of its centre value on each axis (as
+                // the grid's own positions number them).
+                let i = self.xs.iter().position(|c| *c == x).unwrap_or(i);
+                let j = self.ys.iter().position(|c| *c == y).unwrap_or(j);
+                if v.is_finite() && v < r && i % stride_x == 0 && j % stride_y == 0 {
+                    out.push(Circle::new((x, y), 2, WHITE.filled()));
                 }
             }
         }
+        out
     }
-    chart.draw_series(cells).map_err(err)?;
-    // At most about 40 × 40 dots, so the map stays readable.
-    let stride_x = xs.len().div_ceil(40).max(1);
-    let stride_y = ys.len().div_ceil(40).max(1);
-    chart
-        .draw_series(better.iter().filter_map(|&(x, y)| {
-            let i = xs.iter().position(|v| *v == x)?;
-            let j = ys.iter().position(|v| *v == y)?;
-            (i % stride_x == 0 && j % stride_y == 0).then(|| Circle::new((x, y), 2, WHITE.filled()))
-        }))
-        .map_err(err)?;
-    // Colour bar: ticks on its left, its description beside it on the right.
+}
+
+/// The colour scale: the finite values' range, widened to the reference
+/// (always on the colour bar), never empty.
+fn value_range(values: &[f64], reference: Option<(&str, f64)>) -> (f64, f64) {
+    let mut vlo = f64::INFINITY;
+    let mut vhi = f64::NEG_INFINITY;
+    for v in values.iter().copied().filter(|v| v.is_finite()) {
+        vlo = vlo.min(v);
+        vhi = vhi.max(v);
+    }
+    if !vlo.is_finite() {
+        (vlo, vhi) = (0.0, 1.0);
+    }
+    if let Some((_, r)) = reference.filter(|(_, r)| r.is_finite()) {
+        vlo = vlo.min(r);
+        vhi = vhi.max(r);
+    }
+    if vhi <= vlo {
+        vhi = vlo + vlo.abs().max(1e-12);
+    }
+    (vlo, vhi)
+}
+
+/// `v` on the colour scale, 0 at its low end and 1 at its high end.
+fn unit((vlo, vhi): (f64, f64), v: f64) -> f64 {
+    (v - vlo) / (vhi - vlo)
+}
+
+/// The colour bar: ticks on its left, its description beside it on the
+/// right, the reference as a red line.
+fn colour_bar(
+    bar_area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    range: (f64, f64),
+    value_desc: &str,
+    reference: Option<(&str, f64)>,
+) -> Result<(), String> {
+    let (vlo, vhi) = range;
     let bar_ticks = AxisTicks::new(vlo, vhi, false);
-    let mut bar = ChartBuilder::on(&bar_area)
+    let mut bar = ChartBuilder::on(bar_area)
         .margin_top(60)
         .margin_bottom(60)
         .margin_right(60)
@@ -410,7 +492,7 @@ pub fn heat_map(
     bar.draw_series((0..steps).map(|k| {
         let a = vlo + (vhi - vlo) * k as f64 / steps as f64;
         let b = vlo + (vhi - vlo) * (k + 1) as f64 / steps as f64;
-        Rectangle::new([(0.0, a), (1.0, b)], viridis(t(a)).filled())
+        Rectangle::new([(0.0, a), (1.0, b)], viridis(unit(range, a)).filled())
     }))
     .map_err(err)?;
     let (bw, bh) = bar_area.dim_in_pixel();
@@ -418,7 +500,7 @@ pub fn heat_map(
         .into_font()
         .transform(FontTransform::Rotate90);
     let desc_width = bar_area
-        .estimate_text_size(value_desc, &("sans-serif", 16).into_text_style(&bar_area))
+        .estimate_text_size(value_desc, &("sans-serif", 16).into_text_style(bar_area))
         .map(|(w, _)| w as i32)
         .unwrap_or(0);
     bar_area
@@ -428,7 +510,7 @@ pub fn heat_map(
             desc_font,
         ))
         .map_err(err)?;
-    if let Some((name, r)) = reference {
+    if let Some((_, r)) = reference {
         if r.is_finite() && r >= vlo && r <= vhi {
             bar.draw_series(std::iter::once(PathElement::new(
                 vec![(0.0, r), (1.0, r)],
@@ -436,15 +518,8 @@ pub fn heat_map(
             )))
             .map_err(err)?;
         }
-        let note = format!(
-            "white dots: below {name} ({}); red line on the colour bar: {name}",
-            crate::report::format::num(r)
-        );
-        note_area
-            .draw(&Text::new(note, (90, 6), ("sans-serif", 14).into_font()))
-            .map_err(err)?;
     }
-    root.present().map_err(err)
+    Ok(())
 }
 
 #[cfg(test)]

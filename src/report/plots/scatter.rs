@@ -79,11 +79,30 @@ pub fn grouped_scatter(
     if reference.is_some() {
         entries.push(("passive".into(), BLACK, true));
     }
-    // Legend rows: entries side by side until the width is used.
+    let rows = legend_rows(&entries, width);
+    let strip = 12 + 22 * rows.len() as u32;
+    let root = BitMapBackend::new(path, (width, 546 + strip)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+    let (legend, body) = root.split_vertically(strip);
+    draw_legend_rows(&legend, &rows)?;
+    let areas = body.split_evenly((1, panels));
+    for (area, &pair) in areas.iter().zip(&pairs) {
+        scatter_panel(area, names, groups, reference, pair)?;
+    }
+    root.present().map_err(err)
+}
+
+/// A legend entry placed at its x: label, colour, a cross (the reference)
+/// or a dot.
+type Placed = (i32, (String, RGBColor, bool));
+
+/// Legend rows: entries side by side until the width is used.
+fn legend_rows(entries: &[(String, RGBColor, bool)], width: u32) -> Vec<Vec<Placed>> {
     let entry_width = |label: &str| 30 + 9 * label.chars().count() as i32;
     let mut rows = vec![Vec::new()];
     let mut x = 20;
-    for e in &entries {
+    for e in entries {
         if x + entry_width(&e.0) > width as i32 - 20 && !rows.last().is_some_and(Vec::is_empty) {
             rows.push(Vec::new());
             x = 20;
@@ -91,11 +110,13 @@ pub fn grouped_scatter(
         rows.last_mut().expect("a row").push((x, e.clone()));
         x += entry_width(&e.0);
     }
-    let strip = 12 + 22 * rows.len() as u32;
-    let root = BitMapBackend::new(path, (width, 546 + strip)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
-    let (legend, body) = root.split_vertically(strip);
+    rows
+}
+
+fn draw_legend_rows(
+    legend: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    rows: &[Vec<Placed>],
+) -> Result<(), String> {
     let font = ("sans-serif", 15).into_font();
     for (r, row) in rows.iter().enumerate() {
         let y = 14 + 22 * r as i32;
@@ -114,67 +135,76 @@ pub fn grouped_scatter(
                 .map_err(err)?;
         }
     }
-    let areas = body.split_evenly((1, panels));
-    for (area, &(i, j)) in areas.iter().zip(&pairs) {
-        let all = || {
-            groups
+    Ok(())
+}
+
+/// The panel of coordinates (i, j): every group's points with their error
+/// bars, then the reference's cross.
+fn scatter_panel(
+    area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
+    names: &[String],
+    groups: &[PointGroup],
+    reference: Option<&[f64]>,
+    (i, j): (usize, usize),
+) -> Result<(), String> {
+    let all = || {
+        groups
+            .iter()
+            .flat_map(|g| g.points.iter())
+            .map(|p| p.as_slice())
+            .chain(reference)
+    };
+    // The error bars' ends too.
+    let ends = |c: usize| {
+        groups.iter().flat_map(move |g| {
+            g.points
                 .iter()
-                .flat_map(|g| g.points.iter())
-                .map(|p| p.as_slice())
-                .chain(reference)
-        };
-        // The error bars' ends too.
-        let ends = |c: usize| {
-            groups.iter().flat_map(move |g| {
+                .zip(&g.errors)
+                .flat_map(move |(p, e)| [p[c] - e[c], p[c] + e[c]])
+        })
+    };
+    let (x0, x1) = range_of(all().map(|p| p[i]).chain(ends(i)));
+    let (y0, y1) = range_of(all().map(|p| p[j]).chain(ends(j)));
+    let (xa, ya) = (AxisTicks::new(x0, x1, false), AxisTicks::new(y0, y1, false));
+    let mut chart = ticked_chart(
+        area,
+        None,
+        12,
+        80,
+        &xa,
+        &ya,
+        &names[i],
+        &names[j],
+        Grid::Fine,
+    )?;
+    for g in groups {
+        let bar = g.color.mix(0.3).stroke_width(1);
+        chart
+            .draw_series(g.points.iter().zip(&g.errors).flat_map(|(p, e)| {
+                [
+                    PathElement::new(vec![(p[i] - e[i], p[j]), (p[i] + e[i], p[j])], bar),
+                    PathElement::new(vec![(p[i], p[j] - e[j]), (p[i], p[j] + e[j])], bar),
+                ]
+            }))
+            .map_err(err)?;
+        chart
+            .draw_series(
                 g.points
                     .iter()
-                    .zip(&g.errors)
-                    .flat_map(move |(p, e)| [p[c] - e[c], p[c] + e[c]])
-            })
-        };
-        let (x0, x1) = range_of(all().map(|p| p[i]).chain(ends(i)));
-        let (y0, y1) = range_of(all().map(|p| p[j]).chain(ends(j)));
-        let (xa, ya) = (AxisTicks::new(x0, x1, false), AxisTicks::new(y0, y1, false));
-        let mut chart = ticked_chart(
-            area,
-            None,
-            12,
-            80,
-            &xa,
-            &ya,
-            &names[i],
-            &names[j],
-            Grid::Fine,
-        )?;
-        for g in groups {
-            let bar = g.color.mix(0.3).stroke_width(1);
-            chart
-                .draw_series(g.points.iter().zip(&g.errors).flat_map(|(p, e)| {
-                    [
-                        PathElement::new(vec![(p[i] - e[i], p[j]), (p[i] + e[i], p[j])], bar),
-                        PathElement::new(vec![(p[i], p[j] - e[j]), (p[i], p[j] + e[j])], bar),
-                    ]
-                }))
-                .map_err(err)?;
-            chart
-                .draw_series(
-                    g.points
-                        .iter()
-                        .map(|p| Circle::new((p[i], p[j]), 3, g.color.filled())),
-                )
-                .map_err(err)?;
-        }
-        if let Some(r) = reference {
-            chart
-                .draw_series(std::iter::once(Cross::new(
-                    (r[i], r[j]),
-                    7,
-                    BLACK.stroke_width(2),
-                )))
-                .map_err(err)?;
-        }
+                    .map(|p| Circle::new((p[i], p[j]), 3, g.color.filled())),
+            )
+            .map_err(err)?;
     }
-    root.present().map_err(err)
+    if let Some(r) = reference {
+        chart
+            .draw_series(std::iter::once(Cross::new(
+                (r[i], r[j]),
+                7,
+                BLACK.stroke_width(2),
+            )))
+            .map_err(err)?;
+    }
+    Ok(())
 }
 
 /// A ranked horizontal bar chart: one bar per (label, value), the first at
