@@ -170,24 +170,78 @@ pub fn write_search_results(
     outcome: &SearchOutcome,
     context: &serde_json::Value,
 ) -> Result<(), OptError> {
-    let record = &outcome.record;
     let nets: &[SearchNetwork] = &outcome.networks;
     let states = &outcome.states;
     let front = combined_front(states);
     let ranked = summaries(states, &front);
+    let leading = leading_networks(&ranked);
+    let gens = states.iter().map(|s| s.history.len()).max().unwrap_or(0);
     let mut set = FileSet::new(out)?;
+    set.bytes(
+        "networks.csv",
+        networks_csv(nets, &ranked, front.len()).as_bytes(),
+    )?;
+    set.bytes(
+        "combined_pareto.csv",
+        combined_pareto_csv(nets, states, &front).as_bytes(),
+    )?;
+    set.bytes("history.csv", history_csv(nets, states, gens).as_bytes())?;
+    let search = Search {
+        outcome,
+        front: &front,
+        ranked: &ranked,
+        leading: &leading,
+        gens,
+    };
+    search_plots(&mut set, &search)?;
+    // run.json, last.
+    let run = run_json(&search, context);
+    set.bytes(
+        "run.json",
+        (serde_json::to_string_pretty(&run).unwrap_or_default() + "\n").as_bytes(),
+    )?;
+    Ok(set.commit()?)
+}
 
-    // networks.csv
+/// A finished search as its search-wide files see it.
+struct Search<'a> {
+    outcome: &'a SearchOutcome,
+    front: &'a [(usize, &'a Individual)],
+    ranked: &'a [NetworkSummary],
+    /// The networks named in the combined plot (most front points first).
+    leading: &'a [usize],
+    /// Generations of the longest island.
+    gens: usize,
+}
+
+/// The networks with points on the combined front, most points first (at
+/// most [`NAMED_NETWORKS`]).
+fn leading_networks(ranked: &[NetworkSummary]) -> Vec<usize> {
+    let mut by_share: Vec<&NetworkSummary> = ranked.iter().filter(|r| r.front_points > 0).collect();
+    by_share.sort_by(|a, b| {
+        b.front_points
+            .cmp(&a.front_points)
+            .then(a.index.cmp(&b.index))
+    });
+    by_share
+        .iter()
+        .take(NAMED_NETWORKS)
+        .map(|r| r.index)
+        .collect()
+}
+
+/// networks.csv: one row per network, ranked.
+fn networks_csv(nets: &[SearchNetwork], ranked: &[NetworkSummary], front_len: usize) -> String {
     let mut csv = String::from("rank,id,expression,preset,parameters,island_seed,feasible,pareto_points,hypervolume,hypervolume_share,front_points,front_share");
     for o in OBJECTIVES {
         csv.push_str(&format!(",best_{}_change_pct", o.trim_end_matches("_rms")));
     }
     csv.push('\n');
     let share = |n: usize| {
-        if front.is_empty() {
+        if front_len == 0 {
             0.0
         } else {
-            n as f64 / front.len() as f64
+            n as f64 / front_len as f64
         }
     };
     for (rank, r) in ranked.iter().enumerate() {
@@ -214,10 +268,16 @@ pub fn write_search_results(
         csv.push_str(&cols.join(","));
         csv.push('\n');
     }
-    set.bytes("networks.csv", csv.as_bytes())?;
+    csv
+}
 
-    // combined_pareto.csv: the objectives once, then the other extra
-    // values (the constrained metrics that are not objectives, spreads).
+/// combined_pareto.csv: the objectives once, then the other extra values
+/// (the constrained metrics that are not objectives, spreads).
+fn combined_pareto_csv(
+    nets: &[SearchNetwork],
+    states: &[RunState],
+    front: &[(usize, &Individual)],
+) -> String {
     let extras: Vec<(usize, String)> = extra_names(states)
         .into_iter()
         .enumerate()
@@ -232,7 +292,7 @@ pub fn write_search_results(
         csv.push_str(&format!(",{e}"));
     }
     csv.push_str(",parameters\n");
-    for (k, ind) in &front {
+    for (k, ind) in front {
         let net = &nets[*k];
         let mut cols = vec![net.id.clone(), csv_text(&net.expression)];
         cols.extend(ind.f.iter().map(|v| number(*v)));
@@ -252,11 +312,12 @@ pub fn write_search_results(
         csv.push_str(&cols.join(","));
         csv.push('\n');
     }
-    set.bytes("combined_pareto.csv", csv.as_bytes())?;
+    csv
+}
 
-    // history.csv: every island's generations, generation major.
+/// history.csv: every island's generations, generation major.
+fn history_csv(nets: &[SearchNetwork], states: &[RunState], gens: usize) -> String {
     let mut csv = String::from("generation,network,evaluations,feasible,hypervolume\n");
-    let gens = states.iter().map(|s| s.history.len()).max().unwrap_or(0);
     for g in 0..gens {
         for (k, s) in states.iter().enumerate() {
             if let Some(h) = s.history.get(g) {
@@ -271,29 +332,25 @@ pub fn write_search_results(
             }
         }
     }
-    set.bytes("history.csv", csv.as_bytes())?;
+    csv
+}
 
-    // The plots.
+/// combined_pareto.png and hypervolume.png.
+fn search_plots(set: &mut FileSet, search: &Search) -> Result<(), OptError> {
+    let Search {
+        outcome,
+        front,
+        ranked,
+        leading,
+        gens,
+    } = *search;
+    let (record, nets, states) = (&outcome.record, &outcome.networks, &outcome.states);
     // From the record, which a merge has too.
     let mc = record.identity()?.monte_carlo;
     let names = objective_labels(
         mc.is_statistical()
             .then(|| (mc.roads, !mc.perturb.is_empty())),
     );
-    let leading: Vec<usize> = {
-        let mut by_share: Vec<&NetworkSummary> =
-            ranked.iter().filter(|r| r.front_points > 0).collect();
-        by_share.sort_by(|a, b| {
-            b.front_points
-                .cmp(&a.front_points)
-                .then(a.index.cmp(&b.index))
-        });
-        by_share
-            .iter()
-            .take(NAMED_NETWORKS)
-            .map(|r| r.index)
-            .collect()
-    };
     let mut groups = vec![PointGroup {
         label: "other networks".into(),
         color: RGBColor(175, 175, 175),
@@ -364,7 +421,20 @@ pub fn write_search_results(
         )
     })?;
 
-    // run.json, last.
+    Ok(())
+}
+
+/// run.json: the search's settings, its best networks and its context.
+fn run_json(search: &Search, context: &serde_json::Value) -> serde_json::Value {
+    let Search {
+        outcome,
+        front,
+        ranked,
+        leading,
+        gens,
+    } = *search;
+    let (record, nets, states) = (&outcome.record, &outcome.networks, &outcome.states);
+    let reference = states.first().map(|s| s.reference_point.clone());
     let best_preset = ranked.iter().find(|r| {
         nets[r.index]
             .preset
@@ -382,7 +452,7 @@ pub fn write_search_results(
             "front_points": r.front_points,
         })
     };
-    let run = json!({
+    json!({
         "kind": "network-search",
         "source": record.source,
         "networks": nets.len(),
@@ -405,10 +475,5 @@ pub fn write_search_results(
         "wall_time_s": outcome.wall_time_s,
         "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
         "context": context,
-    });
-    set.bytes(
-        "run.json",
-        (serde_json::to_string_pretty(&run).unwrap_or_default() + "\n").as_bytes(),
-    )?;
-    Ok(set.commit()?)
+    })
 }
