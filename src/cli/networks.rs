@@ -324,12 +324,55 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
         .iter()
         .map(|d| read_record(d))
         .collect::<Result<_, _>>()?;
+    check_search_shards(dirs, &records)?;
+    let first = &records[0];
+    let n = first.networks.len();
+    let (states, wall, context) = island_states(dirs, &records)?;
+    let generation = states.iter().map(|s| s.generation).min().unwrap_or(0);
+    std::fs::create_dir_all(out).map_err(|e| fail(out, e))?;
+    copy_island_files(dirs, &records, out)?;
+    let record = SearchRecord {
+        shard: "1/1".into(),
+        first: 0,
+        end: n,
+        generation,
+        finished: false,
+        ..first.clone()
+    };
+    let outcome = SearchOutcome {
+        networks: first.networks.clone(),
+        states,
+        models: Vec::new(),
+        record,
+        wall_time_s: wall,
+    };
+    isdlab::report::networks::write_search_results(out, &outcome, &context)?;
+    finish_record(out, &outcome.record)?;
+    print_summary(&outcome, out, wall, &Shard::WHOLE);
+    println!(
+        "isdlab merge: {} shards of a network search; wrote {}",
+        dirs.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// What merge reads of a shard's run.json.
+#[derive(serde::Deserialize)]
+struct ShardRun {
+    wall_time_s: f64,
+    context: serde_json::Value,
+}
+
+/// Every shard of one search once, each finished and holding its part of
+/// the split.
+fn check_search_shards(dirs: &[PathBuf], records: &[SearchRecord]) -> Result<(), Failure> {
     let first = &records[0];
     let count = Shard::parse(&first.shard)
         .map_err(|e| fail(&dirs[0], e))?
         .count;
     let mut seen: Vec<Option<PathBuf>> = vec![None; count as usize];
-    for (dir, r) in dirs.iter().zip(&records) {
+    for (dir, r) in dirs.iter().zip(records) {
         if r.fingerprint != first.fingerprint
             || r.networks != first.networks
             || r.settings != first.settings
@@ -386,11 +429,21 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
             i + 1
         )));
     }
+    Ok(())
+}
+
+/// Every island's final state (its checksum and generation checked), the
+/// shards' summed wall time and the search's context.
+fn island_states(
+    dirs: &[PathBuf],
+    records: &[SearchRecord],
+) -> Result<(Vec<RunState>, f64, serde_json::Value), Failure> {
+    let first = &records[0];
     let n = first.networks.len();
     let mut states: Vec<Option<RunState>> = vec![None; n];
     let mut wall: f64 = 0.0;
     let mut context = serde_json::Value::Null;
-    for (dir, r) in dirs.iter().zip(&records) {
+    for (dir, r) in dirs.iter().zip(records) {
         for (k, slot) in states.iter_mut().enumerate().take(r.end).skip(r.first) {
             let id = &first.networks[k].id;
             let src = island_dir(dir, id);
@@ -412,12 +465,17 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
             *slot = Some(state);
         }
         let run_path = dir.join("run.json");
-        let run: serde_json::Value = std::fs::read_to_string(&run_path)
+        let run: ShardRun = std::fs::read_to_string(&run_path)
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
-            .ok_or_else(|| fail(&run_path, "missing or not JSON; the shard did not finish"))?;
-        wall += run["wall_time_s"].as_f64().unwrap_or(0.0);
-        context = run["context"].clone();
+            .ok_or_else(|| {
+                fail(
+                    &run_path,
+                    "missing, or without wall_time_s and context; the shard did not finish",
+                )
+            })?;
+        wall += run.wall_time_s;
+        context = run.context;
     }
     let states: Vec<RunState> = states
         .into_iter()
@@ -428,10 +486,17 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
             })
         })
         .collect::<Result<_, _>>()?;
-    let generation = states.iter().map(|s| s.generation).min().unwrap_or(0);
-    std::fs::create_dir_all(out).map_err(|e| fail(out, e))?;
-    // Each island's files, copied byte for byte.
-    for (dir, r) in dirs.iter().zip(&records) {
+    Ok((states, wall, context))
+}
+
+/// Each island's files, copied byte for byte.
+fn copy_island_files(
+    dirs: &[PathBuf],
+    records: &[SearchRecord],
+    out: &Path,
+) -> Result<(), Failure> {
+    let first = &records[0];
+    for (dir, r) in dirs.iter().zip(records) {
         for net in &first.networks[r.first..r.end] {
             let id = &net.id;
             let (src, dst) = (island_dir(dir, id), island_dir(out, id));
@@ -453,28 +518,5 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
             }
         }
     }
-    let record = SearchRecord {
-        shard: "1/1".into(),
-        first: 0,
-        end: n,
-        generation,
-        finished: false,
-        ..first.clone()
-    };
-    let outcome = SearchOutcome {
-        networks: first.networks.clone(),
-        states,
-        models: Vec::new(),
-        record,
-        wall_time_s: wall,
-    };
-    isdlab::report::networks::write_search_results(out, &outcome, &context)?;
-    finish_record(out, &outcome.record)?;
-    print_summary(&outcome, out, wall, &Shard::WHOLE);
-    println!(
-        "isdlab merge: {} shards of a network search; wrote {}",
-        dirs.len(),
-        out.display()
-    );
     Ok(())
 }

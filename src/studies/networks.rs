@@ -317,39 +317,11 @@ pub fn run_search(
         generation: 0,
         finished: false,
     };
-    let mut islands: Vec<Island> = spec.networks[first..end]
-        .iter()
-        .map(|(net, topology)| Island {
-            net: net.clone(),
-            model: SuspensionModel::new(
-                spec.config.clone(),
-                topology.clone(),
-                spec.road_seed,
-                passive,
-                backend_name,
-            ),
-            nsga: None,
-        })
-        .collect();
-    if spec.mc.is_statistical() {
-        for i in &mut islands {
-            i.model = i.model.clone().with_monte_carlo(spec.mc.clone(), passive);
-        }
-    }
+    let mut islands = make_islands(spec, passive, backend_name);
     // Checks every island's checkpoint before anything is written.
     if run.resume {
         load_record(&run.out, &record)?;
-        for island in &mut islands {
-            let dir = island_dir(&run.out, &island.net.id);
-            let path = dir.join("checkpoint.json");
-            if !path.exists() {
-                continue;
-            }
-            let settings = spec.island_settings(&island.net);
-            let problem = SuspensionProblem::of_model(island.model.clone(), backend);
-            let state = load_checkpoint(&path, &problem, &settings)?;
-            island.nsga = Some(Nsga2::resume(state)?);
-        }
+        resume_islands(spec, &mut islands, &run.out, backend)?;
     }
     std::fs::create_dir_all(&run.out).map_err(io(&run.out))?;
     crate::files::remove_stale_temporaries(&run.out);
@@ -357,55 +329,135 @@ pub fn run_search(
         crate::files::remove_stale_temporaries(&island_dir(&run.out, &island.net.id));
     }
     write_record(&run.out, &record)?;
-    let generations = spec.settings.generations;
-    let save = |island: &Island| -> Result<(), OptError> {
-        let dir = island_dir(&run.out, &island.net.id);
-        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-        let path = dir.join("checkpoint.json");
-        let state = &island
-            .nsga
-            .as_ref()
-            .expect("saved after a generation")
-            .state;
-        write_atomic(&path, checkpoint_json(state)?.as_bytes()).map_err(io(&path))
-    };
-    let stopped = || {
-        run.stop
-            .as_ref()
-            .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
-    };
-    // Islands without a checkpoint start: their initial populations are
-    // one batch.
+    start_fresh_islands(spec, &mut islands, &run.out, backend)?;
+    evolve(spec, &mut islands, &mut record, &mut run, backend)?;
+    Ok(SearchOutcome {
+        networks: islands.iter().map(|i| i.net.clone()).collect(),
+        states: islands
+            .iter()
+            .map(|i| i.nsga.as_ref().expect("run").state.clone())
+            .collect(),
+        models: islands.into_iter().map(|i| i.model).collect(),
+        record,
+        wall_time_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// This shard's islands, each the suspension problem of its network
+/// (robust on the Monte Carlo set where it is statistical), not started.
+fn make_islands(
+    spec: &SearchSpec,
+    passive: crate::engine::metrics::Metrics,
+    backend_name: &'static str,
+) -> Vec<Island> {
+    let (first, end) = spec.shard_range();
+    spec.networks[first..end]
+        .iter()
+        .map(|(net, topology)| {
+            let mut model = SuspensionModel::new(
+                spec.config.clone(),
+                topology.clone(),
+                spec.road_seed,
+                passive,
+                backend_name,
+            );
+            if spec.mc.is_statistical() {
+                model = model.with_monte_carlo(spec.mc.clone(), passive);
+            }
+            Island {
+                net: net.clone(),
+                model,
+                nsga: None,
+            }
+        })
+        .collect()
+}
+
+/// Resumes every island that has a checkpoint in `out`.
+fn resume_islands(
+    spec: &SearchSpec,
+    islands: &mut [Island],
+    out: &Path,
+    backend: &mut dyn BatchEvaluator,
+) -> Result<(), OptError> {
+    for island in islands {
+        let path = island_dir(out, &island.net.id).join("checkpoint.json");
+        if !path.exists() {
+            continue;
+        }
+        let settings = spec.island_settings(&island.net);
+        let problem = SuspensionProblem::of_model(island.model.clone(), backend);
+        let state = load_checkpoint(&path, &problem, &settings)?;
+        island.nsga = Some(Nsga2::resume(state)?);
+    }
+    Ok(())
+}
+
+/// Writes an island's checkpoint (after a generation).
+fn save_island(out: &Path, island: &Island) -> Result<(), OptError> {
+    let dir = island_dir(out, &island.net.id);
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    let path = dir.join("checkpoint.json");
+    let state = &island
+        .nsga
+        .as_ref()
+        .expect("saved after a generation")
+        .state;
+    write_atomic(&path, checkpoint_json(state)?.as_bytes()).map_err(io(&path))
+}
+
+/// Starts the islands without a checkpoint: their initial populations are
+/// one batch.
+fn start_fresh_islands(
+    spec: &SearchSpec,
+    islands: &mut [Island],
+    out: &Path,
+    backend: &mut dyn BatchEvaluator,
+) -> Result<(), OptError> {
     let fresh: Vec<usize> = (0..islands.len())
         .filter(|&i| islands[i].nsga.is_none())
         .collect();
-    if !fresh.is_empty() {
-        let mut rngs = Vec::with_capacity(fresh.len());
-        let mut xs = Vec::with_capacity(fresh.len());
-        for &i in &fresh {
-            let problem = SuspensionProblem::of_model(islands[i].model.clone(), backend);
-            let (rng, x) =
-                Nsga2::initial(&spec.island_settings(&islands[i].net), &problem.bounds())?;
-            rngs.push(rng);
-            xs.push(x);
-        }
-        let models: Vec<&SuspensionModel> = fresh.iter().map(|&i| &islands[i].model).collect();
-        let evals = evaluate_together(&models, &xs, backend)?;
-        for (((&i, rng), x), e) in fresh.iter().zip(rngs).zip(xs).zip(evals) {
-            let problem = SuspensionProblem::of_model(islands[i].model.clone(), backend);
-            let nsga = Nsga2::from_initial(
-                problem.name(),
-                problem.fingerprint(),
-                spec.island_settings(&islands[i].net),
-                problem.reference_point(),
-                rng,
-                x,
-                e,
-            )?;
-            islands[i].nsga = Some(nsga);
-            save(&islands[i])?;
-        }
+    if fresh.is_empty() {
+        return Ok(());
     }
+    let mut rngs = Vec::with_capacity(fresh.len());
+    let mut xs = Vec::with_capacity(fresh.len());
+    for &i in &fresh {
+        let problem = SuspensionProblem::of_model(islands[i].model.clone(), backend);
+        let (rng, x) = Nsga2::initial(&spec.island_settings(&islands[i].net), &problem.bounds())?;
+        rngs.push(rng);
+        xs.push(x);
+    }
+    let models: Vec<&SuspensionModel> = fresh.iter().map(|&i| &islands[i].model).collect();
+    let evals = evaluate_together(&models, &xs, backend)?;
+    for (((&i, rng), x), e) in fresh.iter().zip(rngs).zip(xs).zip(evals) {
+        let problem = SuspensionProblem::of_model(islands[i].model.clone(), backend);
+        let nsga = Nsga2::from_initial(
+            problem.name(),
+            problem.fingerprint(),
+            spec.island_settings(&islands[i].net),
+            problem.reference_point(),
+            rng,
+            x,
+            e,
+        )?;
+        islands[i].nsga = Some(nsga);
+        save_island(out, &islands[i])?;
+    }
+    Ok(())
+}
+
+/// Generations until every island has them all: each round, one
+/// generation of every island that is behind, as one batch, the record
+/// and the checkpoints written after it.
+fn evolve(
+    spec: &SearchSpec,
+    islands: &mut [Island],
+    record: &mut SearchRecord,
+    run: &mut SearchRun,
+    backend: &mut dyn BatchEvaluator,
+) -> Result<(), OptError> {
+    let generations = spec.settings.generations;
     let generation_of = |i: &Island| i.nsga.as_ref().map(|n| n.state.generation).unwrap_or(0);
     loop {
         let lowest = islands
@@ -414,20 +466,23 @@ pub fn run_search(
             .min()
             .unwrap_or(generations);
         record.generation = lowest;
-        write_record(&run.out, &record)?;
+        write_record(&run.out, record)?;
         if let Some(p) = run.progress.as_mut() {
             p(lowest.min(generations), generations);
         }
         if lowest >= generations {
-            break;
+            return Ok(());
         }
-        if stopped() {
+        if run
+            .stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
+        {
             return Err(OptError::Interrupted {
                 generation: lowest,
                 generations,
             });
         }
-        // One generation of every island that is behind: one batch.
         let behind: Vec<usize> = (0..islands.len())
             .filter(|&i| generation_of(&islands[i]) == lowest)
             .collect();
@@ -443,20 +498,9 @@ pub fn run_search(
         let evals = evaluate_together(&models, &xs, backend)?;
         for ((&i, x), e) in behind.iter().zip(xs).zip(evals) {
             islands[i].nsga.as_mut().expect("started").accept(x, e)?;
-            save(&islands[i])?;
+            save_island(&run.out, &islands[i])?;
         }
     }
-    let outcome = SearchOutcome {
-        networks: islands.iter().map(|i| i.net.clone()).collect(),
-        states: islands
-            .iter()
-            .map(|i| i.nsga.as_ref().expect("run").state.clone())
-            .collect(),
-        models: islands.into_iter().map(|i| i.model).collect(),
-        record,
-        wall_time_s: start.elapsed().as_secs_f64(),
-    };
-    Ok(outcome)
 }
 
 /// Marks the search finished in `search.json`, once its result files are
