@@ -173,10 +173,10 @@ pub struct BenchArgs {
     #[arg(long, value_enum, default_value = "step-steer-brake")]
     pub maneuver: Maneuver,
     /// Simulated duration, s (default: the manoeuvre's).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Integration step, s (default: the config's, 0.001).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub dt: Option<f64>,
     /// The networks the lanes take in turn, as optimize --networks takes them (a budget such as b=1,k=2,c=2 or a list) [default: passive, L1–L8].
     #[arg(long)]
@@ -313,7 +313,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub duration: Option<f64>,
     /// Initial speed, m/s.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// Backend (every output records the one it used).
     #[arg(long, value_enum, default_value = "cpu")]

@@ -242,9 +242,6 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
 
 pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
     use isdlab::opt::nsga2::Settings;
-    use isdlab::opt::problems::Benchmark;
-    use isdlab::opt::run::{run_optimization, RunRequest};
-    use isdlab::report::optimize::write_results;
     if args.networks.is_none() && (args.shard.is_some() || args.no_support) {
         return Err(Failure::input(
             "--shard and --no-support apply to a network search (--networks)",
@@ -277,62 +274,16 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             "--roads and --perturb apply to the suspension problem (--topology), not to --problem",
         ));
     }
-    let state = if let Some(name) = &args.problem {
-        let mut problem = Benchmark::from_name(name)?;
-        let mut req = RunRequest {
-            settings,
-            reference_point: problem.reference_point(),
-            out: args.out.clone(),
-            resume: args.resume,
-            context: json!({"kind": "benchmark"}),
-            progress: generation_bar(args.quiet),
-            stop: Some(interrupt_flag()),
-        };
-        let outcome = run_optimization(&mut problem, &mut req)?;
-        write_results(&problem, &outcome, &req)?;
-        outcome.state
-    } else {
-        let (cfg, mc) = args.run.setup(None)?;
-        let road_seed = cfg.road.seed;
-        let topo_name = args.topology.clone().unwrap_or_default();
-        let topology =
-            Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
-        let pop = args.pop.unwrap_or(200);
-        let mut opened = open(args.run.backend, None, pop)?;
-        let backend_name = backend_context(&opened);
-        let mut problem = isdlab::studies::optimize::SuspensionProblem::new(
-            cfg.clone(),
-            topology.clone(),
-            road_seed,
-            opened.evaluator(),
-        )?
-        .with_monte_carlo(mc.clone())?;
-        // A --resume that will be refused must not touch the run: the
-        // checkpoint is checked before passive.json is written.
-        if args.resume {
-            isdlab::opt::run::load_checkpoint(
-                &args.out.join("checkpoint.json"),
-                &problem,
-                &settings,
-            )?;
-        }
-        std::fs::create_dir_all(&args.out).map_err(|e| Failure {
-            code: 1,
-            message: format!("{}: {e}", args.out.display()),
-        })?;
-        isdlab::report::optimize::write_passive(&args.out, &problem)?;
-        let mut req = RunRequest {
-            settings,
-            reference_point: problem.reference_point(),
-            out: args.out.clone(),
-            resume: args.resume,
-            context: problem.run_context(&backend_name),
-            progress: generation_bar(args.quiet),
-            stop: Some(interrupt_flag()),
-        };
-        let outcome = run_optimization(&mut problem, &mut req)?;
-        write_results(&problem, &outcome, &req)?;
-        outcome.state
+    let vehicle = args.run.vehicle_flags_given();
+    if !suspension && !vehicle.is_empty() {
+        return Err(Failure::input(format!(
+            "{} set the vehicle's run and apply to the suspension problem (--topology), not to --problem",
+            vehicle.join(", ")
+        )));
+    }
+    let state = match &args.problem {
+        Some(name) => optimize_benchmark(name, &args, settings)?,
+        None => optimize_suspension(&args, settings)?,
     };
     let last = state.history.last();
     println!(
@@ -401,4 +352,74 @@ pub fn config() -> Result<(), Failure> {
     })?;
     print!("{text}");
     Ok(())
+}
+
+/// `optimize --problem NAME`: a benchmark problem.
+fn optimize_benchmark(
+    name: &str,
+    args: &OptimizeArgs,
+    settings: isdlab::opt::nsga2::Settings,
+) -> Result<isdlab::opt::nsga2::RunState, Failure> {
+    use isdlab::opt::problems::Benchmark;
+    use isdlab::opt::run::{run_optimization, RunRequest};
+    use isdlab::report::optimize::write_results;
+    let mut problem = Benchmark::from_name(name)?;
+    let mut req = RunRequest {
+        settings,
+        reference_point: problem.reference_point(),
+        out: args.out.clone(),
+        resume: args.resume,
+        context: json!({"kind": "benchmark"}),
+        progress: generation_bar(args.quiet),
+        stop: Some(interrupt_flag()),
+    };
+    let outcome = run_optimization(&mut problem, &mut req)?;
+    write_results(&problem, &outcome, &req)?;
+    Ok(outcome.state)
+}
+
+/// `optimize --topology EXPR`: the suspension problem of one network.
+fn optimize_suspension(
+    args: &OptimizeArgs,
+    settings: isdlab::opt::nsga2::Settings,
+) -> Result<isdlab::opt::nsga2::RunState, Failure> {
+    use isdlab::opt::run::{run_optimization, RunRequest};
+    use isdlab::report::optimize::write_results;
+    let (cfg, mc) = args.run.setup(None)?;
+    let road_seed = cfg.road.seed;
+    let topo_name = args.topology.clone().unwrap_or_default();
+    let topology =
+        Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
+    let pop = args.pop.unwrap_or(200);
+    let mut opened = open(args.run.backend, None, pop)?;
+    let backend_name = backend_context(&opened);
+    let mut problem = isdlab::studies::optimize::SuspensionProblem::new(
+        cfg.clone(),
+        topology.clone(),
+        road_seed,
+        opened.evaluator(),
+    )?
+    .with_monte_carlo(mc.clone())?;
+    // A --resume that will be refused must not touch the run: the
+    // checkpoint is checked before passive.json is written.
+    if args.resume {
+        isdlab::opt::run::load_checkpoint(&args.out.join("checkpoint.json"), &problem, &settings)?;
+    }
+    std::fs::create_dir_all(&args.out).map_err(|e| Failure {
+        code: 1,
+        message: format!("{}: {e}", args.out.display()),
+    })?;
+    isdlab::report::optimize::write_passive(&args.out, &problem)?;
+    let mut req = RunRequest {
+        settings,
+        reference_point: problem.reference_point(),
+        out: args.out.clone(),
+        resume: args.resume,
+        context: problem.run_context(&backend_name),
+        progress: generation_bar(args.quiet),
+        stop: Some(interrupt_flag()),
+    };
+    let outcome = run_optimization(&mut problem, &mut req)?;
+    write_results(&problem, &outcome, &req)?;
+    Ok(outcome.state)
 }

@@ -84,6 +84,32 @@ impl RunArgs {
         Ok(mc)
     }
 
+    /// The flags given that set the vehicle's run (configuration,
+    /// manoeuvre, road, integration), by name.
+    pub fn vehicle_flags_given(&self) -> Vec<&'static str> {
+        let m = &self.model;
+        [
+            ("--maneuver", self.maneuver.is_some()),
+            ("--road-class", self.road_class.is_some()),
+            ("--road-seed", self.road_seed.is_some()),
+            ("--config", self.config.is_some()),
+            ("--dt", self.dt.is_some()),
+            ("--duration", self.duration.is_some()),
+            ("--speed", self.speed.is_some()),
+            ("--road-frame", m.road_frame.is_some()),
+            ("--fade-in", m.fade_in.is_some()),
+            ("--gd-n0", m.gd_n0.is_some()),
+            ("--metrics-start", m.metrics_start.is_some()),
+            (
+                "--geometric-load-transfer",
+                m.geometric_load_transfer.is_some(),
+            ),
+        ]
+        .into_iter()
+        .filter_map(|(flag, given)| given.then_some(flag))
+        .collect()
+    }
+
     /// The validated configuration and its Monte Carlo set (the
     /// suspension problem's, of `--topology` and `--networks` alike).
     pub fn setup(&self, params: Option<&str>) -> Result<(Config, MonteCarlo), Failure> {

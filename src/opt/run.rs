@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use super::nsga2::{Nsga2, RunState, Settings};
+use super::nsga2::{Individual, Nsga2, RunState, Settings};
 use super::{OptError, Problem};
 use crate::files::write_atomic;
 use crate::hash::fnv1a;
@@ -108,7 +108,8 @@ pub fn load_checkpoint(
     Ok(state)
 }
 
-/// The checks of [`load_checkpoint`] on a state's contents.
+/// The checks of [`load_checkpoint`] on a state's contents: its counts,
+/// every individual, the reference point, the history and the generator.
 fn check_contents(
     state: &RunState,
     problem: &dyn Problem,
@@ -135,64 +136,10 @@ fn check_contents(
             pop.saturating_mul(g)
         ));
     }
-    let (lo, hi) = problem.bounds();
-    let (nv, nf, ng, ne) = (
-        lo.len(),
-        problem.obj_names().len(),
-        problem.n_constr(),
-        problem.extra_names().len(),
-    );
-    // Objectives of a diverged point are 1e9.
-    const LIMIT: f64 = 1e15;
     for (i, ind) in state.population.iter().enumerate() {
-        let lens = (ind.x.len(), ind.f.len(), ind.g.len(), ind.extra.len());
-        if lens != (nv, nf, ng, ne) {
-            return Err(format!(
-                "individual {i} has {} variables, {} objectives, {} constraints and {} extra values; the problem has {nv}, {nf}, {ng} and {ne}",
-                lens.0, lens.1, lens.2, lens.3
-            ));
-        }
-        for (k, x) in ind.x.iter().enumerate() {
-            let slack = 1e-9 * (hi[k] - lo[k]).abs().max(1.0);
-            if !x.is_finite() || *x < lo[k] - slack || *x > hi[k] + slack {
-                return Err(format!(
-                    "individual {i}: variable {k} = {x} is outside the bounds [{}, {}]",
-                    lo[k], hi[k]
-                ));
-            }
-        }
-        if let Some((k, x)) = ind
-            .f
-            .iter()
-            .enumerate()
-            .find(|(_, x)| !x.is_finite() || x.abs() > LIMIT)
-        {
-            return Err(format!(
-                "individual {i}: objective {k} = {x} is not a finite value of this problem"
-            ));
-        }
-        if let Some((k, x)) = ind.g.iter().enumerate().find(|(_, x)| x.is_infinite()) {
-            return Err(format!(
-                "individual {i}: constraint {k} = {x} is not a value of this problem"
-            ));
-        }
-        // The violation as the optimiser computes it (a NaN constraint is
-        // an infinite violation).
-        let cv = crate::opt::Evaluated {
-            f: Vec::new(),
-            g: ind.g.clone(),
-            extra: Vec::new(),
-        }
-        .cv();
-        let same =
-            (cv.is_infinite() && ind.cv == cv) || (cv - ind.cv).abs() <= 1e-9 * cv.abs().max(1.0);
-        if !same {
-            return Err(format!(
-                "individual {i}: violation {} ≠ the sum of its constraints' {cv}",
-                ind.cv
-            ));
-        }
+        check_individual(i, ind, problem)?;
     }
+    let nf = problem.obj_names().len();
     if state.reference_point.len() != nf || state.reference_point.iter().any(|x| !x.is_finite()) {
         return Err(format!(
             "its reference point {:?} is not {nf} finite values",
@@ -219,6 +166,68 @@ fn check_contents(
         return Err(format!(
             "rng_word_pos '{}' is not a number",
             state.rng_word_pos
+        ));
+    }
+    Ok(())
+}
+
+/// One individual of a checkpoint: its sizes, its variables inside the
+/// bounds, finite objectives and a violation that is its constraints'.
+fn check_individual(i: usize, ind: &Individual, problem: &dyn Problem) -> Result<(), String> {
+    let (lo, hi) = problem.bounds();
+    let (nv, nf, ng, ne) = (
+        lo.len(),
+        problem.obj_names().len(),
+        problem.n_constr(),
+        problem.extra_names().len(),
+    );
+    // Objectives of a diverged point are 1e9.
+    const LIMIT: f64 = 1e15;
+    let lens = (ind.x.len(), ind.f.len(), ind.g.len(), ind.extra.len());
+    if lens != (nv, nf, ng, ne) {
+        return Err(format!(
+            "individual {i} has {} variables, {} objectives, {} constraints and {} extra values; the problem has {nv}, {nf}, {ng} and {ne}",
+            lens.0, lens.1, lens.2, lens.3
+        ));
+    }
+    for (k, x) in ind.x.iter().enumerate() {
+        let slack = 1e-9 * (hi[k] - lo[k]).abs().max(1.0);
+        if !x.is_finite() || *x < lo[k] - slack || *x > hi[k] + slack {
+            return Err(format!(
+                "individual {i}: variable {k} = {x} is outside the bounds [{}, {}]",
+                lo[k], hi[k]
+            ));
+        }
+    }
+    if let Some((k, x)) = ind
+        .f
+        .iter()
+        .enumerate()
+        .find(|(_, x)| !x.is_finite() || x.abs() > LIMIT)
+    {
+        return Err(format!(
+            "individual {i}: objective {k} = {x} is not a finite value of this problem"
+        ));
+    }
+    if let Some((k, x)) = ind.g.iter().enumerate().find(|(_, x)| x.is_infinite()) {
+        return Err(format!(
+            "individual {i}: constraint {k} = {x} is not a value of this problem"
+        ));
+    }
+    // The violation as the optimiser computes it (a NaN constraint is
+    // an infinite violation).
+    let cv = crate::opt::Evaluated {
+        f: Vec::new(),
+        g: ind.g.clone(),
+        extra: Vec::new(),
+    }
+    .cv();
+    let same =
+        (cv.is_infinite() && ind.cv == cv) || (cv - ind.cv).abs() <= 1e-9 * cv.abs().max(1.0);
+    if !same {
+        return Err(format!(
+            "individual {i}: violation {} ≠ the sum of its constraints' {cv}",
+            ind.cv
         ));
     }
     Ok(())

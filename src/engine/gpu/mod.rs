@@ -360,40 +360,11 @@ impl GpuBackend {
     ) -> Result<BoundBlock, GpuError> {
         let pipeline = self.pipeline(block.variant)?;
         let n = block.lanes.len();
-        // The block's roads, each once, row after row of the texture.
-        let mut road_data: Vec<f32> = Vec::new();
-        let mut road_at: HashMap<usize, (u32, u32)> = HashMap::new();
-        for &li in &block.lanes {
-            let road = plan.roads.road_of[li];
-            road_at.entry(road).or_insert_with(|| {
-                let r = &plan.roads.roads[road];
-                let row = road_data.len() / (4 * ROAD_TEXTURE_WIDTH as usize);
-                road_data.extend(pack_road(r));
-                (row as u32, r.len_samples() as u32)
-            });
-        }
-        let mut lane_data = vec![0u32; n * lix::STRIDE];
-        let mut record_data = vec![0f32; n * rix::STRIDE];
-        for (j, &li) in block.lanes.iter().enumerate() {
-            let (off, len) = road_at[&plan.roads.road_of[li]];
-            let trace_slot = block
-                .traced
-                .iter()
-                .position(|&t| t == li)
-                .map(|p| p as u32)
-                .unwrap_or(layout::NO_TRACE);
-            pack_lane(
-                &plan.models.models[plan.models.model_of[li]],
-                block.variant.order,
-                off,
-                len,
-                trace_slot,
-                &mut lane_data[j * lix::STRIDE..(j + 1) * lix::STRIDE],
-            );
-            for (k, v) in plan.x0.iter().enumerate() {
-                record_data[j * rix::STRIDE + rix::X + k] = *v as f32;
-            }
-        }
+        let BlockData {
+            road_data,
+            lane_data,
+            record_data,
+        } = pack_block(block, plan);
         let trace_len = (block.traced.len() * plan.trace_rows * N_STATE).max(4);
         let lanes_bytes = (lane_data.len() * 4) as u64;
         let records_bytes = (record_data.len() * 4) as u64;
@@ -675,5 +646,59 @@ impl BatchEvaluator for GpuBackend {
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
         let (r, _) = self.evaluate_traced(cfg, lanes, &[], 1)?;
         Ok(r)
+    }
+}
+
+/// One block's words for the kernel, packed on the host.
+struct BlockData {
+    /// The block's roads, each once, row after row of the road texture.
+    road_data: Vec<f32>,
+    /// Per lane, its [`lix::STRIDE`] words.
+    lane_data: Vec<u32>,
+    /// Per lane, its initial record (the initial state).
+    record_data: Vec<f32>,
+}
+
+/// Packs a block: its roads (each once), every lane's words (its road's
+/// row and length, its trace slot) and the initial records.
+fn pack_block(block: &Block, plan: &RunPlan) -> BlockData {
+    let n = block.lanes.len();
+    let mut road_data: Vec<f32> = Vec::new();
+    let mut road_at: HashMap<usize, (u32, u32)> = HashMap::new();
+    for &li in &block.lanes {
+        let road = plan.roads.road_of[li];
+        road_at.entry(road).or_insert_with(|| {
+            let r = &plan.roads.roads[road];
+            let row = road_data.len() / (4 * ROAD_TEXTURE_WIDTH as usize);
+            road_data.extend(pack_road(r));
+            (row as u32, r.len_samples() as u32)
+        });
+    }
+    let mut lane_data = vec![0u32; n * lix::STRIDE];
+    let mut record_data = vec![0f32; n * rix::STRIDE];
+    for (j, &li) in block.lanes.iter().enumerate() {
+        let (off, len) = road_at[&plan.roads.road_of[li]];
+        let trace_slot = block
+            .traced
+            .iter()
+            .position(|&t| t == li)
+            .map(|p| p as u32)
+            .unwrap_or(layout::NO_TRACE);
+        pack_lane(
+            &plan.models.models[plan.models.model_of[li]],
+            block.variant.order,
+            off,
+            len,
+            trace_slot,
+            &mut lane_data[j * lix::STRIDE..(j + 1) * lix::STRIDE],
+        );
+        for (k, v) in plan.x0.iter().enumerate() {
+            record_data[j * rix::STRIDE + rix::X + k] = *v as f32;
+        }
+    }
+    BlockData {
+        road_data,
+        lane_data,
+        record_data,
     }
 }

@@ -41,6 +41,28 @@ pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<ScanRecord, ScanErro
             shard,
         });
     }
+    check_shards(&mut shards)?;
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let statistical = shards[0].dir.join(SAMPLES_CSV).exists();
+    let mut names = vec![SCAN_CSV];
+    if statistical {
+        names.push(SAMPLES_CSV);
+    } else {
+        // A samples.csv of an earlier merge into the same directory.
+        let _ = std::fs::remove_file(out.join(SAMPLES_CSV));
+    }
+    for name in names {
+        concatenate(&shards, out, name)?;
+    }
+    let mut merged = shards[0].record.clone();
+    merged.wall_time_s = shards.iter().map(|s| s.record.wall_time_s).sum();
+    merged.shard = None;
+    merged.range = [0, merged.points];
+    Ok(merged)
+}
+
+/// One scan's shards, each once, none missing; sorts them by index.
+fn check_shards(shards: &mut [ShardDir]) -> Result<(), ScanError> {
     let fp = |s: &ShardDir| s.record.fingerprint.clone();
     let first = fp(&shards[0]);
     for s in &shards[1..] {
@@ -86,36 +108,27 @@ pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<ScanRecord, ScanErro
             missing.join(", ")
         )));
     }
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    let statistical = shards[0].dir.join(SAMPLES_CSV).exists();
-    let mut names = vec![SCAN_CSV];
-    if statistical {
-        names.push(SAMPLES_CSV);
-    } else {
-        // A samples.csv of an earlier merge into the same directory.
-        let _ = std::fs::remove_file(out.join(SAMPLES_CSV));
-    }
-    for name in names {
-        let target = partial(out, name);
-        let mut w = std::io::BufWriter::new(File::create(&target).map_err(io(&target))?);
-        for (k, s) in shards.iter().enumerate() {
-            let path = s.dir.join(name);
-            let mut r = BufReader::new(File::open(&path).map_err(io(&path))?);
-            let mut header = String::new();
-            r.read_line(&mut header).map_err(io(&path))?;
-            if k == 0 {
-                w.write_all(header.as_bytes()).map_err(io(&target))?;
-            }
-            std::io::copy(&mut r, &mut w).map_err(io(&path))?;
+    Ok(())
+}
+
+/// Concatenates the shards' `name` (their rows in shard order, the header
+/// once) into `out`, through a partial file renamed into place.
+fn concatenate(shards: &[ShardDir], out: &Path, name: &str) -> Result<(), ScanError> {
+    let target = partial(out, name);
+    let mut w = std::io::BufWriter::new(File::create(&target).map_err(io(&target))?);
+    for (k, s) in shards.iter().enumerate() {
+        let path = s.dir.join(name);
+        let mut r = BufReader::new(File::open(&path).map_err(io(&path))?);
+        let mut header = String::new();
+        r.read_line(&mut header).map_err(io(&path))?;
+        if k == 0 {
+            w.write_all(header.as_bytes()).map_err(io(&target))?;
         }
-        let f = w.into_inner().map_err(|e| io(&target)(e.into_error()))?;
-        f.sync_all().map_err(io(&target))?;
-        drop(f);
-        std::fs::rename(&target, out.join(name)).map_err(io(&out.join(name)))?;
+        std::io::copy(&mut r, &mut w).map_err(io(&path))?;
     }
-    let mut merged = shards[0].record.clone();
-    merged.wall_time_s = shards.iter().map(|s| s.record.wall_time_s).sum();
-    merged.shard = None;
-    merged.range = [0, merged.points];
-    Ok(merged)
+    let f = w.into_inner().map_err(|e| io(&target)(e.into_error()))?;
+    f.sync_all().map_err(io(&target))?;
+    drop(f);
+    std::fs::rename(&target, out.join(name)).map_err(io(&out.join(name)))?;
+    Ok(())
 }
