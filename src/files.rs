@@ -237,6 +237,120 @@ pub fn sync_dir(dir: &Path) -> std::io::Result<()> {
     fs::File::open(dir)?.sync_all()
 }
 
+/// The lock file of an output directory.
+pub const LOCK: &str = ".isdlab-lock";
+
+/// An output directory held by this process: one writer at a time. The
+/// lock is the operating system's advisory lock on `DIR/.isdlab-lock`
+/// (which holds the holder's pid), so it ends with the process however
+/// that ends: the lock of a killed holder is simply taken. The file is
+/// removed when the holder lets go.
+#[derive(Debug)]
+pub struct DirLock {
+    path: std::path::PathBuf,
+    file: Option<fs::File>,
+}
+
+/// Why an output directory could not be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    #[error("{dir}: another isdlab process{holder} is writing this output directory; wait for it to finish or choose another --out")]
+    Held { dir: String, holder: String },
+    #[error("{dir}: {source}")]
+    Io {
+        dir: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl DirLock {
+    /// Takes `dir` (created if missing) for this process, or says who holds
+    /// it.
+    pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
+        let io = |source| LockError::Io {
+            dir: dir.display().to_string(),
+            source,
+        };
+        fs::create_dir_all(dir).map_err(io)?;
+        let path = dir.join(LOCK);
+        // A holder that lets go removes the file: a lock taken on the file
+        // it just removed is taken again on the new one.
+        for _ in 0..8 {
+            let mut file = fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(io)?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(fs::TryLockError::WouldBlock) => {
+                    let mut text = String::new();
+                    let _ = std::io::Read::read_to_string(&mut file, &mut text);
+                    let holder = match text.trim().parse::<u32>() {
+                        Ok(pid) => format!(" (pid {pid})"),
+                        Err(_) => String::new(),
+                    };
+                    return Err(LockError::Held {
+                        dir: dir.display().to_string(),
+                        holder,
+                    });
+                }
+                Err(fs::TryLockError::Error(e)) => return Err(io(e)),
+            }
+            if !same_file(&path, &file) {
+                continue;
+            }
+            let mut lock = DirLock {
+                path: path.clone(),
+                file: Some(file),
+            };
+            // The pid only names the holder to a refused writer: a full
+            // disk that cannot take it leaves the lock held, unnamed.
+            let _ = lock.write_pid();
+            return Ok(lock);
+        }
+        Err(io(std::io::Error::other(
+            "the lock file kept changing under this process",
+        )))
+    }
+
+    fn write_pid(&mut self) -> std::io::Result<()> {
+        use std::io::Seek;
+        let file = self.file.as_mut().expect("held");
+        file.set_len(0)?;
+        file.seek(std::io::SeekFrom::Start(0))?;
+        write!(file, "{}", std::process::id())?;
+        file.flush()
+    }
+}
+
+impl Drop for DirLock {
+    fn drop(&mut self) {
+        // Removed while still locked, then let go.
+        let _ = fs::remove_file(&self.path);
+        self.file.take();
+    }
+}
+
+/// Whether `path` still names the open `file` (not a file put in its
+/// place).
+#[cfg(unix)]
+fn same_file(path: &Path, file: &fs::File) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (fs::metadata(path), file.metadata()) {
+        (Ok(a), Ok(b)) => a.ino() == b.ino() && a.dev() == b.dev(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file(path: &Path, _file: &fs::File) -> bool {
+    path.exists()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,5 +1,5 @@
-//! What the long commands share: opening a backend, progress bars on
-//! stderr and the Ctrl-C flag.
+//! What the long commands share: their output directory (one writer at a
+//! time), opening a backend, progress bars on stderr and the Ctrl-C flag.
 
 use std::sync::Arc;
 
@@ -44,6 +44,20 @@ pub fn gpu_progress(label: &str) -> Option<Box<dyn FnMut(isdlab::engine::gpu::Pr
             bar.finish_and_clear();
         }
     }))
+}
+
+/// Takes the output directory `dir` for this command: a second isdlab
+/// writing it at the same time is refused (exit status 2, its pid named).
+/// A `--resume` of a directory that does not exist takes nothing (and
+/// creates nothing): the resume itself refuses it.
+pub fn take_out(
+    dir: &std::path::Path,
+    resume: bool,
+) -> Result<Option<isdlab::files::DirLock>, Failure> {
+    if resume && !dir.is_dir() {
+        return Ok(None);
+    }
+    Ok(Some(isdlab::files::DirLock::acquire(dir)?))
 }
 
 /// Opens `cpu`, `gpu` or `auto` (see `isdlab::engine::open`) for batches of

@@ -70,6 +70,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         out.compare = Some(Box::new(run(other, &mut backend)?));
     }
     if let Some(dir) = &args.out {
+        let _lock = take_out(dir, false)?;
         isdlab::report::simulate::write_simulation(&out, dir).map_err(|e| Failure {
             code: 1,
             message: format!("writing {e}"),
@@ -373,6 +374,7 @@ fn optimize_benchmark(
         progress: generation_bar(args.quiet),
         stop: Some(interrupt_flag()),
     };
+    let _lock = take_out(&args.out, args.resume)?;
     let outcome = run_optimization(&mut problem, &mut req)?;
     write_results(&problem, &outcome, &req)?;
     Ok(outcome.state)
@@ -405,6 +407,7 @@ fn optimize_suspension(
     if args.resume {
         isdlab::opt::run::load_checkpoint(&args.out.join("checkpoint.json"), &problem, &settings)?;
     }
+    let _lock = take_out(&args.out, args.resume)?;
     std::fs::create_dir_all(&args.out).map_err(|e| Failure {
         code: 1,
         message: format!("{}: {e}", args.out.display()),

@@ -90,3 +90,16 @@ impl From<EnsembleError> for Failure {
         }
     }
 }
+
+impl From<isdlab::files::LockError> for Failure {
+    fn from(e: isdlab::files::LockError) -> Failure {
+        let code = match e {
+            isdlab::files::LockError::Held { .. } => 2,
+            isdlab::files::LockError::Io { .. } => 1,
+        };
+        Failure {
+            code,
+            message: e.to_string(),
+        }
+    }
+}

@@ -7,7 +7,7 @@ use std::time::Instant;
 use isdlab::studies::liu2023::{self, Candidate, Liu2023Spec};
 
 use super::args::{ReproduceArgs, Study};
-use super::backend::cpu_progress;
+use super::backend::{cpu_progress, take_out};
 use super::failure::Failure;
 
 /// Road seeds a comparison may take.
@@ -42,6 +42,7 @@ pub fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
     let results = liu2023::run(&spec, progress)?;
     let wall = start.elapsed().as_secs_f64();
     if let Some(dir) = &args.out {
+        let _lock = take_out(dir, false)?;
         isdlab::report::liu2023::write_reproduction(&results, dir, wall).map_err(|e| Failure {
             code: 1,
             message: format!("writing {e}"),

@@ -8,11 +8,11 @@ use serde_json::json;
 
 use isdlab::model::network::{resolve, PRESET_NAMES};
 use isdlab::studies::scan::{
-    finish, merge_shards, run_scan, scan_record, Points, ScanRun, ScanSpec, Shard,
+    finish, run_scan, scan_record, Points, ScanRun, ScanSpec, Shard, ShardSet,
 };
 
 use super::args::{BackendName, MergeArgs, OptimizeArgs, ScanArgs, SlurmScriptArgs};
-use super::backend::{interrupt_flag, new_bar, open};
+use super::backend::{interrupt_flag, new_bar, open, take_out};
 use super::failure::Failure;
 use super::shell::shell_quote;
 
@@ -94,6 +94,7 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
         }
     }
     let spec = scan_spec(&args)?;
+    let _lock = take_out(&args.out, args.resume)?;
     let mut backend = open(args.run.backend, args.threads, 16_384)?;
     let lanes = args.batch.unwrap_or(match backend.adapter() {
         Some(_) => 16_384,
@@ -171,6 +172,25 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
 }
 
 pub fn merge(args: MergeArgs) -> Result<(), Failure> {
+    // The output is not one of the inputs (a merge into its first shard
+    // would overwrite what it reads).
+    if args.out.exists() {
+        let out = std::fs::canonicalize(&args.out).map_err(|e| Failure {
+            code: 1,
+            message: format!("{}: {e}", args.out.display()),
+        })?;
+        if let Some(d) = args
+            .dirs
+            .iter()
+            .find(|d| std::fs::canonicalize(d).is_ok_and(|c| c == out))
+        {
+            return Err(Failure::input(format!(
+                "--out {} is one of the shards to merge ({}); merge into a directory of its own",
+                args.out.display(),
+                d.display()
+            )));
+        }
+    }
     if args
         .dirs
         .first()
@@ -178,7 +198,9 @@ pub fn merge(args: MergeArgs) -> Result<(), Failure> {
     {
         return super::networks::merge_search(&args.dirs, &args.out);
     }
-    let merged = merge_shards(&args.dirs, &args.out)?;
+    let shards = ShardSet::read(&args.dirs)?;
+    let _lock = take_out(&args.out, false)?;
+    let merged = shards.write(&args.out)?;
     let record = isdlab::report::scan::write_report(&args.out, merged)?;
     print!("{}", isdlab::report::scan::summary_table(&record));
     println!(

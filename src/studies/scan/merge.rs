@@ -16,6 +16,27 @@ struct ShardDir {
 /// which is the shards' sum. Refuses shards of different scans, a missing
 /// or duplicated shard and an unfinished one.
 pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<ScanRecord, ScanError> {
+    ShardSet::read(dirs)?.write(out)
+}
+
+/// The shards of one scan, read and checked, before anything is written.
+pub struct ShardSet {
+    shards: Vec<ShardDir>,
+}
+
+impl ShardSet {
+    /// Reads and checks the shards in `dirs` (see [`merge_shards`]).
+    pub fn read(dirs: &[PathBuf]) -> Result<ShardSet, ScanError> {
+        read_shards(dirs).map(|shards| ShardSet { shards })
+    }
+
+    /// Writes the merged files into `out`.
+    pub fn write(&self, out: &Path) -> Result<ScanRecord, ScanError> {
+        write_merged(&self.shards, out)
+    }
+}
+
+fn read_shards(dirs: &[PathBuf]) -> Result<Vec<ShardDir>, ScanError> {
     if dirs.is_empty() {
         return Err(ScanError::Merge("no shard directories given".into()));
     }
@@ -42,6 +63,10 @@ pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<ScanRecord, ScanErro
         });
     }
     check_shards(&mut shards)?;
+    Ok(shards)
+}
+
+fn write_merged(shards: &[ShardDir], out: &Path) -> Result<ScanRecord, ScanError> {
     std::fs::create_dir_all(out).map_err(io(out))?;
     let statistical = shards[0].dir.join(SAMPLES_CSV).exists();
     let mut names = vec![SCAN_CSV];
