@@ -349,7 +349,7 @@ fn search_plots(set: &mut FileSet, search: &Search) -> Result<(), OptError> {
     let mc = record.identity()?.monte_carlo;
     let names = objective_labels(
         mc.is_statistical()
-            .then(|| (mc.roads, !mc.perturb.is_empty())),
+            .then_some((mc.roads, !mc.perturb.is_empty())),
     );
     let mut groups = vec![PointGroup {
         label: "other networks".into(),

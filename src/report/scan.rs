@@ -446,7 +446,7 @@ fn sweep_report(
     let summary = json!({"axis": a.label, "against": "passive at the base parameters", "topologies": per_topology});
     for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
         let file = format!("{name}.png");
-        let panels = sweep_panels(&order, &bins, &xs, k, passive[k], statistical, roads, a);
+        let panels = sweep_panels(order, &bins, &xs, k, passive[k], statistical, roads, a);
         let title = format!("{} against {}, {context}", METRIC_LABELS[k], a.label);
         set.drawn(&file, |p| panels_plot(p, &title, &panels, panels.len()))?;
         plots.push(file);

@@ -77,7 +77,7 @@ fn write_merged(shards: &[ShardDir], out: &Path) -> Result<ScanRecord, ScanError
         let _ = std::fs::remove_file(out.join(SAMPLES_CSV));
     }
     for name in names {
-        concatenate(&shards, out, name)?;
+        concatenate(shards, out, name)?;
     }
     let mut merged = shards[0].record.clone();
     merged.wall_time_s = shards.iter().map(|s| s.record.wall_time_s).sum();
