@@ -152,26 +152,24 @@ fn a_merge_into_one_of_its_shards_is_refused() {
     let before = std::fs::read(shard(1).join("scan.csv")).unwrap();
     // The same directory under another name too.
     let aliased = root.join("s2").join("..").join("s1");
-    for out in [shard(1), aliased] {
-        let (code, _, stderr) = isdlab(&[
+    let (s1, s2) = (shard(1), shard(2));
+    let merge = |out: &Path| {
+        isdlab(&[
             "merge",
-            shard(1).to_str().unwrap(),
-            shard(2).to_str().unwrap(),
+            s1.to_str().unwrap(),
+            s2.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
-        ]);
+        ])
+    };
+    for out in [shard(1), aliased] {
+        let (code, _, stderr) = merge(&out);
         assert_eq!(code, 2, "{stderr}");
         assert!(stderr.contains("is one of the shards to merge"), "{stderr}");
         assert_eq!(std::fs::read(shard(1).join("scan.csv")).unwrap(), before);
     }
     let merged = root.join("merged");
-    let (code, _, stderr) = isdlab(&[
-        "merge",
-        shard(1).to_str().unwrap(),
-        shard(2).to_str().unwrap(),
-        "--out",
-        merged.to_str().unwrap(),
-    ]);
+    let (code, _, stderr) = merge(&merged);
     assert_eq!(code, 0, "{stderr}");
     let rows = std::fs::read_to_string(merged.join("scan.csv"))
         .unwrap()

@@ -21,7 +21,7 @@ use crate::opt::nsga2::{dominates, pareto_set, Individual, RunState};
 use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::OptError;
 use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
-use crate::studies::networks::{island_dir, SearchNetwork, SearchOutcome};
+use crate::studies::networks::{island_dir, SearchNetwork, SearchOutcome, SearchRecord};
 use crate::studies::optimize::{
     objective_labels, SuspensionProblem, EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS,
 };
@@ -214,6 +214,14 @@ struct Search<'a> {
     gens: usize,
 }
 
+impl<'a> Search<'a> {
+    /// The search's record, networks and island states.
+    fn parts(&self) -> (&'a SearchRecord, &'a [SearchNetwork], &'a [RunState]) {
+        let o = self.outcome;
+        (&o.record, &o.networks, &o.states)
+    }
+}
+
 /// The networks with points on the combined front, most points first (at
 /// most [`NAMED_NETWORKS`]).
 fn leading_networks(ranked: &[NetworkSummary]) -> Vec<usize> {
@@ -337,14 +345,8 @@ fn history_csv(nets: &[SearchNetwork], states: &[RunState], gens: usize) -> Stri
 
 /// combined_pareto.png and hypervolume.png.
 fn search_plots(set: &mut FileSet, search: &Search) -> Result<(), OptError> {
-    let Search {
-        outcome,
-        front,
-        ranked,
-        leading,
-        gens,
-    } = *search;
-    let (record, nets, states) = (&outcome.record, &outcome.networks, &outcome.states);
+    let (record, nets, states) = search.parts();
+    let (front, ranked, leading, gens) = (search.front, search.ranked, search.leading, search.gens);
     // From the record, which a merge has too.
     let mc = record.identity()?.monte_carlo;
     let names = objective_labels(
@@ -426,14 +428,8 @@ fn search_plots(set: &mut FileSet, search: &Search) -> Result<(), OptError> {
 
 /// run.json: the search's settings, its best networks and its context.
 fn run_json(search: &Search, context: &serde_json::Value) -> serde_json::Value {
-    let Search {
-        outcome,
-        front,
-        ranked,
-        leading,
-        gens,
-    } = *search;
-    let (record, nets, states) = (&outcome.record, &outcome.networks, &outcome.states);
+    let (record, nets, states) = search.parts();
+    let (front, ranked, leading, gens) = (search.front, search.ranked, search.leading, search.gens);
     let reference = states.first().map(|s| s.reference_point.clone());
     let best_preset = ranked.iter().find(|r| {
         nets[r.index]
@@ -472,7 +468,7 @@ fn run_json(search: &Search, context: &serde_json::Value) -> serde_json::Value {
         },
         "leading": leading.iter().map(|&k| json!({"id": nets[k].id, "expression": nets[k].expression,
             "front_points": front.iter().filter(|(n, _)| *n == k).count()})).collect::<Vec<_>>(),
-        "wall_time_s": outcome.wall_time_s,
+        "wall_time_s": search.outcome.wall_time_s,
         "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
         "context": context,
     })

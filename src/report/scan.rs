@@ -380,6 +380,18 @@ struct View {
     context: String,
 }
 
+impl View {
+    fn parts(&self) -> (bool, u64, &[f64], &[String], &str) {
+        (
+            self.statistical,
+            self.roads,
+            &self.passive,
+            &self.order,
+            &self.context,
+        )
+    }
+}
+
 /// Draws the plots and the summary of a finished scan in `dir` and writes
 /// its scan.json (the record with its summary and plots). The topologies
 /// keep the record's order.
@@ -416,13 +428,7 @@ fn sweep_report(
     view: &View,
     a: &AxisInfo,
 ) -> Result<(Value, Vec<String>), ScanError> {
-    let (statistical, roads, passive, order, context) = (
-        view.statistical,
-        view.roads,
-        &view.passive,
-        &view.order,
-        &view.context,
-    );
+    let (statistical, roads, passive, order, context) = view.parts();
     let axes = [a.clone()];
     let mut plots = Vec::new();
     let nx = a.count.min(2000);
@@ -462,13 +468,7 @@ fn grid_report(
     ax: &AxisInfo,
     ay: &AxisInfo,
 ) -> Result<(Value, Vec<String>), ScanError> {
-    let (statistical, roads, passive, order, context) = (
-        view.statistical,
-        view.roads,
-        &view.passive,
-        &view.order,
-        &view.context,
-    );
+    let (statistical, roads, passive, order, context) = view.parts();
     let axes = [ax.clone(), ay.clone()];
     let mut plots = Vec::new();
     let (nx, ny) = (ax.count.min(200), ay.count.min(200));
