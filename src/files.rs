@@ -351,6 +351,47 @@ fn same_file(path: &Path, _file: &fs::File) -> bool {
     path.exists()
 }
 
+/// Most bytes a text input of isdlab may hold (a config, a checkpoint, a
+/// record): 64 MiB.
+pub const MAX_TEXT_BYTES: u64 = 64 << 20;
+
+/// Checks that `path` is a regular file (not a directory, a FIFO or a
+/// device, which would block or never end) of at most `limit` bytes; the
+/// error says which.
+pub fn check_input_file(path: &Path, limit: u64) -> Result<(), std::io::Error> {
+    let meta = fs::metadata(path)?;
+    if !meta.is_file() {
+        let what = if meta.is_dir() {
+            "a directory"
+        } else {
+            "not a regular file (a FIFO, a device or a socket)"
+        };
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("is {what}; a regular file is needed"),
+        ));
+    }
+    if meta.len() > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("holds {} bytes: allowed at most {limit}", meta.len()),
+        ));
+    }
+    Ok(())
+}
+
+/// Reads a text input: a regular file of at most [`MAX_TEXT_BYTES`], UTF-8.
+pub fn read_text(path: &Path) -> Result<String, std::io::Error> {
+    check_input_file(path, MAX_TEXT_BYTES)?;
+    let bytes = fs::read(path)?;
+    String::from_utf8(bytes).map_err(|e| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("is not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -45,3 +45,14 @@ pub fn check_positive(field: &str, value: f64, hi: f64) -> Result<(), ConfigErro
         })
     }
 }
+
+/// At most `max` characters of `text` for a message: the text itself when
+/// short, else its start, "…" and how long it is.
+pub fn excerpt(text: &str, max: usize) -> String {
+    let n = text.chars().count();
+    if n <= max {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(max).collect();
+    format!("{head}… ({n} characters)")
+}

@@ -307,7 +307,7 @@ fn fail(path: &Path, message: impl std::fmt::Display) -> Failure {
 
 fn read_record(dir: &Path) -> Result<SearchRecord, Failure> {
     let path = dir.join("search.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| fail(&path, e))?;
+    let text = isdlab::files::read_text(&path).map_err(|e| fail(&path, e))?;
     serde_json::from_str(&text)
         .map_err(|e| fail(&path, format!("not a network search's record: {e}")))
 }
@@ -449,7 +449,7 @@ fn island_states(
             let id = &first.networks[k].id;
             let src = island_dir(dir, id);
             let path = src.join("checkpoint.json");
-            let text = std::fs::read_to_string(&path).map_err(|e| fail(&path, e))?;
+            let text = isdlab::files::read_text(&path).map_err(|e| fail(&path, e))?;
             let state: RunState = serde_json::from_str(&text).map_err(|e| fail(&path, e))?;
             if state.checksum != isdlab::opt::run::checksum(&state) {
                 return Err(fail(&path, "its checksum does not match its contents"));
@@ -466,7 +466,7 @@ fn island_states(
             *slot = Some(state);
         }
         let run_path = dir.join("run.json");
-        let run: ShardRun = std::fs::read_to_string(&run_path)
+        let run: ShardRun = isdlab::files::read_text(&run_path)
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())
             .ok_or_else(|| {

@@ -151,8 +151,9 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
         return Ok(());
     }
     let wall = started.elapsed().as_secs_f64();
-    let record = scan_record(&spec, &outcome, backend_json, outcome.wall_time_s);
+    let mut record = scan_record(&spec, &outcome, backend_json, outcome.wall_time_s);
     isdlab::studies::scan::finalize(&args.out)?;
+    record.seal(&args.out)?;
     let record = isdlab::report::scan::write_report(&args.out, record)?;
     finish(&args.out)?;
     let points = end - start;

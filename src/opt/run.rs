@@ -70,11 +70,11 @@ pub fn load_checkpoint(
         path: path.display().to_string(),
         message,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
+    let text = crate::files::read_text(path).map_err(|e| fail(e.to_string()))?;
     let mut state: RunState = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
-    // A checkpoint of an earlier release carries no checksum: its contents
-    // are still checked below.
-    if !state.checksum.is_empty() && state.checksum != checksum(&state) {
+    // A checkpoint without a checksum (an earlier release's format) could
+    // have been edited unseen: it is refused like a wrong one.
+    if state.checksum != checksum(&state) {
         return Err(fail(format!(
             "its checksum {} does not match its contents ({}): the file was changed or cut short",
             if state.checksum.is_empty() {

@@ -265,7 +265,7 @@ pub fn load_record(out: &Path, want: &SearchRecord) -> Result<SearchRecord, OptE
         path: path.display().to_string(),
         message,
     };
-    let text = std::fs::read_to_string(&path).map_err(|e| fail(e.to_string()))?;
+    let text = crate::files::read_text(&path).map_err(|e| fail(e.to_string()))?;
     let rec: SearchRecord = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
     if rec.kind != want.kind {
         return Err(fail(format!(

@@ -55,6 +55,7 @@ fn read_shards(dirs: &[PathBuf]) -> Result<Vec<ShardDir>, ScanError> {
             )));
         }
         let record = ScanRecord::read(dir).map_err(ScanError::Merge)?;
+        record.verify(dir).map_err(ScanError::Merge)?;
         let shard = record.shard.unwrap_or(Shard::WHOLE);
         shards.push(ShardDir {
             dir: dir.clone(),
@@ -83,6 +84,7 @@ fn write_merged(shards: &[ShardDir], out: &Path) -> Result<ScanRecord, ScanError
     merged.wall_time_s = shards.iter().map(|s| s.record.wall_time_s).sum();
     merged.shard = None;
     merged.range = [0, merged.points];
+    merged.seal(out)?;
     Ok(merged)
 }
 
@@ -139,6 +141,15 @@ fn check_shards(shards: &mut [ShardDir]) -> Result<(), ScanError> {
 /// Concatenates the shards' `name` (their rows in shard order, the header
 /// once) into `out`, through a partial file renamed into place.
 fn concatenate(shards: &[ShardDir], out: &Path, name: &str) -> Result<(), ScanError> {
+    let result = concatenate_into(shards, out, name);
+    if result.is_err() {
+        // A failed merge leaves no partial file behind.
+        let _ = std::fs::remove_file(partial(out, name));
+    }
+    result
+}
+
+fn concatenate_into(shards: &[ShardDir], out: &Path, name: &str) -> Result<(), ScanError> {
     let target = partial(out, name);
     let mut w = std::io::BufWriter::new(File::create(&target).map_err(io(&target))?);
     for (k, s) in shards.iter().enumerate() {

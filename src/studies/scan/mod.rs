@@ -19,7 +19,7 @@
 //!   `scan.progress.json`, from which `--resume` continues.
 
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Seek, SeekFrom, Write};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -34,6 +34,7 @@ use crate::engine::lane::Lane;
 use crate::engine::metrics::{Metrics, METRIC_NAMES};
 use crate::engine::EngineError;
 use crate::files::write_atomic;
+use crate::hash::Fnv1a;
 use crate::model::network::Topology;
 use crate::model::suspension::{suspension_param, SuspensionParam};
 use crate::studies::ensemble::{summarise, Ensemble, EnsembleError};

@@ -8,13 +8,15 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-use crate::config::{ConfigError, SUSPENSION_PARAM_NAMES};
+use crate::config::SUSPENSION_PARAM_NAMES;
 use crate::model::suspension::suspension_param;
 
-use super::{bad, io, ScanError};
+use super::{bad, ScanError};
 
 /// Most points of one scan (all shards together).
 pub const MAX_POINTS: u64 = 1_000_000_000_000;
+/// Most bytes of a `--points` file: 4 GiB.
+pub const MAX_POINTS_FILE_BYTES: u64 = 4 << 30;
 /// Most values on one grid axis.
 pub const MAX_AXIS_POINTS: usize = 10_000_000;
 
@@ -147,17 +149,14 @@ impl Points {
     /// values per parameter set.
     pub fn from_csv(path: &Path) -> Result<Points, ScanError> {
         let file = path.display().to_string();
-        let f = File::open(path).map_err(|e| {
-            ScanError::Config(ConfigError::Io {
-                path: format!("--points {file}"),
-                message: e.to_string(),
-            })
-        })?;
+        let unreadable = |e: std::io::Error| bad("--points", format!("{file}: {e}"));
+        crate::files::check_input_file(path, MAX_POINTS_FILE_BYTES).map_err(unreadable)?;
+        let f = File::open(path).map_err(unreadable)?;
         let mut lines = BufReader::new(f).lines();
         let header = lines
             .next()
             .transpose()
-            .map_err(io(path))?
+            .map_err(unreadable)?
             .ok_or_else(|| bad("--points", format!("{file} is empty")))?;
         let params: Vec<String> = header
             .trim_start_matches('\u{feff}')
@@ -184,7 +183,7 @@ impl Points {
         }
         let mut rows = Vec::new();
         for (n, line) in lines.enumerate() {
-            let line = line.map_err(io(path))?;
+            let line = line.map_err(unreadable)?;
             if line.trim().is_empty() {
                 continue;
             }
@@ -195,7 +194,11 @@ impl Points {
                 .map_err(|_| {
                     bad(
                         "--points",
-                        format!("{file} line {}: '{line}' is not a row of numbers", n + 2),
+                        format!(
+                            "{file} line {}: '{}' is not a row of numbers",
+                            n + 2,
+                            crate::validate::excerpt(&line, 80)
+                        ),
                     )
                 })?;
             if values.len() != params.len() {

@@ -12,6 +12,31 @@ pub struct ScanProgressFile {
     pub next_point: u64,
     pub scan_bytes: u64,
     pub samples_bytes: u64,
+    /// FNV-1a of the first `scan_bytes` bytes of scan.csv.partial (and of
+    /// `samples_bytes` of samples.csv.partial): the rows a resume keeps.
+    pub scan_fnv: String,
+    pub samples_fnv: String,
+    /// FNV-1a of this record with this field empty.
+    pub checksum: String,
+}
+
+impl ScanProgressFile {
+    fn own_checksum(&self) -> String {
+        let body = ScanProgressFile {
+            checksum: String::new(),
+            ..self.clone()
+        };
+        format!(
+            "{:016x}",
+            crate::hash::fnv1a(&serde_json::to_string(&body).unwrap_or_default())
+        )
+    }
+
+    /// The record with its checksum.
+    fn sealed(mut self) -> ScanProgressFile {
+        self.checksum = self.own_checksum();
+        self
+    }
 }
 
 /// Options of a run.
@@ -52,32 +77,67 @@ pub(super) fn partial(out: &Path, name: &str) -> PathBuf {
 }
 
 /// Opens a partial file for appending at `len` bytes (truncating what a
-/// killed run wrote after its last checkpoint), or creates it with `header`.
-fn open_partial(path: &Path, header: &str, len: Option<u64>) -> Result<File, ScanError> {
-    match len {
-        Some(len) => {
+/// killed run wrote after its last checkpoint), its prefix already
+/// verified ([`verify_prefix`]), or creates it with `header`. Returns the
+/// file and the hash of what it holds.
+fn open_partial(
+    path: &Path,
+    header: &str,
+    kept: Option<(u64, Fnv1a)>,
+) -> Result<(File, Fnv1a), ScanError> {
+    match kept {
+        Some((len, hash)) => {
             let mut f = OpenOptions::new()
                 .write(true)
                 .open(path)
                 .map_err(io(path))?;
-            let actual = f.metadata().map_err(io(path))?.len();
-            if actual < len {
-                return Err(ScanError::Resume {
-                    path: path.display().to_string(),
-                    message: format!("holds {actual} bytes, the checkpoint recorded {len}; start afresh without --resume"),
-                });
-            }
             f.set_len(len).map_err(io(path))?;
             f.seek(SeekFrom::End(0)).map_err(io(path))?;
-            Ok(f)
+            Ok((f, hash))
         }
         None => {
             let mut f = File::create(path).map_err(io(path))?;
-            f.write_all(header.as_bytes()).map_err(io(path))?;
-            f.write_all(b"\n").map_err(io(path))?;
-            Ok(f)
+            let line = format!("{header}\n");
+            f.write_all(line.as_bytes()).map_err(io(path))?;
+            let mut hash = Fnv1a::new();
+            hash.update(line.as_bytes());
+            Ok((f, hash))
         }
     }
+}
+
+/// Checks that the partial file at `path` begins with the `len` bytes
+/// whose hash its checkpoint recorded: nothing is changed, and a file that
+/// is missing, shorter, or not what the checkpoint saw is refused.
+fn verify_prefix(path: &Path, len: u64, want: &str) -> Result<Fnv1a, ScanError> {
+    let refuse = |message: String| ScanError::Resume {
+        path: path.display().to_string(),
+        message: format!("{message}; start afresh without --resume"),
+    };
+    crate::files::check_input_file(path, u64::MAX).map_err(|e| refuse(e.to_string()))?;
+    let f = File::open(path).map_err(|e| refuse(e.to_string()))?;
+    let actual = f.metadata().map_err(io(path))?.len();
+    if actual < len {
+        return Err(refuse(format!(
+            "holds {actual} bytes, the checkpoint recorded {len}"
+        )));
+    }
+    let mut hash = Fnv1a::new();
+    let mut r = BufReader::new(f).take(len);
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = std::io::Read::read(&mut r, &mut buf).map_err(io(path))?;
+        if n == 0 {
+            break;
+        }
+        hash.update(&buf[..n]);
+    }
+    if hash.hex() != want {
+        return Err(refuse(format!(
+            "its first {len} bytes are not those the checkpoint recorded (the file was changed or damaged)"
+        )));
+    }
+    Ok(hash)
 }
 
 /// Runs (or resumes) this shard of the scan, streaming rows to the partial
@@ -143,10 +203,15 @@ fn saved_progress(spec: &ScanSpec, out: &Path, fingerprint: &str) -> Result<Save
         path: progress_path.display().to_string(),
         message,
     };
-    match std::fs::read_to_string(&progress_path) {
+    match crate::files::read_text(&progress_path) {
         Ok(text) => {
             let p: ScanProgressFile = serde_json::from_str(&text)
                 .map_err(|e| refuse(format!("unreadable checkpoint: {e}")))?;
+            if p.checksum != p.own_checksum() {
+                return Err(refuse(
+                    "its checksum does not match its contents (the file was changed or cut short); start afresh without --resume".into(),
+                ));
+            }
             if p.fingerprint != fingerprint || p.shard != spec.shard {
                 return Err(refuse("it belongs to another scan (settings, grid, topologies, roads, backend or shard differ); resume with the original arguments".into()));
             }
@@ -169,7 +234,9 @@ fn saved_progress(spec: &ScanSpec, out: &Path, fingerprint: &str) -> Result<Save
                 "there is no unfinished scan to resume here; run without --resume".into(),
             ))
         }
-        Err(e) => Err(io(&progress_path)(e)),
+        Err(e) => Err(refuse(format!(
+            "unreadable checkpoint: {e}; start afresh without --resume"
+        ))),
     }
 }
 
@@ -177,16 +244,17 @@ fn saved_progress(spec: &ScanSpec, out: &Path, fingerprint: &str) -> Result<Save
 struct PartialFiles {
     scan_path: PathBuf,
     scan: File,
+    scan_hash: Fnv1a,
     samples_path: PathBuf,
-    samples: Option<File>,
+    samples: Option<(File, Fnv1a)>,
     progress_path: PathBuf,
     fingerprint: String,
     shard: Shard,
 }
 
 impl PartialFiles {
-    /// Opens the partial files where the checkpoint left them (or anew),
-    /// and writes the first checkpoint.
+    /// Opens the partial files where the checkpoint left them, once both
+    /// are verified against it (or anew), and writes the first checkpoint.
     fn open(
         spec: &ScanSpec,
         out: &Path,
@@ -195,18 +263,31 @@ impl PartialFiles {
     ) -> Result<PartialFiles, ScanError> {
         let scan_path = partial(out, SCAN_CSV);
         let samples_path = partial(out, SAMPLES_CSV);
-        let scan = open_partial(&scan_path, &spec.header(), saved.map(|p| p.scan_bytes))?;
-        let samples = match spec.samples_header() {
-            Some(h) => Some(open_partial(
-                &samples_path,
-                &h,
-                saved.map(|p| p.samples_bytes),
-            )?),
+        let samples_header = spec.samples_header();
+        // Both verified before either is touched.
+        let kept = match saved {
+            Some(p) => {
+                let scan = verify_prefix(&scan_path, p.scan_bytes, &p.scan_fnv)?;
+                let samples = match &samples_header {
+                    Some(_) => Some((
+                        p.samples_bytes,
+                        verify_prefix(&samples_path, p.samples_bytes, &p.samples_fnv)?,
+                    )),
+                    None => None,
+                };
+                Some(((p.scan_bytes, scan), samples))
+            }
+            None => None,
+        };
+        let (scan, scan_hash) = open_partial(&scan_path, &spec.header(), kept.map(|(s, _)| s))?;
+        let samples = match samples_header {
+            Some(h) => Some(open_partial(&samples_path, &h, kept.and_then(|(_, s)| s))?),
             None => None,
         };
         let files = PartialFiles {
             scan_path,
             scan,
+            scan_hash,
             samples_path,
             samples,
             progress_path: out.join(PROGRESS),
@@ -222,22 +303,28 @@ impl PartialFiles {
         self.scan
             .write_all(rows.as_bytes())
             .map_err(io(&self.scan_path))?;
-        if let Some(f) = self.samples.as_mut() {
+        self.scan_hash.update(rows.as_bytes());
+        if let Some((f, hash)) = self.samples.as_mut() {
             f.write_all(sample_rows.as_bytes())
                 .map_err(io(&self.samples_path))?;
+            hash.update(sample_rows.as_bytes());
         }
         Ok(())
     }
 
-    /// Syncs the partial files and records that `next` points are in them.
+    /// Syncs the partial files and records that `next` points are in them,
+    /// with the hashes of what they hold.
     fn checkpoint(&self, next: u64) -> Result<(), ScanError> {
         self.scan.sync_data().map_err(io(&self.scan_path))?;
-        let samples_bytes = match &self.samples {
-            Some(f) => {
+        let (samples_bytes, samples_fnv) = match &self.samples {
+            Some((f, hash)) => {
                 f.sync_data().map_err(io(&self.samples_path))?;
-                f.metadata().map_err(io(&self.samples_path))?.len()
+                (
+                    f.metadata().map_err(io(&self.samples_path))?.len(),
+                    hash.hex(),
+                )
             }
-            None => 0,
+            None => (0, Fnv1a::new().hex()),
         };
         let p = ScanProgressFile {
             fingerprint: self.fingerprint.clone(),
@@ -245,7 +332,11 @@ impl PartialFiles {
             next_point: next,
             scan_bytes: self.scan.metadata().map_err(io(&self.scan_path))?.len(),
             samples_bytes,
-        };
+            scan_fnv: self.scan_hash.hex(),
+            samples_fnv,
+            checksum: String::new(),
+        }
+        .sealed();
         let text = serde_json::to_string(&p).unwrap_or_default();
         write_atomic(&self.progress_path, text.as_bytes()).map_err(io(&self.progress_path))
     }
@@ -309,7 +400,7 @@ pub fn finalize(out: &Path) -> Result<(), ScanError> {
 
 /// True when the checkpoint says this run writes samples.
 fn samples_belong(out: &Path) -> bool {
-    std::fs::read_to_string(out.join(PROGRESS))
+    crate::files::read_text(&out.join(PROGRESS))
         .ok()
         .and_then(|t| serde_json::from_str::<ScanProgressFile>(&t).ok())
         .is_some_and(|p| p.samples_bytes > 0)
@@ -380,6 +471,13 @@ pub struct ScanRecord {
     pub backend: Value,
     pub wall_time_s: f64,
     pub versions: Versions,
+    /// Data rows of scan.csv (its header apart) and the FNV-1a of the
+    /// whole file: what a merge verifies.
+    pub rows: u64,
+    pub scan_csv_fnv: String,
+    /// The same of samples.csv (Monte Carlo only).
+    pub samples_rows: Option<u64>,
+    pub samples_csv_fnv: Option<String>,
     /// The report's summary (null where it has none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub summary: Option<Value>,
@@ -393,7 +491,7 @@ impl ScanRecord {
     pub fn read(dir: &Path) -> Result<ScanRecord, String> {
         let path = dir.join(SCAN_JSON);
         let text =
-            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            crate::files::read_text(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         let record: ScanRecord =
             serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         if let Some((name, _)) = METRIC_NAMES
@@ -497,7 +595,97 @@ pub fn scan_record(
         versions: Versions {
             isdlab: env!("CARGO_PKG_VERSION").to_string(),
         },
+        rows: 0,
+        scan_csv_fnv: String::new(),
+        samples_rows: None,
+        samples_csv_fnv: None,
         summary: None,
         plots: None,
+    }
+}
+
+/// Data rows (the header apart) and FNV-1a of a CSV file, read in pieces.
+pub fn csv_digest(path: &Path) -> Result<(u64, String), ScanError> {
+    let mut f = BufReader::new(File::open(path).map_err(io(path))?);
+    let mut hash = Fnv1a::new();
+    let mut lines = 0u64;
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = f.read(&mut buf).map_err(io(path))?;
+        if n == 0 {
+            break;
+        }
+        hash.update(&buf[..n]);
+        lines += buf[..n].iter().filter(|&&b| b == b'\n').count() as u64;
+    }
+    Ok((lines.saturating_sub(1), hash.hex()))
+}
+
+impl ScanRecord {
+    /// The rows the finished files of this record must hold: one per point
+    /// of its range in scan.csv, one per point and realisation in
+    /// samples.csv (Monte Carlo only).
+    fn expected_rows(&self) -> (u64, Option<u64>) {
+        let points = self.range[1] - self.range[0];
+        let samples = self
+            .monte_carlo
+            .is_statistical()
+            .then(|| points * self.monte_carlo.roads as u64);
+        (points, samples)
+    }
+
+    /// Records the digests of the finished files in `dir`, once their row
+    /// counts are checked against the range.
+    pub fn seal(&mut self, dir: &Path) -> Result<(), ScanError> {
+        let (points, samples) = self.expected_rows();
+        let (rows, fnv) = csv_digest(&dir.join(SCAN_CSV))?;
+        let (samples_rows, samples_fnv) = match samples {
+            Some(_) => {
+                let (r, h) = csv_digest(&dir.join(SAMPLES_CSV))?;
+                (Some(r), Some(h))
+            }
+            None => (None, None),
+        };
+        if rows != points || samples_rows != samples {
+            return Err(ScanError::Resume {
+                path: dir.join(SCAN_CSV).display().to_string(),
+                message: format!(
+                    "holds {rows} rows (samples.csv {samples_rows:?}) where the scan's {points} points give {points} ({samples:?}); the run's files are damaged: start afresh without --resume"
+                ),
+            });
+        }
+        self.rows = rows;
+        self.scan_csv_fnv = fnv;
+        self.samples_rows = samples_rows;
+        self.samples_csv_fnv = samples_fnv;
+        Ok(())
+    }
+
+    /// Checks the finished files in `dir` against this record's digests;
+    /// the error says what differs.
+    pub fn verify(&self, dir: &Path) -> Result<(), String> {
+        let (points, samples) = self.expected_rows();
+        if self.rows != points || self.samples_rows != samples {
+            return Err(format!(
+                "{}: records {} rows for the {points} points of its range",
+                dir.join(SCAN_JSON).display(),
+                self.rows
+            ));
+        }
+        let mut files = vec![(SCAN_CSV, self.rows, self.scan_csv_fnv.clone())];
+        if let (Some(r), Some(h)) = (self.samples_rows, &self.samples_csv_fnv) {
+            files.push((SAMPLES_CSV, r, h.clone()));
+        }
+        for (name, rows, fnv) in files {
+            let path = dir.join(name);
+            let (have_rows, have_fnv) = csv_digest(&path).map_err(|e| e.to_string())?;
+            if (have_rows, &have_fnv) != (rows, &fnv) {
+                return Err(format!(
+                    "{}: holds {have_rows} rows (FNV-1a {have_fnv}), its scan.json records {rows} ({fnv}): the shard was changed or is incomplete",
+                    path.display()
+                ));
+            }
+        }
+        Ok(())
     }
 }
