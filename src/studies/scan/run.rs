@@ -178,8 +178,14 @@ pub fn run_scan(
     let (passive, _) = Ensemble::new(&spec.config, &spec.mc)?.passive(backend)?;
     let total = end - start;
     let next = saved.as_ref().map(|p| p.next_point).unwrap_or(0);
-    if next == total && saved.is_some() {
-        // Killed after its last batch: only the finishing steps remain.
+    if let Some(p) = saved.as_ref().filter(|_| next == total) {
+        // Killed after its last batch: only the finishing steps remain,
+        // on rows verified as those the checkpoint recorded.
+        let ((scan_len, scan_hash), samples) = verify_kept(spec, &out, p)?;
+        open_partial(&partial(&out, SCAN_CSV), "", Some((scan_len, scan_hash)))?;
+        if let Some(kept) = samples {
+            open_partial(&partial(&out, SAMPLES_CSV), "", Some(kept))?;
+        }
         return Ok(outcome(passive, true));
     }
     let mut files = PartialFiles::open(spec, &out, saved.as_ref(), fingerprint.clone())?;
@@ -240,6 +246,22 @@ fn saved_progress(spec: &ScanSpec, out: &Path, fingerprint: &str) -> Result<Save
     }
 }
 
+/// The kept length and hash of each partial file (samples.csv's with
+/// Monte Carlo), verified against the checkpoint.
+type Kept = ((u64, Fnv1a), Option<(u64, Fnv1a)>);
+
+fn verify_kept(spec: &ScanSpec, out: &Path, p: &ScanProgressFile) -> Result<Kept, ScanError> {
+    let scan = verify_prefix(&partial(out, SCAN_CSV), p.scan_bytes, &p.scan_fnv)?;
+    let samples = match spec.samples_header() {
+        Some(_) => Some((
+            p.samples_bytes,
+            verify_prefix(&partial(out, SAMPLES_CSV), p.samples_bytes, &p.samples_fnv)?,
+        )),
+        None => None,
+    };
+    Ok(((p.scan_bytes, scan), samples))
+}
+
 /// The partial files of a run and its checkpoint.
 struct PartialFiles {
     scan_path: PathBuf,
@@ -266,17 +288,7 @@ impl PartialFiles {
         let samples_header = spec.samples_header();
         // Both verified before either is touched.
         let kept = match saved {
-            Some(p) => {
-                let scan = verify_prefix(&scan_path, p.scan_bytes, &p.scan_fnv)?;
-                let samples = match &samples_header {
-                    Some(_) => Some((
-                        p.samples_bytes,
-                        verify_prefix(&samples_path, p.samples_bytes, &p.samples_fnv)?,
-                    )),
-                    None => None,
-                };
-                Some(((p.scan_bytes, scan), samples))
-            }
+            Some(p) => Some(verify_kept(spec, out, p)?),
             None => None,
         };
         let (scan, scan_hash) = open_partial(&scan_path, &spec.header(), kept.map(|(s, _)| s))?;
