@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::isdlab;
+use common::{isdlab, merge, two_scan_shards};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("isdlab-verified-{}-{name}", std::process::id()));
@@ -240,35 +240,10 @@ fn a_damaged_scan_checkpoint_is_refused_and_nothing_changes() {
 #[test]
 fn merge_verifies_each_shards_rows_and_hash() {
     let root = tmp("merge");
-    let shard = |i: u32| root.join(format!("s{i}"));
-    for i in 1..=2 {
-        let (code, _, err) = isdlab(&[
-            "scan",
-            "--inertance",
-            "0:100:3",
-            "--topology",
-            "L4,L5",
-            "--duration",
-            "0.5",
-            "--shard",
-            &format!("{i}/2"),
-            "--out",
-            shard(i).to_str().unwrap(),
-            "--quiet",
-        ]);
-        assert_eq!(code, 0, "{err}");
-    }
+    let shards = two_scan_shards(&root, "0:100:3");
     let out = root.join("merged");
-    let merge = || {
-        isdlab(&[
-            "merge",
-            shard(1).to_str().unwrap(),
-            shard(2).to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-    };
-    let csv = shard(1).join("scan.csv");
+    let merge_all = || merge(&shards, &out);
+    let csv = shards[0].join("scan.csv");
     let whole = std::fs::read_to_string(&csv).unwrap();
     // A shard that lost its last row, and one that holds the other's rows.
     let short: String = whole
@@ -276,10 +251,10 @@ fn merge_verifies_each_shards_rows_and_hash() {
         .take(whole.lines().count() - 1)
         .map(|l| format!("{l}\n"))
         .collect();
-    let other = std::fs::read_to_string(shard(2).join("scan.csv")).unwrap();
+    let other = std::fs::read_to_string(shards[1].join("scan.csv")).unwrap();
     for (name, text) in [("a lost row", short), ("the other shard's rows", other)] {
         std::fs::write(&csv, &text).unwrap();
-        let (code, _, err) = merge();
+        let (code, _, err) = merge_all();
         assert_eq!(code, 2, "{name}: {err}");
         assert!(
             err.contains(csv.to_str().unwrap()) && err.contains("was changed or is incomplete"),
@@ -292,7 +267,7 @@ fn merge_verifies_each_shards_rows_and_hash() {
         );
     }
     std::fs::write(&csv, &whole).unwrap();
-    let (code, _, err) = merge();
+    let (code, _, err) = merge_all();
     assert_eq!(code, 0, "{err}");
     let merged: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("scan.json")).unwrap()).unwrap();

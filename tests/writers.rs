@@ -7,7 +7,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::isdlab;
+use common::{isdlab, merge, two_scan_shards};
 use isdlab::files::{DirLock, LOCK};
 
 fn tmp(name: &str) -> PathBuf {
@@ -131,45 +131,19 @@ fn the_lock_of_a_process_that_is_gone_is_taken() {
 #[test]
 fn a_merge_into_one_of_its_shards_is_refused() {
     let root = tmp("merge");
-    let shard = |i: u32| root.join(format!("s{i}"));
-    for i in 1..=2 {
-        let (code, _, stderr) = isdlab(&[
-            "scan",
-            "--inertance",
-            "0:100:2",
-            "--topology",
-            "L4,L5",
-            "--duration",
-            "0.5",
-            "--shard",
-            &format!("{i}/2"),
-            "--out",
-            shard(i).to_str().unwrap(),
-            "--quiet",
-        ]);
-        assert_eq!(code, 0, "{stderr}");
-    }
+    let shards = two_scan_shards(&root, "0:100:2");
+    let shard = |i: usize| shards[i - 1].clone();
     let before = std::fs::read(shard(1).join("scan.csv")).unwrap();
     // The same directory under another name too.
     let aliased = root.join("s2").join("..").join("s1");
-    let (s1, s2) = (shard(1), shard(2));
-    let merge = |out: &Path| {
-        isdlab(&[
-            "merge",
-            s1.to_str().unwrap(),
-            s2.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-    };
     for out in [shard(1), aliased] {
-        let (code, _, stderr) = merge(&out);
+        let (code, _, stderr) = merge(&shards, &out);
         assert_eq!(code, 2, "{stderr}");
         assert!(stderr.contains("is one of the shards to merge"), "{stderr}");
         assert_eq!(std::fs::read(shard(1).join("scan.csv")).unwrap(), before);
     }
     let merged = root.join("merged");
-    let (code, _, stderr) = merge(&merged);
+    let (code, _, stderr) = merge(&shards, &merged);
     assert_eq!(code, 0, "{stderr}");
     let rows = std::fs::read_to_string(merged.join("scan.csv"))
         .unwrap()

@@ -141,3 +141,38 @@ pub fn under_ci() -> bool {
         .map(|v| !v.is_empty() && v != "false" && v != "0")
         .unwrap_or(false)
 }
+
+/// Runs an inertance sweep of L4 and L5 (`inertance` as START:END:COUNT,
+/// 0.5 s) in two shards into `root/s1` and `root/s2`; returns the two
+/// directories.
+pub fn two_scan_shards(root: &std::path::Path, inertance: &str) -> [std::path::PathBuf; 2] {
+    let dirs = [root.join("s1"), root.join("s2")];
+    for (i, dir) in dirs.iter().enumerate() {
+        let shard = format!("{}/2", i + 1);
+        let (code, _, stderr) = isdlab(&[
+            "scan",
+            "--inertance",
+            inertance,
+            "--topology",
+            "L4,L5",
+            "--duration",
+            "0.5",
+            "--shard",
+            &shard,
+            "--out",
+            dir.to_str().unwrap(),
+            "--quiet",
+        ]);
+        assert_eq!(code, 0, "shard {shard}: {stderr}");
+    }
+    dirs
+}
+
+/// `isdlab merge` of `shards` into `out`.
+pub fn merge(shards: &[std::path::PathBuf], out: &std::path::Path) -> (i32, String, String) {
+    let mut args = vec!["merge".to_string()];
+    args.extend(shards.iter().map(|d| d.display().to_string()));
+    args.extend(["--out".to_string(), out.display().to_string()]);
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    isdlab(&a)
+}
