@@ -122,16 +122,7 @@ fn verify_prefix(path: &Path, len: u64, want: &str) -> Result<Fnv1a, ScanError> 
             "holds {actual} bytes, the checkpoint recorded {len}"
         )));
     }
-    let mut hash = Fnv1a::new();
-    let mut r = BufReader::new(f).take(len);
-    let mut buf = vec![0u8; 1 << 16];
-    loop {
-        let n = std::io::Read::read(&mut r, &mut buf).map_err(io(path))?;
-        if n == 0 {
-            break;
-        }
-        hash.update(&buf[..n]);
-    }
+    let (hash, _) = hash_lines(f.take(len), path)?;
     if hash.hex() != want {
         return Err(refuse(format!(
             "its first {len} bytes are not those the checkpoint recorded (the file was changed or damaged)"
@@ -176,18 +167,9 @@ pub fn run_scan(
     std::fs::create_dir_all(&out).map_err(io(&out))?;
     crate::files::remove_stale_temporaries(&out);
     let (passive, _) = Ensemble::new(&spec.config, &spec.mc)?.passive(backend)?;
-    let total = end - start;
     let next = saved.as_ref().map(|p| p.next_point).unwrap_or(0);
-    if let Some(p) = saved.as_ref().filter(|_| next == total) {
-        // Killed after its last batch: only the finishing steps remain,
-        // on rows verified as those the checkpoint recorded.
-        let ((scan_len, scan_hash), samples) = verify_kept(spec, &out, p)?;
-        open_partial(&partial(&out, SCAN_CSV), "", Some((scan_len, scan_hash)))?;
-        if let Some(kept) = samples {
-            open_partial(&partial(&out, SAMPLES_CSV), "", Some(kept))?;
-        }
-        return Ok(outcome(passive, true));
-    }
+    // A run killed after its last batch resumes at its end: its verified
+    // rows are opened and no batch remains, only the finishing steps.
     let mut files = PartialFiles::open(spec, &out, saved.as_ref(), fingerprint.clone())?;
     stream_batches(spec, backend, &mut run, &mut files, next)?;
     Ok(outcome(passive, true))
@@ -231,9 +213,9 @@ fn saved_progress(spec: &ScanSpec, out: &Path, fingerprint: &str) -> Result<Save
             Ok(Saved::At(p))
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            if finished_fingerprint(out).as_deref() == Some(fingerprint)
-                && finished_shard(out) == Some(spec.shard)
-            {
+            if finished(out).is_some_and(|r| {
+                r.fingerprint == fingerprint && r.shard.unwrap_or(Shard::WHOLE) == spec.shard
+            }) {
                 return Ok(Saved::Finished);
             }
             Err(refuse(
@@ -543,18 +525,13 @@ impl ScanRecord {
     }
 }
 
-/// The fingerprint of a finished scan in `dir` (its scan.json), if any.
-pub fn finished_fingerprint(dir: &Path) -> Option<String> {
-    let record = ScanRecord::read(dir).ok()?;
+/// The record of a finished scan in `dir` (its scan.json, with its
+/// scan.csv and no checkpoint), if any.
+fn finished(dir: &Path) -> Option<ScanRecord> {
     if dir.join(PROGRESS).exists() || !dir.join(SCAN_CSV).exists() {
         return None;
     }
-    Some(record.fingerprint)
-}
-
-/// The shard of a finished scan in `dir` (its scan.json), if any.
-pub fn finished_shard(dir: &Path) -> Option<Shard> {
-    Some(ScanRecord::read(dir).ok()?.shard.unwrap_or(Shard::WHOLE))
+    ScanRecord::read(dir).ok()
 }
 
 /// The record of a run: the settings, versions, backend and wall time.
@@ -616,20 +593,25 @@ pub fn scan_record(
     }
 }
 
-/// Data rows (the header apart) and FNV-1a of a CSV file, read in pieces.
-pub fn csv_digest(path: &Path) -> Result<(u64, String), ScanError> {
-    let mut f = BufReader::new(File::open(path).map_err(io(path))?);
+/// FNV-1a and line count of what `r` (read from `path`) holds, read in
+/// pieces.
+fn hash_lines(mut r: impl Read, path: &Path) -> Result<(Fnv1a, u64), ScanError> {
     let mut hash = Fnv1a::new();
     let mut lines = 0u64;
     let mut buf = vec![0u8; 1 << 16];
     loop {
-        let n = f.read(&mut buf).map_err(io(path))?;
+        let n = r.read(&mut buf).map_err(io(path))?;
         if n == 0 {
-            break;
+            return Ok((hash, lines));
         }
         hash.update(&buf[..n]);
         lines += buf[..n].iter().filter(|&&b| b == b'\n').count() as u64;
     }
+}
+
+/// Data rows (the header apart) and FNV-1a of a CSV file.
+pub fn csv_digest(path: &Path) -> Result<(u64, String), ScanError> {
+    let (hash, lines) = hash_lines(File::open(path).map_err(io(path))?, path)?;
     Ok((lines.saturating_sub(1), hash.hex()))
 }
 
