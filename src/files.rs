@@ -37,6 +37,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// runs); a live process's temporaries are left alone. Returns how many
 /// were removed.
 pub fn remove_stale_temporaries(dir: &Path) -> usize {
+    // An interrupted commit's files wait for [`settle`].
+    if fs::symlink_metadata(dir.join(JOURNAL)).is_ok() {
+        return 0;
+    }
     let Ok(entries) = fs::read_dir(dir) else {
         return 0;
     };
@@ -63,17 +67,31 @@ pub fn remove_stale_temporaries(dir: &Path) -> usize {
     removed
 }
 
-/// A set of files written together into one directory: each goes to a
-/// temporary sibling first (fsynced), and only when every one is written
-/// are they renamed into place, in the order staged, and the directory
-/// fsynced. A failure while writing (a full disk) leaves the directory as it
-/// was, the temporaries removed, and names the file and the OS error.
-/// Callers stage the set's record (metrics.json, run.json, scan.json) last:
-/// a record that is new means every file of the set is.
+/// A set of files written together into one directory, all or nothing.
+///
+/// Each file goes to a temporary sibling first (fsynced); a failure while
+/// writing (a full disk) leaves the directory as it was, the temporaries
+/// removed, and names the file and the OS error. [`FileSet::commit`] then
+/// writes the set's journal ([`JOURNAL`]: the renames and removals that
+/// replace the old set by the new one) and only then renames and removes:
+/// a crash part-way through leaves the journal, and the next isdlab that
+/// opens the directory ([`settle`], which [`FileSet::new`], [`DirLock`] and
+/// the readers of records call) finishes it. No isdlab ever reads a mixed
+/// old and new set.
 pub struct FileSet {
     dir: std::path::PathBuf,
-    /// (temporary, final name)
-    staged: Vec<(std::path::PathBuf, String)>,
+    staged: Vec<Staged>,
+    /// Files the commit removes (an earlier run's that this set replaces).
+    removed: BTreeSet<String>,
+}
+
+/// A file of a set: where its bytes are and the name they take.
+struct Staged {
+    from: std::path::PathBuf,
+    name: String,
+    /// Written by someone else (a scan's rows): kept when the set is
+    /// dropped uncommitted.
+    adopted: bool,
 }
 
 /// A failed write of a [`FileSet`]: the file and the OS error.
@@ -85,9 +103,24 @@ pub struct WriteError {
     pub source: std::io::Error,
 }
 
+/// The journal of a commit: written (atomically) before its first rename,
+/// removed after its last step.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct Journal {
+    /// (file, the name it takes), in order; names within the directory.
+    renames: Vec<(String, String)>,
+    /// Files removed once every rename is done.
+    removals: Vec<String>,
+}
+
+/// The journal file of an output directory: present only while a set is
+/// being put in place (or after a crash that interrupted it).
+pub const JOURNAL: &str = ".isdlab-commit";
+
 impl FileSet {
     /// A set for `dir`, which is created if missing (it must be a
-    /// directory); stale temporaries of killed runs are removed.
+    /// directory); an interrupted commit is finished ([`settle`]) and stale
+    /// temporaries of killed runs are removed.
     pub fn new(dir: &Path) -> Result<FileSet, WriteError> {
         let err = |source| WriteError {
             path: dir.display().to_string(),
@@ -97,10 +130,12 @@ impl FileSet {
             return Err(err(std::io::Error::other("exists and is not a directory")));
         }
         fs::create_dir_all(dir).map_err(err)?;
+        settle(dir)?;
         remove_stale_temporaries(dir);
         Ok(FileSet {
             dir: dir.to_path_buf(),
             staged: Vec::new(),
+            removed: BTreeSet::new(),
         })
     }
 
@@ -121,19 +156,37 @@ impl FileSet {
         }
     }
 
+    fn stage(&mut self, from: std::path::PathBuf, name: &str, adopted: bool) {
+        self.removed.remove(name);
+        self.staged.push(Staged {
+            from,
+            name: name.to_string(),
+            adopted,
+        });
+    }
+
     /// Stages a file's bytes.
     pub fn bytes(&mut self, name: &str, bytes: &[u8]) -> Result<(), WriteError> {
+        self.written(name, |f| f.write_all(bytes))
+    }
+
+    /// Stages a file that `write` writes into the file it is given.
+    pub fn written(
+        &mut self,
+        name: &str,
+        write: impl FnOnce(&mut fs::File) -> std::io::Result<()>,
+    ) -> Result<(), WriteError> {
         let tmp = self.temporary(name);
-        let write = || -> std::io::Result<()> {
+        let result = (|| -> std::io::Result<()> {
             let mut f = fs::File::create(&tmp)?;
-            f.write_all(bytes)?;
+            write(&mut f)?;
             f.sync_all()
-        };
-        if let Err(e) = write() {
+        })();
+        if let Err(e) = result {
             let _ = fs::remove_file(&tmp);
             return Err(self.fail(name, e));
         }
-        self.staged.push((tmp, name.to_string()));
+        self.stage(tmp, name, false);
         Ok(())
     }
 
@@ -151,83 +204,224 @@ impl FileSet {
             let _ = fs::remove_file(&tmp);
             return Err(self.fail(name, e));
         }
-        self.staged.push((tmp, name.to_string()));
+        self.stage(tmp, name, false);
         Ok(())
     }
 
-    /// Renames every staged file into place, removes what an earlier run
-    /// wrote here and this one did not (see [`MANIFEST`]) and fsyncs the
-    /// directory.
-    pub fn commit(mut self) -> Result<(), WriteError> {
-        let staged = std::mem::take(&mut self.staged);
-        for (k, (tmp, name)) in staged.iter().enumerate() {
-            if let Err(e) = fs::rename(tmp, self.dir.join(name)) {
-                for (t, _) in &staged[k..] {
-                    let _ = fs::remove_file(t);
-                }
-                return Err(self.fail(name, e));
-            }
+    /// Stages a file already written (and synced) in the set's directory
+    /// under another name, such as a scan's `scan.csv.partial`: the commit
+    /// renames it to `name`; a set dropped uncommitted leaves it alone.
+    pub fn adopt(&mut self, name: &str, from: &Path) -> Result<(), WriteError> {
+        let inside = from
+            .parent()
+            .and_then(|p| fs::canonicalize(p).ok())
+            .zip(fs::canonicalize(&self.dir).ok())
+            .is_some_and(|(a, b)| a == b);
+        if !inside || !from.is_file() {
+            return Err(self.fail(
+                name,
+                std::io::Error::other(format!(
+                    "{} is not a file of this directory",
+                    from.display()
+                )),
+            ));
         }
-        let names: BTreeSet<String> = staged.into_iter().map(|(_, n)| n).collect();
-        self.own(names)?;
-        sync_dir(&self.dir).map_err(|e| self.fail(".", e))
+        self.stage(from.to_path_buf(), name, true);
+        Ok(())
     }
 
-    /// Records the set's names in the directory's manifest. The first set
-    /// this process commits into a directory replaces the manifest of an
-    /// earlier run and removes the files it listed that this set did not
-    /// write (a heat map of an earlier grid beside a new sweep); later sets
-    /// of the same process add to it.
-    fn own(&self, names: BTreeSet<String>) -> Result<(), WriteError> {
-        let manifest = self.dir.join(MANIFEST);
-        let earlier: BTreeSet<String> = fs::read_to_string(&manifest)
+    /// Has the commit remove `name` (a file of an earlier run that this
+    /// set does not replace), unless the set writes it.
+    pub fn remove(&mut self, name: &str) {
+        if !self.staged.iter().any(|s| s.name == name) {
+            self.removed.insert(name.to_string());
+        }
+    }
+
+    /// Where the staged file `name` is until the commit.
+    pub fn staged_path(&self, name: &str) -> Option<&Path> {
+        self.staged
+            .iter()
+            .rev()
+            .find(|s| s.name == name)
+            .map(|s| s.from.as_path())
+    }
+
+    /// Puts the set in place: writes the new manifest (see [`MANIFEST`])
+    /// and the journal, then renames every staged file, removes what an
+    /// earlier run wrote here and this one did not (and what
+    /// [`FileSet::remove`] named), fsyncs the directory and removes the
+    /// journal. A failure before the journal is written changes nothing.
+    pub fn commit(mut self) -> Result<(), WriteError> {
+        let journal = self.write_journal()?;
+        apply(&self.dir, &journal)
+    }
+
+    /// Stages the manifest and writes the journal of the commit: from its
+    /// return the journal holds the set.
+    fn write_journal(&mut self) -> Result<Journal, WriteError> {
+        let names: BTreeSet<String> = self.staged.iter().map(|s| s.name.clone()).collect();
+        let (keep, stale) = self.manifest_plan(&names);
+        let text: String = keep.iter().map(|n| format!("{n}\n")).collect();
+        self.bytes(MANIFEST, text.as_bytes())?;
+        let file_name = |p: &Path| {
+            p.file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default()
+        };
+        let journal = Journal {
+            renames: self
+                .staged
+                .iter()
+                .map(|s| (file_name(&s.from), s.name.clone()))
+                .collect(),
+            removals: stale
+                .into_iter()
+                .chain(self.removed.iter().cloned())
+                .filter(|n| !names.contains(n))
+                .collect::<BTreeSet<_>>()
+                .into_iter()
+                .collect(),
+        };
+        let journal_text = serde_json::to_string(&journal).unwrap_or_default();
+        write_atomic(&self.dir.join(JOURNAL), journal_text.as_bytes())
+            .map_err(|e| self.fail(JOURNAL, e))?;
+        // From here on the journal holds the set: nothing is removed on drop.
+        self.staged.clear();
+        if let Ok(mut owned) = OWNED.lock() {
+            owned.insert(owned_key(&self.dir));
+        }
+        Ok(journal)
+    }
+
+    /// The manifest's names after this set, and the files of an earlier
+    /// run to remove. The first set this process commits into a directory
+    /// replaces the manifest of an earlier run and removes the files it
+    /// listed that this set does not write (a heat map of an earlier grid
+    /// beside a new sweep); later sets of the same process add to it.
+    fn manifest_plan(&self, names: &BTreeSet<String>) -> (BTreeSet<String>, BTreeSet<String>) {
+        let earlier: BTreeSet<String> = read_text(&self.dir.join(MANIFEST))
             .unwrap_or_default()
             .lines()
             .filter(|n| plain_name(n))
             .map(str::to_string)
             .collect();
-        let key = fs::canonicalize(&self.dir).unwrap_or_else(|_| self.dir.clone());
         let first = OWNED
             .lock()
-            .map(|mut owned| owned.insert(key))
+            .map(|owned| !owned.contains(&owned_key(&self.dir)))
             .unwrap_or(true);
-        let keep: BTreeSet<String> = if first {
-            for stale in earlier.difference(&names) {
-                match fs::remove_file(self.dir.join(stale)) {
-                    Ok(()) => {}
-                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                    Err(e) => return Err(self.fail(stale, e)),
-                }
-            }
-            names
+        if first {
+            let stale = earlier.difference(names).cloned().collect();
+            (names.clone(), stale)
         } else {
-            earlier.union(&names).cloned().collect()
-        };
-        let text: String = keep.iter().map(|n| format!("{n}\n")).collect();
-        write_atomic(&manifest, text.as_bytes()).map_err(|e| self.fail(MANIFEST, e))
+            (earlier.union(names).cloned().collect(), BTreeSet::new())
+        }
     }
+}
+
+/// Carries out a journal in `dir` (again, after a crash: a rename already
+/// done is skipped), then removes it.
+fn apply(dir: &Path, journal: &Journal) -> Result<(), WriteError> {
+    let fail = |name: &str, source: std::io::Error| WriteError {
+        path: dir.join(name).display().to_string(),
+        source,
+    };
+    for (from, name) in &journal.renames {
+        if !plain_file_name(from) || !plain_file_name(name) {
+            return Err(fail(
+                JOURNAL,
+                std::io::Error::other("names a file outside its directory"),
+            ));
+        }
+        match fs::rename(dir.join(from), dir.join(name)) {
+            Ok(()) => {}
+            // Renamed before the crash.
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound && dir.join(name).exists() => {}
+            Err(e) => return Err(fail(name, e)),
+        }
+    }
+    for name in journal.removals.iter().filter(|n| plain_file_name(n)) {
+        match fs::remove_file(dir.join(name)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(fail(name, e)),
+        }
+    }
+    sync_dir(dir).map_err(|e| fail(".", e))?;
+    fs::remove_file(dir.join(JOURNAL)).map_err(|e| fail(JOURNAL, e))?;
+    sync_dir(dir).map_err(|e| fail(".", e))
+}
+
+/// Finishes a commit that a crash interrupted in `dir` (its [`JOURNAL`]),
+/// so that the directory holds the new set whole. Returns whether there
+/// was one. Call it with the directory's [`DirLock`] held, or where no
+/// writer can run.
+pub fn settle(dir: &Path) -> Result<bool, WriteError> {
+    let path = dir.join(JOURNAL);
+    if fs::symlink_metadata(&path).is_err() {
+        return Ok(false);
+    }
+    let fail = |source: std::io::Error| WriteError {
+        path: path.display().to_string(),
+        source,
+    };
+    let text = read_text(&path).map_err(fail)?;
+    let journal: Journal = serde_json::from_str(&text).map_err(|e| {
+        fail(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("an unreadable journal of an interrupted write ({e}); remove the directory's output and run again"),
+        ))
+    })?;
+    apply(dir, &journal)?;
+    Ok(true)
+}
+
+/// Makes `dir` fit to read: an interrupted commit found there is finished
+/// under the directory's lock (see [`settle`]). The error says why it
+/// could not be (another isdlab is writing it; a directory that cannot be
+/// written).
+pub fn settle_for_reading(dir: &Path) -> Result<(), String> {
+    if fs::symlink_metadata(dir.join(JOURNAL)).is_err() {
+        return Ok(());
+    }
+    DirLock::acquire(dir).map(drop).map_err(|e| {
+        format!(
+            "{}: holds a write that was interrupted ({JOURNAL}), which cannot be finished now: {e}",
+            dir.display()
+        )
+    })
 }
 
 /// The file in an output directory that names the files its last run
 /// wrote through [`FileSet`]s, one per line: what the next run into the
 /// directory removes where it writes other files. Files written otherwise
-/// (checkpoints, a scan's streamed rows) and a user's own files are never
-/// listed, so never removed.
+/// (checkpoints in progress, a scan's streamed rows) and a user's own
+/// files are never listed, so never removed.
 pub const MANIFEST: &str = ".isdlab-files";
 
 /// The directories this process has committed a set into.
 static OWNED: std::sync::Mutex<BTreeSet<std::path::PathBuf>> =
     std::sync::Mutex::new(BTreeSet::new());
 
+fn owned_key(dir: &Path) -> std::path::PathBuf {
+    fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf())
+}
+
 /// A manifest line that names a file of the directory itself.
 fn plain_name(n: &str) -> bool {
-    !n.is_empty() && !n.starts_with('.') && !n.contains(['/', '\\']) && n != MANIFEST
+    plain_file_name(n) && !n.starts_with('.')
+}
+
+/// A name of a file in the directory itself (no path, not `.` or `..`,
+/// not the journal or the lock).
+fn plain_file_name(n: &str) -> bool {
+    !n.is_empty() && n != "." && n != ".." && !n.contains(['/', '\\']) && n != JOURNAL && n != LOCK
 }
 
 impl Drop for FileSet {
     fn drop(&mut self) {
-        for (tmp, _) in &self.staged {
-            let _ = fs::remove_file(tmp);
+        for s in self.staged.iter().filter(|s| !s.adopted) {
+            let _ = fs::remove_file(&s.from);
         }
     }
 }
@@ -262,6 +456,9 @@ pub enum LockError {
         #[source]
         source: std::io::Error,
     },
+    /// The directory's interrupted commit could not be finished.
+    #[error("{0} (finishing the write a crash interrupted)")]
+    Unsettled(#[from] WriteError),
 }
 
 impl DirLock {
@@ -310,6 +507,7 @@ impl DirLock {
             // The pid only names the holder to a refused writer: a full
             // disk that cannot take it leaves the lock held, unnamed.
             let _ = lock.write_pid();
+            settle(dir)?;
             return Ok(lock);
         }
         Err(io(std::io::Error::other(
@@ -438,5 +636,94 @@ mod tests {
             .expect("a file is not a directory");
         assert!(not_dir.to_string().contains("not a directory"), "{not_dir}");
         let _ = fs::remove_dir_all(&dir);
+    }
+
+    /// A directory's files by name (the lock apart).
+    fn contents(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+        fs::read_dir(dir)
+            .unwrap()
+            .flatten()
+            .map(|e| (e.file_name().to_string_lossy().to_string(), e.path()))
+            .filter(|(n, _)| n != LOCK)
+            .map(|(n, p)| (n, fs::read(p).unwrap()))
+            .collect()
+    }
+
+    #[test]
+    fn a_commit_cut_short_after_any_rename_is_finished_by_the_next_opening() {
+        let root = std::env::temp_dir().join(format!("isdlab-journal-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&root);
+        // Old set: a, b, stale (manifest), the user's own notes, an old
+        // scan checkpoint. New set: a, b, c, the rows adopted from a
+        // partial file, the checkpoint removed.
+        let old = |dir: &Path| {
+            let mut set = FileSet::new(dir).unwrap();
+            for n in ["a.txt", "b.txt", "stale.png"] {
+                set.bytes(n, format!("old {n}").as_bytes()).unwrap();
+            }
+            set.commit().unwrap();
+            fs::write(dir.join("notes.md"), b"mine").unwrap();
+            fs::write(dir.join("progress.json"), b"{}").unwrap();
+            fs::write(dir.join("rows.partial"), b"new rows").unwrap();
+            OWNED.lock().unwrap().remove(&owned_key(dir));
+        };
+        let new = |dir: &Path| -> FileSet {
+            let mut set = FileSet::new(dir).unwrap();
+            for n in ["a.txt", "b.txt", "c.txt"] {
+                set.bytes(n, format!("new {n}").as_bytes()).unwrap();
+            }
+            set.adopt("rows.csv", &dir.join("rows.partial")).unwrap();
+            set.remove("progress.json");
+            set
+        };
+        // The whole commit, for reference.
+        let whole = root.join("whole");
+        old(&whole);
+        new(&whole).commit().unwrap();
+        let expected = contents(&whole);
+        assert_eq!(expected["a.txt"], b"new a.txt");
+        assert_eq!(expected["rows.csv"], b"new rows");
+        assert_eq!(expected["notes.md"], b"mine");
+        for gone in ["stale.png", "progress.json", "rows.partial", JOURNAL] {
+            assert!(!expected.contains_key(gone), "{gone} left");
+        }
+        assert_eq!(
+            String::from_utf8_lossy(&expected[MANIFEST]),
+            "a.txt\nb.txt\nc.txt\nrows.csv\n"
+        );
+        let renames = 5; // a, b, c, rows, the manifest
+        for cut in 0..=renames {
+            let dir = root.join(format!("cut-{cut}"));
+            old(&dir);
+            let mut set = new(&dir);
+            let journal = set.write_journal().unwrap();
+            assert_eq!(journal.renames.len(), renames);
+            drop(set); // nothing of the journal's is removed
+            for (from, to) in &journal.renames[..cut] {
+                fs::rename(dir.join(from), dir.join(to)).unwrap();
+            }
+            // A crash here: the journal says what is left to do. The
+            // sweep of stale temporaries leaves them alone meanwhile.
+            assert!(dir.join(JOURNAL).exists());
+            assert_eq!(remove_stale_temporaries(&dir), 0);
+            let lock = DirLock::acquire(&dir).unwrap();
+            assert!(!dir.join(JOURNAL).exists(), "cut after {cut}");
+            drop(lock);
+            assert_eq!(contents(&dir), expected, "cut after {cut} renames");
+            assert!(!settle(&dir).unwrap(), "nothing left to settle");
+        }
+        // A reader finishes it too.
+        let dir = root.join("read");
+        old(&dir);
+        let mut set = new(&dir);
+        set.write_journal().unwrap();
+        drop(set);
+        settle_for_reading(&dir).unwrap();
+        assert_eq!(contents(&dir), expected);
+        // A journal that cannot be read is an error naming it, not a guess.
+        fs::write(dir.join(JOURNAL), b"{\"renames\": [").unwrap();
+        let err = FileSet::new(&dir).err().expect("refused").to_string();
+        assert!(err.contains(JOURNAL), "{err}");
+        let _ = fs::remove_dir_all(&root);
     }
 }

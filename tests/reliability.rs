@@ -5,12 +5,11 @@
 
 mod common;
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::isdlab;
+use common::{isdlab, snapshot, SmallDisk};
 use isdlab::opt::nsga2::RunState;
 
 fn tmp(name: &str) -> PathBuf {
@@ -20,22 +19,6 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 /// Every file of a directory with its bytes (absent: empty map).
-fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    if let Ok(entries) = std::fs::read_dir(dir) {
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_file() {
-                out.insert(
-                    e.file_name().to_string_lossy().to_string(),
-                    std::fs::read(&p).unwrap_or_default(),
-                );
-            }
-        }
-    }
-    out
-}
-
 fn copy_dir(from: &Path, to: &Path) {
     let _ = std::fs::remove_dir_all(to);
     std::fs::create_dir_all(to).unwrap();
@@ -80,15 +63,18 @@ fn resume_zdt1(dir: &Path, gens: &str) -> (i32, String, String) {
     ])
 }
 
+/// The state `--resume` continues from (an unfinished run's
+/// checkpoint.partial.json, else the finished run's checkpoint.json).
 fn state(dir: &Path) -> RunState {
-    serde_json::from_str(&std::fs::read_to_string(dir.join("checkpoint.json")).unwrap()).unwrap()
+    let path = isdlab::opt::run::resume_checkpoint(dir);
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 /// Writes a state back with a valid checksum, so that only the content
 /// checks stand between it and a resume.
 fn write_state(dir: &Path, s: &RunState) {
     let text = isdlab::opt::run::checkpoint_json(s).unwrap();
-    std::fs::write(dir.join("checkpoint.json"), text).unwrap();
+    std::fs::write(isdlab::opt::run::resume_checkpoint(dir), text).unwrap();
 }
 
 type Corruption = (&'static str, Box<dyn Fn(&Path)>, &'static str);
@@ -577,27 +563,10 @@ fn bad_input_across_every_command_is_exit_2_naming_the_field_and_writes_nothing(
 #[test]
 fn a_full_disk_changes_nothing_and_names_the_file() {
     let mnt = tmp("tmpfs");
-    std::fs::create_dir_all(&mnt).unwrap();
-    let mounted = Command::new("mount")
-        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
-        .arg(&mnt)
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false);
-    if !mounted {
+    let Some(disk) = SmallDisk::mount(&mnt, "1m") else {
         eprintln!("SKIPPED (cannot mount a small tmpfs here): the full-disk cases");
-        let _ = std::fs::remove_dir_all(&mnt);
         return;
-    }
-    // Unmounted however the test ends.
-    struct Mounted(PathBuf);
-    impl Drop for Mounted {
-        fn drop(&mut self) {
-            let _ = Command::new("umount").arg(&self.0).status();
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-    let _guard = Mounted(mnt.clone());
+    };
     let run = |args: &[&str]| isdlab(args);
     // A first, small result fits; a second, larger one does not.
     let out = mnt.join("sim");
@@ -629,17 +598,7 @@ fn a_full_disk_changes_nothing_and_names_the_file() {
     // naming the file.
     let opt = mnt.join("opt");
     std::fs::create_dir_all(&opt).unwrap();
-    {
-        use std::io::Write;
-        let mut filler = std::fs::File::create(mnt.join("filler")).unwrap();
-        let chunk = vec![0u8; 4096];
-        while filler
-            .write_all(&chunk)
-            .and_then(|()| filler.flush())
-            .is_ok()
-        {}
-        while filler.write_all(&chunk[..1]).is_ok() {}
-    }
+    disk.fill_leaving(0);
     let (code, _, err) = run(&[
         "optimize",
         "--problem",
@@ -654,7 +613,7 @@ fn a_full_disk_changes_nothing_and_names_the_file() {
     ]);
     assert_eq!(code, 1, "{err}");
     assert!(
-        err.contains("checkpoint.json") && err.contains("No space left"),
+        err.contains("checkpoint.partial.json") && err.contains("No space left"),
         "{err}"
     );
     let debris: Vec<String> = snapshot(&opt)
@@ -694,7 +653,7 @@ fn a_killed_optimisation_resumes_to_the_bytes_of_an_uninterrupted_one() {
             .expect("spawn");
         let started = Instant::now();
         loop {
-            let g = std::fs::read_to_string(dir.join("checkpoint.json"))
+            let g = std::fs::read_to_string(dir.join("checkpoint.partial.json"))
                 .ok()
                 .and_then(|t| serde_json::from_str::<RunState>(&t).ok())
                 .map(|s| s.generation)

@@ -376,7 +376,7 @@ fn optimize_benchmark(
     };
     let _lock = take_out(&args.out, args.resume)?;
     let outcome = run_optimization(&mut problem, &mut req)?;
-    write_results(&problem, &outcome, &req)?;
+    write_results(&problem, &outcome, &req, None)?;
     Ok(outcome.state)
 }
 
@@ -402,17 +402,7 @@ fn optimize_suspension(
         opened.evaluator(),
     )?
     .with_monte_carlo(mc.clone())?;
-    // A --resume that will be refused must not touch the run: the
-    // checkpoint is checked before passive.json is written.
-    if args.resume {
-        isdlab::opt::run::load_checkpoint(&args.out.join("checkpoint.json"), &problem, &settings)?;
-    }
     let _lock = take_out(&args.out, args.resume)?;
-    std::fs::create_dir_all(&args.out).map_err(|e| Failure {
-        code: 1,
-        message: format!("{}: {e}", args.out.display()),
-    })?;
-    isdlab::report::optimize::write_passive(&args.out, &problem)?;
     let mut req = RunRequest {
         settings,
         reference_point: problem.reference_point(),
@@ -423,6 +413,6 @@ fn optimize_suspension(
         stop: Some(interrupt_flag()),
     };
     let outcome = run_optimization(&mut problem, &mut req)?;
-    write_results(&problem, &outcome, &req)?;
+    write_results(&problem, &outcome, &req, Some(&problem))?;
     Ok(outcome.state)
 }

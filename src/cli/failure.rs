@@ -95,10 +95,19 @@ impl From<isdlab::files::LockError> for Failure {
     fn from(e: isdlab::files::LockError) -> Failure {
         let code = match e {
             isdlab::files::LockError::Held { .. } => 2,
-            isdlab::files::LockError::Io { .. } => 1,
+            isdlab::files::LockError::Io { .. } | isdlab::files::LockError::Unsettled(_) => 1,
         };
         Failure {
             code,
+            message: e.to_string(),
+        }
+    }
+}
+
+impl From<isdlab::files::WriteError> for Failure {
+    fn from(e: isdlab::files::WriteError) -> Failure {
+        Failure {
+            code: 1,
             message: e.to_string(),
         }
     }

@@ -7,9 +7,7 @@ use std::time::Instant;
 use serde_json::json;
 
 use isdlab::model::network::{resolve, PRESET_NAMES};
-use isdlab::studies::scan::{
-    finish, run_scan, scan_record, Points, ScanRun, ScanSpec, Shard, ShardSet,
-};
+use isdlab::studies::scan::{run_scan, scan_record, Points, ScanRun, ScanSpec, Shard, ShardSet};
 
 use super::args::{BackendName, MergeArgs, OptimizeArgs, ScanArgs, SlurmScriptArgs};
 use super::backend::{interrupt_flag, new_bar, open, take_out};
@@ -152,10 +150,9 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
     }
     let wall = started.elapsed().as_secs_f64();
     let mut record = scan_record(&spec, &outcome, backend_json, outcome.wall_time_s);
-    isdlab::studies::scan::finalize(&args.out)?;
-    record.seal(&args.out)?;
-    let record = isdlab::report::scan::write_report(&args.out, record)?;
-    finish(&args.out)?;
+    let set = isdlab::studies::scan::finished_rows(&args.out, spec.samples_header().is_some())?;
+    record.seal(&set)?;
+    let record = isdlab::report::scan::write_report(&args.out, set, record)?;
     let points = end - start;
     let shard = if spec.shard == Shard::WHOLE {
         String::new()
@@ -201,8 +198,9 @@ pub fn merge(args: MergeArgs) -> Result<(), Failure> {
     }
     let shards = ShardSet::read(&args.dirs)?;
     let _lock = take_out(&args.out, false)?;
-    let merged = shards.write(&args.out)?;
-    let record = isdlab::report::scan::write_report(&args.out, merged)?;
+    let mut set = isdlab::files::FileSet::new(&args.out)?;
+    let merged = shards.write(&mut set)?;
+    let record = isdlab::report::scan::write_report(&args.out, set, merged)?;
     print!("{}", isdlab::report::scan::summary_table(&record));
     println!(
         "isdlab merge: {} shards, {} points; wrote {}",

@@ -38,6 +38,27 @@ fn write(path: &Path, text: &str) -> Result<(), OptError> {
     write_atomic(path, text.as_bytes()).map_err(io(path))
 }
 
+/// The checkpoint of a finished run, one file of its result set: what a
+/// `--resume` with more generations extends.
+pub const CHECKPOINT: &str = "checkpoint.json";
+
+/// The checkpoint of a run in progress (or interrupted), rewritten after
+/// every generation; the run's result set replaces it by
+/// [`CHECKPOINT`]. Kept apart so that a new run into a directory leaves
+/// the earlier run's set whole until its own is complete.
+pub const CHECKPOINT_PARTIAL: &str = "checkpoint.partial.json";
+
+/// The checkpoint `--resume` continues from in `out`: an unfinished run's
+/// ([`CHECKPOINT_PARTIAL`]) where there is one, else a finished run's.
+pub fn resume_checkpoint(out: &Path) -> PathBuf {
+    let partial = out.join(CHECKPOINT_PARTIAL);
+    if std::fs::symlink_metadata(&partial).is_ok() {
+        partial
+    } else {
+        out.join(CHECKPOINT)
+    }
+}
+
 /// The checksum of a state: its JSON with the checksum field empty.
 pub fn checksum(state: &RunState) -> String {
     let mut s = state.clone();
@@ -241,21 +262,27 @@ pub struct RunOutcome {
 }
 
 /// Runs (or resumes) the optimisation, checkpointing after every
-/// generation into `req.out`.
+/// generation into `req.out`'s [`CHECKPOINT_PARTIAL`].
 pub fn run_optimization(
     problem: &mut dyn Problem,
     req: &mut RunRequest,
 ) -> Result<RunOutcome, OptError> {
     req.settings.validate()?;
+    let start = Instant::now();
+    // A refused --resume creates and changes nothing.
+    let saved = if req.resume {
+        let path = resume_checkpoint(&req.out);
+        Some(load_checkpoint(&path, problem, &req.settings)?)
+    } else {
+        None
+    };
     std::fs::create_dir_all(&req.out).map_err(io(&req.out))?;
     crate::files::remove_stale_temporaries(&req.out);
-    let checkpoint = req.out.join("checkpoint.json");
-    let start = Instant::now();
-    let mut nsga = if req.resume {
-        Nsga2::resume(load_checkpoint(&checkpoint, problem, &req.settings)?)?
-    } else {
-        Nsga2::start(problem, req.settings.clone(), req.reference_point.clone())?
+    let mut nsga = match saved {
+        Some(state) => Nsga2::resume(state)?,
+        None => Nsga2::start(problem, req.settings.clone(), req.reference_point.clone())?,
     };
+    let checkpoint = req.out.join(CHECKPOINT_PARTIAL);
     let save =
         |state: &RunState| -> Result<(), OptError> { write(&checkpoint, &checkpoint_json(state)?) };
     save(&nsga.state)?;

@@ -154,12 +154,11 @@ pub fn write_island_results(
             progress: None,
             stop: None,
         };
-        crate::report::optimize::write_passive(&dir, model)?;
         let run = RunOutcome {
             state: state.clone(),
             wall_time_s: outcome.wall_time_s,
         };
-        crate::report::optimize::write_results(&problem, &run, &req)?;
+        crate::report::optimize::write_results(&problem, &run, &req, Some(model))?;
     }
     Ok(())
 }

@@ -8,7 +8,7 @@ use serde_json::json;
 use crate::files::FileSet;
 use crate::json::json_number;
 use crate::opt::nsga2::{pareto_set, Individual};
-use crate::opt::run::{RunOutcome, RunRequest};
+use crate::opt::run::{checkpoint_json, RunOutcome, RunRequest, CHECKPOINT, CHECKPOINT_PARTIAL};
 use crate::opt::{OptError, Problem};
 
 /// The extra values that go into the CSV: those not named like a variable
@@ -55,32 +55,27 @@ fn csv_rows(members: &[&Individual], extras: &[usize]) -> String {
     s
 }
 
-/// Writes `passive.json` into `dir`: the suspension problem's constraint
-/// reference (its manoeuvre, road seed and passive metrics).
-pub fn write_passive(
-    dir: &std::path::Path,
-    model: &crate::studies::optimize::SuspensionModel,
-) -> Result<(), OptError> {
+/// `passive.json`: the suspension problem's constraint reference (its
+/// manoeuvre, road seed and passive metrics).
+fn passive_json(model: &crate::studies::optimize::SuspensionModel) -> String {
     let passive = json!({
         "topology": "passive",
         "maneuver": model.config.maneuver.kind.name(),
         "road_seed": model.road_seed,
         "metrics": model.passive.to_json(),
     });
-    let path = dir.join("passive.json");
-    crate::files::write_atomic(
-        &path,
-        (serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n").as_bytes(),
-    )
-    .map_err(crate::opt::run::io(&path))
+    serde_json::to_string_pretty(&passive).unwrap_or_default() + "\n"
 }
 
 /// Writes `pareto.csv`, `population.csv`, `history.csv`, `run.json`,
-/// `pareto.png` and `history.png` of a finished run into `req.out`.
+/// `pareto.png`, `history.png`, `checkpoint.json` and, for the suspension
+/// problem (`passive`), `passive.json` of a finished run into `req.out`,
+/// as one set that also removes the run's `checkpoint.partial.json`.
 pub fn write_results(
     problem: &dyn Problem,
     outcome: &RunOutcome,
     req: &RunRequest,
+    passive: Option<&crate::studies::optimize::SuspensionModel>,
 ) -> Result<(), OptError> {
     let state = &outcome.state;
     let wall_s = outcome.wall_time_s;
@@ -169,7 +164,12 @@ pub fn write_results(
             true,
         )
     })?;
-    // The record last: a new run.json means every file is new.
+    if let Some(model) = passive {
+        set.bytes("passive.json", passive_json(model).as_bytes())?;
+    }
+    set.bytes(CHECKPOINT, checkpoint_json(state)?.as_bytes())?;
+    set.remove(CHECKPOINT_PARTIAL);
+    // The record last.
     set.bytes("run.json", run_json.as_bytes())?;
     Ok(set.commit()?)
 }

@@ -284,14 +284,21 @@ fn bin_centre(a: &AxisInfo, bins: usize, b: usize) -> f64 {
     }
 }
 
-/// Reads scan.csv once into the bins of every topology.
+/// Where the set's scan.csv is until it is committed (a finished file of
+/// `dir` where the set does not hold it).
+fn rows_path(dir: &Path, set: &FileSet) -> std::path::PathBuf {
+    set.staged_path(SCAN_CSV)
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| dir.join(SCAN_CSV))
+}
+
+/// Reads scan.csv (at `path`) once into the bins of every topology.
 fn read_bins(
-    dir: &Path,
+    path: &Path,
     axes: &[AxisInfo],
     shape: (usize, usize),
     statistical: bool,
 ) -> Result<BTreeMap<String, Bins>, ScanError> {
-    let path = dir.join(SCAN_CSV);
     let f = File::open(&path).map_err(|source| ScanError::Io {
         path: path.display().to_string(),
         source,
@@ -395,7 +402,11 @@ impl View {
 /// Draws the plots and the summary of a finished scan in `dir` and writes
 /// its scan.json (the record with its summary and plots). The topologies
 /// keep the record's order.
-pub fn write_report(dir: &Path, mut record: ScanRecord) -> Result<ScanRecord, ScanError> {
+pub fn write_report(
+    dir: &Path,
+    mut set: FileSet,
+    mut record: ScanRecord,
+) -> Result<ScanRecord, ScanError> {
     let axes: Vec<AxisInfo> = record.axes().iter().map(axis_info).collect();
     let view = View {
         statistical: record.monte_carlo.is_statistical(),
@@ -406,8 +417,8 @@ pub fn write_report(dir: &Path, mut record: ScanRecord) -> Result<ScanRecord, Sc
         order: record.topologies.iter().map(|t| t.name.clone()).collect(),
         context: format!("{}, road {}", record.maneuver, record.road_class),
     };
-    // One set: the plots and scan.json appear together or not at all.
-    let mut set = FileSet::new(dir)?;
+    // One set: the rows, the plots and scan.json appear together or not
+    // at all.
     let (summary, plots) = match axes.as_slice() {
         [a] => sweep_report(dir, &mut set, &view, a)?,
         [ax, ay] => grid_report(dir, &mut set, &view, ax, ay)?,
@@ -432,7 +443,7 @@ fn sweep_report(
     let axes = [a.clone()];
     let mut plots = Vec::new();
     let nx = a.count.min(2000);
-    let bins = read_bins(dir, &axes, (nx, 1), statistical)?;
+    let bins = read_bins(&rows_path(dir, set), &axes, (nx, 1), statistical)?;
     let xs: Vec<f64> = (0..nx).map(|b| bin_centre(a, nx, b)).collect();
     let mut per_topology = serde_json::Map::new();
     for t in order.iter().filter(|t| bins.contains_key(*t)) {
@@ -472,7 +483,7 @@ fn grid_report(
     let axes = [ax.clone(), ay.clone()];
     let mut plots = Vec::new();
     let (nx, ny) = (ax.count.min(200), ay.count.min(200));
-    let bins = read_bins(dir, &axes, (nx, ny), statistical)?;
+    let bins = read_bins(&rows_path(dir, set), &axes, (nx, ny), statistical)?;
     let xs: Vec<f64> = (0..nx).map(|b| bin_centre(ax, nx, b)).collect();
     let ys: Vec<f64> = (0..ny).map(|b| bin_centre(ay, ny, b)).collect();
     let several = bins.len() > 1;

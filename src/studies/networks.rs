@@ -7,7 +7,7 @@
 //! `isdlab optimize --topology EXPR --seed S` with the island's seed `S`
 //! (every lane is simulated on its own, so the same lanes give the same
 //! results in any batch on the cpu backend). Every island checkpoints
-//! after every generation into `networks/ID/checkpoint.json`, the search's
+//! after every generation into `networks/ID/checkpoint.partial.json`, the search's
 //! record (`search.json`) names the islands and their settings, and a
 //! killed search resumes to the same bytes. A shard (`--shard I/N`) runs a
 //! deterministic, disjoint part of the networks; `isdlab merge` combines
@@ -26,7 +26,9 @@ use crate::hash::fnv1a;
 use crate::model::network::{canonical_key, network_id, Topology};
 use crate::model::suspension::network_params;
 use crate::opt::nsga2::{Nsga2, RunState, Settings};
-use crate::opt::run::{checkpoint_json, io, load_checkpoint};
+use crate::opt::run::{
+    checkpoint_json, io, load_checkpoint, resume_checkpoint, CHECKPOINT_PARTIAL,
+};
 use crate::opt::{Evaluated, OptError, Problem};
 use crate::studies::ensemble::LaneRequest;
 use crate::studies::montecarlo::MonteCarlo;
@@ -381,7 +383,7 @@ fn resume_islands(
     backend: &mut dyn BatchEvaluator,
 ) -> Result<(), OptError> {
     for island in islands {
-        let path = island_dir(out, &island.net.id).join("checkpoint.json");
+        let path = resume_checkpoint(&island_dir(out, &island.net.id));
         if !path.exists() {
             continue;
         }
@@ -393,11 +395,12 @@ fn resume_islands(
     Ok(())
 }
 
-/// Writes an island's checkpoint (after a generation).
+/// Writes an island's checkpoint (after a generation); its result set
+/// replaces it by `checkpoint.json`.
 fn save_island(out: &Path, island: &Island) -> Result<(), OptError> {
     let dir = island_dir(out, &island.net.id);
     std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-    let path = dir.join("checkpoint.json");
+    let path = dir.join(CHECKPOINT_PARTIAL);
     let state = &island
         .nsga
         .as_ref()

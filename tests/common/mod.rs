@@ -176,3 +176,69 @@ pub fn merge(shards: &[std::path::PathBuf], out: &std::path::Path) -> (i32, Stri
     let a: Vec<&str> = args.iter().map(String::as_str).collect();
     isdlab(&a)
 }
+
+/// The regular files of `dir` and their bytes, by name.
+pub fn snapshot(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut out = std::collections::BTreeMap::new();
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_file() {
+                out.insert(
+                    e.file_name().to_string_lossy().to_string(),
+                    std::fs::read(&p).unwrap_or_default(),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// A small tmpfs mounted at a directory (a disk that fills up), unmounted
+/// and removed when dropped.
+pub struct SmallDisk(pub std::path::PathBuf);
+
+impl SmallDisk {
+    /// Mounts a tmpfs of `size` (as mount's `size=`, e.g. `1m`) at `dir`;
+    /// None where this machine does not let the tests mount one.
+    pub fn mount(dir: &std::path::Path, size: &str) -> Option<SmallDisk> {
+        std::fs::create_dir_all(dir).ok()?;
+        let mounted = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(dir)
+            .output()
+            .map(|o| o.status.success())
+            .unwrap_or(false);
+        if !mounted {
+            let _ = std::fs::remove_dir_all(dir);
+            return None;
+        }
+        Some(SmallDisk(dir.to_path_buf()))
+    }
+
+    /// Fills the disk to its last byte with `DIR/filler`, then frees
+    /// `keep` bytes of it.
+    pub fn fill_leaving(&self, keep: u64) {
+        use std::io::Write;
+        let path = self.0.join("filler");
+        let mut filler = std::fs::File::create(&path).unwrap();
+        let chunk = vec![0u8; 4096];
+        while filler
+            .write_all(&chunk)
+            .and_then(|()| filler.flush())
+            .is_ok()
+        {}
+        while filler.write_all(&chunk[..1]).is_ok() {}
+        drop(filler);
+        let len = std::fs::metadata(&path).unwrap().len();
+        let f = std::fs::OpenOptions::new().write(true).open(&path).unwrap();
+        f.set_len(len.saturating_sub(keep)).unwrap();
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}

@@ -10,29 +10,25 @@ struct ShardDir {
     shard: Shard,
 }
 
-/// Combines the outputs of shards 1 … N of one scan into `out`: exactly
-/// the files a single run writes (scan.csv, samples.csv, scan.json with
-/// `shard` null and the range of the whole), apart from the wall time,
-/// which is the shards' sum. Refuses shards of different scans, a missing
-/// or duplicated shard and an unfinished one.
-pub fn merge_shards(dirs: &[PathBuf], out: &Path) -> Result<ScanRecord, ScanError> {
-    ShardSet::read(dirs)?.write(out)
-}
-
 /// The shards of one scan, read and checked, before anything is written.
 pub struct ShardSet {
     shards: Vec<ShardDir>,
 }
 
 impl ShardSet {
-    /// Reads and checks the shards in `dirs` (see [`merge_shards`]).
+    /// Reads and checks the shards in `dirs`: shards of one scan (its
+    /// fingerprint), each once, none missing, finished, and each shard's
+    /// rows as its record counts and hashes them.
     pub fn read(dirs: &[PathBuf]) -> Result<ShardSet, ScanError> {
         read_shards(dirs).map(|shards| ShardSet { shards })
     }
 
-    /// Writes the merged files into `out`.
-    pub fn write(&self, out: &Path) -> Result<ScanRecord, ScanError> {
-        write_merged(&self.shards, out)
+    /// Stages the merged rows in `set` (scan.csv and samples.csv: exactly
+    /// the files of one unsharded run) and returns their record: `shard`
+    /// null, the range of the whole, the wall time the shards' sum. The
+    /// report adds the rest of the set and commits it.
+    pub fn write(&self, set: &mut FileSet) -> Result<ScanRecord, ScanError> {
+        write_merged(&self.shards, set)
     }
 }
 
@@ -42,6 +38,7 @@ fn read_shards(dirs: &[PathBuf]) -> Result<Vec<ShardDir>, ScanError> {
     }
     let mut shards = Vec::new();
     for dir in dirs {
+        crate::files::settle_for_reading(dir).map_err(ScanError::Merge)?;
         if !dir.join(SCAN_JSON).exists() {
             return Err(ScanError::Merge(format!(
                 "{}: no such file (an unfinished or missing shard)",
@@ -67,24 +64,19 @@ fn read_shards(dirs: &[PathBuf]) -> Result<Vec<ShardDir>, ScanError> {
     Ok(shards)
 }
 
-fn write_merged(shards: &[ShardDir], out: &Path) -> Result<ScanRecord, ScanError> {
-    std::fs::create_dir_all(out).map_err(io(out))?;
-    let statistical = shards[0].dir.join(SAMPLES_CSV).exists();
-    let mut names = vec![SCAN_CSV];
-    if statistical {
-        names.push(SAMPLES_CSV);
+fn write_merged(shards: &[ShardDir], set: &mut FileSet) -> Result<ScanRecord, ScanError> {
+    concatenate(shards, set, SCAN_CSV)?;
+    if shards[0].record.samples_rows.is_some() {
+        concatenate(shards, set, SAMPLES_CSV)?;
     } else {
         // A samples.csv of an earlier merge into the same directory.
-        let _ = std::fs::remove_file(out.join(SAMPLES_CSV));
-    }
-    for name in names {
-        concatenate(shards, out, name)?;
+        set.remove(SAMPLES_CSV);
     }
     let mut merged = shards[0].record.clone();
     merged.wall_time_s = shards.iter().map(|s| s.record.wall_time_s).sum();
     merged.shard = None;
     merged.range = [0, merged.points];
-    merged.seal(out)?;
+    merged.seal(set)?;
     Ok(merged)
 }
 
@@ -138,33 +130,26 @@ fn check_shards(shards: &mut [ShardDir]) -> Result<(), ScanError> {
     Ok(())
 }
 
-/// Concatenates the shards' `name` (their rows in shard order, the header
-/// once) into `out`, through a partial file renamed into place.
-fn concatenate(shards: &[ShardDir], out: &Path, name: &str) -> Result<(), ScanError> {
-    let result = concatenate_into(shards, out, name);
-    if result.is_err() {
-        // A failed merge leaves no partial file behind.
-        let _ = std::fs::remove_file(partial(out, name));
-    }
-    result
-}
-
-fn concatenate_into(shards: &[ShardDir], out: &Path, name: &str) -> Result<(), ScanError> {
-    let target = partial(out, name);
-    let mut w = std::io::BufWriter::new(File::create(&target).map_err(io(&target))?);
-    for (k, s) in shards.iter().enumerate() {
-        let path = s.dir.join(name);
-        let mut r = BufReader::new(File::open(&path).map_err(io(&path))?);
-        let mut header = String::new();
-        r.read_line(&mut header).map_err(io(&path))?;
-        if k == 0 {
-            w.write_all(header.as_bytes()).map_err(io(&target))?;
+/// Stages the shards' `name` (their rows in shard order, the header once)
+/// in `set`.
+fn concatenate(shards: &[ShardDir], set: &mut FileSet, name: &str) -> Result<(), ScanError> {
+    let named = |path: &Path| {
+        let path = path.display().to_string();
+        move |e: std::io::Error| std::io::Error::new(e.kind(), format!("reading {path}: {e}"))
+    };
+    set.written(name, |f| {
+        let mut w = std::io::BufWriter::new(f);
+        for (k, s) in shards.iter().enumerate() {
+            let path = s.dir.join(name);
+            let mut r = BufReader::new(File::open(&path).map_err(named(&path))?);
+            let mut header = String::new();
+            r.read_line(&mut header).map_err(named(&path))?;
+            if k == 0 {
+                w.write_all(header.as_bytes())?;
+            }
+            std::io::copy(&mut r, &mut w)?;
         }
-        std::io::copy(&mut r, &mut w).map_err(io(&path))?;
-    }
-    let f = w.into_inner().map_err(|e| io(&target)(e.into_error()))?;
-    f.sync_all().map_err(io(&target))?;
-    drop(f);
-    std::fs::rename(&target, out.join(name)).map_err(io(&out.join(name)))?;
+        w.flush()
+    })?;
     Ok(())
 }

@@ -33,7 +33,7 @@ use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::engine::lane::Lane;
 use crate::engine::metrics::{Metrics, METRIC_NAMES};
 use crate::engine::EngineError;
-use crate::files::write_atomic;
+use crate::files::{write_atomic, FileSet};
 use crate::hash::Fnv1a;
 use crate::model::network::Topology;
 use crate::model::suspension::{suspension_param, SuspensionParam};

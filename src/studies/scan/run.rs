@@ -372,42 +372,22 @@ fn stream_batches(
     Ok(())
 }
 
-/// Renames a finished run's partial files into place (scan.csv and, with
-/// Monte Carlo, samples.csv; a stale samples.csv of an earlier run is
-/// removed). Safe to repeat.
-pub fn finalize(out: &Path) -> Result<(), ScanError> {
-    let statistical = partial(out, SAMPLES_CSV).exists();
-    for name in [SCAN_CSV, SAMPLES_CSV] {
-        let from = partial(out, name);
-        if from.exists() {
-            std::fs::rename(&from, out.join(name)).map_err(io(&out.join(name)))?;
-        }
+/// The set that puts a finished run's files in place: its rows
+/// (`scan.csv.partial`, and with Monte Carlo `samples.csv.partial`) become
+/// scan.csv and samples.csv, and its checkpoint and a samples.csv of an
+/// earlier run go, together with whatever the report adds (plots,
+/// scan.json) when the set is committed.
+pub fn finished_rows(out: &Path, statistical: bool) -> Result<FileSet, ScanError> {
+    let mut set = FileSet::new(out)?;
+    set.adopt(SCAN_CSV, &partial(out, SCAN_CSV))?;
+    if statistical {
+        set.adopt(SAMPLES_CSV, &partial(out, SAMPLES_CSV))?;
+    } else {
+        set.remove(SAMPLES_CSV);
+        set.remove(&format!("{SAMPLES_CSV}.partial"));
     }
-    if !statistical && out.join(PROGRESS).exists() {
-        let stale = out.join(SAMPLES_CSV);
-        if stale.exists() && !samples_belong(out) {
-            let _ = std::fs::remove_file(stale);
-        }
-    }
-    Ok(())
-}
-
-/// True when the checkpoint says this run writes samples.
-fn samples_belong(out: &Path) -> bool {
-    crate::files::read_text(&out.join(PROGRESS))
-        .ok()
-        .and_then(|t| serde_json::from_str::<ScanProgressFile>(&t).ok())
-        .is_some_and(|p| p.samples_bytes > 0)
-}
-
-/// Removes the checkpoint of a finished run (after scan.json is written).
-pub fn finish(out: &Path) -> Result<(), ScanError> {
-    let p = out.join(PROGRESS);
-    match std::fs::remove_file(&p) {
-        Ok(()) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) => Err(io(&p)(e)),
-    }
+    set.remove(PROGRESS);
+    Ok(set)
 }
 
 /// One topology as a scan's record names it.
@@ -483,6 +463,7 @@ impl ScanRecord {
     /// Reads `dir`'s scan.json; an error names the file and what is
     /// wrong with it.
     pub fn read(dir: &Path) -> Result<ScanRecord, String> {
+        crate::files::settle_for_reading(dir)?;
         let path = dir.join(SCAN_JSON);
         let text =
             crate::files::read_text(&path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -630,19 +611,26 @@ impl ScanRecord {
 
     /// Records the digests of the finished files in `dir`, once their row
     /// counts are checked against the range.
-    pub fn seal(&mut self, dir: &Path) -> Result<(), ScanError> {
+    pub fn seal(&mut self, set: &FileSet) -> Result<(), ScanError> {
         let (points, samples) = self.expected_rows();
-        let (rows, fnv) = csv_digest(&dir.join(SCAN_CSV))?;
+        let staged = |name: &str| {
+            set.staged_path(name).ok_or_else(|| ScanError::Resume {
+                path: name.to_string(),
+                message: "is not among the run's files".into(),
+            })
+        };
+        let scan_path = staged(SCAN_CSV)?;
+        let (rows, fnv) = csv_digest(scan_path)?;
         let (samples_rows, samples_fnv) = match samples {
             Some(_) => {
-                let (r, h) = csv_digest(&dir.join(SAMPLES_CSV))?;
+                let (r, h) = csv_digest(staged(SAMPLES_CSV)?)?;
                 (Some(r), Some(h))
             }
             None => (None, None),
         };
         if rows != points || samples_rows != samples {
             return Err(ScanError::Resume {
-                path: dir.join(SCAN_CSV).display().to_string(),
+                path: scan_path.display().to_string(),
                 message: format!(
                     "holds {rows} rows (samples.csv {samples_rows:?}) where the scan's {points} points give {points} ({samples:?}); the run's files are damaged: start afresh without --resume"
                 ),
