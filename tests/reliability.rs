@@ -269,6 +269,13 @@ fn bad_input_across_every_command_is_exit_2_naming_the_field_and_writes_nothing(
     let bad_syntax = toml("syntax", "[vehicle\nsprung_mass = 1\n");
     let wrong_type = toml("type", "[maneuver]\nspeed = \"fast\"\n");
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<String>>();
+    // slurm-script of 2 shards into `o` with these flags.
+    let slurm_of = |n: &str, v: &[&str]| {
+        let mut a = s(&["slurm-script", "--shards", n, "--out", &o]);
+        a.extend(s(v));
+        a
+    };
+    let slurm = |v: &[&str]| slurm_of("2", v);
     let cases: Vec<(Vec<String>, &str)> = vec![
         (s(&["simulate", "--dt", "0"]), "integrator.dt"),
         (s(&["simulate", "--dt", "1"]), "integrator.dt"),
@@ -537,6 +544,128 @@ fn bad_input_across_every_command_is_exit_2_naming_the_field_and_writes_nothing(
                 "x".into(),
             ],
             "--out is set by the script",
+        ),
+        // Each name once, no empty assignments, no wrapped seeds.
+        (
+            s(&["simulate", "--params", "kf=1000,kf=90000", "--out", &o]),
+            "kf is given twice",
+        ),
+        (
+            s(&["simulate", "--params", ",", "--out", &o]),
+            "assignment 1 is empty",
+        ),
+        (
+            s(&["simulate", "--params", "", "--out", &o]),
+            "no NAME=VALUE",
+        ),
+        (
+            s(&[
+                "simulate",
+                "--road-seed",
+                "18446744073709551615",
+                "--roads",
+                "2",
+                "--out",
+                &o,
+            ]),
+            "--road-seed",
+        ),
+        (
+            s(&[
+                "simulate",
+                "--roads",
+                "2",
+                "--perturb",
+                "vehicle.sprung_mass=normal:1410:70",
+                "--perturb",
+                "vehicle.sprung_mass=normal:1400:10",
+                "--out",
+                &o,
+            ]),
+            "perturbed twice",
+        ),
+        (
+            s(&[
+                "simulate",
+                "--roads",
+                "2",
+                "--perturb",
+                "road.seed=normal:5:1",
+                "--out",
+                &o,
+            ]),
+            "integer key",
+        ),
+        (
+            s(&[
+                "simulate",
+                "--roads",
+                "2",
+                "--perturb",
+                "vehicle.sprung_mass=normal:1e308:1e308",
+                "--out",
+                &o,
+            ]),
+            "overflows",
+        ),
+        (
+            s(&[
+                "scan",
+                "--grid",
+                "bf=0:5000:3",
+                "--params",
+                "bf=100",
+                "--out",
+                &o,
+            ]),
+            "bf is set by --grid bf",
+        ),
+        (
+            s(&[
+                "scan",
+                "--inertance",
+                "0:5000:3",
+                "--params",
+                "br=100",
+                "--out",
+                &o,
+            ]),
+            "br is set by --inertance",
+        ),
+        (
+            s(&[
+                "scan",
+                "--inertance",
+                "0:5000:3",
+                "--topology",
+                "L4,L4",
+                "--out",
+                &o,
+            ]),
+            "L4 is listed twice",
+        ),
+        (
+            s(&["topology", "L4", "--params", "K=1,K=2"]),
+            "K is given twice",
+        ),
+        (s(&["topology", "L4", "--params", ""]), "no NAME=VALUE"),
+        // The script's fields: validated, nothing of them runs.
+        (slurm(&["--time", "99:99:99"]), "--time 99:99:99"),
+        (slurm(&["--time", "abc"]), "--time abc"),
+        (slurm(&["--cpus-per-task", "0"]), "--cpus-per-task 0"),
+        (
+            slurm_of("3", &["--max-parallel", "5"]),
+            "--max-parallel 5 is out of range: allowed 1 to 3",
+        ),
+        (slurm_of("3", &["--max-parallel", "0"]), "allowed 1 to 3"),
+        (slurm(&["--job-name", "x\ntouch /tmp/pwned"]), "--job-name"),
+        (slurm(&["--partition", "a\nrm -rf ~"]), "--partition"),
+        (slurm(&["--time", "1:00:00\nid"]), "--time"),
+        (slurm(&["--isdlab", "/bin/isdlab\nid"]), "--isdlab"),
+        (slurm(&["--write", "/tmp"]), "--write /tmp"),
+        (
+            s(&["slurm-script", "--shards", "2", "--out", &format!("{o}\nid")]),
+            "--out",
         ),
     ];
     assert!(cases.len() >= 60, "{} cases", cases.len());

@@ -760,3 +760,74 @@ fn resuming_another_shard_into_a_finished_shard_is_refused() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn a_hostile_value_in_the_slurm_script_reaches_the_task_as_text_and_runs_nothing() {
+    let out = tmp("slurm-hostile");
+    std::fs::create_dir_all(&out).unwrap();
+    let pwned = out.join("pwned");
+    // A points file whose name holds quotes, a command substitution, a
+    // separator and a space: valid for the tasks, text for the shell.
+    let file = out.join("a b'$(touch pwned);\"`touch pwned`\".csv");
+    std::fs::write(&file, "bf,br\n100,100\n").unwrap();
+    let name = file.to_str().unwrap().to_string();
+    let script = out.join("run.sh");
+    let (code, _, err) = isdlab(&[
+        "slurm-script",
+        "--shards",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--isdlab",
+        "/bin/echo",
+        "--job-name",
+        "study-1.b+c",
+        "--partition",
+        "short,long",
+        "--time",
+        "1-12:30:00",
+        "--cpus-per-task",
+        "4",
+        "--max-parallel",
+        "2",
+        "--write",
+        script.to_str().unwrap(),
+        "--",
+        "--points",
+        &name,
+        "--topology",
+        "L4",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&script).unwrap();
+    for line in [
+        "#SBATCH --job-name=study-1.b+c\n",
+        "#SBATCH --partition=short,long\n",
+        "#SBATCH --time=1-12:30:00\n",
+        "#SBATCH --cpus-per-task=4\n",
+        "#SBATCH --array=1-2%2\n",
+    ] {
+        assert!(text.contains(line), "{line}: {text}");
+    }
+    // The task, run as Slurm would run it (its binary here echoes its
+    // arguments).
+    let task = Command::new("bash")
+        .arg(&script)
+        .current_dir(&out)
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .env("SLURM_CPUS_PER_TASK", "4")
+        .output()
+        .expect("bash");
+    assert!(
+        task.status.success(),
+        "{}",
+        String::from_utf8_lossy(&task.stderr)
+    );
+    let echoed = String::from_utf8_lossy(&task.stdout);
+    assert!(echoed.contains(&format!("--points {name} ")), "{echoed}");
+    assert!(
+        !pwned.exists(),
+        "the script ran text of a value as a command"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

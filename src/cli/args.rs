@@ -55,7 +55,7 @@ pub enum Command {
 
 #[derive(Args, Debug, Clone)]
 pub struct ScanArgs {
-    /// The inertance sweep: b_f = b_r from START to END in COUNT values, e.g. 0:5000:51 (kg).
+    /// The inertance sweep: b_f = b_r from START to END in COUNT values, e.g. 0:5000:51 (kg); START > END sweeps downward.
     #[arg(long)]
     pub inertance: Option<String>,
     /// Topologies, comma separated: presets or network expressions [default: passive,L1,...,L8].

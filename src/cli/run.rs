@@ -9,12 +9,33 @@ use super::failure::Failure;
 
 /// Parses "a=1,b=2" into (name, value) pairs; values must be finite numbers.
 pub fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, Failure> {
-    let mut out = Vec::new();
-    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let (name, value) = part
-            .split_once('=')
-            .ok_or_else(|| Failure::input(format!("{flag}: '{part}' is not NAME=VALUE")))?;
+    let mut out: Vec<(String, f64)> = Vec::new();
+    if text.trim().is_empty() {
+        return Err(Failure::input(format!(
+            "{flag}: no NAME=VALUE given (e.g. {flag} kf=90000,bf=500)"
+        )));
+    }
+    for (k, part) in text.split(',').map(str::trim).enumerate() {
+        if part.is_empty() {
+            return Err(Failure::input(format!(
+                "{flag}: assignment {} is empty (a comma too many in '{}')",
+                k + 1,
+                isdlab::validate::excerpt(text, 80)
+            )));
+        }
+        let (name, value) = part.split_once('=').ok_or_else(|| {
+            Failure::input(format!(
+                "{flag}: '{}' is not NAME=VALUE",
+                isdlab::validate::excerpt(part, 80)
+            ))
+        })?;
         let name = name.trim();
+        if let Some((_, first)) = out.iter().find(|(n, _)| n == name) {
+            return Err(Failure::input(format!(
+                "{flag}: {name} is given twice ({first} and {}); give each name once",
+                value.trim()
+            )));
+        }
         let value: f64 = value.trim().parse().map_err(|_| {
             Failure::input(format!(
                 "{flag}: {name} = '{}' is not a number",

@@ -30,14 +30,26 @@ pub fn topologies(
     if names.is_empty() {
         return Err(Failure::input("--topology: the list is empty"));
     }
-    names
+    let topologies: Vec<Arc<isdlab::model::network::Topology>> = names
         .iter()
         .map(|n| {
             resolve(n)
                 .map(Arc::new)
                 .map_err(|e| Failure::input(format!("--topology {n}: {e}")))
         })
-        .collect()
+        .collect::<Result<_, _>>()?;
+    // Each topology once: a repeat would give duplicate rows.
+    for (k, t) in topologies.iter().enumerate() {
+        if let Some(j) = topologies[..k].iter().position(|u| u.name == t.name) {
+            return Err(Failure::input(format!(
+                "--topology: {} is listed twice (entries {} and {}); list each topology once",
+                t.name,
+                j + 1,
+                k + 1
+            )));
+        }
+    }
+    Ok(topologies)
 }
 
 /// Builds the spec of `isdlab scan` from its arguments.
@@ -59,6 +71,33 @@ pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
             ))
         }
     };
+    // A parameter the points set cannot also be fixed by --params.
+    if let Some(p) = &args.params {
+        let set: Vec<(&str, String)> = match &points {
+            Points::Grid(axes) => axes
+                .iter()
+                .flat_map(|a| {
+                    let flag = if args.inertance.is_some() {
+                        "--inertance".to_string()
+                    } else {
+                        format!("--grid {}", a.label)
+                    };
+                    a.params.iter().map(move |n| (n.as_str(), flag.clone()))
+                })
+                .collect(),
+            Points::List { params, file, .. } => params
+                .iter()
+                .map(|n| (n.as_str(), format!("--points {file}")))
+                .collect(),
+        };
+        for (name, _) in super::run::parse_assignments(p, "--params")? {
+            if let Some((_, by)) = set.iter().find(|(n, _)| *n == name) {
+                return Err(Failure::input(format!(
+                    "--params {name}: {name} is set by {by}; leave it out of --params"
+                )));
+            }
+        }
+    }
     let shard = match &args.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::WHOLE,
@@ -258,17 +297,13 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
 /// Checks the script's own flags; true when the tasks run a network
 /// search (`--command optimize`), false for a scan.
 fn check_slurm_args(args: &SlurmScriptArgs) -> Result<bool, Failure> {
-    if args.max_parallel == Some(0) {
-        return Err(Failure::input(
-            "--max-parallel 0 is out of range: allowed 1 to the number of shards",
-        ));
-    }
     if args.shards == 0 || args.shards > 1_000_000 {
         return Err(Failure::input(format!(
             "--shards {} is out of range: allowed 1 to 1000000",
             args.shards
         )));
     }
+    check_script_fields(args)?;
     for forbidden in ["--shard", "--out", "--resume"] {
         if args
             .scan_args
@@ -286,6 +321,130 @@ fn check_slurm_args(args: &SlurmScriptArgs) -> Result<bool, Failure> {
         other => Err(Failure::input(format!(
             "--command {other} is not allowed: allowed scan, optimize (a network search)"
         ))),
+    }
+}
+
+/// The script's fields as the script writes them: every value is checked
+/// here, since a newline in one would end its `#SBATCH` line and run the
+/// rest as a command.
+fn check_script_fields(args: &SlurmScriptArgs) -> Result<(), Failure> {
+    let plain = |flag: &str, value: &str| -> Result<(), Failure> {
+        match value.chars().find(|c| c.is_control()) {
+            Some(c) => Err(Failure::input(format!(
+                "{flag} '{}' holds a control character ({:?}); allowed printable characters only",
+                isdlab::validate::excerpt(&value.escape_debug().to_string(), 80),
+                c
+            ))),
+            None => Ok(()),
+        }
+    };
+    let name = |flag: &str, value: &str, extra: &str| -> Result<(), Failure> {
+        plain(flag, value)?;
+        let ok = |c: char| c.is_ascii_alphanumeric() || "-_.+".contains(c) || extra.contains(c);
+        if value.is_empty() || value.len() > 200 || !value.chars().all(ok) {
+            return Err(Failure::input(format!(
+                "{flag} '{}' is not allowed: allowed 1 to 200 of letters, digits and -_.+{extra}",
+                isdlab::validate::excerpt(value, 80)
+            )));
+        }
+        Ok(())
+    };
+    name("--job-name", &args.job_name, "")?;
+    if let Some(p) = &args.partition {
+        name("--partition", p, ",")?;
+    }
+    if let Some(t) = &args.time {
+        plain("--time", t)?;
+        if !slurm_time(t) {
+            return Err(Failure::input(format!(
+                "--time {} is not a Slurm time limit: allowed MINUTES, MINUTES:SECONDS, HOURS:MINUTES:SECONDS, DAYS-HOURS, DAYS-HOURS:MINUTES, DAYS-HOURS:MINUTES:SECONDS (minutes and seconds below 60, hours below 24 after days) or UNLIMITED",
+                isdlab::validate::excerpt(t, 80)
+            )));
+        }
+    }
+    if let Some(c) = args.cpus_per_task {
+        if c == 0 || c > 4096 {
+            return Err(Failure::input(format!(
+                "--cpus-per-task {c} is out of range: allowed 1 to 4096"
+            )));
+        }
+    }
+    if let Some(p) = args.max_parallel {
+        if p == 0 || p > args.shards {
+            return Err(Failure::input(format!(
+                "--max-parallel {p} is out of range: allowed 1 to {} (the number of shards)",
+                args.shards
+            )));
+        }
+    }
+    // Paths: written quoted where the shell reads them, but in `#SBATCH
+    // --output` and comments as they are.
+    let path = |flag: &str, p: &Path| -> Result<(), Failure> {
+        let text = p.to_str().ok_or_else(|| {
+            Failure::input(format!("{flag} {}: the path is not UTF-8", p.display()))
+        })?;
+        plain(flag, text)?;
+        if let Some(c) = text
+            .chars()
+            .find(|c| c.is_whitespace() || "\"'\\$`".contains(*c))
+        {
+            return Err(Failure::input(format!(
+                "{flag} {text}: the character {c:?} cannot be written into a Slurm script's #SBATCH lines; choose a path without spaces, quotes, backslashes, $ or `"
+            )));
+        }
+        Ok(())
+    };
+    path("--out", &args.out)?;
+    if let Some(p) = &args.isdlab {
+        path("--isdlab", p)?;
+    }
+    for a in &args.scan_args {
+        plain("the scan's arguments:", a)?;
+    }
+    if let Some(w) = &args.write {
+        if w.is_dir() {
+            return Err(Failure::input(format!(
+                "--write {} is a directory; give the script's file name",
+                w.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Whether `t` is one of Slurm's time-limit forms.
+fn slurm_time(t: &str) -> bool {
+    if matches!(t, "UNLIMITED" | "INFINITE" | "unlimited" | "infinite") {
+        return true;
+    }
+    let number = |s: &str| -> Option<u64> {
+        (!s.is_empty() && s.len() <= 9 && s.bytes().all(|b| b.is_ascii_digit()))
+            .then(|| s.parse().ok())
+            .flatten()
+    };
+    let below = |s: &str, limit: u64| number(s).filter(|v| *v < limit);
+    let (days, rest) = match t.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, t),
+    };
+    let parts: Vec<&str> = rest.split(':').collect();
+    match (days, parts.as_slice()) {
+        (None, [m]) => number(m).is_some(),
+        (None, [m, s]) => number(m).is_some() && below(s, 60).is_some(),
+        (None, [h, m, s]) => {
+            number(h).is_some() && below(m, 60).is_some() && below(s, 60).is_some()
+        }
+        (Some(d), [h]) => number(d).is_some() && below(h, 24).is_some(),
+        (Some(d), [h, m]) => {
+            number(d).is_some() && below(h, 24).is_some() && below(m, 60).is_some()
+        }
+        (Some(d), [h, m, s]) => {
+            number(d).is_some()
+                && below(h, 24).is_some()
+                && below(m, 60).is_some()
+                && below(s, 60).is_some()
+        }
+        _ => false,
     }
 }
 

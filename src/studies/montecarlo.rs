@@ -105,7 +105,11 @@ impl Perturbation {
         let distribution = Distribution::parse(dist, &format!("--perturb {key}"))?;
         let probe = serde_json::to_value(Config::default()).unwrap_or(Value::Null);
         match lookup(&probe, &key) {
-            Some(Value::Number(_)) => Ok(Perturbation { key, distribution }),
+            Some(Value::Number(n)) if n.is_f64() => Ok(Perturbation { key, distribution }),
+            Some(Value::Number(_)) => Err(ConfigError::Invalid {
+                field: format!("--perturb {key}"),
+                message: "is an integer key (a seed or a count): it cannot be drawn from a continuous distribution; perturb a real-valued key".into(),
+            }),
             Some(_) => Err(ConfigError::Invalid {
                 field: format!("--perturb {key}"),
                 message: "not a numeric config key".into(),
@@ -170,6 +174,27 @@ impl MonteCarlo {
                 allowed: format!("1 to {MAX_ROADS}"),
             });
         }
+        // The realisations' roads are seeds base, base + 1, …: none wraps.
+        let last = self.road_seed_base.checked_add(self.roads as u64 - 1);
+        if last.is_none() {
+            return Err(ConfigError::Invalid {
+                field: "--road-seed".into(),
+                message: format!(
+                    "{} is out of range: allowed 0 to {} with --roads {} (realisation r drives on seed + r, which must not pass {})",
+                    self.road_seed_base,
+                    u64::MAX - (self.roads as u64 - 1),
+                    self.roads,
+                    u64::MAX
+                ),
+            });
+        }
+        let mut keys = std::collections::BTreeSet::new();
+        if let Some(p) = self.perturb.iter().find(|p| !keys.insert(p.key.as_str())) {
+            return Err(ConfigError::Invalid {
+                field: format!("--perturb {}", p.key),
+                message: "is perturbed twice; give each key one distribution".into(),
+            });
+        }
         Ok(())
     }
 
@@ -177,7 +202,7 @@ impl MonteCarlo {
     /// from (perturb_seed, r). A perturbed configuration that fails
     /// validation is an error naming the key and the drawn value.
     pub fn realisation(&self, base: &Config, r: usize) -> Result<Realisation, ConfigError> {
-        let road_seed = self.road_seed_base.wrapping_add(r as u64);
+        let road_seed = self.road_seed_base.saturating_add(r as u64);
         let mut config = base.clone();
         config.road.seed = road_seed;
         let mut drawn = Vec::with_capacity(self.perturb.len());
@@ -190,6 +215,15 @@ impl MonteCarlo {
             })?;
             for p in &self.perturb {
                 let x = p.distribution.sample(&mut rng);
+                if !x.is_finite() {
+                    return Err(ConfigError::Invalid {
+                        field: format!("--perturb {}", p.key),
+                        message: format!(
+                            "realisation {r} drew {x}: the distribution {:?} overflows; give a smaller mean or spread",
+                            p.distribution
+                        ),
+                    });
+                }
                 drawn.push(x);
                 let slot = p
                     .key
