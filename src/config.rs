@@ -274,7 +274,8 @@ impl Config {
             path: "<string>".into(),
             message,
         };
-        let user: toml::Table = toml::from_str(text).map_err(|e| parse_err(e.to_string()))?;
+        let user: toml::Table =
+            toml::from_str(text).map_err(|e| parse_err(toml_message(&e, text)))?;
         let mut merged = toml::Table::try_from(Config::default())
             .map_err(|e| parse_err(format!("the defaults: {e}")))?;
         merge_tables(&mut merged, user);
@@ -575,4 +576,25 @@ mod tests {
             .to_string();
         assert!(err.contains("muu"), "{err}");
     }
+}
+
+/// A TOML parse error as one short message: its line and column, what is
+/// wrong, and at most 80 characters of the line around the fault (the
+/// parser's own rendering quotes the whole line, however long).
+fn toml_message(e: &toml::de::Error, text: &str) -> String {
+    let what = e.message().trim().replace('\n', "; ");
+    let Some(span) = e.span() else {
+        return what;
+    };
+    let start = span.start.min(text.len());
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+    let line_no = text[..start].matches('\n').count() + 1;
+    let column = text[line_start..start].chars().count();
+    let line = &text[line_start..line_end];
+    format!(
+        "TOML parse error at line {line_no}, column {}: {what}: {}",
+        column + 1,
+        crate::validate::around(line, column, 80)
+    )
 }

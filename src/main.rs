@@ -46,10 +46,40 @@ fn runtime_dir_for_the_vulkan_loader() {
 #[cfg(not(unix))]
 fn runtime_dir_for_the_vulkan_loader() {}
 
+/// Names the argument that is not UTF-8, and its flag: clap's own message
+/// says only that one of them is.
+fn non_utf8_argument() -> String {
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let Some(k) = args.iter().position(|a| a.to_str().is_none()) else {
+        return "an argument is not valid UTF-8".into();
+    };
+    let whole = args[k].to_string_lossy().to_string();
+    let (flag, bad) = match whole.split_once('=') {
+        Some((f, v)) if f.starts_with("--") && !f.contains('\u{FFFD}') => {
+            (f.to_string(), v.to_string())
+        }
+        _ => match args[..k].last().and_then(|a| a.to_str()) {
+            Some(prev) if prev.starts_with('-') && k > 1 => (prev.to_string(), whole.clone()),
+            _ => (format!("argument {k}"), whole.clone()),
+        },
+    };
+    format!(
+        "{flag}: the value {:?} is not valid UTF-8 (shown with � for the bad bytes); give it as UTF-8 text",
+        isdlab::validate::excerpt(&bad, 80)
+    )
+}
+
 fn main() -> ExitCode {
     runtime_dir_for_the_vulkan_loader();
     // Bare `isdlab` is `isdlab simulate` on its defaults.
-    let command = Cli::parse().command.unwrap_or_else(Cli::bare);
+    let command = match Cli::try_parse() {
+        Ok(cli) => cli.command.unwrap_or_else(Cli::bare),
+        Err(e) if e.kind() == clap::error::ErrorKind::InvalidUtf8 => {
+            eprintln!("isdlab: error: {}", non_utf8_argument());
+            return ExitCode::from(2);
+        }
+        Err(e) => e.exit(),
+    };
     let result = match command {
         Command::Simulate(a) => simulate(a),
         Command::Topology(a) => topology(a),

@@ -46,6 +46,23 @@ pub fn check_positive(field: &str, value: f64, hi: f64) -> Result<(), ConfigErro
     }
 }
 
+/// At most `max` characters of `text` around character `position`
+/// (`…` where cut, and the whole length named); `text` itself where it is
+/// short enough.
+pub fn around(text: &str, position: usize, max: usize) -> String {
+    let n = text.chars().count();
+    if n <= max {
+        return text.to_string();
+    }
+    let start = position.saturating_sub(max / 2).min(n - max);
+    let window: String = text.chars().skip(start).take(max).collect();
+    format!(
+        "{}{window}{} ({n} characters, from character {start})",
+        if start > 0 { "…" } else { "" },
+        if start + max < n { "…" } else { "" }
+    )
+}
+
 /// At most `max` characters of `text` for a message: the text itself when
 /// short, else its start, "…" and how long it is.
 pub fn excerpt(text: &str, max: usize) -> String {

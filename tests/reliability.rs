@@ -1004,3 +1004,56 @@ fn the_parser_toml_loader_and_checkpoint_loader_survive_random_input() {
     );
     let _ = std::fs::remove_dir_all(&base);
 }
+
+#[test]
+fn a_message_quotes_a_window_of_a_long_input_and_names_the_flag_of_a_bad_one() {
+    use std::os::unix::ffi::OsStrExt;
+    let deep = format!("{}k{}", "(".repeat(5000), ")".repeat(5000));
+    let long = format!("{}x", "k+".repeat(50_000));
+    let toml = tmp("long.toml");
+    std::fs::write(&toml, format!("title = \"{}", "a".repeat(100_000))).unwrap();
+    let grid = "bf=0:1:10000000,br=0:1:10000000,kf=1:2:10000000";
+    let cases: [(Vec<&str>, &str); 4] = [
+        (
+            vec!["topology", &deep],
+            "nested deeper than 128 levels at position 128",
+        ),
+        (
+            vec!["topology", &long],
+            "unexpected character '+' at position 1",
+        ),
+        (
+            vec!["simulate", "--config", toml.to_str().unwrap()],
+            "line 1, column 100010",
+        ),
+        (
+            vec!["scan", "--grid", grid, "--out", "/nonexistent/x"],
+            "about 9.000e21 points",
+        ),
+    ];
+    for (args, needle) in &cases {
+        let (code, _, err) = isdlab(args);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains(needle), "{needle}: {err}");
+        assert!(err.len() < 400, "{} bytes: {err}", err.len());
+    }
+    // A value that is not UTF-8 is named by its flag.
+    for (flag, value) in [
+        ("--topology", &b"L4\xff"[..]),
+        ("--grid", &b"bf\xff=0:1:2"[..]),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_isdlab"))
+            .args(["scan", "--inertance", "0:1:2", "--out", "/nonexistent/x"])
+            .arg(flag)
+            .arg(std::ffi::OsStr::from_bytes(value))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(
+            err.contains(&format!("{flag}: the value")) && err.contains("not valid UTF-8"),
+            "{err}"
+        );
+    }
+    let _ = std::fs::remove_file(&toml);
+}

@@ -100,7 +100,8 @@ impl fmt::Display for Expected {
 
 /// Everything that can go wrong while parsing, evaluating or realising a
 /// network. Positions are 0-based character (not byte) indices into the
-/// expression as given.
+/// expression as given; an expression longer than 80 characters is quoted
+/// as the 80 around the position (see [`NetworkError::shortened`]).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum NetworkError {
     /// The expression is empty or contains only whitespace.
@@ -317,6 +318,60 @@ impl fmt::Display for Element {
 
 /// Highest index of an indexed symbol (`k9`).
 pub const MAX_INDEX: u8 = 9;
+
+impl NetworkError {
+    /// The error with a long expression cut to the 80 characters around
+    /// its position (`…` where cut, and the whole length named), so that a
+    /// message stays readable whatever was typed.
+    pub fn shortened(self) -> NetworkError {
+        use NetworkError::*;
+        let mut e = self;
+        match &mut e {
+            Empty {
+                expression,
+                position,
+            }
+            | UnexpectedCharacter {
+                expression,
+                position,
+                ..
+            }
+            | TrailingOperator {
+                expression,
+                position,
+                ..
+            }
+            | UnexpectedEnd {
+                expression,
+                position,
+                ..
+            }
+            | UnclosedParenthesis {
+                expression,
+                position,
+                ..
+            }
+            | UnmatchedParenthesis {
+                expression,
+                position,
+            }
+            | TooDeep {
+                expression,
+                position,
+                ..
+            }
+            | BadIndex {
+                expression,
+                position,
+                ..
+            } => {
+                *expression = crate::validate::around(expression, *position, 80);
+            }
+            _ => {}
+        }
+        e
+    }
+}
 
 /// One element symbol of an expression: a kind and an index (0 for the
 /// plain symbols `K`, `k`, `c`, `b`; 1–9 for `k1`…`b9`). Ordered by kind

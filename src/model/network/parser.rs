@@ -9,6 +9,10 @@ use super::*;
 /// Parses a network expression (see the module documentation for the
 /// syntax). The result is normalised (see [`Network`]).
 pub fn parse(expr: &str) -> Result<Network, NetworkError> {
+    parse_whole(expr).map_err(NetworkError::shortened)
+}
+
+fn parse_whole(expr: &str) -> Result<Network, NetworkError> {
     let tokens: Vec<(usize, char)> = expr
         .chars()
         .enumerate()

@@ -81,7 +81,7 @@ pub fn resolve(name_or_expr: &str) -> Result<Topology, NetworkError> {
                 && word.chars().any(|c| Element::from_symbol(c).is_none());
             if looks_like_name {
                 Err(NetworkError::UnknownTopology {
-                    name: word.to_string(),
+                    name: crate::validate::excerpt(word, 80),
                 })
             } else {
                 Err(err)

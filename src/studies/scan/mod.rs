@@ -175,9 +175,20 @@ impl ScanSpec {
         }
         let total = self.total_points();
         if total == 0 || total > MAX_POINTS {
+            // The count as it is, also where it passes 2^64.
+            let sets = match &self.points {
+                Points::Grid(axes) => axes.iter().map(|a| a.count as f64).product(),
+                Points::List { rows, .. } => rows.len() as f64,
+            };
+            let count = self.topologies.len() as f64 * sets;
+            let shown = if count < 1e15 {
+                format!("{count}")
+            } else {
+                format!("about {count:.3e}")
+            };
             return Err(bad(
                 "--grid",
-                format!("{total} points (topologies × parameter sets) are out of range: allowed 1 to {MAX_POINTS}"),
+                format!("{shown} points (topologies × parameter sets) are out of range: allowed 1 to {MAX_POINTS}"),
             ));
         }
         if self.shard.count > total {
