@@ -664,7 +664,13 @@ fn bad_input_across_every_command_is_exit_2_naming_the_field_and_writes_nothing(
         (slurm(&["--isdlab", "/bin/isdlab\nid"]), "--isdlab"),
         (slurm(&["--write", "/tmp"]), "--write /tmp"),
         (
-            s(&["slurm-script", "--shards", "2", "--out", &format!("{o}\nid")]),
+            s(&[
+                "slurm-script",
+                "--shards",
+                "2",
+                "--out",
+                &format!("{o}\nid"),
+            ]),
             "--out",
         ),
     ];

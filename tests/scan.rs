@@ -769,7 +769,7 @@ fn a_hostile_value_in_the_slurm_script_reaches_the_task_as_text_and_runs_nothing
     // A points file whose name holds quotes, a command substitution, a
     // separator and a space: valid for the tasks, text for the shell.
     let file = out.join("a b'$(touch pwned);\"`touch pwned`\".csv");
-    std::fs::write(&file, "bf,br\n100,100\n").unwrap();
+    std::fs::write(&file, "bf,br\n100,100\n200,200\n").unwrap();
     let name = file.to_str().unwrap().to_string();
     let script = out.join("run.sh");
     let (code, _, err) = isdlab(&[

@@ -394,7 +394,8 @@ fn check_script_fields(args: &SlurmScriptArgs) -> Result<(), Failure> {
         }
         Ok(())
     };
-    path("--out", &args.out)?;
+    // As the script writes it: made absolute.
+    path("--out", &absolute(&args.out))?;
     if let Some(p) = &args.isdlab {
         path("--isdlab", p)?;
     }
