@@ -366,6 +366,27 @@ fn merge_tables(base: &mut toml::Table, over: toml::Table) {
     }
 }
 
+/// A TOML parse error as one short message: its line and column, what is
+/// wrong, and at most 80 characters of the line around the fault (the
+/// parser's own rendering quotes the whole line, however long).
+fn toml_message(e: &toml::de::Error, text: &str) -> String {
+    let what = e.message().trim().replace('\n', "; ");
+    let Some(span) = e.span() else {
+        return what;
+    };
+    let start = span.start.min(text.len());
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+    let line_no = text[..start].matches('\n').count() + 1;
+    let column = text[line_start..start].chars().count();
+    let line = &text[line_start..line_end];
+    format!(
+        "TOML parse error at line {line_no}, column {}: {what}: {}",
+        column + 1,
+        crate::validate::around(line, column, 80)
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -576,25 +597,4 @@ mod tests {
             .to_string();
         assert!(err.contains("muu"), "{err}");
     }
-}
-
-/// A TOML parse error as one short message: its line and column, what is
-/// wrong, and at most 80 characters of the line around the fault (the
-/// parser's own rendering quotes the whole line, however long).
-fn toml_message(e: &toml::de::Error, text: &str) -> String {
-    let what = e.message().trim().replace('\n', "; ");
-    let Some(span) = e.span() else {
-        return what;
-    };
-    let start = span.start.min(text.len());
-    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
-    let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
-    let line_no = text[..start].matches('\n').count() + 1;
-    let column = text[line_start..start].chars().count();
-    let line = &text[line_start..line_end];
-    format!(
-        "TOML parse error at line {line_no}, column {}: {what}: {}",
-        column + 1,
-        crate::validate::around(line, column, 80)
-    )
 }

@@ -299,7 +299,7 @@ fn read_bins(
     shape: (usize, usize),
     statistical: bool,
 ) -> Result<BTreeMap<String, Bins>, ScanError> {
-    let f = File::open(&path).map_err(|source| ScanError::Io {
+    let f = File::open(path).map_err(|source| ScanError::Io {
         path: path.display().to_string(),
         source,
     })?;
