@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::{isdlab, snapshot, SmallDisk};
+use common::{isdlab, snapshot, zdt1, SmallDisk};
 use isdlab::opt::nsga2::RunState;
 
 fn tmp(name: &str) -> PathBuf {
@@ -30,37 +30,14 @@ fn copy_dir(from: &Path, to: &Path) {
 /// A finished zdt1 run to corrupt.
 fn base_run() -> PathBuf {
     let dir = tmp("base");
-    let (code, _, err) = isdlab(&[
-        "optimize",
-        "--problem",
-        "zdt1",
-        "--pop",
-        "8",
-        "--gens",
-        "3",
-        "--out",
-        dir.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let (code, _, err) = zdt1(&dir, "8", "3", &[]);
     assert_eq!(code, 0, "{err}");
     dir
 }
 
 /// Resumes the base run's zdt1 optimisation in `dir` to `gens` generations.
 fn resume_zdt1(dir: &Path, gens: &str) -> (i32, String, String) {
-    isdlab(&[
-        "optimize",
-        "--problem",
-        "zdt1",
-        "--pop",
-        "8",
-        "--gens",
-        gens,
-        "--out",
-        dir.to_str().unwrap(),
-        "--resume",
-        "--quiet",
-    ])
+    zdt1(dir, "8", gens, &["--resume"])
 }
 
 /// The state `--resume` continues from (an unfinished run's

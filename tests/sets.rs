@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::{isdlab, merge, snapshot, two_scan_shards, SmallDisk};
+use common::{isdlab, merge, snapshot, two_scan_shards, zdt1, SmallDisk};
 use isdlab::files::{JOURNAL, LOCK};
 
 fn tmp(name: &str) -> PathBuf {
@@ -120,41 +120,28 @@ fn a_shard_whose_commit_was_cut_short_is_finished_by_the_merge_that_reads_it() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
-const ZDT1_LONG: [&str; 10] = [
-    "optimize",
-    "--problem",
-    "zdt1",
-    "--pop",
-    "100",
-    "--gens",
-    "60",
-    "--seed",
-    "3",
-    "--quiet",
-];
-
 #[test]
 fn a_new_optimisation_leaves_the_earlier_set_whole_until_its_own_is_complete() {
     let dir = tmp("optimize");
     let o = dir.to_str().unwrap();
-    let (code, _, err) = isdlab(&[
-        "optimize",
-        "--problem",
-        "zdt1",
-        "--pop",
-        "8",
-        "--gens",
-        "3",
-        "--out",
-        o,
-        "--quiet",
-    ]);
+    let (code, _, err) = zdt1(&dir, "8", "3", &[]);
     assert_eq!(code, 0, "{err}");
     let before = snapshot(&dir);
     assert!(before.contains_key("checkpoint.json") && before.contains_key("pareto.csv"));
     // A new run, killed after a few generations.
+    let long = [
+        "--problem",
+        "zdt1",
+        "--pop",
+        "100",
+        "--gens",
+        "60",
+        "--seed",
+        "3",
+    ];
     let mut child = Command::new(env!("CARGO_BIN_EXE_isdlab"))
-        .args(ZDT1_LONG)
+        .arg("optimize")
+        .args(long)
         .args(["--out", o])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
@@ -192,9 +179,7 @@ fn a_new_optimisation_leaves_the_earlier_set_whole_until_its_own_is_complete() {
     );
     // The new run resumes from its own checkpoint, and its set replaces
     // the earlier one whole.
-    let mut a = ZDT1_LONG.to_vec();
-    a.extend(["--out", o, "--resume"]);
-    let (code, _, err) = isdlab(&a);
+    let (code, _, err) = zdt1(&dir, "100", "60", &["--seed", "3", "--resume"]);
     assert_eq!(code, 0, "{err}");
     let now = snapshot(&dir);
     assert!(!now.contains_key("checkpoint.partial.json"));

@@ -242,3 +242,23 @@ impl Drop for SmallDisk {
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }
+
+/// `isdlab optimize --problem zdt1 --pop POP --gens GENS --out OUT --quiet`
+/// and `extra`.
+pub fn zdt1(out: &std::path::Path, pop: &str, gens: &str, extra: &[&str]) -> (i32, String, String) {
+    let o = out.to_str().expect("a UTF-8 path");
+    let mut a = vec![
+        "optimize",
+        "--problem",
+        "zdt1",
+        "--pop",
+        pop,
+        "--gens",
+        gens,
+        "--out",
+        o,
+        "--quiet",
+    ];
+    a.extend_from_slice(extra);
+    isdlab(&a)
+}
