@@ -399,9 +399,10 @@ impl View {
     }
 }
 
-/// Draws the plots and the summary of a finished scan in `dir` and writes
-/// its scan.json (the record with its summary and plots). The topologies
-/// keep the record's order.
+/// Draws the plots and the summary of a finished scan in `dir` into `set`
+/// (which holds the scan's rows, read from where it stages them), adds its
+/// scan.json (the record with its summary and plots) and commits the set.
+/// The topologies keep the record's order.
 pub fn write_report(
     dir: &Path,
     mut set: FileSet,

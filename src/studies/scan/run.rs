@@ -609,8 +609,9 @@ impl ScanRecord {
         (points, samples)
     }
 
-    /// Records the digests of the finished files in `dir`, once their row
-    /// counts are checked against the range.
+    /// Records the digests of the rows that `set` puts in place (scan.csv
+    /// and samples.csv where it stages them), once their row counts are
+    /// checked against the range.
     pub fn seal(&mut self, set: &FileSet) -> Result<(), ScanError> {
         let (points, samples) = self.expected_rows();
         let staged = |name: &str| {
