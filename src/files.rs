@@ -81,7 +81,8 @@ pub fn remove_stale_temporaries(dir: &Path) -> usize {
 pub struct FileSet {
     dir: std::path::PathBuf,
     staged: Vec<Staged>,
-    /// Files the commit removes (an earlier run's that this set replaces).
+    /// Files the commit removes (an earlier run's that this set does not
+    /// replace); a name the set also writes is kept.
     removed: BTreeSet<String>,
 }
 
@@ -157,7 +158,6 @@ impl FileSet {
     }
 
     fn stage(&mut self, from: std::path::PathBuf, name: &str, adopted: bool) {
-        self.removed.remove(name);
         self.staged.push(Staged {
             from,
             name: name.to_string(),
@@ -233,9 +233,7 @@ impl FileSet {
     /// Has the commit remove `name` (a file of an earlier run that this
     /// set does not replace), unless the set writes it.
     pub fn remove(&mut self, name: &str) {
-        if !self.staged.iter().any(|s| s.name == name) {
-            self.removed.insert(name.to_string());
-        }
+        self.removed.insert(name.to_string());
     }
 
     /// Where the staged file `name` is until the commit.

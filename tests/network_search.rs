@@ -232,6 +232,15 @@ fn shards_merge_to_exactly_the_unsharded_search() {
         assert_eq!(code, 0, "{err}");
         shards.push(d);
     }
+    // An island of shard 2 as a crash part-way through its commit leaves
+    // it: the merge that reads it finishes the commit first.
+    let island = std::fs::read_dir(shards[1].join("networks"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .min()
+        .expect("an island");
+    let staged = common::cut_commit_short(&island, "checkpoint.json");
     let merged = tmp("merged");
     // Shards in any order.
     let (code, _, err) = isdlab(&[
@@ -244,6 +253,8 @@ fn shards_merge_to_exactly_the_unsharded_search() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert_same_trees(&whole, &merged, "merged against whole");
+    assert!(island.join("checkpoint.json").exists() && !island.join(&staged).exists());
+    assert!(!island.join(isdlab::files::JOURNAL).exists());
     // A missing shard, a shard given twice and a shard of another search
     // are refused.
     let (code, _, err) = isdlab(&[

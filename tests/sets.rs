@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::{isdlab, merge, snapshot, two_scan_shards, zdt1, SmallDisk};
+use common::{cut_commit_short, isdlab, merge, snapshot, two_scan_shards, zdt1, SmallDisk};
 use isdlab::files::{JOURNAL, LOCK};
 
 fn tmp(name: &str) -> PathBuf {
@@ -98,18 +98,12 @@ fn a_shard_whose_commit_was_cut_short_is_finished_by_the_merge_that_reads_it() {
     let (code, _, err) = merge(&shards, &root.join("reference"));
     assert_eq!(code, 0, "{err}");
     // Shard 2 as a crash after all but its record's rename leaves it.
-    let staged = ".scan.json.4000000.tmp";
-    std::fs::rename(shards[1].join("scan.json"), shards[1].join(staged)).unwrap();
-    std::fs::write(
-        shards[1].join(JOURNAL),
-        format!(r#"{{"renames":[["{staged}","scan.json"]],"removals":[]}}"#),
-    )
-    .unwrap();
+    let staged = cut_commit_short(&shards[1], "scan.json");
     let (code, _, err) = merge(&shards, &root.join("merged"));
     assert_eq!(code, 0, "{err}");
     let shard = snapshot(&shards[1]);
     assert!(shard.contains_key("scan.json") && !shard.contains_key(JOURNAL));
-    assert!(!shard.contains_key(staged) && !shard.contains_key(LOCK));
+    assert!(!shard.contains_key(&staged) && !shard.contains_key(LOCK));
     for f in ["scan.csv", "samples.csv"] {
         assert_eq!(
             std::fs::read(root.join("merged").join(f)).ok(),

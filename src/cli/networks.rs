@@ -305,7 +305,9 @@ fn fail(path: &Path, message: impl std::fmt::Display) -> Failure {
     Failure::input(format!("{}: {message}", path.display()))
 }
 
+/// A shard's record, once a commit a crash interrupted there is finished.
 fn read_record(dir: &Path) -> Result<SearchRecord, Failure> {
+    isdlab::files::settle_for_reading(dir).map_err(Failure::input)?;
     let path = dir.join("search.json");
     let text = isdlab::files::read_text(&path).map_err(|e| fail(&path, e))?;
     serde_json::from_str(&text)
@@ -448,6 +450,7 @@ fn island_states(
         for (k, slot) in states.iter_mut().enumerate().take(r.end).skip(r.first) {
             let id = &first.networks[k].id;
             let src = island_dir(dir, id);
+            isdlab::files::settle_for_reading(&src).map_err(Failure::input)?;
             let path = src.join("checkpoint.json");
             let text = isdlab::files::read_text(&path).map_err(|e| fail(&path, e))?;
             let state: RunState = serde_json::from_str(&text).map_err(|e| fail(&path, e))?;

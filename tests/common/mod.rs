@@ -262,3 +262,17 @@ pub fn zdt1(out: &std::path::Path, pop: &str, gens: &str, extra: &[&str]) -> (i3
     a.extend_from_slice(extra);
     isdlab(&a)
 }
+
+/// Leaves `dir` as a crash after all but the last rename of a commit
+/// leaves it: `name` back at its temporary and the journal naming the
+/// rename still to do. Returns the temporary's name.
+pub fn cut_commit_short(dir: &std::path::Path, name: &str) -> String {
+    let staged = format!(".{name}.4000000.tmp");
+    std::fs::rename(dir.join(name), dir.join(&staged)).unwrap();
+    std::fs::write(
+        dir.join(isdlab::files::JOURNAL),
+        format!(r#"{{"renames":[["{staged}","{name}"]],"removals":[]}}"#),
+    )
+    .unwrap();
+    staged
+}

@@ -463,7 +463,6 @@ impl ScanRecord {
     /// Reads `dir`'s scan.json; an error names the file and what is
     /// wrong with it.
     pub fn read(dir: &Path) -> Result<ScanRecord, String> {
-        crate::files::settle_for_reading(dir)?;
         let path = dir.join(SCAN_JSON);
         let text =
             crate::files::read_text(&path).map_err(|e| format!("{}: {e}", path.display()))?;
