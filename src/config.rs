@@ -19,6 +19,71 @@ use crate::model::road::RoadSpec;
 use crate::model::tire::TireParams;
 use crate::model::vehicle::VehicleParams;
 
+/// The table of a design file that holds the design itself; the rest of
+/// the file is the configuration it was found under.
+pub const DESIGN_TABLE: &str = "design";
+
+/// A configuration built into isdlab, which `--config NAME` takes from any
+/// directory and `isdlab config --show NAME` prints.
+#[derive(Clone, Copy, Debug)]
+pub struct BuiltinConfig {
+    pub name: &'static str,
+    /// One line: what it sets up.
+    pub about: &'static str,
+    /// The file, as the repository holds it (`configs/NAME.toml`).
+    pub toml: &'static str,
+}
+
+/// Every built-in configuration.
+pub const BUILTIN_CONFIGS: [BuiltinConfig; 1] = [BuiltinConfig {
+    name: "liu2023",
+    about: "the set-up of Liu et al. (2023), every line commented with its source",
+    toml: include_str!("../configs/liu2023.toml"),
+}];
+
+/// The built-in configuration of a name, if any.
+pub fn builtin_config(name: &str) -> Option<&'static BuiltinConfig> {
+    BUILTIN_CONFIGS.iter().find(|b| b.name == name)
+}
+
+/// The built-in names, comma separated (for messages).
+pub fn builtin_names() -> String {
+    BUILTIN_CONFIGS
+        .iter()
+        .map(|b| b.name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Where a `--config` value points: a file, or a built-in configuration.
+#[derive(Clone, Copy, Debug)]
+pub enum ConfigSource<'a> {
+    File(&'a Path),
+    Builtin(&'static BuiltinConfig),
+}
+
+impl<'a> ConfigSource<'a> {
+    /// A file where one exists at the path (a path always works), else a
+    /// built-in of that name, else the path (which then fails to open).
+    pub fn of(source: &'a Path) -> ConfigSource<'a> {
+        if std::fs::symlink_metadata(source).is_ok() {
+            return ConfigSource::File(source);
+        }
+        match source.to_str().and_then(builtin_config) {
+            Some(b) => ConfigSource::Builtin(b),
+            None => ConfigSource::File(source),
+        }
+    }
+
+    /// As outputs name it: the path, or `NAME (built-in)`.
+    pub fn describe(&self) -> String {
+        match self {
+            ConfigSource::File(p) => p.display().to_string(),
+            ConfigSource::Builtin(b) => format!("{} (built-in)", b.name),
+        }
+    }
+}
+
 /// Integrator settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -238,16 +303,50 @@ impl Config {
         out
     }
 
-    /// The config of a run: the TOML file if one is given (fields left out
-    /// keep their defaults), else the defaults, with `overrides` applied.
-    /// Not yet validated.
+    /// The config of a run: the TOML file or built-in configuration if one
+    /// is given ([`Config::from_source`]; fields left out keep their
+    /// defaults), else the defaults, with `overrides` applied. Not yet
+    /// validated.
     pub fn load(path: Option<&Path>, overrides: &Overrides) -> Result<Config, ConfigError> {
         let mut cfg = match path {
-            Some(p) => Config::from_toml_file(p)?,
+            Some(p) => Config::from_source(p)?,
             None => Config::default(),
         };
         overrides.apply(&mut cfg)?;
         Ok(cfg)
+    }
+
+    /// What `--config` names: a file where one exists at that path, else
+    /// the built-in configuration of that name ([`BUILTIN_CONFIGS`]), so
+    /// `--config liu2023` works from any directory. A path that is neither
+    /// is an error naming the built-in names (and the one it looks like).
+    pub fn from_source(source: &Path) -> Result<Config, ConfigError> {
+        match ConfigSource::of(source) {
+            ConfigSource::Builtin(b) => Config::from_toml_str(b.toml).map_err(|e| match e {
+                ConfigError::Parse { message, .. } => ConfigError::Parse {
+                    path: format!("{} (built-in)", b.name),
+                    message,
+                },
+                other => other,
+            }),
+            ConfigSource::File(p) => {
+                if std::fs::symlink_metadata(p).is_err() {
+                    let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+                    let hint = match builtin_config(stem) {
+                        Some(b) => format!(
+                            "; the built-in configuration `{0}` needs no file: --config {0}",
+                            b.name
+                        ),
+                        None => format!("; built-in configurations: {}", builtin_names()),
+                    };
+                    return Err(ConfigError::Io {
+                        path: p.display().to_string(),
+                        message: format!("no such file{hint}"),
+                    });
+                }
+                Config::from_toml_file(p)
+            }
+        }
     }
 
     /// Reads a TOML file; fields left out keep their defaults.
@@ -274,8 +373,18 @@ impl Config {
             path: "<string>".into(),
             message,
         };
-        let user: toml::Table =
+        let mut user: toml::Table =
             toml::from_str(text).map_err(|e| parse_err(toml_message(&e, text)))?;
+        // A design file is a configuration too: its `[design]` table (the
+        // design and where it came from) is read by `simulate --design`,
+        // and as `--config` the file gives the run's conditions.
+        if let Some(d) = user.remove(DESIGN_TABLE) {
+            if !d.is_table() {
+                return Err(parse_err(format!(
+                    "`{DESIGN_TABLE}` must be a table (a design file's [design] section)"
+                )));
+            }
+        }
         let mut merged = toml::Table::try_from(Config::default())
             .map_err(|e| parse_err(format!("the defaults: {e}")))?;
         merge_tables(&mut merged, user);

@@ -91,7 +91,8 @@ fn main() -> ExitCode {
         Command::Merge(a) => cli::scan::merge(a),
         Command::SlurmScript(a) => cli::scan::slurm_script(a),
         Command::Reproduce(a) => cli::reproduce::reproduce(a),
-        Command::Config => config(),
+        Command::Config(a) => config(a),
+        Command::Design(a) => cli::design::design(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -374,7 +374,7 @@ fn optimize_the_suspension_writes_passive_and_metric_columns() {
     let header = pareto.lines().next().unwrap();
     assert_eq!(
         header,
-        "kf,kr,cf,cr,bf,br,body_acc_rms,roll_acc_rms,pitch_acc_rms,cv,dtl_rms,sws_rms"
+        "kf,kr,cf,cr,bf,br,body_acc_rms,roll_acc_rms,pitch_acc_rms,cv,dtl_rms,sws_rms,design,params,knee"
     );
     let mut names: Vec<&str> = header.split(',').collect();
     names.sort_unstable();

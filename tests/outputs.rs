@@ -309,7 +309,7 @@ fn a_robust_pareto_set_carries_its_error_bars() {
     let mut counts = Vec::new();
     for (name, e) in [("plain", &[][..]), ("bars", &errors[..])] {
         let path = dir.join(format!("{name}.png"));
-        pareto_scatter(&path, "robust", &names, &[], &points, e, None).expect("plot");
+        pareto_scatter(&path, "robust", &names, &[], &points, e, None, None).expect("plot");
         counts.push(Image::read(&path).count(tint, 6));
     }
     assert!(counts[0] < 50, "no bars without errors: {}", counts[0]);

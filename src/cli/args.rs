@@ -41,8 +41,10 @@ pub enum Command {
     Networks(NetworksArgs),
     /// Run random lanes on both backends and compare every metric (exit 0 only when within tolerance).
     Crosscheck(CrosscheckArgs),
-    /// Print the full default configuration as TOML (a starting point for --config).
-    Config,
+    /// Print the full default configuration as TOML (a starting point for --config), list the built-in configurations (--list) or print one (--show NAME).
+    Config(ConfigArgs),
+    /// Pick one design of a result directory (optimize, a network search, scan; merged ones too): its network, values, metrics against passive and run conditions; --out writes a design file that simulate --design re-runs.
+    Design(DesignArgs),
     /// Scan parameter grids (the inertance sweep, any grid, or a list of points) over topologies, with Monte Carlo and shards.
     Scan(ScanArgs),
     /// Combine the output directories of a sharded scan or network search into what a single run writes.
@@ -51,6 +53,34 @@ pub enum Command {
     SlurmScript(SlurmScriptArgs),
     /// Reproduce a published study beside its printed values: liu2023 (Tables 2 and 4, the quarter-car, the fishhook, the 0.4–4 Hz spectra).
     Reproduce(ReproduceArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ConfigArgs {
+    /// Print this built-in configuration (e.g. liu2023), or `default`.
+    #[arg(long, conflicts_with = "list")]
+    pub show: Option<String>,
+    /// List the built-in configurations, one per line.
+    #[arg(long)]
+    pub list: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct DesignArgs {
+    /// The result directory: of optimize --topology, optimize --networks, scan, or a merge of their shards.
+    pub dir: PathBuf,
+    /// The design id (the `design` column; any unique prefix of 4 or more hex digits).
+    #[arg(long, conflicts_with = "knee")]
+    pub id: Option<String>,
+    /// The front's knee: the recommended compromise.
+    #[arg(long)]
+    pub knee: bool,
+    /// Write the design file (TOML) that `isdlab simulate --design FILE` re-runs.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -240,6 +270,9 @@ pub struct OptimizeArgs {
     /// Per-variable mutation probability (default min(0.5, 1/n)).
     #[arg(long)]
     pub pm_prob_var: Option<f64>,
+    /// With --backend gpu: write the front without confirming it on the cpu f64 reference (no reference columns).
+    #[arg(long)]
+    pub no_confirm: bool,
     /// The suspension problem's vehicle, road and backend (robust design
     /// with --roads and --perturb: objectives and constraints on the means).
     #[command(flatten)]
@@ -284,9 +317,15 @@ pub struct SimulateArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Also simulate this topology on the same vehicle and road (e.g. passive): metrics side by side, plots overlaid.
+    /// Also simulate this topology on the same vehicle and road (e.g. passive), at the configuration's own values (those every optimisation and scan compares against), not at --params: metrics side by side, plots overlaid.
     #[arg(long)]
     pub compare: Option<String>,
+    /// Element values of the --compare run, on top of the configuration's (e.g. cf=1500).
+    #[arg(long, requires = "compare")]
+    pub compare_params: Option<String>,
+    /// A design file (`isdlab design DIR --out FILE.toml`): simulate that design on the conditions, road realisations and backend it was found under, and check the result against its recorded values.
+    #[arg(long, conflicts_with_all = ["topology", "params"])]
+    pub design: Option<PathBuf>,
 }
 
 /// The run flags of simulate, scan and optimize: the vehicle's
@@ -315,21 +354,44 @@ pub struct RunArgs {
     /// Initial speed, m/s.
     #[arg(long, allow_negative_numbers = true)]
     pub speed: Option<f64>,
-    /// Backend (every output records the one it used).
-    #[arg(long, value_enum, default_value = "cpu")]
-    pub backend: BackendName,
-    /// Road realisations (seeds road-seed … road-seed+R−1, common to every parameter set): mean, sd and 95 % CI of every metric.
-    #[arg(long, default_value_t = 1)]
-    pub roads: usize,
+    /// Backend (every output records the one it used) [default: cpu].
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendName>,
+    /// Road realisations (seeds road-seed … road-seed+R−1, common to every parameter set): mean, sd and 95 % CI of every metric [default: 1].
+    #[arg(long)]
+    pub roads: Option<usize>,
     /// An uncertain config key and its distribution, e.g. vehicle.sprung_mass=normal:1410:70,
     /// vehicle.h1=uniform:0.45:0.55 or tire.fx.mu=lognormal:0:0.05 (repeatable; needs --roads R ≥ 2).
     #[arg(long)]
     pub perturb: Vec<String>,
-    /// Seed of the perturbation draws.
-    #[arg(long, default_value_t = 1)]
-    pub perturb_seed: u64,
+    /// Seed of the perturbation draws [default: 1].
+    #[arg(long)]
+    pub perturb_seed: Option<u64>,
     #[command(flatten)]
     pub model: ModelFlags,
+}
+
+impl RunArgs {
+    /// `--backend`, cpu where not given.
+    pub fn backend(&self) -> BackendName {
+        self.backend.unwrap_or(BackendName::Cpu)
+    }
+
+    /// `--roads`, 1 where not given.
+    pub fn roads(&self) -> usize {
+        self.roads.unwrap_or(1)
+    }
+
+    /// `--perturb-seed`, 1 where not given.
+    pub fn perturb_seed(&self) -> u64 {
+        self.perturb_seed.unwrap_or(1)
+    }
+
+    /// Whether any Monte Carlo flag (`--roads`, `--perturb`,
+    /// `--perturb-seed`) is given.
+    pub fn monte_carlo_given(&self) -> bool {
+        self.roads.is_some() || !self.perturb.is_empty() || self.perturb_seed.is_some()
+    }
 }
 
 /// A backend.
@@ -558,7 +620,7 @@ mod tests {
         let Command::Simulate(a) = Cli::bare() else {
             panic!("bare isdlab is not simulate");
         };
-        assert_eq!(a.run.backend, BackendName::Cpu);
-        assert_eq!((a.every, a.run.roads, a.run.perturb_seed), (1, 1, 1));
+        assert_eq!(a.run.backend(), BackendName::Cpu);
+        assert_eq!((a.every, a.run.roads(), a.run.perturb_seed()), (1, 1, 1));
     }
 }

@@ -18,18 +18,56 @@ use super::failure::*;
 use super::run::parse_assignments;
 
 pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
-    let mut cfg = args.run.load_config(args.params.as_deref())?;
+    use isdlab::studies::design::{check_rerun, Conditions, Design};
+    use isdlab::studies::simulate::simulation_design_id;
     if args.every == 0 {
         return Err(Failure::input("--every 0 is out of range: allowed ≥ 1"));
     }
+    let design = match &args.design {
+        Some(path) => {
+            if args.run.config.is_some() {
+                return Err(Failure::input(
+                    "--design carries the configuration it was found under; give either --design or --config",
+                ));
+            }
+            Some(Design::load(path)?)
+        }
+        None => None,
+    };
+    let overrides = args.run.overrides(None)?;
+    // The run's configuration, and the configuration's own values (the base
+    // that --compare runs at, the passive reference of every study).
+    let (mut cfg, mut base, values_from) = match &design {
+        Some(d) => {
+            let (mut c, mut b) = (d.config(), d.conditions.config.clone());
+            overrides.apply(&mut c)?;
+            overrides.apply(&mut b)?;
+            (c, b, "the design's values".to_string())
+        }
+        None => (
+            args.run.load_config(args.params.as_deref())?,
+            args.run.load_config(None)?,
+            if args.params.is_some() {
+                "--params on the configuration's values".to_string()
+            } else {
+                "the configuration's values".to_string()
+            },
+        ),
+    };
     let seed = cfg.road.seed;
-    let topo_name = args
-        .topology
-        .clone()
-        .or_else(|| cfg.topology.clone())
-        .unwrap_or_else(|| "passive".into());
-    let topology = resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?;
-    cfg.topology = Some(topo_name);
+    let topology = match &design {
+        Some(d) => d.topology()?,
+        None => {
+            let name = args
+                .topology
+                .clone()
+                .or_else(|| cfg.topology.clone())
+                .unwrap_or_else(|| "passive".into());
+            let t = resolve(&name).map_err(|e| Failure::input(format!("--topology: {e}")))?;
+            cfg.topology = Some(name);
+            t
+        }
+    };
     cfg.validate()?;
     let compare = match &args.compare {
         Some(c) => Some(Arc::new(
@@ -37,7 +75,35 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         )),
         None => None,
     };
-    let mc = args.run.monte_carlo(seed)?;
+    let compare_from = match &args.compare_params {
+        Some(p) => {
+            for (name, value) in parse_assignments(p, "--compare-params")? {
+                base.suspension.set(&name, value).map_err(|e| {
+                    Failure::input(format!("--compare-params: {e}"))
+                })?;
+            }
+            "--compare-params on the configuration's values"
+        }
+        None => "the configuration's values",
+    };
+    base.validate()?;
+    let mc = match &design {
+        Some(d) if !args.run.monte_carlo_given() => {
+            let mut mc = d.conditions.mc.clone();
+            mc.road_seed_base = seed;
+            mc.validate()?;
+            mc
+        }
+        _ => args.run.monte_carlo(seed)?,
+    };
+    // A design's values sit on top of each realisation's, as its row's did.
+    let on_top = design.as_ref().map(Design::set_values).unwrap_or_default();
+    let on_top_params: Vec<_> = on_top.iter().map(|(p, _)| *p).collect();
+    let backend_name = match (&design, args.run.backend) {
+        (_, Some(b)) => b,
+        (Some(d), None) if d.backend == "gpu" => BackendName::Gpu,
+        _ => BackendName::Cpu,
+    };
     let req = SimulationRequest {
         config: cfg,
         topology: Arc::new(topology),
@@ -45,8 +111,11 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         record_every: args.out.as_ref().map(|_| args.every),
     };
     let lanes_hint = if mc.is_statistical() { mc.roads } else { 1 };
-    let mut backend = open(args.run.backend, None, lanes_hint)?;
-    let run = |req: SimulationRequest, backend: &mut Backend| -> Result<_, Failure> {
+    let mut backend = open(backend_name, None, lanes_hint)?;
+    let run = |req: SimulationRequest,
+               on_top: &[(&'static isdlab::model::suspension::SuspensionParam, f64)],
+               backend: &mut Backend|
+     -> Result<_, Failure> {
         let mut out = match backend {
             Backend::Cpu(_) => run_simulation(req)?,
             Backend::Gpu(g) => run_simulation_gpu(req, g)?,
@@ -57,17 +126,55 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
                 &out.request.config,
                 out.request.topology.clone(),
                 &mc,
+                on_top,
                 backend.evaluator(),
             )?);
             out.wall_time_s += started.elapsed().as_secs_f64();
         }
         Ok(out)
     };
-    let mut out = run(req.clone(), &mut backend)?;
-    out.config_file = args.run.config.as_ref().map(|p| p.display().to_string());
+    let mut out = run(req.clone(), &on_top, &mut backend)?;
+    out.config_file = args
+        .run
+        .config
+        .as_ref()
+        .map(|p| isdlab::config::ConfigSource::of(p).describe())
+        .or_else(|| args.design.as_ref().map(|p| format!("{} (a design file)", p.display())));
+    out.values_from = values_from;
+    out.design_id = simulation_design_id(
+        &out.request.config,
+        &out.request.topology,
+        &mc,
+        &on_top_params,
+    );
+    if let (Some(d), Some(path)) = (&design, &args.design) {
+        let rerun = match &out.monte_carlo {
+            Some(m) => isdlab::engine::metrics::Metrics::from_array(std::array::from_fn(|k| {
+                m.summaries[k].mean
+            })),
+            None => out.result.metrics,
+        };
+        out.rerun = Some(check_rerun(
+            d,
+            &path.display().to_string(),
+            &rerun,
+            &Conditions::new(&base_without_compare(d, &overrides)?, &mc),
+            out.backend,
+        ));
+    }
     if let Some(c) = compare {
-        let other = SimulationRequest { topology: c, ..req };
-        out.compare = Some(Box::new(run(other, &mut backend)?));
+        let mut other_cfg = base.clone();
+        other_cfg.topology = Some(c.name.clone());
+        let other = SimulationRequest {
+            config: other_cfg,
+            topology: c,
+            ..req
+        };
+        let mut o = run(other, &[], &mut backend)?;
+        o.values_from = compare_from.to_string();
+        o.design_id =
+            simulation_design_id(&o.request.config, &o.request.topology, &mc, &[]);
+        out.compare = Some(Box::new(o));
     }
     if let Some(dir) = &args.out {
         let _lock = take_out(dir, false)?;
@@ -85,6 +192,16 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// A design's conditions under the run flags given with it.
+fn base_without_compare(
+    d: &isdlab::studies::design::Design,
+    overrides: &Overrides,
+) -> Result<Config, Failure> {
+    let mut b = d.conditions.config.clone();
+    overrides.apply(&mut b)?;
+    Ok(b)
 }
 
 pub fn topology(args: TopologyArgs) -> Result<(), Failure> {
@@ -243,6 +360,11 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
 
 pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
     use isdlab::opt::nsga2::Settings;
+    if args.problem.is_some() && args.no_confirm {
+        return Err(Failure::input(
+            "--no-confirm applies to the suspension problem (--topology, --networks) on the gpu backend",
+        ));
+    }
     if args.networks.is_none() && (args.shard.is_some() || args.no_support) {
         return Err(Failure::input(
             "--shard and --no-support apply to a network search (--networks)",
@@ -270,7 +392,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         return super::networks::search(args, settings);
     }
     let start = std::time::Instant::now();
-    if !suspension && (args.run.roads != 1 || !args.run.perturb.is_empty()) {
+    if !suspension && args.run.monte_carlo_given() {
         return Err(Failure::input(
             "--roads and --perturb apply to the suspension problem (--topology), not to --problem",
         ));
@@ -282,8 +404,8 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             vehicle.join(", ")
         )));
     }
-    let state = match &args.problem {
-        Some(name) => optimize_benchmark(name, &args, settings)?,
+    let (state, lines) = match &args.problem {
+        Some(name) => (optimize_benchmark(name, &args, settings)?, Vec::new()),
         None => optimize_suspension(&args, settings)?,
     };
     let last = state.history.last();
@@ -299,6 +421,9 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         start.elapsed().as_secs_f64(),
         args.out.display()
     );
+    for line in lines {
+        println!("{line}");
+    }
     Ok(())
 }
 
@@ -345,12 +470,46 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     }
 }
 
-/// `isdlab config`: every default as TOML.
-pub fn config() -> Result<(), Failure> {
-    let text = toml::to_string_pretty(&Config::default()).map_err(|e| Failure {
-        code: 1,
-        message: format!("serialising the default config: {e}"),
-    })?;
+/// `isdlab config`: every default as TOML, headed by the built-in names;
+/// `--list` the built-in configurations; `--show NAME` one of them.
+pub fn config(args: ConfigArgs) -> Result<(), Failure> {
+    use isdlab::config::{builtin_config, builtin_names, BUILTIN_CONFIGS};
+    let defaults = || {
+        toml::to_string_pretty(&Config::default()).map_err(|e| Failure {
+            code: 1,
+            message: format!("serialising the default config: {e}"),
+        })
+    };
+    let text = if args.list {
+        let width = BUILTIN_CONFIGS.iter().map(|b| b.name.len()).max().unwrap_or(7).max(7);
+        let mut t = format!("{:<width$}  the built-in defaults (isdlab config)\n", "default");
+        for b in &BUILTIN_CONFIGS {
+            t.push_str(&format!("{:<width$}  {}\n", b.name, b.about));
+        }
+        t
+    } else if let Some(name) = &args.show {
+        match name.as_str() {
+            "default" => defaults()?,
+            _ => builtin_config(name)
+                .ok_or_else(|| {
+                    Failure::input(format!(
+                        "--show: no built-in configuration '{}'; allowed: default, {}",
+                        isdlab::validate::excerpt(name, 80),
+                        builtin_names()
+                    ))
+                })?
+                .toml
+                .to_string(),
+        }
+    } else {
+        format!(
+            "# isdlab {}: every default. Built-in configurations (--config NAME from any directory; \
+             isdlab config --show NAME prints one): {}\n{}",
+            env!("CARGO_PKG_VERSION"),
+            builtin_names(),
+            defaults()?
+        )
+    };
     print!("{text}");
     Ok(())
 }
@@ -384,7 +543,7 @@ fn optimize_benchmark(
 fn optimize_suspension(
     args: &OptimizeArgs,
     settings: isdlab::opt::nsga2::Settings,
-) -> Result<isdlab::opt::nsga2::RunState, Failure> {
+) -> Result<(isdlab::opt::nsga2::RunState, Vec<String>), Failure> {
     use isdlab::opt::run::{run_optimization, RunRequest};
     use isdlab::report::optimize::write_results;
     let (cfg, mc) = args.run.setup(None)?;
@@ -393,8 +552,9 @@ fn optimize_suspension(
     let topology =
         Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
     let pop = args.pop.unwrap_or(200);
-    let mut opened = open(args.run.backend, None, pop)?;
+    let mut opened = open(args.run.backend(), None, pop)?;
     let backend_name = backend_context(&opened);
+    let on_gpu = opened.adapter().is_some();
     let mut problem = isdlab::studies::optimize::SuspensionProblem::new(
         cfg.clone(),
         topology.clone(),
@@ -412,7 +572,30 @@ fn optimize_suspension(
         progress: generation_bar(args.quiet),
         stop: Some(interrupt_flag()),
     };
-    let outcome = run_optimization(&mut problem, &mut req)?;
-    write_results(&problem, &outcome, &req, Some(&problem))?;
-    Ok(outcome.state)
+    let mut outcome = run_optimization(&mut problem, &mut req)?;
+    let confirmation = if on_gpu && !args.no_confirm {
+        let started = std::time::Instant::now();
+        let mut cpu = open(BackendName::Cpu, None, pop)?;
+        let c = isdlab::studies::confirm::confirm_state(&problem, &outcome.state, cpu.evaluator())?;
+        outcome.wall_time_s += started.elapsed().as_secs_f64();
+        Some((c, started.elapsed().as_secs_f64()))
+    } else {
+        None
+    };
+    let report = isdlab::report::optimize::SuspensionReport {
+        model: &problem,
+        confirmation: confirmation.as_ref().map(|(c, _)| c),
+    };
+    write_results(&problem, &outcome, &req, Some(report))?;
+    let mut lines = isdlab::report::optimize::front_summary(
+        &outcome.state,
+        &problem,
+        confirmation.as_ref().map(|(c, _)| c),
+    );
+    if let Some((_, wall)) = &confirmation {
+        if let Some(last) = lines.last_mut() {
+            last.push_str(&format!(" ({wall:.2} s)"));
+        }
+    }
+    Ok((outcome.state, lines))
 }

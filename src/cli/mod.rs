@@ -5,6 +5,7 @@
 pub mod args;
 pub mod backend;
 pub mod commands;
+pub mod design;
 pub mod failure;
 pub mod networks;
 pub mod reproduce;

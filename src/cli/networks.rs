@@ -229,8 +229,9 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
     let _lock = take_out(&args.out, args.resume)?;
     let (first, end) = spec.shard_range();
     let lanes = (end - first) * settings.pop_size;
-    let mut opened = open(args.run.backend, None, lanes.max(1))?;
+    let mut opened = open(args.run.backend(), None, lanes.max(1))?;
     let backend_name = backend_context(&opened);
+    let on_gpu = opened.adapter().is_some();
     let backend: &mut dyn BatchEvaluator = opened.evaluator();
     let passive = if spec.mc.is_statistical() {
         isdlab::studies::optimize::passive_mean(&spec.config, &spec.mc, backend)?
@@ -243,6 +244,8 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
         "maneuver": spec.config.maneuver.kind.name(),
         "road_seed": spec.road_seed,
         "backend": backend_name,
+        "config": spec.config,
+        "passive": passive.to_json(),
     });
     if spec.mc.is_statistical() {
         context["monte_carlo"] = json!(spec.mc);
@@ -254,8 +257,20 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
         progress: generation_bar(args.quiet),
         stop: Some(interrupt_flag()),
     };
-    let context = run.context.clone();
-    let outcome = run_search(&spec, backend, passive, run)?;
+    let mut context = run.context.clone();
+    let mut outcome = run_search(&spec, backend, passive, run)?;
+    let mut confirm_wall = None;
+    if on_gpu && !args.no_confirm {
+        let started = std::time::Instant::now();
+        let mut cpu = open(BackendName::Cpu, None, lanes.max(1))?;
+        isdlab::studies::networks::confirm_search(&mut outcome, cpu.evaluator())?;
+        let wall = started.elapsed().as_secs_f64();
+        outcome.wall_time_s += wall;
+        confirm_wall = Some(wall);
+        if let Some(c) = outcome.confirmations.iter().flatten().next() {
+            context["reference_passive"] = c.passive.to_json();
+        }
+    }
     isdlab::report::networks::write_island_results(&args.out, &outcome, &context, backend)?;
     isdlab::report::networks::write_search_results(&args.out, &outcome, &context)?;
     finish_record(&args.out, &outcome.record)?;
@@ -264,26 +279,49 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
         &args.out,
         start.elapsed().as_secs_f64(),
         &spec.shard,
-    );
+        confirm_wall,
+    )?;
     Ok(())
 }
 
-fn print_summary(outcome: &SearchOutcome, out: &Path, wall: f64, shard: &Shard) {
+fn print_summary(
+    outcome: &SearchOutcome,
+    out: &Path,
+    wall: f64,
+    shard: &Shard,
+    confirm_wall: Option<f64>,
+) -> Result<(), Failure> {
+    use isdlab::report::networks::{island_designs, summaries, summary_lines};
     let front = isdlab::report::networks::combined_front(&outcome.states);
-    let ranked = isdlab::report::networks::summaries(&outcome.states, &front);
-    println!("rank  hypervolume   front  preset   expression");
+    let designs = island_designs(&outcome.networks, &outcome.record)?;
+    let ranked = summaries(&outcome.states, &front, &designs, &outcome.confirmations);
+    println!("rank  hypervolume   front  knee BA %  RA %    PA %    preset   expression");
+    let pct = |v: Option<f64>| v.map(|c| format!("{c:+.2}")).unwrap_or_else(|| "-".into());
     for (k, r) in ranked.iter().take(10).enumerate() {
         let net = &outcome.networks[r.index];
+        let knee: Vec<String> = match &r.knee {
+            Some(kn) => kn.change_pct.iter().map(|c| pct(*c)).collect(),
+            None => vec!["-".into(); 3],
+        };
         println!(
-            "{:>4}  {:>11}  {:>6}  {:<7}  {}",
+            "{:>4}  {:>11}  {:>6}  {:>9} {:>7} {:>7}  {:<7}  {}",
             k + 1,
             r.hypervolume
                 .map(|v| format!("{v:.4e}"))
                 .unwrap_or_else(|| "-".into()),
             r.front_points,
+            knee[0],
+            knee[1],
+            knee[2],
             net.preset.as_deref().unwrap_or("-"),
             net.expression
         );
+    }
+    for (i, line) in summary_lines(outcome)?.into_iter().enumerate() {
+        match (i, confirm_wall) {
+            (1, Some(w)) => println!("{line} ({w:.2} s)"),
+            _ => println!("{line}"),
+        }
     }
     let evaluations: usize = outcome.states.iter().map(|s| s.evaluations).sum();
     println!(
@@ -299,6 +337,7 @@ fn print_summary(outcome: &SearchOutcome, out: &Path, wall: f64, shard: &Shard) 
         wall,
         out.display()
     );
+    Ok(())
 }
 
 fn fail(path: &Path, message: impl std::fmt::Display) -> Failure {
@@ -342,16 +381,18 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
         finished: false,
         ..first.clone()
     };
+    let confirmations = island_confirmations(out, &first.networks, &states)?;
     let outcome = SearchOutcome {
         networks: first.networks.clone(),
         states,
         models: Vec::new(),
         record,
         wall_time_s: wall,
+        confirmations,
     };
     isdlab::report::networks::write_search_results(out, &outcome, &context)?;
     finish_record(out, &outcome.record)?;
-    print_summary(&outcome, out, wall, &Shard::WHOLE);
+    print_summary(&outcome, out, wall, &Shard::WHOLE, None)?;
     println!(
         "isdlab merge: {} shards of a network search; wrote {}",
         dirs.len(),
@@ -491,6 +532,34 @@ fn island_states(
         })
         .collect::<Result<_, _>>()?;
     Ok((states, wall, context))
+}
+
+/// Each island's confirmation on the reference (a GPU search's), read from
+/// the merged island directories and checked against the island's front.
+fn island_confirmations(
+    out: &Path,
+    networks: &[SearchNetwork],
+    states: &[RunState],
+) -> Result<Vec<Option<isdlab::studies::confirm::Confirmation>>, Failure> {
+    use isdlab::studies::confirm::{Confirmation, CONFIRMATION_JSON};
+    networks
+        .iter()
+        .zip(states)
+        .map(|(net, state)| {
+            let path = island_dir(out, &net.id).join(CONFIRMATION_JSON);
+            if std::fs::symlink_metadata(&path).is_err() {
+                return Ok(None);
+            }
+            let text = isdlab::files::read_text(&path).map_err(|e| fail(&path, e))?;
+            let front: Vec<Vec<f64>> = isdlab::opt::nsga2::pareto_set(&state.population)
+                .iter()
+                .map(|i| i.x.clone())
+                .collect();
+            Confirmation::from_json_text(&text, &front)
+                .map(Some)
+                .map_err(|e| fail(&path, e))
+        })
+        .collect()
 }
 
 /// Each island's files, copied byte for byte.

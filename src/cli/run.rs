@@ -85,21 +85,21 @@ impl RunArgs {
     /// its first road `road_seed`.
     pub fn monte_carlo(&self, road_seed: u64) -> Result<MonteCarlo, Failure> {
         let mc = MonteCarlo {
-            roads: self.roads,
+            roads: self.roads(),
             road_seed_base: road_seed,
             perturb: self
                 .perturb
                 .iter()
                 .map(|p| Perturbation::parse(p))
                 .collect::<Result<_, _>>()?,
-            perturb_seed: self.perturb_seed,
+            perturb_seed: self.perturb_seed(),
         };
         mc.validate()?;
-        if !mc.perturb.is_empty() && self.roads < 2 {
+        if !mc.perturb.is_empty() && self.roads() < 2 {
             return Err(Failure::input(format!(
                 "--perturb draws the uncertain parameters once per realisation; with --roads {} \
                  there is one draw and no spread to report: add --roads R (R ≥ 2)",
-                self.roads
+                self.roads()
             )));
         }
         Ok(mc)

@@ -132,7 +132,7 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
     }
     let spec = scan_spec(&args)?;
     let _lock = take_out(&args.out, args.resume)?;
-    let mut backend = open(args.run.backend, args.threads, 16_384)?;
+    let mut backend = open(args.run.backend(), args.threads, 16_384)?;
     let lanes = args.batch.unwrap_or(match backend.adapter() {
         Some(_) => 16_384,
         None => 512 * backend.cores().unwrap_or(1).max(1),
@@ -492,7 +492,7 @@ fn probe_task_args(args: &SlurmScriptArgs, search: bool) -> Result<(BackendName,
         };
         settings.validate()?;
         super::networks::search_spec(&probe, &settings)?;
-        Ok((probe.run.backend, false))
+        Ok((probe.run.backend(), false))
     } else {
         #[derive(clap::Parser)]
         struct Probe {
@@ -501,7 +501,7 @@ fn probe_task_args(args: &SlurmScriptArgs, search: bool) -> Result<(BackendName,
         }
         let probe = Probe::try_parse_from(&argv).map_err(parse_error)?.scan;
         scan_spec(&probe)?;
-        Ok((probe.run.backend, probe.threads.is_none()))
+        Ok((probe.run.backend(), probe.threads.is_none()))
     }
 }
 

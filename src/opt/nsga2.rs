@@ -98,7 +98,7 @@ impl Settings {
 
 /// JSON has no infinities or NaN: checkpoints write them as the strings
 /// "inf", "-inf" and "nan" so that every value round-trips exactly.
-mod nonfinite {
+pub mod nonfinite {
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
     #[derive(Serialize, Deserialize)]

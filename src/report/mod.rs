@@ -1,6 +1,7 @@
 //! Reports: what the studies' results look like on disk (CSV, JSON and PNG
 //! files, each written atomically through [`crate::files`]).
 
+pub mod design;
 pub mod format;
 pub mod liu2023;
 pub mod networks;

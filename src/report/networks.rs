@@ -20,6 +20,12 @@ use crate::json::json_number;
 use crate::opt::nsga2::{dominates, pareto_set, Individual, RunState};
 use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::OptError;
+use crate::report::optimize::{
+    design_columns, front_knee, knee_json, reference_fields, short_name, RowDesigns,
+    SuspensionReport,
+};
+use crate::studies::confirm::{ConfirmedPoint, Confirmation};
+use crate::studies::design::change_pct;
 use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
 use crate::studies::networks::{island_dir, SearchNetwork, SearchOutcome, SearchRecord};
 use crate::studies::optimize::{
@@ -45,8 +51,80 @@ pub struct NetworkSummary {
     pub hypervolume_share: Option<f64>,
     pub front_points: usize,
     /// Per objective: the best value on the feasible front relative to
-    /// passive, % (negative is better).
+    /// passive, % (negative is better); each from its own point.
     pub best_change_pct: Vec<Option<f64>>,
+    /// The island's knee: one design.
+    pub knee: Option<KneeSummary>,
+    /// Points of the island's front that the reference did not confirm
+    /// (None where the front was not confirmed: a cpu search).
+    pub unconfirmed: Option<usize>,
+}
+
+/// A front's knee in a summary: its design, values and changes.
+#[derive(Clone, Debug)]
+pub struct KneeSummary {
+    pub design: String,
+    pub params: String,
+    /// Per objective, against passive, %.
+    pub change_pct: Vec<Option<f64>>,
+}
+
+impl KneeSummary {
+    fn of(i: &Individual, reference: &[f64], designs: &RowDesigns) -> KneeSummary {
+        KneeSummary {
+            design: designs.id(&i.x),
+            params: designs.params(&i.x),
+            change_pct: OBJECTIVES
+                .iter()
+                .zip(&i.f)
+                .zip(reference)
+                .map(|((n, f), r)| change_pct(n, *f, *r))
+                .collect(),
+        }
+    }
+}
+
+/// The design ids of every island's points: the network of each, under
+/// the search's configuration and Monte Carlo set (from its record, which
+/// a merge has too).
+pub fn island_designs(
+    nets: &[SearchNetwork],
+    record: &SearchRecord,
+) -> Result<Vec<RowDesigns>, OptError> {
+    let identity = record.identity()?;
+    nets.iter()
+        .map(|n| {
+            let network = crate::model::network::parse(&n.expression).map_err(|e| {
+                OptError::Checkpoint {
+                    path: "search.json".into(),
+                    message: format!("network {}: {e}", n.id),
+                }
+            })?;
+            Ok(RowDesigns::new(&network, &identity.config, &identity.monte_carlo))
+        })
+        .collect()
+}
+
+/// Whether the island's point `i` is eligible as a knee: feasible and,
+/// where the island's front was confirmed, confirmed by the reference.
+fn eligible(i: &Individual, confirmation: Option<&Confirmation>) -> bool {
+    i.feasible() && confirmation.is_none_or(|c| c.point(&i.x).is_some_and(|p| p.confirmed()))
+}
+
+/// The combined front's knee (an index into `front`).
+pub fn combined_knee(
+    states: &[RunState],
+    front: &[(usize, &Individual)],
+    confirmations: &[Option<Confirmation>],
+) -> Option<usize> {
+    let reference = states.first()?.reference_point.clone();
+    crate::studies::design::knee(
+        front.iter().map(|(k, i)| {
+            let c = confirmations.get(*k).and_then(Option::as_ref);
+            (i.f.as_slice(), eligible(i, c))
+        }),
+        &reference,
+    )
 }
 
 /// Names of a point's extra values (the five metrics, and their spreads
@@ -90,12 +168,20 @@ pub fn combined_front(states: &[RunState]) -> Vec<(usize, &Individual)> {
 
 /// Every network's summary, ranked: by hypervolume (larger first; none
 /// last), then by search order.
-pub fn summaries(states: &[RunState], front: &[(usize, &Individual)]) -> Vec<NetworkSummary> {
+pub fn summaries(
+    states: &[RunState],
+    front: &[(usize, &Individual)],
+    designs: &[RowDesigns],
+    confirmations: &[Option<Confirmation>],
+) -> Vec<NetworkSummary> {
     let mut rows: Vec<NetworkSummary> = states
         .iter()
         .enumerate()
         .map(|(k, s)| {
             let pareto = pareto_set(&s.population);
+            let confirmation = confirmations.get(k).and_then(Option::as_ref);
+            let knee = front_knee(&pareto, &s.reference_point, confirmation)
+                .map(|i| KneeSummary::of(pareto[i], &s.reference_point, &designs[k]));
             let best_change_pct = (0..s.reference_point.len())
                 .map(|j| {
                     pareto
@@ -118,6 +204,8 @@ pub fn summaries(states: &[RunState], front: &[(usize, &Individual)]) -> Vec<Net
                     .filter(|v| v.is_finite()),
                 front_points: front.iter().filter(|(n, _)| *n == k).count(),
                 best_change_pct,
+                knee,
+                unconfirmed: confirmation.map(Confirmation::unconfirmed),
             }
         })
         .collect();
@@ -137,11 +225,12 @@ pub fn write_island_results(
     context: &serde_json::Value,
     backend: &mut dyn BatchEvaluator,
 ) -> Result<(), OptError> {
-    for ((net, state), model) in outcome
+    for (k, ((net, state), model)) in outcome
         .networks
         .iter()
         .zip(&outcome.states)
         .zip(&outcome.models)
+        .enumerate()
     {
         let dir = island_dir(out, &net.id);
         let problem = SuspensionProblem::of_model(model.clone(), backend);
@@ -158,7 +247,11 @@ pub fn write_island_results(
             state: state.clone(),
             wall_time_s: outcome.wall_time_s,
         };
-        crate::report::optimize::write_results(&problem, &run, &req, Some(model))?;
+        let report = SuspensionReport {
+            model,
+            confirmation: outcome.confirmations.get(k).and_then(Option::as_ref),
+        };
+        crate::report::optimize::write_results(&problem, &run, &req, Some(report))?;
     }
     Ok(())
 }
@@ -172,18 +265,26 @@ pub fn write_search_results(
     let nets: &[SearchNetwork] = &outcome.networks;
     let states = &outcome.states;
     let front = combined_front(states);
-    let ranked = summaries(states, &front);
+    let designs = island_designs(nets, &outcome.record)?;
+    let confirmations = &outcome.confirmations;
+    let ranked = summaries(states, &front, &designs, confirmations);
     let leading = leading_networks(&ranked);
+    let knee = combined_knee(states, &front, confirmations);
     let gens = states.iter().map(|s| s.history.len()).max().unwrap_or(0);
     let mut set = FileSet::new(out)?;
     set.bytes(
         "networks.csv",
         networks_csv(nets, &ranked, front.len()).as_bytes(),
     )?;
-    set.bytes(
-        "combined_pareto.csv",
-        combined_pareto_csv(nets, states, &front).as_bytes(),
-    )?;
+    let combined = Combined {
+        nets,
+        states,
+        front: &front,
+        designs: &designs,
+        confirmations,
+        knee,
+    };
+    set.bytes("combined_pareto.csv", combined.csv().as_bytes())?;
     set.bytes("history.csv", history_csv(nets, states, gens).as_bytes())?;
     let search = Search {
         outcome,
@@ -191,6 +292,7 @@ pub fn write_search_results(
         ranked: &ranked,
         leading: &leading,
         gens,
+        combined: &combined,
     };
     search_plots(&mut set, &search)?;
     // run.json, last.
@@ -211,6 +313,7 @@ struct Search<'a> {
     leading: &'a [usize],
     /// Generations of the longest island.
     gens: usize,
+    combined: &'a Combined<'a>,
 }
 
 impl<'a> Search<'a> {
@@ -243,7 +346,11 @@ fn networks_csv(nets: &[SearchNetwork], ranked: &[NetworkSummary], front_len: us
     for o in OBJECTIVES {
         csv.push_str(&format!(",best_{}_change_pct", o.trim_end_matches("_rms")));
     }
-    csv.push('\n');
+    csv.push_str(",knee_design");
+    for o in OBJECTIVES {
+        csv.push_str(&format!(",knee_{}_change_pct", o.trim_end_matches("_rms")));
+    }
+    csv.push_str(",knee_params,unconfirmed\n");
     let share = |n: usize| {
         if front_len == 0 {
             0.0
@@ -272,54 +379,101 @@ fn networks_csv(nets: &[SearchNetwork], ranked: &[NetworkSummary], front_len: us
                 .iter()
                 .map(|v| v.map(number).unwrap_or_default()),
         );
+        match &r.knee {
+            Some(k) => {
+                cols.push(k.design.clone());
+                cols.extend(k.change_pct.iter().map(|v| v.map(number).unwrap_or_default()));
+                cols.push(csv_text(&k.params));
+            }
+            None => cols.extend(vec![String::new(); OBJECTIVES.len() + 2]),
+        }
+        cols.push(r.unconfirmed.map(|n| n.to_string()).unwrap_or_default());
         csv.push_str(&cols.join(","));
         csv.push('\n');
     }
     csv
 }
 
-/// combined_pareto.csv: the objectives once, then the other extra values
-/// (the constrained metrics that are not objectives, spreads).
-fn combined_pareto_csv(
-    nets: &[SearchNetwork],
-    states: &[RunState],
-    front: &[(usize, &Individual)],
-) -> String {
-    let extras: Vec<(usize, String)> = extra_names(states)
-        .into_iter()
-        .enumerate()
-        .filter(|(_, n)| !OBJECTIVES.contains(&n.as_str()))
-        .collect();
-    let mut csv = String::from("network,expression");
-    for o in OBJECTIVES {
-        csv.push_str(&format!(",{o}"));
+/// The combined front as its files see it: the points, their designs,
+/// the islands' confirmations and the knee.
+pub struct Combined<'a> {
+    pub nets: &'a [SearchNetwork],
+    pub states: &'a [RunState],
+    pub front: &'a [(usize, &'a Individual)],
+    pub designs: &'a [RowDesigns],
+    pub confirmations: &'a [Option<Confirmation>],
+    /// Index into `front`.
+    pub knee: Option<usize>,
+}
+
+impl Combined<'_> {
+    /// Whether the fronts were confirmed on the reference (a GPU search).
+    fn confirmed(&self) -> bool {
+        self.confirmations.iter().any(Option::is_some)
     }
-    csv.push_str(",cv");
-    for (_, e) in &extras {
-        csv.push_str(&format!(",{e}"));
+
+    /// The reference's point of front point `k`.
+    fn reference(&self, k: usize) -> Option<&ConfirmedPoint> {
+        let (n, i) = self.front[k];
+        self.confirmations.get(n)?.as_ref()?.point(&i.x)
     }
-    csv.push_str(",parameters\n");
-    for (k, ind) in front {
-        let net = &nets[*k];
-        let mut cols = vec![net.id.clone(), csv_text(&net.expression)];
-        cols.extend(ind.f.iter().map(|v| number(*v)));
-        cols.push(number(ind.cv));
-        cols.extend(
-            extras
-                .iter()
-                .map(|(k, _)| ind.extra.get(*k).copied().map(number).unwrap_or_default()),
-        );
-        let params: Vec<String> = net
-            .parameters
-            .iter()
-            .zip(&ind.x)
-            .map(|(n, v)| format!("{n}={v}"))
+
+    /// Points of the combined front the reference did not confirm, and
+    /// those with a constraint decided within tolerance.
+    fn counts(&self) -> (usize, usize) {
+        let refs = || (0..self.front.len()).filter_map(|k| self.reference(k));
+        (
+            refs().filter(|p| !p.confirmed()).count(),
+            refs().filter(|p| !p.within_tolerance().is_empty()).count(),
+        )
+    }
+
+    /// combined_pareto.csv: the objectives once, then the other extra
+    /// values (the constrained metrics that are not objectives, spreads),
+    /// the values as `--params` takes them, the design, the knee and, for
+    /// a GPU search, the reference's columns.
+    fn csv(&self) -> String {
+        let extras: Vec<(usize, String)> = extra_names(self.states)
+            .into_iter()
+            .enumerate()
+            .filter(|(_, n)| !OBJECTIVES.contains(&n.as_str()))
             .collect();
-        cols.push(params.join(" "));
-        csv.push_str(&cols.join(","));
+        let mut csv = String::from("network,expression");
+        for o in OBJECTIVES {
+            csv.push_str(&format!(",{o}"));
+        }
+        csv.push_str(",cv");
+        for (_, e) in &extras {
+            csv.push_str(&format!(",{e}"));
+        }
+        csv.push_str(",parameters,design,knee");
+        if self.confirmed() {
+            for c in design_columns(true, true).iter().skip(3) {
+                csv.push_str(&format!(",{c}"));
+            }
+        }
         csv.push('\n');
+        for (j, (k, ind)) in self.front.iter().enumerate() {
+            let net = &self.nets[*k];
+            let mut cols = vec![net.id.clone(), csv_text(&net.expression)];
+            cols.extend(ind.f.iter().map(|v| number(*v)));
+            cols.push(number(ind.cv));
+            cols.extend(
+                extras
+                    .iter()
+                    .map(|(k, _)| ind.extra.get(*k).copied().map(number).unwrap_or_default()),
+            );
+            cols.push(csv_text(&self.designs[*k].params(&ind.x)));
+            cols.push(self.designs[*k].id(&ind.x));
+            cols.push(u8::from(self.knee == Some(j)).to_string());
+            if self.confirmed() {
+                cols.extend(reference_fields(self.reference(j)));
+            }
+            csv.push_str(&cols.join(","));
+            csv.push('\n');
+        }
+        csv
     }
-    csv
 }
 
 /// history.csv: every island's generations, generation major.
@@ -389,8 +543,9 @@ fn search_plots(set: &mut FileSet, search: &Search) -> Result<(), OptError> {
         front.len(),
         gens
     );
+    let knee = search.combined.knee.map(|k| front[k].1.f.clone());
     set.drawn("combined_pareto.png", |p| {
-        grouped_scatter(p, &title, &names, &groups, reference.as_deref())
+        grouped_scatter(p, &title, &names, &groups, reference.as_deref(), knee.as_deref())
     })?;
     let bars: Vec<(String, f64, bool)> = ranked
         .iter()
@@ -467,8 +622,95 @@ fn run_json(search: &Search, context: &serde_json::Value) -> serde_json::Value {
         },
         "leading": leading.iter().map(|&k| json!({"id": nets[k].id, "expression": nets[k].expression,
             "front_points": front.iter().filter(|(n, _)| *n == k).count()})).collect::<Vec<_>>(),
+        "knee": search.combined.knee_json(),
+        "confirmation": search.combined.confirmed().then(|| {
+            let (unconfirmed, within) = search.combined.counts();
+            let island_points: usize = search.combined.confirmations.iter().flatten().map(|c| c.points.len()).sum();
+            let island_unconfirmed: usize = search.combined.confirmations.iter().flatten().map(Confirmation::unconfirmed).sum();
+            let island_within: usize = search.combined.confirmations.iter().flatten().map(Confirmation::within_tolerance).sum();
+            json!({
+                "backend": "cpu",
+                "island_points": island_points,
+                "island_unconfirmed": island_unconfirmed,
+                "island_within_tolerance": island_within,
+                "front_points": front.len(),
+                "front_unconfirmed": unconfirmed,
+                "front_within_tolerance": within,
+            })
+        }),
         "wall_time_s": search.outcome.wall_time_s,
         "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
         "context": context,
     })
+}
+
+impl Combined<'_> {
+    /// The combined knee as run.json records it.
+    fn knee_json(&self) -> serde_json::Value {
+        let Some(j) = self.knee else {
+            return serde_json::Value::Null;
+        };
+        let (k, ind) = self.front[j];
+        let c = self.confirmations.get(k).and_then(Option::as_ref);
+        let mut v = knee_json(ind, &self.states[k].reference_point, &self.designs[k], c);
+        v["network"] = json!(self.nets[k].id);
+        v["expression"] = json!(self.nets[k].expression);
+        v
+    }
+}
+
+/// What a search's summary prints of its knee and its confirmation: one
+/// line each.
+pub fn summary_lines(outcome: &SearchOutcome) -> Result<Vec<String>, OptError> {
+    let states = &outcome.states;
+    let front = combined_front(states);
+    let designs = island_designs(&outcome.networks, &outcome.record)?;
+    let knee = combined_knee(states, &front, &outcome.confirmations);
+    let combined = Combined {
+        nets: &outcome.networks,
+        states,
+        front: &front,
+        designs: &designs,
+        confirmations: &outcome.confirmations,
+        knee,
+    };
+    let mut lines = Vec::new();
+    match knee {
+        Some(j) => {
+            let (k, ind) = front[j];
+            let reference = &states[k].reference_point;
+            let changes: Vec<String> = OBJECTIVES
+                .iter()
+                .zip(&ind.f)
+                .zip(reference)
+                .map(|((n, f), r)| {
+                    format!(
+                        "{} {}",
+                        short_name(n),
+                        change_pct(n, *f, *r).map(|c| format!("{c:+.2} %")).unwrap_or_else(|| "-".into())
+                    )
+                })
+                .collect();
+            lines.push(format!(
+                "knee: design {} of {} ({}): {}; {}",
+                designs[k].id(&ind.x),
+                outcome.networks[k].expression,
+                outcome.networks[k].id,
+                changes.join(", "),
+                designs[k].params(&ind.x)
+            ));
+        }
+        None => lines.push("knee: none (no feasible point on the combined front)".into()),
+    }
+    if combined.confirmed() {
+        let (unconfirmed, within) = combined.counts();
+        let total: usize = outcome.confirmations.iter().flatten().map(|c| c.points.len()).sum();
+        let island_unconfirmed: usize = outcome.confirmations.iter().flatten().map(Confirmation::unconfirmed).sum();
+        let island_within: usize = outcome.confirmations.iter().flatten().map(Confirmation::within_tolerance).sum();
+        lines.push(format!(
+            "reference (cpu, f64): {island_unconfirmed} of the islands' {total} front points not confirmed, {island_within} with a constraint decided within the cross-check's tolerance; on the combined front {unconfirmed} of {} not confirmed, {within} within tolerance",
+            front.len()
+        ));
+    }
+    Ok(lines)
 }

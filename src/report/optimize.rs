@@ -10,6 +10,14 @@ use crate::json::json_number;
 use crate::opt::nsga2::{pareto_set, Individual};
 use crate::opt::run::{checkpoint_json, RunOutcome, RunRequest, CHECKPOINT, CHECKPOINT_PARTIAL};
 use crate::opt::{OptError, Problem};
+use crate::studies::confirm::{ConfirmedPoint, Confirmation, CONFIRMATION_JSON};
+use crate::studies::design::{change_pct, params_text, Conditions, DesignIds};
+use crate::studies::optimize::{SuspensionModel, EXTRA_METRICS, OBJECTIVES};
+use crate::studies::scan::{csv_number as number, csv_text};
+use crate::config::{Config, SuspensionParams};
+use crate::model::network::Network;
+use crate::model::suspension::{network_params, SuspensionParam};
+use crate::studies::montecarlo::MonteCarlo;
 
 /// The extra values that go into the CSV: those not named like a variable
 /// or an objective (the suspension problem's extras repeat its objectives,
@@ -36,28 +44,142 @@ fn csv_header(problem: &dyn Problem) -> String {
     cols.join(",")
 }
 
-fn csv_rows(members: &[&Individual], extras: &[usize]) -> String {
-    let mut s = String::new();
-    for m in members {
-        let mut vals: Vec<String> = m.x.iter().chain(&m.f).map(|v| format!("{v}")).collect();
-        vals.push(format!("{}", m.cv));
-        vals.extend(extras.iter().map(|&k| {
-            let v = m.extra.get(k).copied().unwrap_or(f64::NAN);
-            if v.is_finite() {
-                format!("{v}")
-            } else {
-                String::new()
-            }
-        }));
-        s.push_str(&vals.join(","));
-        s.push('\n');
+fn csv_rows(members: &[&Individual], extras: &[usize]) -> Vec<Vec<String>> {
+    members
+        .iter()
+        .map(|m| {
+            let mut vals: Vec<String> = m.x.iter().chain(&m.f).map(|v| format!("{v}")).collect();
+            vals.push(format!("{}", m.cv));
+            vals.extend(extras.iter().map(|&k| {
+                let v = m.extra.get(k).copied().unwrap_or(f64::NAN);
+                if v.is_finite() {
+                    format!("{v}")
+                } else {
+                    String::new()
+                }
+            }));
+            vals
+        })
+        .collect()
+}
+
+/// The metrics a front's reference columns hold: the objectives, then the
+/// other constrained metrics.
+pub fn reference_metrics() -> Vec<&'static str> {
+    let mut names: Vec<&str> = OBJECTIVES.to_vec();
+    names.extend(EXTRA_METRICS.iter().filter(|n| !OBJECTIVES.contains(n)));
+    names
+}
+
+/// The columns a suspension front adds after the values: `design` and
+/// `params` (every row), then `knee` and, on a front confirmed on the
+/// reference, the reference's metrics (`ref_…`), `ref_cv`, `confirmed` and
+/// `within_tolerance` (the front's rows only).
+pub fn design_columns(front: bool, confirmed: bool) -> Vec<String> {
+    let mut cols = vec!["design".to_string(), "params".to_string()];
+    if front {
+        cols.push("knee".into());
+        if confirmed {
+            cols.extend(reference_metrics().iter().map(|n| format!("ref_{n}")));
+            cols.extend(["ref_cv", "confirmed", "within_tolerance"].map(String::from));
+        }
     }
-    s
+    cols
+}
+
+/// The reference's columns of one point ([`design_columns`]).
+pub fn reference_fields(p: Option<&ConfirmedPoint>) -> Vec<String> {
+    match p {
+        Some(p) => {
+            let mut v: Vec<String> = reference_metrics()
+                .iter()
+                .map(|n| number(p.metric(n)))
+                .collect();
+            v.push(number(p.cv()));
+            v.push(u8::from(p.confirmed()).to_string());
+            v.push(p.within_tolerance().join(";"));
+            v
+        }
+        None => vec![String::new(); reference_metrics().len() + 3],
+    }
+}
+
+/// The knee of a front ([`crate::studies::design::knee`]): the feasible
+/// point of largest smallest improvement over `reference`, among the
+/// points the reference confirms where there is a confirmation.
+pub fn front_knee(
+    front: &[&Individual],
+    reference: &[f64],
+    confirmation: Option<&Confirmation>,
+) -> Option<usize> {
+    crate::studies::design::knee(
+        front.iter().map(|i| {
+            let ok = i.feasible()
+                && confirmation.is_none_or(|c| c.point(&i.x).is_some_and(|p| p.confirmed()));
+            (i.f.as_slice(), ok)
+        }),
+        reference,
+    )
+}
+
+/// The design ids and `--params` texts of the suspension problem's
+/// points on one network: its optimised parameters set on the
+/// configuration's values, as the problem's lanes set them.
+pub struct RowDesigns {
+    network: Network,
+    base: SuspensionParams,
+    setters: Vec<&'static SuspensionParam>,
+    ids: DesignIds,
+    drawn: Vec<String>,
+}
+
+impl RowDesigns {
+    /// The points of `network` under `config` and the Monte Carlo set
+    /// `mc` (robust design where it is statistical).
+    pub fn new(network: &Network, config: &Config, mc: &MonteCarlo) -> RowDesigns {
+        let ids = DesignIds::new(&Conditions::new(config, mc));
+        let setters = network_params(network);
+        let drawn = ids.drawn(network, &setters);
+        RowDesigns {
+            network: network.clone(),
+            base: config.suspension,
+            setters,
+            ids,
+            drawn,
+        }
+    }
+
+    /// The points of a problem.
+    pub fn of_model(model: &SuspensionModel) -> RowDesigns {
+        RowDesigns::new(&model.topology.network, &model.config, &model.evaluation_set())
+    }
+
+    /// The id of decision vector `x`.
+    pub fn id(&self, x: &[f64]) -> String {
+        let mut p = self.base;
+        for (param, v) in self.setters.iter().zip(x) {
+            param.assign(&mut p, *v);
+        }
+        self.ids.id(&self.network, &p, &self.drawn)
+    }
+
+    /// `x` as `--params` takes it (the optimised parameters).
+    pub fn params(&self, x: &[f64]) -> String {
+        params_text(self.setters.iter().map(|p| p.name).zip(x.iter().copied()))
+    }
+}
+
+/// What the result files of the suspension problem add to a benchmark's:
+/// the problem (its passive reference, its points' designs) and, for a
+/// front found on the GPU, its confirmation on the reference.
+pub struct SuspensionReport<'a> {
+    pub model: &'a SuspensionModel,
+    pub confirmation: Option<&'a Confirmation>,
 }
 
 /// `passive.json`: the suspension problem's constraint reference (its
 /// manoeuvre, road seed and passive metrics).
-fn passive_json(model: &crate::studies::optimize::SuspensionModel) -> String {
+fn passive_json(model: &SuspensionModel) -> String {
     let passive = json!({
         "topology": "passive",
         "maneuver": model.config.maneuver.kind.name(),
@@ -75,7 +197,7 @@ pub fn write_results(
     problem: &dyn Problem,
     outcome: &RunOutcome,
     req: &RunRequest,
-    passive: Option<&crate::studies::optimize::SuspensionModel>,
+    suspension: Option<SuspensionReport>,
 ) -> Result<(), OptError> {
     let state = &outcome.state;
     let wall_s = outcome.wall_time_s;
@@ -84,15 +206,37 @@ pub fn write_results(
     let header = csv_header(problem);
     let extras = kept_extras(problem);
     let pareto = pareto_set(&state.population);
-    set.bytes(
-        "pareto.csv",
-        format!("{header}\n{}", csv_rows(&pareto, &extras)).as_bytes(),
-    )?;
     let all: Vec<&Individual> = state.population.iter().collect();
-    set.bytes(
-        "population.csv",
-        format!("{header}\n{}", csv_rows(&all, &extras)).as_bytes(),
-    )?;
+    let confirmation = suspension.as_ref().and_then(|s| s.confirmation);
+    let knee = suspension
+        .as_ref()
+        .and_then(|_| front_knee(&pareto, &state.reference_point, confirmation));
+    let designs = suspension.as_ref().map(|s| RowDesigns::of_model(s.model));
+    let table = |members: &[&Individual], front: bool| -> String {
+        let mut head = header.clone();
+        let mut rows = csv_rows(members, &extras);
+        if let Some(d) = &designs {
+            head = format!("{head},{}", design_columns(front, confirmation.is_some()).join(","));
+            for (k, (row, m)) in rows.iter_mut().zip(members).enumerate() {
+                row.push(d.id(&m.x));
+                row.push(csv_text(&d.params(&m.x)));
+                if front {
+                    row.push(u8::from(knee == Some(k)).to_string());
+                    if let Some(c) = confirmation {
+                        row.extend(reference_fields(c.point(&m.x)));
+                    }
+                }
+            }
+        }
+        let mut out = head + "\n";
+        for r in rows {
+            out.push_str(&r.join(","));
+            out.push('\n');
+        }
+        out
+    };
+    set.bytes("pareto.csv", table(&pareto, true).as_bytes())?;
+    set.bytes("population.csv", table(&all, false).as_bytes())?;
     let mut hist = String::from("generation,evaluations,feasible,hypervolume\n");
     for h in &state.history {
         hist.push_str(&format!(
@@ -104,7 +248,7 @@ pub fn write_results(
         ));
     }
     set.bytes("history.csv", hist.as_bytes())?;
-    let run = json!({
+    let mut run = json!({
         "problem": state.problem,
         "settings": state.settings,
         "seed": state.settings.seed,
@@ -118,6 +262,14 @@ pub fn write_results(
         "versions": {"isdlab": env!("CARGO_PKG_VERSION")},
         "context": req.context,
     });
+    if let Some(d) = &designs {
+        run["knee"] = knee
+            .map(|k| knee_json(pareto[k], &state.reference_point, d, confirmation))
+            .unwrap_or_default();
+        if let Some(c) = confirmation {
+            run["confirmation"] = confirmation_json(c);
+        }
+    }
     let run_json = serde_json::to_string_pretty(&run).unwrap_or_default() + "\n";
     let names = problem.obj_labels();
     let reference = problem.reference_objectives();
@@ -138,6 +290,7 @@ pub fn write_results(
         "{}: feasible non-dominated set after {} generations",
         state.problem, state.generation
     );
+    let knee_f = knee.map(|k| pareto[k].f.clone());
     set.drawn("pareto.png", |p| {
         crate::report::plots::pareto_scatter(
             p,
@@ -147,6 +300,7 @@ pub fn write_results(
             &par_f,
             &par_errors,
             reference.as_deref(),
+            knee_f.as_deref(),
         )
     })?;
     let hv: Vec<(f64, f64)> = state
@@ -164,12 +318,133 @@ pub fn write_results(
             true,
         )
     })?;
-    if let Some(model) = passive {
-        set.bytes("passive.json", passive_json(model).as_bytes())?;
+    if let Some(s) = &suspension {
+        set.bytes("passive.json", passive_json(s.model).as_bytes())?;
+        match s.confirmation {
+            Some(c) => set.bytes(CONFIRMATION_JSON, c.to_json_text().as_bytes())?,
+            None => set.remove(CONFIRMATION_JSON),
+        }
     }
     set.bytes(CHECKPOINT, checkpoint_json(state)?.as_bytes())?;
     set.remove(CHECKPOINT_PARTIAL);
     // The record last.
     set.bytes("run.json", run_json.as_bytes())?;
     Ok(set.commit()?)
+}
+
+/// The knee as run.json records it: its design, its values, its
+/// objectives and their changes against passive (and the reference's).
+pub fn knee_json(
+    knee: &Individual,
+    reference: &[f64],
+    designs: &RowDesigns,
+    confirmation: Option<&Confirmation>,
+) -> serde_json::Value {
+    let mut v = json!({
+        "design": designs.id(&knee.x),
+        "params": designs.params(&knee.x),
+        "objectives": OBJECTIVES.iter().zip(&knee.f).map(|(n, f)| (n.to_string(), json_number(*f))).collect::<serde_json::Map<_, _>>(),
+        "change_pct": OBJECTIVES.iter().zip(&knee.f).zip(reference)
+            .map(|((n, f), r)| (n.to_string(), change_pct(n, *f, *r).map(json_number).unwrap_or_default()))
+            .collect::<serde_json::Map<_, _>>(),
+    });
+    if let Some(p) = confirmation.and_then(|c| c.point(&knee.x)) {
+        v["reference"] = json!({
+            "objectives": OBJECTIVES.iter().map(|n| (n.to_string(), json_number(p.metric(n)))).collect::<serde_json::Map<_, _>>(),
+            "confirmed": p.confirmed(),
+            "within_tolerance": p.within_tolerance(),
+        });
+    }
+    v
+}
+
+/// A front's confirmation as run.json records it.
+pub fn confirmation_json(c: &Confirmation) -> serde_json::Value {
+    json!({
+        "backend": c.backend,
+        "points": c.points.len(),
+        "unconfirmed": c.unconfirmed(),
+        "within_tolerance": c.within_tolerance(),
+        "passive": c.passive.to_json(),
+    })
+}
+
+/// What `optimize` prints of a suspension front: the knee and the best
+/// point of each objective, each with its design, its objectives and their
+/// changes against passive and its values, then the reference's verdict on
+/// a GPU front.
+pub fn front_summary(
+    state: &crate::opt::nsga2::RunState,
+    model: &SuspensionModel,
+    confirmation: Option<&Confirmation>,
+) -> Vec<String> {
+    let pareto = pareto_set(&state.population);
+    let reference = &state.reference_point;
+    let designs = RowDesigns::of_model(model);
+    let describe = |i: &Individual| {
+        let changes: Vec<String> = OBJECTIVES
+            .iter()
+            .zip(&i.f)
+            .zip(reference)
+            .map(|((n, f), r)| {
+                format!(
+                    "{} {} ({f:.6})",
+                    short_name(n),
+                    change_pct(n, *f, *r)
+                        .map(|c| format!("{c:+.2} %"))
+                        .unwrap_or_else(|| "-".into())
+                )
+            })
+            .collect();
+        let confirmed = match confirmation.and_then(|c| c.point(&i.x)) {
+            Some(p) if !p.confirmed() => " [NOT confirmed by the reference]",
+            Some(p) if !p.within_tolerance().is_empty() => " [decided within tolerance]",
+            _ => "",
+        };
+        format!(
+            "design {}: {}; {}{confirmed}",
+            designs.id(&i.x),
+            changes.join(", "),
+            designs.params(&i.x)
+        )
+    };
+    let mut lines = Vec::new();
+    match front_knee(&pareto, reference, confirmation) {
+        Some(k) => lines.push(format!("knee:    {}", describe(pareto[k]))),
+        None => lines.push("knee:    none (no feasible point)".into()),
+    }
+    for (j, o) in OBJECTIVES.iter().enumerate() {
+        let best = pareto
+            .iter()
+            .filter(|i| i.feasible())
+            .min_by(|a, b| a.f[j].total_cmp(&b.f[j]));
+        if let Some(b) = best {
+            lines.push(format!(
+                "best {:<3} {}",
+                short_name(o),
+                describe(b)
+            ));
+        }
+    }
+    if let Some(c) = confirmation {
+        lines.push(format!(
+            "reference (cpu, f64): {} of {} front points confirmed, {} with a constraint decided within the cross-check's tolerance",
+            c.points.len() - c.unconfirmed(),
+            c.points.len(),
+            c.within_tolerance()
+        ));
+    }
+    lines
+}
+
+/// BA, RA, PA, SWS, DTL for the metrics that have a short name.
+pub fn short_name(metric: &str) -> &str {
+    match metric {
+        "body_acc_rms" => "BA",
+        "roll_acc_rms" => "RA",
+        "pitch_acc_rms" => "PA",
+        "sws_rms" => "SWS",
+        "dtl_rms" => "DTL",
+        other => other,
+    }
 }

@@ -81,7 +81,7 @@ pub fn write_simulation(out: &SimulationOutput, dir: &Path) -> Result<(), WriteE
         set.bytes("psd.csv", psd_csv(sp).as_bytes())?;
     }
     if let Some(mc) = &out.monte_carlo {
-        set.bytes("samples.csv", mc.samples_csv().as_bytes())?;
+        set.bytes("samples.csv", mc.samples_csv(&out.design_id).as_bytes())?;
     }
     if let Some(sp) = own {
         set.drawn("timeseries.png", |p| time_histories(out, p))?;

@@ -18,7 +18,9 @@
 //!   independent check of the full model.
 
 pub mod bench;
+pub mod confirm;
 pub mod crosscheck;
+pub mod design;
 pub mod ensemble;
 pub mod liu2023;
 pub mod montecarlo;

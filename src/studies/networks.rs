@@ -20,7 +20,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::config::Config;
-use crate::engine::batch::{BatchEvaluator, LaneResult};
+use crate::engine::batch::BatchEvaluator;
 use crate::files::write_atomic;
 use crate::hash::fnv1a;
 use crate::model::network::{canonical_key, network_id, Topology};
@@ -29,10 +29,9 @@ use crate::opt::nsga2::{Nsga2, RunState, Settings};
 use crate::opt::run::{
     checkpoint_json, io, load_checkpoint, resume_checkpoint, CHECKPOINT_PARTIAL,
 };
-use crate::opt::{Evaluated, OptError, Problem};
-use crate::studies::ensemble::LaneRequest;
+use crate::opt::{OptError, Problem};
 use crate::studies::montecarlo::MonteCarlo;
-use crate::studies::optimize::{SuspensionModel, SuspensionProblem};
+use crate::studies::optimize::{evaluate_together, SuspensionModel, SuspensionProblem};
 use crate::studies::scan::Shard;
 
 /// One network of a search.
@@ -135,6 +134,7 @@ pub struct SearchRecord {
 /// fingerprint a report reads).
 #[derive(Clone, Debug, Deserialize)]
 pub struct SearchIdentity {
+    pub config: Config,
     pub road_seed: u64,
     pub monte_carlo: MonteCarlo,
     pub backend: String,
@@ -190,57 +190,6 @@ pub fn island_dir(out: &Path, id: &str) -> PathBuf {
     out.join("networks").join(id)
 }
 
-/// Evaluates the decision vectors of several islands together: the k-th
-/// request of every island shares one backend call (they have the same
-/// configuration by construction; a request that does not is evaluated on
-/// its own).
-fn evaluate_together(
-    models: &[&SuspensionModel],
-    xs: &[Vec<Vec<f64>>],
-    backend: &mut dyn BatchEvaluator,
-) -> Result<Vec<Vec<Evaluated>>, OptError> {
-    let requests: Vec<Vec<LaneRequest>> = models
-        .iter()
-        .zip(xs)
-        .map(|(m, x)| m.lane_requests(x))
-        .collect::<Result<_, _>>()?;
-    let calls = requests.first().map(Vec::len).unwrap_or(0);
-    let mut results: Vec<Vec<Vec<LaneResult>>> = vec![Vec::with_capacity(calls); models.len()];
-    for k in 0..calls {
-        let config = &requests[0][k].config;
-        let (shared, alone): (Vec<usize>, Vec<usize>) = (0..models.len())
-            .partition(|&i| requests[i].len() == calls && requests[i][k].config == *config);
-        let lanes: Vec<_> = shared
-            .iter()
-            .flat_map(|&i| requests[i][k].lanes.iter().cloned())
-            .collect();
-        let mut out = backend.evaluate(config, &lanes)?.into_iter();
-        for &i in &shared {
-            results[i].push(out.by_ref().take(requests[i][k].lanes.len()).collect());
-        }
-        for i in alone {
-            if let Some(r) = requests[i].get(k) {
-                results[i].push(backend.evaluate(&r.config, &r.lanes)?);
-            }
-        }
-    }
-    models
-        .iter()
-        .zip(xs)
-        .zip(results)
-        .map(|((m, x), r)| {
-            let e = m.evaluations(x.len(), r)?;
-            if e.len() != x.len() {
-                return Err(OptError::EvaluationCount {
-                    returned: e.len(),
-                    points: x.len(),
-                });
-            }
-            Ok(e)
-        })
-        .collect()
-}
-
 /// A finished search (this shard's islands), its result files not yet
 /// written.
 pub struct SearchOutcome {
@@ -251,6 +200,31 @@ pub struct SearchOutcome {
     /// The search's record (not yet marked finished).
     pub record: SearchRecord,
     pub wall_time_s: f64,
+    /// Each island's front on the f64 reference, for a search on the GPU
+    /// ([`confirm_search`]); None for each island of a cpu search.
+    pub confirmations: Vec<Option<crate::studies::confirm::Confirmation>>,
+}
+
+/// Confirms every island's front (its feasible non-dominated set) on
+/// `reference`, the cpu backend, in shared batches.
+pub fn confirm_search(
+    outcome: &mut SearchOutcome,
+    reference: &mut dyn BatchEvaluator,
+) -> Result<(), OptError> {
+    let models: Vec<&SuspensionModel> = outcome.models.iter().collect();
+    let fronts: Vec<Vec<Vec<f64>>> = outcome
+        .states
+        .iter()
+        .map(|s| {
+            crate::opt::nsga2::pareto_set(&s.population)
+                .iter()
+                .map(|i| i.x.clone())
+                .collect()
+        })
+        .collect();
+    let c = crate::studies::confirm::confirm_fronts(&models, &fronts, reference)?;
+    outcome.confirmations = c.into_iter().map(Some).collect();
+    Ok(())
 }
 
 fn write_record(out: &Path, record: &SearchRecord) -> Result<(), OptError> {
@@ -333,7 +307,9 @@ pub fn run_search(
     write_record(&run.out, &record)?;
     start_fresh_islands(spec, &mut islands, &run.out, backend)?;
     evolve(spec, &mut islands, &mut record, &mut run, backend)?;
+    let confirmations = vec![None; islands.len()];
     Ok(SearchOutcome {
+        confirmations,
         networks: islands.iter().map(|i| i.net.clone()).collect(),
         states: islands
             .iter()

@@ -67,7 +67,22 @@ fn metric(m: &Metrics, name: &str) -> f64 {
 }
 
 /// Margin that turns the strict "<" constraints into "≤ −margin".
-const STRICT: f64 = 1e-9;
+pub const STRICT: f64 = 1e-9;
+
+/// The constraints of metrics `m` against the passive reference `p`
+/// (docs/model.md §7), in [`CONSTRAINTS`] order: g = m/p − 1, plus
+/// [`STRICT`] for the strict ones; feasible where every g ≤ 0. Relative to
+/// the passive value; a zero passive value (e.g. a flat road) falls back
+/// to an absolute comparison.
+pub fn constraint_values(m: &Metrics, p: &Metrics) -> Vec<f64> {
+    let rel = |v: f64, passive: f64| (v - passive) / passive.abs().max(1e-12);
+    CONSTRAINTS
+        .iter()
+        .map(|&(name, strict)| {
+            rel(metric(m, name), metric(p, name)) + if strict { STRICT } else { 0.0 }
+        })
+        .collect()
+}
 
 /// Everything that defines the suspension problem of one network except
 /// the backend that evaluates it: the configuration, network, road,
@@ -308,15 +323,7 @@ impl SuspensionModel {
             };
         }
         let m = &r.metrics;
-        // Relative to the passive value; a zero passive value (e.g. a flat
-        // road) falls back to an absolute comparison.
-        let rel = |v: f64, passive: f64| (v - passive) / passive.abs().max(1e-12);
-        let g = CONSTRAINTS
-            .iter()
-            .map(|&(name, strict)| {
-                rel(metric(m, name), metric(p, name)) + if strict { STRICT } else { 0.0 }
-            })
-            .collect();
+        let g = constraint_values(m, p);
         Evaluated {
             f: OBJECTIVES.iter().map(|n| metric(m, n)).collect(),
             g,
@@ -344,6 +351,7 @@ impl SuspensionModel {
             "maneuver": self.config.maneuver.kind.name(),
             "road_seed": self.road_seed,
             "backend": backend,
+            "config": self.config,
         });
         if let Some(mc) = &self.monte_carlo {
             c["monte_carlo"] = serde_json::json!(mc);
@@ -355,6 +363,89 @@ impl SuspensionModel {
     pub fn is_robust(&self) -> bool {
         self.monte_carlo.is_some()
     }
+
+    /// The Monte Carlo set of robust design (None: the one road).
+    pub fn monte_carlo(&self) -> Option<&MonteCarlo> {
+        self.monte_carlo.as_ref()
+    }
+
+    /// The Monte Carlo set the model's points are evaluated on: robust
+    /// design's, or the single road of `road_seed`.
+    pub fn evaluation_set(&self) -> MonteCarlo {
+        self.monte_carlo
+            .clone()
+            .unwrap_or_else(|| MonteCarlo::single(self.road_seed))
+    }
+
+    /// The same problem judged against another passive reference on
+    /// another backend (the f64 reference's, to confirm a GPU front).
+    pub fn with_reference(mut self, passive: Metrics, backend_name: &'static str) -> Self {
+        self.passive = passive;
+        self.backend_name = backend_name;
+        self
+    }
+
+    /// The parameters of a decision vector: the configuration's values
+    /// with the optimised ones set.
+    pub fn params_of(&self, x: &[f64]) -> crate::config::SuspensionParams {
+        self.lane(x, self.road_seed, &self.config.suspension).params
+    }
+
+    /// The optimised parameters, in decision-vector order.
+    pub fn setters(&self) -> &[&'static SuspensionParam] {
+        &self.setters
+    }
+}
+
+/// Evaluates the decision vectors of several models together: the k-th
+/// request of every model shares one backend call (the models of one
+/// search have the same configuration by construction; a request that
+/// does not is evaluated on its own).
+pub fn evaluate_together(
+    models: &[&SuspensionModel],
+    xs: &[Vec<Vec<f64>>],
+    backend: &mut dyn BatchEvaluator,
+) -> Result<Vec<Vec<Evaluated>>, OptError> {
+    let requests: Vec<Vec<LaneRequest>> = models
+        .iter()
+        .zip(xs)
+        .map(|(m, x)| m.lane_requests(x))
+        .collect::<Result<_, _>>()?;
+    let calls = requests.first().map(Vec::len).unwrap_or(0);
+    let mut results: Vec<Vec<Vec<LaneResult>>> = vec![Vec::with_capacity(calls); models.len()];
+    for k in 0..calls {
+        let config = &requests[0][k].config;
+        let (shared, alone): (Vec<usize>, Vec<usize>) = (0..models.len())
+            .partition(|&i| requests[i].len() == calls && requests[i][k].config == *config);
+        let lanes: Vec<_> = shared
+            .iter()
+            .flat_map(|&i| requests[i][k].lanes.iter().cloned())
+            .collect();
+        let mut out = backend.evaluate(config, &lanes)?.into_iter();
+        for &i in &shared {
+            results[i].push(out.by_ref().take(requests[i][k].lanes.len()).collect());
+        }
+        for i in alone {
+            if let Some(r) = requests[i].get(k) {
+                results[i].push(backend.evaluate(&r.config, &r.lanes)?);
+            }
+        }
+    }
+    models
+        .iter()
+        .zip(xs)
+        .zip(results)
+        .map(|((m, x), r)| {
+            let e = m.evaluations(x.len(), r)?;
+            if e.len() != x.len() {
+                return Err(OptError::EvaluationCount {
+                    returned: e.len(),
+                    points: x.len(),
+                });
+            }
+            Ok(e)
+        })
+        .collect()
 }
 
 impl SuspensionModel {

@@ -7,6 +7,7 @@ use std::time::Instant;
 use serde_json::{json, Value};
 
 use crate::config::{Config, SUSPENSION_PARAM_NAMES};
+use crate::model::suspension::SuspensionParam;
 use crate::engine::batch::BatchEvaluator;
 use crate::engine::batch::LaneResult;
 use crate::engine::cpu::{make_road, simulate_lane, RunOptions};
@@ -50,6 +51,30 @@ pub struct SimulationOutput {
     pub monte_carlo: Option<MonteCarloResult>,
     /// The same run with another topology (`--compare`), e.g. passive.
     pub compare: Option<Box<SimulationOutput>>,
+    /// Where the element values came from, for the header: "the
+    /// configuration's", "--params", "the design's", …
+    pub values_from: String,
+    /// The design id of the run ([`crate::studies::design`]): its network,
+    /// values and conditions.
+    pub design_id: String,
+    /// With `--design`: the re-run against the design's recorded values.
+    pub rerun: Option<crate::studies::design::RerunCheck>,
+}
+
+/// The design id of a run of `topology` at `config`'s values under the
+/// Monte Carlo set `mc`; `on_top` names the values set over each
+/// realisation's (a design's), the others follow the configuration.
+pub fn simulation_design_id(
+    config: &Config,
+    topology: &Topology,
+    mc: &MonteCarlo,
+    on_top: &[&'static SuspensionParam],
+) -> String {
+    let ids = crate::studies::design::DesignIds::new(&crate::studies::design::Conditions::new(
+        config, mc,
+    ));
+    let drawn = ids.drawn(&topology.network, on_top);
+    ids.id(&topology.network, &config.suspension, &drawn)
 }
 
 /// One topology and parameter set over the realisations of a Monte Carlo
@@ -66,17 +91,27 @@ pub struct MonteCarloResult {
     pub summaries: Vec<Summary>,
 }
 
-/// Evaluates one lane's topology and parameters on every realisation.
+/// Evaluates one lane's topology and parameters on every realisation:
+/// each realisation's suspension values (the configuration's, with any
+/// perturbed key drawn), with `on_top` set over them (a design's own
+/// values, as the row they came from set them).
 pub fn run_monte_carlo(
     config: &Config,
     topology: Arc<Topology>,
     mc: &MonteCarlo,
+    on_top: &[(&'static SuspensionParam, f64)],
     backend: &mut dyn BatchEvaluator,
 ) -> Result<MonteCarloResult, EnsembleError> {
-    let mut out = Ensemble::new(config, mc)?.evaluate(backend, 1, |_, road_seed, base| Lane {
-        topology: topology.clone(),
-        params: *base,
-        road_seed,
+    let mut out = Ensemble::new(config, mc)?.evaluate(backend, 1, |_, road_seed, base| {
+        let mut params = *base;
+        for (p, v) in on_top {
+            p.assign(&mut params, *v);
+        }
+        Lane {
+            topology: topology.clone(),
+            params,
+            road_seed,
+        }
     })?;
     let results = out.results.remove(0);
     Ok(MonteCarloResult {
@@ -112,12 +147,14 @@ impl MonteCarloResult {
         })
     }
 
-    /// samples.csv: one row per realisation.
-    pub fn samples_csv(&self) -> String {
+    /// samples.csv: one row per realisation, each with the design id of
+    /// the run (`design`).
+    pub fn samples_csv(&self, design: &str) -> String {
         let mut cols = vec!["realisation".to_string(), "road_seed".to_string()];
         cols.extend(self.mc.perturb.iter().map(|p| p.key.clone()));
         cols.extend(METRIC_NAMES.iter().map(|(n, _)| n.to_string()));
         cols.push("diverged".into());
+        cols.push("design".into());
         let mut s = cols.join(",") + "\n";
         for (r, res) in self.results.iter().enumerate() {
             let mut row = vec![
@@ -127,6 +164,7 @@ impl MonteCarloResult {
             row.extend(self.drawn[r].iter().map(|v| csv_number(*v)));
             row.extend(res.metrics.to_array().map(csv_number));
             row.push((res.diverged as u8).to_string());
+            row.push(design.to_string());
             s.push_str(&row.join(","));
             s.push('\n');
         }
@@ -164,6 +202,9 @@ pub fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, Engine
         config_file: None,
         monte_carlo: None,
         compare: None,
+        values_from: String::new(),
+        design_id: String::new(),
+        rerun: None,
     })
 }
 
@@ -220,6 +261,9 @@ pub fn run_simulation_gpu(
         config_file: None,
         monte_carlo: None,
         compare: None,
+        values_from: String::new(),
+        design_id: String::new(),
+        rerun: None,
     })
 }
 
@@ -234,8 +278,9 @@ fn fixed(v: f64) -> String {
 }
 
 impl SimulationOutput {
-    /// The JSON report (the `simulate --json` contract plus context fields).
-    pub fn to_json(&self) -> Value {
+    /// Every suspension value of the run (`Kf` … `br`, and the network's
+    /// indexed ones), as `params` of the JSON holds them.
+    fn params_json(&self) -> Value {
         let cfg = &self.request.config;
         let mut params = serde_json::Map::new();
         for name in SUSPENSION_PARAM_NAMES {
@@ -250,6 +295,22 @@ impl SimulationOutput {
                 params.insert(p.name.to_string(), json_number(p.value(&cfg.suspension)));
             }
         }
+        Value::Object(params)
+    }
+
+    /// The network's own values, as `--params` takes them.
+    pub fn values_text(&self) -> String {
+        let v = crate::studies::design::network_values(
+            &self.request.topology.network,
+            &self.request.config.suspension,
+        );
+        crate::studies::design::params_text(v.iter().map(|(n, v)| (n.as_str(), *v)))
+    }
+
+    /// The JSON report (the `simulate --json` contract plus context fields).
+    pub fn to_json(&self) -> Value {
+        let cfg = &self.request.config;
+        let params = self.params_json();
         let mut v = json!({
             "topology": self.request.topology.name,
             "expression": self.request.topology.expression,
@@ -264,6 +325,9 @@ impl SimulationOutput {
             "dt": cfg.integrator.dt,
             "duration": cfg.maneuver.duration(),
             "params": params,
+            "values": self.values_text(),
+            "values_from": self.values_from,
+            "design": self.design_id,
             "metrics": self.result.metrics.to_json(),
             "diverged": self.result.diverged,
             "diverged_at_s": self.result.diverged_at_s,
@@ -275,10 +339,17 @@ impl SimulationOutput {
         if let Some(mc) = &self.monte_carlo {
             v["monte_carlo"] = mc.to_json();
         }
+        if let Some(r) = &self.rerun {
+            v["design_check"] = r.to_json();
+        }
         if let Some(c) = &self.compare {
             v["compare"] = json!({
                 "topology": c.request.topology.name,
                 "expression": c.request.topology.expression,
+                "params": c.params_json(),
+                "values": c.values_text(),
+                "values_from": c.values_from,
+                "design": c.design_id,
                 "metrics": c.result.metrics.to_json(),
                 "diverged": c.result.diverged,
                 "monte_carlo": c.monte_carlo.as_ref().map(|m| m.to_json()),
@@ -304,6 +375,21 @@ impl SimulationOutput {
         ));
         if let Some(f) = &self.config_file {
             s.push_str(&format!("config: {f}\n"));
+        }
+        s.push_str(&format!(
+            "values: {} ({}); design {}\n",
+            self.values_text(),
+            self.values_from,
+            self.design_id
+        ));
+        if let Some(c) = &self.compare {
+            s.push_str(&format!(
+                "compare: {} ({}) at {} ({})\n",
+                c.request.topology.name,
+                c.request.topology.expression,
+                c.values_text(),
+                c.values_from
+            ));
         }
         let differs = cfg.differences_from_default();
         if !differs.is_empty() {
@@ -375,6 +461,9 @@ impl SimulationOutput {
                     fixed(sm.ci95_high)
                 ));
             }
+        }
+        if let Some(r) = &self.rerun {
+            s.push_str(&r.table());
         }
         s.push_str(&format!("wall time {:.3} s\n", self.wall_time_s));
         s

@@ -77,6 +77,33 @@ pub fn canonical_key(n: &Network) -> String {
     canon(&n.normalised()).key
 }
 
+/// The canonical key of a network whose elements carry labels (a
+/// design's values): the network normalised, every element written as
+/// `label(symbol)`, every group's members sorted by their text and every
+/// nested group in parentheses. Two networks that differ only in the order
+/// of a group's members, in their nesting of same-kind groups or in the
+/// names of their symbols (`k1` for `k`) have equal keys when their
+/// labels agree element by element.
+pub fn labelled_key(n: &Network, label: &dyn Fn(Symbol) -> String) -> String {
+    fn walk(n: &Network, label: &dyn Fn(Symbol) -> String) -> String {
+        let (members, join) = match n {
+            Network::Element(s) => return label(*s),
+            Network::Series(m) => (m, " - "),
+            Network::Parallel(m) => (m, " | "),
+        };
+        let mut keys: Vec<String> = members
+            .iter()
+            .map(|c| match c {
+                Network::Element(_) => walk(c, label),
+                _ => format!("({})", walk(c, label)),
+            })
+            .collect();
+        keys.sort();
+        keys.join(join)
+    }
+    walk(&n.normalised(), label)
+}
+
 /// FNV-1a 64 of a key, as 12 lowercase hex digits (the top 48 bits).
 pub(super) fn id_of(key: &str) -> String {
     format!("{:016x}", crate::hash::fnv1a(key))[..12].to_string()

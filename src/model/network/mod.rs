@@ -63,7 +63,7 @@ mod realisation;
 mod roots;
 
 pub use admittance::*;
-pub use canonical::{canonical_key, network_id, preset_of};
+pub use canonical::{canonical_key, labelled_key, network_id, preset_of};
 pub use enumerate::*;
 pub use parser::*;
 use poly::*;

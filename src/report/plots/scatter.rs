@@ -11,8 +11,9 @@ use super::{coord, ensure_font, err, range_of, ticked_chart, AxisTicks, Grid};
 /// Pairwise objective scatter: every pair (i < j) in its own panel; the
 /// population in grey, the Pareto set in red (with 95 % error bars where
 /// `pareto_errors` gives their half-widths, one per point), the reference
-/// (passive) point as a black cross; `names` carry their units. The legend
-/// has a strip of its own below the title.
+/// (passive) point as a black cross, the knee (`knee`) ringed; `names`
+/// carry their units. The legend has a strip of its own below the title.
+#[allow(clippy::too_many_arguments)]
 pub fn pareto_scatter(
     path: &Path,
     title: &str,
@@ -21,6 +22,7 @@ pub fn pareto_scatter(
     pareto: &[Vec<f64>],
     pareto_errors: &[Vec<f64>],
     reference: Option<&[f64]>,
+    knee: Option<&[f64]>,
 ) -> Result<(), String> {
     let groups = [
         PointGroup {
@@ -41,8 +43,13 @@ pub fn pareto_scatter(
             errors: pareto_errors.to_vec(),
         },
     ];
-    grouped_scatter(path, title, names, &groups, reference)
+    // A group with no point has no legend entry: nothing of it is drawn.
+    let groups: Vec<PointGroup> = groups.into_iter().filter(|g| !g.points.is_empty()).collect();
+    grouped_scatter(path, title, names, &groups, reference, knee)
 }
+
+/// The legend's name of the ringed point.
+pub const KNEE_LABEL: &str = "knee (the recommended compromise)";
 
 /// Points of one colour in a [`grouped_scatter`].
 pub struct PointGroup {
@@ -56,14 +63,16 @@ pub struct PointGroup {
 
 /// Pairwise scatter of point groups: every pair of coordinates (i < j) in
 /// its own panel, the groups drawn in order (later ones on top), the
-/// reference point as a black cross, the legend in strips of its own below
-/// the title (as many rows as the labels need).
+/// reference point as a black cross, the knee ringed in black on top, the
+/// legend in strips of its own below the title (as many rows as the labels
+/// need).
 pub fn grouped_scatter(
     path: &Path,
     title: &str,
     names: &[String],
     groups: &[PointGroup],
     reference: Option<&[f64]>,
+    knee: Option<&[f64]>,
 ) -> Result<(), String> {
     ensure_font();
     let m = names.len();
@@ -79,6 +88,9 @@ pub fn grouped_scatter(
     if reference.is_some() {
         entries.push(("passive".into(), BLACK, true));
     }
+    if knee.is_some() {
+        entries.push((KNEE_LABEL.into(), BLACK, false));
+    }
     let rows = legend_rows(&entries, width);
     let strip = 12 + 22 * rows.len() as u32;
     let root = BitMapBackend::new(path, (width, 546 + strip)).into_drawing_area();
@@ -88,13 +100,13 @@ pub fn grouped_scatter(
     draw_legend_rows(&legend, &rows)?;
     let areas = body.split_evenly((1, panels));
     for (area, &pair) in areas.iter().zip(&pairs) {
-        scatter_panel(area, names, groups, reference, pair)?;
+        scatter_panel(area, names, groups, reference, knee, pair)?;
     }
     root.present().map_err(err)
 }
 
 /// A legend entry placed at its x: label, colour, a cross (the reference)
-/// or a dot.
+/// or a dot (a ring for the knee).
 type Placed = (i32, (String, RGBColor, bool));
 
 /// Legend rows: entries side by side until the width is used.
@@ -125,6 +137,10 @@ fn draw_legend_rows(
                 legend
                     .draw(&Cross::new((x + 5, y), 6, color.stroke_width(2)))
                     .map_err(err)?;
+            } else if label == KNEE_LABEL {
+                legend
+                    .draw(&Circle::new((x + 5, y), 7, color.stroke_width(2)))
+                    .map_err(err)?;
             } else {
                 legend
                     .draw(&Circle::new((x + 5, y), 4, color.filled()))
@@ -139,12 +155,13 @@ fn draw_legend_rows(
 }
 
 /// The panel of coordinates (i, j): every group's points with their error
-/// bars, then the reference's cross.
+/// bars, then the reference's cross and the knee's ring.
 fn scatter_panel(
     area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
     names: &[String],
     groups: &[PointGroup],
     reference: Option<&[f64]>,
+    knee: Option<&[f64]>,
     (i, j): (usize, usize),
 ) -> Result<(), String> {
     let all = || {
@@ -153,6 +170,7 @@ fn scatter_panel(
             .flat_map(|g| g.points.iter())
             .map(|p| p.as_slice())
             .chain(reference)
+            .chain(knee)
     };
     // The error bars' ends too.
     let ends = |c: usize| {
@@ -202,6 +220,14 @@ fn scatter_panel(
                 7,
                 BLACK.stroke_width(2),
             )))
+            .map_err(err)?;
+    }
+    if let Some(k) = knee {
+        chart
+            .draw_series([
+                Circle::new((k[i], k[j]), 9, BLACK.stroke_width(2)),
+                Circle::new((k[i], k[j]), 4, BLACK.filled()),
+            ])
             .map_err(err)?;
     }
     Ok(())

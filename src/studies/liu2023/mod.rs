@@ -37,7 +37,7 @@ pub use paper::Optimum;
 pub use tables::{FishhookRow, QuarterCarRow, SpectrumRow, Table4Row, Verdict, FISHHOOK_METRICS};
 
 /// `configs/liu2023.toml`: the paper's conditions as far as it states them.
-pub const LIU2023_TOML: &str = include_str!("../../../configs/liu2023.toml");
+pub const LIU2023_TOML: &str = crate::config::BUILTIN_CONFIGS[0].toml;
 
 /// The band of the paper's PSD claim, Hz (bins with lo ≤ f ≤ hi).
 pub const PSD_BAND_HZ: (f64, f64) = (0.4, 4.0);

@@ -38,6 +38,7 @@ use crate::hash::Fnv1a;
 use crate::model::network::Topology;
 use crate::model::suspension::{suspension_param, SuspensionParam};
 use crate::studies::ensemble::{summarise, Ensemble, EnsembleError};
+use crate::studies::design::{Conditions, DesignIds};
 use crate::studies::montecarlo::MonteCarlo;
 
 mod merge;
@@ -231,6 +232,9 @@ impl ScanSpec {
             "monte_carlo": self.mc,
             "backend": backend,
             "version": env!("CARGO_PKG_VERSION"),
+            // The files' form: a scan of other columns is another scan.
+            "header": self.header(),
+            "samples_header": self.samples_header(),
         })
     }
 
@@ -251,6 +255,7 @@ impl ScanSpec {
             cols.push("realisations".into());
         }
         cols.push("diverged".into());
+        cols.push("design".into());
         cols.join(",")
     }
 
@@ -266,7 +271,52 @@ impl ScanSpec {
         cols.extend(self.mc.perturb.iter().map(|p| p.key.clone()));
         cols.extend(METRIC_NAMES.iter().map(|(n, _)| n.to_string()));
         cols.push("diverged".into());
+        cols.push("design".into());
         Some(cols.join(","))
+    }
+
+    /// The design ids of the scan's points: their network at the
+    /// configuration's values with the point's on top, under the scan's
+    /// conditions.
+    pub fn designs(&self) -> ScanDesigns {
+        let ids = DesignIds::new(&Conditions::new(&self.config, &self.mc));
+        let setters: Vec<&'static SuspensionParam> = self
+            .points
+            .columns()
+            .iter()
+            .map(|c| suspension_param(c).expect("checked when parsed"))
+            .collect();
+        let drawn = self
+            .topologies
+            .iter()
+            .map(|t| ids.drawn(&t.network, &setters))
+            .collect();
+        ScanDesigns {
+            ids,
+            setters,
+            drawn,
+        }
+    }
+}
+
+/// The design ids of a scan's points ([`ScanSpec::designs`]).
+pub struct ScanDesigns {
+    ids: DesignIds,
+    setters: Vec<&'static SuspensionParam>,
+    /// Per topology, the values its realisations draw.
+    drawn: Vec<Vec<String>>,
+}
+
+impl ScanDesigns {
+    /// The id of point p.
+    pub fn id(&self, spec: &ScanSpec, p: u64) -> String {
+        let g = spec.points.len();
+        let t = (p / g) as usize;
+        let mut params = spec.config.suspension;
+        for (param, v) in self.setters.iter().zip(spec.points.values(p % g)) {
+            param.assign(&mut params, v);
+        }
+        self.ids.id(&spec.topologies[t].network, &params, &self.drawn[t])
     }
 }
 
@@ -321,10 +371,12 @@ impl ChunkResults {
     pub fn rows(&self, spec: &ScanSpec) -> (String, String) {
         let g = spec.points.len();
         let statistical = spec.mc.is_statistical();
+        let designs = spec.designs();
         let mut scan = String::new();
         let mut samples = String::new();
         for (j, per_real) in self.results.iter().enumerate() {
             let p = self.first + j as u64;
+            let design = designs.id(spec, p);
             let mut lead = vec![csv_text(&spec.topologies[(p / g) as usize].name)];
             lead.extend(spec.points.values(p % g).into_iter().map(csv_number));
             let mut cols = lead.clone();
@@ -342,6 +394,7 @@ impl ChunkResults {
                     row.extend(self.drawn[r].iter().map(|v| csv_number(*v)));
                     row.extend(res.metrics.to_array().map(csv_number));
                     row.push((res.diverged as u8).to_string());
+                    row.push(design.clone());
                     samples.push_str(&row.join(","));
                     samples.push('\n');
                 }
@@ -350,6 +403,7 @@ impl ChunkResults {
                 cols.extend(res.metrics.to_array().map(csv_number));
                 cols.push((res.diverged as u8).to_string());
             }
+            cols.push(design);
             scan.push_str(&cols.join(","));
             scan.push('\n');
         }

@@ -1,0 +1,61 @@
+//! `isdlab design DIR`: the designs of a result directory, one of them in
+//! full, and its design file.
+
+use isdlab::report::design::{front_listing, ResultDir};
+
+use super::args::DesignArgs;
+use super::failure::Failure;
+
+pub fn design(args: DesignArgs) -> Result<(), Failure> {
+    let dir = ResultDir::open(&args.dir).map_err(Failure::input)?;
+    let picked = match (&args.id, args.knee) {
+        (Some(id), _) => Some(dir.find(id).map_err(Failure::input)?),
+        (None, true) => Some(dir.knee().map_err(Failure::input)?),
+        (None, false) => None,
+    };
+    let Some(d) = picked else {
+        if args.out.is_some() {
+            return Err(Failure::input(
+                "--out writes one design: give --id ID or --knee",
+            ));
+        }
+        let (front, knee) = dir.front().map_err(Failure::input)?;
+        if args.json {
+            let v = serde_json::json!({
+                "directory": args.dir.display().to_string(),
+                "kind": dir.kind.name(),
+                "knee": knee.map(|k| front[k].id.clone()),
+                "designs": front.iter().map(|d| d.to_json()).collect::<Vec<_>>(),
+            });
+            println!("{v}");
+        } else {
+            print!("{}", front_listing(&front, knee));
+        }
+        return Ok(());
+    };
+    if let Some(out) = &args.out {
+        let text = d.to_toml()?;
+        isdlab::files::write_atomic(out, text.as_bytes()).map_err(|e| Failure {
+            code: 1,
+            message: format!("writing {}: {e}", out.display()),
+        })?;
+    }
+    if args.json {
+        println!("{}", d.to_json());
+    } else {
+        print!("{}", d.table());
+        match &args.out {
+            Some(out) => println!(
+                "wrote {}; re-run it: isdlab simulate --design {}",
+                out.display(),
+                out.display()
+            ),
+            None => println!(
+                "write it as a design file: isdlab design {} --id {} --out FILE.toml",
+                args.dir.display(),
+                d.id
+            ),
+        }
+    }
+    Ok(())
+}
