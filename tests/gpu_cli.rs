@@ -9,13 +9,7 @@ use serde_json::Value;
 
 /// Runs a GPU command; None (skipped) when there is no adapter outside CI.
 fn gpu_json(args: &[&str]) -> Option<Value> {
-    let (code, stdout, stderr) = isdlab(args);
-    if code != 0 && stderr.contains("no GPU adapter") {
-        assert!(!under_ci(), "CI: no GPU adapter: {stderr}");
-        eprintln!("SKIPPED (no GPU adapter): {stderr}");
-        return None;
-    }
-    assert_eq!(code, 0, "isdlab {args:?}: {stderr}");
+    let stdout = common::gpu_run(args)?;
     Some(serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}")))
 }
 

@@ -564,7 +564,11 @@ fn robust_islands_give_the_bytes_of_separate_robust_runs() {
             let island = dir.join("networks").join(&row["id"]);
             let header = std::fs::read_to_string(island.join("pareto.csv")).unwrap();
             assert!(
-                header.lines().next().unwrap().contains("sws_rms_sd,design,params"),
+                header
+                    .lines()
+                    .next()
+                    .unwrap()
+                    .contains("sws_rms_sd,design,params"),
                 "{header}"
             );
         }

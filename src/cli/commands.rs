@@ -75,12 +75,14 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         )),
         None => None,
     };
+    // The conditions of the run, before --compare-params changes the base.
+    let conditions_config = base.clone();
     let compare_from = match &args.compare_params {
         Some(p) => {
             for (name, value) in parse_assignments(p, "--compare-params")? {
-                base.suspension.set(&name, value).map_err(|e| {
-                    Failure::input(format!("--compare-params: {e}"))
-                })?;
+                base.suspension
+                    .set(&name, value)
+                    .map_err(|e| Failure::input(format!("--compare-params: {e}")))?;
             }
             "--compare-params on the configuration's values"
         }
@@ -111,7 +113,16 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         record_every: args.out.as_ref().map(|_| args.every),
     };
     let lanes_hint = if mc.is_statistical() { mc.roads } else { 1 };
-    let mut backend = open(backend_name, None, lanes_hint)?;
+    let mut backend = open(backend_name, None, lanes_hint).map_err(|f| match &design {
+        Some(d) if args.run.backend.is_none() => Failure {
+            message: format!(
+                "{} (the design's row came from the {} backend; --backend cpu re-runs it on the reference)",
+                f.message, d.backend
+            ),
+            ..f
+        },
+        _ => f,
+    })?;
     let run = |req: SimulationRequest,
                on_top: &[(&'static isdlab::model::suspension::SuspensionParam, f64)],
                backend: &mut Backend|
@@ -139,7 +150,11 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         .config
         .as_ref()
         .map(|p| isdlab::config::ConfigSource::of(p).describe())
-        .or_else(|| args.design.as_ref().map(|p| format!("{} (a design file)", p.display())));
+        .or_else(|| {
+            args.design
+                .as_ref()
+                .map(|p| format!("{} (a design file)", p.display()))
+        });
     out.values_from = values_from;
     out.design_id = simulation_design_id(
         &out.request.config,
@@ -158,7 +173,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
             d,
             &path.display().to_string(),
             &rerun,
-            &Conditions::new(&base_without_compare(d, &overrides)?, &mc),
+            &Conditions::new(&conditions_config, &mc),
             out.backend,
         ));
     }
@@ -172,8 +187,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         };
         let mut o = run(other, &[], &mut backend)?;
         o.values_from = compare_from.to_string();
-        o.design_id =
-            simulation_design_id(&o.request.config, &o.request.topology, &mc, &[]);
+        o.design_id = simulation_design_id(&o.request.config, &o.request.topology, &mc, &[]);
         out.compare = Some(Box::new(o));
     }
     if let Some(dir) = &args.out {
@@ -192,16 +206,6 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
-}
-
-/// A design's conditions under the run flags given with it.
-fn base_without_compare(
-    d: &isdlab::studies::design::Design,
-    overrides: &Overrides,
-) -> Result<Config, Failure> {
-    let mut b = d.conditions.config.clone();
-    overrides.apply(&mut b)?;
-    Ok(b)
 }
 
 pub fn topology(args: TopologyArgs) -> Result<(), Failure> {
@@ -481,8 +485,16 @@ pub fn config(args: ConfigArgs) -> Result<(), Failure> {
         })
     };
     let text = if args.list {
-        let width = BUILTIN_CONFIGS.iter().map(|b| b.name.len()).max().unwrap_or(7).max(7);
-        let mut t = format!("{:<width$}  the built-in defaults (isdlab config)\n", "default");
+        let width = BUILTIN_CONFIGS
+            .iter()
+            .map(|b| b.name.len())
+            .max()
+            .unwrap_or(7)
+            .max(7);
+        let mut t = format!(
+            "{:<width$}  the built-in defaults (isdlab config)\n",
+            "default"
+        );
         for b in &BUILTIN_CONFIGS {
             t.push_str(&format!("{:<width$}  {}\n", b.name, b.about));
         }

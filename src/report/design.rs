@@ -131,7 +131,12 @@ impl ResultDir {
             let passive = Named(
                 METRIC_NAMES
                     .iter()
-                    .map(|(n, _)| (n.to_string(), r.passive.get(*n).copied().flatten().unwrap_or(f64::NAN)))
+                    .map(|(n, _)| {
+                        (
+                            n.to_string(),
+                            r.passive.get(*n).copied().flatten().unwrap_or(f64::NAN),
+                        )
+                    })
                     .collect(),
             );
             return Ok(ResultDir {
@@ -168,26 +173,15 @@ impl ResultDir {
         };
         let conditions = Conditions::new(&config, &mc);
         let backend = backend_of(context);
-        match context["kind"].as_str() {
+        let (kind, passive, reference_passive, networks) = match context["kind"].as_str() {
             Some("suspension") => {
                 let passive = named_of_json(&read_json(&dir.join("passive.json"))?["metrics"]);
                 let reference_passive = run
                     .get("confirmation")
                     .map(|c| named_of_json(&c["passive"]));
-                let name = context["topology"].as_str().unwrap_or_default().to_string();
-                let expression = context["expression"].as_str().unwrap_or_default().to_string();
-                Ok(ResultDir {
-                    kind: Kind::Optimize,
-                    dir: dir.to_path_buf(),
-                    label,
-                    conditions,
-                    backend,
-                    passive,
-                    reference_passive,
-                    networks: vec![(String::new(), name, expression)],
-                    topologies: Vec::new(),
-                    columns: Vec::new(),
-                })
+                let s = |k: &str| context[k].as_str().unwrap_or_default().to_string();
+                let network = (String::new(), s("topology"), s("expression"));
+                (Kind::Optimize, passive, reference_passive, vec![network])
             }
             Some("network-search") => {
                 let passive = named_of_json(&context["passive"]);
@@ -204,24 +198,27 @@ impl ResultDir {
                             .collect()
                     })
                     .unwrap_or_default();
-                Ok(ResultDir {
-                    kind: Kind::Search,
-                    dir: dir.to_path_buf(),
-                    label,
-                    conditions,
-                    backend,
-                    passive,
-                    reference_passive,
-                    networks,
-                    topologies: Vec::new(),
-                    columns: Vec::new(),
-                })
+                (Kind::Search, passive, reference_passive, networks)
             }
-            _ => Err(format!(
-                "{}: a benchmark's run (--problem) has no designs",
-                run_path.display()
-            )),
-        }
+            _ => {
+                return Err(format!(
+                    "{}: a benchmark's run (--problem) has no designs",
+                    run_path.display()
+                ))
+            }
+        };
+        Ok(ResultDir {
+            kind,
+            dir: dir.to_path_buf(),
+            label,
+            conditions,
+            backend,
+            passive,
+            reference_passive,
+            networks,
+            topologies: Vec::new(),
+            columns: Vec::new(),
+        })
     }
 
     /// The front's designs (an optimisation's pareto.csv, a search's
@@ -280,10 +277,17 @@ impl ResultDir {
                 }
                 Ok(d)
             }
-            (0, _) | (_, None) => Err(format!("--id {prefix}: no design of {} has that id", self.label)),
+            (0, _) | (_, None) => Err(format!(
+                "--id {prefix}: no design of {} has that id",
+                self.label
+            )),
             (n, _) => Err(format!(
                 "--id {prefix}: {n} designs begin so ({}); give more digits",
-                ids.iter().take(5).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                ids.iter()
+                    .take(5)
+                    .map(|s| s.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )),
         }
     }
@@ -365,7 +369,8 @@ impl ResultDir {
         f: &mut dyn FnMut(&Row, u64) -> Result<bool, String>,
     ) -> Result<(), String> {
         let path = self.dir.join(file);
-        crate::files::check_input_file(&path, u64::MAX).map_err(|e| format!("{}: {e}", path.display()))?;
+        crate::files::check_input_file(&path, u64::MAX)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
         let reader = std::io::BufReader::new(
             std::fs::File::open(&path).map_err(|e| format!("{}: {e}", path.display()))?,
         );
@@ -405,15 +410,25 @@ impl ResultDir {
     /// The values a row sets on top of the configuration's: an
     /// optimisation's variables, a search's `parameters`, a scan's varied
     /// columns.
-    fn on_top(&self, file: &str, row: &Row, network: &Network) -> Result<Vec<(&'static SuspensionParam, f64)>, String> {
+    fn on_top(
+        &self,
+        file: &str,
+        row: &Row,
+        network: &Network,
+    ) -> Result<Vec<(&'static SuspensionParam, f64)>, String> {
         let bad = |m: String| format!("{file}: {m}");
         match self.kind {
             Kind::Scan => self
                 .columns
                 .iter()
                 .map(|c| {
-                    let p = suspension_param(c).ok_or_else(|| bad(format!("unknown column {c}")))?;
-                    Ok((p, row.number(c).ok_or_else(|| bad(format!("no value of {c}")))?))
+                    let p =
+                        suspension_param(c).ok_or_else(|| bad(format!("unknown column {c}")))?;
+                    Ok((
+                        p,
+                        row.number(c)
+                            .ok_or_else(|| bad(format!("no value of {c}")))?,
+                    ))
                 })
                 .collect(),
             Kind::Search if !file.starts_with("networks/") => {
@@ -421,8 +436,11 @@ impl ResultDir {
                 text.split(',')
                     .filter(|p| !p.is_empty())
                     .map(|p| {
-                        let (n, v) = p.split_once('=').ok_or_else(|| bad(format!("parameters '{text}'")))?;
-                        let param = suspension_param(n).ok_or_else(|| bad(format!("unknown parameter {n}")))?;
+                        let (n, v) = p
+                            .split_once('=')
+                            .ok_or_else(|| bad(format!("parameters '{text}'")))?;
+                        let param = suspension_param(n)
+                            .ok_or_else(|| bad(format!("unknown parameter {n}")))?;
                         let v: f64 = v.parse().map_err(|_| bad(format!("parameters '{text}'")))?;
                         Ok((param, v))
                     })
@@ -430,7 +448,13 @@ impl ResultDir {
             }
             _ => crate::model::suspension::network_params(network)
                 .into_iter()
-                .map(|p| Ok((p, row.number(p.name).ok_or_else(|| bad(format!("no value of {}", p.name)))?)))
+                .map(|p| {
+                    Ok((
+                        p,
+                        row.number(p.name)
+                            .ok_or_else(|| bad(format!("no value of {}", p.name)))?,
+                    ))
+                })
                 .collect(),
         }
     }
@@ -460,8 +484,13 @@ impl ResultDir {
             METRIC_NAMES
                 .iter()
                 .filter_map(|(n, _)| {
-                    let col = if statistical { format!("{n}_mean") } else { n.to_string() };
-                    row.has(&col).then(|| (n.to_string(), row.number(&col).unwrap_or(f64::NAN)))
+                    let col = if statistical {
+                        format!("{n}_mean")
+                    } else {
+                        n.to_string()
+                    };
+                    row.has(&col)
+                        .then(|| (n.to_string(), row.number(&col).unwrap_or(f64::NAN)))
                 })
                 .collect(),
         );
@@ -487,7 +516,12 @@ impl ResultDir {
                 metrics: Named(
                     names
                         .iter()
-                        .map(|n| (n.to_string(), row.number(&format!("ref_{n}")).unwrap_or(f64::NAN)))
+                        .map(|n| {
+                            (
+                                n.to_string(),
+                                row.number(&format!("ref_{n}")).unwrap_or(f64::NAN),
+                            )
+                        })
                         .collect(),
                 ),
                 passive: self.reference_passive.clone().unwrap_or_default(),
@@ -522,7 +556,9 @@ impl ResultDir {
     /// scan's passive reference (NaN metrics: infinite).
     fn scan_cv(&self, metrics: &Named) -> f64 {
         let m = |n: &Named| {
-            Metrics::from_array(std::array::from_fn(|k| n.get(METRIC_NAMES[k].0).unwrap_or(f64::NAN)))
+            Metrics::from_array(std::array::from_fn(|k| {
+                n.get(METRIC_NAMES[k].0).unwrap_or(f64::NAN)
+            }))
         };
         crate::opt::Evaluated {
             f: Vec::new(),
@@ -536,7 +572,13 @@ impl ResultDir {
     /// objectives, in row order; the knee among them.
     fn scan_front(&self) -> Result<(Vec<Design>, Option<usize>), String> {
         let statistical = self.conditions.mc.is_statistical();
-        let col = |n: &str| if statistical { format!("{n}_mean") } else { n.to_string() };
+        let col = |n: &str| {
+            if statistical {
+                format!("{n}_mean")
+            } else {
+                n.to_string()
+            }
+        };
         let passive = Metrics::from_array(std::array::from_fn(|k| {
             self.passive.get(METRIC_NAMES[k].0).unwrap_or(f64::NAN)
         }));
@@ -554,7 +596,10 @@ impl ResultDir {
             if !g.iter().all(|g| *g <= 0.0) {
                 return Ok(true);
             }
-            let f: Vec<f64> = OBJECTIVES.iter().map(|o| m.get(o).unwrap_or(f64::NAN)).collect();
+            let f: Vec<f64> = OBJECTIVES
+                .iter()
+                .map(|o| m.get(o).unwrap_or(f64::NAN))
+                .collect();
             if front.iter().any(|(_, q, _)| dominates(q, &f) || *q == f) {
                 return Ok(true);
             }
@@ -562,8 +607,14 @@ impl ResultDir {
             front.push((k, f, row.fields.clone()));
             Ok(true)
         })?;
-        let reference: Vec<f64> = OBJECTIVES.iter().map(|o| passive.get(o).unwrap_or(f64::NAN)).collect();
-        let knee = crate::studies::design::knee(front.iter().map(|(_, f, _)| (f.as_slice(), true)), &reference);
+        let reference: Vec<f64> = OBJECTIVES
+            .iter()
+            .map(|o| passive.get(o).unwrap_or(f64::NAN))
+            .collect();
+        let knee = crate::studies::design::knee(
+            front.iter().map(|(_, f, _)| (f.as_slice(), true)),
+            &reference,
+        );
         let designs = front
             .iter()
             .enumerate()
@@ -645,7 +696,10 @@ pub fn front_listing(designs: &[Design], knee: Option<usize>) -> String {
             ch("dtl_rms"),
             ch("sws_rms"),
             d.expression,
-            d.preset.as_ref().map(|p| format!(" ({p})")).unwrap_or_default(),
+            d.preset
+                .as_ref()
+                .map(|p| format!(" ({p})"))
+                .unwrap_or_default(),
             d.params_text()
         ));
     }

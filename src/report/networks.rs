@@ -21,12 +21,12 @@ use crate::opt::nsga2::{dominates, pareto_set, Individual, RunState};
 use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::OptError;
 use crate::report::optimize::{
-    design_columns, front_knee, knee_json, reference_fields, short_name, RowDesigns,
+    design_columns, front_knee, knee_json, objective_changes, reference_fields, RowDesigns,
     SuspensionReport,
 };
-use crate::studies::confirm::{ConfirmedPoint, Confirmation};
-use crate::studies::design::change_pct;
 use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
+use crate::studies::confirm::{Confirmation, ConfirmedPoint};
+use crate::studies::design::change_pct;
 use crate::studies::networks::{island_dir, SearchNetwork, SearchOutcome, SearchRecord};
 use crate::studies::optimize::{
     objective_labels, SuspensionProblem, EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS,
@@ -94,13 +94,16 @@ pub fn island_designs(
     let identity = record.identity()?;
     nets.iter()
         .map(|n| {
-            let network = crate::model::network::parse(&n.expression).map_err(|e| {
-                OptError::Checkpoint {
+            let network =
+                crate::model::network::parse(&n.expression).map_err(|e| OptError::Checkpoint {
                     path: "search.json".into(),
                     message: format!("network {}: {e}", n.id),
-                }
-            })?;
-            Ok(RowDesigns::new(&network, &identity.config, &identity.monte_carlo))
+                })?;
+            Ok(RowDesigns::new(
+                &network,
+                &identity.config,
+                &identity.monte_carlo,
+            ))
         })
         .collect()
 }
@@ -382,7 +385,11 @@ fn networks_csv(nets: &[SearchNetwork], ranked: &[NetworkSummary], front_len: us
         match &r.knee {
             Some(k) => {
                 cols.push(k.design.clone());
-                cols.extend(k.change_pct.iter().map(|v| v.map(number).unwrap_or_default()));
+                cols.extend(
+                    k.change_pct
+                        .iter()
+                        .map(|v| v.map(number).unwrap_or_default()),
+                );
                 cols.push(csv_text(&k.params));
             }
             None => cols.extend(vec![String::new(); OBJECTIVES.len() + 2]),
@@ -545,7 +552,14 @@ fn search_plots(set: &mut FileSet, search: &Search) -> Result<(), OptError> {
     );
     let knee = search.combined.knee.map(|k| front[k].1.f.clone());
     set.drawn("combined_pareto.png", |p| {
-        grouped_scatter(p, &title, &names, &groups, reference.as_deref(), knee.as_deref())
+        grouped_scatter(
+            p,
+            &title,
+            &names,
+            &groups,
+            reference.as_deref(),
+            knee.as_deref(),
+        )
     })?;
     let bars: Vec<(String, f64, bool)> = ranked
         .iter()
@@ -678,19 +692,7 @@ pub fn summary_lines(outcome: &SearchOutcome) -> Result<Vec<String>, OptError> {
     match knee {
         Some(j) => {
             let (k, ind) = front[j];
-            let reference = &states[k].reference_point;
-            let changes: Vec<String> = OBJECTIVES
-                .iter()
-                .zip(&ind.f)
-                .zip(reference)
-                .map(|((n, f), r)| {
-                    format!(
-                        "{} {}",
-                        short_name(n),
-                        change_pct(n, *f, *r).map(|c| format!("{c:+.2} %")).unwrap_or_else(|| "-".into())
-                    )
-                })
-                .collect();
+            let changes = objective_changes(&ind.f, &states[k].reference_point, false);
             lines.push(format!(
                 "knee: design {} of {} ({}): {}; {}",
                 designs[k].id(&ind.x),
@@ -704,9 +706,24 @@ pub fn summary_lines(outcome: &SearchOutcome) -> Result<Vec<String>, OptError> {
     }
     if combined.confirmed() {
         let (unconfirmed, within) = combined.counts();
-        let total: usize = outcome.confirmations.iter().flatten().map(|c| c.points.len()).sum();
-        let island_unconfirmed: usize = outcome.confirmations.iter().flatten().map(Confirmation::unconfirmed).sum();
-        let island_within: usize = outcome.confirmations.iter().flatten().map(Confirmation::within_tolerance).sum();
+        let total: usize = outcome
+            .confirmations
+            .iter()
+            .flatten()
+            .map(|c| c.points.len())
+            .sum();
+        let island_unconfirmed: usize = outcome
+            .confirmations
+            .iter()
+            .flatten()
+            .map(Confirmation::unconfirmed)
+            .sum();
+        let island_within: usize = outcome
+            .confirmations
+            .iter()
+            .flatten()
+            .map(Confirmation::within_tolerance)
+            .sum();
         lines.push(format!(
             "reference (cpu, f64): {island_unconfirmed} of the islands' {total} front points not confirmed, {island_within} with a constraint decided within the cross-check's tolerance; on the combined front {unconfirmed} of {} not confirmed, {within} within tolerance",
             front.len()

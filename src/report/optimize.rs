@@ -5,19 +5,19 @@
 
 use serde_json::json;
 
+use crate::config::{Config, SuspensionParams};
 use crate::files::FileSet;
 use crate::json::json_number;
+use crate::model::network::Network;
+use crate::model::suspension::{network_params, SuspensionParam};
 use crate::opt::nsga2::{pareto_set, Individual};
 use crate::opt::run::{checkpoint_json, RunOutcome, RunRequest, CHECKPOINT, CHECKPOINT_PARTIAL};
 use crate::opt::{OptError, Problem};
-use crate::studies::confirm::{ConfirmedPoint, Confirmation, CONFIRMATION_JSON};
+use crate::studies::confirm::{Confirmation, ConfirmedPoint, CONFIRMATION_JSON};
 use crate::studies::design::{change_pct, params_text, Conditions, DesignIds};
+use crate::studies::montecarlo::MonteCarlo;
 use crate::studies::optimize::{SuspensionModel, EXTRA_METRICS, OBJECTIVES};
 use crate::studies::scan::{csv_number as number, csv_text};
-use crate::config::{Config, SuspensionParams};
-use crate::model::network::Network;
-use crate::model::suspension::{network_params, SuspensionParam};
-use crate::studies::montecarlo::MonteCarlo;
 
 /// The extra values that go into the CSV: those not named like a variable
 /// or an objective (the suspension problem's extras repeat its objectives,
@@ -151,7 +151,11 @@ impl RowDesigns {
 
     /// The points of a problem.
     pub fn of_model(model: &SuspensionModel) -> RowDesigns {
-        RowDesigns::new(&model.topology.network, &model.config, &model.evaluation_set())
+        RowDesigns::new(
+            &model.topology.network,
+            &model.config,
+            &model.evaluation_set(),
+        )
     }
 
     /// The id of decision vector `x`.
@@ -216,7 +220,10 @@ pub fn write_results(
         let mut head = header.clone();
         let mut rows = csv_rows(members, &extras);
         if let Some(d) = &designs {
-            head = format!("{head},{}", design_columns(front, confirmation.is_some()).join(","));
+            head = format!(
+                "{head},{}",
+                design_columns(front, confirmation.is_some()).join(",")
+            );
             for (k, (row, m)) in rows.iter_mut().zip(members).enumerate() {
                 row.push(d.id(&m.x));
                 row.push(csv_text(&d.params(&m.x)));
@@ -382,20 +389,7 @@ pub fn front_summary(
     let reference = &state.reference_point;
     let designs = RowDesigns::of_model(model);
     let describe = |i: &Individual| {
-        let changes: Vec<String> = OBJECTIVES
-            .iter()
-            .zip(&i.f)
-            .zip(reference)
-            .map(|((n, f), r)| {
-                format!(
-                    "{} {} ({f:.6})",
-                    short_name(n),
-                    change_pct(n, *f, *r)
-                        .map(|c| format!("{c:+.2} %"))
-                        .unwrap_or_else(|| "-".into())
-                )
-            })
-            .collect();
+        let changes = objective_changes(&i.f, reference, true);
         let confirmed = match confirmation.and_then(|c| c.point(&i.x)) {
             Some(p) if !p.confirmed() => " [NOT confirmed by the reference]",
             Some(p) if !p.within_tolerance().is_empty() => " [decided within tolerance]",
@@ -419,11 +413,7 @@ pub fn front_summary(
             .filter(|i| i.feasible())
             .min_by(|a, b| a.f[j].total_cmp(&b.f[j]));
         if let Some(b) = best {
-            lines.push(format!(
-                "best {:<3} {}",
-                short_name(o),
-                describe(b)
-            ));
+            lines.push(format!("best {:<3} {}", short_name(o), describe(b)));
         }
     }
     if let Some(c) = confirmation {
@@ -447,4 +437,24 @@ pub fn short_name(metric: &str) -> &str {
         "dtl_rms" => "DTL",
         other => other,
     }
+}
+
+/// A point's objectives as the summaries print them: `BA -2.96 %` each,
+/// with the value (`BA -2.96 % (0.185060)`) where `values`.
+pub fn objective_changes(f: &[f64], reference: &[f64], values: bool) -> Vec<String> {
+    OBJECTIVES
+        .iter()
+        .zip(f)
+        .zip(reference)
+        .map(|((n, f), r)| {
+            let c = change_pct(n, *f, *r)
+                .map(|c| format!("{c:+.2} %"))
+                .unwrap_or_else(|| "-".into());
+            if values {
+                format!("{} {c} ({f:.6})", short_name(n))
+            } else {
+                format!("{} {c}", short_name(n))
+            }
+        })
+        .collect()
 }

@@ -179,7 +179,10 @@ pub fn confirm_fronts(
                 p
             }
         };
-        refs.push((*m).clone().with_reference(passive, reference.backend_name()));
+        refs.push(
+            (*m).clone()
+                .with_reference(passive, reference.backend_name()),
+        );
     }
     // Only the models with points go to the backend.
     let with: Vec<usize> = (0..models.len()).filter(|&i| !xs[i].is_empty()).collect();

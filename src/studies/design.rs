@@ -423,11 +423,7 @@ impl Design {
     /// now (the recorded [`Design::id`] differs where the file was edited).
     pub fn current_id(&self) -> Result<String, ConfigError> {
         let ids = DesignIds::new(&self.conditions);
-        Ok(ids.id(
-            &self.network()?,
-            &self.config().suspension,
-            &self.drawn,
-        ))
+        Ok(ids.id(&self.network()?, &self.config().suspension, &self.drawn))
     }
 
     /// The values as `--params` takes them.
@@ -488,7 +484,11 @@ impl Design {
             o.directory,
             o.source,
             self.backend,
-            if o.knee { ", the knee of its front" } else { "" },
+            if o.knee {
+                ", the knee of its front"
+            } else {
+                ""
+            },
         );
         head.push_str(&format!("# values (as --params): {}\n", self.params_text()));
         head.push_str(
@@ -544,15 +544,15 @@ impl Design {
         let wanted = network_symbol_params(&network);
         for (name, v) in &section.values.0 {
             let Some(p) = suspension_param(name) else {
-                return Err(invalid(
-                    "values",
-                    format!("unknown parameter '{name}'"),
-                ));
+                return Err(invalid("values", format!("unknown parameter '{name}'")));
             };
             if !wanted.iter().any(|w| w.name == p.name) {
                 return Err(invalid(
                     "values",
-                    format!("'{name}' is not a value of the network {}", section.expression),
+                    format!(
+                        "'{name}' is not a value of the network {}",
+                        section.expression
+                    ),
                 ));
             }
             if !(v.is_finite() && (0.0..=ELEMENT_VALUE_MAX).contains(v)) {
@@ -563,13 +563,15 @@ impl Design {
                 });
             }
         }
-        if let Some(w) = wanted
-            .iter()
-            .find(|w| section.values.get(w.name).is_none() && !section.drawn.iter().any(|d| d == w.name))
-        {
+        if let Some(w) = wanted.iter().find(|w| {
+            section.values.get(w.name).is_none() && !section.drawn.iter().any(|d| d == w.name)
+        }) {
             return Err(invalid(
                 "values",
-                format!("no value for '{}' of the network {}", w.name, section.expression),
+                format!(
+                    "no value for '{}' of the network {}",
+                    w.name, section.expression
+                ),
             ));
         }
         // The values in the network's order.
@@ -703,7 +705,10 @@ impl Design {
         let differs = cfg.differences_from_default();
         if !differs.is_empty() {
             let d: Vec<String> = differs.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-            s.push_str(&format!("            differs from the defaults: {}\n", d.join(", ")));
+            s.push_str(&format!(
+                "            differs from the defaults: {}\n",
+                d.join(", ")
+            ));
         }
         let mc = &self.conditions.mc;
         if mc.is_statistical() {
@@ -728,11 +733,19 @@ impl Design {
             "design",
             "passive",
             "change",
-            if reference.is_some() { "   reference (f64)  change" } else { "" }
+            if reference.is_some() {
+                "   reference (f64)  change"
+            } else {
+                ""
+            }
         ));
         for ((name, v), (_, c)) in self.metrics.0.iter().zip(self.changes()) {
             let p = self.passive.get(name).unwrap_or(f64::NAN);
-            let objective = if self.objectives.contains(name) { " *" } else { "" };
+            let objective = if self.objectives.contains(name) {
+                " *"
+            } else {
+                ""
+            };
             let mut line = format!(
                 "{:<16} {:>14} {:>14} {:>9}",
                 format!("{name}{objective}"),
@@ -758,7 +771,11 @@ impl Design {
         if let Some(r) = reference {
             s.push_str(&format!(
                 "reference   the cpu f64 reference {} the point feasible (violation {}){}\n",
-                if r.confirmed { "confirms" } else { "does NOT confirm" },
+                if r.confirmed {
+                    "confirms"
+                } else {
+                    "does NOT confirm"
+                },
                 r.cv,
                 if r.within_tolerance.is_empty() {
                     String::new()
@@ -831,8 +848,9 @@ pub fn check_rerun(
         return check;
     }
     if *conditions != design.conditions {
-        check.not_compared =
-            Some("flags changed the design's conditions (road, manoeuvre, Monte Carlo set, …)".into());
+        check.not_compared = Some(
+            "flags changed the design's conditions (road, manoeuvre, Monte Carlo set, …)".into(),
+        );
         return check;
     }
     let u0 = conditions.config.maneuver.speed;
@@ -875,13 +893,18 @@ impl RerunCheck {
         let on = if self.backend == self.recorded_backend {
             format!("backend {}", self.backend)
         } else {
-            format!("recorded on {}, re-run on {}", self.recorded_backend, self.backend)
+            format!(
+                "recorded on {}, re-run on {}",
+                self.recorded_backend, self.backend
+            )
         };
         let worst = self
             .values
             .iter()
             .max_by(|a, b| a.3.total_cmp(&b.3))
-            .map(|(name, rec, now, rel)| format!("{name}: recorded {rec}, re-run {now}, relative {rel:.2e}"))
+            .map(|(name, rec, now, rel)| {
+                format!("{name}: recorded {rec}, re-run {now}, relative {rel:.2e}")
+            })
             .unwrap_or_default();
         if self.exact {
             format!("{head}: reproduces its row exactly ({n} of {n} values bit for bit, {on})\n")
@@ -972,7 +995,14 @@ mod tests {
         assert_eq!(ids.id(&l4, &p, &[]), ids.id(&turned, &p, &[]));
         // Indexed symbols with the same values: the same design.
         let mut q = p;
-        for (n, v) in [("k1f", 12_000.0), ("k1r", p.spring_rear()), ("c1f", p.damper_front), ("c1r", p.damper_rear), ("b1f", p.inerter_front), ("b1r", p.inerter_rear)] {
+        for (n, v) in [
+            ("k1f", 12_000.0),
+            ("k1r", p.spring_rear()),
+            ("c1f", p.damper_front),
+            ("c1r", p.damper_rear),
+            ("b1f", p.inerter_front),
+            ("b1r", p.inerter_rear),
+        ] {
             q.set(n, v).unwrap();
         }
         let indexed = parse("K | b1 - (k1 | c1)").unwrap();
@@ -1006,7 +1036,10 @@ mod tests {
             &reference,
         );
         assert_eq!(k, Some(2));
-        assert_eq!(knee(pts.iter().map(|p| (p.as_slice(), false)), &reference), None);
+        assert_eq!(
+            knee(pts.iter().map(|p| (p.as_slice(), false)), &reference),
+            None
+        );
         assert!((smallest_improvement(&pts[1], &reference) - 0.08).abs() < 1e-12);
     }
 
@@ -1051,6 +1084,12 @@ mod tests {
         assert_eq!(Config::from_toml_str(&text).unwrap(), cfg);
         // An edited value changes the id.
         let edited = text.replace("bf = 500.0", "bf = 501.0");
-        assert_ne!(Design::from_toml_str(&edited, "d.toml").unwrap().current_id().unwrap(), d.id);
+        assert_ne!(
+            Design::from_toml_str(&edited, "d.toml")
+                .unwrap()
+                .current_id()
+                .unwrap(),
+            d.id
+        );
     }
 }

@@ -7,7 +7,6 @@ use std::time::Instant;
 use serde_json::{json, Value};
 
 use crate::config::{Config, SUSPENSION_PARAM_NAMES};
-use crate::model::suspension::SuspensionParam;
 use crate::engine::batch::BatchEvaluator;
 use crate::engine::batch::LaneResult;
 use crate::engine::cpu::{make_road, simulate_lane, RunOptions};
@@ -19,6 +18,7 @@ use crate::engine::metrics::METRIC_NAMES;
 use crate::engine::timeseries::TimeSeries;
 use crate::json::json_number;
 use crate::model::network::Topology;
+use crate::model::suspension::SuspensionParam;
 use crate::studies::ensemble::{summarise, Ensemble, EnsembleError};
 use crate::studies::montecarlo::{MonteCarlo, Summary};
 use crate::studies::scan::csv_number;

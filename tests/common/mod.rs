@@ -142,6 +142,19 @@ pub fn under_ci() -> bool {
         .unwrap_or(false)
 }
 
+/// Runs a GPU command: its stdout, or None (skipped, said on stderr) when
+/// there is no adapter outside CI; under CI a missing adapter fails.
+pub fn gpu_run(args: &[&str]) -> Option<String> {
+    let (code, stdout, stderr) = isdlab(args);
+    if code != 0 && stderr.contains("no GPU adapter") {
+        assert!(!under_ci(), "CI: no GPU adapter: {stderr}");
+        eprintln!("SKIPPED (no GPU adapter): {stderr}");
+        return None;
+    }
+    assert_eq!(code, 0, "isdlab {args:?}: {stderr}");
+    Some(stdout)
+}
+
 /// Runs an inertance sweep of L4 and L5 (`inertance` as START:END:COUNT,
 /// 0.5 s) in two shards into `root/s1` and `root/s2`; returns the two
 /// directories.

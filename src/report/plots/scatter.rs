@@ -44,7 +44,10 @@ pub fn pareto_scatter(
         },
     ];
     // A group with no point has no legend entry: nothing of it is drawn.
-    let groups: Vec<PointGroup> = groups.into_iter().filter(|g| !g.points.is_empty()).collect();
+    let groups: Vec<PointGroup> = groups
+        .into_iter()
+        .filter(|g| !g.points.is_empty())
+        .collect();
     grouped_scatter(path, title, names, &groups, reference, knee)
 }
 
@@ -146,8 +149,10 @@ fn draw_legend_rows(
                     .draw(&Circle::new((x + 5, y), 4, color.filled()))
                     .map_err(err)?;
             }
+            // The knee's ring is wider than a dot.
+            let gap = if label == KNEE_LABEL { 20 } else { 16 };
             legend
-                .draw(&Text::new(label.clone(), (x + 16, y - 8), font.clone()))
+                .draw(&Text::new(label.clone(), (x + gap, y - 8), font.clone()))
                 .map_err(err)?;
         }
     }

@@ -37,8 +37,8 @@ use crate::files::{write_atomic, FileSet};
 use crate::hash::Fnv1a;
 use crate::model::network::Topology;
 use crate::model::suspension::{suspension_param, SuspensionParam};
-use crate::studies::ensemble::{summarise, Ensemble, EnsembleError};
 use crate::studies::design::{Conditions, DesignIds};
+use crate::studies::ensemble::{summarise, Ensemble, EnsembleError};
 use crate::studies::montecarlo::MonteCarlo;
 
 mod merge;
@@ -275,17 +275,21 @@ impl ScanSpec {
         Some(cols.join(","))
     }
 
+    /// The parameters the points set, in column order.
+    pub fn setters(&self) -> Vec<&'static SuspensionParam> {
+        self.points
+            .columns()
+            .iter()
+            .map(|c| suspension_param(c).expect("checked when parsed"))
+            .collect()
+    }
+
     /// The design ids of the scan's points: their network at the
     /// configuration's values with the point's on top, under the scan's
     /// conditions.
     pub fn designs(&self) -> ScanDesigns {
         let ids = DesignIds::new(&Conditions::new(&self.config, &self.mc));
-        let setters: Vec<&'static SuspensionParam> = self
-            .points
-            .columns()
-            .iter()
-            .map(|c| suspension_param(c).expect("checked when parsed"))
-            .collect();
+        let setters = self.setters();
         let drawn = self
             .topologies
             .iter()
@@ -316,7 +320,8 @@ impl ScanDesigns {
         for (param, v) in self.setters.iter().zip(spec.points.values(p % g)) {
             param.assign(&mut params, v);
         }
-        self.ids.id(&spec.topologies[t].network, &params, &self.drawn[t])
+        self.ids
+            .id(&spec.topologies[t].network, &params, &self.drawn[t])
     }
 }
 
@@ -338,12 +343,7 @@ pub fn evaluate_points(
     first: u64,
     end: u64,
 ) -> Result<ChunkResults, ScanError> {
-    let setters: Vec<&'static SuspensionParam> = spec
-        .points
-        .columns()
-        .iter()
-        .map(|c| suspension_param(c).expect("checked when parsed"))
-        .collect();
+    let setters = spec.setters();
     let g = spec.points.len();
     let lane = |j: usize, road_seed: u64, base: &SuspensionParams| {
         let p = first + j as u64;
