@@ -425,6 +425,19 @@ impl Combined<'_> {
         self.confirmations.get(n)?.as_ref()?.point(&i.x)
     }
 
+    /// The islands' front points, those the reference did not confirm
+    /// and those with a constraint decided within tolerance.
+    fn island_counts(&self) -> (usize, usize, usize) {
+        let sum = |f: &dyn Fn(&Confirmation) -> usize| -> usize {
+            self.confirmations.iter().flatten().map(f).sum()
+        };
+        (
+            sum(&|c| c.points.len()),
+            sum(&Confirmation::unconfirmed),
+            sum(&Confirmation::within_tolerance),
+        )
+    }
+
     /// Points of the combined front the reference did not confirm, and
     /// those with a constraint decided within tolerance.
     fn counts(&self) -> (usize, usize) {
@@ -639,9 +652,8 @@ fn run_json(search: &Search, context: &serde_json::Value) -> serde_json::Value {
         "knee": search.combined.knee_json(),
         "confirmation": search.combined.confirmed().then(|| {
             let (unconfirmed, within) = search.combined.counts();
-            let island_points: usize = search.combined.confirmations.iter().flatten().map(|c| c.points.len()).sum();
-            let island_unconfirmed: usize = search.combined.confirmations.iter().flatten().map(Confirmation::unconfirmed).sum();
-            let island_within: usize = search.combined.confirmations.iter().flatten().map(Confirmation::within_tolerance).sum();
+            let (island_points, island_unconfirmed, island_within) =
+                search.combined.island_counts();
             json!({
                 "backend": "cpu",
                 "island_points": island_points,
@@ -706,24 +718,7 @@ pub fn summary_lines(outcome: &SearchOutcome) -> Result<Vec<String>, OptError> {
     }
     if combined.confirmed() {
         let (unconfirmed, within) = combined.counts();
-        let total: usize = outcome
-            .confirmations
-            .iter()
-            .flatten()
-            .map(|c| c.points.len())
-            .sum();
-        let island_unconfirmed: usize = outcome
-            .confirmations
-            .iter()
-            .flatten()
-            .map(Confirmation::unconfirmed)
-            .sum();
-        let island_within: usize = outcome
-            .confirmations
-            .iter()
-            .flatten()
-            .map(Confirmation::within_tolerance)
-            .sum();
+        let (total, island_unconfirmed, island_within) = combined.island_counts();
         lines.push(format!(
             "reference (cpu, f64): {island_unconfirmed} of the islands' {total} front points not confirmed, {island_within} with a constraint decided within the cross-check's tolerance; on the combined front {unconfirmed} of {} not confirmed, {within} within tolerance",
             front.len()
