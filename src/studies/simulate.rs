@@ -19,6 +19,7 @@ use crate::engine::timeseries::TimeSeries;
 use crate::json::json_number;
 use crate::model::network::Topology;
 use crate::model::suspension::SuspensionParam;
+use crate::studies::design::fixed;
 use crate::studies::ensemble::{summarise, Ensemble, EnsembleError};
 use crate::studies::montecarlo::{MonteCarlo, Summary};
 use crate::studies::scan::csv_number;
@@ -265,16 +266,6 @@ pub fn run_simulation_gpu(
         design_id: String::new(),
         rerun: None,
     })
-}
-
-/// Six decimals, and no sign on a value that rounds to zero (a final
-/// speed of −1.9e-8 m/s prints 0.000000, not -0.000000).
-fn fixed(v: f64) -> String {
-    let s = format!("{v:.6}");
-    match s.strip_prefix('-') {
-        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
-        _ => s,
-    }
 }
 
 impl SimulationOutput {
