@@ -69,7 +69,25 @@ fn non_utf8_argument() -> String {
     )
 }
 
+/// A closed stdout (`isdlab networks … | head -1`) ends isdlab quietly,
+/// as it ends `cat` or `seq`: the default action of SIGPIPE, which Rust's
+/// start-up sets to "ignore" (every print would then fail with EPIPE and
+/// panic). The shell reports status 141 (128 + SIGPIPE). Result files are
+/// written before anything is printed, and atomically.
+#[cfg(unix)]
+fn end_quietly_on_a_closed_stdout() {
+    // SAFETY: called first in main, while the process has one thread;
+    // SIG_DFL is a valid disposition for SIGPIPE.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+#[cfg(not(unix))]
+fn end_quietly_on_a_closed_stdout() {}
+
 fn main() -> ExitCode {
+    end_quietly_on_a_closed_stdout();
     runtime_dir_for_the_vulkan_loader();
     // Bare `isdlab` is `isdlab simulate` on its defaults.
     let command = match Cli::try_parse() {

@@ -525,3 +525,29 @@ fn the_study_knobs_reach_the_run_and_bad_values_name_their_field() {
         "metrics.start_s",
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_isdlab_quietly_as_it_ends_a_unix_tool() {
+    use std::io::Read;
+    // 263 kB of listing: far more than a pipe holds, so isdlab is still
+    // writing when its reader goes away (`| head -c 1`).
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isdlab"))
+        .args(["networks", "--elements", "b=2,k=3,c=2", "--max", "100000"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 1];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.is_empty(), "no message, no panic: {stderr}");
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(
+        out.status.signal(),
+        Some(13),
+        "ended by SIGPIPE: {:?}",
+        out.status
+    );
+}
