@@ -589,8 +589,9 @@ fn optimize_suspension(
         let started = std::time::Instant::now();
         let mut cpu = open(BackendName::Cpu, None, pop)?;
         let c = isdlab::studies::confirm::confirm_state(&problem, &outcome.state, cpu.evaluator())?;
-        outcome.wall_time_s += started.elapsed().as_secs_f64();
-        Some((c, started.elapsed().as_secs_f64()))
+        let wall = started.elapsed().as_secs_f64();
+        outcome.wall_time_s += wall;
+        Some((c, wall))
     } else {
         None
     };

@@ -317,11 +317,8 @@ fn print_summary(
             net.expression
         );
     }
-    for (i, line) in summary_lines(outcome)?.into_iter().enumerate() {
-        match (i, confirm_wall) {
-            (1, Some(w)) => println!("{line} ({w:.2} s)"),
-            _ => println!("{line}"),
-        }
+    for line in summary_lines(outcome, confirm_wall)? {
+        println!("{line}");
     }
     let evaluations: usize = outcome.states.iter().map(|s| s.evaluations).sum();
     println!(
@@ -381,7 +378,9 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
         finished: false,
         ..first.clone()
     };
-    let confirmations = island_confirmations(out, &first.networks, &states)?;
+    let confirmations =
+        isdlab::studies::networks::read_confirmations(out, &first.networks, &states)
+            .map_err(Failure::input)?;
     let outcome = SearchOutcome {
         networks: first.networks.clone(),
         states,
@@ -532,34 +531,6 @@ fn island_states(
         })
         .collect::<Result<_, _>>()?;
     Ok((states, wall, context))
-}
-
-/// Each island's confirmation on the reference (a GPU search's), read from
-/// the merged island directories and checked against the island's front.
-fn island_confirmations(
-    out: &Path,
-    networks: &[SearchNetwork],
-    states: &[RunState],
-) -> Result<Vec<Option<isdlab::studies::confirm::Confirmation>>, Failure> {
-    use isdlab::studies::confirm::{Confirmation, CONFIRMATION_JSON};
-    networks
-        .iter()
-        .zip(states)
-        .map(|(net, state)| {
-            let path = island_dir(out, &net.id).join(CONFIRMATION_JSON);
-            if std::fs::symlink_metadata(&path).is_err() {
-                return Ok(None);
-            }
-            let text = isdlab::files::read_text(&path).map_err(|e| fail(&path, e))?;
-            let front: Vec<Vec<f64>> = isdlab::opt::nsga2::pareto_set(&state.population)
-                .iter()
-                .map(|i| i.x.clone())
-                .collect();
-            Confirmation::from_json_text(&text, &front)
-                .map(Some)
-                .map_err(|e| fail(&path, e))
-        })
-        .collect()
 }
 
 /// Each island's files, copied byte for byte.

@@ -23,7 +23,7 @@ use crate::studies::design::{
     network_values, Conditions, Design, DesignIds, Named, Origin, ReferenceValues,
 };
 use crate::studies::montecarlo::MonteCarlo;
-use crate::studies::optimize::{constraint_values, EXTRA_METRICS, OBJECTIVES};
+use crate::studies::optimize::{constraint_values, OBJECTIVES};
 
 /// The fields of one CSV line (quoted fields as [`crate::studies::scan::csv_text`]
 /// writes them).
@@ -72,6 +72,8 @@ pub struct ResultDir {
     /// The directory as it was named.
     label: String,
     conditions: Conditions,
+    /// The conditions' design ids, hashed once.
+    ids: DesignIds,
     backend: String,
     passive: Named,
     reference_passive: Option<Named>,
@@ -144,6 +146,7 @@ impl ResultDir {
                 dir: dir.to_path_buf(),
                 label,
                 conditions: Conditions::new(&r.config, &r.monte_carlo),
+                ids: DesignIds::new(&Conditions::new(&r.config, &r.monte_carlo)),
                 backend: r.backend["name"].as_str().unwrap_or("cpu").to_string(),
                 passive,
                 reference_passive: None,
@@ -211,6 +214,7 @@ impl ResultDir {
             kind,
             dir: dir.to_path_buf(),
             label,
+            ids: DesignIds::new(&conditions),
             conditions,
             backend,
             passive,
@@ -468,10 +472,9 @@ impl ResultDir {
         for (p, v) in &on_top {
             p.assign(&mut params, *v);
         }
-        let ids = DesignIds::new(&self.conditions);
         let setters: Vec<&'static SuspensionParam> = on_top.iter().map(|(p, _)| *p).collect();
-        let drawn = ids.drawn(&network, &setters);
-        let id = ids.id(&network, &params, &drawn);
+        let drawn = self.ids.drawn(&network, &setters);
+        let id = self.ids.id(&network, &params, &drawn);
         let recorded = row.text("design").unwrap_or_default();
         if recorded != id {
             return Err(format!(
@@ -500,8 +503,7 @@ impl ResultDir {
             None => None,
         };
         let reference = row.has("confirmed").then(|| {
-            let mut names: Vec<&str> = OBJECTIVES.to_vec();
-            names.extend(EXTRA_METRICS.iter().filter(|n| !OBJECTIVES.contains(n)));
+            let names = crate::report::optimize::reference_metrics();
             ReferenceValues {
                 backend: "cpu".into(),
                 confirmed: row.text("confirmed").as_deref() == Some("1"),

@@ -21,8 +21,8 @@ use crate::opt::nsga2::{dominates, pareto_set, Individual, RunState};
 use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::OptError;
 use crate::report::optimize::{
-    design_columns, front_knee, knee_json, objective_changes, reference_fields, RowDesigns,
-    SuspensionReport,
+    design_columns, front_knee, knee_eligible, knee_json, objective_changes, reference_fields,
+    RowDesigns, SuspensionReport,
 };
 use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
 use crate::studies::confirm::{Confirmation, ConfirmedPoint};
@@ -108,12 +108,6 @@ pub fn island_designs(
         .collect()
 }
 
-/// Whether the island's point `i` is eligible as a knee: feasible and,
-/// where the island's front was confirmed, confirmed by the reference.
-fn eligible(i: &Individual, confirmation: Option<&Confirmation>) -> bool {
-    i.feasible() && confirmation.is_none_or(|c| c.point(&i.x).is_some_and(|p| p.confirmed()))
-}
-
 /// The combined front's knee (an index into `front`).
 pub fn combined_knee(
     states: &[RunState],
@@ -124,7 +118,7 @@ pub fn combined_knee(
     crate::studies::design::knee(
         front.iter().map(|(k, i)| {
             let c = confirmations.get(*k).and_then(Option::as_ref);
-            (i.f.as_slice(), eligible(i, c))
+            (i.f.as_slice(), knee_eligible(i, c))
         }),
         &reference,
     )
@@ -685,9 +679,12 @@ impl Combined<'_> {
     }
 }
 
-/// What a search's summary prints of its knee and its confirmation: one
-/// line each.
-pub fn summary_lines(outcome: &SearchOutcome) -> Result<Vec<String>, OptError> {
+/// What a search's summary prints of its knee and its confirmation (with
+/// the confirmation's wall time where it ran): one line each.
+pub fn summary_lines(
+    outcome: &SearchOutcome,
+    confirm_wall: Option<f64>,
+) -> Result<Vec<String>, OptError> {
     let states = &outcome.states;
     let front = combined_front(states);
     let designs = island_designs(&outcome.networks, &outcome.record)?;
@@ -720,8 +717,9 @@ pub fn summary_lines(outcome: &SearchOutcome) -> Result<Vec<String>, OptError> {
         let (unconfirmed, within) = combined.counts();
         let (total, island_unconfirmed, island_within) = combined.island_counts();
         lines.push(format!(
-            "reference (cpu, f64): {island_unconfirmed} of the islands' {total} front points not confirmed, {island_within} with a constraint decided within the cross-check's tolerance; on the combined front {unconfirmed} of {} not confirmed, {within} within tolerance",
-            front.len()
+            "reference (cpu, f64): {island_unconfirmed} of the islands' {total} front points not confirmed, {island_within} with a constraint decided within the cross-check's tolerance; on the combined front {unconfirmed} of {} not confirmed, {within} within tolerance{}",
+            front.len(),
+            confirm_wall.map(|w| format!(" ({w:.2} s)")).unwrap_or_default()
         ));
     }
     Ok(lines)

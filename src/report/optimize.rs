@@ -113,13 +113,17 @@ pub fn front_knee(
     confirmation: Option<&Confirmation>,
 ) -> Option<usize> {
     crate::studies::design::knee(
-        front.iter().map(|i| {
-            let ok = i.feasible()
-                && confirmation.is_none_or(|c| c.point(&i.x).is_some_and(|p| p.confirmed()));
-            (i.f.as_slice(), ok)
-        }),
+        front
+            .iter()
+            .map(|i| (i.f.as_slice(), knee_eligible(i, confirmation))),
         reference,
     )
+}
+
+/// Whether a front's point may be its knee: feasible and, where the front
+/// was confirmed on the reference, confirmed.
+pub fn knee_eligible(i: &Individual, confirmation: Option<&Confirmation>) -> bool {
+    i.feasible() && confirmation.is_none_or(|c| c.point(&i.x).is_some_and(|p| p.confirmed()))
 }
 
 /// The design ids and `--params` texts of the suspension problem's

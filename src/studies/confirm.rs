@@ -218,10 +218,16 @@ pub fn confirm_state(
     state: &crate::opt::nsga2::RunState,
     reference: &mut dyn BatchEvaluator,
 ) -> Result<Confirmation, OptError> {
-    let front: Vec<Vec<f64>> = crate::opt::nsga2::pareto_set(&state.population)
+    let mut c = confirm_fronts(&[model], &[front_of(state)], reference)?;
+    Ok(c.remove(0))
+}
+
+/// The decision vectors of a run's front (the feasible non-dominated set
+/// of its final population), in the order of its `pareto.csv`: what a
+/// confirmation confirms.
+pub fn front_of(state: &crate::opt::nsga2::RunState) -> Vec<Vec<f64>> {
+    crate::opt::nsga2::pareto_set(&state.population)
         .iter()
         .map(|i| i.x.clone())
-        .collect();
-    let mut c = confirm_fronts(&[model], &[front], reference)?;
-    Ok(c.remove(0))
+        .collect()
 }

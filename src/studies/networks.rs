@@ -30,6 +30,7 @@ use crate::opt::run::{
     checkpoint_json, io, load_checkpoint, resume_checkpoint, CHECKPOINT_PARTIAL,
 };
 use crate::opt::{OptError, Problem};
+use crate::studies::confirm::{front_of, Confirmation, CONFIRMATION_JSON};
 use crate::studies::montecarlo::MonteCarlo;
 use crate::studies::optimize::{evaluate_together, SuspensionModel, SuspensionProblem};
 use crate::studies::scan::Shard;
@@ -202,7 +203,32 @@ pub struct SearchOutcome {
     pub wall_time_s: f64,
     /// Each island's front on the f64 reference, for a search on the GPU
     /// ([`confirm_search`]); None for each island of a cpu search.
-    pub confirmations: Vec<Option<crate::studies::confirm::Confirmation>>,
+    pub confirmations: Vec<Option<Confirmation>>,
+}
+
+/// Every island's confirmation in a search's directory `out` (a GPU
+/// search's `networks/ID/confirmation.json`; None where there is none),
+/// checked against the island's front; the error names the file.
+pub fn read_confirmations(
+    out: &Path,
+    networks: &[SearchNetwork],
+    states: &[RunState],
+) -> Result<Vec<Option<Confirmation>>, String> {
+    networks
+        .iter()
+        .zip(states)
+        .map(|(net, state)| {
+            let path = island_dir(out, &net.id).join(CONFIRMATION_JSON);
+            if std::fs::symlink_metadata(&path).is_err() {
+                return Ok(None);
+            }
+            let text =
+                crate::files::read_text(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            Confirmation::from_json_text(&text, &front_of(state))
+                .map(Some)
+                .map_err(|e| format!("{}: {e}", path.display()))
+        })
+        .collect()
 }
 
 /// Confirms every island's front (its feasible non-dominated set) on
@@ -212,16 +238,7 @@ pub fn confirm_search(
     reference: &mut dyn BatchEvaluator,
 ) -> Result<(), OptError> {
     let models: Vec<&SuspensionModel> = outcome.models.iter().collect();
-    let fronts: Vec<Vec<Vec<f64>>> = outcome
-        .states
-        .iter()
-        .map(|s| {
-            crate::opt::nsga2::pareto_set(&s.population)
-                .iter()
-                .map(|i| i.x.clone())
-                .collect()
-        })
-        .collect();
+    let fronts: Vec<Vec<Vec<f64>>> = outcome.states.iter().map(front_of).collect();
     let c = crate::studies::confirm::confirm_fronts(&models, &fronts, reference)?;
     outcome.confirmations = c.into_iter().map(Some).collect();
     Ok(())

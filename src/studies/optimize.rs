@@ -384,17 +384,6 @@ impl SuspensionModel {
         self.backend_name = backend_name;
         self
     }
-
-    /// The parameters of a decision vector: the configuration's values
-    /// with the optimised ones set.
-    pub fn params_of(&self, x: &[f64]) -> crate::config::SuspensionParams {
-        self.lane(x, self.road_seed, &self.config.suspension).params
-    }
-
-    /// The optimised parameters, in decision-vector order.
-    pub fn setters(&self) -> &[&'static SuspensionParam] {
-        &self.setters
-    }
 }
 
 /// Evaluates the decision vectors of several models together: the k-th
