@@ -63,3 +63,57 @@ fn a_batch_of_64_lanes_equals_64_single_runs() {
     // Different seeds are different roads: the metrics differ.
     assert_ne!(bits(&batch[0].metrics), bits(&batch[1].metrics));
 }
+
+/// A run rounding as f32 would (the crosscheck's ensemble member) is
+/// reproducible from its seed, differs between seeds, and stays within a
+/// few thousand f32 roundoffs of the reference on a smooth lane; the
+/// ensemble of a batch is its lanes' members run one by one.
+#[test]
+fn roundoff_members_repeat_by_seed_and_stay_near_the_reference() {
+    use isdlab::engine::roundoff::F32Roundoff;
+    let mut cfg = Config::default();
+    cfg.maneuver.duration_s = Some(1.5);
+    let lane = Lane {
+        topology: topology("L4"),
+        params: cfg.suspension,
+        road_seed: 1,
+    };
+    let ctx = ModelContext::new(&cfg);
+    let road = make_road(&cfg, &ctx, 1).unwrap();
+    let member = |seed: u64| {
+        let opts = RunOptions {
+            roundoff: Some(seed),
+            ..RunOptions::default()
+        };
+        simulate_lane(&cfg, &ctx, &lane, &road, opts).unwrap().0
+    };
+    let (reference, _) = simulate_lane(&cfg, &ctx, &lane, &road, RunOptions::default()).unwrap();
+    let (a, b, c) = (member(5), member(5), member(6));
+    assert_eq!(bits(&a.metrics), bits(&b.metrics));
+    assert_ne!(bits(&a.metrics), bits(&c.metrics));
+    let (r, x) = (reference.metrics.to_array(), a.metrics.to_array());
+    let mut moved = 0;
+    for (k, (name, _)) in isdlab::engine::metrics::METRIC_NAMES.iter().enumerate() {
+        let rel = (x[k] - r[k]).abs() / r[k].abs().max(1e-12);
+        // 1e-4 is about 1 700 times f32's unit roundoff.
+        assert!(rel <= 1e-4, "{name}: {} vs {} ({rel:.2e})", x[k], r[k]);
+        moved += (rel > 0.0) as usize;
+    }
+    assert!(moved >= 5, "the rounding moved only {moved} metrics");
+    // The backend's ensemble: member j of lane i from member_seed(seed, i, j).
+    let lanes = vec![lane.clone(), lane.clone()];
+    let ens = CpuBackend::new()
+        .evaluate_roundoff(&cfg, &lanes, 3, 11)
+        .expect("ensemble");
+    assert_eq!((ens.len(), ens[0].len()), (2, 3));
+    for (i, runs) in ens.iter().enumerate() {
+        for (j, run) in runs.iter().enumerate() {
+            let one = member(F32Roundoff::member_seed(11, i, j));
+            assert_eq!(
+                bits(&one.metrics),
+                bits(&run.metrics),
+                "lane {i} member {j}"
+            );
+        }
+    }
+}

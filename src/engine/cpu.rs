@@ -19,6 +19,7 @@ use crate::engine::error::EngineError;
 use crate::engine::exponential::scalar_etd;
 use crate::engine::lane::{Lane, LaneModel};
 use crate::engine::metrics::MetricAccumulator;
+use crate::engine::roundoff::{Exact, F32Roundoff, Rounding};
 use crate::engine::state::*;
 use crate::engine::timeseries::TimeSeries;
 use crate::model::road::RoadProfile;
@@ -32,6 +33,23 @@ pub fn step(
     h: f64,
     x: &State,
     k1: &Evaluation,
+) -> State {
+    step_with(ctx, lane, road, t, h, x, k1, &mut Exact)
+}
+
+/// [`step`] rounding as `rounding` says: the stage states a, b, c and the
+/// times they are evaluated at, and the carried network states (see
+/// [`crate::engine::roundoff`]). With [`Exact`] it is [`step`].
+#[allow(clippy::too_many_arguments)]
+pub fn step_with<R: Rounding>(
+    ctx: &ModelContext,
+    lane: &LaneModel,
+    road: &RoadProfile,
+    t: f64,
+    h: f64,
+    x: &State,
+    k1: &Evaluation,
+    rounding: &mut R,
 ) -> State {
     let lam = wheel_spin_rates(ctx, k1);
     let w = lam.map(|l| scalar_etd(l, h));
@@ -53,7 +71,8 @@ pub fn step(
             &mut a[o..o + NET_MAX],
         );
     }
-    let k2: StageEvaluation = stage_derivatives(ctx, lane, road, t + 0.5 * h, &a);
+    rounding.state(&mut a);
+    let k2: StageEvaluation = stage_derivatives(ctx, lane, road, rounding.time(t + 0.5 * h), &a);
 
     // Stage b
     let mut b = *x;
@@ -69,7 +88,8 @@ pub fn step(
             &mut b[o..o + NET_MAX],
         );
     }
-    let k3 = stage_derivatives(ctx, lane, road, t + 0.5 * h, &b);
+    rounding.state(&mut b);
+    let k3 = stage_derivatives(ctx, lane, road, rounding.time(t + 0.5 * h), &b);
 
     // Stage c
     let mut c = *x;
@@ -84,7 +104,8 @@ pub fn step(
         let input = 2.0 * k3.strut_velocity[i] - k1.strut_velocity[i];
         lane.corners[i].stage(&a[o..o + NET_MAX], input, &mut c[o..o + NET_MAX]);
     }
-    let k4 = stage_derivatives(ctx, lane, road, t + h, &c);
+    rounding.state(&mut c);
+    let k4 = stage_derivatives(ctx, lane, road, rounding.time(t + h), &c);
 
     // Combination
     let mut next = *x;
@@ -110,6 +131,9 @@ pub fn step(
         ];
         lane.corners[i].advance(&x[o..o + NET_MAX], inputs, &mut next[o..o + NET_MAX]);
     }
+    // The kernel carries the network states in plain f32; the others with
+    // a compensation (not rounded here).
+    rounding.state(&mut next[NET..]);
     next
 }
 
@@ -118,6 +142,9 @@ pub fn step(
 pub struct RunOptions {
     /// Record a time-series row every this many steps (None: no time series).
     pub record_every: Option<usize>,
+    /// Round as f32 would, from this seed ([`F32Roundoff`]; None: the f64
+    /// reference, exactly).
+    pub roundoff: Option<u64>,
 }
 
 pub use crate::engine::batch::{is_diverged, make_road, road_spec_for, step_count};
@@ -130,10 +157,35 @@ pub fn simulate_lane(
     road: &RoadProfile,
     opts: RunOptions,
 ) -> Result<(LaneResult, Option<TimeSeries>), EngineError> {
+    match opts.roundoff {
+        None => simulate_lane_with(cfg, ctx, lane, road, opts, &mut Exact),
+        Some(seed) => simulate_lane_with(cfg, ctx, lane, road, opts, &mut F32Roundoff::new(seed)),
+    }
+}
+
+fn simulate_lane_with<R: Rounding>(
+    cfg: &Config,
+    ctx: &ModelContext,
+    lane: &Lane,
+    road: &RoadProfile,
+    opts: RunOptions,
+    rounding: &mut R,
+) -> Result<(LaneResult, Option<TimeSeries>), EngineError> {
     let h = cfg.integrator.dt;
-    let model = LaneModel::build(lane, &ctx.vehicle, h)?;
+    let mut model = LaneModel::build(lane, &ctx.vehicle, h)?;
+    // The kernel's constants, road and initial state are f32, rounded once.
+    let (rounded_ctx, rounded_road);
+    let (ctx, road) = if R::EXACT {
+        (ctx, road)
+    } else {
+        model.round_constants(rounding);
+        rounded_ctx = ctx.rounded(rounding);
+        rounded_road = road.with_samples_mapped(|v| rounding.state(v));
+        (&rounded_ctx, &rounded_road)
+    };
     let n = step_count(cfg);
     let mut x = initial_state(ctx, &cfg.initial);
+    rounding.state(&mut x);
     let mut acc = MetricAccumulator::default();
     let mut ts = opts
         .record_every
@@ -141,9 +193,20 @@ pub fn simulate_lane(
     let mut diverged_at = None;
     for k in 0..=n {
         let t = k as f64 * h;
-        let ev = derivatives(ctx, &model, road, t, &x);
+        // The state the step's first evaluation sees (the kernel's f32
+        // value of its compensated state).
+        let seen;
+        let xe: &State = if R::EXACT {
+            &x
+        } else {
+            let mut c = x;
+            rounding.state(&mut c);
+            seen = c;
+            &seen
+        };
+        let ev = derivatives(ctx, &model, road, rounding.time(t), xe);
         if k >= ctx.metrics_first_sample {
-            acc.add(&ev.signals, x[PHI]);
+            acc.add(&ev.signals, xe[PHI]);
         }
         if let Some(ts) = ts.as_mut() {
             ts.push_accelerations(&ev.signals);
@@ -154,7 +217,7 @@ pub fn simulate_lane(
         if k == n {
             break;
         }
-        let next = step(ctx, &model, road, t, h, &x, &ev);
+        let next = step_with(ctx, &model, road, t, h, &x, &ev, rounding);
         if is_diverged(&next) {
             diverged_at = Some(t + h);
             break;
@@ -242,34 +305,77 @@ impl CpuBackend {
             .unwrap_or_else(rayon::current_num_threads)
     }
 
+    /// Runs `jobs` (a lane index into `lanes`, and the run's rounding
+    /// seed: None for the reference) in parallel, in order.
     fn run(
         &self,
         cfg: &Config,
         lanes: &[Lane],
         batch: &BatchRoads,
+        jobs: &[(usize, Option<u64>)],
     ) -> Result<Vec<LaneResult>, EngineError> {
         let done = std::sync::atomic::AtomicUsize::new(0);
-        lanes
-            .par_iter()
-            .zip(&batch.road_of)
-            .map(|(lane, &road)| {
+        jobs.par_iter()
+            .map(|&(i, roundoff)| {
                 let r = simulate_lane(
                     cfg,
                     &batch.ctx,
-                    lane,
-                    &batch.roads[road],
-                    RunOptions::default(),
+                    &lanes[i],
+                    &batch.roads[batch.road_of[i]],
+                    RunOptions {
+                        roundoff,
+                        ..RunOptions::default()
+                    },
                 )
                 .map(|(r, _)| r);
                 if let Some(p) = &self.progress {
                     p(
                         done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
-                        lanes.len(),
+                        jobs.len(),
                     );
                 }
                 r
             })
             .collect()
+    }
+
+    fn evaluate_jobs(
+        &mut self,
+        cfg: &Config,
+        lanes: &[Lane],
+        jobs: &[(usize, Option<u64>)],
+    ) -> Result<Vec<LaneResult>, EngineError> {
+        let batch = match self.pool.clone() {
+            Some(pool) => pool.install(|| self.cache.roads(cfg, lanes))?,
+            None => self.cache.roads(cfg, lanes)?,
+        };
+        match &self.pool {
+            Some(pool) => pool.install(|| self.run(cfg, lanes, &batch, jobs)),
+            None => self.run(cfg, lanes, &batch, jobs),
+        }
+    }
+
+    /// The f32 roundoff ensemble of `lanes`: each lane run `members` times
+    /// rounding as f32 would ([`crate::engine::roundoff`]), member `j` of
+    /// lane `i` from the stream [`F32Roundoff::member_seed`]`(seed, i, j)`.
+    /// Every run of the ensemble is one job of one parallel batch. Returns
+    /// `members` results per lane, lane by lane.
+    pub fn evaluate_roundoff(
+        &mut self,
+        cfg: &Config,
+        lanes: &[Lane],
+        members: usize,
+        seed: u64,
+    ) -> Result<Vec<Vec<LaneResult>>, EngineError> {
+        let jobs: Vec<(usize, Option<u64>)> = (0..lanes.len())
+            .flat_map(|i| {
+                (0..members).map(move |j| (i, Some(F32Roundoff::member_seed(seed, i, j))))
+            })
+            .collect();
+        let mut flat = self.evaluate_jobs(cfg, lanes, &jobs)?.into_iter();
+        Ok((0..lanes.len())
+            .map(|_| flat.by_ref().take(members).collect())
+            .collect())
     }
 }
 
@@ -282,13 +388,7 @@ impl BatchEvaluator for CpuBackend {
     /// realisation costs about 0.3 % of a 4 s lane, and a batch's models
     /// held at once would cost 3.6 kB a lane.
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
-        let batch = match self.pool.clone() {
-            Some(pool) => pool.install(|| self.cache.roads(cfg, lanes))?,
-            None => self.cache.roads(cfg, lanes)?,
-        };
-        match &self.pool {
-            Some(pool) => pool.install(|| self.run(cfg, lanes, &batch)),
-            None => self.run(cfg, lanes, &batch),
-        }
+        let jobs: Vec<(usize, Option<u64>)> = (0..lanes.len()).map(|i| (i, None)).collect();
+        self.evaluate_jobs(cfg, lanes, &jobs)
     }
 }

@@ -10,6 +10,7 @@
 
 use crate::config::Config;
 use crate::engine::lane::LaneModel;
+use crate::engine::roundoff::{round_numbers, Rounding};
 use crate::engine::state::*;
 use crate::model::brake::{brake_torque, spin_stiffness};
 use crate::model::elementary::{sin, sin_cos};
@@ -67,6 +68,33 @@ impl ModelContext {
                 .first_sample(cfg.integrator.dt)
                 .min(cfg.step_count()),
         }
+    }
+
+    /// The context with every constant rounded as `r` says (the vehicle,
+    /// tire and manoeuvre parameters and the derived loads, masses and
+    /// positions, which the f32 kernel stores in f32;
+    /// [`crate::engine::roundoff`]).
+    pub fn rounded<R: Rounding>(&self, r: &mut R) -> ModelContext {
+        let mut c = self.clone();
+        c.vehicle = round_numbers(&self.vehicle, r);
+        c.tire = round_numbers(&self.tire, r);
+        c.maneuver = round_numbers(&self.maneuver, r);
+        for v in [
+            &mut c.static_load,
+            &mut c.unsprung_mass,
+            &mut c.corner_x,
+            &mut c.corner_y,
+            &mut c.load_transfer_x,
+            &mut c.load_transfer_y,
+        ] {
+            r.state(v);
+        }
+        c.start_distance *= {
+            let mut one = [1.0];
+            r.state(&mut one);
+            one[0]
+        };
+        c
     }
 
     /// Road coordinate of the CG that the wheels read at time `t` with

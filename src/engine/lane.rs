@@ -9,6 +9,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::config::SuspensionParams;
 use crate::engine::error::EngineError;
 use crate::engine::exponential::matrix_etd;
+use crate::engine::roundoff::Rounding;
 use crate::engine::state::NET_MAX;
 use crate::model::network::{ElementValues, Topology};
 use crate::model::vehicle::VehicleParams;
@@ -242,6 +243,35 @@ pub struct LaneModel {
 }
 
 impl LaneModel {
+    /// Rounds every constant of the model as `r` says: the per-lane
+    /// constants the f32 kernel folds on the host and stores in f32
+    /// ([`crate::engine::roundoff`]).
+    pub fn round_constants<R: Rounding>(&mut self, r: &mut R) {
+        for c in self.corners.iter_mut() {
+            let mut scalars = [c.inertance, c.damping, c.stiffness];
+            r.state(&mut scalars);
+            [c.inertance, c.damping, c.stiffness] = scalars;
+            r.state(&mut c.output);
+            for row in c.exp_full.iter_mut().chain(c.exp_half.iter_mut()) {
+                r.state(row);
+            }
+            for v in [&mut c.p_half_b, &mut c.w1_b, &mut c.w2_b, &mut c.w4_b] {
+                r.state(v);
+            }
+        }
+        let b = &mut self.body;
+        for row in b.mass_inverse.iter_mut() {
+            r.state(row);
+        }
+        for v in [
+            &mut b.strut_share,
+            &mut b.tire_share,
+            &mut b.wheel_mass_inverse,
+        ] {
+            r.state(v);
+        }
+    }
+
     pub fn build(lane: &Lane, vehicle: &VehicleParams, dt: f64) -> Result<LaneModel, EngineError> {
         lane.params.validate().map_err(EngineError::Config)?;
         let front = CornerNetwork::build(&lane.topology, &axle_values(&lane.params, true), dt)?;

@@ -10,6 +10,7 @@ pub mod gpu;
 pub mod lane;
 pub mod metrics;
 pub mod open;
+pub mod roundoff;
 pub mod sampling;
 pub mod state;
 pub mod timeseries;

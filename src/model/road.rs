@@ -523,6 +523,15 @@ pub struct RoadProfile {
 }
 
 impl RoadProfile {
+    /// The profile with `f` applied to each track's samples (the f32
+    /// roundoff ensemble rounds them as the kernel's road texture does).
+    pub fn with_samples_mapped(&self, mut f: impl FnMut(&mut [f64])) -> RoadProfile {
+        let mut out = self.clone();
+        f(&mut out.left);
+        f(&mut out.right);
+        out
+    }
+
     /// Generates the profile described by `spec` (see the module
     /// documentation for the method). A flat spec (`class: None`) gives
     /// all-zero tracks of the same length. Fails only if `spec` does not

@@ -191,6 +191,7 @@ pub fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, Engine
         &road,
         RunOptions {
             record_every: req.record_every,
+            ..RunOptions::default()
         },
     )?;
     Ok(SimulationOutput {

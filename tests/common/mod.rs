@@ -48,6 +48,7 @@ pub fn run_on(cfg: &Config, topo: &str, road: &RoadProfile) -> (LaneResult, Time
         road,
         RunOptions {
             record_every: Some(1),
+            ..RunOptions::default()
         },
     )
     .expect("simulate");

@@ -390,8 +390,16 @@ fn run_lanes(
                 params: *params,
                 road_seed: seeds[j],
             };
-            let (result, ts) =
-                simulate_lane(cfg, &ctx, &lane, &roads[j], RunOptions { record_every })?;
+            let (result, ts) = simulate_lane(
+                cfg,
+                &ctx,
+                &lane,
+                &roads[j],
+                RunOptions {
+                    record_every,
+                    ..RunOptions::default()
+                },
+            )?;
             counter.tick();
             let spectra = ts.filter(|_| !result.diverged).map(|ts| {
                 // The metrics' window, as the metrics take it.
