@@ -1,15 +1,18 @@
 //! The crosscheck's verdict and the continuity it relies on, on the CPU
 //! alone: deliberately wrong evaluators must fail it, an evaluator within
-//! the tolerance must pass, and every metric of the reference changes
-//! smoothly with the initial speed and the brake torques.
+//! the tolerance or within the f32 roundoff ensemble's own spread must
+//! pass, no threshold is ever infinite or NaN, and every metric of the
+//! reference changes smoothly with the initial speed and the brake torques.
 
 use isdlab::config::Config;
 use isdlab::engine::gpu::AdapterSummary;
 use isdlab::engine::metrics::{Metrics, METRIC_COUNT, METRIC_NAMES};
 use isdlab::engine::{BatchEvaluator, CpuBackend, EngineError, Lane, LaneResult};
+use isdlab::model::road::RoadClass;
 use isdlab::studies::crosscheck::{
-    continuity_bound, crosscheck_batches, run_crosscheck, sensitivities, tolerance_of,
-    SENSITIVITY_FACTOR,
+    continuity_bound, crosscheck_batches, ensemble_spread, judge, roundoff_stream, run_crosscheck,
+    sensitivities, threshold_of, tolerance_of, CrosscheckOptions, LaneSpread, ENSEMBLE,
+    SPREAD_FACTOR,
 };
 
 /// The CPU reference with a fault applied to its results.
@@ -45,15 +48,49 @@ fn faulty<F: FnMut(usize, &mut LaneResult)>(fault: F) -> Faulty<F> {
 
 const LANES: usize = 32;
 
-fn check(candidate: &mut dyn BatchEvaluator) -> isdlab::studies::crosscheck::CrosscheckReport {
-    run_crosscheck(
+fn check_on(
+    candidate: &mut dyn BatchEvaluator,
+    base: &Config,
+    lanes: usize,
+) -> isdlab::studies::crosscheck::CrosscheckReport {
+    let opts = CrosscheckOptions {
+        probes: false,
+        ..CrosscheckOptions::new(lanes, 1)
+    };
+    let report = run_crosscheck(
         candidate,
         AdapterSummary::without_adapter("test evaluator"),
-        &Config::default(),
-        LANES,
-        1,
+        base,
+        opts,
     )
-    .expect("crosscheck")
+    .expect("crosscheck");
+    assert_eq!(report.ensemble, ENSEMBLE);
+    report
+}
+
+fn check(candidate: &mut dyn BatchEvaluator) -> isdlab::studies::crosscheck::CrosscheckReport {
+    check_on(candidate, &Config::default(), LANES)
+}
+
+/// The defaults on an ISO class F road: rough enough that wheels leave the
+/// road and roundoff moves some lanes' metrics beyond the tolerance.
+fn rough() -> Config {
+    let mut cfg = Config::default();
+    cfg.road.class = Some(RoadClass::F);
+    cfg
+}
+
+/// Each lane's ensemble spread in the first batch of a crosscheck of
+/// `lanes` lanes on `base` (seed 1), as the crosscheck computes it.
+fn first_batch_spreads(base: &Config, lanes: usize) -> Vec<LaneSpread> {
+    let batches = crosscheck_batches(base, lanes, 1);
+    let (cfg, batch) = &batches[0];
+    let mut cpu = CpuBackend::new();
+    let r = cpu.evaluate(cfg, batch).unwrap();
+    let members = cpu
+        .evaluate_roundoff(cfg, batch, ENSEMBLE, roundoff_stream(1, 0))
+        .unwrap();
+    ensemble_spread(&r, &members, cfg.maneuver.speed)
 }
 
 fn scale_metric(m: &mut Metrics, k: usize, factor: f64) {
@@ -75,19 +112,14 @@ fn the_reference_against_itself_passes_with_no_allowance() {
 
 #[test]
 fn one_metric_of_one_lane_off_by_3e_3_fails() {
-    // body_acc_rms of lane 5: its own sensitivity allowance is far below
-    // the injected error (checked), so only the fault can decide.
+    // body_acc_rms of lane 5: its own spread allowance is far below the
+    // injected error (checked), so only the fault can decide.
     let k = 0;
     let lane = 5;
-    let batches = crosscheck_batches(&Config::default(), LANES, 1);
-    let (cfg, batch) = &batches[0];
-    let mut cpu = CpuBackend::new();
-    let r = cpu.evaluate(cfg, batch).unwrap();
-    let sens = sensitivities(&mut cpu, cfg, batch, &r).unwrap();
+    let spread = first_batch_spreads(&Config::default(), LANES)[lane].spread[k];
     assert!(
-        SENSITIVITY_FACTOR * sens[lane][k] < 1e-3,
-        "lane {lane} is too sensitive for this test: {}",
-        sens[lane][k]
+        SPREAD_FACTOR * spread < 1e-3,
+        "lane {lane} is too sensitive for this test: {spread}"
     );
     let mut f = faulty(|i, r: &mut LaneResult| {
         if i == lane {
@@ -167,6 +199,177 @@ fn a_lane_that_diverges_on_one_side_only_fails() {
     let report = check(&mut f);
     assert!(!report.verdict.pass);
     assert_eq!(report.verdict.divergence_mismatches, 1);
+}
+
+/// The CPU reference rounding as f32 from streams of its own: one more
+/// member of the ensemble, i.e. noise of the ensemble's own size. On a
+/// class F road, where the spread sets some lanes' thresholds, it passes.
+struct OneMoreMember {
+    cpu: CpuBackend,
+    stream: u64,
+}
+
+impl BatchEvaluator for OneMoreMember {
+    fn backend_name(&self) -> &'static str {
+        "one more member"
+    }
+
+    fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
+        self.stream += 1;
+        let runs = self
+            .cpu
+            .evaluate_roundoff(cfg, lanes, 1, 1_000_000 + self.stream)?;
+        Ok(runs.into_iter().map(|mut r| r.remove(0)).collect())
+    }
+}
+
+#[test]
+fn noise_of_the_ensembles_own_size_passes_where_the_spread_sets_the_threshold() {
+    let mut member = OneMoreMember {
+        cpu: CpuBackend::new(),
+        stream: 0,
+    };
+    let report = check_on(&mut member, &rough(), 64);
+    assert!(report.verdict.pass, "{}", report.table());
+    assert!(
+        report.verdict.spread_lanes > 0,
+        "no lane's threshold was set by its spread: {}",
+        report.table()
+    );
+    for (name, d) in &report.verdict.metrics {
+        assert!(d.max_rel > 0.0 || d.spread == 0.0, "{name}: {d:?}");
+        assert!(d.worst_ratio <= 1.0, "{name}: {d:?}");
+    }
+}
+
+#[test]
+fn one_hundred_times_the_spread_on_one_lane_fails() {
+    // The lane and metric of the first batch whose spread is largest
+    // against its tolerance, on a class F road: its threshold is
+    // C · spread (checked), and 100 times the spread exceeds it.
+    let base = rough();
+    let lanes = 64;
+    let spreads = first_batch_spreads(&base, lanes);
+    let (mut lane, mut k, mut best) = (0, 0, 0.0);
+    for (i, s) in spreads.iter().enumerate() {
+        for (j, (name, _)) in METRIC_NAMES.iter().enumerate() {
+            let r = s.spread[j] / tolerance_of(name);
+            if s.diverged == 0 && r.is_finite() && r > best {
+                (lane, k, best) = (i, j, r);
+            }
+        }
+    }
+    let spread = spreads[lane].spread[k];
+    assert!(
+        SPREAD_FACTOR * spread > tolerance_of(METRIC_NAMES[k].0),
+        "no lane's spread sets its threshold: the largest is {spread:.3e} ({})",
+        METRIC_NAMES[k].0
+    );
+    let mut f = faulty(|i, r: &mut LaneResult| {
+        if i == lane {
+            scale_metric(&mut r.metrics, k, 1.0 + 100.0 * spread);
+        }
+    });
+    let report = check_on(&mut f, &base, lanes);
+    assert!(!report.verdict.pass, "{}", report.table());
+    let d = &report.verdict.metrics[k].1;
+    assert_eq!(d.failed_lanes, 1, "{}", report.table());
+    assert_eq!(d.worst_lane, lane);
+    assert!(
+        (d.worst_ratio - 100.0 / SPREAD_FACTOR).abs() < 0.01 * 100.0 / SPREAD_FACTOR,
+        "{d:?}"
+    );
+    for (j, (other, d)) in report.verdict.metrics.iter().enumerate() {
+        if j != k {
+            assert_eq!(d.failed_lanes, 0, "{other}");
+        }
+    }
+}
+
+fn result(values: f64, diverged: bool) -> LaneResult {
+    LaneResult {
+        metrics: if diverged {
+            Metrics::nan()
+        } else {
+            Metrics::from_array([values; METRIC_COUNT])
+        },
+        diverged,
+        diverged_at_s: diverged.then_some(1.0),
+    }
+}
+
+#[test]
+fn no_threshold_is_ever_infinite_or_nan() {
+    assert_eq!(threshold_of(1e-3, f64::INFINITY), None);
+    assert_eq!(threshold_of(1e-3, f64::NAN), None);
+    assert_eq!(threshold_of(1e-3, -1.0), None);
+    assert_eq!(threshold_of(1e-3, 0.0), Some(1e-3));
+    assert_eq!(threshold_of(1e-3, 1e-4), Some(SPREAD_FACTOR * 1e-4));
+    // Lanes: 0 ordinary; 1 an ensemble member's metrics NaN (not
+    // diverged); 2 one member diverged, the reference not; 3 reference,
+    // members and candidate all diverged; 4 a member off by 10 %; 5 the
+    // reference diverged and one member not.
+    let u0 = 20.0;
+    let reference: Vec<LaneResult> = [
+        (1.0, false),
+        (1.0, false),
+        (1.0, false),
+        (0.0, true),
+        (1.0, false),
+        (0.0, true),
+    ]
+    .iter()
+    .map(|&(v, d)| result(v, d))
+    .collect();
+    let members: Vec<Vec<LaneResult>> = vec![
+        vec![result(1.0 + 1e-7, false); ENSEMBLE],
+        [
+            vec![result(f64::NAN, false)],
+            vec![result(1.0, false); ENSEMBLE - 1],
+        ]
+        .concat(),
+        [
+            vec![result(0.0, true)],
+            vec![result(1.0, false); ENSEMBLE - 1],
+        ]
+        .concat(),
+        vec![result(0.0, true); ENSEMBLE],
+        [
+            vec![result(1.1, false)],
+            vec![result(1.0, false); ENSEMBLE - 1],
+        ]
+        .concat(),
+        [
+            vec![result(1.0, false)],
+            vec![result(0.0, true); ENSEMBLE - 1],
+        ]
+        .concat(),
+    ];
+    let spread = ensemble_spread(&reference, &members, u0);
+    assert!(spread[1].spread.iter().all(|s| !s.is_finite()));
+    assert_eq!(spread[2].diverged, 1);
+    assert!((spread[4].spread[0] - 0.1).abs() < 1e-12);
+    let mut candidate = reference.clone();
+    candidate[4] = result(1.05, false);
+    let v = judge(&reference, &spread, None, &candidate, u0);
+    for (name, d) in &v.metrics {
+        assert!(
+            d.max_threshold.is_finite() && d.max_threshold >= d.tolerance,
+            "{name}: {d:?}"
+        );
+        assert!(d.spread.is_finite(), "{name}: {d:?}");
+        assert!(d.max_sensitivity.is_none());
+        // Lane 1 fails (its spread is not finite); lane 4 passes within
+        // 20 × 10 %.
+        assert_eq!(d.failed_lanes, 1, "{name}: {d:?}");
+        // Only lane 4's spread sets its threshold (lane 0's 20 · 1e-7 is
+        // below the tolerance).
+        assert_eq!(d.spread_lanes, 1, "{name}: {d:?}");
+    }
+    assert_eq!(v.ensemble_divergences, 2, "lanes 2 and 5");
+    assert_eq!(v.diverged_both, 1, "lane 3");
+    assert_eq!(v.divergence_mismatches, 0);
+    assert!(!v.pass);
 }
 
 /// Every RMS metric within 1e-4 relative and every peak within 1e-3 when

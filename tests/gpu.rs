@@ -13,7 +13,9 @@ use isdlab::engine::sampling::random_lanes;
 use isdlab::engine::{BatchEvaluator, CpuBackend, EngineError, Lane};
 use isdlab::model::maneuver::ManeuverKind;
 use isdlab::model::network::{preset, presets};
-use isdlab::studies::crosscheck::{run_crosscheck, tolerance_of, SENSITIVITY_FACTOR};
+use isdlab::studies::crosscheck::{
+    run_crosscheck, tolerance_of, CrosscheckOptions, ENSEMBLE, SPREAD_FACTOR,
+};
 
 fn gpu() -> Option<GpuBackend> {
     match GpuBackend::new() {
@@ -37,17 +39,19 @@ fn bits(r: &[isdlab::LaneResult]) -> Vec<Vec<u64>> {
 }
 
 /// The crosscheck's verdict, the one rule for every GPU comparison: each
-/// metric of each lane within max(tolerance, C · its own sensitivity), no
-/// lane left out, no divergence on one side only.
+/// metric of each lane within max(tolerance, C · its f32 roundoff
+/// ensemble's spread), no lane left out, no divergence on one side only.
 fn assert_crosscheck_passes(report: &isdlab::studies::crosscheck::CrosscheckReport) {
     for (name, d) in &report.verdict.metrics {
         assert_eq!(
             d.failed_lanes, 0,
-            "{name}: {} lane(s) beyond max(tolerance, {} × sensitivity); worst {:.3} of the threshold",
-            d.failed_lanes, SENSITIVITY_FACTOR, d.worst_ratio
+            "{name}: {} lane(s) beyond max(tolerance, {} × spread); worst {:.3} of the threshold",
+            d.failed_lanes, SPREAD_FACTOR, d.worst_ratio
         );
+        assert!(d.max_threshold.is_finite(), "{name}: {d:?}");
     }
     assert_eq!(report.verdict.divergence_mismatches, 0);
+    assert_eq!(report.verdict.ensemble_divergences, 0);
     assert!(report.verdict.pass);
 }
 
@@ -58,12 +62,17 @@ fn crosscheck(
     seed: u64,
 ) -> isdlab::studies::crosscheck::CrosscheckReport {
     let adapter = g.adapter().clone();
-    let report = run_crosscheck(g, adapter, cfg, lanes, seed).expect("crosscheck");
+    let opts = CrosscheckOptions {
+        probes: false,
+        ..CrosscheckOptions::new(lanes, seed)
+    };
+    let report = run_crosscheck(g, adapter, cfg, opts).expect("crosscheck");
     let table = report.table();
     eprintln!("{table}");
     // The allowance line names what the ratio is compared with.
-    assert!(table.contains("the threshold is 10×"), "{table}");
+    assert!(table.contains("the threshold is 20×"), "{table}");
     assert_eq!(report.lanes, lanes);
+    assert_eq!(report.ensemble, ENSEMBLE);
     report
 }
 
@@ -72,6 +81,19 @@ fn gpu_matches_the_cpu_reference_on_512_random_lanes_over_the_box() {
     let Some(mut g) = gpu() else { return };
     let report = crosscheck(&mut g, &Config::default(), 512, 1);
     assert_crosscheck_passes(&report);
+}
+
+#[test]
+fn gpu_matches_the_cpu_reference_within_its_roundoff_spread_on_a_class_f_road() {
+    // Rough enough that wheels leave the road, some lanes diverge on both
+    // sides and roundoff alone moves some metrics beyond the tolerance:
+    // there the ensemble's spread sets the threshold.
+    let Some(mut g) = gpu() else { return };
+    let mut cfg = Config::default();
+    cfg.road.class = Some(isdlab::model::road::RoadClass::F);
+    let report = crosscheck(&mut g, &cfg, 256, 2);
+    assert_crosscheck_passes(&report);
+    assert!(report.verdict.spread_lanes > 0, "{}", report.table());
 }
 
 #[test]

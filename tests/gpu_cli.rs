@@ -80,6 +80,25 @@ fn crosscheck_json_reports_every_metric_and_passes() {
     }
     assert!(v["max_rel"].as_f64().unwrap() <= 2e-3);
     assert!(v["adapter"]["name"].is_string());
+    // The f32 roundoff ensemble: K members, a finite spread per metric, the
+    // rule and its factor; the input probes as a diagnostic beside it.
+    assert!(v["ensemble"].as_u64().unwrap() >= 8, "{v}");
+    assert_eq!(v["threshold"]["spread_factor"], 20.0);
+    assert!(v["rule"].as_str().unwrap().contains("spread"));
+    for (name, m) in v["metrics"].as_object().unwrap() {
+        let spread = m["spread"].as_f64().unwrap();
+        assert!(spread >= 0.0 && spread.is_finite(), "{name}: {m}");
+        assert!(m["max_sensitivity"].as_f64().is_some(), "{name}: {m}");
+        assert!(m["max_threshold"].as_f64().unwrap() >= m["tolerance"].as_f64().unwrap());
+    }
+    for wall in [
+        "gpu_wall_s",
+        "cpu_wall_s",
+        "ensemble_wall_s",
+        "probes_wall_s",
+    ] {
+        assert!(v[wall].as_f64().unwrap() >= 0.0, "{wall}");
+    }
 }
 
 #[test]

@@ -324,6 +324,8 @@ fn bad_input_across_every_command_is_exit_2_naming_the_field_and_writes_nothing(
         (s(&["bench", "--maneuver", "hop"]), "maneuver"),
         (s(&["crosscheck", "--lanes", "1"]), "--lanes"),
         (s(&["crosscheck", "--road-class", "Z"]), "--road-class"),
+        (s(&["crosscheck", "--ensemble", "4"]), "--ensemble"),
+        (s(&["crosscheck", "--ensemble", "257"]), "--ensemble"),
         (
             vec![
                 "optimize".into(),

@@ -293,6 +293,12 @@ pub struct CrosscheckArgs {
     /// ISO 8608 road class of every lane, replacing the config's: A..H, or none for a flat road.
     #[arg(long, value_enum, ignore_case = true, hide_possible_values = true)]
     pub road_class: Option<RoadClass>,
+    /// Members K of the f32 roundoff ensemble: the f64 reference run K more times rounding as f32 would (8 to 256).
+    #[arg(long, default_value_t = 8)]
+    pub ensemble: usize,
+    /// Skip the input probes (four more reference runs; a diagnostic printed beside the spread).
+    #[arg(long)]
+    pub no_probes: bool,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,

@@ -444,31 +444,46 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     };
     let cfg = Config::load(args.config.as_deref(), &overrides)?;
     cfg.validate()?;
+    use isdlab::studies::crosscheck::{CrosscheckOptions, ENSEMBLE, ENSEMBLE_MAX, SPREAD_FACTOR};
+    if !(ENSEMBLE..=ENSEMBLE_MAX).contains(&args.ensemble) {
+        return Err(Failure::input(format!(
+            "--ensemble {} is out of range: allowed {ENSEMBLE} to {ENSEMBLE_MAX}",
+            args.ensemble
+        )));
+    }
     let mut gpu = GpuBackend::new().map_err(|e| Failure {
         code: 1,
         message: format!("crosscheck needs a GPU adapter: {e}"),
     })?;
     gpu.set_progress(gpu_progress("crosscheck gpu"));
+    let mut cpu = isdlab::engine::CpuBackend::new();
+    cpu.set_progress(cpu_progress("crosscheck cpu"));
     let adapter = gpu.adapter().clone();
-    let report = isdlab::studies::crosscheck::run_crosscheck(
-        &mut gpu, adapter, &cfg, args.lanes, args.seed,
-    )?;
+    let opts = CrosscheckOptions {
+        lanes: args.lanes,
+        seed: args.seed,
+        ensemble: args.ensemble,
+        probes: !args.no_probes,
+    };
+    let report =
+        isdlab::studies::crosscheck::run_crosscheck_with(&mut cpu, &mut gpu, adapter, &cfg, opts)?;
     if args.json {
         println!("{}", report.to_json());
     } else {
         print!("{}", report.table());
     }
-    if report.verdict.pass {
+    let v = &report.verdict;
+    if v.pass {
         Ok(())
     } else {
         Err(Failure {
             code: 1,
             message: format!(
-                "crosscheck failed: {} metric value(s) beyond max(tolerance, {} × sensitivity), {} divergence mismatch(es); max relative difference {:.3e}",
-                report.verdict.metrics.iter().map(|(_, d)| d.failed_lanes).sum::<usize>(),
-                isdlab::studies::crosscheck::SENSITIVITY_FACTOR,
-                report.verdict.divergence_mismatches,
-                report.verdict.max_rel
+                "crosscheck failed: {} metric value(s) beyond max(tolerance, {SPREAD_FACTOR} × spread), {} divergence mismatch(es), {} lane(s) whose roundoff ensemble disagrees on divergence; max relative difference {:.3e}",
+                v.metrics.iter().map(|(_, d)| d.failed_lanes).sum::<usize>(),
+                v.divergence_mismatches,
+                v.ensemble_divergences,
+                v.max_rel
             ),
         })
     }

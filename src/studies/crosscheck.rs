@@ -25,18 +25,40 @@ pub const RMS_TOLERANCE: f64 = 1e-3;
 pub const PEAK_TOLERANCE: f64 = 2e-3;
 
 /// Relative change (either sign) of the initial speed, and separately of
-/// the brake torques, with which the f64 reference is run four times more
-/// to measure each lane's own sensitivity (about f32's unit roundoff).
+/// the brake torques, of the input probes ([`sensitivities`]): a diagnostic
+/// printed beside the ensemble's spread, not part of the rule.
 pub const PERTURBATION: f64 = 1e-7;
-/// The sensitivity allowance C: a metric passes when its difference is
-/// within `max(tolerance, C · sensitivity)`, where the sensitivity is the
-/// metric's own response to ±[`PERTURBATION`] (the largest of the four
-/// probes of [`sensitivities`]). An f32 run differs from the f64 one as if
-/// its inputs were perturbed by a few units of roundoff, so a well-built
-/// kernel stays within a few times its lane's sensitivity wherever that
-/// exceeds the tolerance; beyond C times it, the difference is a bug, not
-/// conditioning.
-pub const SENSITIVITY_FACTOR: f64 = 10.0;
+
+/// The default size K of the f32 roundoff ensemble, and the smallest
+/// allowed: the f64 reference run K more times rounding as f32 would
+/// ([`crate::engine::roundoff`]).
+pub const ENSEMBLE: usize = 8;
+/// The largest ensemble `--ensemble` takes.
+pub const ENSEMBLE_MAX: usize = 256;
+
+/// The spread allowance C: a metric passes when its difference is within
+/// `max(tolerance, C · spread)`, where the spread is the largest deviation
+/// of the lane's K ensemble members from the unperturbed reference.
+///
+/// C = 20 = 10 × 2, from the ensemble size and from how closely the
+/// ensemble rounds as the kernel does:
+///
+/// * 10 from K = 8. Were the GPU's f32 run one more draw of the
+///   distribution the members sample, normal with one σ, the chance that
+///   it exceeds C₀ times the largest of K others is
+///   E[(2Φ(|g|/C₀) − 1)^K] ≈ (2/π)^{K/2} E|g|^K / C₀^K = 17.3 / C₀⁸ for
+///   K = 8: 1.7·10⁻⁷ at C₀ = 10, below 10⁻³ over the 4 608 lane-metrics of
+///   a 512-lane check (and 5.5·10⁻¹² for K = 16).
+/// * 2 for the kernel. The ensemble rounds the states, times and constants
+///   the kernel holds in f32, not every operation; the GPU's deviation is
+///   0.7 to 1.3 times a held-out member's (median ratio ρ over the
+///   lane-metrics whose spread exceeds 10⁻⁵, roads F and G, defaults and
+///   configs/liu2023.toml; `cargo run --release --example
+///   roundoff_ensemble`). With σ_GPU = 2σ the chance per lane-metric is
+///   17.3 · 2⁸ / 20⁸ = 1.7·10⁻⁷, as above.
+///
+/// A larger difference is a bug, not roundoff.
+pub const SPREAD_FACTOR: f64 = 20.0;
 
 /// The continuity bound of one metric: the largest relative response to a
 /// ±[`PERTURBATION`] change of the speed or the brake torques that a smooth
@@ -71,17 +93,67 @@ pub struct MetricDiff {
     pub tolerance: f64,
     /// Lane index of the maximum.
     pub worst_lane: usize,
-    /// Largest sensitivity of the reference (relative response to
-    /// ±[`PERTURBATION`], largest probe) over the lanes.
-    pub max_sensitivity: f64,
-    /// Lanes beyond the tolerance but within `C · sensitivity`: those that
-    /// needed the sensitivity allowance.
+    /// Largest spread of the f32 roundoff ensemble over the judged lanes
+    /// (relative, as the difference).
+    pub spread: f64,
+    /// Lanes where `C · spread` exceeded the tolerance, i.e. where the
+    /// spread set the threshold.
+    pub spread_lanes: usize,
+    /// Largest threshold `max(tolerance, C · spread)` of any lane (finite
+    /// by construction).
+    pub max_threshold: f64,
+    /// Largest response of the reference to the input probes
+    /// ([`sensitivities`]; a diagnostic, None where they were not run).
+    pub max_sensitivity: Option<f64>,
+    /// Lanes beyond the tolerance but within `C · spread`: those that
+    /// needed the spread allowance.
     pub allowance_lanes: usize,
-    /// Lanes beyond `max(tolerance, C · sensitivity)`, or not finite.
+    /// Lanes beyond `max(tolerance, C · spread)`, not finite, or whose
+    /// ensemble spread is not finite.
     pub failed_lanes: usize,
-    /// Largest ratio of the difference to the lane's threshold
-    /// `max(tolerance, C · sensitivity)` (≤ 1 passes).
+    /// Largest ratio of the difference to the lane's threshold (≤ 1
+    /// passes).
     pub worst_ratio: f64,
+}
+
+/// How long each part of a crosscheck took, seconds.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct CrosscheckWalls {
+    /// The candidate (the GPU).
+    pub gpu_s: f64,
+    /// The unperturbed f64 reference.
+    pub reference_s: f64,
+    /// The K roundoff members of every lane.
+    pub ensemble_s: f64,
+    /// The input probes (0 where they were not run).
+    pub probes_s: f64,
+}
+
+/// What a crosscheck runs.
+#[derive(Clone, Copy, Debug)]
+pub struct CrosscheckOptions {
+    /// Random lanes, half per manoeuvre.
+    pub lanes: usize,
+    /// Seed of the lanes' parameter sets and of the ensemble's streams.
+    pub seed: u64,
+    /// Members K of the f32 roundoff ensemble ([`ENSEMBLE`] to
+    /// [`ENSEMBLE_MAX`]).
+    pub ensemble: usize,
+    /// Also run the input probes (four more reference runs) and report
+    /// their sensitivities beside the spread.
+    pub probes: bool,
+}
+
+impl CrosscheckOptions {
+    /// `lanes` lanes from `seed`, the default ensemble, probes run.
+    pub fn new(lanes: usize, seed: u64) -> CrosscheckOptions {
+        CrosscheckOptions {
+            lanes,
+            seed,
+            ensemble: ENSEMBLE,
+            probes: true,
+        }
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -95,10 +167,13 @@ pub struct CrosscheckReport {
     pub maneuvers: Vec<String>,
     /// The road class of every lane (A–H, or "flat").
     pub road: String,
+    /// Members K of the roundoff ensemble.
+    pub ensemble: usize,
+    /// Whether the input probes ran.
+    pub probes: bool,
     /// The verdict on every lane and metric.
     pub verdict: Verdict,
-    pub cpu_wall_s: f64,
-    pub gpu_wall_s: f64,
+    pub walls: CrosscheckWalls,
 }
 
 fn rel_diff(gpu: f64, cpu: f64) -> f64 {
@@ -206,39 +281,133 @@ pub fn sensitivities(
         .collect())
 }
 
+/// What a lane's f32 roundoff ensemble says ([`ensemble_spread`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneSpread {
+    /// Per metric ([`METRIC_NAMES`] order), the largest deviation of a
+    /// member that did not diverge from the unperturbed reference
+    /// ([`metric_diff`]); 0 where none is comparable.
+    pub spread: [f64; METRIC_COUNT],
+    /// Members that diverged.
+    pub diverged: usize,
+    /// Members run.
+    pub members: usize,
+}
+
+impl LaneSpread {
+    /// Whether every member agrees with the reference on diverging or not.
+    pub fn agrees_with(&self, reference: &LaneResult) -> bool {
+        if reference.diverged {
+            self.diverged == self.members
+        } else {
+            self.diverged == 0
+        }
+    }
+}
+
+/// Each lane's spread over its ensemble `members` (K results per lane,
+/// [`CpuBackend::evaluate_roundoff`]) against the unperturbed `reference`;
+/// `u0` is the initial speed.
+pub fn ensemble_spread(
+    reference: &[LaneResult],
+    members: &[Vec<LaneResult>],
+    u0: f64,
+) -> Vec<LaneSpread> {
+    reference
+        .iter()
+        .zip(members)
+        .map(|(r, ms)| {
+            let base = r.metrics.to_array();
+            let mut spread = [0.0f64; METRIC_COUNT];
+            let mut diverged = 0;
+            for m in ms {
+                if m.diverged {
+                    diverged += 1;
+                    continue;
+                }
+                if r.diverged {
+                    continue;
+                }
+                let v = m.metrics.to_array();
+                for (k, s) in spread.iter_mut().enumerate() {
+                    let d = metric_diff(k, v[k], base[k], u0);
+                    // NaN propagates (f64::max would drop it): a member
+                    // whose metric is not comparable makes the spread so.
+                    *s = if d.is_nan() || s.is_nan() {
+                        f64::NAN
+                    } else {
+                        s.max(d)
+                    };
+                }
+            }
+            LaneSpread {
+                spread,
+                diverged,
+                members: ms.len(),
+            }
+        })
+        .collect()
+}
+
+/// The seed of the roundoff streams of batch `batch` (0-based, in
+/// [`crosscheck_batches`] order) of a crosscheck seeded `seed`.
+pub fn roundoff_stream(seed: u64, batch: usize) -> u64 {
+    seed.wrapping_mul(31).wrapping_add(batch as u64)
+}
+
+/// The threshold of one metric of one lane: `max(tolerance, C · spread)`,
+/// or None where the spread is not finite (the lane then fails: no
+/// threshold is ever infinite or NaN).
+pub fn threshold_of(tolerance: f64, spread: f64) -> Option<f64> {
+    (spread.is_finite() && spread >= 0.0).then(|| tolerance.max(SPREAD_FACTOR * spread))
+}
+
 /// The verdict on a candidate's results against the reference's, lane by
 /// lane and metric by metric: each passes when its difference is within
-/// `max(tolerance, C · sensitivity)`; a non-finite candidate where the
-/// reference is finite fails, and so does a lane where exactly one of the
-/// two diverged. No lane is left out.
+/// `max(tolerance, C · spread)` ([`threshold_of`]); a non-finite candidate
+/// where the reference is finite fails, so does a lane where the reference
+/// and the candidate disagree on diverging, and so does one where a member
+/// of the ensemble disagrees with the reference on it. No lane is left out.
 #[derive(Clone, Debug, Serialize)]
 pub struct Verdict {
     pub metrics: Vec<(String, MetricDiff)>,
     pub max_rel: f64,
+    /// Lanes where exactly one of the reference and the candidate diverged.
     pub divergence_mismatches: usize,
+    /// Lanes where the reference and the candidate agree on diverging and a
+    /// member of the ensemble does not.
+    pub ensemble_divergences: usize,
+    /// Lanes where the reference, every member and the candidate diverged.
     pub diverged_both: usize,
+    /// Lanes where a probe diverged and the reference did not (diagnostic).
     pub probe_divergences: usize,
-    /// Lanes where at least one metric needed the sensitivity allowance.
+    /// Lanes where at least one metric needed the spread allowance.
     pub allowance_lanes: usize,
-    /// Largest ratio of a difference beyond the tolerance to its lane's own
-    /// sensitivity (0 if none is beyond the tolerance).
-    pub worst_ratio_to_sensitivity: f64,
+    /// Lanes where the spread set the threshold of at least one metric.
+    pub spread_lanes: usize,
+    /// Largest ratio of a difference beyond the tolerance to its lane's
+    /// spread (0 if none is beyond the tolerance; ∞ where the spread is 0).
+    pub worst_ratio_to_spread: f64,
     pub pass: bool,
 }
 
-/// Judges `candidate` against `reference` with the reference's
-/// `sensitivity` per lane (see [`Verdict`]); `u0` is the initial speed.
+/// Judges `candidate` against `reference` with each lane's ensemble
+/// `spread` (see [`Verdict`]); `sensitivity` holds the probes' responses
+/// where they ran (reported, not judged); `u0` is the initial speed.
 pub fn judge(
     reference: &[LaneResult],
-    sensitivity: &[[f64; METRIC_COUNT]],
+    spread: &[LaneSpread],
+    sensitivity: Option<&[[f64; METRIC_COUNT]]>,
     candidate: &[LaneResult],
     u0: f64,
 ) -> Verdict {
     let mut mismatches = 0;
+    let mut ensemble_divergences = 0;
     let mut both = 0;
     let mut probe_divergences = 0;
     let mut allowance_lanes = 0;
-    let mut worst_ratio_to_sensitivity: f64 = 0.0;
+    let mut spread_lanes = 0;
+    let mut worst_ratio_to_spread: f64 = 0.0;
     let mut diffs: Vec<Vec<(f64, usize)>> = vec![Vec::new(); METRIC_COUNT];
     let mut metrics: Vec<(String, MetricDiff)> = METRIC_NAMES
         .iter()
@@ -250,7 +419,10 @@ pub fn judge(
                     median_rel: 0.0,
                     tolerance: tolerance_of(name),
                     worst_lane: 0,
-                    max_sensitivity: 0.0,
+                    spread: 0.0,
+                    spread_lanes: 0,
+                    max_threshold: tolerance_of(name),
+                    max_sensitivity: sensitivity.map(|_| 0.0),
                     allowance_lanes: 0,
                     failed_lanes: 0,
                     worst_ratio: 0.0,
@@ -259,47 +431,68 @@ pub fn judge(
         })
         .collect();
     for (i, (c, g)) in reference.iter().zip(candidate).enumerate() {
-        match (c.diverged, g.diverged) {
-            (true, true) => both += 1,
-            (false, false) => {
-                let (cv, gv) = (c.metrics.to_array(), g.metrics.to_array());
-                if sensitivity[i].iter().any(|s| s.is_infinite()) {
-                    probe_divergences += 1;
-                }
-                let mut needed_allowance = false;
-                for (k, (_, m)) in metrics.iter_mut().enumerate() {
-                    let d = metric_diff(k, gv[k], cv[k], u0);
-                    let sens = sensitivity[i][k];
-                    let threshold = m.tolerance.max(SENSITIVITY_FACTOR * sens);
-                    m.max_sensitivity = m.max_sensitivity.max(sens);
-                    let ok = d.is_finite() && d <= threshold;
-                    if !ok {
-                        m.failed_lanes += 1;
-                    } else if d > m.tolerance {
-                        m.allowance_lanes += 1;
-                        needed_allowance = true;
-                    }
-                    if d > m.tolerance {
-                        worst_ratio_to_sensitivity = worst_ratio_to_sensitivity
-                            .max(if sens > 0.0 { d / sens } else { f64::INFINITY });
-                    }
-                    let ratio = if d.is_finite() {
-                        d / threshold
-                    } else {
-                        f64::INFINITY
-                    };
-                    m.worst_ratio = m.worst_ratio.max(ratio);
-                    diffs[k].push((if d.is_nan() { f64::INFINITY } else { d }, i));
-                }
-                if needed_allowance {
-                    allowance_lanes += 1;
+        if let Some(sens) = sensitivity {
+            if !c.diverged && sens[i].iter().any(|s| s.is_infinite()) {
+                probe_divergences += 1;
+            }
+            for (k, (_, m)) in metrics.iter_mut().enumerate() {
+                m.max_sensitivity = m.max_sensitivity.map(|x| x.max(sens[i][k]));
+            }
+        }
+        if c.diverged != g.diverged {
+            mismatches += 1;
+            continue;
+        }
+        if !spread[i].agrees_with(c) {
+            ensemble_divergences += 1;
+            continue;
+        }
+        if c.diverged {
+            both += 1;
+            continue;
+        }
+        let (cv, gv) = (c.metrics.to_array(), g.metrics.to_array());
+        let (mut needed_allowance, mut spread_set) = (false, false);
+        for (k, (_, m)) in metrics.iter_mut().enumerate() {
+            let d = metric_diff(k, gv[k], cv[k], u0);
+            let sp = spread[i].spread[k];
+            let threshold = threshold_of(m.tolerance, sp);
+            if sp.is_finite() {
+                m.spread = m.spread.max(sp);
+            }
+            let ok = match threshold {
+                Some(t) => d.is_finite() && d <= t,
+                None => false,
+            };
+            if let Some(t) = threshold {
+                m.max_threshold = m.max_threshold.max(t);
+                if t > m.tolerance {
+                    m.spread_lanes += 1;
+                    spread_set = true;
                 }
             }
-            _ => mismatches += 1,
+            if !ok {
+                m.failed_lanes += 1;
+            } else if d > m.tolerance {
+                m.allowance_lanes += 1;
+                needed_allowance = true;
+            }
+            if d > m.tolerance {
+                worst_ratio_to_spread =
+                    worst_ratio_to_spread.max(if sp > 0.0 { d / sp } else { f64::INFINITY });
+            }
+            let ratio = match threshold {
+                Some(t) if d.is_finite() => d / t,
+                _ => f64::INFINITY,
+            };
+            m.worst_ratio = m.worst_ratio.max(ratio);
+            diffs[k].push((if d.is_nan() { f64::INFINITY } else { d }, i));
         }
+        allowance_lanes += needed_allowance as usize;
+        spread_lanes += spread_set as usize;
     }
     let mut max_rel: f64 = 0.0;
-    let mut pass = mismatches == 0;
+    let mut pass = mismatches == 0 && ensemble_divergences == 0;
     for (k, (_, m)) in metrics.iter_mut().enumerate() {
         let (max, worst) =
             diffs[k].iter().fold(
@@ -317,43 +510,72 @@ pub fn judge(
         metrics,
         max_rel,
         divergence_mismatches: mismatches,
+        ensemble_divergences,
         diverged_both: both,
         probe_divergences,
         allowance_lanes,
-        worst_ratio_to_sensitivity,
+        spread_lanes,
+        worst_ratio_to_spread,
         pass,
     }
 }
 
-/// Runs `lanes` random lanes ([`crosscheck_batches`]) on the CPU reference
-/// and on `candidate` (the GPU, or any evaluator), and judges every lane
-/// ([`judge`]). `adapter` describes the candidate's device.
+/// Runs `opts.lanes` random lanes ([`crosscheck_batches`]) on the CPU
+/// reference, its f32 roundoff ensemble and on `candidate` (the GPU, or
+/// any evaluator), and judges every lane ([`judge`]). `adapter` describes
+/// the candidate's device.
 pub fn run_crosscheck(
     candidate: &mut dyn BatchEvaluator,
     adapter: AdapterSummary,
     base: &Config,
-    lanes: usize,
-    seed: u64,
+    opts: CrosscheckOptions,
 ) -> Result<CrosscheckReport, EngineError> {
     let mut cpu = CpuBackend::new();
+    run_crosscheck_with(&mut cpu, candidate, adapter, base, opts)
+}
+
+/// [`run_crosscheck`] with the reference backend given (its threads, its
+/// progress).
+pub fn run_crosscheck_with(
+    cpu: &mut CpuBackend,
+    candidate: &mut dyn BatchEvaluator,
+    adapter: AdapterSummary,
+    base: &Config,
+    opts: CrosscheckOptions,
+) -> Result<CrosscheckReport, EngineError> {
     let mut cpu_all: Vec<LaneResult> = Vec::new();
+    let mut spread_all: Vec<LaneSpread> = Vec::new();
     let mut sens_all: Vec<[f64; METRIC_COUNT]> = Vec::new();
     let mut gpu_all: Vec<LaneResult> = Vec::new();
-    let (mut cpu_wall, mut gpu_wall) = (0.0, 0.0);
-    for (cfg, batch) in crosscheck_batches(base, lanes, seed) {
+    let mut walls = CrosscheckWalls::default();
+    let u0 = base.maneuver.speed;
+    for (m, (cfg, batch)) in crosscheck_batches(base, opts.lanes, opts.seed)
+        .into_iter()
+        .enumerate()
+    {
         let t = Instant::now();
         let reference = cpu.evaluate(&cfg, &batch)?;
-        cpu_wall += t.elapsed().as_secs_f64();
-        sens_all.extend(sensitivities(&mut cpu, &cfg, &batch, &reference)?);
+        walls.reference_s += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let members =
+            cpu.evaluate_roundoff(&cfg, &batch, opts.ensemble, roundoff_stream(opts.seed, m))?;
+        spread_all.extend(ensemble_spread(&reference, &members, u0));
+        walls.ensemble_s += t.elapsed().as_secs_f64();
+        if opts.probes {
+            let t = Instant::now();
+            sens_all.extend(sensitivities(cpu, &cfg, &batch, &reference)?);
+            walls.probes_s += t.elapsed().as_secs_f64();
+        }
         cpu_all.extend(reference);
         let t = Instant::now();
         gpu_all.extend(candidate.evaluate(&cfg, &batch)?);
-        gpu_wall += t.elapsed().as_secs_f64();
+        walls.gpu_s += t.elapsed().as_secs_f64();
     }
-    let v = judge(&cpu_all, &sens_all, &gpu_all, base.maneuver.speed);
+    let sens = opts.probes.then_some(sens_all.as_slice());
+    let v = judge(&cpu_all, &spread_all, sens, &gpu_all, u0);
     Ok(CrosscheckReport {
         lanes: cpu_all.len(),
-        seed,
+        seed: opts.seed,
         adapter,
         backend: candidate.backend_name().to_string(),
         topologies: PRESET_NAMES.iter().map(|s| s.to_string()).collect(),
@@ -365,31 +587,43 @@ pub fn run_crosscheck(
             Some(c) => format!("{c:?}"),
             None => "flat".to_string(),
         },
+        ensemble: opts.ensemble,
+        probes: opts.probes,
         verdict: v,
-        cpu_wall_s: cpu_wall,
-        gpu_wall_s: gpu_wall,
+        walls,
     })
 }
+
+/// The rule, in words (the table's and the JSON's).
+pub const RULE: &str = "|candidate - cpu| <= max(tolerance, spread_factor * spread), relative; \
+spread = largest deviation from the f64 reference of its K runs rounding as f32 \
+(the constants, road and initial state once, every evaluated state and time and the carried \
+network states every step, times 1 + U(-2^-24, 2^-24))";
 
 impl CrosscheckReport {
     /// The `crosscheck --json` object.
     pub fn to_json(&self) -> serde_json::Value {
+        use crate::json::json_number;
         let mut m = serde_json::Map::new();
         for (name, d) in &self.verdict.metrics {
             m.insert(
                 name.clone(),
                 serde_json::json!({
-                    "max_rel": crate::json::json_number(d.max_rel),
-                    "median_rel": crate::json::json_number(d.median_rel),
+                    "max_rel": json_number(d.max_rel),
+                    "median_rel": json_number(d.median_rel),
                     "tolerance": d.tolerance,
                     "worst_lane": d.worst_lane,
-                    "max_sensitivity": crate::json::json_number(d.max_sensitivity),
+                    "spread": json_number(d.spread),
+                    "spread_lanes": d.spread_lanes,
+                    "max_threshold": json_number(d.max_threshold),
+                    "max_sensitivity": d.max_sensitivity.map(json_number),
                     "allowance_lanes": d.allowance_lanes,
                     "failed_lanes": d.failed_lanes,
-                    "worst_ratio": crate::json::json_number(d.worst_ratio),
+                    "worst_ratio": json_number(d.worst_ratio),
                 }),
             );
         }
+        let v = &self.verdict;
         serde_json::json!({
             "lanes": self.lanes,
             "seed": self.seed,
@@ -398,39 +632,50 @@ impl CrosscheckReport {
             "topologies": self.topologies,
             "maneuvers": self.maneuvers,
             "road": self.road,
+            "ensemble": self.ensemble,
+            "rule": RULE,
             "metrics": m,
-            "max_rel": crate::json::json_number(self.verdict.max_rel),
+            "max_rel": json_number(v.max_rel),
             "tolerance": {"rms": RMS_TOLERANCE, "peak": PEAK_TOLERANCE},
             "threshold": {
-                "rule": "|candidate - cpu| <= max(tolerance, sensitivity_factor * sensitivity), relative",
-                "perturbation": PERTURBATION,
-                "sensitivity_factor": SENSITIVITY_FACTOR,
+                "rule": RULE,
+                "spread_factor": SPREAD_FACTOR,
+                "unit_roundoff": crate::engine::roundoff::UNIT_ROUNDOFF,
+                "ensemble": self.ensemble,
             },
-            "divergence_mismatches": self.verdict.divergence_mismatches,
-            "diverged_both": self.verdict.diverged_both,
-            "probe_divergences": self.verdict.probe_divergences,
+            "probes": {
+                "run": self.probes,
+                "perturbation": PERTURBATION,
+                "divergences": v.probe_divergences,
+            },
+            "divergence_mismatches": v.divergence_mismatches,
+            "ensemble_divergences": v.ensemble_divergences,
+            "diverged_both": v.diverged_both,
+            "probe_divergences": v.probe_divergences,
+            "spread_lanes": v.spread_lanes,
             // Kept from the releases that left such lanes out: now the lanes
             // that needed the allowance (judged, not excluded).
             "ill_conditioned": {
-                "lanes": self.verdict.allowance_lanes,
-                "worst_ratio_to_sensitivity": crate::json::json_number(self.verdict.worst_ratio_to_sensitivity),
-                "perturbation": PERTURBATION,
-                "sensitivity_factor": SENSITIVITY_FACTOR,
+                "lanes": v.allowance_lanes,
+                "worst_ratio_to_spread": json_number(v.worst_ratio_to_spread),
+                "spread_factor": SPREAD_FACTOR,
             },
-            "cpu_wall_s": self.cpu_wall_s,
-            "gpu_wall_s": self.gpu_wall_s,
-            "pass": self.verdict.pass,
+            "cpu_wall_s": self.walls.reference_s,
+            "ensemble_wall_s": self.walls.ensemble_s,
+            "probes_wall_s": self.walls.probes_s,
+            "gpu_wall_s": self.walls.gpu_s,
+            "pass": v.pass,
         })
     }
 
     /// A readable table.
     pub fn table(&self) -> String {
+        let v = &self.verdict;
         let mut s = format!(
             "isdlab crosscheck: {} lanes (seed {}), topologies {}, manoeuvres {}, road {}\n\
              adapter: {} ({}, {}, {})\n\
-             threshold per lane and metric: max(tolerance, {SENSITIVITY_FACTOR} × sensitivity), \
-             sensitivity = largest relative response of the f64 reference to a ±{PERTURBATION:.0e} change \
-             of the initial speed or the brake torques\n",
+             threshold per lane and metric: max(tolerance, {SPREAD_FACTOR} × spread), spread = largest \
+             deviation of {} runs of the f64 reference rounding as f32 (Monte Carlo arithmetic, ±2⁻²⁴)\n",
             self.lanes,
             self.seed,
             self.topologies.join(" "),
@@ -439,47 +684,67 @@ impl CrosscheckReport {
             self.adapter.name,
             self.adapter.driver,
             self.adapter.backend,
-            self.adapter.device_type
+            self.adapter.device_type,
+            self.ensemble,
         );
         s.push_str(&format!(
-            "{:<16} {:>10} {:>10} {:>9} {:>10} {:>9} {:>6} {:>9}  {}\n",
+            "{:<16} {:>10} {:>10} {:>9} {:>10} {:>7} {:>10} {:>6} {:>9}  {}\n",
             "metric",
-            "max rel",
-            "median rel",
+            "max diff",
+            "median",
             "tolerance",
-            "max sens",
-            "allowance",
+            "max spread",
+            "set thr",
+            "probe sens",
             "failed",
             "worst/thr",
             ""
         ));
-        for (name, d) in &self.verdict.metrics {
+        for (name, d) in &v.metrics {
             let ok = if d.failed_lanes == 0 { "ok" } else { "FAIL" };
+            let sens = d
+                .max_sensitivity
+                .map(|x| format!("{x:.2e}"))
+                .unwrap_or_else(|| "-".into());
             s.push_str(&format!(
-                "{name:<16} {:>10.3e} {:>10.3e} {:>9.0e} {:>10.2e} {:>9} {:>6} {:>9.3}  {ok}\n",
+                "{name:<16} {:>10.3e} {:>10.3e} {:>9.0e} {:>10.2e} {:>7} {:>10} {:>6} {:>9.3}  {ok}\n",
                 d.max_rel,
                 d.median_rel,
                 d.tolerance,
-                d.max_sensitivity,
-                d.allowance_lanes,
+                d.spread,
+                d.spread_lanes,
+                sens,
                 d.failed_lanes,
                 d.worst_ratio
             ));
         }
         s.push_str(&format!(
-            "lanes that needed the sensitivity allowance {} of {} (the worst difference beyond the tolerance is {:.1}× its lane's own \
-             sensitivity; the threshold is {SENSITIVITY_FACTOR}×)\n\
-             divergence mismatches {}, diverged on both {}, perturbed reference diverged {}; cpu {:.2} s, {} {:.2} s\n{}\n",
-            self.verdict.allowance_lanes,
+            "lanes where the spread set a threshold {} of {}; beyond the tolerance within the allowance {} \
+             (the worst difference beyond the tolerance is {:.1}× its lane's spread; the threshold is {SPREAD_FACTOR}×)\n\
+             divergence mismatches {}, ensemble member disagreeing on divergence {}, diverged on all {}{}\n\
+             wall: gpu ({}) {:.2} s, reference {:.2} s, ensemble {:.2} s{}\n{}\n",
+            v.spread_lanes,
             self.lanes,
-            self.verdict.worst_ratio_to_sensitivity,
-            self.verdict.divergence_mismatches,
-            self.verdict.diverged_both,
-            self.verdict.probe_divergences,
-            self.cpu_wall_s,
+            v.allowance_lanes,
+            v.worst_ratio_to_spread,
+            v.divergence_mismatches,
+            v.ensemble_divergences,
+            v.diverged_both,
+            if self.probes {
+                format!(", probe diverged {}", v.probe_divergences)
+            } else {
+                String::new()
+            },
             self.backend,
-            self.gpu_wall_s,
-            if self.verdict.pass { "PASS" } else { "FAIL" }
+            self.walls.gpu_s,
+            self.walls.reference_s,
+            self.walls.ensemble_s,
+            if self.probes {
+                format!(", probes {:.2} s", self.walls.probes_s)
+            } else {
+                String::new()
+            },
+            if v.pass { "PASS" } else { "FAIL" }
         ));
         s
     }
