@@ -116,4 +116,11 @@ fn roundoff_members_repeat_by_seed_and_stay_near_the_reference() {
             );
         }
     }
+    // Evaluated chunk by chunk (the crosscheck's way), the same bits.
+    let second = CpuBackend::new()
+        .evaluate_roundoff_at(&cfg, &lanes[1..], 1, 3, 11)
+        .expect("chunk");
+    for (j, run) in second[0].iter().enumerate() {
+        assert_eq!(bits(&run.metrics), bits(&ens[1][j].metrics), "member {j}");
+    }
 }

@@ -367,9 +367,24 @@ impl CpuBackend {
         members: usize,
         seed: u64,
     ) -> Result<Vec<Vec<LaneResult>>, EngineError> {
+        self.evaluate_roundoff_at(cfg, lanes, 0, members, seed)
+    }
+
+    /// [`Self::evaluate_roundoff`] of `lanes` as lanes `first ..` of a
+    /// larger batch (member `j` of `lanes[i]` from the stream of lane
+    /// `first + i`): a batch's ensemble evaluated chunk by chunk is the same
+    /// as evaluated whole, bit for bit.
+    pub fn evaluate_roundoff_at(
+        &mut self,
+        cfg: &Config,
+        lanes: &[Lane],
+        first: usize,
+        members: usize,
+        seed: u64,
+    ) -> Result<Vec<Vec<LaneResult>>, EngineError> {
         let jobs: Vec<(usize, Option<u64>)> = (0..lanes.len())
             .flat_map(|i| {
-                (0..members).map(move |j| (i, Some(F32Roundoff::member_seed(seed, i, j))))
+                (0..members).map(move |j| (i, Some(F32Roundoff::member_seed(seed, first + i, j))))
             })
             .collect();
         let mut flat = self.evaluate_jobs(cfg, lanes, &jobs)?.into_iter();

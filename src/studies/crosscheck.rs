@@ -36,6 +36,11 @@ pub const ENSEMBLE: usize = 8;
 /// The largest ensemble `--ensemble` takes.
 pub const ENSEMBLE_MAX: usize = 256;
 
+/// Lanes whose ensemble members are run (and held) at once: 2 048 lanes ×
+/// K members is parallel enough for any CPU and, at K = 256, half a
+/// million results (about 60 MB).
+pub const ENSEMBLE_CHUNK_LANES: usize = 2048;
+
 /// The spread allowance C: a metric passes when its difference is within
 /// `max(tolerance, C · spread)`, where the spread is the largest deviation
 /// of the lane's K ensemble members from the unperturbed reference.
@@ -557,9 +562,23 @@ pub fn run_crosscheck_with(
         let reference = cpu.evaluate(&cfg, &batch)?;
         walls.reference_s += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let members =
-            cpu.evaluate_roundoff(&cfg, &batch, opts.ensemble, roundoff_stream(opts.seed, m))?;
-        spread_all.extend(ensemble_spread(&reference, &members, u0));
+        // Chunk by chunk, so that the members held at once stay bounded
+        // whatever --lanes and --ensemble are (the spreads are the same).
+        for (c, chunk) in batch.chunks(ENSEMBLE_CHUNK_LANES).enumerate() {
+            let first = c * ENSEMBLE_CHUNK_LANES;
+            let members = cpu.evaluate_roundoff_at(
+                &cfg,
+                chunk,
+                first,
+                opts.ensemble,
+                roundoff_stream(opts.seed, m),
+            )?;
+            spread_all.extend(ensemble_spread(
+                &reference[first..first + chunk.len()],
+                &members,
+                u0,
+            ));
+        }
         walls.ensemble_s += t.elapsed().as_secs_f64();
         if opts.probes {
             let t = Instant::now();
