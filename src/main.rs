@@ -96,6 +96,18 @@ fn main() -> ExitCode {
             eprintln!("isdlab: error: {}", non_utf8_argument());
             return ExitCode::from(2);
         }
+        Err(e) if !e.use_stderr() => {
+            // --help and --version: to stdout, whose failure is an error
+            // naming it (a full disk), or quiet on a closed pipe.
+            let written = e
+                .print()
+                .map_err(cli::out::stdout_failure)
+                .and_then(|()| cli::out::flush_stdout());
+            return match written {
+                Ok(()) => ExitCode::from(e.exit_code() as u8),
+                Err(f) => fail(f),
+            };
+        }
         Err(e) => e.exit(),
     };
     let result = match command {
@@ -112,11 +124,19 @@ fn main() -> ExitCode {
         Command::Config(a) => config(a),
         Command::Design(a) => cli::design::design(a),
     };
-    match result {
+    // What a command printed last may wait in stdout's buffer: its
+    // failure is the command's.
+    match result.and_then(|()| cli::out::flush_stdout()) {
         Ok(()) => ExitCode::SUCCESS,
-        Err(f) => {
-            eprintln!("isdlab: error: {}", f.message);
-            ExitCode::from(f.code)
-        }
+        Err(f) => fail(f),
     }
+}
+
+/// Reports `f` on stderr (nothing for a quiet one: a closed stdout) and
+/// gives its exit status.
+fn fail(f: cli::failure::Failure) -> ExitCode {
+    if !f.message.is_empty() {
+        eprintln!("isdlab: error: {}", f.message);
+    }
+    ExitCode::from(f.code)
 }

@@ -551,3 +551,107 @@ fn a_closed_stdout_ends_isdlab_quietly_as_it_ends_a_unix_tool() {
         out.status
     );
 }
+
+/// `| head -1` on every command that prints: the reader takes one line and
+/// goes away. isdlab ends as a Unix filter does, never with a panic: exit
+/// status 0 when it had written everything before the reader left, or
+/// killed by SIGPIPE (the shell's 141) while still writing.
+#[test]
+fn head_1_on_every_printing_command_ends_quietly() {
+    use std::io::BufRead;
+    use std::os::unix::process::ExitStatusExt;
+    let dir = std::env::temp_dir().join(format!("isdlab-head-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (scan, opt) = (dir.join("scan"), dir.join("opt"));
+    let (scan, opt) = (scan.to_string_lossy(), opt.to_string_lossy());
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["networks", "--elements", "b=2,k=2,c=2"],
+        vec!["topology", "L4"],
+        vec!["simulate", "--json", "--duration", "0.2"],
+        vec!["config"],
+        vec![
+            "scan",
+            "--grid",
+            "kf=6000:9000:2",
+            "--duration",
+            "0.2",
+            "--topology",
+            "L4",
+            "--out",
+            &scan,
+            "--quiet",
+        ],
+        vec![
+            "optimize",
+            "--problem",
+            "zdt1",
+            "--pop",
+            "8",
+            "--gens",
+            "2",
+            "--out",
+            &opt,
+        ],
+    ];
+    for args in &cases {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_isdlab"))
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        std::io::BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        assert!(!line.is_empty(), "{args:?}: printed nothing");
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !stderr.contains("panicked") && !stderr.contains("error"),
+            "{args:?}: {stderr}"
+        );
+        assert!(
+            out.status.success() || out.status.signal() == Some(13),
+            "{args:?}: {:?} {stderr}",
+            out.status
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A full stdout (`> /dev/full`) is an error naming stdout, exit status 1,
+/// on every kind of output: results, tables, JSON, clap's own --help.
+#[test]
+fn a_full_stdout_is_an_error_naming_stdout() {
+    if !std::path::Path::new("/dev/full").exists() {
+        eprintln!("SKIPPED: no /dev/full on this system");
+        return;
+    }
+    for args in [
+        vec!["simulate", "--json", "--duration", "0.2"],
+        vec!["config"],
+        vec!["topology", "L4"],
+        vec!["networks", "--elements", "b=1,k=1,c=1"],
+        vec!["--help"],
+        vec!["--version"],
+    ] {
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_isdlab"))
+            .args(&args)
+            .stdout(full)
+            .stderr(std::process::Stdio::piped())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("writing to stdout") && stderr.contains("No space left"),
+            "{args:?}: {stderr}"
+        );
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+}

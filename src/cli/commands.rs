@@ -1,5 +1,6 @@
 //! The commands: each turns its arguments into library calls and prints.
 
+use super::out::{out, outln};
 use std::sync::Arc;
 
 use serde_json::json;
@@ -198,11 +199,11 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         })?;
     }
     if args.json {
-        println!("{}", out.to_json());
+        outln!("{}", out.to_json())?;
     } else {
-        print!("{}", out.table());
+        out!("{}", out.table())?;
         if let Some(dir) = &args.out {
-            println!("wrote {}", dir.display());
+            outln!("wrote {}", dir.display())?;
         }
     }
     Ok(())
@@ -247,16 +248,19 @@ pub fn topology(args: TopologyArgs) -> Result<(), Failure> {
             "denominator": y.denominator,
             "params": {"K": v.support_spring, "k": v.spring, "c": v.damper, "b": v.inerter},
         });
-        println!("{j}");
+        outln!("{j}")?;
     } else {
-        println!("{} = {}", topology.name, topology.expression);
-        println!(
+        outln!("{} = {}", topology.name, topology.expression)?;
+        outln!(
             "K = {} N/m, k = {} N/m, c = {} N·s/m, b = {} kg",
-            v.support_spring, v.spring, v.damper, v.inerter
-        );
-        println!("Y(s) = N(s)/D(s), descending powers of s");
-        println!("  N: {:?}", y.numerator);
-        println!("  D: {:?}", y.denominator);
+            v.support_spring,
+            v.spring,
+            v.damper,
+            v.inerter
+        )?;
+        outln!("Y(s) = N(s)/D(s), descending powers of s")?;
+        outln!("  N: {:?}", y.numerator)?;
+        outln!("  D: {:?}", y.denominator)?;
     }
     Ok(())
 }
@@ -349,15 +353,15 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     }
     report.compute_ratios();
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string(&report).map_err(|e| Failure {
                 code: 1,
                 message: format!("serialising the report: {e}"),
             })?
-        );
+        )?;
     } else {
-        print!("{}", report.table());
+        out!("{}", report.table())?;
     }
     Ok(())
 }
@@ -413,7 +417,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         None => optimize_suspension(&args, settings)?,
     };
     let last = state.history.last();
-    println!(
+    outln!(
         "isdlab optimize: {} pop {} gens {} seed {}: {} evaluations, {} feasible, hypervolume {}, {:.2} s; wrote {}",
         state.problem,
         state.settings.pop_size,
@@ -424,9 +428,9 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         last.and_then(|h| h.hypervolume).map(|v| format!("{v:.6e}")).unwrap_or_else(|| "-".into()),
         start.elapsed().as_secs_f64(),
         args.out.display()
-    );
+    )?;
     for line in lines {
-        println!("{line}");
+        outln!("{line}")?;
     }
     Ok(())
 }
@@ -468,9 +472,9 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     let report =
         isdlab::studies::crosscheck::run_crosscheck_with(&mut cpu, &mut gpu, adapter, &cfg, opts)?;
     if args.json {
-        println!("{}", report.to_json());
+        outln!("{}", report.to_json())?;
     } else {
-        print!("{}", report.table());
+        out!("{}", report.table())?;
     }
     let v = &report.verdict;
     if v.pass {
@@ -537,7 +541,7 @@ pub fn config(args: ConfigArgs) -> Result<(), Failure> {
             defaults()?
         )
     };
-    print!("{text}");
+    out!("{text}")?;
     Ok(())
 }
 

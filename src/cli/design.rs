@@ -1,6 +1,7 @@
 //! `isdlab design DIR`: the designs of a result directory, one of them in
 //! full, and its design file.
 
+use super::out::{out, outln};
 use isdlab::report::design::{front_listing, ResultDir};
 
 use super::args::DesignArgs;
@@ -27,9 +28,9 @@ pub fn design(args: DesignArgs) -> Result<(), Failure> {
                 "knee": knee.map(|k| front[k].id.clone()),
                 "designs": front.iter().map(|d| d.to_json()).collect::<Vec<_>>(),
             });
-            println!("{v}");
+            outln!("{v}")?;
         } else {
-            print!("{}", front_listing(&front, knee));
+            out!("{}", front_listing(&front, knee))?;
         }
         return Ok(());
     };
@@ -41,20 +42,20 @@ pub fn design(args: DesignArgs) -> Result<(), Failure> {
         })?;
     }
     if args.json {
-        println!("{}", d.to_json());
+        outln!("{}", d.to_json())?;
     } else {
-        print!("{}", d.table());
+        out!("{}", d.table())?;
         match &args.out {
-            Some(out) => println!(
+            Some(out) => outln!(
                 "wrote {}; re-run it: isdlab simulate --design {}",
                 out.display(),
                 out.display()
-            ),
-            None => println!(
+            )?,
+            None => outln!(
                 "write it as a design file: isdlab design {} --id {} --out FILE.toml",
                 args.dir.display(),
                 d.id
-            ),
+            )?,
         }
     }
     Ok(())

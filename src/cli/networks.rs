@@ -2,6 +2,7 @@
 //! `isdlab optimize --networks` (the topology search) and the merge of a
 //! sharded search.
 
+use super::out::outln;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -62,15 +63,15 @@ pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
         let nets = serde_json::to_string_pretty(&nets)
             .unwrap_or_default()
             .replace('\n', "\n  ");
-        println!(
+        outln!(
             "{{\n  \"budget\": {},\n  \"support\": {support},\n  \"networks\": {nets},\n  \"count\": {}\n}}",
             json!(budget.to_text()),
             list.len()
-        );
+        )?;
     } else if args.csv {
-        println!("id,expression,preset,states,elements,parameters");
+        outln!("id,expression,preset,states,elements,parameters")?;
         for e in &list {
-            println!(
+            outln!(
                 "{},{},{},{},{},{}",
                 e.id,
                 isdlab::studies::scan::csv_text(&e.expression),
@@ -78,7 +79,7 @@ pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
                 e.order,
                 e.elements,
                 parameters_of(e).join(" ")
-            );
+            )?;
         }
         eprintln!("{} networks", list.len());
     } else {
@@ -88,27 +89,30 @@ pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
             .max()
             .unwrap_or(10)
             .max(10);
-        println!(
+        outln!(
             "{:<12}  {:>6}  {:<7}  {:<width$}  parameters",
-            "id", "states", "preset", "expression"
-        );
+            "id",
+            "states",
+            "preset",
+            "expression"
+        )?;
         for e in &list {
-            println!(
+            outln!(
                 "{:<12}  {:>6}  {:<7}  {:<width$}  {}",
                 e.id,
                 e.order,
                 e.preset.unwrap_or("-"),
                 e.expression,
                 parameters_of(e).join(" ")
-            );
+            )?;
         }
-        println!(
+        outln!(
             "{} networks within b={}, k={}, c={}, {with}",
             list.len(),
             budget.inerters,
             budget.springs,
             budget.dampers
-        );
+        )?;
     }
     Ok(())
 }
@@ -295,7 +299,7 @@ fn print_summary(
     let front = isdlab::report::networks::combined_front(&outcome.states);
     let designs = island_designs(&outcome.networks, &outcome.record)?;
     let ranked = summaries(&outcome.states, &front, &designs, &outcome.confirmations);
-    println!("rank  hypervolume   front  knee BA %  RA %    PA %    preset   expression");
+    outln!("rank  hypervolume   front  knee BA %  RA %    PA %    preset   expression")?;
     let pct = |v: Option<f64>| v.map(|c| format!("{c:+.2}")).unwrap_or_else(|| "-".into());
     for (k, r) in ranked.iter().take(10).enumerate() {
         let net = &outcome.networks[r.index];
@@ -303,7 +307,7 @@ fn print_summary(
             Some(kn) => kn.change_pct.iter().map(|c| pct(*c)).collect(),
             None => vec!["-".into(); 3],
         };
-        println!(
+        outln!(
             "{:>4}  {:>11}  {:>6}  {:>9} {:>7} {:>7}  {:<7}  {}",
             k + 1,
             r.hypervolume
@@ -315,13 +319,13 @@ fn print_summary(
             knee[2],
             net.preset.as_deref().unwrap_or("-"),
             net.expression
-        );
+        )?;
     }
     for line in summary_lines(outcome, confirm_wall)? {
-        println!("{line}");
+        outln!("{line}")?;
     }
     let evaluations: usize = outcome.states.iter().map(|s| s.evaluations).sum();
-    println!(
+    outln!(
         "isdlab optimize --networks: {} networks{}, {} evaluations, combined front {} points, {:.2} s; wrote {}",
         outcome.networks.len(),
         if shard.count > 1 {
@@ -333,7 +337,7 @@ fn print_summary(
         front.len(),
         wall,
         out.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -392,11 +396,11 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
     isdlab::report::networks::write_search_results(out, &outcome, &context)?;
     finish_record(out, &outcome.record)?;
     print_summary(&outcome, out, wall, &Shard::WHOLE, None)?;
-    println!(
+    outln!(
         "isdlab merge: {} shards of a network search; wrote {}",
         dirs.len(),
         out.display()
-    );
+    )?;
     Ok(())
 }
 

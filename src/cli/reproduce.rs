@@ -2,6 +2,7 @@
 //! the fishhook and the 0.4–4 Hz spectra beside isdlab's, as Markdown on
 //! stdout and, with `--out`, as files.
 
+use super::out::out;
 use std::time::Instant;
 
 use isdlab::studies::liu2023::{self, Candidate, Liu2023Spec};
@@ -48,7 +49,7 @@ pub fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
             message: format!("writing {e}"),
         })?;
     }
-    print!("{}", isdlab::report::liu2023::markdown(&results));
+    out!("{}", isdlab::report::liu2023::markdown(&results))?;
     if !args.quiet {
         eprintln!(
             "isdlab: {} lanes in {wall:.1} s{}",

@@ -1,5 +1,6 @@
 //! The scan commands: `scan`, `merge` and `slurm-script`.
 
+use super::out::{out, outln};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -180,11 +181,11 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
         b.finish_and_clear();
     }
     if !outcome.ran {
-        println!(
+        outln!(
             "isdlab scan: {} is already complete (fingerprint {}); nothing to resume",
             args.out.display(),
             outcome.fingerprint
-        );
+        )?;
         return Ok(());
     }
     let wall = started.elapsed().as_secs_f64();
@@ -198,13 +199,13 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
     } else {
         format!(" (shard {}/{})", spec.shard.index, spec.shard.count)
     };
-    print!("{}", isdlab::report::scan::summary_table(&record));
-    println!(
+    out!("{}", isdlab::report::scan::summary_table(&record))?;
+    outln!(
         "isdlab scan: {points} points{shard} × {} realisation(s) on {backend_name} in {wall:.2} s ({:.1} points/s); wrote {}",
         spec.mc.roads,
         points as f64 / wall.max(1e-9),
         args.out.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -240,13 +241,13 @@ pub fn merge(args: MergeArgs) -> Result<(), Failure> {
     let mut set = isdlab::files::FileSet::new(&args.out)?;
     let merged = shards.write(&mut set)?;
     let record = isdlab::report::scan::write_report(&args.out, set, merged)?;
-    print!("{}", isdlab::report::scan::summary_table(&record));
-    println!(
+    out!("{}", isdlab::report::scan::summary_table(&record))?;
+    outln!(
         "isdlab merge: {} shards, {} points; wrote {}",
         args.dirs.len(),
         record.points,
         args.out.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -283,13 +284,13 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
                 code: 1,
                 message: format!("{}: {e}", path.display()),
             })?;
-            println!(
+            outln!(
                 "isdlab slurm-script: wrote {} ({} tasks)",
                 path.display(),
                 args.shards
-            );
+            )?;
         }
-        None => print!("{s}"),
+        None => out!("{s}")?,
     }
     Ok(())
 }
