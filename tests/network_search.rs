@@ -436,11 +436,100 @@ fn the_networks_listing_names_every_preset_once_and_counts_last() {
         (vec!["networks", "--elements", "b=10"], "b"),
         (vec!["networks", "--elements", "x=1"], "x"),
         (vec!["networks", "--elements", "b=2,k=3,c=3"], "10332"),
+        (vec!["networks", "--elements", "b=2,k=3,c=3"], "raise --max"),
+        (
+            vec![
+                "networks",
+                "--elements",
+                "b=1",
+                "--max",
+                "18446744073709551615",
+            ],
+            "--max 18446744073709551615 is out of range: allowed 1 to 500000",
+        ),
+        (
+            vec!["networks", "--elements", "b=1", "--max", "0"],
+            "--max 0",
+        ),
+        // The flag the user typed, not another command's.
+        (
+            vec![
+                "optimize",
+                "--networks",
+                "b=9,k=9,c=9",
+                "--out",
+                "/nonexistent/x",
+            ],
+            "--networks b=9,k=9,c=9 gives",
+        ),
+        (
+            vec!["optimize", "--networks", "b=x", "--out", "/nonexistent/x"],
+            "--networks: element budget",
+        ),
+        (
+            vec!["bench", "--networks", "b=9,k=9,c=9", "--lanes", "2"],
+            "--networks b=9,k=9,c=9 gives",
+        ),
     ] {
         let (code, _, err) = isdlab(&args);
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(
+            args.contains(&"--elements") || !err.contains("--elements"),
+            "{args:?} names a flag the user did not type: {err}"
+        );
     }
+}
+
+/// A listing's memory is bounded by what it refuses at: under a 1 GiB
+/// address-space limit, the largest budget with the largest `--max` is
+/// refused at once (its count is computed first; nothing is listed), and a
+/// listing within the bound completes.
+#[test]
+fn a_huge_listing_is_refused_within_1_gib() {
+    use std::os::unix::process::CommandExt;
+    let limited = |args: &[&str]| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_isdlab"));
+        cmd.args(args);
+        // SAFETY: setrlimit is async-signal-safe; the closure allocates
+        // nothing.
+        unsafe {
+            cmd.pre_exec(|| {
+                let gib = 1u64 << 30;
+                let lim = libc::rlimit {
+                    rlim_cur: gib as libc::rlim_t,
+                    rlim_max: gib as libc::rlim_t,
+                };
+                if libc::setrlimit(libc::RLIMIT_AS, &lim) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        cmd.output().expect("isdlab under a 1 GiB limit")
+    };
+    let out = limited(&["networks", "--elements", "b=9,k=9,c=9", "--max", "500000"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("2713644288842814548 networks"), "{err}");
+    let out = limited(&[
+        "networks",
+        "--elements",
+        "b=2,k=3,c=3",
+        "--max",
+        "500000",
+        "--csv",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).lines().count(),
+        1 + 10332
+    );
 }
 
 #[test]

@@ -11,7 +11,8 @@ use serde_json::json;
 use isdlab::engine::batch::BatchEvaluator;
 use isdlab::engine::state::NET_MAX;
 use isdlab::model::network::{
-    canonical_key, enumerate, preset_of, resolve, Budget, Enumerated, Topology, MAX_NETWORKS,
+    canonical_key, enumerate, preset_of, resolve, Budget, Enumerated, Topology, MAX_LISTING,
+    MAX_NETWORKS,
 };
 use isdlab::model::suspension::network_params;
 use isdlab::opt::nsga2::{RunState, Settings};
@@ -25,8 +26,23 @@ use super::args::*;
 use super::backend::*;
 use super::failure::*;
 
-fn enumerate_error(e: isdlab::model::network::EnumerateError) -> Failure {
-    Failure::input(e.to_string())
+/// An enumeration error, named by the flag the user typed (`--elements`
+/// or `--networks`) and its text.
+fn enumerate_error(flag: &str, text: &str, e: isdlab::model::network::EnumerateError) -> Failure {
+    use isdlab::model::network::EnumerateError;
+    match e {
+        EnumerateError::TooMany { count, bound, .. } if flag == "--elements" => {
+            Failure::input(if bound < MAX_LISTING {
+                format!("--elements {text} gives {count} networks, more than --max {bound}; lower a count, or raise --max (at most {MAX_LISTING})")
+            } else {
+                format!("--elements {text} gives {count} networks, more than --max {bound}, the largest listing; lower a count")
+            })
+        }
+        EnumerateError::TooMany { count, bound, .. } => Failure::input(format!(
+            "{flag} {text} gives {count} networks, more than a search takes ({bound}); lower a count"
+        )),
+        e => Failure::input(format!("{flag}: {e}")),
+    }
 }
 
 fn parameters_of(e: &Enumerated) -> Vec<String> {
@@ -37,9 +53,16 @@ fn parameters_of(e: &Enumerated) -> Vec<String> {
 }
 
 pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
-    let budget = Budget::parse(&args.elements).map_err(enumerate_error)?;
+    let named = |e| enumerate_error("--elements", &args.elements, e);
+    let budget = Budget::parse(&args.elements).map_err(named)?;
+    if !(1..=MAX_LISTING).contains(&args.max) {
+        return Err(Failure::input(format!(
+            "--max {} is out of range: allowed 1 to {MAX_LISTING} (a listing of that many holds under 1 GiB)",
+            args.max
+        )));
+    }
     let support = !args.no_support;
-    let list = enumerate(budget, support, args.max).map_err(enumerate_error)?;
+    let list = enumerate(budget, support, args.max).map_err(named)?;
     let with = if support {
         "with the supporting spring K"
     } else {
@@ -125,9 +148,10 @@ pub fn search_networks(
 ) -> Result<Vec<(Topology, Option<&'static str>)>, Failure> {
     let looks_like_budget = text.contains('=');
     let out: Vec<(Topology, Option<&'static str>)> = if looks_like_budget {
-        let budget = Budget::parse(text).map_err(enumerate_error)?;
+        let named = |e| enumerate_error("--networks", text, e);
+        let budget = Budget::parse(text).map_err(named)?;
         enumerate(budget, support, MAX_NETWORKS)
-            .map_err(enumerate_error)?
+            .map_err(named)?
             .into_iter()
             .map(|e| {
                 if e.order > NET_MAX {

@@ -64,7 +64,7 @@ use super::{Element, ElementValues, Network, NetworkError, Symbol};
 pub enum EnumerateError {
     /// The budget allows more networks than the bound.
     #[error(
-        "--elements {budget} gives {count} networks, more than the bound of {bound}; lower a count"
+        "element budget {budget} gives {count} networks, more than the bound of {bound}; lower a count"
     )]
     TooMany {
         /// Exact number of networks the budget gives (saturates at
@@ -278,6 +278,12 @@ impl Budget {
 
 /// The default bound on a listing.
 pub const MAX_NETWORKS: usize = 10_000;
+
+/// The largest bound [`enumerate`] takes: a listing of this many networks
+/// holds under 1 GiB (about 1.9 kB a network while it is enumerated and
+/// realised: 511 MB for the 265 150 of b=3,k=4,c=3). A larger bound is
+/// taken as this one, so no listing beyond it is ever materialised.
+pub const MAX_LISTING: usize = 500_000;
 
 // ---------------------------------------------------------------------------
 // Element-count vectors
@@ -591,8 +597,8 @@ fn generic_values() -> ElementValues {
 
 /// Every network within the budget, in a stable order: by number of elements, then canonical key. Err(TooMany) above `bound`.
 ///
-/// The count ([`count_networks`]) is checked against the bound before
-/// anything is enumerated.
+/// The count ([`count_networks`]) is checked against the bound (at most
+/// [`MAX_LISTING`]) before anything is enumerated.
 ///
 /// # Errors
 /// [`EnumerateError::BadCount`] for a count above 9,
@@ -605,6 +611,7 @@ pub fn enumerate(
     bound: usize,
 ) -> Result<Vec<Enumerated>, EnumerateError> {
     budget.check()?;
+    let bound = bound.min(MAX_LISTING);
     let count = count_networks(budget, support);
     if count > bound as u128 {
         return Err(EnumerateError::TooMany {
