@@ -930,3 +930,22 @@ fn bad_indices_are_errors_naming_the_symbol_and_position() {
         Err(NetworkError::UnexpectedCharacter { found: '1', .. })
     ));
 }
+
+#[test]
+fn a_chain_of_100_000_groups_is_refused_by_its_degree_not_composed() {
+    // Each (b | c) adds one to the degree of a chain's polynomials, which
+    // composing multiplies at every step: the composition stops at degree
+    // 64 (MAX_DEGREE) instead of costing 100 000² products.
+    let v = ElementValues::new(25_000.0, 20_000.0, 1500.0, 300.0);
+    let chain = |n: usize| parse(&vec!["(b | c)"; n].join(" - ")).expect("parse");
+    let y = chain(60).admittance(&v).expect("degree 60 composes");
+    assert_eq!(y.denominator.len(), 60);
+    for n in [65, 100_000] {
+        match chain(n).admittance(&v) {
+            Err(NetworkError::TooLarge { degree, limit }) => {
+                assert_eq!((degree, limit), (65, MAX_DEGREE), "{n} groups")
+            }
+            other => panic!("{n} groups: {other:?}"),
+        }
+    }
+}

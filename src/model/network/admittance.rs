@@ -123,8 +123,17 @@ pub(super) fn single_or(mut members: Vec<Network>, make: fn(Vec<Network>) -> Net
 /// `s` are cancelled after every step; because both compositions are
 /// bilinear this only removes a power of `s` from the final pair, which the
 /// final cancellation would remove anyway, so the coefficients are the same.
-pub(super) fn compose(n: &Network, v: &ElementValues) -> (Vec<f64>, Vec<f64>) {
-    match n {
+///
+/// # Errors
+/// [`NetworkError::TooLarge`] as soon as a polynomial's degree exceeds
+/// [`MAX_DEGREE`]: each step costs the product of the degrees, so the
+/// bound keeps the composition linear in the network's size (a chain of
+/// 100 000 `(b | c)` groups is refused at its 65th).
+pub(super) fn compose(
+    n: &Network,
+    v: &ElementValues,
+) -> Result<(Vec<f64>, Vec<f64>), NetworkError> {
+    Ok(match n {
         Network::Element(e) => {
             let x = v.value(*e);
             match e.element {
@@ -137,11 +146,11 @@ pub(super) fn compose(n: &Network, v: &ElementValues) -> (Vec<f64>, Vec<f64>) {
             let series = matches!(n, Network::Series(_));
             let mut iter = m.iter();
             let (mut num, mut den) = match iter.next() {
-                Some(first) => compose(first, v),
+                Some(first) => compose(first, v)?,
                 None => (vec![0.0], vec![1.0]),
             };
             for child in iter {
-                let (n2, d2) = compose(child, v);
+                let (n2, d2) = compose(child, v)?;
                 let (nn, dd) = if series {
                     (
                         poly_mul(&num, &n2),
@@ -157,10 +166,17 @@ pub(super) fn compose(n: &Network, v: &ElementValues) -> (Vec<f64>, Vec<f64>) {
                 den = dd;
                 cancel_common_s(&mut num, &mut den);
                 rescale_if_extreme(&mut num, &mut den);
+                let degree = num.len().max(den.len()) - 1;
+                if degree > MAX_DEGREE {
+                    return Err(NetworkError::TooLarge {
+                        degree,
+                        limit: MAX_DEGREE,
+                    });
+                }
             }
             (num, den)
         }
-    }
+    })
 }
 
 /// Scales numerator and denominator together by a power of two (exact:

@@ -235,6 +235,15 @@ pub enum NetworkError {
         multiplicity: usize,
     },
 
+    /// An admittance of a degree above [`MAX_DEGREE`].
+    #[error("the network's admittance reaches degree {degree}, above the {limit} isdlab composes: a network this large (its springs and inerters in long chains) is not simulated; simplify it")]
+    TooLarge {
+        /// The degree reached.
+        degree: usize,
+        /// [`MAX_DEGREE`].
+        limit: usize,
+    },
+
     /// A computation overflowed (network too large or values too extreme).
     #[error("{what} is not finite (network too large or element values too extreme)")]
     NonFinite {
@@ -504,6 +513,11 @@ impl ElementValues {
 /// Maximum nesting depth of parentheses accepted by [`parse`].
 pub const MAX_NESTING: usize = 128;
 
+/// The largest degree of an admittance's polynomials that
+/// [`Network::admittance`] composes (the engine simulates networks of at
+/// most six states; the bound keeps a huge network's refusal fast).
+pub const MAX_DEGREE: usize = 64;
+
 /// A series-parallel network of elements.
 ///
 /// Networks produced by [`parse`] are *normalised*: groups have at least two
@@ -607,7 +621,7 @@ impl Network {
             None => return Ok(Admittance::zero()),
             Some(r) => r,
         };
-        let (mut num, mut den) = compose(&reduced, v);
+        let (mut num, mut den) = compose(&reduced, v)?;
         cancel_common_s(&mut num, &mut den);
         strip_leading_zeros(&mut num);
         strip_leading_zeros(&mut den);
