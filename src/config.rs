@@ -452,6 +452,26 @@ impl Config {
             });
         }
         let steps = self.maneuver.duration() / self.integrator.dt;
+        // A whole number of steps, at least one: the run simulates
+        // step_count() · dt, which must be the duration it reports.
+        let whole = steps.round().max(1.0);
+        if (whole - steps).abs() > 1e-9 * steps.max(1.0) {
+            let dt = self.integrator.dt;
+            return Err(ConfigError::Invalid {
+                field: "maneuver.duration".into(),
+                message: if steps < 1.0 {
+                    format!(
+                        "{duration} s is shorter than one step of integrator.dt = {dt} s (--duration, --dt); give at least {dt} s"
+                    )
+                } else {
+                    format!(
+                        "{duration} s is not a whole number of steps of integrator.dt = {dt} s ({steps:.4} steps; --duration, --dt); give {} or {} s",
+                        (steps.floor() * dt * 1e9).round() / 1e9,
+                        (steps.ceil() * dt * 1e9).round() / 1e9,
+                    )
+                },
+            });
+        }
         if steps > 1e8 {
             return Err(ConfigError::Invalid {
                 field: "maneuver.duration".into(),

@@ -432,6 +432,37 @@ pub fn sync_dir(dir: &Path) -> std::io::Result<()> {
 /// The lock file of an output directory.
 pub const LOCK: &str = ".isdlab-lock";
 
+/// What is at `path` when it is not a regular file ("a directory", "a
+/// symbolic link", …), without following a link; None for a regular file
+/// or nothing.
+pub fn not_a_regular_file(path: &Path) -> Option<&'static str> {
+    let m = fs::symlink_metadata(path).ok()?;
+    let t = m.file_type();
+    if t.is_file() {
+        return None;
+    }
+    Some(if t.is_symlink() {
+        "a symbolic link"
+    } else if t.is_dir() {
+        "a directory"
+    } else {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt;
+            if t.is_fifo() {
+                return Some("a FIFO");
+            }
+            if t.is_socket() {
+                return Some("a socket");
+            }
+            if t.is_block_device() || t.is_char_device() {
+                return Some("a device");
+            }
+        }
+        "not a regular file"
+    })
+}
+
 /// An output directory held by this process: one writer at a time. The
 /// lock is the operating system's advisory lock on `DIR/.isdlab-lock`
 /// (which holds the holder's pid), so it ends with the process however
@@ -454,6 +485,13 @@ pub enum LockError {
         #[source]
         source: std::io::Error,
     },
+    /// Something other than a regular file (a directory, a symbolic link,
+    /// a FIFO) where the lock file goes: isdlab neither follows nor
+    /// replaces it.
+    #[error(
+        "{path} is {kind}, not isdlab's lock file: remove it (isdlab writes nothing through it)"
+    )]
+    NotALock { path: String, kind: &'static str },
     /// The directory's interrupted commit could not be finished.
     #[error("{0} (finishing the write a crash interrupted)")]
     Unsettled(#[from] WriteError),
@@ -471,14 +509,35 @@ impl DirLock {
         let path = dir.join(LOCK);
         // A holder that lets go removes the file: a lock taken on the file
         // it just removed is taken again on the new one.
+        let not_a_lock = |kind| LockError::NotALock {
+            path: path.display().to_string(),
+            kind,
+        };
         for _ in 0..8 {
-            let mut file = fs::OpenOptions::new()
-                .read(true)
-                .write(true)
-                .create(true)
-                .truncate(false)
-                .open(&path)
-                .map_err(io)?;
+            if let Some(kind) = not_a_regular_file(&path) {
+                return Err(not_a_lock(kind));
+            }
+            let mut options = fs::OpenOptions::new();
+            options.read(true).write(true).create(true).truncate(false);
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::OpenOptionsExt;
+                // A link planted after the check above is refused, not
+                // followed (ELOOP); a FIFO does not block the open.
+                options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+            }
+            let mut file = match options.open(&path) {
+                Ok(f) => f,
+                Err(e) => {
+                    return Err(match not_a_regular_file(&path) {
+                        Some(kind) => not_a_lock(kind),
+                        None => io(e),
+                    })
+                }
+            };
+            if let Some(kind) = not_a_regular_file(&path) {
+                return Err(not_a_lock(kind));
+            }
             match file.try_lock() {
                 Ok(()) => {}
                 Err(fs::TryLockError::WouldBlock) => {

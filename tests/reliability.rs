@@ -291,6 +291,18 @@ fn bad_input_across_every_command_is_exit_2_naming_the_field_and_writes_nothing(
         ),
         (s(&["simulate", "--compare", "L10"]), "--compare"),
         (
+            s(&["simulate", "--params", "=5"]),
+            "--params: '=5' has no NAME",
+        ),
+        (
+            s(&["simulate", "--dt", "0.01", "--duration", "0.005"]),
+            "shorter than one step",
+        ),
+        (
+            s(&["simulate", "--dt", "0.003", "--duration", "1"]),
+            "give 0.999 or 1.002 s",
+        ),
+        (
             s(&["simulate", "--config", "/nonexistent.toml"]),
             "/nonexistent.toml",
         ),
@@ -1041,4 +1053,69 @@ fn a_message_quotes_a_window_of_a_long_input_and_names_the_flag_of_a_bad_one() {
         );
     }
     let _ = std::fs::remove_file(&toml);
+}
+
+/// Something other than a regular file planted where the lock file goes
+/// (a symbolic link, dangling or not, a directory, a FIFO) is refused with
+/// exit status 2 naming it, before anything is computed; nothing is
+/// written through it or beside it; once it is removed the next run into
+/// the directory succeeds.
+#[test]
+fn a_planted_lock_is_refused_naming_it_and_nothing_is_written_outside() {
+    let root = tmp("planted-lock");
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let victim = root.join("victim");
+    std::fs::write(&victim, "precious").unwrap();
+    let plants: Vec<(&str, Box<dyn Fn(&Path)>)> = vec![
+        (
+            "a symbolic link",
+            Box::new(|p: &Path| std::os::unix::fs::symlink(&victim, p).unwrap()),
+        ),
+        (
+            "a symbolic link",
+            Box::new(|p: &Path| {
+                std::os::unix::fs::symlink(p.with_file_name("../nowhere"), p).unwrap()
+            }),
+        ),
+        (
+            "a directory",
+            Box::new(|p: &Path| std::fs::create_dir(p).unwrap()),
+        ),
+        (
+            "a FIFO",
+            Box::new(|p: &Path| {
+                let c = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
+                // SAFETY: a valid NUL-terminated path.
+                assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+            }),
+        ),
+    ];
+    for (i, (kind, plant)) in plants.iter().enumerate() {
+        let dir = root.join(format!("out{i}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let lock = dir.join(".isdlab-lock");
+        plant(&lock);
+        let d = dir.to_string_lossy().to_string();
+        let (code, _, err) = isdlab(&["simulate", "--duration", "0.1", "--out", &d]);
+        assert_eq!(code, 2, "{kind}: {err}");
+        assert!(
+            err.contains(&format!("{} is {kind}", lock.display())),
+            "{kind}: {err}"
+        );
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+        assert!(!root.join("nowhere").exists(), "{kind}: written through");
+        let listed: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(listed.len(), 1, "{kind}: only the plant in {d}");
+        // Removed, the directory is usable.
+        if std::fs::symlink_metadata(&lock).unwrap().is_dir() {
+            std::fs::remove_dir(&lock).unwrap();
+        } else {
+            std::fs::remove_file(&lock).unwrap();
+        }
+        let (code, _, err) = isdlab(&["simulate", "--duration", "0.1", "--out", &d]);
+        assert_eq!(code, 0, "{kind}, removed: {err}");
+        assert!(dir.join("metrics.json").exists());
+    }
+    let _ = std::fs::remove_dir_all(&root);
 }

@@ -30,6 +30,12 @@ pub fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, F
             ))
         })?;
         let name = name.trim();
+        if name.is_empty() {
+            return Err(Failure::input(format!(
+                "{flag}: '{}' has no NAME before '=' (e.g. {flag} kf=90000,bf=500)",
+                isdlab::validate::excerpt(part, 80)
+            )));
+        }
         if let Some((_, first)) = out.iter().find(|(n, _)| n == name) {
             return Err(Failure::input(format!(
                 "{flag}: {name} is given twice ({first} and {}); give each name once",
