@@ -1067,7 +1067,8 @@ fn a_planted_lock_is_refused_naming_it_and_nothing_is_written_outside() {
     std::fs::create_dir_all(&root).unwrap();
     let victim = root.join("victim");
     std::fs::write(&victim, "precious").unwrap();
-    let plants: Vec<(&str, Box<dyn Fn(&Path)>)> = vec![
+    type Plant<'a> = Box<dyn Fn(&Path) + 'a>;
+    let plants: Vec<(&str, Plant)> = vec![
         (
             "a symbolic link",
             Box::new(|p: &Path| std::os::unix::fs::symlink(&victim, p).unwrap()),
