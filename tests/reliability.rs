@@ -1120,3 +1120,69 @@ fn a_planted_lock_is_refused_naming_it_and_nothing_is_written_outside() {
     }
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// A symbolic link or FIFO planted at a scan's partial files
+/// (`scan.csv.partial`, `samples.csv.partial`) is refused with exit status
+/// 2 naming it: nothing is written through the link, the FIFO does not
+/// block the scan, no debris is left, and the next scan succeeds.
+#[test]
+fn a_planted_partial_file_is_refused_naming_it() {
+    let root = tmp("planted-partial");
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let victim = root.join("victim");
+    std::fs::write(&victim, "precious").unwrap();
+    let fifo = |p: &Path| {
+        let c = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
+        // SAFETY: a valid NUL-terminated path.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+    };
+    let cases: [(&str, bool, &str); 4] = [
+        ("scan.csv.partial", false, "a symbolic link"),
+        ("scan.csv.partial", true, "a FIFO"),
+        ("samples.csv.partial", false, "a symbolic link"),
+        ("samples.csv.partial", true, "a FIFO"),
+    ];
+    for (i, (name, is_fifo, kind)) in cases.iter().enumerate() {
+        let dir = root.join(format!("scan{i}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let plant = dir.join(name);
+        if *is_fifo {
+            fifo(&plant);
+        } else {
+            std::os::unix::fs::symlink(&victim, &plant).unwrap();
+        }
+        let d = dir.to_string_lossy().to_string();
+        let args = [
+            "scan",
+            "--grid",
+            "kf=6000:9000:2",
+            "--duration",
+            "0.2",
+            "--topology",
+            "L4",
+            "--roads",
+            "2",
+            "--out",
+            &d,
+            "--quiet",
+        ];
+        let (code, _, err) = isdlab(&args);
+        assert_eq!(code, 2, "{name} {kind}: {err}");
+        assert!(
+            err.contains(&format!("{} is {kind}", plant.display())),
+            "{name} {kind}: {err}"
+        );
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "precious");
+        let left: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+            .collect();
+        assert_eq!(left, vec![name.to_string()], "{name} {kind}: debris");
+        std::fs::remove_file(&plant).unwrap();
+        let (code, _, err) = isdlab(&args);
+        assert_eq!(code, 0, "{name} {kind}, removed: {err}");
+        assert!(dir.join("scan.csv").is_file() && dir.join("samples.csv").is_file());
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}

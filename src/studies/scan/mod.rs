@@ -63,6 +63,11 @@ pub enum ScanError {
     },
     #[error("{path}: {message}")]
     Resume { path: String, message: String },
+    /// Something other than a regular file where a partial file goes.
+    #[error(
+        "{path} is {kind}, not a file of isdlab's: remove it (isdlab writes nothing through it)"
+    )]
+    NotAFile { path: String, kind: &'static str },
     #[error("merge: {0}")]
     Merge(String),
     #[error("interrupted after {done} of {total} points; the checkpoint is written")]
@@ -83,7 +88,10 @@ impl ScanError {
     /// machine or backend (exit status 1).
     pub fn is_bad_input(&self) -> bool {
         match self {
-            ScanError::Config(_) | ScanError::Resume { .. } | ScanError::Merge(_) => true,
+            ScanError::Config(_)
+            | ScanError::Resume { .. }
+            | ScanError::Merge(_)
+            | ScanError::NotAFile { .. } => true,
             ScanError::Engine(e) => matches!(
                 e,
                 EngineError::Config(_)

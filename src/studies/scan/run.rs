@@ -85,18 +85,38 @@ fn open_partial(
     header: &str,
     kept: Option<(u64, Fnv1a)>,
 ) -> Result<(File, Fnv1a), ScanError> {
+    // A symbolic link, FIFO or directory planted where the partial file
+    // goes is refused, never followed or blocked on.
+    let not_a_file = || {
+        crate::files::not_a_regular_file(path).map(|kind| ScanError::NotAFile {
+            path: path.display().to_string(),
+            kind,
+        })
+    };
+    if let Some(e) = not_a_file() {
+        return Err(e);
+    }
+    let mut options = OpenOptions::new();
+    options.write(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    let open = |options: &OpenOptions| {
+        options
+            .open(path)
+            .map_err(|e| not_a_file().unwrap_or_else(|| io(path)(e)))
+    };
     match kept {
         Some((len, hash)) => {
-            let mut f = OpenOptions::new()
-                .write(true)
-                .open(path)
-                .map_err(io(path))?;
+            let mut f = open(&options)?;
             f.set_len(len).map_err(io(path))?;
             f.seek(SeekFrom::End(0)).map_err(io(path))?;
             Ok((f, hash))
         }
         None => {
-            let mut f = File::create(path).map_err(io(path))?;
+            let mut f = open(options.create(true).truncate(true))?;
             let line = format!("{header}\n");
             f.write_all(line.as_bytes()).map_err(io(path))?;
             let mut hash = Fnv1a::new();
@@ -268,7 +288,16 @@ impl PartialFiles {
         let scan_path = partial(out, SCAN_CSV);
         let samples_path = partial(out, SAMPLES_CSV);
         let samples_header = spec.samples_header();
-        // Both verified before either is touched.
+        // Both verified before either is touched: a link, FIFO or
+        // directory at either is refused before anything is written.
+        for path in [&scan_path, &samples_path] {
+            if let Some(kind) = crate::files::not_a_regular_file(path) {
+                return Err(ScanError::NotAFile {
+                    path: path.display().to_string(),
+                    kind,
+                });
+            }
+        }
         let kept = match saved {
             Some(p) => Some(verify_kept(spec, out, p)?),
             None => None,
