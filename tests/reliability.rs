@@ -1186,3 +1186,21 @@ fn a_planted_partial_file_is_refused_naming_it() {
     }
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// A resume with other settings names each flag that differs and both
+/// values, not a dump of the settings.
+#[test]
+fn a_resume_with_other_settings_names_the_flags() {
+    let dir = tmp("resume-flags");
+    let _ = std::fs::remove_dir_all(&dir);
+    let (code, _, err) = zdt1(&dir, "8", "2", &[]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = zdt1(&dir, "12", "4", &["--resume", "--seed", "4"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--pop: checkpoint 8, this run 12; --seed: checkpoint 1, this run 4"),
+        "{err}"
+    );
+    assert!(!err.contains("Settings {"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -120,13 +120,72 @@ pub fn load_checkpoint(
     want.generations = state.settings.generations;
     if want != state.settings {
         return Err(fail(format!(
-            "its settings differ from this run's (only --gens may change): {:?}",
-            state.settings
+            "its settings differ from this run's (only --gens may change): {}; resume with the checkpoint's values",
+            settings_differences(&state.settings, settings).join("; ")
         )));
     }
     check_contents(&state, problem, settings).map_err(fail)?;
     state.settings.generations = settings.generations;
     Ok(state)
+}
+
+/// The settings in which `run` differs from the checkpoint's `saved`
+/// (generations aside), each as `--flag: checkpoint X, this run Y` (the
+/// flag the user types, where there is one).
+fn settings_differences(saved: &Settings, run: &Settings) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut diff = |flag: &str, a: String, b: String| {
+        if a != b {
+            out.push(format!("{flag}: checkpoint {a}, this run {b}"));
+        }
+    };
+    diff(
+        "--pop",
+        saved.pop_size.to_string(),
+        run.pop_size.to_string(),
+    );
+    diff("--seed", saved.seed.to_string(), run.seed.to_string());
+    diff(
+        "--sbx-eta",
+        saved.sbx_eta.to_string(),
+        run.sbx_eta.to_string(),
+    );
+    diff(
+        "--sbx-prob",
+        saved.sbx_prob.to_string(),
+        run.sbx_prob.to_string(),
+    );
+    diff(
+        "crossover per-variable probability",
+        saved.sbx_prob_var.to_string(),
+        run.sbx_prob_var.to_string(),
+    );
+    diff(
+        "crossover exchange probability",
+        saved.sbx_prob_exch.to_string(),
+        run.sbx_prob_exch.to_string(),
+    );
+    diff("--pm-eta", saved.pm_eta.to_string(), run.pm_eta.to_string());
+    diff(
+        "mutation probability",
+        saved.pm_prob.to_string(),
+        run.pm_prob.to_string(),
+    );
+    let opt = |v: Option<f64>| {
+        v.map(|x| x.to_string())
+            .unwrap_or_else(|| "min(0.5, 1/n)".into())
+    };
+    diff(
+        "--pm-prob-var",
+        opt(saved.pm_prob_var),
+        opt(run.pm_prob_var),
+    );
+    diff(
+        "duplicate elimination",
+        saved.eliminate_duplicates.to_string(),
+        run.eliminate_duplicates.to_string(),
+    );
+    out
 }
 
 /// The checks of [`load_checkpoint`] on a state's contents: its counts,
