@@ -1055,6 +1055,18 @@ fn a_message_quotes_a_window_of_a_long_input_and_names_the_flag_of_a_bad_one() {
     let _ = std::fs::remove_file(&toml);
 }
 
+/// Makes a FIFO at `p`.
+fn mkfifo(p: &Path) {
+    let c = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(
+        unsafe { libc::mkfifo(c.as_ptr(), 0o600) },
+        0,
+        "mkfifo {}",
+        p.display()
+    );
+}
+
 /// Something other than a regular file planted where the lock file goes
 /// (a symbolic link, dangling or not, a directory, a FIFO) is refused with
 /// exit status 2 naming it, before anything is computed; nothing is
@@ -1083,14 +1095,7 @@ fn a_planted_lock_is_refused_naming_it_and_nothing_is_written_outside() {
             "a directory",
             Box::new(|p: &Path| std::fs::create_dir(p).unwrap()),
         ),
-        (
-            "a FIFO",
-            Box::new(|p: &Path| {
-                let c = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
-                // SAFETY: a valid NUL-terminated path.
-                assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
-            }),
-        ),
+        ("a FIFO", Box::new(|p: &Path| mkfifo(p))),
     ];
     for (i, (kind, plant)) in plants.iter().enumerate() {
         let dir = root.join(format!("out{i}"));
@@ -1132,11 +1137,6 @@ fn a_planted_partial_file_is_refused_naming_it() {
     std::fs::create_dir_all(&root).unwrap();
     let victim = root.join("victim");
     std::fs::write(&victim, "precious").unwrap();
-    let fifo = |p: &Path| {
-        let c = std::ffi::CString::new(p.to_str().unwrap()).unwrap();
-        // SAFETY: a valid NUL-terminated path.
-        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
-    };
     let cases: [(&str, bool, &str); 4] = [
         ("scan.csv.partial", false, "a symbolic link"),
         ("scan.csv.partial", true, "a FIFO"),
@@ -1148,7 +1148,7 @@ fn a_planted_partial_file_is_refused_naming_it() {
         std::fs::create_dir_all(&dir).unwrap();
         let plant = dir.join(name);
         if *is_fifo {
-            fifo(&plant);
+            mkfifo(&plant);
         } else {
             std::os::unix::fs::symlink(&victim, &plant).unwrap();
         }
