@@ -1204,3 +1204,50 @@ fn a_resume_with_other_settings_names_the_flags() {
     assert!(!err.contains("Settings {"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A `--points` row whose values raise a network above the supported order
+/// is refused before the first batch, naming the row and its values; no
+/// row is computed and no partial file or checkpoint is left.
+#[test]
+fn a_points_row_beyond_the_supported_order_is_refused_before_anything_runs() {
+    let root = tmp("points-order");
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    let points = root.join("points.csv");
+    // Rows 1 and 2 leave b3 and b4 out (0: the branches open, 4 states);
+    // row 3 sets both, distinct: 8 states, above the engine's 6.
+    std::fs::write(
+        &points,
+        "b3f,b3r,b4f,b4r\n0,0,0,0\n0,0,0,0\n100,100,150,150\n",
+    )
+    .unwrap();
+    let out = root.join("scan");
+    let (code, _, err) = isdlab(&[
+        "scan",
+        "--points",
+        points.to_str().unwrap(),
+        "--topology",
+        "K | b1 - k1 | b2 - k2 | b3 - k3 | b4 - k4",
+        "--params",
+        "b1f=200,b1r=200,b2f=300,b2r=300",
+        "--duration",
+        "0.2",
+        "--batch",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("row 3 (b3f=100,b3r=100,b4f=150,b4r=150)")
+            && err.contains("network order 8")
+            && err.contains("nothing was computed"),
+        "{err}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .map(|d| d.map(|e| e.unwrap().file_name()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "debris: {left:?}");
+    let _ = std::fs::remove_dir_all(&root);
+}

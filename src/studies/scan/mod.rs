@@ -63,6 +63,9 @@ pub enum ScanError {
     },
     #[error("{path}: {message}")]
     Resume { path: String, message: String },
+    /// A point whose values give a lane the engine cannot simulate.
+    #[error("{point}: {message}; nothing was computed")]
+    Point { point: String, message: String },
     /// Something other than a regular file where a partial file goes.
     #[error(
         "{path} is {kind}, not a file of isdlab's: remove it (isdlab writes nothing through it)"
@@ -91,7 +94,8 @@ impl ScanError {
             ScanError::Config(_)
             | ScanError::Resume { .. }
             | ScanError::Merge(_)
-            | ScanError::NotAFile { .. } => true,
+            | ScanError::NotAFile { .. }
+            | ScanError::Point { .. } => true,
             ScanError::Engine(e) => matches!(
                 e,
                 EngineError::Config(_)
@@ -281,6 +285,75 @@ impl ScanSpec {
         cols.push("diverged".into());
         cols.push("design".into());
         Some(cols.join(","))
+    }
+
+    /// Checks that every point of this shard gives every topology a lane
+    /// the engine simulates (its network realises, within the supported
+    /// order), before anything is computed, naming the first point that
+    /// does not: a row's values can raise a network's order (an indexed
+    /// inerter that is 0 by default). One realisation per topology and
+    /// pattern of the point's values (which are 0, which are equal), so a
+    /// large scan costs a few realisations, not one per point; a lane
+    /// whose order its exact values lower by cancelling with the
+    /// configuration's may still be refused when its batch runs.
+    pub fn check_points(&self) -> Result<(), ScanError> {
+        let setters = self.setters();
+        let g = self.points.len();
+        let (start, end) = self.range();
+        let columns = self.points.columns();
+        let mut checked = std::collections::HashSet::new();
+        for p in start..end {
+            let t = (p / g) as usize;
+            let values = self.points.values(p % g);
+            // The pattern: which values are 0 (an element taken out) and
+            // which equal an earlier one (branches that may merge).
+            let pattern: Vec<usize> = values
+                .iter()
+                .map(|v| {
+                    if *v == 0.0 {
+                        usize::MAX
+                    } else {
+                        values.iter().position(|w| w == v).unwrap_or(0)
+                    }
+                })
+                .collect();
+            if !checked.insert((t, pattern)) {
+                continue;
+            }
+            let mut params = self.config.suspension;
+            for (param, v) in setters.iter().zip(&values) {
+                param.assign(&mut params, *v);
+            }
+            let lane = Lane {
+                topology: self.topologies[t].clone(),
+                params,
+                road_seed: self.config.road.seed,
+            };
+            if let Err(e) = crate::engine::lane::LaneModel::build(
+                &lane,
+                &self.config.vehicle,
+                self.config.integrator.dt,
+            ) {
+                let assigned: Vec<String> = columns
+                    .iter()
+                    .zip(&values)
+                    .map(|(c, v)| format!("{c}={v}"))
+                    .collect();
+                let which = match &self.points {
+                    Points::List { file, .. } => {
+                        format!("{file}: row {} ({})", p % g + 1, assigned.join(","))
+                    }
+                    Points::Grid(_) => {
+                        format!("grid point {} of {g} ({})", p % g + 1, assigned.join(","))
+                    }
+                };
+                return Err(ScanError::Point {
+                    point: which,
+                    message: e.to_string(),
+                });
+            }
+        }
+        Ok(())
     }
 
     /// The parameters the points set, in column order.

@@ -161,6 +161,7 @@ pub fn run_scan(
     mut run: ScanRun,
 ) -> Result<ScanOutcome, ScanError> {
     spec.validate()?;
+    spec.check_points()?;
     let fingerprint = spec.fingerprint(backend_name);
     let (start, end) = spec.range();
     let out = run.out.clone();
