@@ -432,6 +432,42 @@ pub fn sync_dir(dir: &Path) -> std::io::Result<()> {
 /// The lock file of an output directory.
 pub const LOCK: &str = ".isdlab-lock";
 
+/// Why [`open_in_place`] refused a path.
+#[derive(Debug)]
+pub enum InPlaceError {
+    /// Something other than a regular file is there ("a symbolic link", …).
+    NotAFile(&'static str),
+    /// The open itself failed.
+    Io(std::io::Error),
+}
+
+/// Opens `path` with `options` for a file isdlab writes in place (a lock,
+/// a partial file) without following a symbolic link or blocking on a
+/// FIFO: anything but a regular file there, before or after the open (a
+/// plant that raced the first check), is refused.
+pub fn open_in_place(options: &mut fs::OpenOptions, path: &Path) -> Result<fs::File, InPlaceError> {
+    if let Some(kind) = not_a_regular_file(path) {
+        return Err(InPlaceError::NotAFile(kind));
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // A link planted after the check is refused (ELOOP), not followed;
+        // a FIFO does not block the open.
+        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
+    }
+    let file = options
+        .open(path)
+        .map_err(|e| match not_a_regular_file(path) {
+            Some(kind) => InPlaceError::NotAFile(kind),
+            None => InPlaceError::Io(e),
+        })?;
+    match not_a_regular_file(path) {
+        Some(kind) => Err(InPlaceError::NotAFile(kind)),
+        None => Ok(file),
+    }
+}
+
 /// What is at `path` when it is not a regular file ("a directory", "a
 /// symbolic link", …), without following a link; None for a regular file
 /// or nothing.
@@ -514,30 +550,12 @@ impl DirLock {
             kind,
         };
         for _ in 0..8 {
-            if let Some(kind) = not_a_regular_file(&path) {
-                return Err(not_a_lock(kind));
-            }
             let mut options = fs::OpenOptions::new();
             options.read(true).write(true).create(true).truncate(false);
-            #[cfg(unix)]
-            {
-                use std::os::unix::fs::OpenOptionsExt;
-                // A link planted after the check above is refused, not
-                // followed (ELOOP); a FIFO does not block the open.
-                options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
-            }
-            let mut file = match options.open(&path) {
-                Ok(f) => f,
-                Err(e) => {
-                    return Err(match not_a_regular_file(&path) {
-                        Some(kind) => not_a_lock(kind),
-                        None => io(e),
-                    })
-                }
-            };
-            if let Some(kind) = not_a_regular_file(&path) {
-                return Err(not_a_lock(kind));
-            }
+            let mut file = open_in_place(&mut options, &path).map_err(|e| match e {
+                InPlaceError::NotAFile(kind) => not_a_lock(kind),
+                InPlaceError::Io(e) => io(e),
+            })?;
             match file.try_lock() {
                 Ok(()) => {}
                 Err(fs::TryLockError::WouldBlock) => {

@@ -87,30 +87,20 @@ fn open_partial(
 ) -> Result<(File, Fnv1a), ScanError> {
     // A symbolic link, FIFO or directory planted where the partial file
     // goes is refused, never followed or blocked on.
-    let not_a_file = || {
-        crate::files::not_a_regular_file(path).map(|kind| ScanError::NotAFile {
-            path: path.display().to_string(),
-            kind,
+    let open = |options: &mut OpenOptions| {
+        crate::files::open_in_place(options, path).map_err(|e| match e {
+            crate::files::InPlaceError::NotAFile(kind) => ScanError::NotAFile {
+                path: path.display().to_string(),
+                kind,
+            },
+            crate::files::InPlaceError::Io(e) => io(path)(e),
         })
     };
-    if let Some(e) = not_a_file() {
-        return Err(e);
-    }
     let mut options = OpenOptions::new();
     options.write(true);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::OpenOptionsExt;
-        options.custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK);
-    }
-    let open = |options: &OpenOptions| {
-        options
-            .open(path)
-            .map_err(|e| not_a_file().unwrap_or_else(|| io(path)(e)))
-    };
     match kept {
         Some((len, hash)) => {
-            let mut f = open(&options)?;
+            let mut f = open(&mut options)?;
             f.set_len(len).map_err(io(path))?;
             f.seek(SeekFrom::End(0)).map_err(io(path))?;
             Ok((f, hash))
