@@ -9,7 +9,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{ensure_font, err, range_of, ticked_chart, AxisTicks, Coord, Grid, PALETTE};
+use super::{ensure_font, err, png_file, range_of, ticked_chart, AxisTicks, Coord, Grid, PALETTE};
 
 /// One series of a line plot.
 #[derive(Clone, Debug, Default)]
@@ -387,21 +387,22 @@ pub fn lines_plot(
 ) -> Result<(), String> {
     ensure_font();
     let legend_width = if series.len() > 1 { 200 } else { 0 };
-    let root = BitMapBackend::new(path, (900 + legend_width, 540)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let (plot_area, legend_area) = root.split_horizontally(900);
-    let panel = Panel {
-        title: title.to_string(),
-        x_desc: x_desc.to_string(),
-        y_desc: y_desc.to_string(),
-        series: series.to_vec(),
-        y_axis: YAxis::Linear,
-    };
-    let entries = draw_panel(&plot_area, &panel, x_integer)?;
-    if series.len() > 1 {
-        draw_legend(&legend_area, &entries)?;
-    }
-    root.present().map_err(err)
+    png_file(path, (900 + legend_width, 540), |root| {
+        root.fill(&WHITE).map_err(err)?;
+        let (plot_area, legend_area) = root.split_horizontally(900);
+        let panel = Panel {
+            title: title.to_string(),
+            x_desc: x_desc.to_string(),
+            y_desc: y_desc.to_string(),
+            series: series.to_vec(),
+            y_axis: YAxis::Linear,
+        };
+        let entries = draw_panel(&plot_area, &panel, x_integer)?;
+        if series.len() > 1 {
+            draw_legend(&legend_area, &entries)?;
+        }
+        root.present().map_err(err)
+    })
 }
 
 /// Panels in a grid of `columns` columns (each 620 × 380), one legend
@@ -418,26 +419,27 @@ pub fn panels_plot(
     let rows = panels.len().div_ceil(columns).max(1);
     let legend_width = 240;
     let (w, h) = (620 * columns as u32 + legend_width, 380 * rows as u32 + 40);
-    let root = BitMapBackend::new(path, (w, h)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
-    let (grid, legend_area) = root.split_horizontally(620 * columns as u32);
-    let areas = grid.split_evenly((rows, columns));
-    let mut entries: Vec<Entry> = Vec::new();
-    for (k, (area, p)) in areas.iter().zip(panels).enumerate() {
-        let e = draw_panel(area, p, false)?;
-        if k == 0 {
-            entries = e;
-        } else {
-            for (mine, other) in entries.iter_mut().zip(e) {
-                if other.0.ends_with(" (clipped)") && !mine.0.ends_with(" (clipped)") {
-                    mine.0.push_str(" (clipped)");
+    png_file(path, (w, h), |root| {
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+        let (grid, legend_area) = root.split_horizontally(620 * columns as u32);
+        let areas = grid.split_evenly((rows, columns));
+        let mut entries: Vec<Entry> = Vec::new();
+        for (k, (area, p)) in areas.iter().zip(panels).enumerate() {
+            let e = draw_panel(area, p, false)?;
+            if k == 0 {
+                entries = e;
+            } else {
+                for (mine, other) in entries.iter_mut().zip(e) {
+                    if other.0.ends_with(" (clipped)") && !mine.0.ends_with(" (clipped)") {
+                        mine.0.push_str(" (clipped)");
+                    }
                 }
             }
         }
-    }
-    draw_legend(&legend_area, &entries)?;
-    root.present().map_err(err)
+        draw_legend(&legend_area, &entries)?;
+        root.present().map_err(err)
+    })
 }
 
 /// A line plot of y against x (e.g. hypervolume per generation).

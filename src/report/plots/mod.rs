@@ -32,6 +32,40 @@ fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
 
+/// The whole picture of a plot.
+type Canvas<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// Draws a `size` picture in memory (`draw` paints it) and writes it to
+/// `path` as a PNG: a write that fails (a full disk) is named by the
+/// operating system's error, "No space left on device (os error 28)".
+fn png_file(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(Canvas) -> Result<(), String>,
+) -> Result<(), String> {
+    let mut pixels = vec![255u8; size.0 as usize * size.1 as usize * 3];
+    draw(BitMapBackend::with_buffer(&mut pixels, size).into_drawing_area())?;
+    write_png(path, size, &pixels)
+}
+
+/// Writes RGB pixels, row by row, to `path` as an 8-bit PNG.
+fn write_png(path: &Path, (w, h): (u32, u32), pixels: &[u8]) -> Result<(), String> {
+    use std::io::Write;
+    let io = |e: std::io::Error| e.to_string();
+    let encoding = |e: png::EncodingError| match e {
+        png::EncodingError::IoError(e) => e.to_string(),
+        e => e.to_string(),
+    };
+    let mut file = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+    let mut encoder = png::Encoder::new(&mut file, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(encoding)?;
+    writer.write_image_data(pixels).map_err(encoding)?;
+    writer.finish().map_err(encoding)?;
+    file.flush().map_err(io)
+}
+
 /// The range of the finite values, padded by 5 % (a unit around a single
 /// value; 0 … 1 when there is none).
 pub fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -311,44 +345,45 @@ pub fn heat_map(
     reference: Option<(&str, f64)>,
 ) -> Result<(), String> {
     ensure_font();
-    let root = BitMapBackend::new(path, (980, 790)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let (main, note_area) = root.split_vertically(760);
-    let (plot_area, bar_area) = main.split_horizontally(780);
-    let cells = Cells::new(xs, ys);
-    let (xa, ya) = (
-        AxisTicks::new(cells.x0, cells.x1, false),
-        AxisTicks::new(cells.y0, cells.y1, false),
-    );
-    let range = value_range(values, reference);
-    let mut chart = ticked_chart(
-        &plot_area,
-        Some((title, 20)),
-        14,
-        86,
-        &xa,
-        &ya,
-        x_desc,
-        y_desc,
-        Grid::Off,
-    )?;
-    chart
-        .draw_series(cells.rectangles(values, range))
-        .map_err(err)?;
-    chart
-        .draw_series(cells.dots_below(values, reference))
-        .map_err(err)?;
-    colour_bar(&bar_area, range, value_desc, reference)?;
-    if let Some((name, r)) = reference {
-        let note = format!(
-            "white dots: below {name} ({}); red line on the colour bar: {name}",
-            crate::report::format::num(r)
+    png_file(path, (980, 790), |root| {
+        root.fill(&WHITE).map_err(err)?;
+        let (main, note_area) = root.split_vertically(760);
+        let (plot_area, bar_area) = main.split_horizontally(780);
+        let cells = Cells::new(xs, ys);
+        let (xa, ya) = (
+            AxisTicks::new(cells.x0, cells.x1, false),
+            AxisTicks::new(cells.y0, cells.y1, false),
         );
-        note_area
-            .draw(&Text::new(note, (90, 6), ("sans-serif", 14).into_font()))
+        let range = value_range(values, reference);
+        let mut chart = ticked_chart(
+            &plot_area,
+            Some((title, 20)),
+            14,
+            86,
+            &xa,
+            &ya,
+            x_desc,
+            y_desc,
+            Grid::Off,
+        )?;
+        chart
+            .draw_series(cells.rectangles(values, range))
             .map_err(err)?;
-    }
-    root.present().map_err(err)
+        chart
+            .draw_series(cells.dots_below(values, reference))
+            .map_err(err)?;
+        colour_bar(&bar_area, range, value_desc, reference)?;
+        if let Some((name, r)) = reference {
+            let note = format!(
+                "white dots: below {name} ({}); red line on the colour bar: {name}",
+                crate::report::format::num(r)
+            );
+            note_area
+                .draw(&Text::new(note, (90, 6), ("sans-serif", 14).into_font()))
+                .map_err(err)?;
+        }
+        root.present().map_err(err)
+    })
 }
 
 /// The cells of a heat map: centres, half-widths and the extent of the

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{coord, ensure_font, err, range_of, ticked_chart, AxisTicks, Grid};
+use super::{coord, ensure_font, err, png_file, range_of, ticked_chart, AxisTicks, Grid};
 
 /// Pairwise objective scatter: every pair (i < j) in its own panel; the
 /// population in grey, the Pareto set in red (with 95 % error bars where
@@ -96,16 +96,17 @@ pub fn grouped_scatter(
     }
     let rows = legend_rows(&entries, width);
     let strip = 12 + 22 * rows.len() as u32;
-    let root = BitMapBackend::new(path, (width, 546 + strip)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
-    let (legend, body) = root.split_vertically(strip);
-    draw_legend_rows(&legend, &rows)?;
-    let areas = body.split_evenly((1, panels));
-    for (area, &pair) in areas.iter().zip(&pairs) {
-        scatter_panel(area, names, groups, reference, knee, pair)?;
-    }
-    root.present().map_err(err)
+    png_file(path, (width, 546 + strip), |root| {
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 22)).map_err(err)?;
+        let (legend, body) = root.split_vertically(strip);
+        draw_legend_rows(&legend, &rows)?;
+        let areas = body.split_evenly((1, panels));
+        for (area, &pair) in areas.iter().zip(&pairs) {
+            scatter_panel(area, names, groups, reference, knee, pair)?;
+        }
+        root.present().map_err(err)
+    })
 }
 
 /// A legend entry placed at its x: label, colour, a cross (the reference)
@@ -258,44 +259,45 @@ pub fn ranked_bars(
         * 8
         + 20;
     let height = 120 + 22 * n as u32;
-    let full = BitMapBackend::new(path, (label_width + 760, height)).into_drawing_area();
-    full.fill(&WHITE).map_err(err)?;
-    let root = full.titled(title, ("sans-serif", 22)).map_err(err)?;
-    let (x0, x1) = range_of(bars.iter().map(|b| b.1).chain(std::iter::once(0.0)));
-    let xa = AxisTicks::new(x0.min(0.0), x1, false);
-    let xf = |v: &f64| xa.label(*v);
-    let mut chart = ChartBuilder::on(&root)
-        .margin(12)
-        .x_label_area_size(46)
-        .y_label_area_size(label_width)
-        .build_cartesian_2d(coord(&xa), 0f64..n as f64)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc(value_name)
-        .x_label_formatter(&xf)
-        .y_label_formatter(&|_| String::new())
-        .disable_y_mesh()
-        .axis_desc_style(("sans-serif", 16))
-        .label_style(("sans-serif", 13))
-        .draw()
-        .map_err(err)?;
-    // The labels beside their bars, in the label area (pixel positions of
-    // the bars' centres).
-    let font = ("sans-serif", 13).into_font();
-    for (k, (label, _, _)) in bars.iter().enumerate() {
-        let (_, py) = chart.backend_coord(&(xa.lo, n as f64 - k as f64 - 0.5));
-        let text: String = label.chars().take(48).collect();
-        full.draw(&Text::new(text, (14, py - 7), font.clone()))
+    png_file(path, (label_width + 760, height), |full| {
+        full.fill(&WHITE).map_err(err)?;
+        let root = full.titled(title, ("sans-serif", 22)).map_err(err)?;
+        let (x0, x1) = range_of(bars.iter().map(|b| b.1).chain(std::iter::once(0.0)));
+        let xa = AxisTicks::new(x0.min(0.0), x1, false);
+        let xf = |v: &f64| xa.label(*v);
+        let mut chart = ChartBuilder::on(&root)
+            .margin(12)
+            .x_label_area_size(46)
+            .y_label_area_size(label_width)
+            .build_cartesian_2d(coord(&xa), 0f64..n as f64)
             .map_err(err)?;
-    }
-    let blue = RGBColor(70, 110, 180);
-    chart
-        .draw_series(bars.iter().enumerate().map(|(k, (_, v, hi))| {
-            let top = n as f64 - k as f64 - 0.15;
-            let color = if *hi { RED } else { blue };
-            Rectangle::new([(0.0, top - 0.7), (v.max(0.0), top)], color.filled())
-        }))
-        .map_err(err)?;
-    root.present().map_err(err)
+        chart
+            .configure_mesh()
+            .x_desc(value_name)
+            .x_label_formatter(&xf)
+            .y_label_formatter(&|_| String::new())
+            .disable_y_mesh()
+            .axis_desc_style(("sans-serif", 16))
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(err)?;
+        // The labels beside their bars, in the label area (pixel positions of
+        // the bars' centres).
+        let font = ("sans-serif", 13).into_font();
+        for (k, (label, _, _)) in bars.iter().enumerate() {
+            let (_, py) = chart.backend_coord(&(xa.lo, n as f64 - k as f64 - 0.5));
+            let text: String = label.chars().take(48).collect();
+            full.draw(&Text::new(text, (14, py - 7), font.clone()))
+                .map_err(err)?;
+        }
+        let blue = RGBColor(70, 110, 180);
+        chart
+            .draw_series(bars.iter().enumerate().map(|(k, (_, v, hi))| {
+                let top = n as f64 - k as f64 - 0.15;
+                let color = if *hi { RED } else { blue };
+                Rectangle::new([(0.0, top - 0.7), (v.max(0.0), top)], color.filled())
+            }))
+            .map_err(err)?;
+        root.present().map_err(err)
+    })
 }
