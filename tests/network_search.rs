@@ -74,6 +74,17 @@ fn assert_same_trees(a: &Path, b: &Path, what: &str) {
                 without_wall_time(other),
                 "{what}: {name}"
             );
+        } else if name.ends_with(".isdlab-files") {
+            // The manifest holds run.json's SHA-256, which its wall time
+            // changes.
+            let listed = |b: &[u8]| -> Vec<String> {
+                String::from_utf8_lossy(b)
+                    .lines()
+                    .filter(|l| !l.ends_with("  run.json"))
+                    .map(str::to_string)
+                    .collect()
+            };
+            assert_eq!(listed(bytes), listed(other), "{what}: {name}");
         } else {
             assert!(bytes == other, "{what}: {name} differs");
         }

@@ -94,7 +94,9 @@ impl From<EnsembleError> for Failure {
 impl From<isdlab::files::LockError> for Failure {
     fn from(e: isdlab::files::LockError) -> Failure {
         let code = match e {
-            isdlab::files::LockError::Held { .. } | isdlab::files::LockError::NotALock { .. } => 2,
+            isdlab::files::LockError::Held { .. }
+            | isdlab::files::LockError::NotALock { .. }
+            | isdlab::files::LockError::InTheWay { .. } => 2,
             isdlab::files::LockError::Io { .. } | isdlab::files::LockError::Unsettled(_) => 1,
         };
         Failure {
