@@ -123,6 +123,7 @@ fn main() -> ExitCode {
         Command::Reproduce(a) => cli::reproduce::reproduce(a),
         Command::Config(a) => config(a),
         Command::Design(a) => cli::design::design(a),
+        Command::Check(a) => cli::check::check(a),
     };
     // What a command printed last may wait in stdout's buffer: its
     // failure is the command's.

@@ -53,6 +53,17 @@ pub enum Command {
     SlurmScript(SlurmScriptArgs),
     /// Reproduce a published study beside its printed values: liu2023 (Tables 2 and 4, the quarter-car, the fishhook, the 0.4–4 Hz spectra).
     Reproduce(ReproduceArgs),
+    /// Verify a result directory: finish (or roll back) a write a crash interrupted, then check every file of its set against the SHA-256 its .isdlab-files records (exit 0 only when the set is whole).
+    Check(CheckArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct CheckArgs {
+    /// The result directory (of simulate --out, scan, merge, optimize, reproduce).
+    pub dir: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]

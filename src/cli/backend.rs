@@ -48,16 +48,29 @@ pub fn gpu_progress(label: &str) -> Option<Box<dyn FnMut(isdlab::engine::gpu::Pr
 
 /// Takes the output directory `dir` for this command: a second isdlab
 /// writing it at the same time is refused (exit status 2, its pid named).
-/// A `--resume` of a directory that does not exist takes nothing (and
-/// creates nothing): the resume itself refuses it.
+/// `resume` is the checkpoint a `--resume` continues from: a resume of a
+/// directory that does not exist takes nothing (and creates nothing; the
+/// resume itself refuses it), and one that cannot be written (a read-only
+/// file system) is refused naming the checkpoint.
 pub fn take_out(
     dir: &std::path::Path,
-    resume: bool,
+    resume: Option<&std::path::Path>,
 ) -> Result<Option<isdlab::files::DirLock>, Failure> {
-    if resume && !dir.is_dir() {
+    if resume.is_some() && !dir.is_dir() {
         return Ok(None);
     }
-    Ok(Some(isdlab::files::DirLock::acquire(dir)?))
+    match isdlab::files::DirLock::acquire(dir) {
+        Ok(lock) => Ok(Some(lock)),
+        Err(isdlab::files::LockError::Io { source, .. }) if resume.is_some() => Err(Failure {
+            code: 1,
+            message: format!(
+                "--resume: {} cannot be written ({source}), so the run cannot continue from its checkpoint {}; copy the directory somewhere writable and resume there",
+                dir.display(),
+                resume.map(|p| p.display().to_string()).unwrap_or_default()
+            ),
+        }),
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// Opens `cpu`, `gpu` or `auto` (see `isdlab::engine::open`) for batches of

@@ -192,7 +192,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         out.compare = Some(Box::new(o));
     }
     if let Some(dir) = &args.out {
-        let _lock = take_out(dir, false)?;
+        let _lock = take_out(dir, None)?;
         isdlab::report::simulate::write_simulation(&out, dir).map_err(|e| Failure {
             code: 1,
             message: format!("writing {e}"),
@@ -564,7 +564,7 @@ fn optimize_benchmark(
         progress: generation_bar(args.quiet),
         stop: Some(interrupt_flag()),
     };
-    let _lock = take_out(&args.out, args.resume)?;
+    let _lock = take_out(&args.out, resume_from(&args.out, args.resume).as_deref())?;
     let outcome = run_optimization(&mut problem, &mut req)?;
     write_results(&problem, &outcome, &req, None)?;
     Ok(outcome.state)
@@ -593,7 +593,7 @@ fn optimize_suspension(
         opened.evaluator(),
     )?
     .with_monte_carlo(mc.clone())?;
-    let _lock = take_out(&args.out, args.resume)?;
+    let _lock = take_out(&args.out, resume_from(&args.out, args.resume).as_deref())?;
     let mut req = RunRequest {
         settings,
         reference_point: problem.reference_point(),
@@ -630,4 +630,9 @@ fn optimize_suspension(
         }
     }
     Ok((outcome.state, lines))
+}
+
+/// The checkpoint an optimisation's `--resume` continues from.
+fn resume_from(out: &std::path::Path, resume: bool) -> Option<std::path::PathBuf> {
+    resume.then(|| isdlab::opt::run::resume_checkpoint(out))
 }

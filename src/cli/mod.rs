@@ -4,6 +4,7 @@
 
 pub mod args;
 pub mod backend;
+pub mod check;
 pub mod commands;
 pub mod design;
 pub mod failure;

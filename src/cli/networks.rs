@@ -254,7 +254,8 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
     }
     let start = std::time::Instant::now();
     let spec = search_spec(&args, &settings)?;
-    let _lock = take_out(&args.out, args.resume)?;
+    let record = args.out.join("search.json");
+    let _lock = take_out(&args.out, args.resume.then_some(record.as_path()))?;
     let (first, end) = spec.shard_range();
     let lanes = (end - first) * settings.pop_size;
     let mut opened = open(args.run.backend(), None, lanes.max(1))?;
@@ -396,7 +397,7 @@ pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
     let n = first.networks.len();
     let (states, wall, context) = island_states(dirs, &records)?;
     let generation = states.iter().map(|s| s.generation).min().unwrap_or(0);
-    let _lock = take_out(out, false)?;
+    let _lock = take_out(out, None)?;
     copy_island_files(dirs, &records, out)?;
     let record = SearchRecord {
         shard: "1/1".into(),

@@ -43,7 +43,7 @@ pub fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
     let results = liu2023::run(&spec, progress)?;
     let wall = start.elapsed().as_secs_f64();
     if let Some(dir) = &args.out {
-        let _lock = take_out(dir, false)?;
+        let _lock = take_out(dir, None)?;
         isdlab::report::liu2023::write_reproduction(&results, dir, wall).map_err(|e| Failure {
             code: 1,
             message: format!("writing {e}"),

@@ -132,7 +132,15 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
         }
     }
     let spec = scan_spec(&args)?;
-    let _lock = take_out(&args.out, args.resume)?;
+    let progress = [
+        isdlab::studies::scan::PROGRESS,
+        isdlab::studies::scan::SCAN_JSON,
+    ]
+    .map(|n| args.out.join(n))
+    .into_iter()
+    .find(|p| p.exists())
+    .unwrap_or_else(|| args.out.join(isdlab::studies::scan::PROGRESS));
+    let _lock = take_out(&args.out, args.resume.then_some(progress.as_path()))?;
     let mut backend = open(args.run.backend(), args.threads, 16_384)?;
     let lanes = args.batch.unwrap_or(match backend.adapter() {
         Some(_) => 16_384,
@@ -237,7 +245,7 @@ pub fn merge(args: MergeArgs) -> Result<(), Failure> {
         return super::networks::merge_search(&args.dirs, &args.out);
     }
     let shards = ShardSet::read(&args.dirs)?;
-    let _lock = take_out(&args.out, false)?;
+    let _lock = take_out(&args.out, None)?;
     let mut set = isdlab::files::FileSet::new(&args.out)?;
     let merged = shards.write(&mut set)?;
     let record = isdlab::report::scan::write_report(&args.out, set, merged)?;

@@ -70,7 +70,7 @@ pub struct ScanOutcome {
 pub const SCAN_CSV: &str = "scan.csv";
 pub const SAMPLES_CSV: &str = "samples.csv";
 pub const SCAN_JSON: &str = "scan.json";
-pub(super) const PROGRESS: &str = "scan.progress.json";
+pub const PROGRESS: &str = "scan.progress.json";
 
 pub(super) fn partial(out: &Path, name: &str) -> PathBuf {
     out.join(format!("{name}.partial"))
