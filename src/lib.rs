@@ -49,6 +49,7 @@
 // loop for loop, so the two can be read side by side.
 #![allow(clippy::needless_range_loop, clippy::manual_memcpy)]
 
+pub mod app;
 pub mod config;
 pub mod dsp;
 pub mod engine;

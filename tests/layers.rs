@@ -4,14 +4,15 @@
 //! or through others.
 //!
 //! Layers, bottom up: foundations (validate, dsp, files, hash, json) →
-//! model → config → engine → opt → studies → report → the binary (`main`
+//! model → config → engine → opt → studies → report → app (the commands'
+//! work as library functions) → the binary (`main`
 //! and `cli`), which uses the library only through `isdlab::` and whose
 //! own modules import each other (`super::`) without a circle either.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-const LAYERS: [(&str, &[&str]); 8] = [
+const LAYERS: [(&str, &[&str]); 9] = [
     ("foundations", &["validate", "dsp", "files", "hash", "json"]),
     ("model", &["model"]),
     ("config", &["config"]),
@@ -19,6 +20,7 @@ const LAYERS: [(&str, &[&str]); 8] = [
     ("opt", &["opt"]),
     ("studies", &["studies"]),
     ("report", &["report"]),
+    ("app", &["app"]),
     ("binary", &["main", "cli"]),
 ];
 

@@ -276,7 +276,7 @@ fn shards_merge_to_exactly_the_unsharded_search() {
         tmp("m2").to_str().unwrap(),
     ]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("shard 3/3 is missing"), "{err}");
+    assert!(err.contains("missing shard(s) 3/3"), "{err}");
     let (code, _, err) = isdlab(&[
         "merge",
         shards[0].to_str().unwrap(),

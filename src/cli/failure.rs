@@ -114,3 +114,16 @@ impl From<isdlab::files::WriteError> for Failure {
         }
     }
 }
+
+impl From<isdlab::app::merge::MergeError> for Failure {
+    fn from(e: isdlab::app::merge::MergeError) -> Failure {
+        use isdlab::app::merge::MergeError;
+        match e {
+            MergeError::Input(m) => Failure::input(m),
+            MergeError::Scan(e) => e.into(),
+            MergeError::Opt(e) => e.into(),
+            MergeError::Lock(e) => e.into(),
+            MergeError::Write(e) => e.into(),
+        }
+    }
+}

@@ -3,7 +3,7 @@
 //! sharded search.
 
 use super::out::outln;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use serde_json::json;
@@ -15,10 +15,9 @@ use isdlab::model::network::{
     MAX_NETWORKS,
 };
 use isdlab::model::suspension::network_params;
-use isdlab::opt::nsga2::{RunState, Settings};
+use isdlab::opt::nsga2::Settings;
 use isdlab::studies::networks::{
-    finish_record, island_dir, run_search, SearchNetwork, SearchOutcome, SearchRecord, SearchRun,
-    SearchSpec,
+    finish_record, run_search, SearchNetwork, SearchOutcome, SearchRun, SearchSpec,
 };
 use isdlab::studies::scan::Shard;
 
@@ -313,7 +312,7 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
     Ok(())
 }
 
-fn print_summary(
+pub fn print_summary(
     outcome: &SearchOutcome,
     out: &Path,
     wall: f64,
@@ -363,233 +362,5 @@ fn print_summary(
         wall,
         out.display()
     )?;
-    Ok(())
-}
-
-fn fail(path: &Path, message: impl std::fmt::Display) -> Failure {
-    Failure::input(format!("{}: {message}", path.display()))
-}
-
-/// A shard's record, once a commit a crash interrupted there is finished.
-fn read_record(dir: &Path) -> Result<SearchRecord, Failure> {
-    isdlab::files::settle_for_reading(dir).map_err(Failure::input)?;
-    let path = dir.join("search.json");
-    let text = isdlab::files::read_text(&path).map_err(|e| fail(&path, e))?;
-    serde_json::from_str(&text)
-        .map_err(|e| fail(&path, format!("not a network search's record: {e}")))
-}
-
-/// Whether `dir` holds a network search (its `search.json`).
-pub fn is_search(dir: &Path) -> bool {
-    dir.join("search.json").exists()
-}
-
-/// `isdlab merge` of a sharded network search: every shard of one search
-/// once, finished; writes exactly what the unsharded search writes (but
-/// the wall time).
-pub fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<(), Failure> {
-    let records: Vec<SearchRecord> = dirs
-        .iter()
-        .map(|d| read_record(d))
-        .collect::<Result<_, _>>()?;
-    check_search_shards(dirs, &records)?;
-    let first = &records[0];
-    let n = first.networks.len();
-    let (states, wall, context) = island_states(dirs, &records)?;
-    let generation = states.iter().map(|s| s.generation).min().unwrap_or(0);
-    let _lock = take_out(out, None)?;
-    copy_island_files(dirs, &records, out)?;
-    let record = SearchRecord {
-        shard: "1/1".into(),
-        first: 0,
-        end: n,
-        generation,
-        finished: false,
-        ..first.clone()
-    };
-    let confirmations =
-        isdlab::studies::networks::read_confirmations(out, &first.networks, &states)
-            .map_err(Failure::input)?;
-    let outcome = SearchOutcome {
-        networks: first.networks.clone(),
-        states,
-        models: Vec::new(),
-        record,
-        wall_time_s: wall,
-        confirmations,
-    };
-    isdlab::report::networks::write_search_results(out, &outcome, &context)?;
-    finish_record(out, &outcome.record)?;
-    print_summary(&outcome, out, wall, &Shard::WHOLE, None)?;
-    outln!(
-        "isdlab merge: {} shards of a network search; wrote {}",
-        dirs.len(),
-        out.display()
-    )?;
-    Ok(())
-}
-
-/// What merge reads of a shard's run.json.
-#[derive(serde::Deserialize)]
-struct ShardRun {
-    wall_time_s: f64,
-    context: serde_json::Value,
-}
-
-/// Every shard of one search once, each finished and holding its part of
-/// the split.
-fn check_search_shards(dirs: &[PathBuf], records: &[SearchRecord]) -> Result<(), Failure> {
-    let first = &records[0];
-    let count = Shard::parse(&first.shard)
-        .map_err(|e| fail(&dirs[0], e))?
-        .count;
-    let mut seen: Vec<Option<PathBuf>> = vec![None; count as usize];
-    for (dir, r) in dirs.iter().zip(records) {
-        if r.fingerprint != first.fingerprint
-            || r.networks != first.networks
-            || r.settings != first.settings
-        {
-            return Err(fail(
-                dir,
-                format!("it is a shard of another search than {}", dirs[0].display()),
-            ));
-        }
-        let shard = Shard::parse(&r.shard).map_err(|e| fail(dir, e))?;
-        let (a, b) = shard.range(first.networks.len() as u64);
-        if (r.first, r.end) != (a as usize, b as usize) {
-            return Err(fail(
-                dir,
-                format!(
-                    "shard {} holds networks {}..{}, not the {a}..{b} of its split",
-                    r.shard, r.first, r.end
-                ),
-            ));
-        }
-        if shard.count != count {
-            return Err(fail(
-                dir,
-                format!(
-                    "it is shard {} of a split into {}, not {count}",
-                    r.shard, shard.count
-                ),
-            ));
-        }
-        if !r.finished {
-            return Err(fail(
-                dir,
-                format!(
-                    "shard {} is unfinished (generation {}); run it to the end (--resume) first",
-                    r.shard, r.generation
-                ),
-            ));
-        }
-        if let Some(other) = &seen[shard.index as usize - 1] {
-            return Err(fail(
-                dir,
-                format!(
-                    "shard {} is given twice (also {})",
-                    r.shard,
-                    other.display()
-                ),
-            ));
-        }
-        seen[shard.index as usize - 1] = Some(dir.clone());
-    }
-    if let Some(i) = seen.iter().position(Option::is_none) {
-        return Err(Failure::input(format!(
-            "shard {}/{count} is missing",
-            i + 1
-        )));
-    }
-    Ok(())
-}
-
-/// Every island's final state (its checksum and generation checked), the
-/// shards' summed wall time and the search's context.
-fn island_states(
-    dirs: &[PathBuf],
-    records: &[SearchRecord],
-) -> Result<(Vec<RunState>, f64, serde_json::Value), Failure> {
-    let first = &records[0];
-    let n = first.networks.len();
-    let mut states: Vec<Option<RunState>> = vec![None; n];
-    let mut wall: f64 = 0.0;
-    let mut context = serde_json::Value::Null;
-    for (dir, r) in dirs.iter().zip(records) {
-        for (k, slot) in states.iter_mut().enumerate().take(r.end).skip(r.first) {
-            let id = &first.networks[k].id;
-            let src = island_dir(dir, id);
-            isdlab::files::settle_for_reading(&src).map_err(Failure::input)?;
-            let path = src.join("checkpoint.json");
-            let text = isdlab::files::read_text(&path).map_err(|e| fail(&path, e))?;
-            let state: RunState = serde_json::from_str(&text).map_err(|e| fail(&path, e))?;
-            if state.checksum != isdlab::opt::run::checksum(&state) {
-                return Err(fail(&path, "its checksum does not match its contents"));
-            }
-            if state.generation != r.generation {
-                return Err(fail(
-                    &path,
-                    format!(
-                        "it is at generation {}, the shard at {}",
-                        state.generation, r.generation
-                    ),
-                ));
-            }
-            *slot = Some(state);
-        }
-        let run_path = dir.join("run.json");
-        let run: ShardRun = isdlab::files::read_text(&run_path)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .ok_or_else(|| {
-                fail(
-                    &run_path,
-                    "missing, or without wall_time_s and context; the shard did not finish",
-                )
-            })?;
-        wall += run.wall_time_s;
-        context = run.context;
-    }
-    let states: Vec<RunState> = states
-        .into_iter()
-        .enumerate()
-        .map(|(k, s)| {
-            s.ok_or_else(|| {
-                Failure::input(format!("network {} is in no shard", first.networks[k].id))
-            })
-        })
-        .collect::<Result<_, _>>()?;
-    Ok((states, wall, context))
-}
-
-/// Each island's files, copied byte for byte.
-fn copy_island_files(
-    dirs: &[PathBuf],
-    records: &[SearchRecord],
-    out: &Path,
-) -> Result<(), Failure> {
-    let first = &records[0];
-    for (dir, r) in dirs.iter().zip(records) {
-        for net in &first.networks[r.first..r.end] {
-            let id = &net.id;
-            let (src, dst) = (island_dir(dir, id), island_dir(out, id));
-            std::fs::create_dir_all(&dst).map_err(|e| fail(&dst, e))?;
-            let entries = std::fs::read_dir(&src).map_err(|e| fail(&src, e))?;
-            let mut names: Vec<String> = entries
-                .flatten()
-                .map(|e| e.file_name().to_string_lossy().to_string())
-                // Temporaries left out; the list of what the island's run
-                // wrote comes along with its files.
-                .filter(|n| !n.starts_with('.') || n == isdlab::files::MANIFEST)
-                .collect();
-            names.sort();
-            for name in names {
-                let bytes =
-                    std::fs::read(src.join(&name)).map_err(|e| fail(&src.join(&name), e))?;
-                isdlab::files::write_atomic(&dst.join(&name), &bytes)
-                    .map_err(|e| fail(&dst.join(&name), e))?;
-            }
-        }
-    }
     Ok(())
 }

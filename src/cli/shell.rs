@@ -1,17 +1,6 @@
-//! Command lines as a POSIX shell reads them: quoting, and the command
-//! that resumes this run.
+//! The command that resumes this run, as a POSIX shell reads it.
 
-/// A word for a POSIX shell, single-quoted where needed.
-pub fn shell_quote(s: &str) -> String {
-    if !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./:=,+@%".contains(c))
-    {
-        s.to_string()
-    } else {
-        format!("'{}'", s.replace('\'', "'\\''"))
-    }
-}
+use isdlab::app::slurm::shell_quote;
 
 /// The command line that resumes this run: the arguments as given, with
 /// `--resume` added.

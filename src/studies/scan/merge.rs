@@ -2,6 +2,7 @@
 //! finished, into exactly the files of one unsharded run.
 
 use super::*;
+use crate::studies::shards::{check_shard_set, ShardOf};
 
 /// One shard's output directory, as merge reads it.
 struct ShardDir {
@@ -33,9 +34,6 @@ impl ShardSet {
 }
 
 fn read_shards(dirs: &[PathBuf]) -> Result<Vec<ShardDir>, ScanError> {
-    if dirs.is_empty() {
-        return Err(ScanError::Merge("no shard directories given".into()));
-    }
     let mut shards = Vec::new();
     for dir in dirs {
         crate::files::settle_for_reading(dir).map_err(ScanError::Merge)?;
@@ -81,52 +79,20 @@ fn write_merged(shards: &[ShardDir], set: &mut FileSet) -> Result<ScanRecord, Sc
 }
 
 /// One scan's shards, each once, none missing; sorts them by index.
-fn check_shards(shards: &mut [ShardDir]) -> Result<(), ScanError> {
-    let fp = |s: &ShardDir| s.record.fingerprint.clone();
-    let first = fp(&shards[0]);
-    for s in &shards[1..] {
-        if fp(s) != first {
-            return Err(ScanError::Merge(format!(
-                "{} belongs to another scan (fingerprint {} ≠ {first} of {})",
-                s.dir.display(),
-                fp(s),
-                shards[0].dir.display()
-            )));
-        }
-    }
-    let n = shards[0].shard.count;
-    if let Some(s) = shards.iter().find(|s| s.shard.count != n) {
-        return Err(ScanError::Merge(format!(
-            "{} is shard {}/{} of a split into {} parts, {} is of a split into {n}",
-            s.dir.display(),
-            s.shard.index,
-            s.shard.count,
-            s.shard.count,
-            shards[0].dir.display()
-        )));
-    }
-    shards.sort_by_key(|s| s.shard.index);
-    for w in shards.windows(2) {
-        if w[0].shard.index == w[1].shard.index {
-            return Err(ScanError::Merge(format!(
-                "shard {}/{n} is given twice ({} and {})",
-                w[0].shard.index,
-                w[0].dir.display(),
-                w[1].dir.display()
-            )));
-        }
-    }
-    let have: Vec<u64> = shards.iter().map(|s| s.shard.index).collect();
-    let missing: Vec<String> = (1..=n)
-        .filter(|i| !have.contains(i))
-        .map(|i| format!("{i}/{n}"))
-        .collect();
-    if !missing.is_empty() {
-        return Err(ScanError::Merge(format!(
-            "missing shard(s) {}",
-            missing.join(", ")
-        )));
-    }
+fn check_shards(shards: &mut Vec<ShardDir>) -> Result<(), ScanError> {
+    let order = {
+        let of: Vec<ShardOf> = shards
+            .iter()
+            .map(|s| ShardOf {
+                dir: &s.dir,
+                shard: s.shard,
+                identity: &s.record.fingerprint,
+            })
+            .collect();
+        check_shard_set(&of, "scan").map_err(ScanError::Merge)?
+    };
+    let mut taken: Vec<Option<ShardDir>> = std::mem::take(shards).into_iter().map(Some).collect();
+    *shards = order.iter().filter_map(|&k| taken[k].take()).collect();
     Ok(())
 }
 

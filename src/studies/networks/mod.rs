@@ -35,6 +35,9 @@ use crate::studies::montecarlo::MonteCarlo;
 use crate::studies::optimize::{evaluate_together, SuspensionModel, SuspensionProblem};
 use crate::studies::scan::Shard;
 
+mod merge;
+pub use merge::{is_search, SearchShards};
+
 /// One network of a search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SearchNetwork {
