@@ -4,12 +4,12 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::files::{DirLock, FileSet, LockError, WriteError};
-use crate::opt::OptError;
+use super::AppError;
+use crate::files::{DirLock, FileSet, WriteError};
 use crate::studies::networks::{
     finish_record, is_search, read_confirmations, SearchOutcome, SearchShards,
 };
-use crate::studies::scan::{ScanError, ScanRecord, ShardSet};
+use crate::studies::scan::{ScanRecord, ShardSet};
 
 /// What a merge wrote.
 #[allow(clippy::large_enum_variant)] // one value a merge, returned once
@@ -20,28 +20,10 @@ pub enum Merged {
     Search(SearchOutcome),
 }
 
-/// Why a merge could not be done; nothing is written when the shards do
-/// not check.
-#[derive(Debug, thiserror::Error)]
-pub enum MergeError {
-    /// The shards or the output directory given are not a set to merge
-    /// (exit status 2 on the command line).
-    #[error("{0}")]
-    Input(String),
-    #[error(transparent)]
-    Scan(#[from] ScanError),
-    #[error(transparent)]
-    Opt(#[from] OptError),
-    #[error(transparent)]
-    Lock(#[from] LockError),
-    #[error(transparent)]
-    Write(#[from] WriteError),
-}
-
 /// Merges the shards in `dirs` (a scan's or a search's, in any order) into
 /// `out`, which must not be one of them. The shards are read and checked
 /// before `out` is taken and anything is written.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged, MergeError> {
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged, AppError> {
     // The output is not one of the inputs (a merge into its first shard
     // would overwrite what it reads).
     if out.exists() {
@@ -53,7 +35,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged, MergeError> {
             .iter()
             .find(|d| std::fs::canonicalize(d).is_ok_and(|c| c == canonical))
         {
-            return Err(MergeError::Input(format!(
+            return Err(AppError::Input(format!(
                 "--out {} is one of the shards to merge ({}); merge into a directory of its own",
                 out.display(),
                 d.display()
@@ -73,14 +55,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged, MergeError> {
 
 /// A search's shards: every island's files copied byte for byte, then the
 /// search's result set and record.
-fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<SearchOutcome, MergeError> {
-    let shards = SearchShards::read(dirs).map_err(MergeError::Input)?;
+fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<SearchOutcome, AppError> {
+    let shards = SearchShards::read(dirs).map_err(AppError::Input)?;
     let _lock = DirLock::acquire(out)?;
     for (net, src) in shards.islands() {
         copy_island(&src, &crate::studies::networks::island_dir(out, &net.id))?;
     }
     let (networks, states) = shards.networks_and_states();
-    let confirmations = read_confirmations(out, networks, states).map_err(MergeError::Input)?;
+    let confirmations = read_confirmations(out, networks, states).map_err(AppError::Input)?;
     let outcome = shards.outcome(confirmations);
     crate::report::networks::write_search_results(out, &outcome, shards.context())?;
     finish_record(out, &outcome.record)?;
@@ -89,7 +71,7 @@ fn merge_search(dirs: &[PathBuf], out: &Path) -> Result<SearchOutcome, MergeErro
 
 /// An island's files (the list of what its run wrote among them, its
 /// temporaries left out), copied byte for byte from `src` to `dst`.
-fn copy_island(src: &Path, dst: &Path) -> Result<(), MergeError> {
+fn copy_island(src: &Path, dst: &Path) -> Result<(), AppError> {
     let fail = |path: &Path, source: std::io::Error| WriteError {
         path: path.display().to_string(),
         source,

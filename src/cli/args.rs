@@ -394,16 +394,6 @@ impl RunArgs {
         self.backend.unwrap_or(BackendName::Cpu)
     }
 
-    /// `--roads`, 1 where not given.
-    pub fn roads(&self) -> usize {
-        self.roads.unwrap_or(1)
-    }
-
-    /// `--perturb-seed`, 1 where not given.
-    pub fn perturb_seed(&self) -> u64 {
-        self.perturb_seed.unwrap_or(1)
-    }
-
     /// Whether any Monte Carlo flag (`--roads`, `--perturb`,
     /// `--perturb-seed`) is given.
     pub fn monte_carlo_given(&self) -> bool {
@@ -423,6 +413,16 @@ pub enum BackendName {
 }
 
 impl BackendName {
+    /// The backend of a name `isdlab::engine::open` takes (`auto` for
+    /// another).
+    pub fn from_name(name: &str) -> BackendName {
+        match name {
+            "cpu" => BackendName::Cpu,
+            "gpu" => BackendName::Gpu,
+            _ => BackendName::Auto,
+        }
+    }
+
     /// The name `isdlab::engine::open` takes.
     pub fn name(self) -> &'static str {
         match self {
@@ -638,6 +638,11 @@ mod tests {
             panic!("bare isdlab is not simulate");
         };
         assert_eq!(a.run.backend(), BackendName::Cpu);
-        assert_eq!((a.every, a.run.roads(), a.run.perturb_seed()), (1, 1, 1));
+        let mc = a
+            .run
+            .monte_carlo(0)
+            .ok()
+            .expect("the default Monte Carlo set");
+        assert_eq!((a.every, mc.roads, mc.perturb_seed), (1, 1, 1));
     }
 }

@@ -7,11 +7,7 @@ use serde_json::json;
 
 use isdlab::config::{Config, Overrides};
 use isdlab::engine::gpu::GpuBackend;
-use isdlab::engine::open::Backend;
 use isdlab::model::network::{resolve, ElementValues};
-use isdlab::studies::simulate::{
-    run_monte_carlo, run_simulation, run_simulation_gpu, SimulationRequest,
-};
 
 use super::args::*;
 use super::backend::*;
@@ -19,180 +15,76 @@ use super::failure::*;
 use super::run::parse_assignments;
 
 pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
-    use isdlab::studies::design::{check_rerun, Conditions, Design};
-    use isdlab::studies::simulate::simulation_design_id;
+    use isdlab::app::simulate::{prepare, SimulateRequest, Source};
     if args.every == 0 {
         return Err(Failure::input("--every 0 is out of range: allowed ≥ 1"));
     }
-    let design = match &args.design {
-        Some(path) => {
-            if args.run.config.is_some() {
-                return Err(Failure::input(
-                    "--design carries the configuration it was found under; give either --design or --config",
-                ));
-            }
-            Some(Design::load(path)?)
+    let source = match &args.design {
+        Some(_) if args.run.config.is_some() => {
+            return Err(Failure::input(
+                "--design carries the configuration it was found under; give either --design or --config",
+            ));
         }
-        None => None,
+        Some(path) => Source::Design(path.clone()),
+        None => Source::Config {
+            config: args.run.load_config(args.params.as_deref())?,
+            base: args.run.load_config(None)?,
+            params_given: args.params.is_some(),
+            config_file: args
+                .run
+                .config
+                .as_ref()
+                .map(|p| isdlab::config::ConfigSource::of(p).describe()),
+        },
     };
-    let overrides = args.run.overrides(None)?;
-    // The run's configuration, and the configuration's own values (the base
-    // that --compare runs at, the passive reference of every study).
-    let (mut cfg, mut base, values_from) = match &design {
-        Some(d) => {
-            let (mut c, mut b) = (d.config(), d.conditions.config.clone());
-            overrides.apply(&mut c)?;
-            overrides.apply(&mut b)?;
-            (c, b, "the design's values".to_string())
-        }
-        None => (
-            args.run.load_config(args.params.as_deref())?,
-            args.run.load_config(None)?,
-            if args.params.is_some() {
-                "--params on the configuration's values".to_string()
-            } else {
-                "the configuration's values".to_string()
-            },
-        ),
+    let compare_params = match &args.compare_params {
+        Some(p) => parse_assignments(p, "--compare-params")?,
+        None => Vec::new(),
     };
-    let seed = cfg.road.seed;
-    let topology = match &design {
-        Some(d) => d.topology()?,
-        None => {
-            let name = args
-                .topology
-                .clone()
-                .or_else(|| cfg.topology.clone())
-                .unwrap_or_else(|| "passive".into());
-            let t = resolve(&name).map_err(|e| Failure::input(format!("--topology: {e}")))?;
-            cfg.topology = Some(name);
-            t
-        }
-    };
-    cfg.validate()?;
-    let compare = match &args.compare {
-        Some(c) => Some(Arc::new(
-            resolve(c).map_err(|e| Failure::input(format!("--compare: {e}")))?,
-        )),
-        None => None,
-    };
-    // The conditions of the run, before --compare-params changes the base.
-    let conditions_config = base.clone();
-    let compare_from = match &args.compare_params {
-        Some(p) => {
-            for (name, value) in parse_assignments(p, "--compare-params")? {
-                base.suspension
-                    .set(&name, value)
-                    .map_err(|e| Failure::input(format!("--compare-params: {e}")))?;
-            }
-            "--compare-params on the configuration's values"
-        }
-        None => "the configuration's values",
-    };
-    base.validate()?;
-    let mc = match &design {
-        Some(d) if !args.run.monte_carlo_given() => {
-            let mut mc = d.conditions.mc.clone();
-            mc.road_seed_base = seed;
-            mc.validate()?;
-            mc
-        }
-        _ => args.run.monte_carlo(seed)?,
-    };
-    // A design's values sit on top of each realisation's, as its row's did.
-    let on_top = design.as_ref().map(Design::set_values).unwrap_or_default();
-    let on_top_params: Vec<_> = on_top.iter().map(|(p, _)| *p).collect();
-    let backend_name = match (&design, args.run.backend) {
-        (_, Some(b)) => b,
-        (Some(d), None) if d.backend == "gpu" => BackendName::Gpu,
-        _ => BackendName::Cpu,
-    };
-    let req = SimulationRequest {
-        config: cfg,
-        topology: Arc::new(topology),
-        road_seed: seed,
+    let sim = prepare(SimulateRequest {
+        source,
+        overrides: args.run.overrides(None)?,
+        topology: args.topology.clone(),
+        compare: args.compare.clone(),
+        compare_params,
+        monte_carlo: args.run.monte_carlo_flags(),
+        backend: args.run.backend.map(BackendName::name),
         record_every: args.out.as_ref().map(|_| args.every),
+    })?;
+    // Taken before anything is computed: a second writer, or something
+    // planted where a result file goes, is refused at once. A directory
+    // the lock created is removed again when the run fails (a bad value
+    // found only as it runs), so a failure writes nothing.
+    let created = args.out.as_ref().filter(|d| !d.exists());
+    let lock = match &args.out {
+        Some(dir) => take_out(dir, None)?,
+        None => None,
     };
-    let lanes_hint = if mc.is_statistical() { mc.roads } else { 1 };
-    let mut backend = open(backend_name, None, lanes_hint).map_err(|f| match &design {
-        Some(d) if args.run.backend.is_none() => Failure {
+    let result = simulate_to(&args, sim);
+    if result.is_err() {
+        drop(lock);
+        if let Some(dir) = created {
+            let _ = std::fs::remove_dir(dir);
+        }
+    }
+    result
+}
+
+/// Runs a prepared simulation and writes and prints its results.
+fn simulate_to(args: &SimulateArgs, sim: isdlab::app::simulate::Simulation) -> Result<(), Failure> {
+    let name = BackendName::from_name(sim.backend());
+    let mut backend = open(name, None, sim.lanes()).map_err(|f| match sim.design_backend() {
+        Some(from) if args.run.backend.is_none() => Failure {
             message: format!(
-                "{} (the design's row came from the {} backend; --backend cpu re-runs it on the reference)",
-                f.message, d.backend
+                "{} (the design's row came from the {from} backend; --backend cpu re-runs it on the reference)",
+                f.message
             ),
             ..f
         },
         _ => f,
     })?;
-    let run = |req: SimulationRequest,
-               on_top: &[(&'static isdlab::model::suspension::SuspensionParam, f64)],
-               backend: &mut Backend|
-     -> Result<_, Failure> {
-        let mut out = match backend {
-            Backend::Cpu(_) => run_simulation(req)?,
-            Backend::Gpu(g) => run_simulation_gpu(req, g)?,
-        };
-        if mc.is_statistical() {
-            let started = std::time::Instant::now();
-            out.monte_carlo = Some(run_monte_carlo(
-                &out.request.config,
-                out.request.topology.clone(),
-                &mc,
-                on_top,
-                backend.evaluator(),
-            )?);
-            out.wall_time_s += started.elapsed().as_secs_f64();
-        }
-        Ok(out)
-    };
-    let mut out = run(req.clone(), &on_top, &mut backend)?;
-    out.config_file = args
-        .run
-        .config
-        .as_ref()
-        .map(|p| isdlab::config::ConfigSource::of(p).describe())
-        .or_else(|| {
-            args.design
-                .as_ref()
-                .map(|p| format!("{} (a design file)", p.display()))
-        });
-    out.values_from = values_from;
-    out.design_id = simulation_design_id(
-        &out.request.config,
-        &out.request.topology,
-        &mc,
-        &on_top_params,
-    );
-    if let (Some(d), Some(path)) = (&design, &args.design) {
-        let rerun = match &out.monte_carlo {
-            Some(m) => isdlab::engine::metrics::Metrics::from_array(std::array::from_fn(|k| {
-                m.summaries[k].mean
-            })),
-            None => out.result.metrics,
-        };
-        out.rerun = Some(check_rerun(
-            d,
-            &path.display().to_string(),
-            &rerun,
-            &Conditions::new(&conditions_config, &mc),
-            out.backend,
-        ));
-    }
-    if let Some(c) = compare {
-        let mut other_cfg = base.clone();
-        other_cfg.topology = Some(c.name.clone());
-        let other = SimulationRequest {
-            config: other_cfg,
-            topology: c,
-            ..req
-        };
-        let mut o = run(other, &[], &mut backend)?;
-        o.values_from = compare_from.to_string();
-        o.design_id = simulation_design_id(&o.request.config, &o.request.topology, &mc, &[]);
-        out.compare = Some(Box::new(o));
-    }
+    let out = sim.run(&mut backend)?;
     if let Some(dir) = &args.out {
-        let _lock = take_out(dir, None)?;
         isdlab::report::simulate::write_simulation(&out, dir).map_err(|e| Failure {
             code: 1,
             message: format!("writing {e}"),

@@ -115,15 +115,17 @@ impl From<isdlab::files::WriteError> for Failure {
     }
 }
 
-impl From<isdlab::app::merge::MergeError> for Failure {
-    fn from(e: isdlab::app::merge::MergeError) -> Failure {
-        use isdlab::app::merge::MergeError;
+impl From<isdlab::app::AppError> for Failure {
+    fn from(e: isdlab::app::AppError) -> Failure {
+        use isdlab::app::AppError;
         match e {
-            MergeError::Input(m) => Failure::input(m),
-            MergeError::Scan(e) => e.into(),
-            MergeError::Opt(e) => e.into(),
-            MergeError::Lock(e) => e.into(),
-            MergeError::Write(e) => e.into(),
+            AppError::Input(m) => Failure::input(m),
+            AppError::Config(e) => e.into(),
+            AppError::Engine(e) => e.into(),
+            AppError::Opt(e) => e.into(),
+            AppError::Scan(e) => e.into(),
+            AppError::Lock(e) => e.into(),
+            AppError::Write(e) => e.into(),
         }
     }
 }

@@ -2,7 +2,7 @@
 //! overrides, the configuration and the Monte Carlo set.
 
 use isdlab::config::{Config, Overrides};
-use isdlab::studies::montecarlo::{MonteCarlo, Perturbation};
+use isdlab::studies::montecarlo::{MonteCarlo, MonteCarloFlags};
 
 use super::args::RunArgs;
 use super::failure::Failure;
@@ -87,28 +87,19 @@ impl RunArgs {
         )?)
     }
 
+    /// The Monte Carlo flags (`--roads`, `--perturb`, `--perturb-seed`).
+    pub fn monte_carlo_flags(&self) -> MonteCarloFlags {
+        MonteCarloFlags {
+            roads: self.roads,
+            perturb: self.perturb.clone(),
+            perturb_seed: self.perturb_seed,
+        }
+    }
+
     /// The Monte Carlo set of `--roads`, `--perturb` and `--perturb-seed`,
     /// its first road `road_seed`.
     pub fn monte_carlo(&self, road_seed: u64) -> Result<MonteCarlo, Failure> {
-        let mc = MonteCarlo {
-            roads: self.roads(),
-            road_seed_base: road_seed,
-            perturb: self
-                .perturb
-                .iter()
-                .map(|p| Perturbation::parse(p))
-                .collect::<Result<_, _>>()?,
-            perturb_seed: self.perturb_seed(),
-        };
-        mc.validate()?;
-        if !mc.perturb.is_empty() && self.roads() < 2 {
-            return Err(Failure::input(format!(
-                "--perturb draws the uncertain parameters once per realisation; with --roads {} \
-                 there is one draw and no spread to report: add --roads R (R ≥ 2)",
-                self.roads()
-            )));
-        }
-        Ok(mc)
+        Ok(self.monte_carlo_flags().at(road_seed)?)
     }
 
     /// The flags given that set the vehicle's run (configuration,

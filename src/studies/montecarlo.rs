@@ -148,6 +148,51 @@ pub struct Realisation {
 /// Most realisations of a study.
 pub const MAX_ROADS: usize = 100_000;
 
+/// A Monte Carlo set as the flags give it (`--roads`, `--perturb`,
+/// `--perturb-seed`), before the seed of its first road is known.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MonteCarloFlags {
+    /// Realisations (1 where not given).
+    pub roads: Option<usize>,
+    /// `KEY=DIST` each.
+    pub perturb: Vec<String>,
+    /// The perturbations' seed (1 where not given).
+    pub perturb_seed: Option<u64>,
+}
+
+impl MonteCarloFlags {
+    /// Whether any of them is given.
+    pub fn given(&self) -> bool {
+        self.roads.is_some() || !self.perturb.is_empty() || self.perturb_seed.is_some()
+    }
+
+    /// The set, its first road `road_seed`, checked.
+    pub fn at(&self, road_seed: u64) -> Result<MonteCarlo, ConfigError> {
+        let roads = self.roads.unwrap_or(1);
+        let mc = MonteCarlo {
+            roads,
+            road_seed_base: road_seed,
+            perturb: self
+                .perturb
+                .iter()
+                .map(|p| Perturbation::parse(p))
+                .collect::<Result<_, _>>()?,
+            perturb_seed: self.perturb_seed.unwrap_or(1),
+        };
+        mc.validate()?;
+        if !mc.perturb.is_empty() && roads < 2 {
+            return Err(ConfigError::Invalid {
+                field: "--perturb".into(),
+                message: format!(
+                    "draws the uncertain parameters once per realisation; with --roads {roads} \
+                     there is one draw and no spread to report: add --roads R (R ≥ 2)"
+                ),
+            });
+        }
+        Ok(mc)
+    }
+}
+
 impl MonteCarlo {
     /// One realisation on the configured road seed, nothing perturbed.
     pub fn single(road_seed: u64) -> MonteCarlo {
