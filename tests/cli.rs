@@ -206,7 +206,23 @@ fn out_dir_gets_timeseries_and_metrics_files() {
     let m: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(m["topology"], "L4");
-    assert!(m["metrics"]["body_acc_rms"].as_f64().unwrap() > 0.0);
+    // The metric is the RMS of the trace written beside it (every step,
+    // t = 0 included): the same number to rounding.
+    let column = header
+        .split(',')
+        .position(|h| h == "body_acc_mps2")
+        .unwrap();
+    let acc: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(column).unwrap().parse().unwrap())
+        .collect();
+    let rms = (acc.iter().map(|a| a * a).sum::<f64>() / acc.len() as f64).sqrt();
+    let reported = m["metrics"]["body_acc_rms"].as_f64().unwrap();
+    assert!(
+        rms > 0.0 && (reported - rms).abs() <= 1e-12 * rms,
+        "{reported} against {rms}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -382,7 +398,19 @@ fn optimize_the_suspension_writes_passive_and_metric_columns() {
     assert_eq!(names.len(), header.split(',').count(), "{header}");
     let passive: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("passive.json")).unwrap()).unwrap();
-    assert!(passive["metrics"]["body_acc_rms"].as_f64().unwrap() > 0.0);
+    // The passive reference is `simulate --topology passive` of the same
+    // configuration, bit for bit.
+    let (code, sim, stderr) = isdlab(&[
+        "simulate",
+        "--topology",
+        "passive",
+        "--config",
+        &cfg.to_string_lossy(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let sim: Value = serde_json::from_str(&sim).unwrap();
+    assert_eq!(passive["metrics"], sim["metrics"]);
     // A checkpoint resumes only the problem it was written for.
     let (code, _, stderr) = isdlab(&[
         "optimize",

@@ -110,44 +110,73 @@ fn the_reference_against_itself_passes_with_no_allowance() {
     }
 }
 
+/// A synthetic reference of [`LANES`] lanes (metric k of lane i:
+/// 0.1 (1 + i/8) (1 + k/4), the final speed 18 + i/100 m/s) and spreads of
+/// zero: the verdict's logic on arrays, without a simulation.
+fn synthetic() -> (Vec<LaneResult>, Vec<LaneSpread>) {
+    let reference = (0..LANES)
+        .map(|i| {
+            let mut a: [f64; METRIC_COUNT] =
+                std::array::from_fn(|k| 0.1 * (1.0 + i as f64 / 8.0) * (1.0 + k as f64 / 4.0));
+            a[METRIC_COUNT - 1] = 18.0 + i as f64 / 100.0;
+            LaneResult {
+                metrics: Metrics::from_array(a),
+                diverged: false,
+                diverged_at_s: None,
+            }
+        })
+        .collect();
+    let spreads = (0..LANES)
+        .map(|_| LaneSpread {
+            spread: [0.0; METRIC_COUNT],
+            diverged: 0,
+            members: ENSEMBLE,
+        })
+        .collect();
+    (reference, spreads)
+}
+
+/// The verdict on the synthetic reference with `fault` applied to lane i
+/// of a copy.
+fn synthetic_verdict(
+    mut fault: impl FnMut(usize, &mut LaneResult),
+) -> isdlab::studies::crosscheck::Verdict {
+    let (reference, spreads) = synthetic();
+    let mut candidate = reference.clone();
+    for (i, r) in candidate.iter_mut().enumerate() {
+        fault(i, r);
+    }
+    judge(&reference, &spreads, None, &candidate, 20.0)
+}
+
 #[test]
 fn one_metric_of_one_lane_off_by_3e_3_fails() {
-    // body_acc_rms of lane 5: its own spread allowance is far below the
-    // injected error (checked), so only the fault can decide.
-    let k = 0;
-    let lane = 5;
-    let spread = first_batch_spreads(&Config::default(), LANES)[lane].spread[k];
-    assert!(
-        SPREAD_FACTOR * spread < 1e-3,
-        "lane {lane} is too sensitive for this test: {spread}"
-    );
-    let mut f = faulty(|i, r: &mut LaneResult| {
+    let (k, lane) = (0, 5);
+    let v = synthetic_verdict(|i, r: &mut LaneResult| {
         if i == lane {
             scale_metric(&mut r.metrics, k, 1.0 + 3e-3);
         }
     });
-    let report = check(&mut f);
-    assert!(!report.verdict.pass, "{}", report.table());
-    let (name, d) = &report.verdict.metrics[k];
+    assert!(!v.pass);
+    let (name, d) = &v.metrics[k];
     assert_eq!(name, METRIC_NAMES[k].0);
-    assert_eq!(d.failed_lanes, 1, "{}", report.table());
+    assert_eq!(d.failed_lanes, 1, "{d:?}");
     assert_eq!(d.worst_lane, lane);
     assert!((d.max_rel - 3e-3).abs() < 1e-12, "{}", d.max_rel);
-    for (other, d) in report.verdict.metrics.iter().filter(|(n, _)| n != name) {
+    for (other, d) in v.metrics.iter().filter(|(n, _)| n != name) {
         assert_eq!(d.failed_lanes, 0, "{other}");
     }
 }
 
 #[test]
 fn a_nan_lane_fails() {
-    let mut f = faulty(|i, r: &mut LaneResult| {
+    let v = synthetic_verdict(|i, r: &mut LaneResult| {
         if i == 17 {
             r.metrics = Metrics::nan();
         }
     });
-    let report = check(&mut f);
-    assert!(!report.verdict.pass, "{}", report.table());
-    for (name, d) in &report.verdict.metrics {
+    assert!(!v.pass);
+    for (name, d) in &v.metrics {
         assert_eq!(
             d.failed_lanes, 1,
             "{name}: a NaN where the reference is finite fails"
@@ -158,21 +187,22 @@ fn a_nan_lane_fails() {
         );
     }
     // One infinite metric alone fails too.
-    let mut f = faulty(|i, r: &mut LaneResult| {
+    let v = synthetic_verdict(|i, r: &mut LaneResult| {
         if i == 3 {
             let mut a = r.metrics.to_array();
             a[METRIC_COUNT - 2] = f64::INFINITY;
             r.metrics = Metrics::from_array(a);
         }
     });
-    assert!(!check(&mut f).verdict.pass);
+    assert!(!v.pass);
+    assert_eq!(v.metrics[METRIC_COUNT - 2].1.failed_lanes, 1);
 }
 
 #[test]
 fn noise_below_the_tolerance_passes() {
     // Every metric of every lane moved by up to 0.3 of its tolerance, in a
     // pattern that changes from lane to lane and metric to metric.
-    let mut f = faulty(|i, r: &mut LaneResult| {
+    let v = synthetic_verdict(|i, r: &mut LaneResult| {
         let mut a = r.metrics.to_array();
         for (k, v) in a.iter_mut().enumerate() {
             let u = ((i * 7 + k * 13) % 11) as f64 / 10.0 - 0.5; // in [−0.5, 0.5]
@@ -180,25 +210,23 @@ fn noise_below_the_tolerance_passes() {
         }
         r.metrics = Metrics::from_array(a);
     });
-    let report = check(&mut f);
-    assert!(report.verdict.pass, "{}", report.table());
-    for (name, d) in &report.verdict.metrics {
+    assert!(v.pass, "{v:?}");
+    for (name, d) in &v.metrics {
         assert!(d.max_rel > 0.0 && d.worst_ratio <= 0.31, "{name}: {d:?}");
     }
 }
 
 #[test]
 fn a_lane_that_diverges_on_one_side_only_fails() {
-    let mut f = faulty(|i, r: &mut LaneResult| {
+    let v = synthetic_verdict(|i, r: &mut LaneResult| {
         if i == 9 {
             r.diverged = true;
             r.diverged_at_s = Some(1.0);
             r.metrics = Metrics::nan();
         }
     });
-    let report = check(&mut f);
-    assert!(!report.verdict.pass);
-    assert_eq!(report.verdict.divergence_mismatches, 1);
+    assert!(!v.pass);
+    assert_eq!(v.divergence_mismatches, 1);
 }
 
 /// The CPU reference rounding as f32 from streams of its own: one more

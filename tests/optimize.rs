@@ -291,9 +291,9 @@ fn the_suspension_problem_keeps_only_points_better_than_passive() {
     assert_eq!(problem.var_names(), vec!["cf", "cr", "bf", "br"]);
     let passive = problem.passive;
     let settings = Settings {
-        pop_size: 12,
-        generations: 3,
-        seed: 4,
+        pop_size: 40,
+        generations: 12,
+        seed: 1,
         ..Settings::default()
     };
     let reference = problem.reference_point();
@@ -301,8 +301,12 @@ fn the_suspension_problem_keeps_only_points_better_than_passive() {
     while !n.finished() {
         n.step(&mut problem).unwrap();
     }
-    assert_eq!(n.state.evaluations, 36);
-    for p in pareto_set(&n.state.population) {
+    assert_eq!(n.state.evaluations, 480);
+    // Not vacuous: 29 of the 40 are feasible and better than passive
+    // (measured).
+    let set = pareto_set(&n.state.population);
+    assert!(set.len() >= 10, "{} feasible points", set.len());
+    for p in set {
         assert!(
             p.f[0] < passive.body_acc_rms
                 && p.f[1] < passive.roll_acc_rms
@@ -311,13 +315,19 @@ fn the_suspension_problem_keeps_only_points_better_than_passive() {
         assert!(p.extra[3] <= passive.dtl_rms && p.extra[4] <= passive.sws_rms);
         assert_eq!(p.extra.len(), 5);
     }
-    // The passive values themselves sit on the boundary, so the
-    // hypervolume of any feasible set against them is ≥ 0.
-    assert!(n
+    // The hypervolume against the passive values: 0 until a feasible point
+    // is found (generation 6 here), then it never falls, since the
+    // feasible front (29 points) never fills the population of 40 and
+    // elitist selection keeps it whole; it ends at 1.34e-7 (measured),
+    // and the test holds it to at least half that.
+    let hv: Vec<f64> = n
         .state
         .history
         .iter()
-        .all(|h| h.hypervolume.unwrap() >= 0.0));
+        .map(|h| h.hypervolume.unwrap())
+        .collect();
+    assert!(hv.windows(2).all(|w| w[1] >= w[0]), "{hv:?}");
+    assert!(hv[0] == 0.0 && *hv.last().unwrap() >= 0.67e-7, "{hv:?}");
 }
 
 #[test]

@@ -222,6 +222,15 @@ fn no_network_at_the_corners_of_the_optimisation_box_diverges() {
             lane.topology.name, lane.params, r.diverged_at_s
         );
         assert!(r.metrics.to_array().iter().all(|v| v.is_finite()));
-        assert!(r.metrics.roll_angle_peak < 0.3);
+        // The steer step rolls every corner of the box: measured 0.056 to
+        // 0.199 rad (3.2° to 11.4°) over the 576 lanes; the bounds leave
+        // a quarter on either side for a change of the model.
+        assert!(
+            r.metrics.roll_angle_peak > 0.042 && r.metrics.roll_angle_peak < 0.25,
+            "{} {:?}: roll {} rad",
+            lane.topology.name,
+            lane.params,
+            r.metrics.roll_angle_peak
+        );
     }
 }

@@ -22,7 +22,7 @@
 //! the tire behaves like a stiff viscous damper on the slip velocities,
 //! which brings the vehicle to rest without chatter. The stiff
 //! wheel-spin mode this creates is integrated exponentially by the engine
-//! (see `engine::integrator`), so the fixed step stays stable at any speed.
+//! (ETDRK4, `engine::exponential`), so the fixed step stays stable at any speed.
 
 use serde::{Deserialize, Serialize};
 

@@ -4,7 +4,7 @@
 //!
 //! * [`simulate`]: one lane end to end, with an optional time series;
 //! * [`crosscheck`]: the GPU (f32) against the CPU reference (f64);
-//! * [`bench`]: lane throughput of the backends side by side;
+//! * [`bench`](mod@bench): lane throughput of the backends side by side;
 //! * [`optimize`]: the suspension problem for NSGA-II ([`crate::opt`]);
 //! * [`networks`]: the topology search, every network an island, one batch
 //!   per generation;

@@ -216,7 +216,7 @@ word_layout! {
         pub const ROAD_OFFSET = 0;
         /// Stations of the road (u32).
         pub const ROAD_LEN = 1;
-        /// Trace slot (u32; [`NO_TRACE`](super::NO_TRACE) for none).
+        /// Trace slot (u32; [`NO_TRACE`] for none).
         pub const TRACE_SLOT = 2;
         /// Network order the lane was packed for (u32).
         pub const ORDER = 3;
@@ -344,17 +344,17 @@ bindings! {
     CHUNK = 0: "chunk" BindingKind::Uniform("ChunkUniform");
     /// The model constants of the batch.
     MODEL = 1: "model" BindingKind::Uniform("ModelUniform");
-    /// Each lane's words ([`lane`]).
+    /// Each lane's words (`lane`).
     LANES = 2: "lanes" BindingKind::ReadOnly("u32");
     /// Road samples, one texel per station along the path with both tracks:
     /// (left, right, next left − left, next right − right); a road of N
-    /// stations fills rows lane_road_offset … of [`ROAD_TEXTURE_WIDTH`]
+    /// stations fills rows lane_road_offset … of `ROAD_TEXTURE_WIDTH`
     /// texels. The two wheels of an axle stand at the same station, so one
     /// fetch serves both. A texture, not a storage buffer: a storage load
     /// whose address differs per lane costs a bounds-checked scalar load
     /// per lane and component on lavapipe, a texel fetch one vector gather.
     ROAD = 3: "road" BindingKind::Texture;
-    /// Each lane's record ([`record`]).
+    /// Each lane's record (`record`).
     RECORDS = 4: "records" BindingKind::ReadWrite("f32");
     /// Traced lanes' state rows.
     TRACE = 5: "trace" BindingKind::ReadWrite("f32");

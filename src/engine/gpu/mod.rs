@@ -4,7 +4,7 @@
 //!
 //! One long-lived [`GpuBackend`] owns the device, queue, pipelines and a
 //! pool of buffers, built once and reused by every batch (an NSGA-II run
-//! calls it once per generation). A batch is split ([`plan`])
+//! calls it once per generation). A batch is split (`plan`)
 //! * in lanes, so that no storage binding exceeds the adapter's
 //!   `max_storage_buffer_binding_size` (128 MiB on lavapipe) and no dispatch
 //!   exceeds 65 535 workgroups per dimension;
@@ -146,7 +146,7 @@ struct BoundBlock {
 }
 
 impl GpuBackend {
-    /// Opens the preferred adapter (see [`Device::open`]).
+    /// Opens the preferred adapter (see `Device::open`).
     pub fn new() -> Result<GpuBackend, GpuError> {
         let dev = Device::open()?;
         let layout = dev

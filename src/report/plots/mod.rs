@@ -329,7 +329,7 @@ pub fn viridis(t: f64) -> RGBColor {
 }
 
 /// A heat map of values on a grid of cells (`xs` × `ys` cell centres,
-/// `values[j * xs.len() + i]` at (xs[i], ys[j]); NaN cells grey), with a
+/// `values[j * xs.len() + i]` at (`xs[i]`, `ys[j]`); NaN cells grey), with a
 /// colour bar. With a reference (the passive value), cells below it are
 /// marked with a white dot and the reference is drawn on the colour bar.
 #[allow(clippy::too_many_arguments)]

@@ -20,7 +20,7 @@
 //!   configuration, `simulate --design` re-runs the design.
 //!
 //! The parts: this module (ids, values, the knee), [`file`] (the design
-//! and its file), [`rerun`] (a re-run against its row).
+//! and its file), `rerun` (a re-run against its row).
 
 mod file;
 mod rerun;
