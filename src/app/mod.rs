@@ -6,12 +6,14 @@
 //!
 //! * [`simulate`]: one run, or a Monte Carlo set, of a configuration or
 //!   a design file.
+//! * [`search`]: the topology search over the networks of a budget.
 //! * [`merge`]: the shards of a scan or a network search put back
 //!   together.
 //! * [`slurm`]: a Slurm job-array script over the shards of a scan or a
 //!   network search.
 
 pub mod merge;
+pub mod search;
 pub mod simulate;
 pub mod slurm;
 

@@ -203,7 +203,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     let cfg = Config::load(None, &overrides)?;
     cfg.validate()?;
     let topologies = match &args.networks {
-        Some(text) => super::networks::search_networks(text, true)?
+        Some(text) => isdlab::app::search::search_networks(text, true)?
             .into_iter()
             .map(|(t, _)| Arc::new(t))
             .collect(),

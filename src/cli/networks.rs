@@ -4,45 +4,19 @@
 
 use super::out::outln;
 use std::path::Path;
-use std::sync::Arc;
 
 use serde_json::json;
 
-use isdlab::engine::batch::BatchEvaluator;
-use isdlab::engine::state::NET_MAX;
-use isdlab::model::network::{
-    canonical_key, enumerate, preset_of, resolve, Budget, Enumerated, Topology, MAX_LISTING,
-    MAX_NETWORKS,
-};
+use isdlab::model::network::{enumerate, Budget, Enumerated, MAX_LISTING};
 use isdlab::model::suspension::network_params;
 use isdlab::opt::nsga2::Settings;
-use isdlab::studies::networks::{
-    finish_record, run_search, SearchNetwork, SearchOutcome, SearchRun, SearchSpec,
-};
+use isdlab::app::search::{enumerate_error, SearchRequest, SearchRunOptions};
+use isdlab::studies::networks::{SearchOutcome, SearchSpec};
 use isdlab::studies::scan::Shard;
 
 use super::args::*;
 use super::backend::*;
 use super::failure::*;
-
-/// An enumeration error, named by the flag the user typed (`--elements`
-/// or `--networks`) and its text.
-fn enumerate_error(flag: &str, text: &str, e: isdlab::model::network::EnumerateError) -> Failure {
-    use isdlab::model::network::EnumerateError;
-    match e {
-        EnumerateError::TooMany { count, bound, .. } if flag == "--elements" => {
-            Failure::input(if bound < MAX_LISTING {
-                format!("--elements {text} gives {count} networks, more than --max {bound}; lower a count, or raise --max (at most {MAX_LISTING})")
-            } else {
-                format!("--elements {text} gives {count} networks, more than --max {bound}, the largest listing; lower a count")
-            })
-        }
-        EnumerateError::TooMany { count, bound, .. } => Failure::input(format!(
-            "{flag} {text} gives {count} networks, more than a search takes ({bound}); lower a count"
-        )),
-        e => Failure::input(format!("{flag}: {e}")),
-    }
-}
 
 fn parameters_of(e: &Enumerated) -> Vec<String> {
     network_params(&e.network)
@@ -52,7 +26,7 @@ fn parameters_of(e: &Enumerated) -> Vec<String> {
 }
 
 pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
-    let named = |e| enumerate_error("--elements", &args.elements, e);
+    let named = |e| Failure::from(enumerate_error("--elements", &args.elements, e));
     let budget = Budget::parse(&args.elements).map_err(named)?;
     if !(1..=MAX_LISTING).contains(&args.max) {
         return Err(Failure::input(format!(
@@ -139,109 +113,21 @@ pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The networks of `--networks`: a budget or a list, in a stable order,
-/// with the preset each equals.
-pub fn search_networks(
-    text: &str,
-    support: bool,
-) -> Result<Vec<(Topology, Option<&'static str>)>, Failure> {
-    let looks_like_budget = text.contains('=');
-    let out: Vec<(Topology, Option<&'static str>)> = if looks_like_budget {
-        let named = |e| enumerate_error("--networks", text, e);
-        let budget = Budget::parse(text).map_err(named)?;
-        enumerate(budget, support, MAX_NETWORKS)
-            .map_err(named)?
-            .into_iter()
-            .map(|e| {
-                if e.order > NET_MAX {
-                    return Err(Failure::input(format!(
-                        "--networks {text}: network {} has {} states; the engine simulates at most {NET_MAX} per corner: lower a count",
-                        e.expression, e.order
-                    )));
-                }
-                Ok((
-                    Topology {
-                        name: e.expression.clone(),
-                        expression: e.expression.clone(),
-                        network: e.network,
-                    },
-                    e.preset,
-                ))
-            })
-            .collect::<Result<_, _>>()?
-    } else {
-        let mut out: Vec<(Topology, Option<&'static str>)> = Vec::new();
-        for item in text.split(',').map(str::trim) {
-            if item.is_empty() {
-                return Err(Failure::input(format!(
-                    "--networks '{text}': an empty entry; give presets and expressions separated by commas, or a budget such as b=1,k=2,c=2"
-                )));
-            }
-            let t = resolve(item).map_err(|e| Failure::input(format!("--networks: {e}")))?;
-            let key = canonical_key(&t.network);
-            if let Some((other, _)) = out.iter().find(|(o, _)| canonical_key(&o.network) == key) {
-                return Err(Failure::input(format!(
-                    "--networks: '{}' and '{}' are the same network; give each once",
-                    other.name, t.name
-                )));
-            }
-            let preset = preset_of(&t.network);
-            out.push((t, preset));
-        }
-        out
-    };
-    if out.is_empty() {
-        return Err(Failure::input(format!(
-            "--networks '{text}' names no network"
-        )));
-    }
-    Ok(out)
-}
-
 /// The search's definition from optimize's arguments.
 pub fn search_spec(args: &OptimizeArgs, settings: &Settings) -> Result<SearchSpec, Failure> {
-    let text = args.networks.clone().unwrap_or_default();
-    if args.no_support && !text.contains('=') {
-        return Err(Failure::input(
-            "--no-support applies to a --networks budget (b=…,k=…,c=…), not to a list",
-        ));
-    }
     let (config, mc) = args.run.setup(None)?;
-    let road_seed = config.road.seed;
     let shard = match &args.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::WHOLE,
     };
-    let networks = search_networks(&text, !args.no_support)?
-        .into_iter()
-        .map(|(t, preset)| (SearchNetwork::new(&t, preset, settings.seed), Arc::new(t)))
-        .collect::<Vec<_>>();
-    let mut ids: Vec<&str> = networks.iter().map(|(n, _)| n.id.as_str()).collect();
-    ids.sort_unstable();
-    if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
-        return Err(Failure::input(format!(
-            "--networks: two networks share the id {}; this is a hash collision, please report it",
-            w[0]
-        )));
-    }
-    let source = if text.contains('=') {
-        format!(
-            "{}{}",
-            text.trim(),
-            if args.no_support { " (no support)" } else { "" }
-        )
-    } else {
-        text.trim().to_string()
-    };
-    Ok(SearchSpec {
+    Ok(isdlab::app::search::search_spec(&SearchRequest {
+        networks: args.networks.clone().unwrap_or_default(),
+        support: !args.no_support,
         config,
-        road_seed,
         mc,
-        networks,
         settings: settings.clone(),
-        source,
         shard,
-    })
+    })?)
 }
 
 /// `isdlab optimize --networks`.
@@ -258,58 +144,26 @@ pub fn search(args: OptimizeArgs, settings: Settings) -> Result<(), Failure> {
     let (first, end) = spec.shard_range();
     let lanes = (end - first) * settings.pop_size;
     let mut opened = open(args.run.backend(), None, lanes.max(1))?;
-    let backend_name = backend_context(&opened);
-    let on_gpu = opened.adapter().is_some();
-    let backend: &mut dyn BatchEvaluator = opened.evaluator();
-    let passive = if spec.mc.is_statistical() {
-        isdlab::studies::optimize::passive_mean(&spec.config, &spec.mc, backend)?
-    } else {
-        isdlab::studies::optimize::passive_metrics(&spec.config, spec.road_seed, backend)?
-    };
-    let mut context = json!({
-        "kind": "network-search",
-        "source": spec.source,
-        "maneuver": spec.config.maneuver.kind.name(),
-        "road_seed": spec.road_seed,
-        "backend": backend_name,
-        "config": spec.config,
-        "passive": passive.to_json(),
-    });
-    if spec.mc.is_statistical() {
-        context["monte_carlo"] = json!(spec.mc);
-    }
-    let run = SearchRun {
-        out: args.out.clone(),
-        resume: args.resume,
-        context,
-        progress: generation_bar(args.quiet),
-        stop: Some(interrupt_flag()),
-    };
-    let mut context = run.context.clone();
-    let mut outcome = run_search(&spec, backend, passive, run)?;
-    let mut confirm_wall = None;
-    if on_gpu && !args.no_confirm {
-        let started = std::time::Instant::now();
-        let mut cpu = open(BackendName::Cpu, None, lanes.max(1))?;
-        isdlab::studies::networks::confirm_search(&mut outcome, cpu.evaluator())?;
-        let wall = started.elapsed().as_secs_f64();
-        outcome.wall_time_s += wall;
-        confirm_wall = Some(wall);
-        if let Some(c) = outcome.confirmations.iter().flatten().next() {
-            context["reference_passive"] = c.passive.to_json();
-        }
-    }
-    isdlab::report::networks::write_island_results(&args.out, &outcome, &context, backend)?;
-    isdlab::report::networks::write_search_results(&args.out, &outcome, &context)?;
-    finish_record(&args.out, &outcome.record)?;
+    let context = backend_context(&opened);
+    let done = isdlab::app::search::run(
+        &spec,
+        &mut opened,
+        SearchRunOptions {
+            out: args.out.clone(),
+            resume: args.resume,
+            confirm: !args.no_confirm,
+            backend_context: context,
+            progress: generation_bar(args.quiet),
+            stop: Some(interrupt_flag()),
+        },
+    )?;
     print_summary(
-        &outcome,
+        &done.outcome,
         &args.out,
         start.elapsed().as_secs_f64(),
         &spec.shard,
-        confirm_wall,
-    )?;
-    Ok(())
+        done.confirm_wall_s,
+    )
 }
 
 pub fn print_summary(

@@ -169,6 +169,21 @@ pub fn passive_mean(
     Ok(passive)
 }
 
+/// The passive reference of every study against `mc`: the mean over its
+/// realisations for a statistical set ([`passive_mean`]), else the one
+/// run on its road ([`passive_metrics`]).
+pub fn passive_reference(
+    config: &Config,
+    mc: &MonteCarlo,
+    backend: &mut dyn BatchEvaluator,
+) -> Result<Metrics, OptError> {
+    if mc.is_statistical() {
+        passive_mean(config, mc, backend)
+    } else {
+        passive_metrics(config, mc.road_seed_base, backend)
+    }
+}
+
 impl<'a> SuspensionProblem<'a> {
     /// Builds the problem and simulates the passive reference.
     pub fn new(
