@@ -7,10 +7,10 @@ use std::path::Path;
 
 use serde_json::json;
 
+use isdlab::app::search::{enumerate_error, SearchRequest, SearchRunOptions};
 use isdlab::model::network::{enumerate, Budget, Enumerated, MAX_LISTING};
 use isdlab::model::suspension::network_params;
 use isdlab::opt::nsga2::Settings;
-use isdlab::app::search::{enumerate_error, SearchRequest, SearchRunOptions};
 use isdlab::studies::networks::{SearchOutcome, SearchSpec};
 use isdlab::studies::scan::Shard;
 

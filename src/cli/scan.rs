@@ -1,66 +1,26 @@
 //! The scan commands: `scan`, `merge` and `slurm-script`.
 
 use super::out::{out, outln};
-use std::sync::Arc;
 use std::time::Instant;
 
-use serde_json::json;
 
-use isdlab::model::network::{resolve, PRESET_NAMES};
-use isdlab::studies::scan::{run_scan, scan_record, Points, ScanRun, ScanSpec, Shard};
+use isdlab::studies::scan::{ScanSpec, Shard};
 
 use super::args::{BackendName, MergeArgs, OptimizeArgs, ScanArgs, SlurmScriptArgs};
 use super::backend::{interrupt_flag, new_bar, open, take_out};
 use super::failure::Failure;
 use isdlab::app::merge::Merged;
+use isdlab::app::scan::{PointsSource, ScanRequest, ScanRunOptions};
 use isdlab::app::slurm::{absolute, SlurmError, SlurmRequest, TaskCommand};
-
-/// The topologies of `--topology` (comma separated), default passive and L1–L8.
-pub fn topologies(
-    list: Option<&str>,
-) -> Result<Vec<Arc<isdlab::model::network::Topology>>, Failure> {
-    let names: Vec<String> = match list {
-        Some(l) => l
-            .split(',')
-            .map(str::trim)
-            .filter(|s| !s.is_empty())
-            .map(str::to_string)
-            .collect(),
-        None => PRESET_NAMES.iter().map(|s| s.to_string()).collect(),
-    };
-    if names.is_empty() {
-        return Err(Failure::input("--topology: the list is empty"));
-    }
-    let topologies: Vec<Arc<isdlab::model::network::Topology>> = names
-        .iter()
-        .map(|n| {
-            resolve(n)
-                .map(Arc::new)
-                .map_err(|e| Failure::input(format!("--topology {n}: {e}")))
-        })
-        .collect::<Result<_, _>>()?;
-    // Each topology once: a repeat would give duplicate rows.
-    for (k, t) in topologies.iter().enumerate() {
-        if let Some(j) = topologies[..k].iter().position(|u| u.name == t.name) {
-            return Err(Failure::input(format!(
-                "--topology: {} is listed twice (entries {} and {}); list each topology once",
-                t.name,
-                j + 1,
-                k + 1
-            )));
-        }
-    }
-    Ok(topologies)
-}
 
 /// Builds the spec of `isdlab scan` from its arguments.
 pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
-    let cfg = args.run.load_config(args.params.as_deref())?;
-    cfg.validate()?;
+    let config = args.run.load_config(args.params.as_deref())?;
+    config.validate()?;
     let points = match (&args.inertance, &args.grid, &args.points) {
-        (Some(i), None, None) => Points::inertance(i)?,
-        (None, Some(g), None) => Points::grid(g)?,
-        (None, None, Some(p)) => Points::from_csv(p)?,
+        (Some(i), None, None) => PointsSource::Inertance(i.clone()),
+        (None, Some(g), None) => PointsSource::Grid(g.clone()),
+        (None, None, Some(p)) => PointsSource::List(p.clone()),
         (None, None, None) => {
             return Err(Failure::input(
                 "give one of --inertance START:END:COUNT, --grid NAME=START:END:COUNT,... or --points FILE.csv",
@@ -72,46 +32,22 @@ pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
             ))
         }
     };
-    // A parameter the points set cannot also be fixed by --params.
-    if let Some(p) = &args.params {
-        let set: Vec<(&str, String)> = match &points {
-            Points::Grid(axes) => axes
-                .iter()
-                .flat_map(|a| {
-                    let flag = if args.inertance.is_some() {
-                        "--inertance".to_string()
-                    } else {
-                        format!("--grid {}", a.label)
-                    };
-                    a.params.iter().map(move |n| (n.as_str(), flag.clone()))
-                })
-                .collect(),
-            Points::List { params, file, .. } => params
-                .iter()
-                .map(|n| (n.as_str(), format!("--points {file}")))
-                .collect(),
-        };
-        for (name, _) in super::run::parse_assignments(p, "--params")? {
-            if let Some((_, by)) = set.iter().find(|(n, _)| *n == name) {
-                return Err(Failure::input(format!(
-                    "--params {name}: {name} is set by {by}; leave it out of --params"
-                )));
-            }
-        }
-    }
+    let params = match &args.params {
+        Some(p) => super::run::parse_assignments(p, "--params")?,
+        None => Vec::new(),
+    };
     let shard = match &args.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::WHOLE,
     };
-    let spec = ScanSpec {
-        mc: args.run.monte_carlo(cfg.road.seed)?,
-        config: cfg,
-        topologies: topologies(args.topology.as_deref())?,
+    Ok(isdlab::app::scan::scan_spec(ScanRequest {
+        config,
+        params,
         points,
+        topologies: args.topology.clone(),
+        monte_carlo: args.run.monte_carlo_flags(),
         shard,
-    };
-    spec.validate()?;
-    Ok(spec)
+    })?)
 }
 
 pub fn scan(args: ScanArgs) -> Result<(), Failure> {
@@ -142,20 +78,6 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
     .unwrap_or_else(|| args.out.join(isdlab::studies::scan::PROGRESS));
     let _lock = take_out(&args.out, args.resume.then_some(progress.as_path()))?;
     let mut backend = open(args.run.backend(), args.threads, 16_384)?;
-    let lanes = args.batch.unwrap_or(match backend.adapter() {
-        Some(_) => 16_384,
-        None => 512 * backend.cores().unwrap_or(1).max(1),
-    });
-    // Without perturbations every realisation of a point shares its batch.
-    let batch_points = if spec.mc.perturb.is_empty() {
-        (lanes / spec.mc.roads).max(1)
-    } else {
-        lanes
-    };
-    let backend_json = match backend.adapter() {
-        None => json!({"name": "cpu", "device": backend.device()}),
-        Some(a) => json!({"name": "gpu", "adapter": a}),
-    };
     let backend_name = backend.name();
     let (start, end) = spec.range();
     let bar = if args.quiet { None } else { new_bar("scan") };
@@ -173,14 +95,13 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
         }) as Box<dyn FnMut(u64, u64)>
     });
     let started = Instant::now();
-    let outcome = run_scan(
+    let done = isdlab::app::scan::run(
         &spec,
-        backend.evaluator(),
-        backend_name,
-        ScanRun {
+        &mut backend,
+        ScanRunOptions {
             out: args.out.clone(),
             resume: args.resume,
-            batch_points,
+            batch: args.batch,
             progress,
             stop: Some(interrupt_flag()),
         },
@@ -188,19 +109,15 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    if !outcome.ran {
+    let Some(record) = done.record else {
         outln!(
             "isdlab scan: {} is already complete (fingerprint {}); nothing to resume",
             args.out.display(),
-            outcome.fingerprint
+            done.fingerprint
         )?;
         return Ok(());
-    }
+    };
     let wall = started.elapsed().as_secs_f64();
-    let mut record = scan_record(&spec, &outcome, backend_json, outcome.wall_time_s);
-    let set = isdlab::studies::scan::finished_rows(&args.out, spec.samples_header().is_some())?;
-    record.seal(&set)?;
-    let record = isdlab::report::scan::write_report(&args.out, set, record)?;
     let points = end - start;
     let shard = if spec.shard == Shard::WHOLE {
         String::new()
