@@ -6,6 +6,7 @@
 //!
 //! * [`simulate`]: one run, or a Monte Carlo set, of a configuration or
 //!   a design file.
+//! * [`optimize`]: NSGA-II on a benchmark or the suspension problem.
 //! * [`scan`]: parameter grids and point lists over topologies.
 //! * [`search`]: the topology search over the networks of a budget.
 //! * [`merge`]: the shards of a scan or a network search put back
@@ -14,6 +15,7 @@
 //!   network search.
 
 pub mod merge;
+pub mod optimize;
 pub mod scan;
 pub mod search;
 pub mod simulate;

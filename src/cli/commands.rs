@@ -9,6 +9,8 @@ use isdlab::config::{Config, Overrides};
 use isdlab::engine::gpu::GpuBackend;
 use isdlab::model::network::{resolve, ElementValues};
 
+use isdlab::app::optimize::{OptimizeRunOptions, SuspensionRequest};
+
 use super::args::*;
 use super::backend::*;
 use super::failure::*;
@@ -437,29 +439,29 @@ pub fn config(args: ConfigArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// How the optimisation of `args` runs, its directory taken.
+fn run_options(
+    args: &OptimizeArgs,
+) -> Result<(OptimizeRunOptions, Option<isdlab::files::DirLock>), Failure> {
+    let lock = take_out(&args.out, resume_from(&args.out, args.resume).as_deref())?;
+    let opts = OptimizeRunOptions {
+        out: args.out.clone(),
+        resume: args.resume,
+        progress: generation_bar(args.quiet),
+        stop: Some(interrupt_flag()),
+    };
+    Ok((opts, lock))
+}
+
 /// `optimize --problem NAME`: a benchmark problem.
 fn optimize_benchmark(
     name: &str,
     args: &OptimizeArgs,
     settings: isdlab::opt::nsga2::Settings,
 ) -> Result<isdlab::opt::nsga2::RunState, Failure> {
-    use isdlab::opt::problems::Benchmark;
-    use isdlab::opt::run::{run_optimization, RunRequest};
-    use isdlab::report::optimize::write_results;
-    let mut problem = Benchmark::from_name(name)?;
-    let mut req = RunRequest {
-        settings,
-        reference_point: problem.reference_point(),
-        out: args.out.clone(),
-        resume: args.resume,
-        context: json!({"kind": "benchmark"}),
-        progress: generation_bar(args.quiet),
-        stop: Some(interrupt_flag()),
-    };
-    let _lock = take_out(&args.out, resume_from(&args.out, args.resume).as_deref())?;
-    let outcome = run_optimization(&mut problem, &mut req)?;
-    write_results(&problem, &outcome, &req, None)?;
-    Ok(outcome.state)
+    let problem = isdlab::opt::problems::Benchmark::from_name(name)?;
+    let (opts, _lock) = run_options(args)?;
+    Ok(isdlab::app::optimize::benchmark(problem, settings, opts)?)
 }
 
 /// `optimize --topology EXPR`: the suspension problem of one network.
@@ -467,61 +469,22 @@ fn optimize_suspension(
     args: &OptimizeArgs,
     settings: isdlab::opt::nsga2::Settings,
 ) -> Result<(isdlab::opt::nsga2::RunState, Vec<String>), Failure> {
-    use isdlab::opt::run::{run_optimization, RunRequest};
-    use isdlab::report::optimize::write_results;
-    let (cfg, mc) = args.run.setup(None)?;
-    let road_seed = cfg.road.seed;
-    let topo_name = args.topology.clone().unwrap_or_default();
+    let (config, mc) = args.run.setup(None)?;
+    let name = args.topology.clone().unwrap_or_default();
     let topology =
-        Arc::new(resolve(&topo_name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
-    let pop = args.pop.unwrap_or(200);
-    let mut opened = open(args.run.backend(), None, pop)?;
-    let backend_name = backend_context(&opened);
-    let on_gpu = opened.adapter().is_some();
-    let mut problem = isdlab::studies::optimize::SuspensionProblem::new(
-        cfg.clone(),
-        topology.clone(),
-        road_seed,
-        opened.evaluator(),
-    )?
-    .with_monte_carlo(mc.clone())?;
-    let _lock = take_out(&args.out, resume_from(&args.out, args.resume).as_deref())?;
-    let mut req = RunRequest {
+        Arc::new(resolve(&name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
+    let mut opened = open(args.run.backend(), None, settings.pop_size)?;
+    let req = SuspensionRequest {
+        config,
+        mc,
+        topology,
         settings,
-        reference_point: problem.reference_point(),
-        out: args.out.clone(),
-        resume: args.resume,
-        context: problem.run_context(&backend_name),
-        progress: generation_bar(args.quiet),
-        stop: Some(interrupt_flag()),
+        confirm: !args.no_confirm,
+        backend_context: backend_context(&opened),
     };
-    let mut outcome = run_optimization(&mut problem, &mut req)?;
-    let confirmation = if on_gpu && !args.no_confirm {
-        let started = std::time::Instant::now();
-        let mut cpu = open(BackendName::Cpu, None, pop)?;
-        let c = isdlab::studies::confirm::confirm_state(&problem, &outcome.state, cpu.evaluator())?;
-        let wall = started.elapsed().as_secs_f64();
-        outcome.wall_time_s += wall;
-        Some((c, wall))
-    } else {
-        None
-    };
-    let report = isdlab::report::optimize::SuspensionReport {
-        model: &problem,
-        confirmation: confirmation.as_ref().map(|(c, _)| c),
-    };
-    write_results(&problem, &outcome, &req, Some(report))?;
-    let mut lines = isdlab::report::optimize::front_summary(
-        &outcome.state,
-        &problem,
-        confirmation.as_ref().map(|(c, _)| c),
-    );
-    if let Some((_, wall)) = &confirmation {
-        if let Some(last) = lines.last_mut() {
-            last.push_str(&format!(" ({wall:.2} s)"));
-        }
-    }
-    Ok((outcome.state, lines))
+    let (opts, _lock) = run_options(args)?;
+    let done = isdlab::app::optimize::suspension(req, &mut opened, opts)?;
+    Ok((done.state, done.summary))
 }
 
 /// The checkpoint an optimisation's `--resume` continues from.

@@ -3,7 +3,6 @@
 use super::out::{out, outln};
 use std::time::Instant;
 
-
 use isdlab::studies::scan::{ScanSpec, Shard};
 
 use super::args::{BackendName, MergeArgs, OptimizeArgs, ScanArgs, SlurmScriptArgs};
