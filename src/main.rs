@@ -10,7 +10,8 @@ use std::process::ExitCode;
 use clap::Parser;
 
 use cli::args::{Cli, Command};
-use cli::commands::{bench, config, crosscheck, optimize, simulate, topology};
+use cli::commands::{bench, config, crosscheck, simulate, topology};
+use cli::optimize::optimize;
 
 /// Gives the Vulkan loader and Mesa a private runtime directory when the
 /// environment has none (a batch job, a container, `sudo`), so that stderr

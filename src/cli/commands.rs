@@ -9,8 +9,6 @@ use isdlab::config::{Config, Overrides};
 use isdlab::engine::gpu::GpuBackend;
 use isdlab::model::network::{resolve, ElementValues};
 
-use isdlab::app::optimize::{OptimizeRunOptions, SuspensionRequest};
-
 use super::args::*;
 use super::backend::*;
 use super::failure::*;
@@ -260,75 +258,6 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
-    use isdlab::opt::nsga2::Settings;
-    if args.problem.is_some() && args.no_confirm {
-        return Err(Failure::input(
-            "--no-confirm applies to the suspension problem (--topology, --networks) on the gpu backend",
-        ));
-    }
-    if args.networks.is_none() && (args.shard.is_some() || args.no_support) {
-        return Err(Failure::input(
-            "--shard and --no-support apply to a network search (--networks)",
-        ));
-    }
-    let suspension = match (&args.problem, &args.topology) {
-        _ if args.networks.is_some() => true,
-        (Some(_), Some(_)) => return Err(Failure::input("give either --problem or --topology, not both")),
-        (None, None) => return Err(Failure::input("give --problem (zdt1, zdt2, zdt3, dtlz2, bnh, tnk, osy) or --topology (the suspension problem)")),
-        (None, Some(_)) => true,
-        (Some(_), None) => false,
-    };
-    let settings = Settings {
-        pop_size: args.pop.unwrap_or(if suspension { 200 } else { 100 }),
-        generations: args.gens.unwrap_or(if suspension { 100 } else { 250 }),
-        seed: args.seed,
-        sbx_eta: args.sbx_eta,
-        sbx_prob: args.sbx_prob,
-        pm_eta: args.pm_eta,
-        pm_prob_var: args.pm_prob_var,
-        ..Settings::default()
-    };
-    settings.validate()?;
-    if args.networks.is_some() {
-        return super::networks::search(args, settings);
-    }
-    let start = std::time::Instant::now();
-    if !suspension && args.run.monte_carlo_given() {
-        return Err(Failure::input(
-            "--roads and --perturb apply to the suspension problem (--topology), not to --problem",
-        ));
-    }
-    let vehicle = args.run.vehicle_flags_given();
-    if !suspension && !vehicle.is_empty() {
-        return Err(Failure::input(format!(
-            "{} set the vehicle's run and apply to the suspension problem (--topology), not to --problem",
-            vehicle.join(", ")
-        )));
-    }
-    let (state, lines) = match &args.problem {
-        Some(name) => (optimize_benchmark(name, &args, settings)?, Vec::new()),
-        None => optimize_suspension(&args, settings)?,
-    };
-    let last = state.history.last();
-    outln!(
-        "isdlab optimize: {} pop {} gens {} seed {}: {} evaluations, {} feasible, hypervolume {}, {:.2} s; wrote {}",
-        state.problem,
-        state.settings.pop_size,
-        state.generation,
-        state.settings.seed,
-        state.evaluations,
-        last.map(|h| h.feasible).unwrap_or(0),
-        last.and_then(|h| h.hypervolume).map(|v| format!("{v:.6e}")).unwrap_or_else(|| "-".into()),
-        start.elapsed().as_secs_f64(),
-        args.out.display()
-    )?;
-    for line in lines {
-        outln!("{line}")?;
-    }
-    Ok(())
-}
-
 pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     if args.lanes < 2 || args.lanes > 10_000_000 {
         return Err(Failure::input(format!(
@@ -437,57 +366,4 @@ pub fn config(args: ConfigArgs) -> Result<(), Failure> {
     };
     out!("{text}")?;
     Ok(())
-}
-
-/// How the optimisation of `args` runs, its directory taken.
-fn run_options(
-    args: &OptimizeArgs,
-) -> Result<(OptimizeRunOptions, Option<isdlab::files::DirLock>), Failure> {
-    let lock = take_out(&args.out, resume_from(&args.out, args.resume).as_deref())?;
-    let opts = OptimizeRunOptions {
-        out: args.out.clone(),
-        resume: args.resume,
-        progress: generation_bar(args.quiet),
-        stop: Some(interrupt_flag()),
-    };
-    Ok((opts, lock))
-}
-
-/// `optimize --problem NAME`: a benchmark problem.
-fn optimize_benchmark(
-    name: &str,
-    args: &OptimizeArgs,
-    settings: isdlab::opt::nsga2::Settings,
-) -> Result<isdlab::opt::nsga2::RunState, Failure> {
-    let problem = isdlab::opt::problems::Benchmark::from_name(name)?;
-    let (opts, _lock) = run_options(args)?;
-    Ok(isdlab::app::optimize::benchmark(problem, settings, opts)?)
-}
-
-/// `optimize --topology EXPR`: the suspension problem of one network.
-fn optimize_suspension(
-    args: &OptimizeArgs,
-    settings: isdlab::opt::nsga2::Settings,
-) -> Result<(isdlab::opt::nsga2::RunState, Vec<String>), Failure> {
-    let (config, mc) = args.run.setup(None)?;
-    let name = args.topology.clone().unwrap_or_default();
-    let topology =
-        Arc::new(resolve(&name).map_err(|e| Failure::input(format!("--topology: {e}")))?);
-    let mut opened = open(args.run.backend(), None, settings.pop_size)?;
-    let req = SuspensionRequest {
-        config,
-        mc,
-        topology,
-        settings,
-        confirm: !args.no_confirm,
-        backend_context: backend_context(&opened),
-    };
-    let (opts, _lock) = run_options(args)?;
-    let done = isdlab::app::optimize::suspension(req, &mut opened, opts)?;
-    Ok((done.state, done.summary))
-}
-
-/// The checkpoint an optimisation's `--resume` continues from.
-fn resume_from(out: &std::path::Path, resume: bool) -> Option<std::path::PathBuf> {
-    resume.then(|| isdlab::opt::run::resume_checkpoint(out))
 }

@@ -9,6 +9,7 @@ pub mod commands;
 pub mod design;
 pub mod failure;
 pub mod networks;
+pub mod optimize;
 pub mod out;
 pub mod reproduce;
 pub mod run;

@@ -1,0 +1,49 @@
+//! The arguments' tests: value enums, bare isdlab.
+
+use super::*;
+use isdlab::model::maneuver::ManeuverKind;
+
+#[test]
+fn the_value_enums_name_what_the_library_takes() {
+    use isdlab::model::road::{RoadClass as Class, RoadFrame as Frame};
+    // Every library manoeuvre has its value, under its own name.
+    for kind in ManeuverKind::ALL {
+        let m = Maneuver::from_str(kind.name(), false).expect("a value per manoeuvre");
+        assert_eq!(m.kind(), kind);
+    }
+    assert_eq!(Maneuver::value_variants().len(), ManeuverKind::ALL.len());
+    for c in RoadClass::value_variants() {
+        if *c != RoadClass::None {
+            assert_eq!(
+                Class::from_letter(c.name())
+                    .expect("a class")
+                    .letter()
+                    .to_string(),
+                c.name()
+            );
+        }
+    }
+    for f in RoadFrame::value_variants() {
+        assert_eq!(
+            Frame::from_name(f.name()).expect("a frame").name(),
+            f.name()
+        );
+    }
+    for b in BackendName::value_variants() {
+        assert_eq!(b.to_possible_value().expect("named").get_name(), b.name());
+    }
+}
+
+#[test]
+fn bare_isdlab_is_simulate_on_the_same_definitions() {
+    let Command::Simulate(a) = Cli::bare() else {
+        panic!("bare isdlab is not simulate");
+    };
+    assert_eq!(a.run.backend(), BackendName::Cpu);
+    let mc = a
+        .run
+        .monte_carlo(0)
+        .ok()
+        .expect("the default Monte Carlo set");
+    assert_eq!((a.every, mc.roads, mc.perturb_seed), (1, 1, 1));
+}
