@@ -11,7 +11,7 @@ mod common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use common::{isdlab, SmallDisk};
+use common::{isdlab, small_scan, SmallDisk};
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("isdlab-planted-{}-{name}", std::process::id()));
@@ -39,24 +39,6 @@ fn unplant(p: &Path) {
     } else {
         std::fs::remove_file(p).unwrap();
     }
-}
-
-/// A two-point scan of L4 into `out`, with `extra` flags.
-fn small_scan<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
-    let mut args = vec![
-        "scan",
-        "--grid",
-        "kf=6000:9000:2",
-        "--duration",
-        "0.2",
-        "--topology",
-        "L4",
-        "--out",
-        out,
-        "--quiet",
-    ];
-    args.extend_from_slice(extra);
-    args
 }
 
 type Plant<'a> = Box<dyn Fn(&Path) + 'a>;

@@ -290,3 +290,21 @@ pub fn cut_commit_short(dir: &std::path::Path, name: &str) -> String {
     .unwrap();
     staged
 }
+
+/// A two-point scan of L4 into `out`, with `extra` flags.
+pub fn small_scan<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "scan",
+        "--grid",
+        "kf=6000:9000:2",
+        "--duration",
+        "0.2",
+        "--topology",
+        "L4",
+        "--out",
+        out,
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    args
+}
