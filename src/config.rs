@@ -519,6 +519,61 @@ fn toml_message(e: &toml::de::Error, text: &str) -> String {
     )
 }
 
+/// Parses `NAME=VALUE,…` (a flag's text, as `--params kf=20000,cf=1500`)
+/// into (name, value) pairs, each name once; values must be finite and
+/// ≥ 0. The error names `flag`.
+pub fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, ConfigError> {
+    let invalid = |message: String| ConfigError::Invalid {
+        field: flag.to_string(),
+        message,
+    };
+    let mut out: Vec<(String, f64)> = Vec::new();
+    if text.trim().is_empty() {
+        return Err(invalid(format!(
+            "no NAME=VALUE given (e.g. {flag} kf=90000,bf=500)"
+        )));
+    }
+    for (k, part) in text.split(',').map(str::trim).enumerate() {
+        if part.is_empty() {
+            return Err(invalid(format!(
+                "assignment {} is empty (a comma too many in '{}')",
+                k + 1,
+                crate::validate::excerpt(text, 80)
+            )));
+        }
+        let (name, value) = part.split_once('=').ok_or_else(|| {
+            invalid(format!(
+                "'{}' is not NAME=VALUE",
+                crate::validate::excerpt(part, 80)
+            ))
+        })?;
+        let name = name.trim();
+        if name.is_empty() {
+            return Err(invalid(format!(
+                "'{}' has no NAME before '=' (e.g. {flag} kf=90000,bf=500)",
+                crate::validate::excerpt(part, 80)
+            )));
+        }
+        if let Some((_, first)) = out.iter().find(|(n, _)| n == name) {
+            return Err(invalid(format!(
+                "{name} is given twice ({first} and {}); give each name once",
+                value.trim()
+            )));
+        }
+        let value: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| invalid(format!("{name} = '{}' is not a number", value.trim())))?;
+        if !value.is_finite() || value < 0.0 {
+            return Err(invalid(format!(
+                "{name} = {value} is out of range: allowed finite, ≥ 0"
+            )));
+        }
+        out.push((name.to_string(), value));
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -7,55 +7,9 @@ use isdlab::studies::montecarlo::{MonteCarlo, MonteCarloFlags};
 use super::args::RunArgs;
 use super::failure::Failure;
 
-/// Parses "a=1,b=2" into (name, value) pairs; values must be finite numbers.
+/// Parses "a=1,b=2" into (name, value) pairs ([`isdlab::config::parse_assignments`]).
 pub fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, Failure> {
-    let mut out: Vec<(String, f64)> = Vec::new();
-    if text.trim().is_empty() {
-        return Err(Failure::input(format!(
-            "{flag}: no NAME=VALUE given (e.g. {flag} kf=90000,bf=500)"
-        )));
-    }
-    for (k, part) in text.split(',').map(str::trim).enumerate() {
-        if part.is_empty() {
-            return Err(Failure::input(format!(
-                "{flag}: assignment {} is empty (a comma too many in '{}')",
-                k + 1,
-                isdlab::validate::excerpt(text, 80)
-            )));
-        }
-        let (name, value) = part.split_once('=').ok_or_else(|| {
-            Failure::input(format!(
-                "{flag}: '{}' is not NAME=VALUE",
-                isdlab::validate::excerpt(part, 80)
-            ))
-        })?;
-        let name = name.trim();
-        if name.is_empty() {
-            return Err(Failure::input(format!(
-                "{flag}: '{}' has no NAME before '=' (e.g. {flag} kf=90000,bf=500)",
-                isdlab::validate::excerpt(part, 80)
-            )));
-        }
-        if let Some((_, first)) = out.iter().find(|(n, _)| n == name) {
-            return Err(Failure::input(format!(
-                "{flag}: {name} is given twice ({first} and {}); give each name once",
-                value.trim()
-            )));
-        }
-        let value: f64 = value.trim().parse().map_err(|_| {
-            Failure::input(format!(
-                "{flag}: {name} = '{}' is not a number",
-                value.trim()
-            ))
-        })?;
-        if !value.is_finite() || value < 0.0 {
-            return Err(Failure::input(format!(
-                "{flag}: {name} = {value} is out of range: allowed finite, ≥ 0"
-            )));
-        }
-        out.push((name.to_string(), value));
-    }
-    Ok(out)
+    Ok(isdlab::config::parse_assignments(text, flag)?)
 }
 
 impl RunArgs {

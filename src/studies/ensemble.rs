@@ -90,7 +90,7 @@ impl<'a> Ensemble<'a> {
                 let mut lanes = Vec::with_capacity(n * (r1 - r0));
                 for j in 0..n {
                     for r in r0..r1 {
-                        lanes.push(lane(j, mc.road_seed_base.wrapping_add(r as u64), base));
+                        lanes.push(lane(j, mc.road_seed(r), base));
                     }
                 }
                 calls.push(LaneRequest {

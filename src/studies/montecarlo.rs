@@ -243,11 +243,19 @@ impl MonteCarlo {
         Ok(())
     }
 
+    /// The road seed of realisation `r`: the base + r. The one place it is
+    /// computed; [`MonteCarlo::validate`] holds that no realisation's
+    /// passes `u64::MAX`, so it never wraps (it saturates where a set was
+    /// not validated).
+    pub fn road_seed(&self, r: usize) -> u64 {
+        self.road_seed_base.saturating_add(r as u64)
+    }
+
     /// Realisation `r` of `base`: road seed base + r, perturbed keys drawn
     /// from (perturb_seed, r). A perturbed configuration that fails
     /// validation is an error naming the key and the drawn value.
     pub fn realisation(&self, base: &Config, r: usize) -> Result<Realisation, ConfigError> {
-        let road_seed = self.road_seed_base.saturating_add(r as u64);
+        let road_seed = self.road_seed(r);
         let mut config = base.clone();
         config.road.seed = road_seed;
         let mut drawn = Vec::with_capacity(self.perturb.len());

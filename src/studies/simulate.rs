@@ -158,10 +158,7 @@ impl MonteCarloResult {
         cols.push("design".into());
         let mut s = cols.join(",") + "\n";
         for (r, res) in self.results.iter().enumerate() {
-            let mut row = vec![
-                r.to_string(),
-                self.mc.road_seed_base.wrapping_add(r as u64).to_string(),
-            ];
+            let mut row = vec![r.to_string(), self.mc.road_seed(r).to_string()];
             row.extend(self.drawn[r].iter().map(|v| csv_number(*v)));
             row.extend(res.metrics.to_array().map(csv_number));
             row.push((res.diverged as u8).to_string());

@@ -471,7 +471,7 @@ impl ChunkResults {
                 for (r, res) in per_real.iter().enumerate() {
                     let mut row = lead.clone();
                     row.push(r.to_string());
-                    row.push(spec.mc.road_seed_base.wrapping_add(r as u64).to_string());
+                    row.push(spec.mc.road_seed(r).to_string());
                     row.extend(self.drawn[r].iter().map(|v| csv_number(*v)));
                     row.extend(res.metrics.to_array().map(csv_number));
                     row.push((res.diverged as u8).to_string());
