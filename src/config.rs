@@ -173,11 +173,11 @@ impl InitialState {
 #[derive(Clone, Debug, Default)]
 pub struct Overrides {
     /// `--maneuver`.
-    pub maneuver: Option<String>,
+    pub maneuver: Option<ManeuverKind>,
     /// `--params`, already split into (name, value).
     pub params: Vec<(String, f64)>,
-    /// `--road-class`: A–H, or `none`/`flat`.
-    pub road_class: Option<String>,
+    /// `--road-class`: an ISO 8608 class, or `Some(None)` for a flat road.
+    pub road_class: Option<Option<crate::model::road::RoadClass>>,
     /// `--road-seed`.
     pub road_seed: Option<u64>,
     /// `--dt`, s.
@@ -186,8 +186,8 @@ pub struct Overrides {
     pub duration: Option<f64>,
     /// `--speed`, m/s.
     pub speed: Option<f64>,
-    /// `--road-frame`: path or time.
-    pub road_frame: Option<String>,
+    /// `--road-frame`.
+    pub road_frame: Option<crate::model::road::RoadFrame>,
     /// `--fade-in`, m.
     pub fade_in: Option<f64>,
     /// `--gd-n0`, m³.
@@ -201,23 +201,14 @@ pub struct Overrides {
 impl Overrides {
     /// Applies every given value to `cfg` (validated later, with the rest).
     pub fn apply(&self, cfg: &mut Config) -> Result<(), ConfigError> {
-        use crate::model::road::{RoadClass, RoadFrame};
-        let flag = |field: &str, e: &dyn std::fmt::Display| ConfigError::Invalid {
-            field: field.into(),
-            message: e.to_string(),
-        };
-        if let Some(m) = &self.maneuver {
-            cfg.maneuver.kind = ManeuverKind::from_name(m)?;
+        if let Some(m) = self.maneuver {
+            cfg.maneuver.kind = m;
         }
         for (name, value) in &self.params {
             cfg.suspension.set(name, *value)?;
         }
-        if let Some(c) = &self.road_class {
-            cfg.road.class = if c.eq_ignore_ascii_case("none") || c.eq_ignore_ascii_case("flat") {
-                None
-            } else {
-                Some(RoadClass::from_letter(c).map_err(|e| flag("--road-class", &e))?)
-            };
+        if let Some(c) = self.road_class {
+            cfg.road.class = c;
         }
         if let Some(seed) = self.road_seed {
             cfg.road.seed = seed;
@@ -231,8 +222,8 @@ impl Overrides {
         if let Some(u) = self.speed {
             cfg.maneuver.speed = u;
         }
-        if let Some(f) = &self.road_frame {
-            cfg.road.frame = RoadFrame::from_name(f).map_err(|e| flag("--road-frame", &e))?;
+        if let Some(f) = self.road_frame {
+            cfg.road.frame = f;
         }
         if let Some(v) = self.fade_in {
             cfg.road.fade_in_m = Some(v);
@@ -663,14 +654,14 @@ mod tests {
     #[test]
     fn overrides_set_exactly_the_fields_given() {
         let overrides = Overrides {
-            maneuver: Some("brake-to-stop".into()),
+            maneuver: Some(ManeuverKind::BrakeToStop),
             params: vec![("cf".into(), 2100.0), ("kr".into(), 12_000.0)],
-            road_class: Some("flat".into()),
+            road_class: Some(None),
             road_seed: Some(7),
             dt: Some(5e-4),
             duration: Some(2.5),
             speed: Some(12.0),
-            road_frame: Some("time".into()),
+            road_frame: Some(crate::model::road::RoadFrame::Time),
             fade_in: Some(3.0),
             gd_n0: Some(2e-6),
             metrics_start: Some(0.5),
@@ -705,16 +696,6 @@ mod tests {
         let mut want = Config::default();
         want.maneuver.speed = 25.0;
         assert_eq!(Config::load(None, &one).unwrap(), want, "--speed only");
-
-        // A bad flag value names the flag.
-        let bad = Overrides {
-            road_class: Some("Z".into()),
-            ..Overrides::default()
-        };
-        match Config::load(None, &bad) {
-            Err(ConfigError::Invalid { field, .. }) => assert_eq!(field, "--road-class"),
-            other => panic!("bad --road-class: want Invalid, got {other:?}"),
-        }
     }
 
     #[test]

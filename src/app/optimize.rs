@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use super::AppError;
 use crate::config::Config;
-use crate::engine::open::{open_backend, Backend};
+use crate::engine::open::{open_backend, Backend, BackendKind};
 use crate::model::network::Topology;
 use crate::opt::nsga2::{RunState, Settings};
 use crate::opt::problems::Benchmark;
@@ -109,7 +109,7 @@ pub fn suspension(
     let mut outcome = run_optimization(&mut problem, &mut req)?;
     let confirmation = if on_gpu && r.confirm {
         let started = std::time::Instant::now();
-        let mut cpu = open_backend("cpu", None, None, req.settings.pop_size)?;
+        let mut cpu = open_backend(BackendKind::Cpu, None, None, req.settings.pop_size)?;
         let c = confirm_state(&problem, &outcome.state, cpu.evaluator())?;
         let wall = started.elapsed().as_secs_f64();
         outcome.wall_time_s += wall;

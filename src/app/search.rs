@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use super::AppError;
 use crate::config::Config;
-use crate::engine::open::{open_backend, Backend};
+use crate::engine::open::{open_backend, Backend, BackendKind};
 use crate::engine::state::NET_MAX;
 use crate::model::network::{
     canonical_key, enumerate, preset_of, resolve, Budget, EnumerateError, Topology, MAX_LISTING,
@@ -212,7 +212,7 @@ pub fn run(
     let mut confirm_wall_s = None;
     if on_gpu && opts.confirm {
         let started = std::time::Instant::now();
-        let mut cpu = open_backend("cpu", None, None, lanes.max(1))?;
+        let mut cpu = open_backend(BackendKind::Cpu, None, None, lanes.max(1))?;
         confirm_search(&mut outcome, cpu.evaluator())?;
         let wall = started.elapsed().as_secs_f64();
         outcome.wall_time_s += wall;

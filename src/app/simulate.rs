@@ -14,7 +14,7 @@ use std::sync::Arc;
 use super::AppError;
 use crate::config::{Config, Overrides};
 use crate::engine::metrics::Metrics;
-use crate::engine::open::Backend;
+use crate::engine::open::{Backend, BackendKind};
 use crate::model::network::{resolve, Topology};
 use crate::model::suspension::SuspensionParam;
 use crate::studies::design::{check_rerun, Conditions, Design};
@@ -62,9 +62,9 @@ pub struct SimulateRequest {
     pub compare_params: Vec<(String, f64)>,
     /// The Monte Carlo set; a design's own where none is given.
     pub monte_carlo: MonteCarloFlags,
-    /// The backend, `cpu`, `gpu` or `auto`: a design's own (`gpu` where
-    /// its row came from the GPU, else `cpu`) where None.
-    pub backend: Option<&'static str>,
+    /// The backend: a design's own (the GPU where its row came from the
+    /// GPU, else the cpu backend) where None.
+    pub backend: Option<BackendKind>,
     /// Record a time series every this many steps (≥ 1).
     pub record_every: Option<usize>,
 }
@@ -80,7 +80,7 @@ pub struct Simulation {
     on_top: Vec<(&'static SuspensionParam, f64)>,
     values_from: String,
     config_file: Option<String>,
-    backend: &'static str,
+    backend: BackendKind,
 }
 
 /// Resolves and checks a simulation's inputs.
@@ -171,8 +171,8 @@ pub fn prepare(r: SimulateRequest) -> Result<Simulation, AppError> {
         .unwrap_or_default();
     let backend = match (&design, r.backend) {
         (_, Some(b)) => b,
-        (Some((d, _)), None) if d.backend == "gpu" => "gpu",
-        _ => "cpu",
+        (Some((d, _)), None) if d.backend == "gpu" => BackendKind::Gpu,
+        _ => BackendKind::Cpu,
     };
     let compare = compare.map(|c| {
         let mut other = base.clone();
@@ -198,8 +198,8 @@ pub fn prepare(r: SimulateRequest) -> Result<Simulation, AppError> {
 }
 
 impl Simulation {
-    /// The backend to open: `cpu`, `gpu` or `auto`.
-    pub fn backend(&self) -> &'static str {
+    /// The backend to open.
+    pub fn backend(&self) -> BackendKind {
         self.backend
     }
 

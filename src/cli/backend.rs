@@ -81,7 +81,7 @@ pub fn open(
     batch_lanes: usize,
 ) -> Result<Backend, Failure> {
     let announce: Announce = Box::new(|line: &str| eprintln!("isdlab: {line}"));
-    open_backend(name.name(), threads, Some(announce), batch_lanes).map_err(|e| match e {
+    open_backend(name.kind(), threads, Some(announce), batch_lanes).map_err(|e| match e {
         EngineError::Gpu(g) => Failure {
             code: 1,
             message: format!("--backend {}: {g}", name.name()),

@@ -48,7 +48,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         compare: args.compare.clone(),
         compare_params,
         monte_carlo: args.run.monte_carlo_flags(),
-        backend: args.run.backend.map(BackendName::name),
+        backend: args.run.backend.map(BackendName::kind),
         record_every: args.out.as_ref().map(|_| args.every),
     })?;
     // Taken before anything is computed: a second writer, or something
@@ -72,7 +72,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
 
 /// Runs a prepared simulation and writes and prints its results.
 fn simulate_to(args: &SimulateArgs, sim: isdlab::app::simulate::Simulation) -> Result<(), Failure> {
-    let name = BackendName::from_name(sim.backend());
+    let name = BackendName::of(sim.backend());
     let mut backend = open(name, None, sim.lanes()).map_err(|f| match sim.design_backend() {
         Some(from) if args.run.backend.is_none() => Failure {
             message: format!(
@@ -195,7 +195,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         )));
     }
     let overrides = Overrides {
-        maneuver: Some(args.maneuver.kind().name().to_string()),
+        maneuver: Some(args.maneuver.kind()),
         duration: args.duration,
         dt: args.dt,
         ..Overrides::default()
@@ -266,7 +266,7 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
         )));
     }
     let overrides = Overrides {
-        road_class: args.road_class.map(|c| c.name().to_string()),
+        road_class: args.road_class.map(|c| c.class()),
         ..Overrides::default()
     };
     let cfg = Config::load(args.config.as_deref(), &overrides)?;

@@ -21,9 +21,9 @@ impl RunArgs {
             None => Vec::new(),
         };
         Ok(Overrides {
-            maneuver: self.maneuver.map(|m| m.kind().name().to_string()),
+            maneuver: self.maneuver.map(|m| m.kind()),
             params,
-            road_class: self.road_class.map(|c| c.name().to_string()),
+            road_class: self.road_class.map(|c| c.class()),
             road_seed: self.road_seed,
             dt: self.dt,
             duration: self.duration,

@@ -24,6 +24,44 @@ use crate::engine::sampling::random_lanes;
 /// Called with one line of text when `auto` has chosen.
 pub type Announce = Box<dyn FnMut(&str) + Send>;
 
+/// Which backend to open.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum BackendKind {
+    /// The f64 reference on the CPU cores.
+    #[default]
+    Cpu,
+    /// WGSL compute shaders in f32 on the best adapter.
+    Gpu,
+    /// The fastest here: a real GPU when present, else the cpu backend (or
+    /// the software adapter where it measures faster).
+    Auto,
+}
+
+impl BackendKind {
+    /// `cpu`, `gpu` or `auto`.
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::Cpu => "cpu",
+            BackendKind::Gpu => "gpu",
+            BackendKind::Auto => "auto",
+        }
+    }
+
+    /// The backend of a name; the error names `--backend` and what is
+    /// allowed.
+    pub fn parse(text: &str) -> Result<BackendKind, EngineError> {
+        match text {
+            "cpu" => Ok(BackendKind::Cpu),
+            "gpu" => Ok(BackendKind::Gpu),
+            "auto" => Ok(BackendKind::Auto),
+            other => Err(EngineError::Config(crate::config::ConfigError::Invalid {
+                field: "--backend".into(),
+                message: format!("'{other}' is not a backend; allowed: cpu, gpu, auto"),
+            })),
+        }
+    }
+}
+
 /// A backend opened by name.
 pub enum Backend {
     Cpu(CpuBackend),
@@ -48,11 +86,10 @@ const CALIBRATION_STEPS: usize = 250;
 
 /// Opens `cpu`, `gpu` or `auto` for batches of about `batch_lanes` lanes;
 /// `threads` limits the CPU path's worker threads. `auto` says what it
-/// chose (and why) on `announce`. Errors: an unknown name is bad input
-/// ([`EngineError::Config`]); `gpu` without an adapter is
+/// chose (and why) on `announce`. Errors: `gpu` without an adapter is
 /// [`EngineError::Gpu`].
 pub fn open_backend(
-    name: &str,
+    kind: BackendKind,
     threads: Option<usize>,
     announce: Option<Announce>,
     batch_lanes: usize,
@@ -69,10 +106,10 @@ pub fn open_backend(
             a(&line);
         }
     };
-    match name {
-        "cpu" => Ok(Backend::Cpu(cpu()?)),
-        "gpu" => Ok(Backend::Gpu(Box::new(GpuBackend::new()?))),
-        "auto" => match GpuBackend::new() {
+    match kind {
+        BackendKind::Cpu => Ok(Backend::Cpu(cpu()?)),
+        BackendKind::Gpu => Ok(Backend::Gpu(Box::new(GpuBackend::new()?))),
+        BackendKind::Auto => match GpuBackend::new() {
             Ok(g) if !g.adapter().is_cpu() => {
                 let a = g.adapter();
                 say(format!(
@@ -118,10 +155,6 @@ pub fn open_backend(
                 Ok(Backend::Cpu(cpu()?))
             }
         },
-        other => Err(EngineError::Config(crate::config::ConfigError::Invalid {
-            field: "--backend".into(),
-            message: format!("'{other}' is not a backend; allowed: cpu, gpu, auto"),
-        })),
     }
 }
 

@@ -76,13 +76,23 @@ pub enum BackendName {
 }
 
 impl BackendName {
-    /// The backend of a name `isdlab::engine::open` takes (`auto` for
-    /// another).
-    pub fn from_name(name: &str) -> BackendName {
-        match name {
-            "cpu" => BackendName::Cpu,
-            "gpu" => BackendName::Gpu,
-            _ => BackendName::Auto,
+    /// The library's backend.
+    pub fn kind(self) -> isdlab::engine::open::BackendKind {
+        use isdlab::engine::open::BackendKind;
+        match self {
+            BackendName::Cpu => BackendKind::Cpu,
+            BackendName::Gpu => BackendKind::Gpu,
+            BackendName::Auto => BackendKind::Auto,
+        }
+    }
+
+    /// The backend of the library's.
+    pub fn of(kind: isdlab::engine::open::BackendKind) -> BackendName {
+        use isdlab::engine::open::BackendKind;
+        match kind {
+            BackendKind::Cpu => BackendName::Cpu,
+            BackendKind::Gpu => BackendName::Gpu,
+            BackendKind::Auto => BackendName::Auto,
         }
     }
 
@@ -149,18 +159,19 @@ pub enum RoadClass {
 }
 
 impl RoadClass {
-    /// The name the configuration takes: a letter, or "none".
-    pub fn name(self) -> &'static str {
+    /// The library's class; None for a flat road.
+    pub fn class(self) -> Option<isdlab::model::road::RoadClass> {
+        use isdlab::model::road::RoadClass as C;
         match self {
-            RoadClass::A => "A",
-            RoadClass::B => "B",
-            RoadClass::C => "C",
-            RoadClass::D => "D",
-            RoadClass::E => "E",
-            RoadClass::F => "F",
-            RoadClass::G => "G",
-            RoadClass::H => "H",
-            RoadClass::None => "none",
+            RoadClass::A => Some(C::A),
+            RoadClass::B => Some(C::B),
+            RoadClass::C => Some(C::C),
+            RoadClass::D => Some(C::D),
+            RoadClass::E => Some(C::E),
+            RoadClass::F => Some(C::F),
+            RoadClass::G => Some(C::G),
+            RoadClass::H => Some(C::H),
+            RoadClass::None => None,
         }
     }
 }
@@ -175,10 +186,11 @@ pub enum RoadFrame {
 }
 
 impl RoadFrame {
-    pub fn name(self) -> &'static str {
+    /// The library's frame.
+    pub fn frame(self) -> isdlab::model::road::RoadFrame {
         match self {
-            RoadFrame::Path => "path",
-            RoadFrame::Time => "time",
+            RoadFrame::Path => isdlab::model::road::RoadFrame::Path,
+            RoadFrame::Time => isdlab::model::road::RoadFrame::Time,
         }
     }
 }
@@ -209,7 +221,7 @@ impl ModelFlags {
     /// These flags as config overrides.
     pub fn overrides(&self) -> Overrides {
         Overrides {
-            road_frame: self.road_frame.map(|f| f.name().to_string()),
+            road_frame: self.road_frame.map(RoadFrame::frame),
             fade_in: self.fade_in,
             gd_n0: self.gd_n0,
             metrics_start: self.metrics_start,

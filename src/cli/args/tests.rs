@@ -12,25 +12,27 @@ fn the_value_enums_name_what_the_library_takes() {
         assert_eq!(m.kind(), kind);
     }
     assert_eq!(Maneuver::value_variants().len(), ManeuverKind::ALL.len());
+    // Each road class's value is its library class's letter ("none": a
+    // flat road), every class has one; each frame's value its name.
     for c in RoadClass::value_variants() {
-        if *c != RoadClass::None {
-            assert_eq!(
-                Class::from_letter(c.name())
-                    .expect("a class")
-                    .letter()
-                    .to_string(),
-                c.name()
-            );
+        let value = c.to_possible_value().expect("named");
+        match c.class() {
+            Some(k) => assert_eq!(value.get_name(), k.letter().to_string()),
+            None => assert_eq!(value.get_name(), "none"),
         }
     }
+    assert_eq!(RoadClass::value_variants().len(), Class::ALL.len() + 1);
     for f in RoadFrame::value_variants() {
+        let value = f.to_possible_value().expect("named");
         assert_eq!(
-            Frame::from_name(f.name()).expect("a frame").name(),
-            f.name()
+            Frame::from_name(value.get_name()).expect("a frame"),
+            f.frame()
         );
     }
     for b in BackendName::value_variants() {
         assert_eq!(b.to_possible_value().expect("named").get_name(), b.name());
+        let kind = isdlab::engine::open::BackendKind::parse(b.name()).expect("a backend");
+        assert_eq!((b.kind(), BackendName::of(kind)), (kind, *b));
     }
 }
 
