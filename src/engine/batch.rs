@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::Config;
 use crate::engine::dynamics::ModelContext;
 use crate::engine::error::EngineError;
-use crate::engine::lane::{Lane, LaneModel};
+use crate::engine::lane::{axle_values, Lane, LaneModel};
 use crate::engine::metrics::Metrics;
 use crate::engine::state::*;
 use crate::model::road::{RoadProfile, RoadSpec};
@@ -175,32 +175,16 @@ pub struct BatchModels {
 }
 
 /// What identifies a lane model beyond the vehicle and step: the network
-/// expression and the bits of every suspension value, the indexed
-/// elements' included (unset ones as a pattern no value has), so that two
-/// lanes share a model only when their parameters are the same bit for bit
-/// (a lane is validated when its model is built).
+/// expression and the bits of both axles' element values as the model is
+/// built from them ([`axle_values`], the indexed elements' included), so
+/// that two lanes share a model only when those are the same bit for bit
+/// and a value the model reads can never be left out of its key (a lane
+/// is validated when its model is built).
 type ModelKey = (String, Vec<u64>);
 
 fn model_key(l: &Lane) -> ModelKey {
-    const UNSET: u64 = 0x7ff8_dead_beef_0001;
-    let p = &l.params;
-    let mut bits = vec![
-        p.support_spring_front.to_bits(),
-        p.support_spring_rear.to_bits(),
-        p.spring_front().to_bits(),
-        p.spring_rear().to_bits(),
-        p.damper_front.to_bits(),
-        p.damper_rear.to_bits(),
-        p.inerter_front.to_bits(),
-        p.inerter_rear.to_bits(),
-    ];
-    bits.extend(
-        p.indexed
-            .iter()
-            .flatten()
-            .flatten()
-            .map(|v| v.map_or(UNSET, f64::to_bits)),
-    );
+    let (front, rear) = (axle_values(&l.params, true), axle_values(&l.params, false));
+    let bits = front.key_bits().chain(rear.key_bits()).collect();
     (l.topology.expression.clone(), bits)
 }
 
@@ -330,6 +314,40 @@ mod tests {
                 }
             })
             .collect()
+    }
+
+    /// Every suspension parameter (`--params` names, the indexed ones of
+    /// both axles included) moves the lane model's key: no value can make
+    /// two lanes share a model they should not.
+    #[test]
+    fn every_suspension_parameter_changes_the_model_key() {
+        use crate::model::network::MAX_INDEX;
+        use crate::model::suspension::SUSPENSION_PARAMS;
+        let base = lanes(1, &[1]).remove(0);
+        let key = model_key(&base);
+        let mut names: Vec<String> = SUSPENSION_PARAMS
+            .iter()
+            .map(|p| p.name.to_string())
+            .collect();
+        for kind in ["k", "c", "b"] {
+            for i in 1..=MAX_INDEX {
+                for axle in ["f", "r"] {
+                    names.push(format!("{kind}{i}{axle}"));
+                }
+            }
+        }
+        assert_eq!(names.len(), 8 + 3 * 9 * 2);
+        let mut keys = std::collections::HashSet::new();
+        for name in &names {
+            let mut lane = base.clone();
+            lane.params
+                .set(name, 1234.5)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            let k = model_key(&lane);
+            assert_ne!(k, key, "{name} does not change the model key");
+            keys.insert(k);
+        }
+        assert_eq!(keys.len(), names.len(), "two parameters share a key");
     }
 
     #[test]

@@ -228,6 +228,22 @@ impl ElementValues {
         }
     }
 
+    /// Every value's bits, plain kinds then indexed (an unset indexed
+    /// value as a pattern no value has): equal only for values equal bit
+    /// for bit. What identifies a lane model's suspension.
+    pub fn key_bits(&self) -> impl Iterator<Item = u64> + '_ {
+        const UNSET: u64 = 0x7ff8_dead_beef_0001;
+        [self.support_spring, self.spring, self.damper, self.inerter]
+            .into_iter()
+            .map(f64::to_bits)
+            .chain(
+                self.indexed
+                    .iter()
+                    .flatten()
+                    .map(|v| v.map_or(UNSET, f64::to_bits)),
+            )
+    }
+
     /// The value of one plain element kind, in its SI unit.
     pub fn get(&self, element: Element) -> f64 {
         match element {
