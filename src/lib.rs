@@ -8,6 +8,29 @@
 //! [`studies::ensemble`] runs lanes on every realisation of a Monte Carlo
 //! set, and simulate, scan and optimize go through it.
 //!
+//! # The front door
+//!
+//! What a program (or the Python package) needs, the rest being the
+//! machinery behind it:
+//!
+//! * the run's configuration: [`Config`] (`Config::load(file, &overrides)`),
+//!   [`config::Overrides`] (the flags' values, typed),
+//!   [`config::parse_assignments`] (`kf=20000,cf=1500`);
+//! * networks: [`model::network::resolve`] (a preset or an expression such
+//!   as `K | b - (k | c)`) giving a [`model::network::Topology`];
+//! * a batch: [`Lane`]s evaluated by a [`BatchEvaluator`], the f64
+//!   reference [`CpuBackend`] or the GPU through
+//!   [`engine::open::open_backend`] ([`engine::open::BackendKind`]), each
+//!   lane's [`LaneResult`] and [`Metrics`];
+//! * the commands' work, each a typed request and outcome in [`app`]:
+//!   [`app::simulate`], [`app::scan`], [`app::optimize`], [`app::search`],
+//!   [`app::merge`], [`app::slurm`]; a Monte Carlo set
+//!   ([`studies::montecarlo::MonteCarlo`]);
+//! * designs: [`studies::design::Design`] (a design file, re-run by
+//!   `app::simulate`) and [`report::design::ResultDir`] (the designs of a
+//!   result directory);
+//! * result directories: [`files::verify`] (what `isdlab check` prints).
+//!
 //! # Example
 //!
 //! A batch of three lanes on the CPU reference (f64): the passive
