@@ -73,3 +73,27 @@ pub fn excerpt(text: &str, max: usize) -> String {
     let head: String = text.chars().take(max).collect();
     format!("{head}… ({n} characters)")
 }
+
+/// Checks every count within `lo..=hi`; the message names `flag`.
+pub fn check_counts(counts: &[usize], flag: &str, lo: usize, hi: usize) -> Result<(), String> {
+    match counts.iter().find(|&&n| n < lo || n > hi) {
+        Some(n) => Err(format!("{flag}: {n} is out of range: allowed {lo} to {hi}")),
+        None => Ok(()),
+    }
+}
+
+/// A comma-separated list of integers within `lo..=hi` (`--lanes
+/// 1024,4096`); the message names `flag`.
+pub fn parse_counts(text: &str, flag: &str, lo: usize, hi: usize) -> Result<Vec<usize>, String> {
+    let mut out = Vec::new();
+    for part in text.split(',').map(str::trim) {
+        let n: usize = part.parse().map_err(|_| {
+            format!(
+                "{flag}: '{part}' is not a count; allowed: comma-separated integers {lo} to {hi}"
+            )
+        })?;
+        check_counts(&[n], flag, lo, hi)?;
+        out.push(n);
+    }
+    Ok(out)
+}

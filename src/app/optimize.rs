@@ -19,6 +19,62 @@ use crate::studies::confirm::confirm_state;
 use crate::studies::montecarlo::MonteCarlo;
 use crate::studies::optimize::SuspensionProblem;
 
+/// What `isdlab optimize` optimises.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum OptimizeProblem {
+    /// An NSGA-II benchmark (`--problem`).
+    Benchmark(String),
+    /// The suspension problem of one network (`--topology`).
+    Topology(String),
+    /// The topology search over a budget or list (`--networks`).
+    Networks(String),
+}
+
+impl OptimizeProblem {
+    /// The problem of `--problem`, `--topology` and `--networks`: one of
+    /// them is given.
+    pub fn of(
+        problem: Option<&str>,
+        topology: Option<&str>,
+        networks: Option<&str>,
+    ) -> Result<OptimizeProblem, AppError> {
+        let input = |m: &str| Err(AppError::Input(m.to_string()));
+        match (problem, topology, networks) {
+            (_, _, Some(n)) => Ok(OptimizeProblem::Networks(n.to_string())),
+            (Some(_), Some(_), None) => input("give either --problem or --topology, not both"),
+            (None, None, None) => input("give --problem (zdt1, zdt2, zdt3, dtlz2, bnh, tnk, osy) or --topology (the suspension problem)"),
+            (None, Some(t), None) => Ok(OptimizeProblem::Topology(t.to_string())),
+            (Some(p), None, None) => Ok(OptimizeProblem::Benchmark(p.to_string())),
+        }
+    }
+
+    /// The suspension problem (of one network or of a search), not a
+    /// benchmark.
+    pub fn is_suspension(&self) -> bool {
+        !matches!(self, OptimizeProblem::Benchmark(_))
+    }
+
+    /// NSGA-II's settings for this problem: the population and
+    /// generations given, or the defaults (200 × 100 for the suspension
+    /// problem, 100 × 250 for a benchmark); `given` supplies the rest.
+    /// Validated.
+    pub fn settings(
+        &self,
+        pop: Option<usize>,
+        gens: Option<usize>,
+        given: Settings,
+    ) -> Result<Settings, AppError> {
+        let suspension = self.is_suspension();
+        let settings = Settings {
+            pop_size: pop.unwrap_or(if suspension { 200 } else { 100 }),
+            generations: gens.unwrap_or(if suspension { 100 } else { 250 }),
+            ..given
+        };
+        settings.validate()?;
+        Ok(settings)
+    }
+}
+
 /// How an optimisation runs.
 pub struct OptimizeRunOptions {
     /// Its directory (taken by the caller).
@@ -80,8 +136,6 @@ pub struct SuspensionRequest {
     pub settings: Settings,
     /// Confirm a GPU run's front on the f64 reference.
     pub confirm: bool,
-    /// The backend as run.json's context records it.
-    pub backend_context: serde_json::Value,
 }
 
 /// A finished suspension optimisation.
@@ -101,10 +155,11 @@ pub fn suspension(
     opts: OptimizeRunOptions,
 ) -> Result<SuspensionDone, AppError> {
     let on_gpu = backend.adapter().is_some();
+    let backend_context = backend.context();
     let road_seed = r.config.road.seed;
     let mut problem = SuspensionProblem::new(r.config, r.topology, road_seed, backend.evaluator())?
         .with_monte_carlo(r.mc)?;
-    let context = problem.run_context(&r.backend_context);
+    let context = problem.run_context(&backend_context);
     let mut req = opts.request(r.settings, problem.reference_point(), context);
     let mut outcome = run_optimization(&mut problem, &mut req)?;
     let confirmation = if on_gpu && r.confirm {

@@ -64,6 +64,27 @@ pub enum PointsSource {
     List(PathBuf),
 }
 
+impl PointsSource {
+    /// The one source given of `--inertance`, `--grid` and `--points`.
+    pub fn of(
+        inertance: Option<&str>,
+        grid: Option<&str>,
+        points: Option<&std::path::Path>,
+    ) -> Result<PointsSource, AppError> {
+        match (inertance, grid, points) {
+            (Some(i), None, None) => Ok(PointsSource::Inertance(i.to_string())),
+            (None, Some(g), None) => Ok(PointsSource::Grid(g.to_string())),
+            (None, None, Some(p)) => Ok(PointsSource::List(p.to_path_buf())),
+            (None, None, None) => Err(AppError::Input(
+                "give one of --inertance START:END:COUNT, --grid NAME=START:END:COUNT,... or --points FILE.csv".into(),
+            )),
+            _ => Err(AppError::Input(
+                "give only one of --inertance, --grid and --points".into(),
+            )),
+        }
+    }
+}
+
 /// A scan to run.
 #[derive(Clone, Debug)]
 pub struct ScanRequest {
@@ -135,6 +156,20 @@ pub struct ScanRunOptions {
     pub progress: Option<Box<dyn FnMut(u64, u64)>>,
     /// Set to stop after the current batch, the checkpoint written.
     pub stop: Option<Arc<AtomicBool>>,
+}
+
+/// The largest batch a scan takes, lanes.
+pub const MAX_SCAN_BATCH: usize = 4_194_304;
+
+/// Checks a scan's `--threads` and `--batch` (1 to [`MAX_SCAN_BATCH`]).
+pub fn check_run_flags(threads: Option<usize>, batch: Option<usize>) -> Result<(), AppError> {
+    super::check_threads(threads)?;
+    match batch {
+        Some(b) if b == 0 || b > MAX_SCAN_BATCH => Err(AppError::Input(format!(
+            "--batch {b} is out of range: allowed 1 to {MAX_SCAN_BATCH}"
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// A scan that ended.

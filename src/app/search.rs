@@ -159,8 +159,6 @@ pub struct SearchRunOptions {
     pub resume: bool,
     /// Confirm a GPU search's fronts on the f64 reference.
     pub confirm: bool,
-    /// The backend as run.json's context records it.
-    pub backend_context: serde_json::Value,
     /// Called after every generation with (generation, generations).
     pub progress: Option<Box<dyn FnMut(usize, usize)>>,
     /// Set to stop after the current generation, every checkpoint
@@ -187,6 +185,7 @@ pub fn run(
     let (first, end) = spec.shard_range();
     let lanes = (end - first) * spec.settings.pop_size;
     let on_gpu = backend.adapter().is_some();
+    let backend_context = backend.context();
     let evaluator = backend.evaluator();
     let passive = passive_reference(&spec.config, &spec.mc, evaluator)?;
     let mut context = serde_json::json!({
@@ -194,7 +193,7 @@ pub fn run(
         "source": spec.source,
         "maneuver": spec.config.maneuver.kind.name(),
         "road_seed": spec.road_seed,
-        "backend": opts.backend_context,
+        "backend": backend_context,
         "config": spec.config,
         "passive": passive.to_json(),
     });

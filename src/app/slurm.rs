@@ -115,6 +115,27 @@ impl SlurmRequest {
         check_task_args(&self.task_args)
     }
 
+    /// Makes the output directory (Slurm opens each task's log there
+    /// before the task runs) and writes the script atomically to `to`;
+    /// returns the script.
+    pub fn write(&self, to: Option<&Path>) -> Result<String, super::AppError> {
+        use super::AppError;
+        if let Some(w) = to.filter(|w| w.is_dir()) {
+            return Err(AppError::Input(format!(
+                "--write {} is a directory; give the script's file name",
+                w.display()
+            )));
+        }
+        std::fs::create_dir_all(&self.out)
+            .map_err(|e| AppError::Failed(format!("{}: {e}", self.out.display())))?;
+        let script = self.script();
+        if let Some(path) = to {
+            crate::files::write_atomic(path, script.as_bytes())
+                .map_err(|e| AppError::Failed(format!("{}: {e}", path.display())))?;
+        }
+        Ok(script)
+    }
+
     /// The script.
     pub fn script(&self) -> String {
         let mut s = self.header();

@@ -46,31 +46,13 @@ pub fn gpu_progress(label: &str) -> Option<Box<dyn FnMut(isdlab::engine::gpu::Pr
     }))
 }
 
-/// Takes the output directory `dir` for this command: a second isdlab
-/// writing it at the same time is refused (exit status 2, its pid named).
-/// `resume` is the checkpoint a `--resume` continues from: a resume of a
-/// directory that does not exist takes nothing (and creates nothing; the
-/// resume itself refuses it), and one that cannot be written (a read-only
-/// file system) is refused naming the checkpoint.
+/// Takes the output directory `dir` for this command
+/// ([`isdlab::app::take_out`]).
 pub fn take_out(
     dir: &std::path::Path,
     resume: Option<&std::path::Path>,
 ) -> Result<Option<isdlab::files::DirLock>, Failure> {
-    if resume.is_some() && !dir.is_dir() {
-        return Ok(None);
-    }
-    match isdlab::files::DirLock::acquire(dir) {
-        Ok(lock) => Ok(Some(lock)),
-        Err(isdlab::files::LockError::Io { source, .. }) if resume.is_some() => Err(Failure {
-            code: 1,
-            message: format!(
-                "--resume: {} cannot be written ({source}), so the run cannot continue from its checkpoint {}; copy the directory somewhere writable and resume there",
-                dir.display(),
-                resume.map(|p| p.display().to_string()).unwrap_or_default()
-            ),
-        }),
-        Err(e) => Err(e.into()),
-    }
+    Ok(isdlab::app::take_out(dir, resume)?)
 }
 
 /// Opens `cpu`, `gpu` or `auto` (see `isdlab::engine::open`) for batches of
@@ -88,15 +70,6 @@ pub fn open(
         },
         other => Failure::from(other),
     })
-}
-
-/// The backend as run.json's context records it: `{"backend": "cpu"}` or
-/// `{"backend": "gpu", "adapter": …}`.
-pub fn backend_context(backend: &Backend) -> serde_json::Value {
-    match backend.adapter() {
-        None => serde_json::json!({"backend": "cpu"}),
-        Some(a) => serde_json::json!({"backend": "gpu", "adapter": a}),
-    }
 }
 
 /// Shows progress bars on stderr (only when it is a terminal).

@@ -2,7 +2,7 @@
 //! full, and its design file.
 
 use super::out::{out, outln};
-use isdlab::report::design::{front_listing, ResultDir};
+use isdlab::report::design::{front_json, front_listing, ResultDir};
 
 use super::args::DesignArgs;
 use super::failure::Failure;
@@ -22,12 +22,7 @@ pub fn design(args: DesignArgs) -> Result<(), Failure> {
         }
         let (front, knee) = dir.front().map_err(Failure::input)?;
         if args.json {
-            let v = serde_json::json!({
-                "directory": args.dir.display().to_string(),
-                "kind": dir.kind.name(),
-                "knee": knee.map(|k| front[k].id.clone()),
-                "designs": front.iter().map(|d| d.to_json()).collect::<Vec<_>>(),
-            });
+            let v = front_json(&args.dir, dir.kind, &front, knee);
             outln!("{v}")?;
         } else {
             out!("{}", front_listing(&front, knee))?;

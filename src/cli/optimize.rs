@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use isdlab::app::optimize::{OptimizeRunOptions, SuspensionRequest};
+use isdlab::app::optimize::{OptimizeProblem, OptimizeRunOptions, SuspensionRequest};
 use isdlab::model::network::resolve;
 
 use super::args::*;
@@ -23,24 +23,24 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             "--shard and --no-support apply to a network search (--networks)",
         ));
     }
-    let suspension = match (&args.problem, &args.topology) {
-        _ if args.networks.is_some() => true,
-        (Some(_), Some(_)) => return Err(Failure::input("give either --problem or --topology, not both")),
-        (None, None) => return Err(Failure::input("give --problem (zdt1, zdt2, zdt3, dtlz2, bnh, tnk, osy) or --topology (the suspension problem)")),
-        (None, Some(_)) => true,
-        (Some(_), None) => false,
-    };
-    let settings = Settings {
-        pop_size: args.pop.unwrap_or(if suspension { 200 } else { 100 }),
-        generations: args.gens.unwrap_or(if suspension { 100 } else { 250 }),
-        seed: args.seed,
-        sbx_eta: args.sbx_eta,
-        sbx_prob: args.sbx_prob,
-        pm_eta: args.pm_eta,
-        pm_prob_var: args.pm_prob_var,
-        ..Settings::default()
-    };
-    settings.validate()?;
+    let problem = OptimizeProblem::of(
+        args.problem.as_deref(),
+        args.topology.as_deref(),
+        args.networks.as_deref(),
+    )?;
+    let suspension = problem.is_suspension();
+    let settings = problem.settings(
+        args.pop,
+        args.gens,
+        Settings {
+            seed: args.seed,
+            sbx_eta: args.sbx_eta,
+            sbx_prob: args.sbx_prob,
+            pm_eta: args.pm_eta,
+            pm_prob_var: args.pm_prob_var,
+            ..Settings::default()
+        },
+    )?;
     if args.networks.is_some() {
         return super::networks::search(args, settings);
     }
@@ -61,18 +61,10 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         Some(name) => (optimize_benchmark(name, &args, settings)?, Vec::new()),
         None => optimize_suspension(&args, settings)?,
     };
-    let last = state.history.last();
+    let wall = start.elapsed().as_secs_f64();
     outln!(
-        "isdlab optimize: {} pop {} gens {} seed {}: {} evaluations, {} feasible, hypervolume {}, {:.2} s; wrote {}",
-        state.problem,
-        state.settings.pop_size,
-        state.generation,
-        state.settings.seed,
-        state.evaluations,
-        last.map(|h| h.feasible).unwrap_or(0),
-        last.and_then(|h| h.hypervolume).map(|v| format!("{v:.6e}")).unwrap_or_else(|| "-".into()),
-        start.elapsed().as_secs_f64(),
-        args.out.display()
+        "{}",
+        isdlab::report::optimize::run_line(&state, wall, &args.out)
     )?;
     for line in lines {
         outln!("{line}")?;
@@ -121,7 +113,6 @@ fn optimize_suspension(
         topology,
         settings,
         confirm: !args.no_confirm,
-        backend_context: backend_context(&opened),
     };
     let (opts, _lock) = run_options(args)?;
     let done = isdlab::app::optimize::suspension(req, &mut opened, opts)?;

@@ -5,42 +5,27 @@
 use super::out::out;
 use std::time::Instant;
 
-use isdlab::studies::liu2023::{self, Candidate, Liu2023Spec};
+use isdlab::app::reproduce::{run, ReproduceRequest};
 
 use super::args::{ReproduceArgs, Study};
 use super::backend::{cpu_progress, take_out};
 use super::failure::Failure;
 
 /// Road seeds a comparison may take.
-const SEEDS: (usize, usize) = (2, 1000);
-
 pub fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
     let Study::Liu2023 = args.study;
-    if !(SEEDS.0..=SEEDS.1).contains(&args.seeds) {
-        return Err(Failure::input(format!(
-            "--seeds {} is out of range: allowed {} to {} (a confidence interval needs two roads)",
-            args.seeds, SEEDS.0, SEEDS.1
-        )));
-    }
-    let mut spec = Liu2023Spec {
-        seeds: args.seeds,
-        first_seed: args.first_seed,
-        ..Liu2023Spec::paper()?
-    };
-    if !args.network.is_empty() {
-        spec.candidates = args
-            .network
-            .iter()
-            .map(|n| Candidate::parse(n, "--network"))
-            .collect::<Result<_, _>>()?;
-    }
     let start = Instant::now();
     let progress = if args.quiet {
         None
     } else {
         cpu_progress("reproduce liu2023")
     };
-    let results = liu2023::run(&spec, progress)?;
+    let (spec, results) = run(ReproduceRequest {
+        seeds: args.seeds,
+        first_seed: args.first_seed,
+        networks: args.network.clone(),
+        progress,
+    })?;
     let wall = start.elapsed().as_secs_f64();
     if let Some(dir) = &args.out {
         let _lock = take_out(dir, None)?;

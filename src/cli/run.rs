@@ -1,16 +1,11 @@
 //! The run flags ([`RunArgs`]) as the library takes them: config
 //! overrides, the configuration and the Monte Carlo set.
 
-use isdlab::config::{Config, Overrides};
+use isdlab::config::{parse_assignments, Config, Overrides};
 use isdlab::studies::montecarlo::{MonteCarlo, MonteCarloFlags};
 
 use super::args::RunArgs;
 use super::failure::Failure;
-
-/// Parses "a=1,b=2" into (name, value) pairs ([`isdlab::config::parse_assignments`]).
-pub fn parse_assignments(text: &str, flag: &str) -> Result<Vec<(String, f64)>, Failure> {
-    Ok(isdlab::config::parse_assignments(text, flag)?)
-}
 
 impl RunArgs {
     /// The config overrides of these flags, with element values

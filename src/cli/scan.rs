@@ -16,23 +16,13 @@ use isdlab::app::slurm::{absolute, SlurmError, SlurmRequest, TaskCommand};
 pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
     let config = args.run.load_config(args.params.as_deref())?;
     config.validate()?;
-    let points = match (&args.inertance, &args.grid, &args.points) {
-        (Some(i), None, None) => PointsSource::Inertance(i.clone()),
-        (None, Some(g), None) => PointsSource::Grid(g.clone()),
-        (None, None, Some(p)) => PointsSource::List(p.clone()),
-        (None, None, None) => {
-            return Err(Failure::input(
-                "give one of --inertance START:END:COUNT, --grid NAME=START:END:COUNT,... or --points FILE.csv",
-            ))
-        }
-        _ => {
-            return Err(Failure::input(
-                "give only one of --inertance, --grid and --points",
-            ))
-        }
-    };
+    let points = PointsSource::of(
+        args.inertance.as_deref(),
+        args.grid.as_deref(),
+        args.points.as_deref(),
+    )?;
     let params = match &args.params {
-        Some(p) => super::run::parse_assignments(p, "--params")?,
+        Some(p) => isdlab::config::parse_assignments(p, "--params")?,
         None => Vec::new(),
     };
     let shard = match &args.shard {
@@ -50,22 +40,7 @@ pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
 }
 
 pub fn scan(args: ScanArgs) -> Result<(), Failure> {
-    if let Some(t) = args.threads {
-        let cores = isdlab::engine::open::available_cpus();
-        if t == 0 || t > 4 * cores {
-            return Err(Failure::input(format!(
-                "--threads {t} is out of range: allowed 1 to {}",
-                4 * cores
-            )));
-        }
-    }
-    if let Some(b) = args.batch {
-        if b == 0 || b > 4_194_304 {
-            return Err(Failure::input(format!(
-                "--batch {b} is out of range: allowed 1 to 4194304"
-            )));
-        }
-    }
+    isdlab::app::scan::check_run_flags(args.threads, args.batch)?;
     let spec = scan_spec(&args)?;
     let progress = [
         isdlab::studies::scan::PROGRESS,
@@ -78,7 +53,6 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
     let _lock = take_out(&args.out, args.resume.then_some(progress.as_path()))?;
     let mut backend = open(args.run.backend(), args.threads, 16_384)?;
     let backend_name = backend.name();
-    let (start, end) = spec.range();
     let bar = if args.quiet { None } else { new_bar("scan") };
     if let Some(b) = &bar {
         if let Ok(style) = indicatif::ProgressStyle::with_template(
@@ -117,18 +91,10 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
         return Ok(());
     };
     let wall = started.elapsed().as_secs_f64();
-    let points = end - start;
-    let shard = if spec.shard == Shard::WHOLE {
-        String::new()
-    } else {
-        format!(" (shard {}/{})", spec.shard.index, spec.shard.count)
-    };
     out!("{}", isdlab::report::scan::summary_table(&record))?;
     outln!(
-        "isdlab scan: {points} points{shard} × {} realisation(s) on {backend_name} in {wall:.2} s ({:.1} points/s); wrote {}",
-        spec.mc.roads,
-        points as f64 / wall.max(1e-9),
-        args.out.display()
+        "{}",
+        isdlab::report::scan::run_line(&spec, backend_name, wall, &args.out)
     )?;
     Ok(())
 }
@@ -187,34 +153,16 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         takes_threads: false,
     };
     req.check().map_err(input)?;
-    if let Some(w) = args.write.as_ref().filter(|w| w.is_dir()) {
-        return Err(Failure::input(format!(
-            "--write {} is a directory; give the script's file name",
-            w.display()
-        )));
-    }
     let (backend, takes_threads) = probe_task_args(&args, command == TaskCommand::Search)?;
     req.backend = resolve_backend(backend)?.to_string();
     req.takes_threads = takes_threads;
-    // Slurm opens each task's --output file before the task runs: the
-    // directory must exist.
-    std::fs::create_dir_all(&req.out).map_err(|e| Failure {
-        code: 1,
-        message: format!("{}: {e}", req.out.display()),
-    })?;
-    let script = req.script();
+    let script = req.write(args.write.as_deref())?;
     match &args.write {
-        Some(path) => {
-            isdlab::files::write_atomic(path, script.as_bytes()).map_err(|e| Failure {
-                code: 1,
-                message: format!("{}: {e}", path.display()),
-            })?;
-            outln!(
-                "isdlab slurm-script: wrote {} ({} tasks)",
-                path.display(),
-                args.shards
-            )?;
-        }
+        Some(path) => outln!(
+            "isdlab slurm-script: wrote {} ({} tasks)",
+            path.display(),
+            args.shards
+        )?,
         None => out!("{script}")?,
     }
     Ok(())

@@ -32,3 +32,18 @@ pub enum EngineError {
     #[error("backend {backend} is not available: {reason}")]
     BackendUnavailable { backend: String, reason: String },
 }
+
+impl EngineError {
+    /// True for bad input (a value, a network, a road), false for a
+    /// failure of the backend or the machine.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            EngineError::Config(_)
+            | EngineError::Network { .. }
+            | EngineError::NetworkNotFinite { .. }
+            | EngineError::NetworkOrder { .. }
+            | EngineError::Road(_) => true,
+            EngineError::Gpu(_) | EngineError::BackendUnavailable { .. } => false,
+        }
+    }
+}

@@ -208,6 +208,15 @@ impl Backend {
     }
 
     /// The GPU adapter, on the gpu backend.
+    /// The backend as a result's run.json records it: `{"backend":
+    /// "cpu"}` or `{"backend": "gpu", "adapter": …}`.
+    pub fn context(&self) -> serde_json::Value {
+        match self.adapter() {
+            None => serde_json::json!({"backend": "cpu"}),
+            Some(a) => serde_json::json!({"backend": "gpu", "adapter": a}),
+        }
+    }
+
     pub fn adapter(&self) -> Option<&AdapterSummary> {
         match self {
             Backend::Cpu(_) => None,

@@ -68,6 +68,96 @@ pub struct Verification {
 }
 
 impl Verification {
+    /// The lines of `isdlab check`: what settling did, a line per file,
+    /// the partial files, and the count.
+    pub fn text_lines(&self) -> Vec<String> {
+        let mut lines = Vec::new();
+        if let Some(s) = &self.settled {
+            lines.push(format!("{}: {}", self.dir.display(), settled_text(s)));
+        }
+        let width = self.files.iter().map(|f| f.name.len()).max().unwrap_or(4);
+        for f in &self.files {
+            let detail = match &f.status {
+                FileStatus::Ok => format!(
+                    "sha256 {}, {} bytes",
+                    f.found.as_deref().unwrap_or(""),
+                    f.bytes.unwrap_or(0)
+                ),
+                FileStatus::Missing => "not there".into(),
+                FileStatus::Changed => format!(
+                    "sha256 {}, recorded {}",
+                    f.found.as_deref().unwrap_or(""),
+                    f.recorded.as_deref().unwrap_or("")
+                ),
+                FileStatus::NotAFile(kind) => format!("is {kind}"),
+                FileStatus::Unrecorded => {
+                    "listed without a SHA-256 by an earlier isdlab: run it again to record one"
+                        .into()
+                }
+                FileStatus::Unreadable(e) => e.clone(),
+            };
+            lines.push(format!(
+                "{:<10} {:<width$}  {detail}",
+                f.status.word(),
+                f.name
+            ));
+        }
+        for p in &self.in_progress {
+            lines.push(format!(
+                "{:<10} {:<width$}  a run in progress or interrupted (not part of the set; --resume continues it)",
+                "partial", p
+            ));
+        }
+        lines.push(format!(
+            "{}: {} of {} files verified{}",
+            self.dir.display(),
+            self.count(|s| *s == FileStatus::Ok),
+            self.files.len(),
+            if self.whole() {
+                ": the set is whole"
+            } else {
+                ""
+            }
+        ));
+        lines
+    }
+
+    /// What `isdlab check --json` prints.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "directory": self.dir.display().to_string(),
+            "whole": self.whole(),
+            "settled": self.settled.as_ref().map(|s| match s {
+                Settled::RolledForward => "rolled-forward",
+                Settled::RolledBack(_) => "rolled-back",
+            }),
+            "files": self.files.iter().map(|f| serde_json::json!({
+                "name": f.name,
+                "status": f.status.word(),
+                "sha256": f.found,
+                "recorded_sha256": f.recorded,
+                "bytes": f.bytes,
+            })).collect::<Vec<_>>(),
+            "in_progress": self.in_progress,
+        })
+    }
+
+    /// Why the set is not whole, in a line; None when it is.
+    pub fn failure(&self) -> Option<String> {
+        (!self.whole()).then(|| {
+            format!(
+                "{}: {} of {} files do not verify",
+                self.dir.display(),
+                self.count(|s| *s != FileStatus::Ok),
+                self.files.len()
+            )
+        })
+    }
+
+    fn count(&self, pick: impl Fn(&FileStatus) -> bool) -> usize {
+        self.files.iter().filter(|f| pick(&f.status)).count()
+    }
+
     /// Every file of the set present with its recorded SHA-256.
     pub fn whole(&self) -> bool {
         self.files.iter().all(|f| f.status == FileStatus::Ok)
@@ -184,4 +274,16 @@ fn check_file(dir: &Path, name: &str, recorded: Option<&str>) -> FileCheck {
         }
     }
     check
+}
+
+/// What settling a directory did, as `isdlab check` says it.
+fn settled_text(s: &Settled) -> String {
+    match s {
+        Settled::RolledForward => {
+            "finished the write a crash had interrupted: the new set is in place".into()
+        }
+        Settled::RolledBack(why) => format!(
+            "rolled back the write a crash had interrupted, which could not be finished ({why}): the earlier set is in place"
+        ),
+    }
 }

@@ -658,6 +658,22 @@ impl Row<'_> {
     }
 }
 
+/// The listing of a front as `isdlab design DIR --json` prints it: the
+/// directory `dir` (of `kind`), its knee's id and every design.
+pub fn front_json(
+    dir: &Path,
+    kind: Kind,
+    designs: &[Design],
+    knee: Option<usize>,
+) -> serde_json::Value {
+    serde_json::json!({
+        "directory": dir.display().to_string(),
+        "kind": kind.name(),
+        "knee": knee.map(|k| designs[k].id.clone()),
+        "designs": designs.iter().map(|d| d.to_json()).collect::<Vec<_>>(),
+    })
+}
+
 /// The listing of a front: one line per design, the knee marked.
 pub fn front_listing(designs: &[Design], knee: Option<usize>) -> String {
     let confirmed = designs.iter().any(|d| d.reference.is_some());

@@ -679,6 +679,62 @@ impl Combined<'_> {
     }
 }
 
+/// What `isdlab optimize --networks` (and the merge of a search) prints:
+/// the ten best-ranked networks with their knees, the knee and
+/// confirmation lines ([`summary_lines`]) and the count, `wall` s and the
+/// directory `out` it wrote.
+pub fn search_summary(
+    outcome: &SearchOutcome,
+    out: &Path,
+    wall: f64,
+    shard: &crate::studies::scan::Shard,
+    confirm_wall: Option<f64>,
+) -> Result<Vec<String>, OptError> {
+    let front = combined_front(&outcome.states);
+    let designs = island_designs(&outcome.networks, &outcome.record)?;
+    let ranked = summaries(&outcome.states, &front, &designs, &outcome.confirmations);
+    let mut lines = vec![
+        "rank  hypervolume   front  knee BA %  RA %    PA %    preset   expression".to_string(),
+    ];
+    let pct = |v: Option<f64>| v.map(|c| format!("{c:+.2}")).unwrap_or_else(|| "-".into());
+    for (k, r) in ranked.iter().take(10).enumerate() {
+        let net = &outcome.networks[r.index];
+        let knee: Vec<String> = match &r.knee {
+            Some(kn) => kn.change_pct.iter().map(|c| pct(*c)).collect(),
+            None => vec!["-".into(); 3],
+        };
+        lines.push(format!(
+            "{:>4}  {:>11}  {:>6}  {:>9} {:>7} {:>7}  {:<7}  {}",
+            k + 1,
+            r.hypervolume
+                .map(|v| format!("{v:.4e}"))
+                .unwrap_or_else(|| "-".into()),
+            r.front_points,
+            knee[0],
+            knee[1],
+            knee[2],
+            net.preset.as_deref().unwrap_or("-"),
+            net.expression
+        ));
+    }
+    lines.extend(summary_lines(outcome, confirm_wall)?);
+    let evaluations: usize = outcome.states.iter().map(|s| s.evaluations).sum();
+    lines.push(format!(
+        "isdlab optimize --networks: {} networks{}, {} evaluations, combined front {} points, {:.2} s; wrote {}",
+        outcome.networks.len(),
+        if shard.count > 1 {
+            format!(" (shard {}/{})", shard.index, shard.count)
+        } else {
+            String::new()
+        },
+        evaluations,
+        front.len(),
+        wall,
+        out.display()
+    ));
+    Ok(lines)
+}
+
 /// What a search's summary prints of its knee and its confirmation (with
 /// the confirmation's wall time where it ran): one line each.
 pub fn summary_lines(

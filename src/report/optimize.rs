@@ -380,6 +380,26 @@ pub fn confirmation_json(c: &Confirmation) -> serde_json::Value {
     })
 }
 
+/// The line an optimisation ends with: its problem and settings, the
+/// evaluations, the last generation's feasible count and hypervolume, the
+/// wall time `wall` s and the directory `out` it wrote.
+pub fn run_line(state: &crate::opt::nsga2::RunState, wall: f64, out: &std::path::Path) -> String {
+    let last = state.history.last();
+    format!(
+        "isdlab optimize: {} pop {} gens {} seed {}: {} evaluations, {} feasible, hypervolume {}, {wall:.2} s; wrote {}",
+        state.problem,
+        state.settings.pop_size,
+        state.generation,
+        state.settings.seed,
+        state.evaluations,
+        last.map(|h| h.feasible).unwrap_or(0),
+        last.and_then(|h| h.hypervolume)
+            .map(|v| format!("{v:.6e}"))
+            .unwrap_or_else(|| "-".into()),
+        out.display()
+    )
+}
+
 /// What `optimize` prints of a suspension front: the knee and the best
 /// point of each objective, each with its design, its objectives and their
 /// changes against passive and its values, then the reference's verdict on

@@ -23,7 +23,7 @@ use crate::engine::metrics::{lower_is_better, metric_label, METRIC_LABELS, METRI
 use crate::files::FileSet;
 use crate::model::suspension::suspension_param;
 use crate::report::plots::{heat_map, panels_plot, Panel, Series, YAxis};
-use crate::studies::scan::{Axis, ScanError, ScanRecord, SCAN_CSV, SCAN_JSON};
+use crate::studies::scan::{Axis, ScanError, ScanRecord, ScanSpec, Shard, SCAN_CSV, SCAN_JSON};
 
 /// Splits one CSV line into fields (double-quoted fields may hold commas).
 pub fn split_csv(line: &str) -> Vec<String> {
@@ -570,6 +570,25 @@ fn improvement(xs: &[f64], value: impl Fn(usize) -> f64, reference: f64) -> Valu
         "improving_points": better,
         "points": xs.len(),
     })
+}
+
+/// The line a finished scan ends with: its points (and shard), the
+/// realisations, the backend, the wall time `wall` s and its speed, and
+/// the directory `out` it wrote.
+pub fn run_line(spec: &ScanSpec, backend: &str, wall: f64, out: &Path) -> String {
+    let (start, end) = spec.range();
+    let points = end - start;
+    let shard = if spec.shard == Shard::WHOLE {
+        String::new()
+    } else {
+        format!(" (shard {}/{})", spec.shard.index, spec.shard.count)
+    };
+    format!(
+        "isdlab scan: {points} points{shard} × {} realisation(s) on {backend} in {wall:.2} s ({:.1} points/s); wrote {}",
+        spec.mc.roads,
+        points as f64 / wall.max(1e-9),
+        out.display()
+    )
 }
 
 /// A readable table of a sweep's summary (BA, RA, PA, SWS, DTL): per

@@ -96,14 +96,7 @@ impl ScanError {
             | ScanError::Merge(_)
             | ScanError::NotAFile { .. }
             | ScanError::Point { .. } => true,
-            ScanError::Engine(e) => matches!(
-                e,
-                EngineError::Config(_)
-                    | EngineError::Network { .. }
-                    | EngineError::NetworkNotFinite { .. }
-                    | EngineError::NetworkOrder { .. }
-                    | EngineError::Road(_)
-            ),
+            ScanError::Engine(e) => e.is_bad_input(),
             ScanError::Io { .. } | ScanError::Interrupted { .. } => false,
         }
     }
