@@ -9,8 +9,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-pub use crate::model::suspension::{
-    SuspensionParams, DEFAULT_INERTANCE, ELEMENT_VALUE_MAX, SUSPENSION_PARAM_NAMES,
+pub(crate) use crate::model::suspension::{
+    SuspensionParams, ELEMENT_VALUE_MAX, SUSPENSION_PARAM_NAMES,
 };
 pub use crate::validate::{check_positive, check_range, ConfigError};
 
@@ -21,7 +21,7 @@ use crate::model::vehicle::VehicleParams;
 
 /// The table of a design file that holds the design itself; the rest of
 /// the file is the configuration it was found under.
-pub const DESIGN_TABLE: &str = "design";
+pub(crate) const DESIGN_TABLE: &str = "design";
 
 /// A configuration built into isdlab, which `--config NAME` takes from any
 /// directory and `isdlab config --show NAME` prints.
@@ -35,14 +35,14 @@ pub struct BuiltinConfig {
 }
 
 /// Every built-in configuration.
-pub const BUILTIN_CONFIGS: [BuiltinConfig; 1] = [BuiltinConfig {
+pub(crate) const BUILTIN_CONFIGS: [BuiltinConfig; 1] = [BuiltinConfig {
     name: "liu2023",
     about: "the set-up of Liu et al. (2023), every line commented with its source",
     toml: include_str!("../configs/liu2023.toml"),
 }];
 
 /// The built-in configuration of a name, if any.
-pub fn builtin_config(name: &str) -> Option<&'static BuiltinConfig> {
+pub(crate) fn builtin_config(name: &str) -> Option<&'static BuiltinConfig> {
     BUILTIN_CONFIGS.iter().find(|b| b.name == name)
 }
 
@@ -129,7 +129,7 @@ impl MetricsSpec {
     /// Index of the first sample in the window: the first step k with
     /// k·dt ≥ start_s (within 1e-9 of a step, so 0.5 s at dt = 1 ms is
     /// step 500 exactly).
-    pub fn first_sample(&self, dt: f64) -> usize {
+    pub(crate) fn first_sample(&self, dt: f64) -> usize {
         let k = self.start_s / dt;
         let r = k.round();
         if (k - r).abs() <= 1e-9 * r.max(1.0) {
@@ -156,7 +156,7 @@ pub struct InitialState {
 }
 
 impl InitialState {
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), ConfigError> {
         check_range("initial.heave_m", self.heave_m, -0.5, 0.5)?;
         check_range("initial.pitch_rad", self.pitch_rad, -0.3, 0.3)?;
         check_range("initial.roll_rad", self.roll_rad, -0.3, 0.3)?;
@@ -169,7 +169,7 @@ impl InitialState {
 
 /// Command-line overrides of a config: each given value replaces the
 /// file's (or the default's). One type for every command, applied by
-/// [`Overrides::apply`]; errors name the flag.
+/// `Overrides::apply`; errors name the flag.
 #[derive(Clone, Debug, Default)]
 pub struct Overrides {
     /// `--maneuver`.
@@ -200,7 +200,7 @@ pub struct Overrides {
 
 impl Overrides {
     /// Applies every given value to `cfg` (validated later, with the rest).
-    pub fn apply(&self, cfg: &mut Config) -> Result<(), ConfigError> {
+    pub(crate) fn apply(&self, cfg: &mut Config) -> Result<(), ConfigError> {
         if let Some(m) = self.maneuver {
             cfg.maneuver.kind = m;
         }
@@ -245,7 +245,7 @@ impl Config {
     /// The settings that differ from the defaults, as (dotted key, value)
     /// in key order (the topology and suspension values left out: a run
     /// names those itself).
-    pub fn differences_from_default(&self) -> Vec<(String, String)> {
+    pub(crate) fn differences_from_default(&self) -> Vec<(String, String)> {
         fn flatten(
             prefix: &str,
             v: &serde_json::Value,
@@ -295,7 +295,7 @@ impl Config {
     }
 
     /// The config of a run: the TOML file or built-in configuration if one
-    /// is given ([`Config::from_source`]; fields left out keep their
+    /// is given (`Config::from_source`; fields left out keep their
     /// defaults), else the defaults, with `overrides` applied. Not yet
     /// validated.
     pub fn load(path: Option<&Path>, overrides: &Overrides) -> Result<Config, ConfigError> {
@@ -311,7 +311,7 @@ impl Config {
     /// the built-in configuration of that name ([`BUILTIN_CONFIGS`]), so
     /// `--config liu2023` works from any directory. A path that is neither
     /// is an error naming the built-in names (and the one it looks like).
-    pub fn from_source(source: &Path) -> Result<Config, ConfigError> {
+    pub(crate) fn from_source(source: &Path) -> Result<Config, ConfigError> {
         match ConfigSource::of(source) {
             ConfigSource::Builtin(b) => Config::from_toml_str(b.toml).map_err(|e| match e {
                 ConfigError::Parse { message, .. } => ConfigError::Parse {

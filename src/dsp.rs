@@ -305,7 +305,7 @@ fn detrend_into(src: &[f64], dst: &mut [f64]) {
 
 /// Median of a sample (the mean of the middle two for an even count; 0 for
 /// none). NaN sorts last.
-pub fn median(values: &[f64]) -> f64 {
+pub(crate) fn median(values: &[f64]) -> f64 {
     if values.is_empty() {
         return 0.0;
     }

@@ -2,7 +2,7 @@
 //! island seeds (stable across releases and machines).
 
 /// FNV-1a, 64 bits, of a text.
-pub fn fnv1a(text: &str) -> u64 {
+pub(crate) fn fnv1a(text: &str) -> u64 {
     let mut h = Fnv1a::new();
     h.update(text.as_bytes());
     h.value()
@@ -11,7 +11,7 @@ pub fn fnv1a(text: &str) -> u64 {
 /// FNV-1a, 64 bits, fed in pieces: the hash of their concatenation. Its
 /// state is its value, so a hash can be stored and continued later.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Fnv1a(u64);
+pub(crate) struct Fnv1a(u64);
 
 impl Default for Fnv1a {
     fn default() -> Fnv1a {
@@ -20,28 +20,29 @@ impl Default for Fnv1a {
 }
 
 impl Fnv1a {
-    pub const fn new() -> Fnv1a {
+    pub(crate) const fn new() -> Fnv1a {
         Fnv1a(0xcbf2_9ce4_8422_2325)
     }
 
     /// Continues a hash from its stored value.
-    pub const fn from_value(v: u64) -> Fnv1a {
+    #[cfg(test)]
+    pub(crate) const fn from_value(v: u64) -> Fnv1a {
         Fnv1a(v)
     }
 
-    pub fn update(&mut self, bytes: &[u8]) {
+    pub(crate) fn update(&mut self, bytes: &[u8]) {
         for &b in bytes {
             self.0 ^= u64::from(b);
             self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
         }
     }
 
-    pub fn value(&self) -> u64 {
+    pub(crate) fn value(&self) -> u64 {
         self.0
     }
 
     /// 16 hex digits.
-    pub fn hex(&self) -> String {
+    pub(crate) fn hex(&self) -> String {
         format!("{:016x}", self.0)
     }
 }

@@ -3,7 +3,7 @@
 use serde_json::{json, Value};
 
 /// A JSON number, or null where the value is not finite (JSON has no NaN).
-pub fn json_number(v: f64) -> Value {
+pub(crate) fn json_number(v: f64) -> Value {
     if v.is_finite() {
         json!(v)
     } else {

@@ -49,7 +49,7 @@ pub fn check_positive(field: &str, value: f64, hi: f64) -> Result<(), ConfigErro
 /// At most `max` characters of `text` around character `position`
 /// (`…` where cut, and the whole length named); `text` itself where it is
 /// short enough.
-pub fn around(text: &str, position: usize, max: usize) -> String {
+pub(crate) fn around(text: &str, position: usize, max: usize) -> String {
     let n = text.chars().count();
     if n <= max {
         return text.to_string();
@@ -75,7 +75,12 @@ pub fn excerpt(text: &str, max: usize) -> String {
 }
 
 /// Checks every count within `lo..=hi`; the message names `flag`.
-pub fn check_counts(counts: &[usize], flag: &str, lo: usize, hi: usize) -> Result<(), String> {
+pub(crate) fn check_counts(
+    counts: &[usize],
+    flag: &str,
+    lo: usize,
+    hi: usize,
+) -> Result<(), String> {
     match counts.iter().find(|&&n| n < lo || n > hi) {
         Some(n) => Err(format!("{flag}: {n} is out of range: allowed {lo} to {hi}")),
         None => Ok(()),

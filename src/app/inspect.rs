@@ -177,7 +177,7 @@ pub fn networks(elements: &str, support: bool, max: usize) -> Result<Listing, Ap
 
 /// A network's parameter names, as `--params` and the optimisation name
 /// them.
-pub fn parameters_of(e: &Enumerated) -> Vec<String> {
+pub(crate) fn parameters_of(e: &Enumerated) -> Vec<String> {
     network_params(&e.network)
         .iter()
         .map(|p| p.name.to_string())

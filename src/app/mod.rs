@@ -14,7 +14,7 @@
 //! * [`slurm`]: a Slurm job-array script over the shards of a scan or a
 //!   network search.
 //! * [`reproduce`]: the seed study's tables on many roads.
-//! * [`bench`]: lane-steps per second of a backend, in one report.
+//! * [`mod@bench`]: lane-steps per second of a backend, in one report.
 //! * [`crosscheck`]: the GPU's f32 kernel against the f64 reference.
 //! * [`inspect`]: the configuration, one network, or every network of a
 //!   budget, as text, JSON or CSV, without running anything.
@@ -115,7 +115,7 @@ impl AppError {
 
 /// Checks a CPU thread count (`--threads`): 1 to 4 × the cores
 /// available.
-pub fn check_threads(threads: Option<usize>) -> Result<(), AppError> {
+pub(crate) fn check_threads(threads: Option<usize>) -> Result<(), AppError> {
     let cores = crate::engine::open::available_cpus();
     match threads {
         Some(t) if t == 0 || t > 4 * cores => Err(AppError::Input(format!(

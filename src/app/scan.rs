@@ -17,7 +17,7 @@ use crate::studies::scan::{
 
 /// The topologies of `--topology` (comma separated), each once; passive
 /// and L1–L8 where None.
-pub fn topologies(list: Option<&str>) -> Result<Vec<Arc<Topology>>, AppError> {
+pub(crate) fn topologies(list: Option<&str>) -> Result<Vec<Arc<Topology>>, AppError> {
     let input = AppError::Input;
     let names: Vec<String> = match list {
         Some(l) => l

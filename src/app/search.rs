@@ -25,7 +25,7 @@ use crate::studies::scan::Shard;
 
 /// An enumeration error, named by the flag the user typed (`--elements`
 /// or `--networks`) and its text.
-pub fn enumerate_error(flag: &str, text: &str, e: EnumerateError) -> AppError {
+pub(crate) fn enumerate_error(flag: &str, text: &str, e: EnumerateError) -> AppError {
     AppError::Input(match e {
         EnumerateError::TooMany { count, bound, .. } if flag == "--elements" => {
             if bound < MAX_LISTING {
@@ -44,7 +44,7 @@ pub fn enumerate_error(flag: &str, text: &str, e: EnumerateError) -> AppError {
 /// The networks of `--networks`: a budget (`b=1,k=2,c=2`, `support`: with
 /// the supporting spring K) or a list of presets and expressions, in a
 /// stable order, with the preset each equals.
-pub fn search_networks(
+pub(crate) fn search_networks(
     text: &str,
     support: bool,
 ) -> Result<Vec<(Topology, Option<&'static str>)>, AppError> {
@@ -203,7 +203,6 @@ pub fn run(
     let run = SearchRun {
         out: opts.out.clone(),
         resume: opts.resume,
-        context: context.clone(),
         progress: opts.progress,
         stop: opts.stop,
     };

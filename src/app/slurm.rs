@@ -26,7 +26,7 @@ impl TaskCommand {
     }
 
     /// The isdlab command the tasks run.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             TaskCommand::Scan => "scan",
             TaskCommand::Search => "optimize",
@@ -59,6 +59,18 @@ pub struct SlurmRequest {
     /// Whether a cpu task may pass `--threads $SLURM_CPUS_PER_TASK` (a
     /// scan that does not set it).
     pub takes_threads: bool,
+}
+
+/// Checks where a script goes (`--write`): a file's name, not a
+/// directory.
+pub fn check_destination(to: Option<&Path>) -> Result<(), super::AppError> {
+    match to.filter(|w| w.is_dir()) {
+        Some(w) => Err(super::AppError::Input(format!(
+            "--write {} is a directory; give the script's file name",
+            w.display()
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// A request that cannot make a script: the flag, its value and what is
@@ -120,12 +132,7 @@ impl SlurmRequest {
     /// returns the script.
     pub fn write(&self, to: Option<&Path>) -> Result<String, super::AppError> {
         use super::AppError;
-        if let Some(w) = to.filter(|w| w.is_dir()) {
-            return Err(AppError::Input(format!(
-                "--write {} is a directory; give the script's file name",
-                w.display()
-            )));
-        }
+        check_destination(to)?;
         std::fs::create_dir_all(&self.out)
             .map_err(|e| AppError::Failed(format!("{}: {e}", self.out.display())))?;
         let script = self.script();
@@ -137,7 +144,7 @@ impl SlurmRequest {
     }
 
     /// The script.
-    pub fn script(&self) -> String {
+    pub(crate) fn script(&self) -> String {
         let mut s = self.header();
         s.push_str(&self.task_lines());
         s
@@ -231,7 +238,7 @@ impl SlurmRequest {
 
 /// The tasks' own arguments: printable, and without the flags the script
 /// sets itself.
-pub fn check_task_args(args: &[String]) -> Result<(), SlurmError> {
+pub(crate) fn check_task_args(args: &[String]) -> Result<(), SlurmError> {
     for a in args {
         plain("the scan's arguments:", a)?;
     }
@@ -292,7 +299,7 @@ fn path(flag: &str, p: &Path) -> Result<(), SlurmError> {
 }
 
 /// Whether `t` is one of Slurm's time-limit forms.
-pub fn slurm_time(t: &str) -> bool {
+pub(crate) fn slurm_time(t: &str) -> bool {
     if matches!(t, "UNLIMITED" | "INFINITE" | "unlimited" | "infinite") {
         return true;
     }

@@ -153,6 +153,7 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
         takes_threads: false,
     };
     req.check().map_err(input)?;
+    isdlab::app::slurm::check_destination(args.write.as_deref())?;
     let (backend, takes_threads) = probe_task_args(&args, command == TaskCommand::Search)?;
     req.backend = resolve_backend(backend)?.to_string();
     req.takes_threads = takes_threads;

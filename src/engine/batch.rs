@@ -48,16 +48,16 @@ pub fn step_count(cfg: &Config) -> usize {
 /// Limits beyond which a lane counts as diverged (the vehicle has rolled
 /// over or the integration has blown up); the GPU kernel uses the same
 /// (emitted into its prelude).
-pub mod divergence {
+pub(crate) mod divergence {
     /// |φ|, |θ| above this, rad.
-    pub const ANGLE_RAD: f64 = 1.0;
+    pub(crate) const ANGLE_RAD: f64 = 1.0;
     /// |z_s|, |z_u| above this, m.
-    pub const HEIGHT_M: f64 = 2.0;
+    pub(crate) const HEIGHT_M: f64 = 2.0;
     /// |u|, |v| above this, m/s.
-    pub const SPEED_MPS: f64 = 200.0;
+    pub(crate) const SPEED_MPS: f64 = 200.0;
 }
 
-/// True when the state is outside the [`divergence`] limits or any state is
+/// True when the state is outside the `divergence` limits or any state is
 /// not finite.
 pub fn is_diverged(x: &State) -> bool {
     use divergence::*;
@@ -89,18 +89,18 @@ pub fn make_road(cfg: &Config, ctx: &ModelContext, seed: u64) -> Result<RoadProf
 /// Generated roads by spec (a spec fixes a road bit for bit). Bounded: past
 /// [`RoadCache::CAPACITY`] roads it starts afresh.
 #[derive(Debug, Default)]
-pub struct RoadCache {
+pub(crate) struct RoadCache {
     roads: HashMap<String, Arc<RoadProfile>>,
 }
 
 impl RoadCache {
     /// Most roads kept (a class-B road of the default run is 0.13 MB).
-    pub const CAPACITY: usize = 256;
+    pub(crate) const CAPACITY: usize = 256;
 
     /// The roads of `seeds` (sorted, distinct) for `cfg`, generating the
     /// missing ones in parallel. Past [`RoadCache::CAPACITY`] the cache
     /// starts afresh; a batch of more roads than that is served uncached.
-    pub fn roads(
+    pub(crate) fn roads(
         &mut self,
         cfg: &Config,
         ctx: &ModelContext,
@@ -146,7 +146,7 @@ fn spec_key(spec: &RoadSpec) -> String {
 }
 
 /// Distinct road seeds of a batch, sorted.
-pub fn distinct_seeds(seeds: impl Iterator<Item = u64>) -> Vec<u64> {
+pub(crate) fn distinct_seeds(seeds: impl Iterator<Item = u64>) -> Vec<u64> {
     let mut v: Vec<u64> = seeds.collect();
     v.sort_unstable();
     v.dedup();
@@ -207,11 +207,11 @@ pub struct BatchCache {
 
 impl BatchCache {
     /// Most lane models kept (about 3.6 kB each, 30 MB in all).
-    pub const MODEL_CAPACITY: usize = 8192;
+    pub(crate) const MODEL_CAPACITY: usize = 8192;
 
     /// The validated configuration's model context: validation and the
     /// context are computed only when the configuration changes.
-    pub fn context(&mut self, cfg: &Config) -> Result<Arc<ModelContext>, EngineError> {
+    pub(crate) fn context(&mut self, cfg: &Config) -> Result<Arc<ModelContext>, EngineError> {
         let key = serde_json::to_string(cfg).unwrap_or_else(|_| format!("{cfg:?}"));
         if let Some((k, ctx)) = &self.config {
             if *k == key {

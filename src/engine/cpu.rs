@@ -1,6 +1,6 @@
 //! The CPU reference backend: f64, one lane per rayon task.
 //!
-//! Integration: fixed step ETDRK4 ([`crate::engine::exponential`]) over the
+//! Integration: fixed step ETDRK4 (`crate::engine::exponential`) over the
 //! whole state. Mechanical states see L = 0, i.e. classical RK4; network
 //! states use their exact e^{A dt} and φ-functions; wheel spins use the
 //! local slip stiffness λ_i frozen at the start of each step.
@@ -41,7 +41,7 @@ pub fn step(
 /// times they are evaluated at, and the carried network states (see
 /// [`crate::engine::roundoff`]). With [`Exact`] it is [`step`].
 #[allow(clippy::too_many_arguments)]
-pub fn step_with<R: Rounding>(
+pub(crate) fn step_with<R: Rounding>(
     ctx: &ModelContext,
     lane: &LaneModel,
     road: &RoadProfile,
@@ -272,17 +272,12 @@ impl CpuBackend {
     }
 
     /// Reports progress after every finished lane.
-    pub fn set_progress(&mut self, progress: Option<LaneProgress>) {
+    pub(crate) fn set_progress(&mut self, progress: Option<LaneProgress>) {
         self.progress = progress;
     }
 
-    /// Removes and returns the progress callback.
-    pub fn take_progress(&mut self) -> Option<LaneProgress> {
-        self.progress.take()
-    }
-
     /// A backend limited to `threads` worker threads.
-    pub fn with_threads(threads: usize) -> Result<CpuBackend, EngineError> {
+    pub(crate) fn with_threads(threads: usize) -> Result<CpuBackend, EngineError> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.max(1))
             .build()
@@ -298,7 +293,7 @@ impl CpuBackend {
     }
 
     /// The number of worker threads batches run on.
-    pub fn threads(&self) -> usize {
+    pub(crate) fn threads(&self) -> usize {
         self.pool
             .as_ref()
             .map(|p| p.current_num_threads())

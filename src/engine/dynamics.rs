@@ -6,7 +6,7 @@
 //! strut (inertance e_i) couples body and wheel accelerations; it is kept in
 //! the mass matrix: eliminating each wheel's acceleration leaves a 3×3
 //! symmetric positive-definite system for heave, pitch and roll
-//! ([`body_accelerations`]). Nothing is differentiated numerically.
+//! (`body_accelerations`). Nothing is differentiated numerically.
 
 use crate::config::Config;
 use crate::engine::lane::LaneModel;
@@ -74,7 +74,7 @@ impl ModelContext {
     /// tire and manoeuvre parameters and the derived loads, masses and
     /// positions, which the f32 kernel stores in f32;
     /// [`crate::engine::roundoff`]).
-    pub fn rounded<R: Rounding>(&self, r: &mut R) -> ModelContext {
+    pub(crate) fn rounded<R: Rounding>(&self, r: &mut R) -> ModelContext {
         let mut c = self.clone();
         c.vehicle = round_numbers(&self.vehicle, r);
         c.tire = round_numbers(&self.tire, r);
@@ -101,7 +101,7 @@ impl ModelContext {
     /// travelled distance `s`: `s` on the path frame, `s_0 + u_0 t` on the
     /// time frame.
     #[inline(always)]
-    pub fn road_distance(&self, t: f64, s: f64) -> f64 {
+    pub(crate) fn road_distance(&self, t: f64, s: f64) -> f64 {
         match self.road_frame {
             RoadFrame::Path => s,
             RoadFrame::Time => self.start_distance + self.maneuver.speed * t,
@@ -109,7 +109,7 @@ impl ModelContext {
     }
 
     /// Whether any load goes through the pitch and roll centres.
-    pub fn has_geometric_transfer(&self) -> bool {
+    pub(crate) fn has_geometric_transfer(&self) -> bool {
         self.load_transfer_x
             .iter()
             .chain(&self.load_transfer_y)
@@ -117,7 +117,7 @@ impl ModelContext {
     }
 
     /// Road length needed to cover the run with margin, m.
-    pub fn required_road_length(&self) -> f64 {
+    pub(crate) fn required_road_length(&self) -> f64 {
         self.start_distance
             + self.vehicle.cg_to_front
             + self.maneuver.speed * self.maneuver.duration()
@@ -135,10 +135,10 @@ pub struct Evaluation {
     /// Strut relative velocity Δv_i = ż_u,i − Ż_s,i (m/s): the networks' input.
     pub strut_velocity: [f64; 4],
     /// Secant stiffness of each tire's combined longitudinal force, F_x/κ
-    /// (N per unit slip, ≥ 0; [`secant_stiffness`]), for [`wheel_spin_rates`].
+    /// (N per unit slip, ≥ 0; `secant_stiffness`), for `wheel_spin_rates`.
     pub fx_stiffness: [f64; 4],
-    /// The brake's holding share sat′(x) per wheel ([`brake_torque`]), for
-    /// [`wheel_spin_rates`].
+    /// The brake's holding share sat′(x) per wheel (`brake_torque`), for
+    /// `wheel_spin_rates`.
     pub brake_hold: [f64; 4],
     pub signals: Signals,
 }
@@ -192,7 +192,7 @@ pub struct Signals {
 /// Corner heights of the sprung mass (paper eq. 7) and their rates:
 /// `Z = z_s − x_i θ + y_i φ`.
 #[inline]
-pub fn corner_kinematics(ctx: &ModelContext, x: &State, i: usize) -> (f64, f64) {
+pub(crate) fn corner_kinematics(ctx: &ModelContext, x: &State, i: usize) -> (f64, f64) {
     let arm_pitch = -ctx.corner_x[i];
     let arm_roll = ctx.corner_y[i];
     let z = x[ZS] + arm_pitch * x[THETA] + arm_roll * x[PHI];
@@ -203,7 +203,7 @@ pub fn corner_kinematics(ctx: &ModelContext, x: &State, i: usize) -> (f64, f64) 
 /// Suspension forces on the body without the inerter-across part:
 /// network `d Δv + k0 Δx + cᵀ x` plus the anti-roll bars.
 #[inline]
-pub fn suspension_forces(
+pub(crate) fn suspension_forces(
     ctx: &ModelContext,
     lane: &LaneModel,
     x: &State,
@@ -238,7 +238,12 @@ pub fn suspension_forces(
 /// force) clamped at 0, so a wheel already off the road adds no force to
 /// the solve, and the forces applied are those of the final, clamped loads.
 #[inline(always)]
-pub fn geometric_load_transfer(ctx: &ModelContext, base: Vec4, unit_x: Vec4, unit_y: Vec4) -> Vec4 {
+pub(crate) fn geometric_load_transfer(
+    ctx: &ModelContext,
+    base: Vec4,
+    unit_x: Vec4,
+    unit_y: Vec4,
+) -> Vec4 {
     let (p, q) = (Vec4(ctx.load_transfer_x), Vec4(ctx.load_transfer_y));
     let m = ctx.vehicle.total_mass;
     let a11 = m - (p * unit_x).sum();
@@ -258,7 +263,7 @@ pub fn geometric_load_transfer(ctx: &ModelContext, base: Vec4, unit_x: Vec4, uni
 /// lane), each wheel's vertical acceleration, and the total strut force on
 /// the body `F_i = F0_i + e_i (z̈_u,i − Z̈_s,i)`.
 #[inline]
-pub fn body_accelerations(
+pub(crate) fn body_accelerations(
     ctx: &ModelContext,
     lane: &LaneModel,
     x: &State,
@@ -328,7 +333,7 @@ pub fn stage_derivatives(
 /// Road heights under the four wheels (left track for fl and rl, right
 /// for fr and rr) when the CG stands at road coordinate `distance`, m.
 #[inline(always)]
-pub fn road_heights(ctx: &ModelContext, road: &RoadProfile, distance: f64) -> Vec4 {
+pub(crate) fn road_heights(ctx: &ModelContext, road: &RoadProfile, distance: f64) -> Vec4 {
     let mut zr = Vec4::default();
     for i in 0..4 {
         let track = if i % 2 == 0 {
@@ -503,7 +508,7 @@ fn right_hand_side(
 /// smooth function of the state and the stiff wheel (|λ| dt up to about 20
 /// at low speed) relaxes monotonically towards its slip equilibrium, or
 /// locks, instead of overshooting across the peak.
-pub fn wheel_spin_rates(ctx: &ModelContext, ev: &Evaluation) -> [f64; 4] {
+pub(crate) fn wheel_spin_rates(ctx: &ModelContext, ev: &Evaluation) -> [f64; 4] {
     let v = &ctx.vehicle;
     let s = &ev.signals;
     let capacity = [

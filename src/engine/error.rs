@@ -36,7 +36,7 @@ pub enum EngineError {
 impl EngineError {
     /// True for bad input (a value, a network, a road), false for a
     /// failure of the backend or the machine.
-    pub fn is_bad_input(&self) -> bool {
+    pub(crate) fn is_bad_input(&self) -> bool {
         match self {
             EngineError::Config(_)
             | EngineError::Network { .. }

@@ -21,7 +21,7 @@ use nalgebra::DMatrix;
 
 /// Coefficients of one scalar ETDRK4 step.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ScalarEtd {
+pub(crate) struct ScalarEtd {
     /// e^{z/2}
     pub exp_half: f64,
     /// e^{z}
@@ -39,7 +39,7 @@ pub struct ScalarEtd {
 /// φ1, φ2, φ3 of a scalar z, accurate for every z ≤ 0 (and moderate z > 0):
 /// a Taylor series near 0 (where the closed forms cancel), closed forms
 /// elsewhere.
-pub fn phi123(z: f64) -> (f64, f64, f64) {
+pub(crate) fn phi123(z: f64) -> (f64, f64, f64) {
     if z.abs() < 0.5 {
         // φ_k(z) = Σ_j z^j / (j+k)!, 14 terms (|z|¹⁴/15! < 5e-17), by Horner.
         let series = |k: usize| {
@@ -74,7 +74,7 @@ const INV_FACTORIAL: [f64; 17] = {
 /// exponential: e^{z/2} − 1 by `exp_m1`, e^{z} − 1 = (e^{z/2} − 1)(e^{z/2} + 1).
 /// For |z| < 0.5 the φ-functions come from their series (the closed forms
 /// cancel there), otherwise from the closed forms.
-pub fn scalar_etd(lambda: f64, h: f64) -> ScalarEtd {
+pub(crate) fn scalar_etd(lambda: f64, h: f64) -> ScalarEtd {
     let z = lambda * h;
     let half_m1 = (0.5 * z).exp_m1();
     let full_m1 = half_m1 * (2.0 + half_m1);
@@ -103,7 +103,7 @@ pub fn scalar_etd(lambda: f64, h: f64) -> ScalarEtd {
 
 /// Matrix step coefficients for x' = A x + b·v(t), scalar input v:
 /// `(E, E_2, P·b, h w1 b, h w2 b, h w4 b)`.
-pub struct MatrixEtd {
+pub(crate) struct MatrixEtd {
     pub exp_full: DMatrix<f64>,
     pub exp_half: DMatrix<f64>,
     pub p_half_b: Vec<f64>,
@@ -133,7 +133,7 @@ fn phi_columns(a: &DMatrix<f64>, b: &[f64], h: f64) -> (DMatrix<f64>, [Vec<f64>;
 }
 
 /// ETDRK4 coefficients of a linear system with step h.
-pub fn matrix_etd(a: &DMatrix<f64>, b: &[f64], h: f64) -> MatrixEtd {
+pub(crate) fn matrix_etd(a: &DMatrix<f64>, b: &[f64], h: f64) -> MatrixEtd {
     let (exp_full, [hp1, hp2, hp3]) = phi_columns(a, b, h);
     let (exp_half, [hp1_half, _, _]) = phi_columns(a, b, 0.5 * h);
     let n = a.nrows();

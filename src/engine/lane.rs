@@ -50,7 +50,7 @@ pub struct CornerNetwork {
 
 impl CornerNetwork {
     /// Realises `topology` with `values` and discretises it for step `dt`.
-    pub fn build(
+    pub(crate) fn build(
         topology: &Topology,
         values: &ElementValues,
         dt: f64,
@@ -117,7 +117,7 @@ impl CornerNetwork {
     /// Force on the body without the inertance-across part (N):
     /// `d·Δv + k0·Δx + cᵀx`.
     #[inline]
-    pub fn force(&self, x: &[f64], strut_velocity: f64, strut_displacement: f64) -> f64 {
+    pub(crate) fn force(&self, x: &[f64], strut_velocity: f64, strut_displacement: f64) -> f64 {
         let mut f = self.damping * strut_velocity + self.stiffness * strut_displacement;
         for j in 0..self.order {
             f += self.output[j] * x[j];
@@ -127,7 +127,7 @@ impl CornerNetwork {
 
     /// ETDRK4 half-step stage: `out = e^{A h/2} base + (h/2) φ1(A h/2) b · input`.
     #[inline]
-    pub fn stage(&self, base: &[f64], input: f64, out: &mut [f64]) {
+    pub(crate) fn stage(&self, base: &[f64], input: f64, out: &mut [f64]) {
         for r in 0..self.order {
             let mut acc = self.p_half_b[r] * input;
             for c in 0..self.order {
@@ -140,7 +140,7 @@ impl CornerNetwork {
     /// ETDRK4 full step from `x` with the inputs of the four stages:
     /// `out = e^{A h} x + h [w1 b v1 + w2 b (v2 + v3) + w4 b v4]`.
     #[inline]
-    pub fn advance(&self, x: &[f64], inputs: [f64; 4], out: &mut [f64]) {
+    pub(crate) fn advance(&self, x: &[f64], inputs: [f64; 4], out: &mut [f64]) {
         let [v1, v2, v3, v4] = inputs;
         for r in 0..self.order {
             let mut acc = self.w1_b[r] * v1 + self.w2_b[r] * (v2 + v3) + self.w4_b[r] * v4;
@@ -153,7 +153,7 @@ impl CornerNetwork {
 }
 
 /// Element values of one axle's corner, from the two-axle parameters.
-pub fn axle_values(p: &SuspensionParams, front: bool) -> ElementValues {
+pub(crate) fn axle_values(p: &SuspensionParams, front: bool) -> ElementValues {
     let mut v = if front {
         ElementValues::new(
             p.support_spring_front,
@@ -196,7 +196,7 @@ pub struct BodyCoupling {
 }
 
 impl BodyCoupling {
-    pub fn new(vehicle: &VehicleParams, inertance: [f64; 4]) -> BodyCoupling {
+    pub(crate) fn new(vehicle: &VehicleParams, inertance: [f64; 4]) -> BodyCoupling {
         let mu_mass = vehicle.unsprung_masses();
         let (cx, cy) = (vehicle.corner_x(), vehicle.corner_y());
         let mut m = Matrix3::from_diagonal(&Vector3::new(
@@ -246,7 +246,7 @@ impl LaneModel {
     /// Rounds every constant of the model as `r` says: the per-lane
     /// constants the f32 kernel folds on the host and stores in f32
     /// ([`crate::engine::roundoff`]).
-    pub fn round_constants<R: Rounding>(&mut self, r: &mut R) {
+    pub(crate) fn round_constants<R: Rounding>(&mut self, r: &mut R) {
         for c in self.corners.iter_mut() {
             let mut scalars = [c.inertance, c.damping, c.stiffness];
             r.state(&mut scalars);

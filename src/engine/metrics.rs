@@ -2,7 +2,7 @@
 //!
 //! Samples are taken at every step boundary t_k = k·dt, k = k_0..N (both
 //! ends included; k_0 = 0 unless `metrics.start_s` moves the window's
-//! start, see [`crate::config::MetricsSpec::first_sample`]); an RMS is
+//! start, see `crate::config::MetricsSpec::first_sample`); an RMS is
 //! sqrt(Σ x_k² / (N + 1 − k_0)).
 
 use serde::{Deserialize, Serialize};
@@ -28,9 +28,9 @@ macro_rules! metric_schema {
         }
 
         /// Number of RMS metrics.
-        pub const RMS_METRIC_COUNT: usize = [$(stringify!($rms)),*].len();
+        pub(crate) const RMS_METRIC_COUNT: usize = [$(stringify!($rms)),*].len();
         /// Number of peak metrics.
-        pub const PEAK_METRIC_COUNT: usize = [$(stringify!($peak)),*].len();
+        pub(crate) const PEAK_METRIC_COUNT: usize = [$(stringify!($peak)),*].len();
         /// Number of metrics.
         pub const METRIC_COUNT: usize = RMS_METRIC_COUNT + PEAK_METRIC_COUNT + 1;
 
@@ -67,7 +67,7 @@ macro_rules! metric_schema {
             }
 
             /// Metrics from their parts: RMS values, peaks and the final value.
-            pub fn from_parts(
+            pub(crate) fn from_parts(
                 rms: [f64; RMS_METRIC_COUNT],
                 peaks: [f64; PEAK_METRIC_COUNT],
                 $last: f64,
@@ -79,7 +79,7 @@ macro_rules! metric_schema {
 
             /// The metrics as a JSON object keyed by metric name (null
             /// where a value is not finite).
-            pub fn to_json(&self) -> serde_json::Value {
+            pub(crate) fn to_json(self) -> serde_json::Value {
                 let mut map = serde_json::Map::new();
                 for ((name, _), v) in METRIC_NAMES.iter().zip(self.to_array()) {
                     map.insert(name.to_string(), crate::json::json_number(v));
@@ -134,7 +134,7 @@ impl Metrics {
 
 /// Readable descriptions of the metrics, in [`METRIC_NAMES`] order
 /// (without units).
-pub const METRIC_LABELS: [&str; METRIC_COUNT] = [
+pub(crate) const METRIC_LABELS: [&str; METRIC_COUNT] = [
     "Body acceleration RMS",
     "Roll acceleration RMS",
     "Pitch acceleration RMS",
@@ -148,7 +148,7 @@ pub const METRIC_LABELS: [&str; METRIC_COUNT] = [
 
 /// "Body acceleration RMS (m/s²)" for `body_acc_rms`; the name itself
 /// for anything else.
-pub fn metric_label(name: &str) -> String {
+pub(crate) fn metric_label(name: &str) -> String {
     match METRIC_NAMES.iter().position(|(n, _)| *n == name) {
         Some(k) => format!("{} ({})", METRIC_LABELS[k], METRIC_NAMES[k].1),
         None => name.to_string(),
@@ -157,20 +157,20 @@ pub fn metric_label(name: &str) -> String {
 
 /// Whether less of a metric is better: every metric but the final speed,
 /// which says how far the car got, not how well it rode.
-pub fn lower_is_better(name: &str) -> bool {
+pub(crate) fn lower_is_better(name: &str) -> bool {
     name != "final_speed"
 }
 
 /// Running sums of squares and peaks, in schema order.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct MetricAccumulator {
+pub(crate) struct MetricAccumulator {
     count: u64,
     sums: [f64; RMS_METRIC_COUNT],
     peaks: [f64; PEAK_METRIC_COUNT],
 }
 
 impl MetricAccumulator {
-    pub fn add(&mut self, s: &Signals, roll_angle: f64) {
+    pub(crate) fn add(&mut self, s: &Signals, roll_angle: f64) {
         self.count += 1;
         for (sum, x) in self.sums.iter_mut().zip(rms_samples(s, roll_angle)) {
             *sum += x * x;
@@ -180,7 +180,7 @@ impl MetricAccumulator {
         }
     }
 
-    pub fn finish(&self, final_speed: f64) -> Metrics {
+    pub(crate) fn finish(&self, final_speed: f64) -> Metrics {
         let n = self.count.max(1) as f64;
         Metrics::from_parts(self.sums.map(|x| (x / n).sqrt()), self.peaks, final_speed)
     }

@@ -4,8 +4,8 @@
 pub mod batch;
 pub mod cpu;
 pub mod dynamics;
-pub mod error;
-pub mod exponential;
+pub(crate) mod error;
+pub(crate) mod exponential;
 pub mod gpu;
 pub mod lane;
 pub mod metrics;

@@ -6,7 +6,7 @@
 //!   calibration batch, it runs at least 1.1× the CPU reference path;
 //! * else the CPU path.
 //!
-//! For batches of fewer than [`MIN_SOFTWARE_GPU_LANES`] lanes (a single
+//! For batches of fewer than `MIN_SOFTWARE_GPU_LANES` lanes (a single
 //! `simulate`) a software adapter is not calibrated for: the CPU path runs
 //! them. The choice is said on the announcement callback (the CLI prints it
 //! on stderr).
@@ -79,7 +79,7 @@ impl std::fmt::Debug for Backend {
 
 /// Smaller batches run on the CPU path under `auto` when the only adapter
 /// is a software one (no calibration is worth it for them).
-pub const MIN_SOFTWARE_GPU_LANES: usize = 16;
+pub(crate) const MIN_SOFTWARE_GPU_LANES: usize = 16;
 /// Lanes and steps of `auto`'s calibration batch.
 const CALIBRATION_LANES: usize = 256;
 const CALIBRATION_STEPS: usize = 250;
@@ -187,7 +187,7 @@ fn calibrate(cpu: &mut CpuBackend, gpu: &mut GpuBackend) -> Result<f64, EngineEr
 
 impl Backend {
     /// The evaluator behind the trait.
-    pub fn evaluator(&mut self) -> &mut dyn BatchEvaluator {
+    pub(crate) fn evaluator(&mut self) -> &mut dyn BatchEvaluator {
         match self {
             Backend::Cpu(c) => c,
             Backend::Gpu(g) => g.as_mut(),
@@ -210,14 +210,14 @@ impl Backend {
     /// The GPU adapter, on the gpu backend.
     /// The backend as a result's run.json records it: `{"backend":
     /// "cpu"}` or `{"backend": "gpu", "adapter": …}`.
-    pub fn context(&self) -> serde_json::Value {
+    pub(crate) fn context(&self) -> serde_json::Value {
         match self.adapter() {
             None => serde_json::json!({"backend": "cpu"}),
             Some(a) => serde_json::json!({"backend": "gpu", "adapter": a}),
         }
     }
 
-    pub fn adapter(&self) -> Option<&AdapterSummary> {
+    pub(crate) fn adapter(&self) -> Option<&AdapterSummary> {
         match self {
             Backend::Cpu(_) => None,
             Backend::Gpu(g) => Some(g.adapter()),
@@ -233,7 +233,7 @@ impl Backend {
     }
 
     /// The device in words: "N threads" or the adapter's name.
-    pub fn device(&self) -> String {
+    pub(crate) fn device(&self) -> String {
         match self {
             Backend::Cpu(c) => format!("{} threads", c.threads()),
             Backend::Gpu(g) => g.adapter().name.clone(),
@@ -242,7 +242,7 @@ impl Backend {
 
     /// CPU cores doing the work: the CPU path's threads, a software
     /// adapter's threads; None for a hardware GPU.
-    pub fn cores(&self) -> Option<usize> {
+    pub(crate) fn cores(&self) -> Option<usize> {
         match self {
             Backend::Cpu(c) => Some(c.threads()),
             Backend::Gpu(g) if g.adapter().is_cpu() => Some(software_adapter_threads()),

@@ -11,9 +11,9 @@
 //!
 //! * once per run, every constant the kernel stores in f32: the lane's
 //!   network realisation and ETDRK4 coefficients and its folded mass
-//!   matrix ([`crate::engine::lane::LaneModel::round_constants`]), the
+//!   matrix (`crate::engine::lane::LaneModel::round_constants`), the
 //!   vehicle, tire and manoeuvre parameters and the derived loads, masses
-//!   and positions ([`crate::engine::dynamics::ModelContext::rounded`]),
+//!   and positions (`crate::engine::dynamics::ModelContext::rounded`),
 //!   the road's samples (the kernel's road texture) and the initial state;
 //! * every state a derivative is evaluated at: the step's start state (the
 //!   kernel evaluates at the f32 value of its compensated state) and the
@@ -49,7 +49,7 @@ pub const UNIT_ROUNDOFF: f64 = 1.0 / 16_777_216.0;
 
 /// How a run rounds: not at all (the f64 reference, [`Exact`]) or as f32
 /// would ([`F32Roundoff`]).
-pub trait Rounding {
+pub(crate) trait Rounding {
     /// True where every call is the identity (the run needs no copies).
     const EXACT: bool;
     /// Rounds the state components `x` (in place).
@@ -61,7 +61,7 @@ pub trait Rounding {
 /// The f64 reference: no perturbation (every call is the identity, so a
 /// run with it is bit for bit the plain reference).
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Exact;
+pub(crate) struct Exact;
 
 impl Rounding for Exact {
     const EXACT: bool = true;
@@ -84,7 +84,7 @@ pub struct F32Roundoff {
 
 impl F32Roundoff {
     /// A stream for `seed`.
-    pub fn new(seed: u64) -> F32Roundoff {
+    pub(crate) fn new(seed: u64) -> F32Roundoff {
         F32Roundoff {
             // Mixed once so that neighbouring seeds start far apart.
             stream: splitmix64(&mut seed.wrapping_add(0x243F_6A88_85A3_08D3)),
@@ -102,7 +102,7 @@ impl F32Roundoff {
 
     /// One factor `1 + δ`, `δ` uniform in ±[`UNIT_ROUNDOFF`].
     #[inline]
-    pub fn factor(&mut self) -> f64 {
+    pub(crate) fn factor(&mut self) -> f64 {
         // 53 random bits → u in [0, 1); δ = (2u − 1)·2⁻²⁴.
         let u = (splitmix64(&mut self.stream) >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0);
         1.0 + (2.0 * u - 1.0) * UNIT_ROUNDOFF
@@ -130,7 +130,7 @@ impl Rounding for F32Roundoff {
 /// structs the kernel stores in f32. Returned unchanged should the rounded
 /// form not deserialise (it always does for the model's parameters, whose
 /// rounded values keep their signs).
-pub fn round_numbers<T, R>(value: &T, r: &mut R) -> T
+pub(crate) fn round_numbers<T, R>(value: &T, r: &mut R) -> T
 where
     T: Serialize + DeserializeOwned + Clone,
     R: Rounding,

@@ -16,35 +16,35 @@ pub const NET_MAX: usize = 6;
 
 pub const U: usize = 0;
 pub const V: usize = 1;
-pub const R: usize = 2;
-pub const S: usize = 3;
-pub const ZS: usize = 4;
-pub const THETA: usize = 5;
-pub const PHI: usize = 6;
-pub const ZS_DOT: usize = 7;
-pub const THETA_DOT: usize = 8;
-pub const PHI_DOT: usize = 9;
+pub(crate) const R: usize = 2;
+pub(crate) const S: usize = 3;
+pub(crate) const ZS: usize = 4;
+pub(crate) const THETA: usize = 5;
+pub(crate) const PHI: usize = 6;
+pub(crate) const ZS_DOT: usize = 7;
+pub(crate) const THETA_DOT: usize = 8;
+pub(crate) const PHI_DOT: usize = 9;
 /// First of the four wheel vertical displacements.
-pub const ZU: usize = 10;
+pub(crate) const ZU: usize = 10;
 /// First of the four wheel vertical velocities.
-pub const ZU_DOT: usize = 14;
+pub(crate) const ZU_DOT: usize = 14;
 /// Number of mechanical states (integrated by RK4).
-pub const N_MECH: usize = 18;
+pub(crate) const N_MECH: usize = 18;
 /// First of the four wheel spins.
 pub const OMEGA: usize = 18;
 /// Number of states with an explicit derivative (mechanical + wheel spin).
-pub const N_DERIV: usize = 22;
+pub(crate) const N_DERIV: usize = 22;
 /// First network state; corner i occupies `NET + i*NET_MAX ..`.
-pub const NET: usize = 22;
+pub(crate) const NET: usize = 22;
 /// Total state length.
-pub const N_STATE: usize = NET + 4 * NET_MAX;
+pub(crate) const N_STATE: usize = NET + 4 * NET_MAX;
 
 /// A lane's full state.
-pub type State = [f64; N_STATE];
+pub(crate) type State = [f64; N_STATE];
 
 /// Names and units of the states, in storage order (network states are
 /// named `net_<corner>_<j>`; their units depend on the realisation).
-pub fn state_names() -> Vec<String> {
+pub(crate) fn state_names() -> Vec<String> {
     let mut names: Vec<String> = [
         "u_mps",
         "v_mps",

@@ -91,7 +91,7 @@ fn signal_values(s: &Signals) -> Vec<f64> {
 }
 
 impl TimeSeries {
-    pub fn new(every: usize, dt: f64) -> TimeSeries {
+    pub(crate) fn new(every: usize, dt: f64) -> TimeSeries {
         TimeSeries {
             every,
             dt,
@@ -101,20 +101,20 @@ impl TimeSeries {
     }
 
     /// Records the accelerations of one step (every step).
-    pub fn push_accelerations(&mut self, s: &Signals) {
+    pub(crate) fn push_accelerations(&mut self, s: &Signals) {
         self.accelerations
             .push([s.heave_acc, s.roll_acc, s.pitch_acc]);
     }
 
     /// Column names with units.
-    pub fn header() -> Vec<String> {
+    pub(crate) fn header() -> Vec<String> {
         let mut h = vec!["time_s".to_string()];
         h.extend(state_names());
         h.extend(signal_names());
         h
     }
 
-    pub fn push(&mut self, t: f64, x: &State, s: &Signals) {
+    pub(crate) fn push(&mut self, t: f64, x: &State, s: &Signals) {
         let mut row = Vec::with_capacity(1 + N_STATE + 64);
         row.push(t);
         row.extend_from_slice(x);
@@ -130,7 +130,7 @@ impl TimeSeries {
 
     /// CSV text. The time is the step index times dt, with as many
     /// decimals as dt needs (1 ms: three), the same in every row.
-    pub fn to_csv(&self) -> String {
+    pub(crate) fn to_csv(&self) -> String {
         let mut out = Self::header().join(",");
         out.push('\n');
         let decimals = decimals_of(self.dt);

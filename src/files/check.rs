@@ -29,7 +29,7 @@ pub enum FileStatus {
 
 impl FileStatus {
     /// The word `isdlab check` prints and writes to JSON.
-    pub fn word(&self) -> &'static str {
+    pub(crate) fn word(&self) -> &'static str {
         match self {
             FileStatus::Ok => "ok",
             FileStatus::Missing => "missing",
@@ -159,7 +159,7 @@ impl Verification {
     }
 
     /// Every file of the set present with its recorded SHA-256.
-    pub fn whole(&self) -> bool {
+    pub(crate) fn whole(&self) -> bool {
         self.files.iter().all(|f| f.status == FileStatus::Ok)
     }
 }

@@ -109,7 +109,7 @@ impl DirLock {
 
     /// What taking the directory did with a commit a crash had
     /// interrupted there (None: there was none).
-    pub fn settled(&self) -> Option<&Settled> {
+    pub(crate) fn settled(&self) -> Option<&Settled> {
         self.settled.as_ref()
     }
 

@@ -30,7 +30,7 @@ pub struct Manifest {
 impl Manifest {
     /// The manifest of `dir`; None where it has none (or an unreadable
     /// one).
-    pub fn read(dir: &Path) -> Option<Manifest> {
+    pub(crate) fn read(dir: &Path) -> Option<Manifest> {
         read_text(&dir.join(MANIFEST))
             .ok()
             .map(|t| Manifest::parse(&t))
@@ -57,7 +57,7 @@ impl Manifest {
     }
 
     /// The manifest of files by name and SHA-256.
-    pub fn of(files: &BTreeMap<String, String>) -> Manifest {
+    pub(crate) fn of(files: &BTreeMap<String, String>) -> Manifest {
         Manifest {
             entries: files
                 .iter()
@@ -69,30 +69,22 @@ impl Manifest {
 
     /// This manifest with `other`'s entries added (replacing its own of
     /// the same name).
-    pub fn joined(mut self, other: Manifest) -> Manifest {
+    pub(crate) fn joined(mut self, other: Manifest) -> Manifest {
         self.entries.extend(other.entries);
         self
     }
 
-    pub fn names(&self) -> impl Iterator<Item = &str> + '_ {
+    pub(crate) fn names(&self) -> impl Iterator<Item = &str> + '_ {
         self.entries.keys().map(String::as_str)
     }
 
     /// (name, recorded SHA-256), by name.
-    pub fn entries(&self) -> impl Iterator<Item = (&str, Option<&str>)> + '_ {
+    pub(crate) fn entries(&self) -> impl Iterator<Item = (&str, Option<&str>)> + '_ {
         self.entries.iter().map(|(n, h)| (n.as_str(), h.as_deref()))
     }
 
-    pub fn len(&self) -> usize {
-        self.entries.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.entries.is_empty()
-    }
-
     /// The file's text.
-    pub fn text(&self) -> String {
+    pub(crate) fn text(&self) -> String {
         self.entries
             .iter()
             .map(|(n, h)| match h {

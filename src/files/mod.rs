@@ -9,7 +9,7 @@ mod set;
 
 pub use check::{verify, CheckError, FileCheck, FileStatus, Verification};
 pub use lock::{DirLock, LockError, RESULT_NAMES};
-pub use manifest::{sha256_of, Manifest, MANIFEST};
+pub(crate) use manifest::MANIFEST;
 pub use set::{settle, settle_for_reading, FileSet, Settled, WriteError, JOURNAL};
 
 use std::fs;
@@ -45,7 +45,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// (`.NAME.PID.tmp` and `.NAME.PID.tmp.png` of a process that no longer
 /// runs); a live process's temporaries are left alone. Returns how many
 /// were removed.
-pub fn remove_stale_temporaries(dir: &Path) -> usize {
+pub(crate) fn remove_stale_temporaries(dir: &Path) -> usize {
     // An interrupted commit's files wait for [`settle`].
     if fs::symlink_metadata(dir.join(JOURNAL)).is_ok() {
         return 0;
@@ -77,7 +77,7 @@ pub fn remove_stale_temporaries(dir: &Path) -> usize {
 }
 
 /// Fsyncs a directory, so that renames into it survive a crash.
-pub fn sync_dir(dir: &Path) -> std::io::Result<()> {
+pub(crate) fn sync_dir(dir: &Path) -> std::io::Result<()> {
     fs::File::open(dir)?.sync_all()
 }
 
@@ -86,7 +86,7 @@ pub const LOCK: &str = ".isdlab-lock";
 
 /// Why [`open_in_place`] refused a path.
 #[derive(Debug)]
-pub enum InPlaceError {
+pub(crate) enum InPlaceError {
     /// Something other than a regular file is there ("a symbolic link", …).
     NotAFile(&'static str),
     /// The open itself failed.
@@ -97,7 +97,10 @@ pub enum InPlaceError {
 /// a partial file) without following a symbolic link or blocking on a
 /// FIFO: anything but a regular file there, before or after the open (a
 /// plant that raced the first check), is refused.
-pub fn open_in_place(options: &mut fs::OpenOptions, path: &Path) -> Result<fs::File, InPlaceError> {
+pub(crate) fn open_in_place(
+    options: &mut fs::OpenOptions,
+    path: &Path,
+) -> Result<fs::File, InPlaceError> {
     if let Some(kind) = not_a_regular_file(path) {
         return Err(InPlaceError::NotAFile(kind));
     }
@@ -123,7 +126,7 @@ pub fn open_in_place(options: &mut fs::OpenOptions, path: &Path) -> Result<fs::F
 /// What is at `path` when it is not a regular file ("a directory", "a
 /// symbolic link", …), without following a link; None for a regular file
 /// or nothing.
-pub fn not_a_regular_file(path: &Path) -> Option<&'static str> {
+pub(crate) fn not_a_regular_file(path: &Path) -> Option<&'static str> {
     let m = fs::symlink_metadata(path).ok()?;
     let t = m.file_type();
     if t.is_file() {
@@ -153,12 +156,12 @@ pub fn not_a_regular_file(path: &Path) -> Option<&'static str> {
 
 /// Most bytes a text input of isdlab may hold (a config, a checkpoint, a
 /// record): 64 MiB.
-pub const MAX_TEXT_BYTES: u64 = 64 << 20;
+pub(crate) const MAX_TEXT_BYTES: u64 = 64 << 20;
 
 /// Checks that `path` is a regular file (not a directory, a FIFO or a
 /// device, which would block or never end) of at most `limit` bytes; the
 /// error says which.
-pub fn check_input_file(path: &Path, limit: u64) -> Result<(), std::io::Error> {
+pub(crate) fn check_input_file(path: &Path, limit: u64) -> Result<(), std::io::Error> {
     let meta = fs::metadata(path)?;
     if !meta.is_file() {
         let what = if meta.is_dir() {
@@ -181,7 +184,7 @@ pub fn check_input_file(path: &Path, limit: u64) -> Result<(), std::io::Error> {
 }
 
 /// Reads a text input: a regular file of at most [`MAX_TEXT_BYTES`], UTF-8.
-pub fn read_text(path: &Path) -> Result<String, std::io::Error> {
+pub(crate) fn read_text(path: &Path) -> Result<String, std::io::Error> {
     check_input_file(path, MAX_TEXT_BYTES)?;
     let bytes = fs::read(path)?;
     String::from_utf8(bytes).map_err(|e| {

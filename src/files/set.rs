@@ -14,13 +14,13 @@ use super::{not_a_regular_file, read_text, sync_dir, write_atomic, DirLock, LOCK
 ///
 /// Each file goes to a temporary sibling first (fsynced); a failure while
 /// writing (a full disk) leaves the directory as it was, the temporaries
-/// removed, and names the file and the OS error. [`FileSet::commit`] then
+/// removed, and names the file and the OS error. `FileSet::commit` then
 /// refuses anything but a regular file where a file of the set goes, keeps
 /// a hard link to every file it replaces or removes, writes the set's
 /// journal ([`JOURNAL`]) and only then renames and removes. A failure at
 /// any step rolls the directory back to the earlier set, whole; a crash
 /// part-way through leaves the journal, and the next isdlab that opens the
-/// directory ([`settle`], which [`FileSet::new`], [`DirLock`] and the
+/// directory ([`settle`], which `FileSet::new`, [`DirLock`] and the
 /// readers of records call) finishes it, or rolls it back where it cannot.
 /// No isdlab ever reads a mixed old and new set.
 pub struct FileSet {
@@ -95,7 +95,7 @@ impl FileSet {
     /// A set for `dir`, which is created if missing (it must be a
     /// directory); an interrupted commit is finished ([`settle`]) and stale
     /// temporaries of killed runs are removed.
-    pub fn new(dir: &Path) -> Result<FileSet, WriteError> {
+    pub(crate) fn new(dir: &Path) -> Result<FileSet, WriteError> {
         let err = |source| WriteError {
             path: dir.display().to_string(),
             source,
@@ -147,12 +147,12 @@ impl FileSet {
     }
 
     /// Stages a file's bytes.
-    pub fn bytes(&mut self, name: &str, bytes: &[u8]) -> Result<(), WriteError> {
+    pub(crate) fn bytes(&mut self, name: &str, bytes: &[u8]) -> Result<(), WriteError> {
         self.written(name, |f| f.write_all(bytes))
     }
 
     /// Stages a file that `write` writes into the file it is given.
-    pub fn written(
+    pub(crate) fn written(
         &mut self,
         name: &str,
         write: impl FnOnce(&mut fs::File) -> std::io::Result<()>,
@@ -171,7 +171,7 @@ impl FileSet {
     }
 
     /// Stages a file that `draw` writes to the path it is given (a PNG).
-    pub fn drawn(
+    pub(crate) fn drawn(
         &mut self,
         name: &str,
         draw: impl FnOnce(&Path) -> Result<(), String>,
@@ -191,7 +191,7 @@ impl FileSet {
     /// under another name, such as a scan's `scan.csv.partial`: the commit
     /// renames it to `name`; a set dropped uncommitted (or a commit rolled
     /// back) leaves it where it was.
-    pub fn adopt(&mut self, name: &str, from: &Path) -> Result<(), WriteError> {
+    pub(crate) fn adopt(&mut self, name: &str, from: &Path) -> Result<(), WriteError> {
         let inside = from
             .parent()
             .and_then(|p| fs::canonicalize(p).ok())
@@ -211,12 +211,12 @@ impl FileSet {
 
     /// Has the commit remove `name` (a file of an earlier run that this
     /// set does not replace), unless the set writes it.
-    pub fn remove(&mut self, name: &str) {
+    pub(crate) fn remove(&mut self, name: &str) {
         self.removed.insert(name.to_string());
     }
 
     /// Where the staged file `name` is until the commit.
-    pub fn staged_path(&self, name: &str) -> Option<&Path> {
+    pub(crate) fn staged_path(&self, name: &str) -> Option<&Path> {
         self.staged
             .iter()
             .rev()
@@ -233,7 +233,7 @@ impl FileSet {
     /// before anything changes. A failure at any rename or removal (an
     /// immutable file) rolls the directory back to the earlier set, whole,
     /// and the error says so.
-    pub fn commit(mut self) -> Result<(), WriteError> {
+    pub(crate) fn commit(mut self) -> Result<(), WriteError> {
         let journal = self.write_journal()?;
         apply(&self.dir, &journal).map(drop)
     }

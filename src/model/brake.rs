@@ -29,7 +29,7 @@
 /// `sat(x) = x / (1 + |x|⁸)^{1/8}` and its slope `sat'(x) = (1 + |x|⁸)^{−9/8}`,
 /// evaluated without overflow for any x: for |x| > 1 through 1/|x|.
 #[inline(always)]
-pub fn hold_saturation(x: f64) -> (f64, f64) {
+pub(crate) fn hold_saturation(x: f64) -> (f64, f64) {
     let a = x.abs();
     if a <= 1.0 {
         let a2 = a * a;
@@ -55,7 +55,13 @@ pub fn hold_saturation(x: f64) -> (f64, f64) {
 /// `threshold` (rad/s); and `sat'(x)`, the share of the holding term in the
 /// torque's slope (0 without brake).
 #[inline(always)]
-pub fn brake_torque(capacity: f64, omega: f64, threshold: f64, radius: f64, fx: f64) -> (f64, f64) {
+pub(crate) fn brake_torque(
+    capacity: f64,
+    omega: f64,
+    threshold: f64,
+    radius: f64,
+    fx: f64,
+) -> (f64, f64) {
     if capacity <= 0.0 {
         return (0.0, 0.0);
     }
@@ -70,7 +76,7 @@ pub fn brake_torque(capacity: f64, omega: f64, threshold: f64, radius: f64, fx: 
 /// brake inside the holding band, where the brake's own viscous term
 /// `T/ω_ε` takes over.
 #[inline(always)]
-pub fn spin_stiffness(
+pub(crate) fn spin_stiffness(
     capacity: f64,
     hold: f64,
     threshold: f64,

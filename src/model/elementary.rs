@@ -41,8 +41,9 @@ const ATAN_Q: [f64; 5] = [
 /// Arc tangent, rad, in (−π/2, π/2). The argument is reduced to
 /// |x| ≤ 0.66 by atan x = π/4 + atan((x − 1)/(x + 1)) or
 /// π/2 + atan(−1/x), then atan x = x + x z P(z)/Q(z), z = x².
+#[cfg(test)]
 #[inline]
-pub fn atan(x: f64) -> f64 {
+pub(crate) fn atan(x: f64) -> f64 {
     let a = x.abs();
     let (base, r, extra) = if a > T3P8 {
         (PIO2, -1.0 / a, MOREBITS)
@@ -124,7 +125,7 @@ fn reduce(x: f64) -> (f64, u64) {
 
 /// sin x, accurate to 2 ulp.
 #[inline(always)]
-pub fn sin(x: f64) -> f64 {
+pub(crate) fn sin(x: f64) -> f64 {
     if x.is_nan() || x.abs() >= REDUCE_MAX {
         return x.sin();
     }
@@ -141,7 +142,7 @@ pub fn sin(x: f64) -> f64 {
 
 /// (sin x, cos x), each accurate to 2 ulp.
 #[inline(always)]
-pub fn sin_cos(x: f64) -> (f64, f64) {
+pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     if x.is_nan() || x.abs() >= REDUCE_MAX {
         return x.sin_cos();
     }
@@ -160,7 +161,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// [`atan`] of four values at once, branch-free (the same operations,
 /// hence the same bits, lane by lane).
 #[inline(never)]
-pub fn atan4(x: Vec4) -> Vec4 {
+pub(crate) fn atan4(x: Vec4) -> Vec4 {
     let a = x.abs();
     let big = a.gt(Vec4::splat(T3P8));
     let mid = a.gt(Vec4::splat(0.66));
@@ -189,7 +190,7 @@ pub fn atan4(x: Vec4) -> Vec4 {
 /// bits of the rounding sum (1.5·2⁵² + q has q's low bits), so no lane
 /// leaves the vector registers.
 #[inline(always)]
-pub fn sin_cos4(x: Vec4) -> (Vec4, Vec4) {
+pub(crate) fn sin_cos4(x: Vec4) -> (Vec4, Vec4) {
     let t = x * TWO_OVER_PI + ROUND_MAGIC;
     let q = t - ROUND_MAGIC;
     let r = ((x - q * PIO2_1) - q * PIO2_2) - q * PIO2_3;
@@ -216,7 +217,7 @@ pub fn sin_cos4(x: Vec4) -> (Vec4, Vec4) {
 
 /// [`sin`] of four values at once (see [`sin_cos4`]).
 #[inline(always)]
-pub fn sin4(x: Vec4) -> Vec4 {
+pub(crate) fn sin4(x: Vec4) -> Vec4 {
     sin_cos4(x).0
 }
 

@@ -64,7 +64,7 @@ impl ManeuverKind {
     }
 
     /// Default duration, s.
-    pub fn default_duration(&self) -> f64 {
+    pub(crate) fn default_duration(&self) -> f64 {
         match self {
             ManeuverKind::BrakeToStop => 8.0,
             _ => 4.0,
@@ -142,7 +142,7 @@ pub struct DriverInput {
 }
 
 impl ManeuverSpec {
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), ConfigError> {
         check_range("maneuver.speed", self.speed, 0.0, 100.0)?;
         check_range("maneuver.start_s", self.start_s, 0.0, 1e4)?;
         check_range("maneuver.steer_deg", self.steer_deg, -45.0, 45.0)?;
@@ -165,13 +165,13 @@ impl ManeuverSpec {
     }
 
     /// Simulated duration, s.
-    pub fn duration(&self) -> f64 {
+    pub(crate) fn duration(&self) -> f64 {
         self.duration_s
             .unwrap_or_else(|| self.kind.default_duration())
     }
 
     /// Front-wheel steer angle δ(t), rad.
-    pub fn steer_angle(&self, t: f64) -> f64 {
+    pub(crate) fn steer_angle(&self, t: f64) -> f64 {
         let amp = self.steer_deg.to_radians();
         let t0 = self.start_s;
         match self.kind {
@@ -210,7 +210,7 @@ impl ManeuverSpec {
     }
 
     /// All driver inputs at time t.
-    pub fn input(&self, t: f64) -> DriverInput {
+    pub(crate) fn input(&self, t: f64) -> DriverInput {
         let brake = if self.kind.brakes() {
             ramp(t, self.start_s, self.brake_ramp_s)
         } else {

@@ -91,11 +91,11 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 
 /// Reference spatial frequency of ISO 8608, cycle/m.
-pub const N0: f64 = 0.1;
+pub(crate) const N0: f64 = 0.1;
 
 /// Largest number of samples per track a [`RoadSpec`] may ask for
 /// (`length_m / spacing_m + 1`); 419.4 km at the default 0.05 m spacing.
-pub const MAX_SAMPLES: usize = 1 << 23;
+pub(crate) const MAX_SAMPLES: usize = 1 << 23;
 
 /// Error from validating a [`RoadSpec`] or parsing a [`RoadClass`].
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -283,7 +283,7 @@ impl RoadFrame {
         }
     }
 
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             RoadFrame::Path => "path",
             RoadFrame::Time => "time",
@@ -296,14 +296,16 @@ mod class_serde {
     use super::RoadClass;
     use serde::{Deserialize, Deserializer, Serializer};
 
-    pub fn serialize<S: Serializer>(c: &Option<RoadClass>, s: S) -> Result<S::Ok, S::Error> {
+    pub(crate) fn serialize<S: Serializer>(c: &Option<RoadClass>, s: S) -> Result<S::Ok, S::Error> {
         match c {
             Some(c) => s.serialize_str(&c.letter().to_string()),
             None => s.serialize_str("none"),
         }
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<RoadClass>, D::Error> {
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Option<RoadClass>, D::Error> {
         let text = String::deserialize(d)?;
         if text.trim().eq_ignore_ascii_case("none") || text.trim().eq_ignore_ascii_case("flat") {
             Ok(None)
@@ -445,7 +447,7 @@ impl RoadSpec {
 
     /// Roughness G_d(n0) in m³: `gd_n0` if given, else the class's; 0 for a
     /// flat road.
-    pub fn gd_n0_effective(&self) -> f64 {
+    pub(crate) fn gd_n0_effective(&self) -> f64 {
         match self.class {
             None => 0.0,
             Some(c) => self.gd_n0.unwrap_or(c.gd_n0()),
@@ -453,7 +455,7 @@ impl RoadSpec {
     }
 
     /// Effective upper limit of the PSD, cycle/m.
-    pub fn n_max_effective(&self) -> f64 {
+    pub(crate) fn n_max_effective(&self) -> f64 {
         self.n_max.unwrap_or(0.5 / self.spacing_m)
     }
 
@@ -525,7 +527,7 @@ pub struct RoadProfile {
 impl RoadProfile {
     /// The profile with `f` applied to each track's samples (the f32
     /// roundoff ensemble rounds them as the kernel's road texture does).
-    pub fn with_samples_mapped(&self, mut f: impl FnMut(&mut [f64])) -> RoadProfile {
+    pub(crate) fn with_samples_mapped(&self, mut f: impl FnMut(&mut [f64])) -> RoadProfile {
         let mut out = self.clone();
         f(&mut out.left);
         f(&mut out.right);

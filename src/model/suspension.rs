@@ -1,4 +1,4 @@
-//! The suspension parameters: one table ([`SUSPENSION_PARAMS`]) of names,
+//! The suspension parameters: one table (`SUSPENSION_PARAMS`) of names,
 //! units, meanings, defaults and optimisation-box ranges, from which the
 //! CLI's `--params`, the config's `[suspension]`, the optimisation box, the
 //! random sampling and the JSON outputs all read; and the per-run values of
@@ -60,7 +60,7 @@ const fn field(get: fn(&SuspensionParams) -> f64, set: fn(&mut SuspensionParams,
 
 /// Every suspension parameter, in the order of the optimisation vector
 /// [k_f, k_r, c_f, c_r, b_f, b_r] and then the fixed springs K_f, K_r.
-pub const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
+pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
     SuspensionParam {
         name: "kf",
         unit: "N/m",
@@ -159,7 +159,7 @@ pub const OPT_BOX: [(&str, f64, f64, &str); 6] = {
 
 impl SuspensionParam {
     /// This parameter's value in `p`.
-    pub fn value(&self, p: &SuspensionParams) -> f64 {
+    pub(crate) fn value(&self, p: &SuspensionParams) -> f64 {
         match self.access {
             Access::Field { get, .. } => get(p),
             Access::Indexed { axle, row, index } => p.indexed[axle][row][index - 1]
@@ -169,7 +169,7 @@ impl SuspensionParam {
 
     /// Sets this parameter in `p` (unchecked: [`SuspensionParams::validate`]
     /// checks the whole set).
-    pub fn assign(&self, p: &mut SuspensionParams, v: f64) {
+    pub(crate) fn assign(&self, p: &mut SuspensionParams, v: f64) {
         match self.access {
             Access::Field { set, .. } => set(p, v),
             Access::Indexed { axle, row, index } => p.indexed[axle][row][index - 1] = Some(v),
@@ -177,7 +177,7 @@ impl SuspensionParam {
     }
 
     /// Whether this is an indexed element's parameter (`k1f`).
-    pub fn is_indexed(&self) -> bool {
+    pub(crate) fn is_indexed(&self) -> bool {
         matches!(self.access, Access::Indexed { .. })
     }
 
@@ -193,7 +193,7 @@ impl SuspensionParam {
 /// The per-axle parameters of the indexed elements, `k1f, k1r, …, b9r`
 /// (kind k, c, b; index 1–9; front, rear). Each takes its kind's unit,
 /// box and (until set) value: `k2f` is `kf` until given.
-pub static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new(|| {
+pub(crate) static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new(|| {
     let mut out = Vec::with_capacity(54);
     for (row, kind) in ["k", "c", "b"].iter().enumerate() {
         for index in 1..=MAX_INDEX as usize {
@@ -222,7 +222,7 @@ pub static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new(|| {
 
 /// The table entry of a parameter name: one of [`SUSPENSION_PARAMS`] or of
 /// [`INDEXED_PARAMS`].
-pub fn suspension_param(name: &str) -> Option<&'static SuspensionParam> {
+pub(crate) fn suspension_param(name: &str) -> Option<&'static SuspensionParam> {
     SUSPENSION_PARAMS
         .iter()
         .find(|p| p.name == name)
@@ -230,7 +230,7 @@ pub fn suspension_param(name: &str) -> Option<&'static SuspensionParam> {
 }
 
 /// The parameter of a network symbol on one axle (`k1`, front: `k1f`).
-pub fn symbol_param(symbol: Symbol, front: bool) -> &'static SuspensionParam {
+pub(crate) fn symbol_param(symbol: Symbol, front: bool) -> &'static SuspensionParam {
     let axle = usize::from(!front);
     match indexed_row(symbol.element) {
         None => &SUSPENSION_PARAMS[6 + axle],
@@ -247,7 +247,9 @@ pub fn symbol_param(symbol: Symbol, front: bool) -> &'static SuspensionParam {
 /// A network without any inerter still optimises b (bf, br) when it uses
 /// plain symbols only, as the optimisation of the paper's layouts always
 /// has; a network of indexed symbols optimises exactly its elements.
-pub fn network_params(network: &crate::model::network::Network) -> Vec<&'static SuspensionParam> {
+pub(crate) fn network_params(
+    network: &crate::model::network::Network,
+) -> Vec<&'static SuspensionParam> {
     let symbols = network.symbols();
     let mut chosen: Vec<Symbol> = symbols
         .iter()
@@ -269,7 +271,7 @@ pub fn network_params(network: &crate::model::network::Network) -> Vec<&'static 
 
 /// Every parameter name `--params` takes, for messages: the table's and
 /// the indexed pattern.
-pub fn param_names_help() -> String {
+pub(crate) fn param_names_help() -> String {
     format!(
         "{}, and per indexed element k1f…k9f, k1r…k9r, c1f…c9r, b1f…b9r",
         SUSPENSION_PARAM_NAMES.join(", ")
@@ -286,8 +288,8 @@ const fn default_of(i: usize) -> f64 {
 
 /// Suspension element values of both axles (one corner's network is
 /// mirrored left/right). An element that a topology lacks is ignored.
-/// Defaults: [`SUSPENSION_PARAMS`]; the indexed elements follow their
-/// kind ([`INDEXED_PARAMS`]). In a config file and in JSON the keys are the
+/// Defaults: `SUSPENSION_PARAMS`; the indexed elements follow their
+/// kind (`INDEXED_PARAMS`). In a config file and in JSON the keys are the
 /// parameter names (`Kf`, `kf`, …, `k1f`, …); an unknown key is an error.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SuspensionParams {
@@ -375,10 +377,10 @@ impl Default for SuspensionParams {
 }
 
 impl SuspensionParams {
-    pub fn spring_front(&self) -> f64 {
+    pub(crate) fn spring_front(&self) -> f64 {
         self.spring_front.unwrap_or(self.support_spring_front)
     }
-    pub fn spring_rear(&self) -> f64 {
+    pub(crate) fn spring_rear(&self) -> f64 {
         self.spring_rear.unwrap_or(self.support_spring_rear)
     }
 
@@ -397,11 +399,11 @@ impl SuspensionParams {
     }
 
     /// Value by `--params` name.
-    pub fn get(&self, name: &str) -> Option<f64> {
+    pub(crate) fn get(&self, name: &str) -> Option<f64> {
         suspension_param(name).map(|p| p.value(self))
     }
 
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), ConfigError> {
         for p in SUSPENSION_PARAMS
             .iter()
             .chain(INDEXED_PARAMS.iter().filter(|p| p.is_set(self)))

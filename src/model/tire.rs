@@ -49,7 +49,7 @@ pub struct MagicFormula {
 impl MagicFormula {
     /// `Y(x)` at vertical loads `fz` (N), four corners at once.
     #[inline(always)]
-    pub fn eval(&self, x: Vec4, fz: Vec4) -> Vec4 {
+    pub(crate) fn eval(&self, x: Vec4, fz: Vec4) -> Vec4 {
         magic_formula(x, self.b, self.c, self.mu * fz, self.e)
     }
 
@@ -69,7 +69,7 @@ impl MagicFormula {
 
 /// The Magic Formula itself, four corners at once.
 #[inline(never)]
-pub fn magic_formula(x: Vec4, b: f64, c: f64, d: Vec4, e: f64) -> Vec4 {
+pub(crate) fn magic_formula(x: Vec4, b: f64, c: f64, d: Vec4, e: f64) -> Vec4 {
     let bx = b * x;
     d * sin4(c * atan4(bx - e * (bx - atan4(bx))))
 }
@@ -116,7 +116,7 @@ impl Default for TireParams {
 }
 
 impl TireParams {
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), ConfigError> {
         self.fx.validate("tire.fx")?;
         self.fy.validate("tire.fy")?;
         self.mz.validate("tire.mz")?;
@@ -127,7 +127,7 @@ impl TireParams {
 
 /// Slip of the four wheels.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Slip {
+pub(crate) struct Slip {
     /// Slip ratio kappa (-), negative when braking.
     pub kappa: Vec4,
     /// Slip angle alpha (rad).
@@ -146,7 +146,7 @@ pub struct Slip {
 /// slips, and the tire forces, are continuously differentiable in the
 /// velocities at every speed.
 #[inline(always)]
-pub fn slip_speed(vx: Vec4, v_low: f64) -> Vec4 {
+pub(crate) fn slip_speed(vx: Vec4, v_low: f64) -> Vec4 {
     let a = vx.abs();
     let blend = v_low + vx * vx * (0.25 / v_low);
     Vec4::select(a.gt(Vec4::splat(2.0 * v_low)), a, blend)
@@ -155,7 +155,13 @@ pub fn slip_speed(vx: Vec4, v_low: f64) -> Vec4 {
 /// Slip from the wheel-centre velocities in the wheel frames (m/s) and the
 /// wheels' spins (rad/s) and rolling radius (m).
 #[inline(always)]
-pub fn tire_slip(p: &TireParams, vx_wheel: Vec4, vy_wheel: Vec4, omega: Vec4, radius: f64) -> Slip {
+pub(crate) fn tire_slip(
+    p: &TireParams,
+    vx_wheel: Vec4,
+    vy_wheel: Vec4,
+    omega: Vec4,
+    radius: f64,
+) -> Slip {
     let v_ref = slip_speed(vx_wheel, p.low_speed);
     let tan_alpha = vy_wheel / v_ref;
     Slip {
@@ -168,7 +174,7 @@ pub fn tire_slip(p: &TireParams, vx_wheel: Vec4, vy_wheel: Vec4, omega: Vec4, ra
 
 /// Tire forces in the wheel frames.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct TireForces {
+pub(crate) struct TireForces {
     /// Longitudinal force, N (positive forward).
     pub fx: Vec4,
     /// Lateral force, N (positive left).
@@ -184,7 +190,7 @@ pub struct TireForces {
 /// tan(alpha) directly, which also stays defined for driving slip. Both are 1
 /// where sigma = 0. Returns (w_x, w_y, sigma).
 #[inline(always)]
-pub fn combined_slip_weights(kappa: Vec4, tan_alpha: Vec4) -> (Vec4, Vec4, Vec4) {
+pub(crate) fn combined_slip_weights(kappa: Vec4, tan_alpha: Vec4) -> (Vec4, Vec4, Vec4) {
     let lambda = -kappa;
     let sigma = (lambda * lambda + tan_alpha * tan_alpha).sqrt();
     let some = sigma.gt(Vec4::splat(0.0));
@@ -199,7 +205,7 @@ pub fn combined_slip_weights(kappa: Vec4, tan_alpha: Vec4) -> (Vec4, Vec4, Vec4)
 
 /// Tire forces at vertical loads `fz` (N, ≥ 0) and the given slips.
 #[inline(always)]
-pub fn tire_forces(p: &TireParams, fz: Vec4, slip: &Slip) -> TireForces {
+pub(crate) fn tire_forces(p: &TireParams, fz: Vec4, slip: &Slip) -> TireForces {
     let fz = fz.max(Vec4::splat(0.0));
     combined_forces(p, fz, slip, p.fx.eval(slip.kappa, fz))
 }
@@ -221,7 +227,7 @@ fn combined_forces(p: &TireParams, fz: Vec4, slip: &Slip, fx0: Vec4) -> TireForc
 /// Below this |κ| the secant `F_x/κ` is taken at its limit (the Magic
 /// Formula's secant differs from its slope at the origin by a relative
 /// O((Bκ)²), about 1e-6 here; f32 keeps F_x/κ accurate down to it).
-pub const SECANT_KAPPA_MIN: f64 = 1e-4;
+pub(crate) const SECANT_KAPPA_MIN: f64 = 1e-4;
 
 /// The longitudinal secant stiffness `F_x/κ` per unit load (N per unit slip
 /// per N of load) of the combined force `fx` (per unit load) at slip ratio
@@ -231,7 +237,7 @@ pub const SECANT_KAPPA_MIN: f64 = 1e-4;
 /// `B·C·μ` times the combined-slip weight, and smooth in κ; at κ → 0 it is
 /// the weight times `B·C·μ`.
 #[inline(always)]
-pub fn secant_stiffness(p: &TireParams, fx: Vec4, kappa: Vec4, tan_alpha: Vec4) -> Vec4 {
+pub(crate) fn secant_stiffness(p: &TireParams, fx: Vec4, kappa: Vec4, tan_alpha: Vec4) -> Vec4 {
     let small = kappa.abs().lt(Vec4::splat(SECANT_KAPPA_MIN));
     let (wx, _, _) = combined_slip_weights(kappa, tan_alpha);
     let safe = Vec4::select(small, Vec4::splat(1.0), kappa);
@@ -240,7 +246,8 @@ pub fn secant_stiffness(p: &TireParams, fx: Vec4, kappa: Vec4, tan_alpha: Vec4) 
 
 /// The forces of one wheel at load `fz` (N), slip ratio `kappa` and slip
 /// angle `alpha` (rad), for checks and plots: (F_x, F_y, M_z).
-pub fn wheel_forces(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> (f64, f64, f64) {
+#[cfg(test)]
+pub(crate) fn wheel_forces(p: &TireParams, fz: f64, kappa: f64, alpha: f64) -> (f64, f64, f64) {
     let slip = Slip {
         kappa: Vec4::splat(kappa),
         alpha: Vec4::splat(alpha),

@@ -12,12 +12,12 @@ use std::ops::{Add, AddAssign, Div, Index, IndexMut, Mul, Neg, Sub};
 /// Four f64, one per corner.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C, align(32))]
-pub struct Vec4(pub [f64; 4]);
+pub(crate) struct Vec4(pub [f64; 4]);
 
 /// Four lane masks, one per corner: all bits set (true) or clear (false),
 /// so that selecting is bitwise and vectorises like the arithmetic.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Mask4(pub [u64; 4]);
+pub(crate) struct Mask4(pub [u64; 4]);
 
 macro_rules! elementwise {
     ($trait:ident, $method:ident, $op:tt) => {
@@ -92,47 +92,43 @@ const SIGN: u64 = 1 << 63;
 
 impl Vec4 {
     #[inline(always)]
-    pub const fn splat(v: f64) -> Vec4 {
+    pub(crate) const fn splat(v: f64) -> Vec4 {
         Vec4([v; 4])
     }
 
     /// (front, front, rear, rear).
     #[inline(always)]
-    pub const fn axles(front: f64, rear: f64) -> Vec4 {
+    pub(crate) const fn axles(front: f64, rear: f64) -> Vec4 {
         Vec4([front, front, rear, rear])
-    }
-
-    #[inline(always)]
-    pub fn map(self, f: impl Fn(f64) -> f64) -> Vec4 {
-        Vec4(self.0.map(f))
     }
 
     /// |x| (clears the sign bit).
     #[inline(always)]
-    pub fn abs(self) -> Vec4 {
+    pub(crate) fn abs(self) -> Vec4 {
         Vec4(self.0.map(|x| f64::from_bits(x.to_bits() & !SIGN)))
     }
 
     #[inline(always)]
-    pub fn sqrt(self) -> Vec4 {
+    pub(crate) fn sqrt(self) -> Vec4 {
         Vec4(self.0.map(f64::sqrt))
     }
 
     /// Elementwise minimum (of non-NaN values).
+    #[cfg(test)]
     #[inline(always)]
-    pub fn min(self, o: Vec4) -> Vec4 {
+    pub(crate) fn min(self, o: Vec4) -> Vec4 {
         Vec4::select(self.lt(o), self, o)
     }
 
     /// Elementwise maximum (of non-NaN values).
     #[inline(always)]
-    pub fn max(self, o: Vec4) -> Vec4 {
+    pub(crate) fn max(self, o: Vec4) -> Vec4 {
         Vec4::select(self.gt(o), self, o)
     }
 
     /// |self| with the sign of `sign`.
     #[inline(always)]
-    pub fn copysign(self, sign: Vec4) -> Vec4 {
+    pub(crate) fn copysign(self, sign: Vec4) -> Vec4 {
         let (a, s) = (self.0, sign.0);
         Vec4(std::array::from_fn(|i| {
             f64::from_bits((a[i].to_bits() & !SIGN) | (s[i].to_bits() & SIGN))
@@ -140,43 +136,46 @@ impl Vec4 {
     }
 
     /// Sign of each lane: −1, 0 or +1 (0 for ±0).
+    #[cfg(test)]
     #[inline(always)]
-    pub fn sign(self) -> Vec4 {
+    pub(crate) fn sign(self) -> Vec4 {
         let one = Vec4::splat(1.0).copysign(self);
         Vec4::select(self.eq(Vec4::splat(0.0)), Vec4::splat(0.0), one)
     }
 
     #[inline(always)]
-    pub fn sum(self) -> f64 {
+    pub(crate) fn sum(self) -> f64 {
         let a = self.0;
         ((a[0] + a[1]) + a[2]) + a[3]
     }
 
+    #[cfg(test)]
     #[inline(always)]
-    pub fn dot(self, o: Vec4) -> f64 {
+    pub(crate) fn dot(self, o: Vec4) -> f64 {
         (self * o).sum()
     }
 
     #[inline(always)]
-    pub fn gt(self, o: Vec4) -> Mask4 {
+    pub(crate) fn gt(self, o: Vec4) -> Mask4 {
         let (a, b) = (self.0, o.0);
         Mask4(std::array::from_fn(|i| lane_mask(a[i] > b[i])))
     }
 
     #[inline(always)]
-    pub fn lt(self, o: Vec4) -> Mask4 {
+    pub(crate) fn lt(self, o: Vec4) -> Mask4 {
         o.gt(self)
     }
 
+    #[cfg(test)]
     #[inline(always)]
-    pub fn eq(self, o: Vec4) -> Mask4 {
+    pub(crate) fn eq(self, o: Vec4) -> Mask4 {
         let (a, b) = (self.0, o.0);
         Mask4(std::array::from_fn(|i| lane_mask(a[i] == b[i])))
     }
 
     /// Per lane: `yes` where the mask is set, `no` elsewhere.
     #[inline(always)]
-    pub fn select(m: Mask4, yes: Vec4, no: Vec4) -> Vec4 {
+    pub(crate) fn select(m: Mask4, yes: Vec4, no: Vec4) -> Vec4 {
         let (m, y, n) = (m.0, yes.0, no.0);
         Vec4(std::array::from_fn(|i| {
             f64::from_bits((m[i] & y[i].to_bits()) | (!m[i] & n[i].to_bits()))
@@ -189,13 +188,7 @@ fn lane_mask(b: bool) -> u64 {
     (b as u64).wrapping_neg()
 }
 
-impl Mask4 {
-    #[inline(always)]
-    pub fn or(self, o: Mask4) -> Mask4 {
-        let (a, b) = (self.0, o.0);
-        Mask4(std::array::from_fn(|i| a[i] | b[i]))
-    }
-}
+impl Mask4 {}
 
 #[cfg(test)]
 mod tests {

@@ -13,7 +13,7 @@ use crate::validate::{check_positive, check_range, ConfigError};
 pub const GRAVITY: f64 = 9.81;
 
 /// Corner names in storage order.
-pub const CORNERS: [&str; 4] = ["fl", "fr", "rl", "rr"];
+pub(crate) const CORNERS: [&str; 4] = ["fl", "fr", "rl", "rr"];
 
 /// Vehicle parameters. Field names carry no units; each doc comment does.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -54,7 +54,7 @@ pub struct VehicleParams {
     pub roll_stiffness_rear: f64,
     /// Width ω_ε of the brake's holding band, rad/s: a wheel turning slower
     /// than about this is held with the torque its tire needs, up to the
-    /// brake's capacity ([`crate::model::brake`]).
+    /// brake's capacity (`crate::model::brake`).
     pub brake_spin_threshold: f64,
     /// Geometric load transfer through the pitch and roll centres (on by
     /// default): the part of the steady-state transfer m_t·a·h_1 that the
@@ -93,7 +93,7 @@ impl Default for VehicleParams {
 }
 
 impl VehicleParams {
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), ConfigError> {
         check_positive("vehicle.total_mass", self.total_mass, 1e5)?;
         check_positive("vehicle.sprung_mass", self.sprung_mass, 1e5)?;
         check_positive("vehicle.unsprung_mass_front", self.unsprung_mass_front, 1e4)?;
@@ -194,14 +194,14 @@ impl VehicleParams {
     }
 
     /// Unsprung masses per corner, kg.
-    pub fn unsprung_masses(&self) -> [f64; 4] {
+    pub(crate) fn unsprung_masses(&self) -> [f64; 4] {
         let f = self.unsprung_mass_front;
         let r = self.unsprung_mass_rear;
         [f, f, r, r]
     }
 
     /// Longitudinal position of each corner relative to the CG, m (x forward).
-    pub fn corner_x(&self) -> [f64; 4] {
+    pub(crate) fn corner_x(&self) -> [f64; 4] {
         let f = self.cg_to_front;
         let r = -self.cg_to_rear;
         [f, f, r, r]

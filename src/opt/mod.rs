@@ -24,7 +24,7 @@ pub struct Evaluated {
 impl Evaluated {
     /// Total constraint violation Σ max(0, g_i); a NaN constraint is an
     /// infinite violation, never feasible.
-    pub fn cv(&self) -> f64 {
+    pub(crate) fn cv(&self) -> f64 {
         self.g
             .iter()
             .map(|g| {

@@ -98,7 +98,7 @@ impl Settings {
 
 /// JSON has no infinities or NaN: checkpoints write them as the strings
 /// "inf", "-inf" and "nan" so that every value round-trips exactly.
-pub mod nonfinite {
+pub(crate) mod nonfinite {
     use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
     #[derive(Serialize, Deserialize)]
@@ -132,25 +132,25 @@ pub mod nonfinite {
         }
     }
 
-    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    pub(crate) fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
         to_repr(*v).serialize(s)
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         from_repr(Repr::deserialize(d)?)
     }
 
-    pub mod vec {
+    pub(crate) mod vec {
         use super::*;
 
-        pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        pub(crate) fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
             v.iter()
                 .map(|x| to_repr(*x))
                 .collect::<Vec<_>>()
                 .serialize(s)
         }
 
-        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        pub(crate) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
             Vec::<Repr>::deserialize(d)?
                 .into_iter()
                 .map(from_repr)
@@ -193,7 +193,7 @@ impl Individual {
             crowding: 0.0,
         }
     }
-    pub fn feasible(&self) -> bool {
+    pub(crate) fn feasible(&self) -> bool {
         self.cv <= 0.0
     }
 }
@@ -229,7 +229,7 @@ pub struct RunState {
 }
 
 /// `a` Pareto-dominates `b` (minimisation).
-pub fn dominates(a: &[f64], b: &[f64]) -> bool {
+pub(crate) fn dominates(a: &[f64], b: &[f64]) -> bool {
     let mut strictly = false;
     for (x, y) in a.iter().zip(b) {
         if x > y {
@@ -581,7 +581,7 @@ impl Nsga2 {
     /// The first half of [`Nsga2::start`]: the random stream and the initial
     /// population's decision vectors, to be evaluated (in any batch) and
     /// handed to [`Nsga2::from_initial`].
-    pub fn initial(
+    pub(crate) fn initial(
         settings: &Settings,
         bounds: &(Vec<f64>, Vec<f64>),
     ) -> Result<(ChaCha8Rng, Vec<Vec<f64>>), OptError> {
@@ -609,7 +609,7 @@ impl Nsga2 {
 
     /// The second half of [`Nsga2::start`]: survival of the evaluated
     /// initial population.
-    pub fn from_initial(
+    pub(crate) fn from_initial(
         problem: String,
         fingerprint: String,
         settings: Settings,
@@ -669,7 +669,7 @@ impl Nsga2 {
 
     /// The first part of [`Nsga2::step`]: the offspring's decision vectors,
     /// to be evaluated (in any batch) and handed to [`Nsga2::accept`].
-    pub fn offspring(&mut self, bounds: &(Vec<f64>, Vec<f64>)) -> Vec<Vec<f64>> {
+    pub(crate) fn offspring(&mut self, bounds: &(Vec<f64>, Vec<f64>)) -> Vec<Vec<f64>> {
         let s = self.state.settings.clone();
         let (xl, xu) = bounds;
         let pop = &self.state.population;
@@ -707,7 +707,11 @@ impl Nsga2 {
 
     /// The second part of [`Nsga2::step`]: survival over the population and
     /// the evaluated offspring, and the generation's history row.
-    pub fn accept(&mut self, off: Vec<Vec<f64>>, evals: Vec<Evaluated>) -> Result<(), OptError> {
+    pub(crate) fn accept(
+        &mut self,
+        off: Vec<Vec<f64>>,
+        evals: Vec<Evaluated>,
+    ) -> Result<(), OptError> {
         let offspring = individuals(off, evals)?;
         let pop_size = self.state.settings.pop_size;
         self.state.evaluations += offspring.len();

@@ -6,7 +6,8 @@
 use super::{Evaluated, OptError, Problem};
 
 /// The benchmark problems by name.
-pub const BENCHMARK_NAMES: [&str; 7] = ["zdt1", "zdt2", "zdt3", "dtlz2", "bnh", "tnk", "osy"];
+pub(crate) const BENCHMARK_NAMES: [&str; 7] =
+    ["zdt1", "zdt2", "zdt3", "dtlz2", "bnh", "tnk", "osy"];
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Benchmark {
@@ -39,7 +40,7 @@ impl Benchmark {
         })
     }
 
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             Benchmark::Zdt1 => "zdt1",
             Benchmark::Zdt2 => "zdt2",
@@ -51,7 +52,7 @@ impl Benchmark {
         }
     }
 
-    pub fn n_var(&self) -> usize {
+    pub(crate) fn n_var(&self) -> usize {
         match self {
             Benchmark::Zdt1 | Benchmark::Zdt2 | Benchmark::Zdt3 => 30,
             Benchmark::Dtlz2 => 12,
@@ -60,7 +61,7 @@ impl Benchmark {
         }
     }
 
-    pub fn n_obj(&self) -> usize {
+    pub(crate) fn n_obj(&self) -> usize {
         match self {
             Benchmark::Dtlz2 => 3,
             _ => 2,

@@ -1,6 +1,6 @@
 //! A whole optimisation run: a checkpoint after every generation and
 //! `--resume`. The result files are written by
-//! [`crate::report::optimize::write_results`].
+//! `crate::report::optimize::write_results`.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -11,7 +11,7 @@ use crate::files::write_atomic;
 use crate::hash::fnv1a;
 
 /// What a run needs besides the problem.
-pub struct RunRequest {
+pub(crate) struct RunRequest {
     pub settings: Settings,
     pub reference_point: Vec<f64>,
     pub out: PathBuf,
@@ -40,16 +40,16 @@ fn write(path: &Path, text: &str) -> Result<(), OptError> {
 
 /// The checkpoint of a finished run, one file of its result set: what a
 /// `--resume` with more generations extends.
-pub const CHECKPOINT: &str = "checkpoint.json";
+pub(crate) const CHECKPOINT: &str = "checkpoint.json";
 
 /// The checkpoint of a run in progress (or interrupted), rewritten after
 /// every generation; the run's result set replaces it by
 /// [`CHECKPOINT`]. Kept apart so that a new run into a directory leaves
 /// the earlier run's set whole until its own is complete.
-pub const CHECKPOINT_PARTIAL: &str = "checkpoint.partial.json";
+pub(crate) const CHECKPOINT_PARTIAL: &str = "checkpoint.partial.json";
 
 /// The checkpoint `--resume` continues from in `out`: an unfinished run's
-/// ([`CHECKPOINT_PARTIAL`]) where there is one, else a finished run's.
+/// (`CHECKPOINT_PARTIAL`) where there is one, else a finished run's.
 pub fn resume_checkpoint(out: &Path) -> PathBuf {
     let partial = out.join(CHECKPOINT_PARTIAL);
     if std::fs::symlink_metadata(&partial).is_ok() {
@@ -60,7 +60,7 @@ pub fn resume_checkpoint(out: &Path) -> PathBuf {
 }
 
 /// The checksum of a state: its JSON with the checksum field empty.
-pub fn checksum(state: &RunState) -> String {
+pub(crate) fn checksum(state: &RunState) -> String {
     let mut s = state.clone();
     s.checksum = String::new();
     format!(
@@ -314,7 +314,7 @@ fn check_individual(i: usize, ind: &Individual, problem: &dyn Problem) -> Result
 }
 
 /// A finished run.
-pub struct RunOutcome {
+pub(crate) struct RunOutcome {
     pub state: RunState,
     /// Wall time of this invocation (a resumed run counts from the resume), s.
     pub wall_time_s: f64,
@@ -322,7 +322,7 @@ pub struct RunOutcome {
 
 /// Runs (or resumes) the optimisation, checkpointing after every
 /// generation into `req.out`'s [`CHECKPOINT_PARTIAL`].
-pub fn run_optimization(
+pub(crate) fn run_optimization(
     problem: &mut dyn Problem,
     req: &mut RunRequest,
 ) -> Result<RunOutcome, OptError> {

@@ -9,7 +9,7 @@
 //! A scan has no optimiser's front: its front is that of the suspension
 //! problem over its rows (the rows feasible against the scan's passive
 //! reference, docs/model.md §7, non-dominated in the objectives), and its
-//! knee the same rule's ([`crate::studies::design::knee`]).
+//! knee the same rule's (`crate::studies::design::knee`).
 
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
@@ -25,7 +25,7 @@ use crate::studies::design::{
 use crate::studies::montecarlo::MonteCarlo;
 use crate::studies::optimize::{constraint_values, OBJECTIVES};
 
-/// The fields of one CSV line (quoted fields as [`crate::studies::scan::csv_text`]
+/// The fields of one CSV line (quoted fields as `crate::studies::scan::csv_text`
 /// writes them).
 pub fn csv_fields(line: &str) -> Vec<String> {
     let mut out = Vec::new();
@@ -56,7 +56,7 @@ pub enum Kind {
 }
 
 impl Kind {
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Kind::Optimize => "optimize",
             Kind::Search => "network-search",

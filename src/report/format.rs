@@ -2,7 +2,7 @@
 
 /// A number to 4 significant digits (scientific below 10⁻³); "—" where
 /// not finite.
-pub fn num(v: f64) -> String {
+pub(crate) fn num(v: f64) -> String {
     if !v.is_finite() {
         return "—".into();
     }
@@ -18,7 +18,7 @@ pub fn num(v: f64) -> String {
 }
 
 /// A change in %, signed, one decimal.
-pub fn pct(v: f64) -> String {
+pub(crate) fn pct(v: f64) -> String {
     if v.is_finite() {
         format!("{v:+.1} %").replace('-', "−")
     } else {

@@ -2,7 +2,7 @@
 //! files, each written atomically through [`crate::files`]).
 
 pub mod design;
-pub mod format;
+pub(crate) mod format;
 pub mod liu2023;
 pub mod networks;
 pub mod optimize;

@@ -4,7 +4,7 @@
 //! network), `history.csv` (every island's generations), `run.json` and two
 //! plots (the combined front coloured by network, the hypervolume per
 //! network as a ranked bar chart). Each network's own files are under
-//! `networks/ID/` ([`crate::report::optimize::write_results`]). The same
+//! `networks/ID/` (`crate::report::optimize::write_results`). The same
 //! function writes a run's files and a merge's, from the islands' states
 //! alone, so a merged search has exactly a single run's bytes (but the
 //! wall time).
@@ -34,14 +34,14 @@ use crate::studies::optimize::{
 use crate::studies::scan::{csv_number as number, csv_text};
 
 /// How many networks the combined-front plot names (the rest are grey).
-pub const NAMED_NETWORKS: usize = 8;
+pub(crate) const NAMED_NETWORKS: usize = 8;
 
 /// How many networks the hypervolume bar chart shows.
-pub const RANKED_BARS: usize = 40;
+pub(crate) const RANKED_BARS: usize = 40;
 
 /// A network's summary row.
 #[derive(Clone, Debug)]
-pub struct NetworkSummary {
+pub(crate) struct NetworkSummary {
     pub index: usize,
     pub feasible: usize,
     pub pareto_points: usize,
@@ -62,7 +62,7 @@ pub struct NetworkSummary {
 
 /// A front's knee in a summary: its design, values and changes.
 #[derive(Clone, Debug)]
-pub struct KneeSummary {
+pub(crate) struct KneeSummary {
     pub design: String,
     pub params: String,
     /// Per objective, against passive, %.
@@ -87,7 +87,7 @@ impl KneeSummary {
 /// The design ids of every island's points: the network of each, under
 /// the search's configuration and Monte Carlo set (from its record, which
 /// a merge has too).
-pub fn island_designs(
+pub(crate) fn island_designs(
     nets: &[SearchNetwork],
     record: &SearchRecord,
 ) -> Result<Vec<RowDesigns>, OptError> {
@@ -109,7 +109,7 @@ pub fn island_designs(
 }
 
 /// The combined front's knee (an index into `front`).
-pub fn combined_knee(
+pub(crate) fn combined_knee(
     states: &[RunState],
     front: &[(usize, &Individual)],
     confirmations: &[Option<Confirmation>],
@@ -141,7 +141,7 @@ fn extra_names(states: &[RunState]) -> Vec<String> {
 /// The combined front: the feasible non-dominated points over every
 /// network, as (network index, point), sorted by the objectives, then by
 /// network order.
-pub fn combined_front(states: &[RunState]) -> Vec<(usize, &Individual)> {
+pub(crate) fn combined_front(states: &[RunState]) -> Vec<(usize, &Individual)> {
     let all: Vec<(usize, &Individual)> = states
         .iter()
         .enumerate()
@@ -165,7 +165,7 @@ pub fn combined_front(states: &[RunState]) -> Vec<(usize, &Individual)> {
 
 /// Every network's summary, ranked: by hypervolume (larger first; none
 /// last), then by search order.
-pub fn summaries(
+pub(crate) fn summaries(
     states: &[RunState],
     front: &[(usize, &Individual)],
     designs: &[RowDesigns],
@@ -216,7 +216,7 @@ pub fn summaries(
 /// Writes each island's own files into `networks/ID/`, exactly as
 /// `isdlab optimize --topology EXPR --seed S` writes them (`backend` only
 /// stands behind the problem's interface; nothing is evaluated).
-pub fn write_island_results(
+pub(crate) fn write_island_results(
     out: &Path,
     outcome: &SearchOutcome,
     context: &serde_json::Value,
@@ -254,7 +254,7 @@ pub fn write_island_results(
 }
 
 /// Writes the search-wide files into `out`, as one set.
-pub fn write_search_results(
+pub(crate) fn write_search_results(
     out: &Path,
     outcome: &SearchOutcome,
     context: &serde_json::Value,
@@ -397,7 +397,7 @@ fn networks_csv(nets: &[SearchNetwork], ranked: &[NetworkSummary], front_len: us
 
 /// The combined front as its files see it: the points, their designs,
 /// the islands' confirmations and the knee.
-pub struct Combined<'a> {
+pub(crate) struct Combined<'a> {
     pub nets: &'a [SearchNetwork],
     pub states: &'a [RunState],
     pub front: &'a [(usize, &'a Individual)],
@@ -681,7 +681,7 @@ impl Combined<'_> {
 
 /// What `isdlab optimize --networks` (and the merge of a search) prints:
 /// the ten best-ranked networks with their knees, the knee and
-/// confirmation lines ([`summary_lines`]) and the count, `wall` s and the
+/// confirmation lines (`summary_lines`) and the count, `wall` s and the
 /// directory `out` it wrote.
 pub fn search_summary(
     outcome: &SearchOutcome,
@@ -737,7 +737,7 @@ pub fn search_summary(
 
 /// What a search's summary prints of its knee and its confirmation (with
 /// the confirmation's wall time where it ran): one line each.
-pub fn summary_lines(
+pub(crate) fn summary_lines(
     outcome: &SearchOutcome,
     confirm_wall: Option<f64>,
 ) -> Result<Vec<String>, OptError> {

@@ -65,7 +65,7 @@ fn csv_rows(members: &[&Individual], extras: &[usize]) -> Vec<Vec<String>> {
 
 /// The metrics a front's reference columns hold: the objectives, then the
 /// other constrained metrics.
-pub fn reference_metrics() -> Vec<&'static str> {
+pub(crate) fn reference_metrics() -> Vec<&'static str> {
     let mut names: Vec<&str> = OBJECTIVES.to_vec();
     names.extend(EXTRA_METRICS.iter().filter(|n| !OBJECTIVES.contains(n)));
     names
@@ -75,7 +75,7 @@ pub fn reference_metrics() -> Vec<&'static str> {
 /// `params` (every row), then `knee` and, on a front confirmed on the
 /// reference, the reference's metrics (`ref_…`), `ref_cv`, `confirmed` and
 /// `within_tolerance` (the front's rows only).
-pub fn design_columns(front: bool, confirmed: bool) -> Vec<String> {
+pub(crate) fn design_columns(front: bool, confirmed: bool) -> Vec<String> {
     let mut cols = vec!["design".to_string(), "params".to_string()];
     if front {
         cols.push("knee".into());
@@ -88,7 +88,7 @@ pub fn design_columns(front: bool, confirmed: bool) -> Vec<String> {
 }
 
 /// The reference's columns of one point ([`design_columns`]).
-pub fn reference_fields(p: Option<&ConfirmedPoint>) -> Vec<String> {
+pub(crate) fn reference_fields(p: Option<&ConfirmedPoint>) -> Vec<String> {
     match p {
         Some(p) => {
             let mut v: Vec<String> = reference_metrics()
@@ -107,7 +107,7 @@ pub fn reference_fields(p: Option<&ConfirmedPoint>) -> Vec<String> {
 /// The knee of a front ([`crate::studies::design::knee`]): the feasible
 /// point of largest smallest improvement over `reference`, among the
 /// points the reference confirms where there is a confirmation.
-pub fn front_knee(
+pub(crate) fn front_knee(
     front: &[&Individual],
     reference: &[f64],
     confirmation: Option<&Confirmation>,
@@ -122,14 +122,14 @@ pub fn front_knee(
 
 /// Whether a front's point may be its knee: feasible and, where the front
 /// was confirmed on the reference, confirmed.
-pub fn knee_eligible(i: &Individual, confirmation: Option<&Confirmation>) -> bool {
+pub(crate) fn knee_eligible(i: &Individual, confirmation: Option<&Confirmation>) -> bool {
     i.feasible() && confirmation.is_none_or(|c| c.point(&i.x).is_some_and(|p| p.confirmed()))
 }
 
 /// The design ids and `--params` texts of the suspension problem's
 /// points on one network: its optimised parameters set on the
 /// configuration's values, as the problem's lanes set them.
-pub struct RowDesigns {
+pub(crate) struct RowDesigns {
     network: Network,
     base: SuspensionParams,
     setters: Vec<&'static SuspensionParam>,
@@ -140,7 +140,7 @@ pub struct RowDesigns {
 impl RowDesigns {
     /// The points of `network` under `config` and the Monte Carlo set
     /// `mc` (robust design where it is statistical).
-    pub fn new(network: &Network, config: &Config, mc: &MonteCarlo) -> RowDesigns {
+    pub(crate) fn new(network: &Network, config: &Config, mc: &MonteCarlo) -> RowDesigns {
         let ids = DesignIds::new(&Conditions::new(config, mc));
         let setters = network_params(network);
         let drawn = ids.drawn(network, &setters);
@@ -154,7 +154,7 @@ impl RowDesigns {
     }
 
     /// The points of a problem.
-    pub fn of_model(model: &SuspensionModel) -> RowDesigns {
+    pub(crate) fn of_model(model: &SuspensionModel) -> RowDesigns {
         RowDesigns::new(
             &model.topology.network,
             &model.config,
@@ -163,7 +163,7 @@ impl RowDesigns {
     }
 
     /// The id of decision vector `x`.
-    pub fn id(&self, x: &[f64]) -> String {
+    pub(crate) fn id(&self, x: &[f64]) -> String {
         let mut p = self.base;
         for (param, v) in self.setters.iter().zip(x) {
             param.assign(&mut p, *v);
@@ -172,7 +172,7 @@ impl RowDesigns {
     }
 
     /// `x` as `--params` takes it (the optimised parameters).
-    pub fn params(&self, x: &[f64]) -> String {
+    pub(crate) fn params(&self, x: &[f64]) -> String {
         params_text(self.setters.iter().map(|p| p.name).zip(x.iter().copied()))
     }
 }
@@ -180,7 +180,7 @@ impl RowDesigns {
 /// What the result files of the suspension problem add to a benchmark's:
 /// the problem (its passive reference, its points' designs) and, for a
 /// front found on the GPU, its confirmation on the reference.
-pub struct SuspensionReport<'a> {
+pub(crate) struct SuspensionReport<'a> {
     pub model: &'a SuspensionModel,
     pub confirmation: Option<&'a Confirmation>,
 }
@@ -201,7 +201,7 @@ fn passive_json(model: &SuspensionModel) -> String {
 /// `pareto.png`, `history.png`, `checkpoint.json` and, for the suspension
 /// problem (`passive`), `passive.json` of a finished run into `req.out`,
 /// as one set that also removes the run's `checkpoint.partial.json`.
-pub fn write_results(
+pub(crate) fn write_results(
     problem: &dyn Problem,
     outcome: &RunOutcome,
     req: &RunRequest,
@@ -345,7 +345,7 @@ pub fn write_results(
 
 /// The knee as run.json records it: its design, its values, its
 /// objectives and their changes against passive (and the reference's).
-pub fn knee_json(
+pub(crate) fn knee_json(
     knee: &Individual,
     reference: &[f64],
     designs: &RowDesigns,
@@ -370,7 +370,7 @@ pub fn knee_json(
 }
 
 /// A front's confirmation as run.json records it.
-pub fn confirmation_json(c: &Confirmation) -> serde_json::Value {
+pub(crate) fn confirmation_json(c: &Confirmation) -> serde_json::Value {
     json!({
         "backend": c.backend,
         "points": c.points.len(),
@@ -404,7 +404,7 @@ pub fn run_line(state: &crate::opt::nsga2::RunState, wall: f64, out: &std::path:
 /// point of each objective, each with its design, its objectives and their
 /// changes against passive and its values, then the reference's verdict on
 /// a GPU front.
-pub fn front_summary(
+pub(crate) fn front_summary(
     state: &crate::opt::nsga2::RunState,
     model: &SuspensionModel,
     confirmation: Option<&Confirmation>,
@@ -452,7 +452,7 @@ pub fn front_summary(
 }
 
 /// BA, RA, PA, SWS, DTL for the metrics that have a short name.
-pub fn short_name(metric: &str) -> &str {
+pub(crate) fn short_name(metric: &str) -> &str {
     match metric {
         "body_acc_rms" => "BA",
         "roll_acc_rms" => "RA",
@@ -465,7 +465,7 @@ pub fn short_name(metric: &str) -> &str {
 
 /// A point's objectives as the summaries print them: `BA -2.96 %` each,
 /// with the value (`BA -2.96 % (0.185060)`) where `values`.
-pub fn objective_changes(f: &[f64], reference: &[f64], values: bool) -> Vec<String> {
+pub(crate) fn objective_changes(f: &[f64], reference: &[f64], values: bool) -> Vec<String> {
     OBJECTIVES
         .iter()
         .zip(f)

@@ -403,7 +403,7 @@ impl View {
 /// (which holds the scan's rows, read from where it stages them), adds its
 /// scan.json (the record with its summary and plots) and commits the set.
 /// The topologies keep the record's order.
-pub fn write_report(
+pub(crate) fn write_report(
     dir: &Path,
     mut set: FileSet,
     mut record: ScanRecord,

@@ -20,7 +20,7 @@ const PSD_SIGNALS: [(&str, &str, &str); 3] = [
 ];
 
 /// The finest bin spacing the spectra may have, Hz.
-pub const PSD_RESOLUTION_HZ: f64 = 0.25;
+pub(crate) const PSD_RESOLUTION_HZ: f64 = 0.25;
 
 /// Welch PSDs of the three accelerations of a time series, from their
 /// full-rate samples (every step, whatever `every` is): segments of the
@@ -37,13 +37,6 @@ fn spectra(ts: &TimeSeries) -> [Spectrum; 3] {
         let x: Vec<f64> = ts.accelerations.iter().map(|a| a[k]).collect();
         crate::dsp::welch_psd(&x, sample_rate, seg)
     })
-}
-
-/// Welch power spectral densities of the body heave, roll and pitch
-/// accelerations over 0–15 Hz (docs/model.md §7), from the recorded time
-/// series: CSV text with a header, or None without a time series.
-pub fn acceleration_psd_csv(out: &SimulationOutput) -> Option<String> {
-    spectra_of(out).map(|s| psd_csv(&s))
 }
 
 /// The three accelerations' PSDs of a run with a time series.

@@ -39,7 +39,7 @@ pub struct Machine {
 }
 
 impl Machine {
-    pub fn probe() -> Machine {
+    pub(crate) fn probe() -> Machine {
         Machine {
             cpus: available_cpus(),
             cpu_model: cpu_model(),
@@ -49,7 +49,7 @@ impl Machine {
 }
 
 /// The CPU's model name (Linux: /proc/cpuinfo), or "unknown".
-pub fn cpu_model() -> String {
+pub(crate) fn cpu_model() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|s| {
@@ -116,7 +116,7 @@ pub struct BenchSettings {
 /// The lanes of one batch size: random parameters over the optimisation
 /// box, the settings' networks (or every preset) in turn, 8 road seeds.
 /// The same for every backend.
-pub fn bench_lanes(
+pub(crate) fn bench_lanes(
     cfg: &Config,
     n: usize,
     seed: u64,
@@ -139,7 +139,7 @@ pub fn bench_lanes(
 /// Measures one backend: a warm-up batch, then every size `repeat` times.
 /// `cores` is the number of CPU cores doing the work (None for a hardware
 /// GPU).
-pub fn bench_backend(
+pub(crate) fn bench_backend(
     backend: &mut dyn BatchEvaluator,
     backend_name: &str,
     device: &str,
@@ -197,7 +197,7 @@ pub fn bench_backend(
 
 impl BenchReport {
     /// Fills in the gpu/cpu ratio of every size measured on both.
-    pub fn compute_ratios(&mut self) {
+    pub(crate) fn compute_ratios(&mut self) {
         self.ratio_gpu_cpu.clear();
         for g in self.results.iter().filter(|r| r.backend == "gpu") {
             if let Some(c) = self

@@ -24,7 +24,7 @@ use crate::studies::optimize::{
 };
 
 /// The file of an optimisation's result set that holds its confirmation.
-pub const CONFIRMATION_JSON: &str = "confirmation.json";
+pub(crate) const CONFIRMATION_JSON: &str = "confirmation.json";
 
 /// One point of a front on the reference.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,7 +53,7 @@ impl ConfirmedPoint {
     }
 
     /// The reference's total constraint violation.
-    pub fn cv(&self) -> f64 {
+    pub(crate) fn cv(&self) -> f64 {
         Evaluated {
             f: Vec::new(),
             g: self.g.clone(),
@@ -68,7 +68,7 @@ impl ConfirmedPoint {
     }
 
     /// The reference's value of a metric (objective or constrained).
-    pub fn metric(&self, name: &str) -> f64 {
+    pub(crate) fn metric(&self, name: &str) -> f64 {
         if let Some(k) = OBJECTIVES.iter().position(|o| *o == name) {
             return self.f.get(k).copied().unwrap_or(f64::NAN);
         }
@@ -107,25 +107,17 @@ pub struct Confirmation {
 
 impl Confirmation {
     /// The point that confirms `x`, if any.
-    pub fn point(&self, x: &[f64]) -> Option<&ConfirmedPoint> {
+    pub(crate) fn point(&self, x: &[f64]) -> Option<&ConfirmedPoint> {
         self.points.iter().find(|p| p.x == x)
     }
 
-    /// The reference's passive objectives.
-    pub fn passive_objectives(&self) -> Vec<f64> {
-        OBJECTIVES
-            .iter()
-            .map(|o| self.passive.get(o).unwrap_or(f64::NAN))
-            .collect()
-    }
-
     /// Points the reference did not confirm.
-    pub fn unconfirmed(&self) -> usize {
+    pub(crate) fn unconfirmed(&self) -> usize {
         self.points.iter().filter(|p| !p.confirmed()).count()
     }
 
     /// Points with a constraint decided within tolerance.
-    pub fn within_tolerance(&self) -> usize {
+    pub(crate) fn within_tolerance(&self) -> usize {
         self.points
             .iter()
             .filter(|p| !p.within_tolerance().is_empty())
@@ -133,12 +125,12 @@ impl Confirmation {
     }
 
     /// The file's text.
-    pub fn to_json_text(&self) -> String {
+    pub(crate) fn to_json_text(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
     }
 
     /// Reads a confirmation and checks that it confirms `xs`, in order.
-    pub fn from_json_text(text: &str, xs: &[Vec<f64>]) -> Result<Confirmation, String> {
+    pub(crate) fn from_json_text(text: &str, xs: &[Vec<f64>]) -> Result<Confirmation, String> {
         let c: Confirmation = serde_json::from_str(text).map_err(|e| e.to_string())?;
         let same = c.points.len() == xs.len() && c.points.iter().zip(xs).all(|(p, x)| p.x == *x);
         if !same {
@@ -213,7 +205,7 @@ pub fn confirm_fronts(
 
 /// Confirms one problem's front (the feasible non-dominated set of its
 /// final population) on `reference`.
-pub fn confirm_state(
+pub(crate) fn confirm_state(
     model: &SuspensionModel,
     state: &crate::opt::nsga2::RunState,
     reference: &mut dyn BatchEvaluator,
@@ -225,7 +217,7 @@ pub fn confirm_state(
 /// The decision vectors of a run's front (the feasible non-dominated set
 /// of its final population), in the order of its `pareto.csv`: what a
 /// confirmation confirms.
-pub fn front_of(state: &crate::opt::nsga2::RunState) -> Vec<Vec<f64>> {
+pub(crate) fn front_of(state: &crate::opt::nsga2::RunState) -> Vec<Vec<f64>> {
     crate::opt::nsga2::pareto_set(&state.population)
         .iter()
         .map(|i| i.x.clone())

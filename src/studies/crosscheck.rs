@@ -20,9 +20,9 @@ use crate::model::maneuver::ManeuverKind;
 use crate::model::network::{presets, PRESET_NAMES};
 
 /// Relative tolerance of RMS metrics and final values.
-pub const RMS_TOLERANCE: f64 = 1e-3;
+pub(crate) const RMS_TOLERANCE: f64 = 1e-3;
 /// Relative tolerance of peak metrics.
-pub const PEAK_TOLERANCE: f64 = 2e-3;
+pub(crate) const PEAK_TOLERANCE: f64 = 2e-3;
 
 /// Relative change (either sign) of the initial speed, and separately of
 /// the brake torques, of the input probes ([`sensitivities`]): a diagnostic
@@ -39,7 +39,7 @@ pub const ENSEMBLE_MAX: usize = 256;
 /// Lanes whose ensemble members are run (and held) at once: 2 048 lanes ×
 /// K members is parallel enough for any CPU and, at K = 256, half a
 /// million results (about 60 MB).
-pub const ENSEMBLE_CHUNK_LANES: usize = 2048;
+pub(crate) const ENSEMBLE_CHUNK_LANES: usize = 2048;
 
 /// The spread allowance C: a metric passes when its difference is within
 /// `max(tolerance, C · spread)`, where the spread is the largest deviation
@@ -236,7 +236,7 @@ pub fn crosscheck_batches(base: &Config, lanes: usize, seed: u64) -> Vec<(Config
 }
 
 /// The manoeuvres a crosscheck runs.
-pub const CROSSCHECK_MANEUVERS: [ManeuverKind; 2] =
+pub(crate) const CROSSCHECK_MANEUVERS: [ManeuverKind; 2] =
     [ManeuverKind::StepSteerBrake, ManeuverKind::FishhookBrake];
 
 /// Each lane's sensitivity per metric ([`METRIC_NAMES`] order): the largest
@@ -301,7 +301,7 @@ pub struct LaneSpread {
 
 impl LaneSpread {
     /// Whether every member agrees with the reference on diverging or not.
-    pub fn agrees_with(&self, reference: &LaneResult) -> bool {
+    pub(crate) fn agrees_with(&self, reference: &LaneResult) -> bool {
         if reference.diverged {
             self.diverged == self.members
         } else {
@@ -541,7 +541,7 @@ pub fn run_crosscheck(
 
 /// [`run_crosscheck`] with the reference backend given (its threads, its
 /// progress).
-pub fn run_crosscheck_with(
+pub(crate) fn run_crosscheck_with(
     cpu: &mut CpuBackend,
     candidate: &mut dyn BatchEvaluator,
     adapter: AdapterSummary,
@@ -614,7 +614,8 @@ pub fn run_crosscheck_with(
 }
 
 /// The rule, in words (the table's and the JSON's).
-pub const RULE: &str = "|candidate - cpu| <= max(tolerance, spread_factor * spread), relative; \
+pub(crate) const RULE: &str =
+    "|candidate - cpu| <= max(tolerance, spread_factor * spread), relative; \
 spread = largest deviation from the f64 reference of its K runs rounding as f32 \
 (the constants, road and initial state once, every evaluated state and time and the carried \
 network states every step, times 1 + U(-2^-24, 2^-24))";

@@ -6,7 +6,7 @@
 //!
 //! The backend calls: when nothing is perturbed the realisations differ
 //! only by road, so the lanes of a group of realisations share one call
-//! (at most [`RoadCache::CAPACITY`] roads per call, lanes point-major);
+//! (at most `RoadCache::CAPACITY` roads per call, lanes point-major);
 //! with perturbed keys each realisation has its own configuration and its
 //! own call.
 
@@ -33,14 +33,14 @@ pub enum EnsembleError {
 
 /// One backend call: a configuration and its lanes.
 #[derive(Clone, Debug)]
-pub struct LaneRequest {
+pub(crate) struct LaneRequest {
     pub config: Config,
     pub lanes: Vec<Lane>,
 }
 
 /// The backend calls of N lanes on every realisation.
 #[derive(Clone, Debug)]
-pub struct Requests {
+pub(crate) struct Requests {
     pub calls: Vec<LaneRequest>,
     /// Per realisation, the values drawn for the perturbed keys (in
     /// `perturb` order; empty when nothing is perturbed).
@@ -49,7 +49,7 @@ pub struct Requests {
 
 /// N lanes' results on every realisation.
 #[derive(Clone, Debug)]
-pub struct EnsembleResults {
+pub(crate) struct EnsembleResults {
     /// `results[j][r]`: lane j on realisation r.
     pub results: Vec<Vec<LaneResult>>,
     /// Per realisation, the values drawn for the perturbed keys.
@@ -58,14 +58,17 @@ pub struct EnsembleResults {
 
 /// A configuration and its Monte Carlo set, validated.
 #[derive(Clone, Copy, Debug)]
-pub struct Ensemble<'a> {
+pub(crate) struct Ensemble<'a> {
     config: &'a Config,
     mc: &'a MonteCarlo,
 }
 
 impl<'a> Ensemble<'a> {
     /// Checks the configuration and the number of realisations.
-    pub fn new(config: &'a Config, mc: &'a MonteCarlo) -> Result<Ensemble<'a>, EnsembleError> {
+    pub(crate) fn new(
+        config: &'a Config,
+        mc: &'a MonteCarlo,
+    ) -> Result<Ensemble<'a>, EnsembleError> {
         config.validate()?;
         mc.validate()?;
         Ok(Ensemble { config, mc })
@@ -75,7 +78,7 @@ impl<'a> Ensemble<'a> {
     /// road_seed, base)` builds lane j on a road from the realisation's
     /// suspension values (which a perturbation may change); it puts the
     /// lane's own values on top.
-    pub fn requests(
+    pub(crate) fn requests(
         &self,
         n: usize,
         lane: impl Fn(usize, u64, &SuspensionParams) -> Lane,
@@ -117,7 +120,7 @@ impl<'a> Ensemble<'a> {
 
     /// The results of [`Ensemble::requests`]' calls (in call order) per
     /// lane, in realisation order.
-    pub fn gather(&self, n: usize, results: Vec<Vec<LaneResult>>) -> Vec<Vec<LaneResult>> {
+    pub(crate) fn gather(&self, n: usize, results: Vec<Vec<LaneResult>>) -> Vec<Vec<LaneResult>> {
         let mut per_lane: Vec<Vec<LaneResult>> = vec![Vec::with_capacity(self.mc.roads); n];
         for out in results {
             // Point-major within a call: lane j's realisations are
@@ -131,7 +134,7 @@ impl<'a> Ensemble<'a> {
     }
 
     /// Evaluates `n` lanes on every realisation.
-    pub fn evaluate(
+    pub(crate) fn evaluate(
         &self,
         backend: &mut dyn BatchEvaluator,
         n: usize,
@@ -150,7 +153,7 @@ impl<'a> Ensemble<'a> {
 
     /// The passive suspension's metrics at the configuration's values: the
     /// mean over the realisations that did not diverge, and how many did.
-    pub fn passive(
+    pub(crate) fn passive(
         &self,
         backend: &mut dyn BatchEvaluator,
     ) -> Result<(Metrics, usize), EnsembleError> {
@@ -167,7 +170,7 @@ impl<'a> Ensemble<'a> {
 
 /// Per-metric summaries ([`METRIC_NAMES`] order) of one lane's
 /// realisations, the diverged ones left out.
-pub fn summarise(results: &[LaneResult]) -> Vec<Summary> {
+pub(crate) fn summarise(results: &[LaneResult]) -> Vec<Summary> {
     (0..METRIC_NAMES.len())
         .map(|k| {
             Summary::of(
@@ -181,7 +184,7 @@ pub fn summarise(results: &[LaneResult]) -> Vec<Summary> {
 }
 
 /// The means of [`summarise`] as metrics.
-pub fn mean_metrics(results: &[LaneResult]) -> Metrics {
+pub(crate) fn mean_metrics(results: &[LaneResult]) -> Metrics {
     let s = summarise(results);
     Metrics::from_array(std::array::from_fn(|k| s[k].mean))
 }

@@ -28,5 +28,5 @@ pub mod networks;
 pub mod optimize;
 pub mod quarter_car;
 pub mod scan;
-pub mod shards;
+pub(crate) mod shards;
 pub mod simulate;

@@ -68,7 +68,7 @@ impl Distribution {
     }
 
     /// One draw.
-    pub fn sample(&self, rng: &mut ChaCha8Rng) -> f64 {
+    pub(crate) fn sample(&self, rng: &mut ChaCha8Rng) -> f64 {
         match *self {
             Distribution::Normal { mean, sd } => mean + sd * standard_normal(rng),
             Distribution::Uniform { low, high } => low + (high - low) * rng.random::<f64>(),
@@ -146,7 +146,7 @@ pub struct Realisation {
 }
 
 /// Most realisations of a study.
-pub const MAX_ROADS: usize = 100_000;
+pub(crate) const MAX_ROADS: usize = 100_000;
 
 /// A Monte Carlo set as the flags give it (`--roads`, `--perturb`,
 /// `--perturb-seed`), before the seed of its first road is known.
@@ -162,7 +162,7 @@ pub struct MonteCarloFlags {
 
 impl MonteCarloFlags {
     /// Whether any of them is given.
-    pub fn given(&self) -> bool {
+    pub(crate) fn given(&self) -> bool {
         self.roads.is_some() || !self.perturb.is_empty() || self.perturb_seed.is_some()
     }
 
@@ -195,7 +195,7 @@ impl MonteCarloFlags {
 
 impl MonteCarlo {
     /// One realisation on the configured road seed, nothing perturbed.
-    pub fn single(road_seed: u64) -> MonteCarlo {
+    pub(crate) fn single(road_seed: u64) -> MonteCarlo {
         MonteCarlo {
             roads: 1,
             road_seed_base: road_seed,
@@ -206,12 +206,12 @@ impl MonteCarlo {
 
     /// True when there is more than one realisation or a perturbation:
     /// outputs then carry statistics.
-    pub fn is_statistical(&self) -> bool {
+    pub(crate) fn is_statistical(&self) -> bool {
         self.roads > 1 || !self.perturb.is_empty()
     }
 
     /// Checks the number of realisations.
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), ConfigError> {
         if self.roads == 0 || self.roads > MAX_ROADS {
             return Err(ConfigError::OutOfRange {
                 field: "--roads".into(),
@@ -247,14 +247,14 @@ impl MonteCarlo {
     /// computed; [`MonteCarlo::validate`] holds that no realisation's
     /// passes `u64::MAX`, so it never wraps (it saturates where a set was
     /// not validated).
-    pub fn road_seed(&self, r: usize) -> u64 {
+    pub(crate) fn road_seed(&self, r: usize) -> u64 {
         self.road_seed_base.saturating_add(r as u64)
     }
 
     /// Realisation `r` of `base`: road seed base + r, perturbed keys drawn
     /// from (perturb_seed, r). A perturbed configuration that fails
     /// validation is an error naming the key and the drawn value.
-    pub fn realisation(&self, base: &Config, r: usize) -> Result<Realisation, ConfigError> {
+    pub(crate) fn realisation(&self, base: &Config, r: usize) -> Result<Realisation, ConfigError> {
         let road_seed = self.road_seed(r);
         let mut config = base.clone();
         config.road.seed = road_seed;
@@ -326,7 +326,7 @@ pub struct Summary {
 }
 
 impl Summary {
-    pub fn of(values: impl IntoIterator<Item = f64>) -> Summary {
+    pub(crate) fn of(values: impl IntoIterator<Item = f64>) -> Summary {
         let v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
         let n = v.len();
         if n == 0 {
@@ -365,7 +365,7 @@ impl Summary {
 /// half-width factor of a two-sided 95 % interval): exact to 3 decimals
 /// from a table up to 30, then the Cornish–Fisher expansion (error below
 /// 1e-4 there).
-pub fn student_t_975(df: usize) -> f64 {
+pub(crate) fn student_t_975(df: usize) -> f64 {
     const TABLE: [f64; 30] = [
         12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
         2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,

@@ -2,7 +2,7 @@
 //! batch of lanes per generation through any [`BatchEvaluator`].
 //!
 //! Variables: the front and rear values of the network's elements within
-//! the box ([`network_params`]: [k_f, k_r, c_f, c_r, b_f, b_r] for the
+//! the box (`network_params`: [k_f, k_r, c_f, c_r, b_f, b_r] for the
 //! paper's layouts, c and b only without an auxiliary spring; k1f, k1r, …
 //! for indexed elements); objectives BA, RA,
 //! PA; constraints BA < BA_p, RA < RA_p, PA < PA_p, DTL ≤ DTL_p, SWS ≤ SWS_p
@@ -37,7 +37,7 @@ impl From<EnsembleError> for OptError {
 }
 
 /// The objectives (docs/model.md §7), minimised.
-pub const OBJECTIVES: [&str; 3] = ["body_acc_rms", "roll_acc_rms", "pitch_acc_rms"];
+pub(crate) const OBJECTIVES: [&str; 3] = ["body_acc_rms", "roll_acc_rms", "pitch_acc_rms"];
 
 /// The constrained metrics against the passive reference, in constraint
 /// order, with whether the constraint is strict (`<`) or not (`≤`).
@@ -51,7 +51,7 @@ pub const CONSTRAINTS: [(&str, bool); 5] = [
 
 /// Names of the five reported metrics (extra columns of pareto.csv): the
 /// constrained ones, in constraint order.
-pub const EXTRA_METRICS: [&str; 5] = {
+pub(crate) const EXTRA_METRICS: [&str; 5] = {
     let mut names = [""; 5];
     let mut i = 0;
     while i < 5 {
@@ -67,14 +67,14 @@ fn metric(m: &Metrics, name: &str) -> f64 {
 }
 
 /// Margin that turns the strict "<" constraints into "≤ −margin".
-pub const STRICT: f64 = 1e-9;
+pub(crate) const STRICT: f64 = 1e-9;
 
 /// The constraints of metrics `m` against the passive reference `p`
 /// (docs/model.md §7), in [`CONSTRAINTS`] order: g = m/p − 1, plus
 /// [`STRICT`] for the strict ones; feasible where every g ≤ 0. Relative to
 /// the passive value; a zero passive value (e.g. a flat road) falls back
 /// to an absolute comparison.
-pub fn constraint_values(m: &Metrics, p: &Metrics) -> Vec<f64> {
+pub(crate) fn constraint_values(m: &Metrics, p: &Metrics) -> Vec<f64> {
     let rel = |v: f64, passive: f64| (v - passive) / passive.abs().max(1e-12);
     CONSTRAINTS
         .iter()
@@ -88,8 +88,8 @@ pub fn constraint_values(m: &Metrics, p: &Metrics) -> Vec<f64> {
 /// the backend that evaluates it: the configuration, network, road,
 /// passive reference, optimised parameters and Monte Carlo set. Islands of
 /// a network search share one backend, so each holds a model and the
-/// search evaluates their lanes together ([`SuspensionModel::lane_requests`],
-/// [`SuspensionModel::evaluations`]).
+/// search evaluates their lanes together (`SuspensionModel::lane_requests`,
+/// `SuspensionModel::evaluations`).
 #[derive(Clone, Debug)]
 pub struct SuspensionModel {
     pub config: Config,
@@ -123,7 +123,7 @@ impl std::ops::Deref for SuspensionProblem<'_> {
 /// The metrics whose spread over the realisations a robust run reports per
 /// point (extra columns `{name}_sd`): the objectives and the constrained
 /// metrics.
-pub const SPREAD_METRICS: [&str; 5] = EXTRA_METRICS;
+pub(crate) const SPREAD_METRICS: [&str; 5] = EXTRA_METRICS;
 
 /// The passive reference on one road: one lane.
 pub fn passive_metrics(
@@ -153,7 +153,7 @@ pub fn passive_metrics(
 }
 
 /// The passive reference of robust design: the mean over the realisations.
-pub fn passive_mean(
+pub(crate) fn passive_mean(
     config: &Config,
     mc: &MonteCarlo,
     backend: &mut dyn BatchEvaluator,
@@ -172,7 +172,7 @@ pub fn passive_mean(
 /// The passive reference of every study against `mc`: the mean over its
 /// realisations for a statistical set ([`passive_mean`]), else the one
 /// run on its road ([`passive_metrics`]).
-pub fn passive_reference(
+pub(crate) fn passive_reference(
     config: &Config,
     mc: &MonteCarlo,
     backend: &mut dyn BatchEvaluator,
@@ -199,7 +199,7 @@ impl<'a> SuspensionProblem<'a> {
     }
 
     /// A problem of a model built before (an island of a network search).
-    pub fn of_model(model: SuspensionModel, backend: &'a mut dyn BatchEvaluator) -> Self {
+    pub(crate) fn of_model(model: SuspensionModel, backend: &'a mut dyn BatchEvaluator) -> Self {
         SuspensionProblem { model, backend }
     }
 
@@ -242,7 +242,11 @@ impl SuspensionModel {
 
     /// Robust design on `mc` (statistical) against its passive mean
     /// ([`passive_mean`]); a non-statistical set changes nothing.
-    pub fn with_monte_carlo(mut self, mc: MonteCarlo, passive_mean: Metrics) -> SuspensionModel {
+    pub(crate) fn with_monte_carlo(
+        mut self,
+        mc: MonteCarlo,
+        passive_mean: Metrics,
+    ) -> SuspensionModel {
         if mc.is_statistical() {
             self.passive = passive_mean;
             self.monte_carlo = Some(mc);
@@ -271,7 +275,7 @@ impl SuspensionModel {
     /// the same configuration, road and Monte Carlo set give requests of the
     /// same configurations in the same order, so their lanes can share the
     /// calls.
-    pub fn lane_requests(&self, xs: &[Vec<f64>]) -> Result<Vec<LaneRequest>, OptError> {
+    pub(crate) fn lane_requests(&self, xs: &[Vec<f64>]) -> Result<Vec<LaneRequest>, OptError> {
         let base = &self.config.suspension;
         let Some(mc) = &self.monte_carlo else {
             return Ok(vec![LaneRequest {
@@ -291,7 +295,7 @@ impl SuspensionModel {
 
     /// The evaluations of `n` points from the results of their
     /// [`SuspensionModel::lane_requests`], in request order.
-    pub fn evaluations(
+    pub(crate) fn evaluations(
         &self,
         n: usize,
         results: Vec<Vec<LaneResult>>,
@@ -358,7 +362,7 @@ impl SuspensionModel {
     /// and every island of a network search write the same): topology,
     /// expression, manoeuvre, road seed, `backend` as given, and the Monte
     /// Carlo set of robust design.
-    pub fn run_context(&self, backend: &serde_json::Value) -> serde_json::Value {
+    pub(crate) fn run_context(&self, backend: &serde_json::Value) -> serde_json::Value {
         let mut c = serde_json::json!({
             "kind": "suspension",
             "topology": self.topology.name,
@@ -374,19 +378,14 @@ impl SuspensionModel {
         c
     }
 
-    /// Whether this is robust design over several realisations.
-    pub fn is_robust(&self) -> bool {
-        self.monte_carlo.is_some()
-    }
-
     /// The Monte Carlo set of robust design (None: the one road).
-    pub fn monte_carlo(&self) -> Option<&MonteCarlo> {
+    pub(crate) fn monte_carlo(&self) -> Option<&MonteCarlo> {
         self.monte_carlo.as_ref()
     }
 
     /// The Monte Carlo set the model's points are evaluated on: robust
     /// design's, or the single road of `road_seed`.
-    pub fn evaluation_set(&self) -> MonteCarlo {
+    pub(crate) fn evaluation_set(&self) -> MonteCarlo {
         self.monte_carlo
             .clone()
             .unwrap_or_else(|| MonteCarlo::single(self.road_seed))
@@ -394,7 +393,7 @@ impl SuspensionModel {
 
     /// The same problem judged against another passive reference on
     /// another backend (the f64 reference's, to confirm a GPU front).
-    pub fn with_reference(mut self, passive: Metrics, backend_name: &'static str) -> Self {
+    pub(crate) fn with_reference(mut self, passive: Metrics, backend_name: &'static str) -> Self {
         self.passive = passive;
         self.backend_name = backend_name;
         self
@@ -405,7 +404,7 @@ impl SuspensionModel {
 /// request of every model shares one backend call (the models of one
 /// search have the same configuration by construction; a request that
 /// does not is evaluated on its own).
-pub fn evaluate_together(
+pub(crate) fn evaluate_together(
     models: &[&SuspensionModel],
     xs: &[Vec<Vec<f64>>],
     backend: &mut dyn BatchEvaluator,
@@ -454,7 +453,7 @@ pub fn evaluate_together(
 
 impl SuspensionModel {
     /// The objectives' axis labels (see [`objective_labels`]).
-    pub fn objective_labels(&self) -> Vec<String> {
+    pub(crate) fn objective_labels(&self) -> Vec<String> {
         objective_labels(
             self.monte_carlo
                 .as_ref()
@@ -466,7 +465,7 @@ impl SuspensionModel {
 /// The objectives' axis labels: "Body acceleration RMS (m/s²)", with
 /// ", mean over R roads" on a robust problem of R roads (", mean over R
 /// realisations" where parameters are perturbed too).
-pub fn objective_labels(robust: Option<(usize, bool)>) -> Vec<String> {
+pub(crate) fn objective_labels(robust: Option<(usize, bool)>) -> Vec<String> {
     let over = match robust {
         Some((roads, false)) => format!(", mean over {roads} roads"),
         Some((roads, true)) => format!(", mean over {roads} realisations"),

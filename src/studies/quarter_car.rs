@@ -32,7 +32,7 @@ pub struct QuarterCarRms {
 /// mass `mu` (kg), tire stiffness `kt` (N/m) and strut admittance `y`, on a
 /// road of roughness `gd_n0` (m³) and cut-off `n_min` (cycle/m) at speed
 /// `speed` (m/s).
-pub fn quarter_car_rms(
+pub(crate) fn quarter_car_rms(
     ms: f64,
     mu: f64,
     kt: f64,
@@ -82,7 +82,7 @@ pub fn front_corner(
 /// in front, m_s l_f/(2L) behind), that axle's unsprung mass and strut
 /// values, with `topology` at `params`, on `cfg`'s road at its manoeuvre's
 /// initial speed.
-pub fn corner(
+pub(crate) fn corner(
     cfg: &Config,
     topology: &Topology,
     params: &SuspensionParams,
@@ -119,7 +119,7 @@ pub struct StrutAt {
 /// The body-mode frequency of a corner of `cfg`'s vehicle with its
 /// supporting spring alone, Hz: √(K/m)/(2π), m the corner's sprung mass
 /// as [`corner`] takes it (the tire in series ignored).
-pub fn body_mode_hz(cfg: &Config, params: &SuspensionParams, front: bool) -> f64 {
+pub(crate) fn body_mode_hz(cfg: &Config, params: &SuspensionParams, front: bool) -> f64 {
     let v = &cfg.vehicle;
     let (arm, k) = if front {
         (v.cg_to_rear, params.support_spring_front)
@@ -131,7 +131,7 @@ pub fn body_mode_hz(cfg: &Config, params: &SuspensionParams, front: bool) -> f64
 }
 
 /// A front (`front`) or rear strut of `topology` at `params`, at `freq_hz`.
-pub fn strut_at(
+pub(crate) fn strut_at(
     topology: &Topology,
     params: &SuspensionParams,
     front: bool,

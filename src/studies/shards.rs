@@ -7,7 +7,7 @@ use super::scan::Shard;
 
 /// One shard as a merge reads it: its directory, which shard it is and
 /// what identifies its study (equal for every shard of one).
-pub struct ShardOf<'a> {
+pub(crate) struct ShardOf<'a> {
     pub dir: &'a Path,
     pub shard: Shard,
     pub identity: &'a str,
@@ -16,7 +16,7 @@ pub struct ShardOf<'a> {
 /// Checks that `shards` are the shards of one study (`what`: "scan",
 /// "search"): the first one's identity and split, each shard once, none
 /// missing. Returns their positions in shard order.
-pub fn check_shard_set(shards: &[ShardOf], what: &str) -> Result<Vec<usize>, String> {
+pub(crate) fn check_shard_set(shards: &[ShardOf], what: &str) -> Result<Vec<usize>, String> {
     let Some(first) = shards.first() else {
         return Err("no shard directories given".into());
     };

@@ -65,7 +65,7 @@ pub struct SimulationOutput {
 /// The design id of a run of `topology` at `config`'s values under the
 /// Monte Carlo set `mc`; `on_top` names the values set over each
 /// realisation's (a design's), the others follow the configuration.
-pub fn simulation_design_id(
+pub(crate) fn simulation_design_id(
     config: &Config,
     topology: &Topology,
     mc: &MonteCarlo,
@@ -96,7 +96,7 @@ pub struct MonteCarloResult {
 /// each realisation's suspension values (the configuration's, with any
 /// perturbed key drawn), with `on_top` set over them (a design's own
 /// values, as the row they came from set them).
-pub fn run_monte_carlo(
+pub(crate) fn run_monte_carlo(
     config: &Config,
     topology: Arc<Topology>,
     mc: &MonteCarlo,
@@ -125,7 +125,7 @@ pub fn run_monte_carlo(
 
 impl MonteCarloResult {
     /// The `monte_carlo` object of `simulate --json`.
-    pub fn to_json(&self) -> Value {
+    pub(crate) fn to_json(&self) -> Value {
         let pick = |f: &dyn Fn(&Summary) -> f64| {
             let mut m = serde_json::Map::new();
             for ((name, _), s) in METRIC_NAMES.iter().zip(&self.summaries) {
@@ -150,7 +150,7 @@ impl MonteCarloResult {
 
     /// samples.csv: one row per realisation, each with the design id of
     /// the run (`design`).
-    pub fn samples_csv(&self, design: &str) -> String {
+    pub(crate) fn samples_csv(&self, design: &str) -> String {
         let mut cols = vec!["realisation".to_string(), "road_seed".to_string()];
         cols.extend(self.mc.perturb.iter().map(|p| p.key.clone()));
         cols.extend(METRIC_NAMES.iter().map(|(n, _)| n.to_string()));
@@ -171,7 +171,7 @@ impl MonteCarloResult {
 }
 
 /// Runs one simulation on the CPU reference backend.
-pub fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, EngineError> {
+pub(crate) fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, EngineError> {
     req.config.validate()?;
     let start = Instant::now();
     let ctx = ModelContext::new(&req.config);
@@ -209,12 +209,12 @@ pub fn run_simulation(req: SimulationRequest) -> Result<SimulationOutput, Engine
 
 /// The most steps a GPU time series traces at every step (about 70 MB of
 /// states); longer runs trace every `--every` steps.
-pub const FULL_RATE_TRACE_STEPS: usize = 200_000;
+pub(crate) const FULL_RATE_TRACE_STEPS: usize = 200_000;
 
 /// Runs one simulation on the GPU backend. With a time series requested,
 /// the lane's states come from the GPU and its derived signals are
 /// evaluated from them on the host.
-pub fn run_simulation_gpu(
+pub(crate) fn run_simulation_gpu(
     req: SimulationRequest,
     gpu: &mut GpuBackend,
 ) -> Result<SimulationOutput, EngineError> {
@@ -288,7 +288,7 @@ impl SimulationOutput {
     }
 
     /// The network's own values, as `--params` takes them.
-    pub fn values_text(&self) -> String {
+    pub(crate) fn values_text(&self) -> String {
         let v = crate::studies::design::network_values(
             &self.request.topology.network,
             &self.request.config.suspension,

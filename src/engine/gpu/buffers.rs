@@ -27,13 +27,13 @@ pub(super) struct Pool {
 
 impl Pool {
     /// Drops every buffer and texture.
-    pub fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         self.buffers.clear();
         self.road_textures.clear();
     }
 
     /// A pooled buffer of at least `size` bytes (reused across batches).
-    pub fn buffer(
+    pub(crate) fn buffer(
         &mut self,
         dev: &Device,
         name: &'static str,
@@ -65,7 +65,7 @@ impl Pool {
 
     /// The pooled road texture of a block slot with at least `rows` rows,
     /// filled with `data` (rows × [`ROAD_TEXTURE_WIDTH`] texels).
-    pub fn road_texture(
+    pub(crate) fn road_texture(
         &mut self,
         dev: &Device,
         slot: usize,
@@ -122,7 +122,7 @@ impl Pool {
 
     /// Copies `(buffer, bytes)` pieces into one staging buffer and reads
     /// them back as f32, piece by piece.
-    pub fn read_back(
+    pub(crate) fn read_back(
         &mut self,
         dev: &Device,
         pieces: &[(wgpu::Buffer, u64)],

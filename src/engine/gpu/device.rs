@@ -43,7 +43,7 @@ impl AdapterSummary {
     }
 
     /// True for a software adapter (lavapipe / llvmpipe and the like).
-    pub fn is_cpu(&self) -> bool {
+    pub(crate) fn is_cpu(&self) -> bool {
         self.device_type == "Cpu"
     }
 }
@@ -153,7 +153,7 @@ impl Device {
     }
 
     /// Destroys the device: every later call is [`GpuError::DeviceLost`].
-    pub fn destroy(&self) {
+    pub(crate) fn destroy(&self) {
         self.device.destroy();
         if let Ok(mut l) = self.lost.lock() {
             if l.is_none() {
@@ -162,7 +162,7 @@ impl Device {
         }
     }
 
-    pub fn check_health(&self) -> Result<(), GpuError> {
+    pub(crate) fn check_health(&self) -> Result<(), GpuError> {
         if let Some(msg) = self.lost.lock().ok().and_then(|l| l.clone()) {
             return Err(GpuError::DeviceLost(msg));
         }
@@ -177,7 +177,11 @@ impl Device {
     }
 
     /// Waits for a submission, at most `timeout`.
-    pub fn wait(&self, index: wgpu::SubmissionIndex, timeout: Duration) -> Result<(), GpuError> {
+    pub(crate) fn wait(
+        &self,
+        index: wgpu::SubmissionIndex,
+        timeout: Duration,
+    ) -> Result<(), GpuError> {
         match self.device.poll(wgpu::PollType::Wait {
             submission_index: Some(index),
             timeout: Some(timeout),

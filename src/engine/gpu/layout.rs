@@ -73,7 +73,7 @@ wgsl_struct! {
     /// Model constants shared by every lane of a batch (uniform buffer).
     /// Per-corner quantities are `vec4` (fl, fr, rl, rr); units as in
     /// [`crate::model::vehicle::VehicleParams`] and
-    /// [`crate::model::tire::TireParams`].
+    /// `crate::model::tire::TireParams`.
     pub struct ModelUniform {
         /// Corner x forward of the CG, m.
         pub corner_x: Vec4,

@@ -8,7 +8,7 @@
 //! * in lanes, so that no storage binding exceeds the adapter's
 //!   `max_storage_buffer_binding_size` (128 MiB on lavapipe) and no dispatch
 //!   exceeds 65 535 workgroups per dimension;
-//! * in time, a few hundred to [`MAX_STEPS_PER_SUBMIT`] steps per
+//! * in time, a few hundred to `MAX_STEPS_PER_SUBMIT` steps per
 //!   submission (grown towards half a second each), with the state kept on
 //!   the GPU in between, so no single dispatch runs long (watchdogs) and
 //!   progress can be reported;
@@ -23,14 +23,14 @@
 //! cached ([`BatchCache`]). Only metrics come back, plus the state history
 //! of lanes chosen for tracing.
 //!
-//! Files by concern: [`device`] (adapter choice, device, health and waits),
+//! Files by concern: `device` (adapter choice, device, health and waits),
 //! `buffers` (the pool, the road texture, read-back), `plan` (blocks and
 //! waves), [`layout`] (everything host and kernel share), `pack` (uniforms,
-//! lane words, road texels, record decoding) and [`error`].
+//! lane words, road texels, record decoding) and `error`.
 
 mod buffers;
-pub mod device;
-pub mod error;
+pub(crate) mod device;
+pub(crate) mod error;
 pub mod layout;
 mod pack;
 mod plan;
@@ -70,14 +70,14 @@ pub struct Progress {
 }
 
 /// Called after every submission.
-pub type ProgressFn = Box<dyn FnMut(Progress) + Send>;
+pub(crate) type ProgressFn = Box<dyn FnMut(Progress) + Send>;
 
 /// Traced lanes' state histories: lane index → (time s, state) rows.
-pub type Traces = HashMap<usize, Vec<(f64, State)>>;
+pub(crate) type Traces = HashMap<usize, Vec<(f64, State)>>;
 
 /// Most steps one submission runs: far below llvmpipe's cap of 65 535
 /// iterations per loop, and short enough for a watchdog.
-pub const MAX_STEPS_PER_SUBMIT: u32 = 16_384;
+pub(crate) const MAX_STEPS_PER_SUBMIT: u32 = 16_384;
 
 /// The GPU backend.
 pub struct GpuBackend {
@@ -199,13 +199,8 @@ impl GpuBackend {
     }
 
     /// Reports progress after every submission.
-    pub fn set_progress(&mut self, f: Option<ProgressFn>) {
+    pub(crate) fn set_progress(&mut self, f: Option<ProgressFn>) {
         self.progress = f;
-    }
-
-    /// Removes and returns the progress callback.
-    pub fn take_progress(&mut self) -> Option<ProgressFn> {
-        self.progress.take()
     }
 
     /// Compiles the untraced pipelines of the given network orders now (each

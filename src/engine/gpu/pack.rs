@@ -44,7 +44,7 @@ pub(super) fn decode_record(r: &[f32], dt: f64) -> LaneResult {
 /// left, next right − right), the differences taken in f64 (0 at the last
 /// station, beyond which the height stays), in whole rows of
 /// [`ROAD_TEXTURE_WIDTH`] stations (zero-padded).
-pub fn pack_road(r: &RoadProfile) -> Vec<f32> {
+pub(crate) fn pack_road(r: &RoadProfile) -> Vec<f32> {
     let (left, right) = (r.left(), r.right());
     let n = left.len();
     let width = ROAD_TEXTURE_WIDTH as usize;
@@ -63,7 +63,7 @@ pub fn pack_road(r: &RoadProfile) -> Vec<f32> {
 }
 
 /// The model-constants uniform of a run.
-pub fn pack_model(ctx: &ModelContext, cfg: &Config) -> ModelUniform {
+pub(crate) fn pack_model(ctx: &ModelContext, cfg: &Config) -> ModelUniform {
     let v = &ctx.vehicle;
     let t = &ctx.tire;
     let m = &ctx.maneuver;

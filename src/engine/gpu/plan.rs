@@ -51,7 +51,7 @@ impl Caps {
     /// beyond its workgroups per dimension (a 2-D grid of up to 64 rows),
     /// at most `max_lanes` lanes a block, waves within 4 bindings (at most
     /// 1 GiB) and 32 blocks.
-    pub fn of(limits: &wgpu::Limits, max_lanes: usize, workgroup_size: u32) -> Caps {
+    pub(crate) fn of(limits: &wgpu::Limits, max_lanes: usize, workgroup_size: u32) -> Caps {
         let binding_bytes = limits
             .max_storage_buffer_binding_size
             .min(limits.max_buffer_size);

@@ -19,7 +19,7 @@ pub struct Admittance {
 
 impl Admittance {
     /// The admittance of an open circuit: `0/1`.
-    pub fn zero() -> Self {
+    pub(crate) fn zero() -> Self {
         Admittance {
             numerator: vec![0.0],
             denominator: vec![1.0],
@@ -57,7 +57,7 @@ impl Admittance {
     /// [`NetworkError::MultiplePoleAtZero`] for a pole of order ≥ 2 at 0,
     /// [`NetworkError::NonFinite`] on overflow. None of these can happen for
     /// an admittance produced by [`Network::admittance`] without overflow.
-    pub fn realise(&self) -> Result<Realisation, NetworkError> {
+    pub(crate) fn realise(&self) -> Result<Realisation, NetworkError> {
         realise_admittance(self)
     }
 }

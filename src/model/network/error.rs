@@ -35,7 +35,7 @@ impl fmt::Display for Expected {
 /// Everything that can go wrong while parsing, evaluating or realising a
 /// network. Positions are 0-based character (not byte) indices into the
 /// expression as given; an expression longer than 80 characters is quoted
-/// as the 80 around the position (see [`NetworkError::shortened`]).
+/// as the 80 around the position (see `NetworkError::shortened`).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum NetworkError {
     /// The expression is empty or contains only whitespace.
@@ -190,7 +190,7 @@ impl NetworkError {
     /// The error with a long expression cut to the 80 characters around
     /// its position (`…` where cut, and the whole length named), so that a
     /// message stays readable whatever was typed.
-    pub fn shortened(self) -> NetworkError {
+    pub(crate) fn shortened(self) -> NetworkError {
         use NetworkError::*;
         let mut e = self;
         match &mut e {

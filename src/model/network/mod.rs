@@ -121,7 +121,7 @@ impl Element {
     }
 
     /// A human-readable name, e.g. `"supporting spring"`.
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             Element::SupportSpring => "supporting spring",
             Element::Spring => "spring",
@@ -131,7 +131,7 @@ impl Element {
     }
 
     /// The SI unit of the element's value.
-    pub fn unit(&self) -> &'static str {
+    pub(crate) fn unit(&self) -> &'static str {
         match self {
             Element::SupportSpring | Element::Spring => "N/m",
             Element::Damper => "N·s/m",
@@ -147,7 +147,7 @@ impl fmt::Display for Element {
 }
 
 /// Highest index of an indexed symbol (`k9`).
-pub const MAX_INDEX: u8 = 9;
+pub(crate) const MAX_INDEX: u8 = 9;
 
 /// One element symbol of an expression: a kind and an index (0 for the
 /// plain symbols `K`, `k`, `c`, `b`; 1–9 for `k1`…`b9`). Ordered by kind
@@ -207,7 +207,7 @@ pub struct ElementValues {
 }
 
 /// Row of an indexed kind in [`ElementValues::indexed`] (k 0, c 1, b 2).
-pub fn indexed_row(element: Element) -> Option<usize> {
+pub(crate) fn indexed_row(element: Element) -> Option<usize> {
     match element {
         Element::SupportSpring => None,
         Element::Spring => Some(0),
@@ -231,7 +231,7 @@ impl ElementValues {
     /// Every value's bits, plain kinds then indexed (an unset indexed
     /// value as a pattern no value has): equal only for values equal bit
     /// for bit. What identifies a lane model's suspension.
-    pub fn key_bits(&self) -> impl Iterator<Item = u64> + '_ {
+    pub(crate) fn key_bits(&self) -> impl Iterator<Item = u64> + '_ {
         const UNSET: u64 = 0x7ff8_dead_beef_0001;
         [self.support_spring, self.spring, self.damper, self.inerter]
             .into_iter()
@@ -245,7 +245,7 @@ impl ElementValues {
     }
 
     /// The value of one plain element kind, in its SI unit.
-    pub fn get(&self, element: Element) -> f64 {
+    pub(crate) fn get(&self, element: Element) -> f64 {
         match element {
             Element::SupportSpring => self.support_spring,
             Element::Spring => self.spring,
@@ -255,7 +255,7 @@ impl ElementValues {
     }
 
     /// The value of a symbol: an indexed symbol's own, or else its kind's.
-    pub fn value(&self, symbol: Symbol) -> f64 {
+    pub(crate) fn value(&self, symbol: Symbol) -> f64 {
         match (indexed_row(symbol.element), symbol.index) {
             (Some(row), i @ 1..=MAX_INDEX) => {
                 self.indexed[row][i as usize - 1].unwrap_or_else(|| self.get(symbol.element))
@@ -278,7 +278,7 @@ impl ElementValues {
     }
 
     /// Checks that a symbol's value is finite and non-negative.
-    pub fn check(&self, element: impl Into<Symbol>) -> Result<f64, NetworkError> {
+    pub(crate) fn check(&self, element: impl Into<Symbol>) -> Result<f64, NetworkError> {
         let element = element.into();
         let value = self.value(element);
         if value.is_finite() && value >= 0.0 {
@@ -422,10 +422,10 @@ impl Network {
     /// A time-domain realisation of the admittance for the given values; see
     /// [`Realisation`] for the meaning of the parts.
     ///
-    /// Same as `self.admittance(v)?.realise()`; see [`Admittance::realise`].
+    /// Same as `self.admittance(v)?.realise()`; see `Admittance::realise`.
     ///
     /// # Errors
-    /// Invalid element values, and the errors of [`Admittance::realise`].
+    /// Invalid element values, and the errors of `Admittance::realise`.
     pub fn realise(&self, v: &ElementValues) -> Result<Realisation, NetworkError> {
         self.admittance(v)?.realise()
     }

@@ -266,7 +266,7 @@ fn psd_plot(r: &Liu2023Results, path: &Path) -> Result<(), String> {
 }
 
 /// run.json: the study, its roads and networks, the set-ups, the files.
-pub fn run_json(r: &Liu2023Results, wall_time_s: f64) -> Value {
+pub(crate) fn run_json(r: &Liu2023Results, wall_time_s: f64) -> Value {
     let candidates: Vec<Value> = r
         .spec
         .candidates

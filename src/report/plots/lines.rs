@@ -26,7 +26,7 @@ pub struct Series {
 
 /// How a panel's y axis maps values.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub enum YAxis {
+pub(crate) enum YAxis {
     /// Linear over the data.
     #[default]
     Linear,
@@ -39,7 +39,7 @@ pub enum YAxis {
 
 /// One panel of [`panels_plot`].
 #[derive(Clone, Debug, Default)]
-pub struct Panel {
+pub(crate) struct Panel {
     pub title: String,
     pub x_desc: String,
     pub y_desc: String,
@@ -87,7 +87,7 @@ where
 /// the previous column's last sample so that the trace stays joined. None
 /// for a sparser trace, or one whose x does not ascend: it is drawn as it
 /// is.
-pub fn envelope(
+pub(crate) fn envelope(
     points: &[(f64, f64)],
     x0: f64,
     x1: f64,
@@ -408,7 +408,7 @@ pub fn lines_plot(
 /// Panels in a grid of `columns` columns (each 620 × 380), one legend
 /// beside them (the first panel's series names, each with "(clipped)"
 /// where any panel clips it).
-pub fn panels_plot(
+pub(crate) fn panels_plot(
     path: &Path,
     title: &str,
     panels: &[Panel],
@@ -443,7 +443,7 @@ pub fn panels_plot(
 }
 
 /// A line plot of y against x (e.g. hypervolume per generation).
-pub fn line_plot(
+pub(crate) fn line_plot(
     path: &Path,
     title: &str,
     x_name: &str,

@@ -68,7 +68,7 @@ fn write_png(path: &Path, (w, h): (u32, u32), pixels: &[u8]) -> Result<(), Strin
 
 /// The range of the finite values, padded by 5 % (a unit around a single
 /// value; 0 … 1 when there is none).
-pub fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
+pub(crate) fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for x in v.filter(|x| x.is_finite()) {
         lo = lo.min(x);
@@ -87,7 +87,7 @@ pub fn range_of(v: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// An axis: its range, tick positions and label format.
 #[derive(Clone, Debug, PartialEq)]
-pub struct AxisTicks {
+pub(crate) struct AxisTicks {
     pub lo: f64,
     pub hi: f64,
     pub ticks: Vec<f64>,
@@ -101,7 +101,7 @@ pub struct AxisTicks {
 impl AxisTicks {
     /// Ticks for the range lo … hi (about six), 1-2-5 steps; whole steps on
     /// an integer axis.
-    pub fn new(lo: f64, hi: f64, integer: bool) -> AxisTicks {
+    pub(crate) fn new(lo: f64, hi: f64, integer: bool) -> AxisTicks {
         let span = (hi - lo).abs().max(f64::MIN_POSITIVE);
         let raw = span / 6.0;
         let mag = 10f64.powf(raw.log10().floor());
@@ -139,7 +139,7 @@ impl AxisTicks {
     /// A decade axis over log10 positions `lo` … `hi`: ticks at 1 × 10^k,
     /// and at 2 and 5 × 10^k where the range spans less than three
     /// decades.
-    pub fn log(lo: f64, hi: f64) -> AxisTicks {
+    pub(crate) fn log(lo: f64, hi: f64) -> AxisTicks {
         let (a, b) = (lo.floor() as i64, hi.ceil() as i64);
         let fine = hi - lo < 3.0;
         let mut ticks = Vec::new();
@@ -165,7 +165,7 @@ impl AxisTicks {
     }
 
     /// The label of a value (of a position, on a decade axis).
-    pub fn label(&self, v: f64) -> String {
+    pub(crate) fn label(&self, v: f64) -> String {
         if self.log {
             let value = 10f64.powf(v);
             let k = (v + 1e-9).floor();
@@ -307,7 +307,7 @@ where
 }
 
 /// A colour of the viridis map, t in [0, 1].
-pub fn viridis(t: f64) -> RGBColor {
+pub(crate) fn viridis(t: f64) -> RGBColor {
     const ANCHORS: [(f64, f64, f64); 5] = [
         (68.0, 1.0, 84.0),
         (59.0, 82.0, 139.0),
@@ -333,7 +333,7 @@ pub fn viridis(t: f64) -> RGBColor {
 /// colour bar. With a reference (the passive value), cells below it are
 /// marked with a white dot and the reference is drawn on the colour bar.
 #[allow(clippy::too_many_arguments)]
-pub fn heat_map(
+pub(crate) fn heat_map(
     path: &Path,
     title: &str,
     x_desc: &str,

@@ -52,10 +52,10 @@ pub fn pareto_scatter(
 }
 
 /// The legend's name of the ringed point.
-pub const KNEE_LABEL: &str = "knee (the recommended compromise)";
+pub(crate) const KNEE_LABEL: &str = "knee (the recommended compromise)";
 
 /// Points of one colour in a [`grouped_scatter`].
-pub struct PointGroup {
+pub(crate) struct PointGroup {
     pub label: String,
     pub color: RGBColor,
     pub points: Vec<Vec<f64>>,
@@ -69,7 +69,7 @@ pub struct PointGroup {
 /// reference point as a black cross, the knee ringed in black on top, the
 /// legend in strips of its own below the title (as many rows as the labels
 /// need).
-pub fn grouped_scatter(
+pub(crate) fn grouped_scatter(
     path: &Path,
     title: &str,
     names: &[String],
@@ -242,7 +242,7 @@ fn scatter_panel(
 /// A ranked horizontal bar chart: one bar per (label, value), the first at
 /// the top, labels left of the bars; `highlight` bars in red, the rest in
 /// blue.
-pub fn ranked_bars(
+pub(crate) fn ranked_bars(
     path: &Path,
     title: &str,
     value_name: &str,

@@ -62,7 +62,7 @@ pub struct Design {
     /// Every element value of the network, both axles, as the row ran it.
     pub values: Vec<(String, f64)>,
     /// The values a realisation draws rather than the design sets
-    /// ([`DesignIds::drawn`]; empty unless a suspension key is perturbed).
+    /// (`DesignIds::drawn`; empty unless a suspension key is perturbed).
     pub drawn: Vec<String>,
     pub conditions: Conditions,
     /// The backend the row came from: `cpu` or `gpu`.
@@ -123,7 +123,7 @@ impl Design {
 
     /// The topology the design runs: its name and its expression as the
     /// row ran it.
-    pub fn topology(&self) -> Result<Topology, ConfigError> {
+    pub(crate) fn topology(&self) -> Result<Topology, ConfigError> {
         Ok(Topology {
             name: self.topology.clone(),
             expression: self.expression.clone(),
@@ -133,7 +133,7 @@ impl Design {
 
     /// The values the design sets on top of a realisation's (all but the
     /// drawn ones).
-    pub fn set_values(&self) -> Vec<(&'static SuspensionParam, f64)> {
+    pub(crate) fn set_values(&self) -> Vec<(&'static SuspensionParam, f64)> {
         self.values
             .iter()
             .filter(|(n, _)| !self.drawn.contains(n))
@@ -143,7 +143,7 @@ impl Design {
 
     /// The configuration of the design's nominal run: the conditions with
     /// the design's values.
-    pub fn config(&self) -> Config {
+    pub(crate) fn config(&self) -> Config {
         let mut c = self.conditions.config.clone();
         for (p, v) in self.set_values() {
             p.assign(&mut c.suspension, v);
@@ -154,18 +154,18 @@ impl Design {
 
     /// The id of this design's network, values and conditions as they are
     /// now (the recorded [`Design::id`] differs where the file was edited).
-    pub fn current_id(&self) -> Result<String, ConfigError> {
+    pub(crate) fn current_id(&self) -> Result<String, ConfigError> {
         let ids = DesignIds::new(&self.conditions);
         Ok(ids.id(&self.network()?, &self.config().suspension, &self.drawn))
     }
 
     /// The values as `--params` takes them.
-    pub fn params_text(&self) -> String {
+    pub(crate) fn params_text(&self) -> String {
         params_text(self.values.iter().map(|(n, v)| (n.as_str(), *v)))
     }
 
     /// The change of each of the row's metrics against passive, %.
-    pub fn changes(&self) -> Vec<(String, Option<f64>)> {
+    pub(crate) fn changes(&self) -> Vec<(String, Option<f64>)> {
         self.metrics
             .0
             .iter()
@@ -236,7 +236,7 @@ impl Design {
     }
 
     /// Reads a design file; `path` names it in errors.
-    pub fn from_toml_str(text: &str, path: &str) -> Result<Design, ConfigError> {
+    pub(crate) fn from_toml_str(text: &str, path: &str) -> Result<Design, ConfigError> {
         let parse_err = |message: String| ConfigError::Parse {
             path: path.to_string(),
             message,
@@ -336,7 +336,7 @@ impl Design {
     }
 
     /// Reads a design file.
-    pub fn load(path: &std::path::Path) -> Result<Design, ConfigError> {
+    pub(crate) fn load(path: &std::path::Path) -> Result<Design, ConfigError> {
         let text = crate::files::read_text(path).map_err(|e| ConfigError::Invalid {
             field: "--design".into(),
             message: format!(

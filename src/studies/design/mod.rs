@@ -2,7 +2,7 @@
 //! run conditions, as a researcher picks it from a front, a search or a
 //! scan, re-runs it and hands it on.
 //!
-//! * **The id** ([`DesignIds`]): 16 hex digits of FNV-1a over the
+//! * **The id** (`DesignIds`): 16 hex digits of FNV-1a over the
 //!   network's canonical form with every element labelled by its front and
 //!   rear values ([`labelled_key`]: member order, nesting and symbol names
 //!   do not matter) and the conditions: the whole configuration but the
@@ -10,7 +10,7 @@
 //!   labels; the others do not enter its run), and the Monte Carlo set of a
 //!   robust design. Equal ids are the same lanes: the same metrics on the
 //!   same backend.
-//! * **The knee** ([`knee`]): the recommended compromise of a front, the
+//! * **The knee** (`knee`): the recommended compromise of a front, the
 //!   eligible point whose smallest improvement over passive across the
 //!   objectives, min_j (1 − f_j / f_j^passive), is largest.
 //! * **The design file** ([`Design::to_toml`]): a TOML whose `[design]`
@@ -30,7 +30,7 @@ pub use rerun::*;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Config, SuspensionParams};
-use crate::engine::metrics::{Metrics, METRIC_NAMES};
+use crate::engine::metrics::METRIC_NAMES;
 use crate::hash::Fnv1a;
 use crate::model::network::{labelled_key, Network, Symbol};
 use crate::model::suspension::{suspension_param, symbol_param, SuspensionParam};
@@ -52,7 +52,7 @@ pub struct Conditions {
 impl Conditions {
     /// The conditions of `config` (its topology left out: a design names
     /// its network) and `mc`.
-    pub fn new(config: &Config, mc: &MonteCarlo) -> Conditions {
+    pub(crate) fn new(config: &Config, mc: &MonteCarlo) -> Conditions {
         let mut config = config.clone();
         config.topology = None;
         Conditions {
@@ -81,14 +81,14 @@ impl Conditions {
 
 /// A value as the id and `--params` write it: Rust's shortest round-trip
 /// decimal form (`20000`, `0.1`), −0 as 0.
-pub fn exact(v: f64) -> String {
+pub(crate) fn exact(v: f64) -> String {
     format!("{}", v + 0.0)
 }
 
 /// The parameters of a network's elements on both axles, in symbol order
 /// (K, k, c, b, plain before indexed), front before rear: the values that
 /// enter its run.
-pub fn network_symbol_params(network: &Network) -> Vec<&'static SuspensionParam> {
+pub(crate) fn network_symbol_params(network: &Network) -> Vec<&'static SuspensionParam> {
     network
         .symbols()
         .into_iter()
@@ -97,7 +97,7 @@ pub fn network_symbol_params(network: &Network) -> Vec<&'static SuspensionParam>
 }
 
 /// The values of a network's elements in `params` ([`network_symbol_params`]).
-pub fn network_values(network: &Network, params: &SuspensionParams) -> Vec<(String, f64)> {
+pub(crate) fn network_values(network: &Network, params: &SuspensionParams) -> Vec<(String, f64)> {
     network_symbol_params(network)
         .into_iter()
         .map(|p| (p.name.to_string(), p.value(params)))
@@ -105,7 +105,7 @@ pub fn network_values(network: &Network, params: &SuspensionParams) -> Vec<(Stri
 }
 
 /// Values as `--params` takes them: `kf=20000,cf=1500`.
-pub fn params_text<'a>(values: impl IntoIterator<Item = (&'a str, f64)>) -> String {
+pub(crate) fn params_text<'a>(values: impl IntoIterator<Item = (&'a str, f64)>) -> String {
     values
         .into_iter()
         .map(|(n, v)| format!("{n}={}", exact(v)))
@@ -116,7 +116,7 @@ pub fn params_text<'a>(values: impl IntoIterator<Item = (&'a str, f64)>) -> Stri
 /// Design ids of one set of conditions (hashed once, so that a scan of a
 /// million rows hashes only each row's network and values).
 #[derive(Clone, Debug)]
-pub struct DesignIds {
+pub(crate) struct DesignIds {
     prefix: Fnv1a,
     /// The suspension parameters that the Monte Carlo set draws per
     /// realisation.
@@ -125,7 +125,7 @@ pub struct DesignIds {
 }
 
 impl DesignIds {
-    pub fn new(conditions: &Conditions) -> DesignIds {
+    pub(crate) fn new(conditions: &Conditions) -> DesignIds {
         let mut prefix = Fnv1a::new();
         prefix.update(ID_TAG.as_bytes());
         prefix.update(b"\n");
@@ -149,7 +149,11 @@ impl DesignIds {
     /// sets: those that follow a perturbed suspension key and that the row
     /// does not set on top of the realisation's values (`on_top`: the
     /// optimised variables, a scan's varied parameters).
-    pub fn drawn(&self, network: &Network, on_top: &[&'static SuspensionParam]) -> Vec<String> {
+    pub(crate) fn drawn(
+        &self,
+        network: &Network,
+        on_top: &[&'static SuspensionParam],
+    ) -> Vec<String> {
         if self.perturbed.is_empty() {
             return Vec::new();
         }
@@ -170,7 +174,12 @@ impl DesignIds {
     /// The id of `network` at the values of `params` (the row's: the base
     /// with its own values on top), `drawn` ([`DesignIds::drawn`]) labelled
     /// as drawn.
-    pub fn id(&self, network: &Network, params: &SuspensionParams, drawn: &[String]) -> String {
+    pub(crate) fn id(
+        &self,
+        network: &Network,
+        params: &SuspensionParams,
+        drawn: &[String],
+    ) -> String {
         let value = |p: &SuspensionParam| {
             if drawn.iter().any(|d| d == p.name) {
                 "~".to_string()
@@ -195,7 +204,7 @@ impl DesignIds {
 /// A point's smallest improvement over the reference across the
 /// objectives: min_j (1 − f_j / r_j) (0.1 is 10 % better in the objective
 /// it improves least). −∞ where a value is not finite.
-pub fn smallest_improvement(f: &[f64], reference: &[f64]) -> f64 {
+pub(crate) fn smallest_improvement(f: &[f64], reference: &[f64]) -> f64 {
     f.iter()
         .zip(reference)
         .map(|(v, r)| 1.0 - v / r)
@@ -207,7 +216,7 @@ pub fn smallest_improvement(f: &[f64], reference: &[f64]) -> f64 {
 /// eligible)`, feasible and, on a GPU run, confirmed by the reference),
 /// the one of largest [`smallest_improvement`] over `reference`, the first
 /// of equals; None where no point is eligible.
-pub fn knee<'a>(
+pub(crate) fn knee<'a>(
     points: impl IntoIterator<Item = (&'a [f64], bool)>,
     reference: &[f64],
 ) -> Option<usize> {
@@ -227,7 +236,7 @@ pub fn knee<'a>(
 /// Change of a value against its reference, %: None where the reference
 /// is zero or not finite, or for the final speed (how far the car got,
 /// not how well it rode).
-pub fn change_pct(name: &str, value: f64, reference: f64) -> Option<f64> {
+pub(crate) fn change_pct(name: &str, value: f64, reference: f64) -> Option<f64> {
     if name == "final_speed" || !reference.is_finite() || reference.abs() < 1e-12 {
         return None;
     }
@@ -237,7 +246,7 @@ pub fn change_pct(name: &str, value: f64, reference: f64) -> Option<f64> {
 
 /// Six decimals, and no sign on a value that rounds to zero (a final
 /// speed of −1.9e-8 m/s prints 0.000000, not -0.000000).
-pub fn fixed(v: f64) -> String {
+pub(crate) fn fixed(v: f64) -> String {
     let s = format!("{v:.6}");
     match s.strip_prefix('-') {
         Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
@@ -250,7 +259,7 @@ pub fn fixed(v: f64) -> String {
 pub struct Named(pub Vec<(String, f64)>);
 
 impl Named {
-    pub fn get(&self, name: &str) -> Option<f64> {
+    pub(crate) fn get(&self, name: &str) -> Option<f64> {
         self.0.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
     }
 
@@ -267,7 +276,8 @@ impl Named {
     }
 
     /// Every metric of `m`.
-    pub fn of_metrics(m: &Metrics) -> Named {
+    #[cfg(test)]
+    pub(crate) fn of_metrics(m: &crate::engine::metrics::Metrics) -> Named {
         Named(
             METRIC_NAMES
                 .iter()

@@ -35,7 +35,7 @@ pub struct RerunCheck {
 /// Checks a re-run of `design` (its metrics `rerun`: the nominal run's, or
 /// the means over the realisations of a robust design) under
 /// `conditions` on `backend`.
-pub fn check_rerun(
+pub(crate) fn check_rerun(
     design: &Design,
     file: &str,
     rerun: &Metrics,
@@ -98,7 +98,7 @@ pub fn check_rerun(
 
 impl RerunCheck {
     /// The check's lines under `simulate`'s table.
-    pub fn table(&self) -> String {
+    pub(crate) fn table(&self) -> String {
         let head = format!("design {} ({})", self.id, self.file);
         if let Some(why) = &self.not_compared {
             return format!("{head}: not compared with its recorded values: {why}\n");
@@ -136,7 +136,7 @@ impl RerunCheck {
     }
 
     /// `design_check` of `simulate --json`.
-    pub fn to_json(&self) -> serde_json::Value {
+    pub(crate) fn to_json(&self) -> serde_json::Value {
         use crate::json::json_number;
         serde_json::json!({
             "file": self.file,

@@ -14,7 +14,7 @@
 //! and the plot of it.
 
 pub mod paper;
-pub mod tables;
+pub(crate) mod tables;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -40,15 +40,15 @@ pub use tables::{FishhookRow, QuarterCarRow, SpectrumRow, Table4Row, Verdict, FI
 pub const LIU2023_TOML: &str = crate::config::BUILTIN_CONFIGS[0].toml;
 
 /// The band of the paper's PSD claim, Hz (bins with lo ≤ f ≤ hi).
-pub const PSD_BAND_HZ: (f64, f64) = (0.4, 4.0);
+pub(crate) const PSD_BAND_HZ: (f64, f64) = (0.4, 4.0);
 /// The frequency the paper singles out, Hz.
-pub const PSD_POINT_HZ: f64 = 1.0;
+pub(crate) const PSD_POINT_HZ: f64 = 1.0;
 /// The spectra kept for plots and files reach this frequency, Hz.
-pub const PSD_MAX_HZ: f64 = 15.0;
+pub(crate) const PSD_MAX_HZ: f64 = 15.0;
 /// The accelerations whose spectra the paper compares, in the order of
 /// `TimeSeries::accelerations`: the time-series column, a short name and
 /// the PSD's unit.
-pub const PSD_SIGNALS: [(&str, &str, &str); 3] = [
+pub(crate) const PSD_SIGNALS: [(&str, &str, &str); 3] = [
     ("body_acc_mps2", "BA", "(m/s²)²/Hz"),
     ("roll_acc_radps2", "RA", "(rad/s²)²/Hz"),
     ("pitch_acc_radps2", "PA", "(rad/s²)²/Hz"),
@@ -64,7 +64,7 @@ pub enum Setup {
 }
 
 impl Setup {
-    pub const ALL: [Setup; 2] = [Setup::Defaults, Setup::Liu2023];
+    pub(crate) const ALL: [Setup; 2] = [Setup::Defaults, Setup::Liu2023];
 
     /// A short name for files and JSON.
     pub fn name(&self) -> &'static str {
@@ -75,7 +75,7 @@ impl Setup {
     }
 
     /// How the report names it.
-    pub fn label(&self) -> &'static str {
+    pub(crate) fn label(&self) -> &'static str {
         match self {
             Setup::Defaults => "isdlab defaults",
             Setup::Liu2023 => "configs/liu2023.toml",
@@ -83,7 +83,7 @@ impl Setup {
     }
 
     /// Its configuration (step-steer-brake, passive).
-    pub fn config(&self) -> Result<Config, ConfigError> {
+    pub(crate) fn config(&self) -> Result<Config, ConfigError> {
         let cfg = match self {
             Setup::Defaults => Config::default(),
             Setup::Liu2023 => Config::from_toml_str(LIU2023_TOML)?,
@@ -164,7 +164,7 @@ impl Candidate {
     }
 
     /// `base` with this candidate's values set.
-    pub fn params(&self, base: &SuspensionParams) -> Result<SuspensionParams, ConfigError> {
+    pub(crate) fn params(&self, base: &SuspensionParams) -> Result<SuspensionParams, ConfigError> {
         let mut p = *base;
         for (name, value) in &self.values {
             p.set(name, *value)?;
@@ -173,7 +173,7 @@ impl Candidate {
     }
 
     /// "kf=11395, kr=17269, …".
-    pub fn values_text(&self) -> String {
+    pub(crate) fn values_text(&self) -> String {
         let v: Vec<String> = self
             .values
             .iter()
@@ -205,7 +205,7 @@ impl Liu2023Spec {
     }
 
     /// The road seeds.
-    pub fn road_seeds(&self) -> Vec<u64> {
+    pub(crate) fn road_seeds(&self) -> Vec<u64> {
         (0..self.seeds as u64)
             .map(|k| self.first_seed.wrapping_add(k))
             .collect()
@@ -224,7 +224,7 @@ const TABLE2_EXTRA_ROWS: usize = 4;
 
 /// Per-road metrics of one suspension, in `METRIC_NAMES` order (NaN where
 /// a lane diverged).
-pub type PerRoad = Vec<[f64; METRIC_COUNT]>;
+pub(crate) type PerRoad = Vec<[f64; METRIC_COUNT]>;
 
 /// One metric of one suspension against passive on the same roads.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -281,11 +281,11 @@ impl Paired {
 #[derive(Clone, Debug, Default)]
 pub struct Spectra {
     /// The mean over the roads of each acceleration's PSD
-    /// ([`PSD_SIGNALS`] order), 0–[`PSD_MAX_HZ`].
+    /// (`PSD_SIGNALS` order), 0–`PSD_MAX_HZ`.
     pub mean: [Spectrum; 3],
-    /// Per road: each acceleration's power in [`PSD_BAND_HZ`], (unit)².
+    /// Per road: each acceleration's power in `PSD_BAND_HZ`, (unit)².
     pub band_power: [Vec<f64>; 3],
-    /// Per road: each acceleration's PSD at [`PSD_POINT_HZ`].
+    /// Per road: each acceleration's PSD at `PSD_POINT_HZ`.
     pub at_point: [Vec<f64>; 3],
 }
 
@@ -428,13 +428,13 @@ fn run_lanes(
 /// even number of samples (4 000 at 1 ms over 4 s: bins every 0.25 Hz, one
 /// at 1 Hz). The average over roads takes the place of Welch's average
 /// over segments, which would coarsen the bins below the band's 0.4 Hz.
-pub fn record_psd(x: &[f64], sample_rate: f64) -> Spectrum {
+pub(crate) fn record_psd(x: &[f64], sample_rate: f64) -> Spectrum {
     let n = x.len() - x.len() % 2;
     welch_psd(&x[..n], sample_rate, n)
 }
 
 /// Σ PSD·Δf over the bins with lo ≤ f ≤ hi.
-pub fn band_power(s: &Spectrum, lo: f64, hi: f64) -> f64 {
+pub(crate) fn band_power(s: &Spectrum, lo: f64, hi: f64) -> f64 {
     if s.len() < 2 {
         return f64::NAN;
     }
@@ -449,7 +449,7 @@ pub fn band_power(s: &Spectrum, lo: f64, hi: f64) -> f64 {
 }
 
 /// The PSD at `f`, linear between the neighbouring bins.
-pub fn psd_at(s: &Spectrum, f: f64) -> f64 {
+pub(crate) fn psd_at(s: &Spectrum, f: f64) -> f64 {
     let k = s.freq.partition_point(|x| *x < f);
     if k == 0 || k >= s.len() {
         return s

@@ -16,12 +16,12 @@ pub const METRICS: [(&str, &str, &str); 5] = [
 ];
 
 /// Table 2: the passive suspension's RMS values (m/s², rad/s², rad/s², m, kN).
-pub const TABLE2_PASSIVE: [f64; 5] = [0.8684, 0.6338, 0.4885, 0.0395, 0.8771];
+pub(crate) const TABLE2_PASSIVE: [f64; 5] = [0.8684, 0.6338, 0.4885, 0.0395, 0.8771];
 
 /// How far (percentage points) a printed improvement may lie from the one
 /// its four-decimal RMS values imply and still agree with them: the
 /// rounding of the values moves the SWS changes by up to 0.26 points.
-pub const CONSISTENT_PCT: f64 = 0.3;
+pub(crate) const CONSISTENT_PCT: f64 = 0.3;
 
 /// One network of Tables 3 and 4.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,25 +96,25 @@ pub const OPTIMA: [Optimum; 4] = [
 impl Optimum {
     /// The paper's change against passive in % (negative = lower), as
     /// printed in Table 4.
-    pub fn printed_change_pct(&self, metric: usize) -> f64 {
+    pub(crate) fn printed_change_pct(&self, metric: usize) -> f64 {
         -100.0 * self.improvement[metric]
     }
 
     /// The change in % that Table 4's RMS value implies against Table 2's
     /// passive value.
-    pub fn implied_change_pct(&self, metric: usize) -> f64 {
+    pub(crate) fn implied_change_pct(&self, metric: usize) -> f64 {
         100.0 * (self.rms[metric] - TABLE2_PASSIVE[metric]) / TABLE2_PASSIVE[metric]
     }
 
     /// Whether the printed improvement agrees with the one its RMS value
     /// implies, to within [`CONSISTENT_PCT`].
-    pub fn consistent(&self, metric: usize) -> bool {
+    pub(crate) fn consistent(&self, metric: usize) -> bool {
         (self.implied_change_pct(metric) - self.printed_change_pct(metric)).abs() < CONSISTENT_PCT
     }
 
     /// The passive value against which the printed improvement was taken:
     /// rms / (1 − improvement).
-    pub fn implied_passive(&self, metric: usize) -> f64 {
+    pub(crate) fn implied_passive(&self, metric: usize) -> f64 {
         self.rms[metric] / (1.0 - self.improvement[metric])
     }
 }

@@ -31,7 +31,7 @@ impl Verdict {
         }
     }
 
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             Verdict::Reproduces => "reproduces",
             Verdict::Contradicts => "contradicts",
@@ -108,16 +108,6 @@ impl QuarterCarRow {
         100.0 * (n - p) / p
     }
 
-    /// The corner the 14-DOF metric belongs to: SWS and DTL are the
-    /// front-left corner's, BA the body centre's (between the corners).
-    pub fn corners(&self) -> &'static str {
-        if self.metric == 0 {
-            "both"
-        } else {
-            "front"
-        }
-    }
-
     /// Whether the quarter-car and the 14-DOF straight run change the
     /// metric the same way: at the corner the metric belongs to (both
     /// corners for BA), with the 14-DOF change resolved at 95 %.
@@ -152,7 +142,7 @@ pub const FISHHOOK_METRICS: [(&str, &str, &str); 3] = [
 pub struct SpectrumRow {
     pub setup: Setup,
     pub network: String,
-    /// Index into [`PSD_SIGNALS`].
+    /// Index into `PSD_SIGNALS`.
     pub signal: usize,
     /// Power in the 0.4–4 Hz band, against passive.
     pub band: Paired,
@@ -176,7 +166,7 @@ impl Liu2023Results {
     }
 
     /// Table 4: every candidate's five RMS metrics against passive.
-    pub fn table4(&self) -> Vec<Table4Row> {
+    pub(crate) fn table4(&self) -> Vec<Table4Row> {
         let mut rows = Vec::new();
         for (runs, i, network, optimum) in self.candidates() {
             for (m, (name, _, _)) in paper::METRICS.iter().enumerate() {
@@ -230,7 +220,7 @@ impl Liu2023Results {
 
     /// The fishhook-brake: peak roll acceleration, peak LTR and RMS pitch
     /// acceleration against passive.
-    pub fn fishhook(&self) -> Vec<FishhookRow> {
+    pub(crate) fn fishhook(&self) -> Vec<FishhookRow> {
         let mut rows = Vec::new();
         for (runs, i, network, _) in self.candidates() {
             for metric in FISHHOOK_METRICS {
@@ -249,7 +239,7 @@ impl Liu2023Results {
 
     /// The band power over 0.4–4 Hz and the PSD at 1 Hz of the three
     /// accelerations against passive.
-    pub fn spectra(&self) -> Vec<SpectrumRow> {
+    pub(crate) fn spectra(&self) -> Vec<SpectrumRow> {
         let mut rows = Vec::new();
         for (runs, i, network, _) in self.candidates() {
             for signal in 0..PSD_SIGNALS.len() {

@@ -58,7 +58,7 @@ impl SearchShards {
     /// once, none missing, each finished and holding its part of the
     /// split, every island's checkpoint checked. The error names the
     /// directory or file.
-    pub fn read(dirs: &[PathBuf]) -> Result<SearchShards, String> {
+    pub(crate) fn read(dirs: &[PathBuf]) -> Result<SearchShards, String> {
         let records: Vec<SearchRecord> = dirs
             .iter()
             .map(|d| read_record(d))
@@ -156,7 +156,7 @@ impl SearchShards {
 
     /// Each island's directory in its shard, with the network: what the
     /// merge copies.
-    pub fn islands(&self) -> impl Iterator<Item = (&SearchNetwork, PathBuf)> + '_ {
+    pub(crate) fn islands(&self) -> impl Iterator<Item = (&SearchNetwork, PathBuf)> + '_ {
         let networks = &self.records[0].networks;
         self.dirs
             .iter()
@@ -169,14 +169,14 @@ impl SearchShards {
     }
 
     /// The search's context (run.json's `context`).
-    pub fn context(&self) -> &serde_json::Value {
+    pub(crate) fn context(&self) -> &serde_json::Value {
         &self.context
     }
 
     /// The merged search: every island, the record of the whole (shard
     /// 1/1, not yet marked finished) and the shards' summed wall time,
     /// with the islands' confirmations as read from the merged directory.
-    pub fn outcome(&self, confirmations: Vec<Option<Confirmation>>) -> SearchOutcome {
+    pub(crate) fn outcome(&self, confirmations: Vec<Option<Confirmation>>) -> SearchOutcome {
         let first = &self.records[0];
         let generation = self.states.iter().map(|s| s.generation).min().unwrap_or(0);
         SearchOutcome {
@@ -197,7 +197,7 @@ impl SearchShards {
     }
 
     /// The networks and their states, for reading the confirmations.
-    pub fn networks_and_states(&self) -> (&[SearchNetwork], &[RunState]) {
+    pub(crate) fn networks_and_states(&self) -> (&[SearchNetwork], &[RunState]) {
         (&self.records[0].networks, &self.states)
     }
 }

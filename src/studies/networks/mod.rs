@@ -50,7 +50,7 @@ pub struct SearchNetwork {
     pub topology: String,
     /// The preset it equals, if any.
     pub preset: Option<String>,
-    /// The island's optimiser seed ([`island_seed`]).
+    /// The island's optimiser seed (`island_seed`).
     pub island_seed: u64,
     /// Its optimised parameters, in decision-vector order.
     pub parameters: Vec<String>,
@@ -59,13 +59,13 @@ pub struct SearchNetwork {
 /// The optimiser seed of a network's island: FNV-1a of the search's seed
 /// and the network's canonical form, so that islands differ and a network
 /// gets the same seed in every search with the same `--seed`.
-pub fn island_seed(seed: u64, topology: &Topology) -> u64 {
+pub(crate) fn island_seed(seed: u64, topology: &Topology) -> u64 {
     fnv1a(&format!("{seed}:{}", canonical_key(&topology.network)))
 }
 
 impl SearchNetwork {
     /// The search's record of a topology (`preset`: the preset it equals).
-    pub fn new(topology: &Topology, preset: Option<&str>, seed: u64) -> SearchNetwork {
+    pub(crate) fn new(topology: &Topology, preset: Option<&str>, seed: u64) -> SearchNetwork {
         SearchNetwork {
             id: network_id(&topology.network),
             expression: topology.expression.clone(),
@@ -104,7 +104,7 @@ impl SearchSpec {
     }
 
     /// The island settings of network `i`.
-    pub fn island_settings(&self, net: &SearchNetwork) -> Settings {
+    pub(crate) fn island_settings(&self, net: &SearchNetwork) -> Settings {
         Settings {
             seed: net.island_seed,
             ..self.settings.clone()
@@ -137,16 +137,14 @@ pub struct SearchRecord {
 /// What a search's record says of its set-up (the parts of its
 /// fingerprint a report reads).
 #[derive(Clone, Debug, Deserialize)]
-pub struct SearchIdentity {
+pub(crate) struct SearchIdentity {
     pub config: Config,
-    pub road_seed: u64,
     pub monte_carlo: MonteCarlo,
-    pub backend: String,
 }
 
 impl SearchRecord {
     /// The set-up this record's fingerprint holds.
-    pub fn identity(&self) -> Result<SearchIdentity, OptError> {
+    pub(crate) fn identity(&self) -> Result<SearchIdentity, OptError> {
         serde_json::from_str(&self.fingerprint).map_err(|e| OptError::Checkpoint {
             path: "search.json".into(),
             message: format!("fingerprint: {e}"),
@@ -155,7 +153,7 @@ impl SearchRecord {
 }
 
 /// The search's fingerprint (see [`SearchRecord::fingerprint`]).
-pub fn search_fingerprint(spec: &SearchSpec, backend: &str) -> String {
+pub(crate) fn search_fingerprint(spec: &SearchSpec, backend: &str) -> String {
     let mut settings = spec.settings.clone();
     settings.generations = 0;
     serde_json::json!({
@@ -177,11 +175,9 @@ struct Island {
 }
 
 /// What a search run needs besides its definition.
-pub struct SearchRun {
+pub(crate) struct SearchRun {
     pub out: PathBuf,
     pub resume: bool,
-    /// Extra fields for run.json (backend, maneuver, …).
-    pub context: serde_json::Value,
     /// Called after every generation with (generation, generations).
     pub progress: Option<Box<dyn FnMut(usize, usize)>>,
     /// Set (e.g. by Ctrl-C) to stop after the current generation, once
@@ -190,7 +186,7 @@ pub struct SearchRun {
 }
 
 /// The directory of a network's island.
-pub fn island_dir(out: &Path, id: &str) -> PathBuf {
+pub(crate) fn island_dir(out: &Path, id: &str) -> PathBuf {
     out.join("networks").join(id)
 }
 
@@ -205,14 +201,14 @@ pub struct SearchOutcome {
     pub record: SearchRecord,
     pub wall_time_s: f64,
     /// Each island's front on the f64 reference, for a search on the GPU
-    /// ([`confirm_search`]); None for each island of a cpu search.
+    /// (`confirm_search`); None for each island of a cpu search.
     pub confirmations: Vec<Option<Confirmation>>,
 }
 
 /// Every island's confirmation in a search's directory `out` (a GPU
 /// search's `networks/ID/confirmation.json`; None where there is none),
 /// checked against the island's front; the error names the file.
-pub fn read_confirmations(
+pub(crate) fn read_confirmations(
     out: &Path,
     networks: &[SearchNetwork],
     states: &[RunState],
@@ -236,7 +232,7 @@ pub fn read_confirmations(
 
 /// Confirms every island's front (its feasible non-dominated set) on
 /// `reference`, the cpu backend, in shared batches.
-pub fn confirm_search(
+pub(crate) fn confirm_search(
     outcome: &mut SearchOutcome,
     reference: &mut dyn BatchEvaluator,
 ) -> Result<(), OptError> {
@@ -255,7 +251,7 @@ fn write_record(out: &Path, record: &SearchRecord) -> Result<(), OptError> {
 
 /// Reads and checks `search.json` against this search: the same
 /// definition (only `--gens` may grow).
-pub fn load_record(out: &Path, want: &SearchRecord) -> Result<SearchRecord, OptError> {
+pub(crate) fn load_record(out: &Path, want: &SearchRecord) -> Result<SearchRecord, OptError> {
     let path = out.join("search.json");
     let fail = |message: String| OptError::Checkpoint {
         path: path.display().to_string(),
@@ -291,7 +287,7 @@ pub fn load_record(out: &Path, want: &SearchRecord) -> Result<SearchRecord, OptE
 /// after every generation into `run.out`; the result files are written by
 /// [`crate::report::networks`], then [`finish_record`] marks the search
 /// finished.
-pub fn run_search(
+pub(crate) fn run_search(
     spec: &SearchSpec,
     backend: &mut dyn BatchEvaluator,
     passive: crate::engine::metrics::Metrics,
@@ -504,7 +500,7 @@ fn evolve(
 
 /// Marks the search finished in `search.json`, once its result files are
 /// written (a merge takes only finished shards).
-pub fn finish_record(out: &Path, record: &SearchRecord) -> Result<(), OptError> {
+pub(crate) fn finish_record(out: &Path, record: &SearchRecord) -> Result<(), OptError> {
     let mut r = record.clone();
     r.finished = true;
     write_record(out, &r)

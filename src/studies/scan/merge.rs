@@ -12,7 +12,7 @@ struct ShardDir {
 }
 
 /// The shards of one scan, read and checked, before anything is written.
-pub struct ShardSet {
+pub(crate) struct ShardSet {
     shards: Vec<ShardDir>,
 }
 
@@ -20,7 +20,7 @@ impl ShardSet {
     /// Reads and checks the shards in `dirs`: shards of one scan (its
     /// fingerprint), each once, none missing, finished, and each shard's
     /// rows as its record counts and hashes them.
-    pub fn read(dirs: &[PathBuf]) -> Result<ShardSet, ScanError> {
+    pub(crate) fn read(dirs: &[PathBuf]) -> Result<ShardSet, ScanError> {
         read_shards(dirs).map(|shards| ShardSet { shards })
     }
 
@@ -28,7 +28,7 @@ impl ShardSet {
     /// the files of one unsharded run) and returns their record: `shard`
     /// null, the range of the whole, the wall time the shards' sum. The
     /// report adds the rest of the set and commits it.
-    pub fn write(&self, set: &mut FileSet) -> Result<ScanRecord, ScanError> {
+    pub(crate) fn write(&self, set: &mut FileSet) -> Result<ScanRecord, ScanError> {
         write_merged(&self.shards, set)
     }
 }

@@ -44,7 +44,7 @@ use crate::studies::montecarlo::MonteCarlo;
 mod merge;
 mod points;
 mod run;
-pub use merge::*;
+pub(crate) use merge::*;
 pub use points::*;
 pub use run::*;
 
@@ -89,7 +89,7 @@ impl From<EnsembleError> for ScanError {
 impl ScanError {
     /// True for bad input (exit status 2), false for a failure of the
     /// machine or backend (exit status 1).
-    pub fn is_bad_input(&self) -> bool {
+    pub(crate) fn is_bad_input(&self) -> bool {
         match self {
             ScanError::Config(_)
             | ScanError::Resume { .. }
@@ -153,7 +153,7 @@ fn metric_columns(statistical: bool) -> Vec<String> {
 
 /// A number as CSV text: Rust's shortest round-trip form, empty where not
 /// finite.
-pub fn csv_number(v: f64) -> String {
+pub(crate) fn csv_number(v: f64) -> String {
     if v.is_finite() {
         format!("{v}")
     } else {
@@ -163,7 +163,7 @@ pub fn csv_number(v: f64) -> String {
 
 /// A text field as CSV: quoted when it holds a comma, a quote or a line
 /// break.
-pub fn csv_text(s: &str) -> String {
+pub(crate) fn csv_text(s: &str) -> String {
     if s.contains([',', '"', '\n', '\r']) {
         format!("\"{}\"", s.replace('"', "\"\""))
     } else {
@@ -173,7 +173,7 @@ pub fn csv_text(s: &str) -> String {
 
 impl ScanSpec {
     /// Checks the spec's sizes.
-    pub fn validate(&self) -> Result<(), ScanError> {
+    pub(crate) fn validate(&self) -> Result<(), ScanError> {
         self.config.validate()?;
         self.mc.validate()?;
         if self.topologies.is_empty() {
@@ -210,19 +210,19 @@ impl ScanSpec {
     }
 
     /// Points of the whole scan: topologies × parameter sets.
-    pub fn total_points(&self) -> u64 {
+    pub(crate) fn total_points(&self) -> u64 {
         (self.topologies.len() as u64).saturating_mul(self.points.len())
     }
 
     /// This run's points.
-    pub fn range(&self) -> (u64, u64) {
+    pub(crate) fn range(&self) -> (u64, u64) {
         self.shard.range(self.total_points())
     }
 
     /// Everything that fixes the scan's rows, as JSON (the shard left
     /// out, so that every shard of a scan and the unsharded run share it):
     /// the fingerprint's text.
-    pub fn identity(&self, backend: &str) -> Value {
+    pub(crate) fn identity(&self, backend: &str) -> Value {
         let points = match &self.points {
             // A list is identified by its values, not its file name.
             Points::List { params, rows, .. } => {
@@ -244,7 +244,7 @@ impl ScanSpec {
     }
 
     /// The scan's fingerprint: 16 hex digits of the identity's hash.
-    pub fn fingerprint(&self, backend: &str) -> String {
+    pub(crate) fn fingerprint(&self, backend: &str) -> String {
         format!(
             "{:016x}",
             crate::hash::fnv1a(&self.identity(backend).to_string())
@@ -252,7 +252,7 @@ impl ScanSpec {
     }
 
     /// The header of scan.csv.
-    pub fn header(&self) -> String {
+    pub(crate) fn header(&self) -> String {
         let mut cols = vec!["topology".to_string()];
         cols.extend(self.points.columns());
         cols.extend(metric_columns(self.mc.is_statistical()));
@@ -265,7 +265,7 @@ impl ScanSpec {
     }
 
     /// The header of samples.csv (Monte Carlo only).
-    pub fn samples_header(&self) -> Option<String> {
+    pub(crate) fn samples_header(&self) -> Option<String> {
         if !self.mc.is_statistical() {
             return None;
         }
@@ -289,7 +289,7 @@ impl ScanSpec {
     /// large scan costs a few realisations, not one per point; a lane
     /// whose order its exact values lower by cancelling with the
     /// configuration's may still be refused when its batch runs.
-    pub fn check_points(&self) -> Result<(), ScanError> {
+    pub(crate) fn check_points(&self) -> Result<(), ScanError> {
         let setters = self.setters();
         let g = self.points.len();
         let (start, end) = self.range();
@@ -350,7 +350,7 @@ impl ScanSpec {
     }
 
     /// The parameters the points set, in column order.
-    pub fn setters(&self) -> Vec<&'static SuspensionParam> {
+    pub(crate) fn setters(&self) -> Vec<&'static SuspensionParam> {
         self.points
             .columns()
             .iter()
@@ -361,7 +361,7 @@ impl ScanSpec {
     /// The design ids of the scan's points: their network at the
     /// configuration's values with the point's on top, under the scan's
     /// conditions.
-    pub fn designs(&self) -> ScanDesigns {
+    pub(crate) fn designs(&self) -> ScanDesigns {
         let ids = DesignIds::new(&Conditions::new(&self.config, &self.mc));
         let setters = self.setters();
         let drawn = self
@@ -378,7 +378,7 @@ impl ScanSpec {
 }
 
 /// The design ids of a scan's points ([`ScanSpec::designs`]).
-pub struct ScanDesigns {
+pub(crate) struct ScanDesigns {
     ids: DesignIds,
     setters: Vec<&'static SuspensionParam>,
     /// Per topology, the values its realisations draw.
@@ -387,7 +387,7 @@ pub struct ScanDesigns {
 
 impl ScanDesigns {
     /// The id of point p.
-    pub fn id(&self, spec: &ScanSpec, p: u64) -> String {
+    pub(crate) fn id(&self, spec: &ScanSpec, p: u64) -> String {
         let g = spec.points.len();
         let t = (p / g) as usize;
         let mut params = spec.config.suspension;
@@ -400,7 +400,7 @@ impl ScanDesigns {
 }
 
 /// The results of a run of consecutive points: per point, per realisation.
-pub struct ChunkResults {
+pub(crate) struct ChunkResults {
     pub first: u64,
     /// `results[j][r]`: point first + j, realisation r.
     pub results: Vec<Vec<LaneResult>>,
@@ -411,7 +411,7 @@ pub struct ChunkResults {
 /// Evaluates points [first, end) on every realisation (one
 /// [`Ensemble`] of the points' lanes): point p is topology p / G at
 /// grid point p mod G, its values on top of the realisation's.
-pub fn evaluate_points(
+pub(crate) fn evaluate_points(
     spec: &ScanSpec,
     backend: &mut dyn BatchEvaluator,
     first: u64,
@@ -442,7 +442,7 @@ pub fn evaluate_points(
 
 impl ChunkResults {
     /// The rows of scan.csv and samples.csv for this chunk.
-    pub fn rows(&self, spec: &ScanSpec) -> (String, String) {
+    pub(crate) fn rows(&self, spec: &ScanSpec) -> (String, String) {
         let g = spec.points.len();
         let statistical = spec.mc.is_statistical();
         let designs = spec.designs();

@@ -14,11 +14,11 @@ use crate::model::suspension::suspension_param;
 use super::{bad, ScanError};
 
 /// Most points of one scan (all shards together).
-pub const MAX_POINTS: u64 = 1_000_000_000_000;
+pub(crate) const MAX_POINTS: u64 = 1_000_000_000_000;
 /// Most bytes of a `--points` file: 4 GiB.
-pub const MAX_POINTS_FILE_BYTES: u64 = 4 << 30;
+pub(crate) const MAX_POINTS_FILE_BYTES: u64 = 4 << 30;
 /// Most values on one grid axis.
-pub const MAX_AXIS_POINTS: usize = 10_000_000;
+pub(crate) const MAX_AXIS_POINTS: usize = 10_000_000;
 
 /// One axis of a grid: the parameters it sets (several for the inertance
 /// sweep, b_f = b_r) and its values.
@@ -114,7 +114,7 @@ pub enum Points {
 
 impl Points {
     /// The inertance sweep: b_f = b_r on one axis.
-    pub fn inertance(text: &str) -> Result<Points, ScanError> {
+    pub(crate) fn inertance(text: &str) -> Result<Points, ScanError> {
         Ok(Points::Grid(vec![Axis::parse(
             "inertance",
             &["bf", "br"],
@@ -124,7 +124,7 @@ impl Points {
     }
 
     /// `--grid bf=0:5000:101,br=0:5000:101`.
-    pub fn grid(text: &str) -> Result<Points, ScanError> {
+    pub(crate) fn grid(text: &str) -> Result<Points, ScanError> {
         let mut axes = Vec::new();
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let (name, range) = part
@@ -147,7 +147,7 @@ impl Points {
 
     /// `--points FILE.csv`: a header of parameter names, then one row of
     /// values per parameter set.
-    pub fn from_csv(path: &Path) -> Result<Points, ScanError> {
+    pub(crate) fn from_csv(path: &Path) -> Result<Points, ScanError> {
         let file = path.display().to_string();
         let unreadable = |e: std::io::Error| bad("--points", format!("{file}: {e}"));
         crate::files::check_input_file(path, MAX_POINTS_FILE_BYTES).map_err(unreadable)?;
@@ -224,7 +224,7 @@ impl Points {
     }
 
     /// Parameter sets per topology.
-    pub fn len(&self) -> u64 {
+    pub(crate) fn len(&self) -> u64 {
         match self {
             Points::Grid(axes) => axes
                 .iter()
@@ -234,12 +234,8 @@ impl Points {
         }
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
     /// The varied parameters, in column order.
-    pub fn columns(&self) -> Vec<String> {
+    pub(crate) fn columns(&self) -> Vec<String> {
         match self {
             Points::Grid(axes) => axes.iter().flat_map(|a| a.params.clone()).collect(),
             Points::List { params, .. } => params.clone(),
@@ -247,7 +243,7 @@ impl Points {
     }
 
     /// The values of parameter set `g`, in column order.
-    pub fn values(&self, g: u64) -> Vec<f64> {
+    pub(crate) fn values(&self, g: u64) -> Vec<f64> {
         match self {
             Points::Grid(axes) => {
                 let mut idx = vec![0usize; axes.len()];
@@ -266,7 +262,7 @@ impl Points {
     }
 
     /// A description for scan.json.
-    pub fn to_json(&self) -> Value {
+    pub(crate) fn to_json(&self) -> Value {
         match self {
             Points::Grid(axes) => json!({"kind": "grid", "axes": axes}),
             Points::List { file, params, rows } => {
@@ -305,7 +301,7 @@ impl Shard {
     }
 
     /// This shard's points of `total`: [start, end).
-    pub fn range(&self, total: u64) -> (u64, u64) {
+    pub(crate) fn range(&self, total: u64) -> (u64, u64) {
         let at = |k: u64| ((total as u128 * k as u128) / self.count as u128) as u64;
         (at(self.index - 1), at(self.index))
     }

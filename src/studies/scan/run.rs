@@ -5,7 +5,7 @@ use super::*;
 
 /// Where a run stands, saved after every batch.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ScanProgressFile {
+pub(crate) struct ScanProgressFile {
     pub fingerprint: String,
     pub shard: Shard,
     /// Points of this shard already written, from the range's start.
@@ -40,7 +40,7 @@ impl ScanProgressFile {
 }
 
 /// Options of a run.
-pub struct ScanRun<'a> {
+pub(crate) struct ScanRun<'a> {
     pub out: PathBuf,
     pub resume: bool,
     /// Points per batch (lanes per batch divided by the realisations that
@@ -56,7 +56,7 @@ pub struct ScanRun<'a> {
 
 /// A finished run.
 #[derive(Clone, Debug)]
-pub struct ScanOutcome {
+pub(crate) struct ScanOutcome {
     pub fingerprint: String,
     pub range: (u64, u64),
     pub wall_time_s: f64,
@@ -67,8 +67,8 @@ pub struct ScanOutcome {
     pub ran: bool,
 }
 
-pub const SCAN_CSV: &str = "scan.csv";
-pub const SAMPLES_CSV: &str = "samples.csv";
+pub(crate) const SCAN_CSV: &str = "scan.csv";
+pub(crate) const SAMPLES_CSV: &str = "samples.csv";
 pub const SCAN_JSON: &str = "scan.json";
 pub const PROGRESS: &str = "scan.progress.json";
 
@@ -144,7 +144,7 @@ fn verify_prefix(path: &Path, len: u64, want: &str) -> Result<Fnv1a, ScanError> 
 /// Runs (or resumes) this shard of the scan, streaming rows to the partial
 /// files and checkpointing after every batch; at the end the partial files
 /// are renamed into place.
-pub fn run_scan(
+pub(crate) fn run_scan(
     spec: &ScanSpec,
     backend: &mut dyn BatchEvaluator,
     backend_name: &str,
@@ -397,7 +397,7 @@ fn stream_batches(
 /// scan.csv and samples.csv, and its checkpoint and a samples.csv of an
 /// earlier run go, together with whatever the report adds (plots,
 /// scan.json) when the set is committed.
-pub fn finished_rows(out: &Path, statistical: bool) -> Result<FileSet, ScanError> {
+pub(crate) fn finished_rows(out: &Path, statistical: bool) -> Result<FileSet, ScanError> {
     let mut set = FileSet::new(out)?;
     set.adopt(SCAN_CSV, &partial(out, SCAN_CSV))?;
     if statistical {
@@ -502,7 +502,7 @@ impl ScanRecord {
 
     /// The passive reference's value of metric `k` ([`METRIC_NAMES`]
     /// order), NaN where it was not finite.
-    pub fn passive_value(&self, k: usize) -> f64 {
+    pub(crate) fn passive_value(&self, k: usize) -> f64 {
         self.passive
             .get(METRIC_NAMES[k].0)
             .copied()
@@ -511,7 +511,7 @@ impl ScanRecord {
     }
 
     /// The axes of a grid (none for a list of points).
-    pub fn axes(&self) -> &[Axis] {
+    pub(crate) fn axes(&self) -> &[Axis] {
         match &self.grid {
             GridRecord::Grid { axes } => axes,
             GridRecord::Points { .. } => &[],
@@ -519,7 +519,7 @@ impl ScanRecord {
     }
 
     /// The record as scan.json holds it: keys in sorted order, pretty.
-    pub fn to_json_text(&self) -> String {
+    pub(crate) fn to_json_text(&self) -> String {
         let value = serde_json::to_value(self).unwrap_or_default();
         serde_json::to_string_pretty(&value).unwrap_or_default() + "\n"
     }
@@ -535,7 +535,7 @@ fn finished(dir: &Path) -> Option<ScanRecord> {
 }
 
 /// The record of a run: the settings, versions, backend and wall time.
-pub fn scan_record(
+pub(crate) fn scan_record(
     spec: &ScanSpec,
     outcome: &ScanOutcome,
     backend: Value,
@@ -610,7 +610,7 @@ fn hash_lines(mut r: impl Read, path: &Path) -> Result<(Fnv1a, u64), ScanError> 
 }
 
 /// Data rows (the header apart) and FNV-1a of a CSV file.
-pub fn csv_digest(path: &Path) -> Result<(u64, String), ScanError> {
+pub(crate) fn csv_digest(path: &Path) -> Result<(u64, String), ScanError> {
     let (hash, lines) = hash_lines(File::open(path).map_err(io(path))?, path)?;
     Ok((lines.saturating_sub(1), hash.hex()))
 }
@@ -631,7 +631,7 @@ impl ScanRecord {
     /// Records the digests of the rows that `set` puts in place (scan.csv
     /// and samples.csv where it stages them), once their row counts are
     /// checked against the range.
-    pub fn seal(&mut self, set: &FileSet) -> Result<(), ScanError> {
+    pub(crate) fn seal(&mut self, set: &FileSet) -> Result<(), ScanError> {
         let (points, samples) = self.expected_rows();
         let staged = |name: &str| {
             set.staged_path(name).ok_or_else(|| ScanError::Resume {
