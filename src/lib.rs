@@ -24,8 +24,13 @@
 //!   lane's [`LaneResult`] and [`Metrics`];
 //! * the commands' work, each a typed request and outcome in [`app`]:
 //!   [`app::simulate`], [`app::scan`], [`app::optimize`], [`app::search`],
-//!   [`app::merge`], [`app::slurm`]; a Monte Carlo set
+//!   [`app::merge`], [`app::slurm`], [`app::bench`], [`app::crosscheck`],
+//!   [`app::reproduce`] and [`app::inspect`] (the configuration, a
+//!   network, the networks of a budget); a Monte Carlo set
 //!   ([`studies::montecarlo::MonteCarlo`]);
+//! * errors: every function of [`app`] returns an [`app::AppError`], whose
+//!   [`app::AppError::kind`] says whether it was bad input, a failure or an
+//!   interruption (the command line's exit status 2, 1 or 130);
 //! * designs: [`studies::design::Design`] (a design file, re-run by
 //!   `app::simulate`) and [`report::design::ResultDir`] (the designs of a
 //!   result directory);
@@ -77,8 +82,8 @@ pub mod config;
 pub mod dsp;
 pub mod engine;
 pub mod files;
-pub mod hash;
-pub mod json;
+pub(crate) mod hash;
+pub(crate) mod json;
 pub mod model;
 pub mod opt;
 pub mod report;

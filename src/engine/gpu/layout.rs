@@ -1,14 +1,14 @@
 //! Everything the host and the WGSL kernel must agree on, written once
-//! here and emitted into the shader as a prelude ([`vehicle_shader_source`]):
+//! here and emitted into the shader as a prelude (`vehicle_shader_source`):
 //!
-//! * the model-constants uniform ([`ModelUniform`]) and the per-submission
-//!   uniform ([`ChunkUniform`]): Rust structs whose WGSL declarations are
+//! * the model-constants uniform (`ModelUniform`) and the per-submission
+//!   uniform (`ChunkUniform`): Rust structs whose WGSL declarations are
 //!   generated from the same field list, their layout checked at compile
 //!   time;
-//! * word offsets into the per-lane buffer ([`lane`], [`net`]) and the
-//!   per-lane record ([`record`]);
+//! * word offsets into the per-lane buffer (`lane`, `net`) and the
+//!   per-lane record (`record`);
 //! * state indices, manoeuvre codes, divergence limits, gravity;
-//! * the network code of one network order ([`network_wgsl`]): the
+//! * the network code of one network order (`network_wgsl`): the
 //!   kernel is specialised per order, so every network loop is straight-line
 //!   code over `vec4` registers (one component per corner) with no array
 //!   indexed at run time.
@@ -17,7 +17,7 @@ use crate::engine::metrics::{PEAK_METRIC_COUNT, RMS_METRIC_COUNT};
 use crate::engine::state::{NET_MAX, N_DERIV, N_STATE};
 
 /// WGSL name and alignment of a uniform field's Rust type.
-pub trait WgslType {
+pub(crate) trait WgslType {
     const NAME: &'static str;
     const ALIGN: usize;
 }
@@ -33,7 +33,7 @@ impl WgslType for u32 {
 }
 
 /// A `vec4<f32>`: here always the four corners fl, fr, rl, rr.
-pub type Vec4 = [f32; 4];
+pub(crate) type Vec4 = [f32; 4];
 
 impl WgslType for Vec4 {
     const NAME: &'static str = "vec4<f32>";
@@ -44,17 +44,17 @@ impl WgslType for Vec4 {
 /// field list; offsets and size are checked against WGSL's layout rules at
 /// compile time.
 macro_rules! wgsl_struct {
-    ($(#[doc = $sdoc:literal])* pub struct $name:ident { $($(#[doc = $doc:literal])* pub $field:ident : $ty:ty,)* }) => {
+    ($(#[doc = $sdoc:literal])* $svis:vis struct $name:ident { $($(#[doc = $doc:literal])* pub $field:ident : $ty:ty,)* }) => {
         $(#[doc = $sdoc])*
         #[repr(C)]
         #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-        pub struct $name {
+        $svis struct $name {
             $($(#[doc = $doc])* pub $field: $ty,)*
         }
 
         impl $name {
             /// The WGSL declaration of this struct.
-            pub fn wgsl() -> String {
+            pub(crate) fn wgsl() -> String {
                 let mut s = format!("struct {} {{\n", stringify!($name));
                 $(s.push_str(&format!("    {}: {},\n", stringify!($field), <$ty as WgslType>::NAME));)*
                 s.push_str("}\n");
@@ -74,7 +74,7 @@ wgsl_struct! {
     /// Per-corner quantities are `vec4` (fl, fr, rl, rr); units as in
     /// [`crate::model::vehicle::VehicleParams`] and
     /// `crate::model::tire::TireParams`.
-    pub struct ModelUniform {
+    pub(crate) struct ModelUniform {
         /// Corner x forward of the CG, m.
         pub corner_x: Vec4,
         /// Corner y left of the CG, m.
@@ -152,7 +152,7 @@ wgsl_struct! {
 
 wgsl_struct! {
     /// What one submission does (uniform buffer).
-    pub struct ChunkUniform {
+    pub(crate) struct ChunkUniform {
         /// First step (sample index) of this submission.
         pub first_step: u32,
         /// Steps in this submission.
@@ -173,16 +173,16 @@ wgsl_struct! {
 /// Declares a module of word offsets and, from the same list, their WGSL
 /// names (`prefix` + name) for the prelude.
 macro_rules! word_layout {
-    ($(#[doc = $mdoc:literal])* pub mod $m:ident ($prefix:literal) {
-        $($(#[doc = $doc:literal])* pub const $name:ident = $value:expr;)*
+    ($(#[doc = $mdoc:literal])* $mvis:vis mod $m:ident ($prefix:literal) {
+        $($(#[doc = $doc:literal])* $cvis:vis const $name:ident = $value:expr;)*
     }) => {
         $(#[doc = $mdoc])*
-        pub mod $m {
+        $mvis mod $m {
             #[allow(unused_imports)]
             use super::*;
-            $($(#[doc = $doc])* pub const $name: usize = $value;)*
+            $($(#[doc = $doc])* $cvis const $name: usize = $value;)*
             /// Every offset with its WGSL name.
-            pub const WGSL: &[(&str, usize)] = &[$((concat!($prefix, stringify!($name)), $name)),*];
+            pub(crate) const WGSL: &[(&str, usize)] = &[$((concat!($prefix, stringify!($name)), $name)),*];
         }
     };
 }
@@ -191,19 +191,19 @@ word_layout! {
     /// One corner network in the per-lane buffer (f32 words): the ETDRK4
     /// coefficients of [`crate::engine::lane::CornerNetwork`], padded to
     /// [`NET_MAX`] states.
-    pub mod net ("NT_") {
-        pub const INERTANCE = 0;
-        pub const DAMPING = 1;
-        pub const STIFFNESS = 2;
-        pub const ORDER = 3;
-        pub const OUTPUT = 4;
-        pub const EXP_FULL = OUTPUT + NET_MAX;
-        pub const EXP_HALF = EXP_FULL + NET_MAX * NET_MAX;
-        pub const P_HALF_B = EXP_HALF + NET_MAX * NET_MAX;
-        pub const W1_B = P_HALF_B + NET_MAX;
-        pub const W2_B = W1_B + NET_MAX;
-        pub const W4_B = W2_B + NET_MAX;
-        pub const STRIDE = W4_B + NET_MAX;
+    pub(crate) mod net ("NT_") {
+        pub(crate) const INERTANCE = 0;
+        pub(crate) const DAMPING = 1;
+        pub(crate) const STIFFNESS = 2;
+        pub(crate) const ORDER = 3;
+        pub(crate) const OUTPUT = 4;
+        pub(crate) const EXP_FULL = OUTPUT + NET_MAX;
+        pub(crate) const EXP_HALF = EXP_FULL + NET_MAX * NET_MAX;
+        pub(crate) const P_HALF_B = EXP_HALF + NET_MAX * NET_MAX;
+        pub(crate) const W1_B = P_HALF_B + NET_MAX;
+        pub(crate) const W2_B = W1_B + NET_MAX;
+        pub(crate) const W4_B = W2_B + NET_MAX;
+        pub(crate) const STRIDE = W4_B + NET_MAX;
     }
 }
 
@@ -211,62 +211,62 @@ word_layout! {
     /// One lane in the per-lane buffer, as u32 words: integers as such,
     /// floats as their bits. Axle pairs are (front, rear); both corners of
     /// an axle share them.
-    pub mod lane ("L_") {
+    pub(crate) mod lane ("L_") {
         /// First row of the lane's road in the road texture (u32).
-        pub const ROAD_OFFSET = 0;
+        pub(crate) const ROAD_OFFSET = 0;
         /// Stations of the road (u32).
-        pub const ROAD_LEN = 1;
+        pub(crate) const ROAD_LEN = 1;
         /// Trace slot (u32; [`NO_TRACE`] for none).
-        pub const TRACE_SLOT = 2;
+        pub(crate) const TRACE_SLOT = 2;
         /// Network order the lane was packed for (u32).
-        pub const ORDER = 3;
+        pub(crate) const ORDER = 3;
         /// M⁻¹ of the body coupling, row-major 3×3.
-        pub const MASS_INVERSE = 4;
+        pub(crate) const MASS_INVERSE = 4;
         /// Axle pairs of the body coupling.
-        pub const STRUT_SHARE = MASS_INVERSE + 9;
-        pub const TIRE_SHARE = STRUT_SHARE + 2;
-        pub const WHEEL_MASS_INVERSE = TIRE_SHARE + 2;
+        pub(crate) const STRUT_SHARE = MASS_INVERSE + 9;
+        pub(crate) const TIRE_SHARE = STRUT_SHARE + 2;
+        pub(crate) const WHEEL_MASS_INVERSE = TIRE_SHARE + 2;
         /// Front network, then rear network.
-        pub const NETS = WHEEL_MASS_INVERSE + 2;
-        pub const STRIDE = NETS + 2 * net::STRIDE;
+        pub(crate) const NETS = WHEEL_MASS_INVERSE + 2;
+        pub(crate) const STRIDE = NETS + 2 * net::STRIDE;
     }
 }
 
 /// The trace slot of an untraced lane.
-pub const NO_TRACE: u32 = u32::MAX;
+pub(crate) const NO_TRACE: u32 = u32::MAX;
 
 word_layout! {
     /// One lane's mutable record (f32 words), kept on the GPU between
     /// submissions.
-    pub mod record ("R_") {
+    pub(crate) mod record ("R_") {
         /// The state vector (layout of [`crate::engine::state`]).
-        pub const X = 0;
+        pub(crate) const X = 0;
         /// Compensation (lost low-order part) of each explicitly integrated
         /// state (mechanical and wheel spin): f32 states advance by a
         /// compensated sum, so slowly varying large states (distance, speed,
         /// wheel spin) do not drift by rounding over thousands of steps.
-        pub const COMP_X = N_STATE;
+        pub(crate) const COMP_X = N_STATE;
         /// Kahan sums of squares of the RMS metrics, in
         /// [`crate::engine::metrics::METRIC_NAMES`] order.
-        pub const SUMS = COMP_X + N_DERIV;
+        pub(crate) const SUMS = COMP_X + N_DERIV;
         /// Their compensations.
-        pub const COMPS = SUMS + RMS_METRIC_COUNT;
+        pub(crate) const COMPS = SUMS + RMS_METRIC_COUNT;
         /// The peak metrics, in their order.
-        pub const PEAKS = COMPS + RMS_METRIC_COUNT;
+        pub(crate) const PEAKS = COMPS + RMS_METRIC_COUNT;
         /// 1.0 once the lane has diverged.
-        pub const DIVERGED = PEAKS + PEAK_METRIC_COUNT;
+        pub(crate) const DIVERGED = PEAKS + PEAK_METRIC_COUNT;
         /// Step at which it diverged (an integer-valued f32).
-        pub const DIVERGED_STEP = DIVERGED + 1;
+        pub(crate) const DIVERGED_STEP = DIVERGED + 1;
         /// Samples accumulated (an integer-valued f32): the kernel counts the
         /// steps it really ran, so a driver that cuts a loop short is caught.
-        pub const SAMPLES = DIVERGED_STEP + 1;
-        pub const STRIDE = SAMPLES + 1;
+        pub(crate) const SAMPLES = DIVERGED_STEP + 1;
+        pub(crate) const STRIDE = SAMPLES + 1;
     }
 }
 
 /// What a binding of the kernel holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum BindingKind {
+pub(crate) enum BindingKind {
     /// A uniform buffer of the named struct.
     Uniform(&'static str),
     /// A read-only storage buffer of the named element type.
@@ -279,7 +279,7 @@ pub enum BindingKind {
 
 /// One resource of the kernel: its WGSL name, binding number and kind.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Binding {
+pub(crate) struct Binding {
     pub name: &'static str,
     pub number: u32,
     pub kind: BindingKind,
@@ -287,7 +287,7 @@ pub struct Binding {
 
 impl Binding {
     /// The WGSL declaration (group 0).
-    pub fn wgsl(&self) -> String {
+    pub(crate) fn wgsl(&self) -> String {
         let (space, ty) = match self.kind {
             BindingKind::Uniform(t) => ("<uniform>".to_string(), t.to_string()),
             BindingKind::ReadOnly(t) => ("<storage, read>".into(), format!("array<{t}>")),
@@ -301,7 +301,7 @@ impl Binding {
     }
 
     /// The bind-group layout entry (compute stage).
-    pub fn layout_entry(&self) -> wgpu::BindGroupLayoutEntry {
+    pub(crate) fn layout_entry(&self) -> wgpu::BindGroupLayoutEntry {
         let buffer = |ty| wgpu::BindingType::Buffer {
             ty,
             has_dynamic_offset: false,
@@ -330,12 +330,12 @@ impl Binding {
 macro_rules! bindings {
     ($($(#[doc = $doc:literal])* $konst:ident = $number:literal: $name:literal $kind:expr;)*) => {
         /// Binding numbers of the kernel's resources (group 0).
-        pub mod binding {
+        pub(crate) mod binding {
             $($(#[doc = $doc])* pub const $konst: u32 = $number;)*
         }
 
         /// Every resource of the kernel, in binding order.
-        pub const BINDINGS: &[Binding] = &[$(Binding { name: $name, number: $number, kind: $kind }),*];
+        pub(crate) const BINDINGS: &[Binding] = &[$(Binding { name: $name, number: $number, kind: $kind }),*];
     };
 }
 
@@ -361,27 +361,27 @@ bindings! {
 }
 
 /// The bind-group layout of [`BINDINGS`].
-pub fn bind_group_layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
+pub(crate) fn bind_group_layout_entries() -> Vec<wgpu::BindGroupLayoutEntry> {
     BINDINGS.iter().map(Binding::layout_entry).collect()
 }
 
 /// Workgroup size of the integration kernel on a hardware GPU (two warps,
 /// one wavefront).
-pub const WORKGROUP_SIZE_GPU: u32 = 64;
+pub(crate) const WORKGROUP_SIZE_GPU: u32 = 64;
 
 /// Workgroup size on a CPU adapter (lavapipe): two of its 8-wide SIMD
 /// batches. A CPU adapter hands whole workgroups to its threads, so small
 /// workgroups balance small batches (an NSGA-II generation of 200 lanes is
 /// 13 workgroups of 16, not 4 of 64, on 2 threads).
-pub const WORKGROUP_SIZE_CPU: u32 = 16;
+pub(crate) const WORKGROUP_SIZE_CPU: u32 = 16;
 
 /// Stations per row of the road texture (a power of two; WebGPU
 /// guarantees 2-D textures of 8192).
-pub const ROAD_TEXTURE_WIDTH: u32 = 4096;
+pub(crate) const ROAD_TEXTURE_WIDTH: u32 = 4096;
 
 /// Code of a manoeuvre kind in the shader: its index in
 /// [`crate::model::maneuver::ManeuverKind::ALL`].
-pub fn maneuver_code(kind: crate::model::maneuver::ManeuverKind) -> u32 {
+pub(crate) fn maneuver_code(kind: crate::model::maneuver::ManeuverKind) -> u32 {
     crate::model::maneuver::ManeuverKind::ALL
         .iter()
         .position(|k| *k == kind)
@@ -389,7 +389,7 @@ pub fn maneuver_code(kind: crate::model::maneuver::ManeuverKind) -> u32 {
 }
 
 /// WGSL constant declarations shared by every pipeline.
-pub fn wgsl_prelude() -> String {
+pub(crate) fn wgsl_prelude() -> String {
     use crate::engine::state as st;
     let mut s = String::from("// Generated by the host from src/engine/gpu/layout.rs.\n");
     let mut c = |name: &str, v: usize| s.push_str(&format!("const {name}: u32 = {v}u;\n"));
@@ -443,7 +443,7 @@ const _: () =
 /// per-lane coefficients and the three network functions of
 /// [`crate::engine::lane::CornerNetwork`] (`force`, `stage`, `advance`),
 /// written out as straight-line code.
-pub fn network_wgsl(n: usize) -> String {
+pub(crate) fn network_wgsl(n: usize) -> String {
     assert!(n <= NET_MAX, "network order {n} > {NET_MAX}");
     let mut s = format!(
         "// Network code for order {n} (generated by src/engine/gpu/layout.rs).\nconst NET_ORDER: u32 = {n}u;\n"
@@ -573,7 +573,7 @@ pub fn network_wgsl(n: usize) -> String {
 
 /// What a pipeline is specialised for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Variant {
+pub(crate) struct Variant {
     /// Network order (internal states per corner), 0 ≤ order ≤ [`NET_MAX`].
     pub order: usize,
     /// Whether the kernel records state histories. Untraced pipelines
@@ -612,7 +612,7 @@ shader_files![
 
 /// The integration shader of a variant: the prelude, the files of
 /// [`SHADER_FILES`] and the order's network code.
-pub fn vehicle_shader_source(v: Variant) -> String {
+pub(crate) fn vehicle_shader_source(v: Variant) -> String {
     let mut s = wgsl_prelude();
     s.push_str(&format!(
         "const TRACING: bool = {};\nconst WORKGROUP_SIZE: u32 = {}u;\n",
