@@ -194,3 +194,80 @@ impl From<crate::studies::ensemble::EnsembleError> for AppError {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each error reaches the exit status its kind promises: bad input 2
+    /// (through every wrapper), a failure 1, an interruption 130.
+    #[test]
+    fn every_error_has_the_kind_and_exit_status_of_its_cause() {
+        let io = || std::io::Error::other("disk");
+        let engine_input = EngineError::Config(ConfigError::Invalid {
+            field: "f".into(),
+            message: "m".into(),
+        });
+        let engine_failed = EngineError::BackendUnavailable {
+            backend: "gpu".into(),
+            reason: "none".into(),
+        };
+        let cases: Vec<(AppError, ErrorKind, u8)> = vec![
+            (AppError::Input("x".into()), ErrorKind::BadInput, 2),
+            (AppError::Failed("x".into()), ErrorKind::Failed, 1),
+            (
+                AppError::Engine(engine_input.clone()),
+                ErrorKind::BadInput,
+                2,
+            ),
+            (
+                AppError::Engine(engine_failed.clone()),
+                ErrorKind::Failed,
+                1,
+            ),
+            (
+                AppError::Opt(OptError::Engine(engine_input)),
+                ErrorKind::BadInput,
+                2,
+            ),
+            (
+                AppError::Opt(OptError::Engine(engine_failed)),
+                ErrorKind::Failed,
+                1,
+            ),
+            (
+                AppError::Opt(OptError::Interrupted {
+                    generation: 3,
+                    generations: 10,
+                }),
+                ErrorKind::Interrupted,
+                130,
+            ),
+            (
+                AppError::Scan(ScanError::Interrupted { done: 1, total: 2 }),
+                ErrorKind::Interrupted,
+                130,
+            ),
+            (
+                AppError::Lock(LockError::Held {
+                    dir: "d".into(),
+                    holder: " 1".into(),
+                }),
+                ErrorKind::BadInput,
+                2,
+            ),
+            (
+                AppError::Lock(LockError::Io {
+                    dir: "d".into(),
+                    source: io(),
+                }),
+                ErrorKind::Failed,
+                1,
+            ),
+        ];
+        for (e, kind, status) in cases {
+            assert_eq!(e.kind(), kind, "{e}");
+            assert_eq!(e.kind().exit_status(), status, "{e}");
+        }
+    }
+}
