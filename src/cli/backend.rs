@@ -1,5 +1,5 @@
-//! What the long commands share: their output directory (one writer at a
-//! time), opening a backend, progress bars on stderr and the Ctrl-C flag.
+//! What the long commands share: opening a backend, progress bars on
+//! stderr and the Ctrl-C flag.
 
 use std::sync::Arc;
 
@@ -44,15 +44,6 @@ pub fn gpu_progress(label: &str) -> Option<Box<dyn FnMut(isdlab::engine::gpu::Pr
             bar.finish_and_clear();
         }
     }))
-}
-
-/// Takes the output directory `dir` for this command
-/// ([`isdlab::app::take_out`]).
-pub fn take_out(
-    dir: &std::path::Path,
-    resume: Option<&std::path::Path>,
-) -> Result<Option<isdlab::files::DirLock>, Failure> {
-    Ok(isdlab::app::take_out(dir, resume)?)
 }
 
 /// Opens `cpu`, `gpu` or `auto` (see `isdlab::engine::open`) for batches of

@@ -6,6 +6,7 @@ use super::out::outln;
 use std::path::Path;
 
 use isdlab::app::search::{SearchRequest, SearchRunOptions};
+use isdlab::app::take_out;
 use isdlab::opt::nsga2::Settings;
 use isdlab::studies::networks::{SearchOutcome, SearchSpec};
 use isdlab::studies::scan::Shard;

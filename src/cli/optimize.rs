@@ -4,6 +4,7 @@
 use std::sync::Arc;
 
 use isdlab::app::optimize::{OptimizeProblem, OptimizeRunOptions, SuspensionRequest};
+use isdlab::app::take_out;
 use isdlab::model::network::resolve;
 
 use super::args::*;

@@ -8,7 +8,9 @@ use std::time::Instant;
 use isdlab::app::reproduce::{run, ReproduceRequest};
 
 use super::args::{ReproduceArgs, Study};
-use super::backend::{cpu_progress, take_out};
+use isdlab::app::take_out;
+
+use super::backend::cpu_progress;
 use super::failure::Failure;
 
 /// Road seeds a comparison may take.

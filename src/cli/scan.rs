@@ -6,7 +6,9 @@ use std::time::Instant;
 use isdlab::studies::scan::{ScanSpec, Shard};
 
 use super::args::{BackendName, MergeArgs, OptimizeArgs, ScanArgs, SlurmScriptArgs};
-use super::backend::{interrupt_flag, new_bar, open, take_out};
+use isdlab::app::take_out;
+
+use super::backend::{interrupt_flag, new_bar, open};
 use super::failure::Failure;
 use isdlab::app::merge::Merged;
 use isdlab::app::scan::{PointsSource, ScanRequest, ScanRunOptions};

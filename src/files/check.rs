@@ -6,8 +6,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use super::manifest::{sha256_of, Manifest, MANIFEST};
-use super::set::{Settled, JOURNAL};
-use super::{not_a_regular_file, read_text, DirLock};
+use super::set::{settle_for_reading, Settled, JOURNAL};
+use super::{not_a_regular_file, read_text};
 
 /// What became of one file of the set.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -207,14 +207,7 @@ pub fn verify(dir: &Path) -> Result<Verification, CheckError> {
     }
     let mut settled = None;
     for _ in 0..3 {
-        if fs::symlink_metadata(dir.join(JOURNAL)).is_ok() {
-            let lock = DirLock::acquire(dir).map_err(|e| {
-                CheckError::Unsettled(format!(
-                    "{shown}: holds a write that was interrupted ({JOURNAL}), which cannot be finished now: {e}"
-                ))
-            })?;
-            settled = settled.or(lock.settled().cloned());
-        }
+        settled = settled.or(settle_for_reading(dir).map_err(CheckError::Unsettled)?);
         let Ok(before) = read_text(&dir.join(MANIFEST)) else {
             return Err(CheckError::NoManifest(shown));
         };

@@ -124,10 +124,7 @@ impl FileSet {
     }
 
     fn fail(&self, name: &str, source: std::io::Error) -> WriteError {
-        WriteError {
-            path: self.dir.join(name).display().to_string(),
-            source,
-        }
+        failed_at(&self.dir, name, source)
     }
 
     fn stage(&mut self, from: PathBuf, name: &str, adopted: bool) -> Result<(), WriteError> {
@@ -340,6 +337,14 @@ impl FileSet {
     }
 }
 
+/// The error of `name` in `dir`.
+fn failed_at(dir: &Path, name: &str, source: std::io::Error) -> WriteError {
+    WriteError {
+        path: dir.join(name).display().to_string(),
+        source,
+    }
+}
+
 /// The error for something other than a regular file where a file of a
 /// set goes.
 fn in_the_way(kind: &str) -> std::io::Error {
@@ -418,10 +423,7 @@ fn is_regular(path: &Path) -> bool {
 /// done is skipped), then removes it. Where a step fails, the journal's
 /// backups put the earlier set back (see [`rollback`]).
 fn apply(dir: &Path, journal: &Journal) -> Result<Settled, WriteError> {
-    let fail = |name: &str, source: std::io::Error| WriteError {
-        path: dir.join(name).display().to_string(),
-        source,
-    };
+    let fail = |name: &str, source| failed_at(dir, name, source);
     let backups = journal.backups.iter().flatten();
     let names = journal
         .renames
@@ -475,10 +477,7 @@ fn apply(dir: &Path, journal: &Journal) -> Result<Settled, WriteError> {
 
 /// Removes the journal of a commit carried out or undone.
 fn finish(dir: &Path) -> Result<(), WriteError> {
-    let fail = |name: &str, source: std::io::Error| WriteError {
-        path: dir.join(name).display().to_string(),
-        source,
-    };
+    let fail = |name: &str, source| failed_at(dir, name, source);
     fs::remove_file(dir.join(JOURNAL)).map_err(|e| fail(JOURNAL, e))?;
     sync_dir(dir).map_err(|e| fail(".", e))
 }
@@ -551,19 +550,20 @@ pub fn settle(dir: &Path) -> Result<Option<Settled>, WriteError> {
 }
 
 /// Makes `dir` fit to read: an interrupted commit found there is finished
-/// under the directory's lock (see [`settle`]). The error says why it
-/// could not be (another isdlab is writing it; a directory that cannot be
-/// written).
-pub fn settle_for_reading(dir: &Path) -> Result<(), String> {
+/// under the directory's lock (see [`settle`]); returns what was done
+/// (None: there was none). The error says why it could not be (another
+/// isdlab is writing it; a directory that cannot be written).
+pub fn settle_for_reading(dir: &Path) -> Result<Option<Settled>, String> {
     if !exists(&dir.join(JOURNAL)) {
-        return Ok(());
+        return Ok(None);
     }
-    DirLock::acquire(dir).map(drop).map_err(|e| {
+    let lock = DirLock::acquire(dir).map_err(|e| {
         format!(
             "{}: holds a write that was interrupted ({JOURNAL}), which cannot be finished now: {e}",
             dir.display()
         )
-    })
+    })?;
+    Ok(lock.settled().cloned())
 }
 
 /// The directories this process has committed a set into.

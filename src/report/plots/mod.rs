@@ -52,10 +52,7 @@ fn png_file(
 fn write_png(path: &Path, (w, h): (u32, u32), pixels: &[u8]) -> Result<(), String> {
     use std::io::Write;
     let io = |e: std::io::Error| e.to_string();
-    let encoding = |e: png::EncodingError| match e {
-        png::EncodingError::IoError(e) => e.to_string(),
-        e => e.to_string(),
-    };
+    let encoding = |e: png::EncodingError| e.to_string();
     let mut file = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
     let mut encoder = png::Encoder::new(&mut file, w, h);
     encoder.set_color(png::ColorType::Rgb);
