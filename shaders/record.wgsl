@@ -1,5 +1,6 @@
 // The lane's record and trace rows in their buffers (layouts from
-// src/engine/gpu/layout.rs): state, compensations, metrics.
+// src/engine/gpu/layout.rs): state and compensations. The metrics' record
+// I/O is generated with their code (layout.rs, metrics_wgsl).
 
 // The explicitly integrated states (and their compensations, which have the
 // same layout) at records[o …], in the order of src/engine/state.rs.
@@ -52,40 +53,6 @@ fn load_state(rb: u32) -> State {
 fn store_state(rb: u32, x: State) {
     store_rates(rb + R_X, mechanical(x));
     store_network_state(rb, x.net);
-}
-
-fn load_metrics(rb: u32) -> Metrics {
-    let s = rb + R_SUMS;
-    let c = rb + R_COMPS;
-    let p = rb + R_PEAKS;
-    return Metrics(
-        vec4<f32>(records[s], records[s + 1u], records[s + 2u], records[s + 3u]),
-        records[s + 4u],
-        vec4<f32>(records[c], records[c + 1u], records[c + 2u], records[c + 3u]),
-        records[c + 4u],
-        vec3<f32>(records[p], records[p + 1u], records[p + 2u]),
-        records[rb + R_SAMPLES],
-    );
-}
-
-fn store_metrics(rb: u32, m: Metrics) {
-    let s = rb + R_SUMS;
-    let c = rb + R_COMPS;
-    let p = rb + R_PEAKS;
-    records[s] = m.sums.x;
-    records[s + 1u] = m.sums.y;
-    records[s + 2u] = m.sums.z;
-    records[s + 3u] = m.sums.w;
-    records[s + 4u] = m.sum_dtl;
-    records[c] = m.comps.x;
-    records[c + 1u] = m.comps.y;
-    records[c + 2u] = m.comps.z;
-    records[c + 3u] = m.comps.w;
-    records[c + 4u] = m.comp_dtl;
-    records[p] = m.peaks.x;
-    records[p + 1u] = m.peaks.y;
-    records[p + 2u] = m.peaks.z;
-    records[rb + R_SAMPLES] = m.samples;
 }
 
 // Writes the state of step k into the lane's trace row, if it is traced.

@@ -44,7 +44,10 @@ fn simulate_on_the_gpu_prints_the_cpu_contract_plus_the_adapter() {
     assert_eq!(g["diverged"], false);
     for (name, v) in c["metrics"].as_object().unwrap() {
         let (a, b) = (v.as_f64().unwrap(), g["metrics"][name].as_f64().unwrap());
-        let tol = if name.ends_with("_peak") { 2e-3 } else { 1e-3 };
+        // The cross-check's tolerance, from the metric schema.
+        let tol = isdlab::engine::metrics::metric(name)
+            .unwrap_or_else(|| panic!("{name} is not in the schema"))
+            .tolerance;
         assert!((a - b).abs() <= tol * a.abs(), "{name}: cpu {a} gpu {b}");
     }
 }

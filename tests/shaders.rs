@@ -41,7 +41,6 @@ const TWINS: &[(&str, &[&str])] = &[
         "integrator.wgsl",
         &["src/engine/cpu.rs", "src/engine/batch.rs"],
     ),
-    ("metrics.wgsl", &["src/engine/metrics.rs"]),
     (
         "record.wgsl",
         &["src/engine/gpu/pack.rs", "src/engine/gpu/layout.rs"],
@@ -103,8 +102,6 @@ const GPU_ONLY: &[(&str, &str)] = &[
     ),
     ("load_state", "record I/O (layout::record)"),
     ("store_state", "record I/O (layout::record)"),
-    ("load_metrics", "record I/O (layout::record)"),
-    ("store_metrics", "record I/O (layout::record)"),
     (
         "record_trace",
         "trace rows (read back by GpuBackend::read_traces)",

@@ -231,7 +231,7 @@ fn simulate_lane_with<R: Rounding>(
             diverged_at_s: Some(td),
         },
         None => LaneResult {
-            metrics: acc.finish(x[U]),
+            metrics: acc.finish(&x),
             diverged: false,
             diverged_at_s: None,
         },

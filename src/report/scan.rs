@@ -19,7 +19,7 @@ use std::path::Path;
 
 use serde_json::{json, Value};
 
-use crate::engine::metrics::{lower_is_better, metric_label, METRIC_LABELS, METRIC_NAMES};
+use crate::engine::metrics::{METRICS, METRIC_NAMES};
 use crate::files::FileSet;
 use crate::model::suspension::suspension_param;
 use crate::report::plots::{heat_map, panels_plot, Panel, Series, YAxis};
@@ -78,7 +78,7 @@ fn axis_desc(a: &AxisInfo) -> String {
 }
 
 fn metric_desc(k: usize, statistical: bool, roads: u64) -> String {
-    let label = metric_label(METRIC_NAMES[k].0);
+    let label = METRICS[k].label_with_unit();
     if statistical {
         format!("{label}, mean over {roads} roads")
     } else {
@@ -132,7 +132,6 @@ fn sweep_panels(
     roads: u64,
     a: &AxisInfo,
 ) -> Vec<Panel> {
-    let name = METRIC_NAMES[k].0;
     let present: Vec<(&String, &Bins)> = order
         .iter()
         .filter_map(|t| bins.get(t).map(|b| (t, b)))
@@ -166,13 +165,13 @@ fn sweep_panels(
         });
     }
     let mut panels = vec![Panel {
-        title: METRIC_LABELS[k].to_string(),
+        title: METRICS[k].label.to_string(),
         x_desc: axis_desc(a),
         y_desc: metric_desc(k, statistical, roads),
         series,
         ..Panel::default()
     }];
-    if lower_is_better(name) && passive.is_finite() && passive != 0.0 {
+    if METRICS[k].lower_is_better && passive.is_finite() && passive != 0.0 {
         let mut changes: Vec<Series> = present
             .iter()
             .filter(|(t, _)| t.as_str() != "passive")
@@ -201,7 +200,7 @@ fn sweep_panels(
             },
         );
         panels.push(Panel {
-            title: format!("{} against passive", METRIC_LABELS[k]),
+            title: format!("{} against passive", METRICS[k].label),
             x_desc: axis_desc(a),
             y_desc: if statistical {
                 format!("change of the mean over {roads} roads (%)")
@@ -451,7 +450,7 @@ fn sweep_report(
         let b = &bins[t];
         let mut metrics = serde_json::Map::new();
         for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
-            if !lower_is_better(name) {
+            if !METRICS[k].lower_is_better {
                 continue;
             }
             metrics.insert(
@@ -465,7 +464,7 @@ fn sweep_report(
     for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
         let file = format!("{name}.png");
         let panels = sweep_panels(order, &bins, &xs, k, passive[k], statistical, roads, a);
-        let title = format!("{} against {}, {context}", METRIC_LABELS[k], a.label);
+        let title = format!("{} against {}, {context}", METRICS[k].label, a.label);
         set.drawn(&file, |p| panels_plot(p, &title, &panels, panels.len()))?;
         plots.push(file);
     }
@@ -507,8 +506,8 @@ fn grid_report(
             } else {
                 format!("{name}.png")
             };
-            let title = format!("{t}: {}, {context}", METRIC_LABELS[k]);
-            let reference = (passive[k].is_finite() && lower_is_better(name))
+            let title = format!("{t}: {}, {context}", METRICS[k].label);
+            let reference = (passive[k].is_finite() && METRICS[k].lower_is_better)
                 .then_some(("passive", passive[k]));
             set.drawn(&file, |p| {
                 heat_map(

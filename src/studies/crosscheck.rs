@@ -13,16 +13,12 @@ use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::engine::error::EngineError;
 use crate::engine::gpu::AdapterSummary;
 use crate::engine::lane::Lane;
-use crate::engine::metrics::{METRIC_COUNT, METRIC_NAMES};
+use crate::engine::metrics::{metric, METRICS, METRIC_COUNT, METRIC_NAMES};
+pub(crate) use crate::engine::metrics::{PEAK_TOLERANCE, RMS_TOLERANCE};
 use crate::engine::sampling::random_lanes;
 use crate::engine::CpuBackend;
 use crate::model::maneuver::ManeuverKind;
 use crate::model::network::{presets, PRESET_NAMES};
-
-/// Relative tolerance of RMS metrics and final values.
-pub(crate) const RMS_TOLERANCE: f64 = 1e-3;
-/// Relative tolerance of peak metrics.
-pub(crate) const PEAK_TOLERANCE: f64 = 2e-3;
 
 /// Relative change (either sign) of the initial speed, and separately of
 /// the brake torques, of the input probes ([`sensitivities`]): a diagnostic
@@ -65,27 +61,20 @@ pub(crate) const ENSEMBLE_CHUNK_LANES: usize = 2048;
 /// A larger difference is a bug, not roundoff.
 pub const SPREAD_FACTOR: f64 = 20.0;
 
-/// The continuity bound of one metric: the largest relative response to a
-/// ±[`PERTURBATION`] change of the speed or the brake torques that a smooth
-/// model gives (10⁻⁴ for RMS metrics, 10⁻³ for peaks); `None` for the final
-/// speed, which a car at rest leaves at about 10⁻⁵⁰ m/s.
-pub fn continuity_bound(metric: &str) -> Option<f64> {
-    if metric == "final_speed" {
-        None
-    } else if metric.ends_with("_peak") {
-        Some(1e-3)
-    } else {
-        Some(1e-4)
-    }
+/// The continuity bound of one metric, from the schema
+/// ([`crate::engine::metrics::MetricSpec::continuity`]): the largest
+/// relative response to a ±[`PERTURBATION`] change of the speed or the
+/// brake torques that a smooth model gives; `None` for the final speed and
+/// for a name the schema does not know.
+pub fn continuity_bound(metric_name: &str) -> Option<f64> {
+    metric(metric_name).and_then(|m| m.continuity)
 }
 
-/// Tolerance of one metric.
-pub fn tolerance_of(metric: &str) -> f64 {
-    if metric.ends_with("_peak") {
-        PEAK_TOLERANCE
-    } else {
-        RMS_TOLERANCE
-    }
+/// Tolerance of one metric, from the schema
+/// ([`crate::engine::metrics::MetricSpec::tolerance`]; the RMS tolerance
+/// for a name the schema does not know).
+pub fn tolerance_of(metric_name: &str) -> f64 {
+    metric(metric_name).map_or(RMS_TOLERANCE, |m| m.tolerance)
 }
 
 /// How one metric fared over every lane.
@@ -190,22 +179,20 @@ fn rel_diff(gpu: f64, cpu: f64) -> f64 {
 }
 
 /// Relative difference of metric `k` (index into [`METRIC_NAMES`]) of a
-/// result against a reference; the final speed relative to the
-/// larger of itself and 1 % of the initial speed `u0` (a car that comes to
-/// rest ends at a speed of 1e-50 m/s or so, whose relative value means
-/// nothing). Not finite where `gpu` is not finite and `cpu` is.
+/// result against a reference; a speed with an
+/// [`initial_speed_floor`](crate::engine::metrics::MetricSpec::initial_speed_floor)
+/// (the final speed) relative to the larger of itself and that fraction of
+/// the initial speed `u0` (a car that comes to rest ends at a speed of
+/// 1e-50 m/s or so, whose relative value means nothing). Not finite where
+/// `gpu` is not finite and `cpu` is.
 pub fn metric_diff(k: usize, gpu: f64, cpu: f64, u0: f64) -> f64 {
     if !gpu.is_finite() && cpu.is_finite() {
         return f64::INFINITY;
     }
-    if METRIC_NAMES[k].0 == "final_speed" {
-        if gpu == cpu {
-            0.0
-        } else {
-            (gpu - cpu).abs() / cpu.abs().max(0.01 * u0.abs()).max(1e-300)
-        }
-    } else {
-        rel_diff(gpu, cpu)
+    match METRICS[k].initial_speed_floor {
+        Some(_) if gpu == cpu => 0.0,
+        Some(floor) => (gpu - cpu).abs() / cpu.abs().max(floor * u0.abs()).max(1e-300),
+        None => rel_diff(gpu, cpu),
     }
 }
 

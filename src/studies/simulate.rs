@@ -14,7 +14,7 @@ use crate::engine::dynamics::ModelContext;
 use crate::engine::error::EngineError;
 use crate::engine::gpu::{AdapterSummary, GpuBackend};
 use crate::engine::lane::Lane;
-use crate::engine::metrics::METRIC_NAMES;
+use crate::engine::metrics::{METRICS, METRIC_NAMES};
 use crate::engine::timeseries::TimeSeries;
 use crate::json::json_number;
 use crate::model::network::Topology;
@@ -412,8 +412,9 @@ impl SimulationOutput {
             .enumerate()
         {
             match compare {
-                // A change relative to a speed near rest means nothing.
-                Some(c) if *name == "final_speed" || c[k].abs() < 1e-9 => s.push_str(&format!(
+                // A change is reported where lower is better (a change
+                // relative to a speed near rest means nothing).
+                Some(c) if !METRICS[k].lower_is_better || c[k].abs() < 1e-9 => s.push_str(&format!(
                     "{name:<18} {:>14}  {unit:<8} {:>14} {:>9}\n",
                     fixed(v),
                     fixed(c[k]),

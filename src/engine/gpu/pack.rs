@@ -6,8 +6,8 @@ use crate::config::Config;
 use crate::engine::batch::LaneResult;
 use crate::engine::dynamics::ModelContext;
 use crate::engine::lane::{CornerNetwork, LaneModel};
-use crate::engine::metrics::Metrics;
-use crate::engine::state::{NET_MAX, U};
+use crate::engine::metrics::{Metrics, FINAL_STATES};
+use crate::engine::state::NET_MAX;
 use crate::model::road::RoadProfile;
 
 use super::layout::{
@@ -33,7 +33,7 @@ pub(super) fn decode_record(r: &[f32], dt: f64) -> LaneResult {
         metrics: Metrics::from_parts(
             std::array::from_fn(|k| ((r[rix::SUMS + k] as f64) / n).sqrt()),
             std::array::from_fn(|k| r[rix::PEAKS + k] as f64),
-            r[rix::X + U] as f64,
+            FINAL_STATES.map(|i| r[rix::X + i] as f64),
         ),
         diverged: false,
         diverged_at_s: None,

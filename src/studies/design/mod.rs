@@ -234,10 +234,11 @@ pub(crate) fn knee<'a>(
 }
 
 /// Change of a value against its reference, %: None where the reference
-/// is zero or not finite, or for the final speed (how far the car got,
-/// not how well it rode).
+/// is zero or not finite, or for a metric where lower is not better (the
+/// final speed: how far the car got, not how well it rode).
 pub(crate) fn change_pct(name: &str, value: f64, reference: f64) -> Option<f64> {
-    if name == "final_speed" || !reference.is_finite() || reference.abs() < 1e-12 {
+    let rated = crate::engine::metrics::metric(name).is_none_or(|m| m.lower_is_better);
+    if !rated || !reference.is_finite() || reference.abs() < 1e-12 {
         return None;
     }
     let c = 100.0 * (value / reference - 1.0);
