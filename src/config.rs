@@ -670,8 +670,8 @@ mod tests {
         let cfg = Config::load(None, &overrides).unwrap();
         let mut want = Config::default();
         want.maneuver.kind = ManeuverKind::BrakeToStop;
-        want.suspension.damper_front = 2100.0;
-        want.suspension.spring_rear = Some(12_000.0);
+        want.suspension.set("cf", 2100.0).unwrap();
+        want.suspension.set("kr", 12_000.0).unwrap();
         want.road.class = None;
         want.road.seed = 7;
         want.integrator.dt = 5e-4;

@@ -53,8 +53,8 @@
 //! config.validate()?;
 //! let lane = |name: &str, inerter_kg: f64| -> Result<Lane, Box<dyn std::error::Error>> {
 //!     let mut params = config.suspension;
-//!     params.inerter_front = inerter_kg;
-//!     params.inerter_rear = inerter_kg;
+//!     params.set("bf", inerter_kg)?; // kg, by parameter name
+//!     params.set("br", inerter_kg)?;
 //!     Ok(Lane { topology: Arc::new(resolve(name)?), params, road_seed: 1 })
 //! };
 //! let lanes = [lane("passive", 0.0)?, lane("L4", 300.0)?, lane("L4", 600.0)?];
@@ -65,7 +65,7 @@
 //!     let roll = r.metrics.get("roll_acc_rms").unwrap(); // rad/s²
 //!     assert!(roll.is_finite() && roll > 0.0);
 //!     println!("{} b = {} kg: roll acceleration RMS {roll:.4} rad/s²",
-//!              lane.topology.name, lane.params.inerter_front);
+//!              lane.topology.name, lane.params.get("bf").unwrap());
 //! }
 //! // The inerter changes L4's response: the two values differ.
 //! let roll = |i: usize| results[i].metrics.get("roll_acc_rms").unwrap();

@@ -35,12 +35,12 @@ fn a_batch_of_64_lanes_equals_64_single_runs() {
     };
     for i in 0..64 {
         let mut p = cfg.suspension;
-        p.spring_front = Some(30_000.0 * next());
-        p.spring_rear = Some(30_000.0 * next());
-        p.damper_front = 5000.0 * next();
-        p.damper_rear = 5000.0 * next();
-        p.inerter_front = 5000.0 * next();
-        p.inerter_rear = 5000.0 * next();
+        p.set("kf", 30_000.0 * next()).unwrap();
+        p.set("kr", 30_000.0 * next()).unwrap();
+        p.set("cf", 5000.0 * next()).unwrap();
+        p.set("cr", 5000.0 * next()).unwrap();
+        p.set("bf", 5000.0 * next()).unwrap();
+        p.set("br", 5000.0 * next()).unwrap();
         lanes.push(Lane {
             topology: topology(PRESET_NAMES[i % 9]),
             params: p,

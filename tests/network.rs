@@ -139,7 +139,12 @@ fn assert_matches_paper(name: &str, formula: Formula) {
         .enumerate()
     {
         let y = network.admittance(v).expect("admittance");
-        let (kk, k, c, b) = (v.support_spring, v.spring, v.damper, v.inerter);
+        let (kk, k, c, b) = (
+            v.get(Element::SupportSpring),
+            v.get(Element::Spring),
+            v.get(Element::Damper),
+            v.get(Element::Inerter),
+        );
         for s in test_frequencies() {
             let got = y.eval(s);
             let want = formula(kk, k, c, b, s);
@@ -231,7 +236,12 @@ fn assert_coefficients(got: &[f64], want: &[f64], what: &str) {
 #[test]
 fn l1_coefficients_have_the_printed_unnormalised_form() {
     for v in random_values(11, 20) {
-        let (kk, k, c, b) = (v.support_spring, v.spring, v.damper, v.inerter);
+        let (kk, k, c, b) = (
+            v.get(Element::SupportSpring),
+            v.get(Element::Spring),
+            v.get(Element::Damper),
+            v.get(Element::Inerter),
+        );
         let y = preset_network("L1").admittance(&v).expect("admittance");
         assert_coefficients(
             &y.numerator,
@@ -245,7 +255,12 @@ fn l1_coefficients_have_the_printed_unnormalised_form() {
 #[test]
 fn l4_coefficients_have_the_printed_unnormalised_form() {
     for v in random_values(12, 20) {
-        let (kk, k, c, b) = (v.support_spring, v.spring, v.damper, v.inerter);
+        let (kk, k, c, b) = (
+            v.get(Element::SupportSpring),
+            v.get(Element::Spring),
+            v.get(Element::Damper),
+            v.get(Element::Inerter),
+        );
         let y = preset_network("L4").admittance(&v).expect("admittance");
         assert_coefficients(&y.numerator, &[b * c, b * (kk + k), c * kk, kk * k], "L4 N");
         assert_coefficients(&y.denominator, &[b, c, k, 0.0], "L4 D");
@@ -267,7 +282,7 @@ fn l1_with_zero_inerter_is_exactly_k_over_s() {
 #[test]
 fn l2_with_zero_inerter_equals_passive_exactly() {
     for v in random_values(13, 20) {
-        let v = ElementValues { inerter: 0.0, ..v };
+        let v = v.with(Element::Inerter, 0.0);
         let l2 = preset_network("L2").admittance(&v).expect("admittance");
         let passive = preset_network("passive")
             .admittance(&v)
@@ -299,7 +314,7 @@ fn fully_open_network_has_zero_admittance_and_zero_realisation() {
 #[test]
 fn l4_with_zero_damper_is_k_parallel_inerter_spring_of_order_2() {
     for v in random_values(14, 20) {
-        let v = ElementValues { damper: 0.0, ..v };
+        let v = v.with(Element::Damper, 0.0);
         let r = assert_realisation_matches(&preset_network("L4"), &v, "L4 c=0");
         assert_eq!(r.order(), 2);
         let direct = parse("K | b - k")
@@ -423,22 +438,22 @@ fn l2_realisation_has_e_b_d_c_and_k0_k() {
     for v in random_values(22, 20) {
         let r = preset_network("L2").realise(&v).expect("realisation");
         assert!(
-            scalar_rel_err(r.inertance, v.inerter) < 1e-12,
+            scalar_rel_err(r.inertance, v.get(Element::Inerter)) < 1e-12,
             "e {} vs b {}",
             r.inertance,
-            v.inerter
+            v.get(Element::Inerter)
         );
         assert!(
-            scalar_rel_err(r.damping, v.damper) < 1e-12,
+            scalar_rel_err(r.damping, v.get(Element::Damper)) < 1e-12,
             "d {} vs c {}",
             r.damping,
-            v.damper
+            v.get(Element::Damper)
         );
         assert!(
-            scalar_rel_err(r.stiffness, v.support_spring) < 1e-12,
+            scalar_rel_err(r.stiffness, v.get(Element::SupportSpring)) < 1e-12,
             "k0 {} vs K {}",
             r.stiffness,
-            v.support_spring
+            v.get(Element::SupportSpring)
         );
     }
 }
@@ -448,8 +463,8 @@ fn passive_realisation_has_no_inertance_d_c_and_k0_k() {
     for v in random_values(23, 20) {
         let r = preset_network("passive").realise(&v).expect("realisation");
         assert_eq!(r.inertance, 0.0);
-        assert!(scalar_rel_err(r.damping, v.damper) < 1e-12);
-        assert!(scalar_rel_err(r.stiffness, v.support_spring) < 1e-12);
+        assert!(scalar_rel_err(r.damping, v.get(Element::Damper)) < 1e-12);
+        assert!(scalar_rel_err(r.stiffness, v.get(Element::SupportSpring)) < 1e-12);
     }
 }
 
@@ -458,14 +473,14 @@ fn l7_realisation_inertance_is_b_and_k0_is_k() {
     for v in random_values(24, 20) {
         let r = preset_network("L7").realise(&v).expect("realisation");
         assert!(
-            scalar_rel_err(r.inertance, v.inerter) < 1e-12,
+            scalar_rel_err(r.inertance, v.get(Element::Inerter)) < 1e-12,
             "e {} vs b {}",
             r.inertance,
-            v.inerter
+            v.get(Element::Inerter)
         );
-        assert!(scalar_rel_err(r.stiffness, v.support_spring) < 1e-12);
+        assert!(scalar_rel_err(r.stiffness, v.get(Element::SupportSpring)) < 1e-12);
         assert!(
-            r.damping.abs() < 1e-9 * v.damper,
+            r.damping.abs() < 1e-9 * v.get(Element::Damper),
             "L7 has no direct damping: d = {}",
             r.damping
         );
@@ -488,8 +503,8 @@ fn identical_series_halves_cancel_to_a_minimal_realisation() {
     for v in random_values(26, 20) {
         let r = assert_realisation_matches(&network, &v, "(k | c) - (k | c)");
         assert_eq!(r.order(), 0);
-        assert!(scalar_rel_err(r.stiffness, v.spring / 2.0) < 1e-9);
-        assert!(scalar_rel_err(r.damping, v.damper / 2.0) < 1e-9);
+        assert!(scalar_rel_err(r.stiffness, v.get(Element::Spring) / 2.0) < 1e-9);
+        assert!(scalar_rel_err(r.damping, v.get(Element::Damper) / 2.0) < 1e-9);
     }
 }
 
@@ -500,7 +515,7 @@ fn identical_parallel_branches_cancel_a_double_pole() {
     for v in random_values(27, 20) {
         let r = assert_realisation_matches(&network, &v, "(b - c) | (b - c)");
         assert_eq!(r.order(), 1);
-        assert!(scalar_rel_err(r.damping, 2.0 * v.damper) < 1e-9);
+        assert!(scalar_rel_err(r.damping, 2.0 * v.get(Element::Damper)) < 1e-9);
         assert_eq!(r.stiffness, 0.0);
         assert_eq!(r.inertance, 0.0);
     }

@@ -201,12 +201,12 @@ fn no_network_at_the_corners_of_the_optimisation_box_diverges() {
         for corner in 0..64u32 {
             let pick = |bit: u32, hi: f64| if corner & (1 << bit) != 0 { hi } else { 0.0 };
             let mut p = cfg.suspension;
-            p.spring_front = Some(pick(0, 30_000.0));
-            p.spring_rear = Some(pick(1, 30_000.0));
-            p.damper_front = pick(2, 5000.0);
-            p.damper_rear = pick(3, 5000.0);
-            p.inerter_front = pick(4, 5000.0);
-            p.inerter_rear = pick(5, 5000.0);
+            p.set("kf", pick(0, 30_000.0)).unwrap();
+            p.set("kr", pick(1, 30_000.0)).unwrap();
+            p.set("cf", pick(2, 5000.0)).unwrap();
+            p.set("cr", pick(3, 5000.0)).unwrap();
+            p.set("bf", pick(4, 5000.0)).unwrap();
+            p.set("br", pick(5, 5000.0)).unwrap();
             lanes.push(Lane {
                 topology: topology(name),
                 params: p,

@@ -8,11 +8,10 @@ use serde_json::json;
 use super::search::enumerate_error;
 use super::AppError;
 use crate::config::{builtin_config, builtin_names, Config, SuspensionParams, BUILTIN_CONFIGS};
-use crate::engine::lane::axle_values;
 use crate::model::network::{
-    enumerate, resolve, Admittance, Budget, ElementValues, Enumerated, MAX_LISTING,
+    enumerate, resolve, Admittance, Budget, Element, ElementValues, Enumerated, MAX_LISTING,
 };
-use crate::model::suspension::network_params;
+use crate::model::suspension::{network_params, Axle, ElementKey};
 
 /// What `isdlab config` prints.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -85,27 +84,21 @@ pub struct TopologyInfo {
 /// spring k is the support spring K unless given.
 pub fn topology(name: &str, params: &[(String, f64)]) -> Result<TopologyInfo, AppError> {
     let topology = resolve(name).map_err(|e| AppError::Input(e.to_string()))?;
-    let mut v = axle_values(&SuspensionParams::default(), true);
-    let mut spring_set = false;
+    // The front axle's values, by key: `k` follows `K` unless given.
+    let mut p = SuspensionParams::default();
     for (name, value) in params {
-        match name.as_str() {
-            "K" => v.support_spring = *value,
-            "k" => {
-                v.spring = *value;
-                spring_set = true
-            }
-            "c" => v.damper = *value,
-            "b" => v.inerter = *value,
+        let mut chars = name.chars();
+        let element = match (chars.next().and_then(Element::from_symbol), chars.next()) {
+            (Some(e), None) => e,
             _ => {
                 return Err(AppError::Input(format!(
                     "--params: unknown element '{name}'; allowed: K, k, c, b"
                 )))
             }
-        }
+        };
+        p.set_value(ElementKey::new(Axle::Front, element, 0), *value);
     }
-    if !spring_set {
-        v.spring = v.support_spring;
-    }
+    let v = p.axle_values(Axle::Front);
     let admittance = topology
         .network
         .admittance(&v)
@@ -126,7 +119,12 @@ impl TopologyInfo {
             "expression": self.expression,
             "numerator": self.admittance.numerator,
             "denominator": self.admittance.denominator,
-            "params": {"K": v.support_spring, "k": v.spring, "c": v.damper, "b": v.inerter},
+            "params": {
+                "K": v.get(Element::SupportSpring),
+                "k": v.get(Element::Spring),
+                "c": v.get(Element::Damper),
+                "b": v.get(Element::Inerter),
+            },
         })
     }
 
@@ -138,10 +136,10 @@ impl TopologyInfo {
              Y(s) = N(s)/D(s), descending powers of s\n  N: {:?}\n  D: {:?}\n",
             self.name,
             self.expression,
-            v.support_spring,
-            v.spring,
-            v.damper,
-            v.inerter,
+            v.get(Element::SupportSpring),
+            v.get(Element::Spring),
+            v.get(Element::Damper),
+            v.get(Element::Inerter),
             self.admittance.numerator,
             self.admittance.denominator
         )

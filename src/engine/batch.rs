@@ -306,7 +306,9 @@ mod tests {
         (0..n)
             .map(|i| {
                 let mut params = base;
-                params.damper_front = base.damper_front * (1.0 + (i % 3) as f64);
+                params
+                    .set("cf", base.get("cf").unwrap() * (1.0 + (i % 3) as f64))
+                    .unwrap();
                 Lane {
                     topology: topology.clone(),
                     params,
@@ -316,27 +318,16 @@ mod tests {
             .collect()
     }
 
-    /// Every suspension parameter (`--params` names, the indexed ones of
-    /// both axles included) moves the lane model's key: no value can make
-    /// two lanes share a model they should not.
+    /// Every key of the suspension's value map (axle, kind, index; its
+    /// `--params` name) moves the lane model's key: no value can make two
+    /// lanes share a model they should not.
     #[test]
     fn every_suspension_parameter_changes_the_model_key() {
-        use crate::model::network::MAX_INDEX;
-        use crate::model::suspension::SUSPENSION_PARAMS;
+        use crate::model::suspension::ElementKey;
         let base = lanes(1, &[1]).remove(0);
         let key = model_key(&base);
-        let mut names: Vec<String> = SUSPENSION_PARAMS
-            .iter()
-            .map(|p| p.name.to_string())
-            .collect();
-        for kind in ["k", "c", "b"] {
-            for i in 1..=MAX_INDEX {
-                for axle in ["f", "r"] {
-                    names.push(format!("{kind}{i}{axle}"));
-                }
-            }
-        }
-        assert_eq!(names.len(), 8 + 3 * 9 * 2);
+        let names: Vec<String> = ElementKey::all().map(|k| k.name()).collect();
+        assert_eq!(names.len(), 2 * (1 + 3 * 10));
         let mut keys = std::collections::HashSet::new();
         for name in &names {
             let mut lane = base.clone();

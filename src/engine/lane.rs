@@ -154,23 +154,7 @@ impl CornerNetwork {
 
 /// Element values of one axle's corner, from the two-axle parameters.
 pub(crate) fn axle_values(p: &SuspensionParams, front: bool) -> ElementValues {
-    let mut v = if front {
-        ElementValues::new(
-            p.support_spring_front,
-            p.spring_front(),
-            p.damper_front,
-            p.inerter_front,
-        )
-    } else {
-        ElementValues::new(
-            p.support_spring_rear,
-            p.spring_rear(),
-            p.damper_rear,
-            p.inerter_rear,
-        )
-    };
-    v.indexed = p.indexed[usize::from(!front)];
-    v
+    p.axle_values(crate::model::suspension::Axle::of(front))
 }
 
 /// How the inerters across the struts couple the body and the wheels,

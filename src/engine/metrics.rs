@@ -337,7 +337,10 @@ mod tests {
             assert_eq!(metric(m.name), Some(m));
         }
         assert_eq!(metric("no_such_metric"), None);
-        assert_eq!(metric_label("dtl_rms"), "Dynamic tire load RMS, front left (kN)");
+        assert_eq!(
+            metric_label("dtl_rms"),
+            "Dynamic tire load RMS, front left (kN)"
+        );
         assert_eq!(metric_label("no_such_metric"), "no_such_metric");
     }
 
@@ -361,7 +364,10 @@ mod tests {
         let m = acc.finish(&last);
         assert!((m.body_acc_rms - 12.5f64.sqrt()).abs() < 1e-15);
         assert!((m.dtl_rms - 2.0).abs() < 1e-15);
-        assert_eq!((m.ltr_peak, m.roll_angle_peak, m.roll_acc_peak), (0.7, 0.05, 0.0));
+        assert_eq!(
+            (m.ltr_peak, m.roll_angle_peak, m.roll_acc_peak),
+            (0.7, 0.05, 0.0)
+        );
         assert_eq!((m.roll_acc_rms, m.final_speed), (0.0, 12.5));
         assert_eq!(Metrics::from_array(m.to_array()), m);
     }

@@ -2,13 +2,16 @@
 //! units, meanings, defaults and optimisation-box ranges, from which the
 //! CLI's `--params`, the config's `[suspension]`, the optimisation box, the
 //! random sampling and the JSON outputs all read; and the per-run values of
-//! both axles ([`SuspensionParams`]).
+//! both axles ([`SuspensionParams`]), one map keyed by [`ElementKey`]
+//! (axle, element kind, index) from which every parameter name, the
+//! axles' [`ElementValues`], the lane-model cache key and the optimisation
+//! box are derived.
 
 use std::sync::LazyLock;
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::network::{indexed_row, Element, Symbol, MAX_INDEX};
+use crate::model::network::{Element, ElementValues, Symbol, KINDS, MAX_INDEX, SLOTS};
 use crate::validate::{check_range, ConfigError};
 
 /// Inertance used where none is given (kg). The paper gives no default
@@ -20,42 +23,124 @@ pub const DEFAULT_INERTANCE: f64 = 500.0;
 /// beyond any real strut, low enough to keep the arithmetic well scaled.
 pub const ELEMENT_VALUE_MAX: f64 = 1e7;
 
-/// One suspension parameter.
+/// An axle: the values of one corner's network are mirrored left/right.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Axle {
+    Front,
+    Rear,
+}
+
+impl Axle {
+    /// Front, rear.
+    pub const ALL: [Axle; 2] = [Axle::Front, Axle::Rear];
+
+    /// The axle of `front`.
+    pub const fn of(front: bool) -> Axle {
+        if front {
+            Axle::Front
+        } else {
+            Axle::Rear
+        }
+    }
+
+    /// 0 front, 1 rear.
+    pub const fn index(self) -> usize {
+        match self {
+            Axle::Front => 0,
+            Axle::Rear => 1,
+        }
+    }
+
+    /// The suffix of its parameter names: `f` or `r`.
+    pub const fn suffix(self) -> char {
+        match self {
+            Axle::Front => 'f',
+            Axle::Rear => 'r',
+        }
+    }
+
+    /// "front" or "rear".
+    pub const fn name(self) -> &'static str {
+        match self {
+            Axle::Front => "front",
+            Axle::Rear => "rear",
+        }
+    }
+}
+
+/// The key of one suspension value: an axle and an element symbol (kind
+/// and index, 0 for the plain `K`, `k`, `c`, `b`; 1–9 for `k1`…`b9`). Its
+/// parameter name is the symbol and the axle's suffix (`k1f`, `Kr`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct ElementKey {
+    pub axle: Axle,
+    pub symbol: Symbol,
+}
+
+impl ElementKey {
+    pub const fn new(axle: Axle, element: Element, index: u8) -> ElementKey {
+        ElementKey {
+            axle,
+            symbol: Symbol { element, index },
+        }
+    }
+
+    /// The key of a plain element (`kf`).
+    pub const fn plain(axle: Axle, element: Element) -> ElementKey {
+        ElementKey::new(axle, element, 0)
+    }
+
+    /// The parameter name: `kf`, `k1f`, `Kr`.
+    pub fn name(&self) -> String {
+        format!("{}{}", self.symbol, self.axle.suffix())
+    }
+
+    /// Every key, axle by axle in symbol order (K; k, k1…k9; c…; b…): 31
+    /// per axle (the supporting spring has no indexed symbols).
+    pub fn all() -> impl Iterator<Item = ElementKey> {
+        Axle::ALL.into_iter().flat_map(|axle| {
+            Element::ALL.into_iter().flat_map(move |e| {
+                let top = if e == Element::SupportSpring {
+                    0
+                } else {
+                    MAX_INDEX
+                };
+                (0..=top).map(move |i| ElementKey::new(axle, e, i))
+            })
+        })
+    }
+
+    /// The key whose value this one reads (an indexed `K` reads `K`).
+    fn normalised(self) -> ElementKey {
+        ElementKey {
+            axle: self.axle,
+            symbol: self.symbol.normalised(),
+        }
+    }
+}
+
+/// One suspension parameter: an [`ElementKey`] with its name, unit,
+/// meaning, default and box.
 #[derive(Clone, Copy, Debug)]
 pub struct SuspensionParam {
-    /// Name in `--params`, the config's `[suspension]` and every output.
+    /// Name in `--params`, the config's `[suspension]` and every output:
+    /// the key's name.
     pub name: &'static str,
     pub unit: &'static str,
     pub meaning: &'static str,
     /// Default value; `None` for the auxiliary springs, whose default is
-    /// the supporting spring K of the same axle.
+    /// the supporting spring K of the same axle, and for the indexed
+    /// elements, which follow their kind.
     pub default: Option<f64>,
     /// Range in the paper's optimisation box (docs/model.md §7); `None`
     /// for the supporting springs, which stay fixed.
     pub box_range: Option<(f64, f64)>,
-    access: Access,
+    /// Which value it is.
+    pub key: ElementKey,
 }
 
-/// Where a parameter's value lives.
-#[derive(Clone, Copy, Debug)]
-enum Access {
-    /// A field of [`SuspensionParams`].
-    Field {
-        get: fn(&SuspensionParams) -> f64,
-        set: fn(&mut SuspensionParams, f64),
-    },
-    /// An indexed element's own value (`k1f`): axle 0 front, 1 rear; row
-    /// k 0, c 1, b 2; index 1–9. Unset, it is the plain element's value on
-    /// that axle (`k1f` is `kf`).
-    Indexed {
-        axle: usize,
-        row: usize,
-        index: usize,
-    },
-}
-
-const fn field(get: fn(&SuspensionParams) -> f64, set: fn(&mut SuspensionParams, f64)) -> Access {
-    Access::Field { get, set }
+const fn plain(axle: Axle, element: Element) -> ElementKey {
+    ElementKey::new(axle, element, 0)
 }
 
 /// Every suspension parameter, in the order of the optimisation vector
@@ -67,7 +152,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "auxiliary spring k, front",
         default: None,
         box_range: Some((0.0, 30_000.0)),
-        access: field(|p| p.spring_front(), |p, v| p.spring_front = Some(v)),
+        key: plain(Axle::Front, Element::Spring),
     },
     SuspensionParam {
         name: "kr",
@@ -75,7 +160,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "auxiliary spring k, rear",
         default: None,
         box_range: Some((0.0, 30_000.0)),
-        access: field(|p| p.spring_rear(), |p, v| p.spring_rear = Some(v)),
+        key: plain(Axle::Rear, Element::Spring),
     },
     SuspensionParam {
         name: "cf",
@@ -83,7 +168,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "damper c, front",
         default: Some(1800.0),
         box_range: Some((0.0, 5000.0)),
-        access: field(|p| p.damper_front, |p, v| p.damper_front = v),
+        key: plain(Axle::Front, Element::Damper),
     },
     SuspensionParam {
         name: "cr",
@@ -91,7 +176,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "damper c, rear",
         default: Some(1500.0),
         box_range: Some((0.0, 5000.0)),
-        access: field(|p| p.damper_rear, |p, v| p.damper_rear = v),
+        key: plain(Axle::Rear, Element::Damper),
     },
     SuspensionParam {
         name: "bf",
@@ -99,7 +184,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "inerter b, front",
         default: Some(DEFAULT_INERTANCE),
         box_range: Some((0.0, 5000.0)),
-        access: field(|p| p.inerter_front, |p, v| p.inerter_front = v),
+        key: plain(Axle::Front, Element::Inerter),
     },
     SuspensionParam {
         name: "br",
@@ -107,7 +192,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "inerter b, rear",
         default: Some(DEFAULT_INERTANCE),
         box_range: Some((0.0, 5000.0)),
-        access: field(|p| p.inerter_rear, |p, v| p.inerter_rear = v),
+        key: plain(Axle::Rear, Element::Inerter),
     },
     SuspensionParam {
         name: "Kf",
@@ -115,10 +200,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "supporting spring K, front",
         default: Some(25_000.0),
         box_range: None,
-        access: field(
-            |p| p.support_spring_front,
-            |p, v| p.support_spring_front = v,
-        ),
+        key: plain(Axle::Front, Element::SupportSpring),
     },
     SuspensionParam {
         name: "Kr",
@@ -126,7 +208,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "supporting spring K, rear",
         default: Some(22_000.0),
         box_range: None,
-        access: field(|p| p.support_spring_rear, |p, v| p.support_spring_rear = v),
+        key: plain(Axle::Rear, Element::SupportSpring),
     },
 ];
 
@@ -160,59 +242,47 @@ pub const OPT_BOX: [(&str, f64, f64, &str); 6] = {
 impl SuspensionParam {
     /// This parameter's value in `p`.
     pub(crate) fn value(&self, p: &SuspensionParams) -> f64 {
-        match self.access {
-            Access::Field { get, .. } => get(p),
-            Access::Indexed { axle, row, index } => p.indexed[axle][row][index - 1]
-                .unwrap_or_else(|| SUSPENSION_PARAMS[2 * row + axle].value(p)),
-        }
+        p.value(self.key)
     }
 
     /// Sets this parameter in `p` (unchecked: [`SuspensionParams::validate`]
     /// checks the whole set).
     pub(crate) fn assign(&self, p: &mut SuspensionParams, v: f64) {
-        match self.access {
-            Access::Field { set, .. } => set(p, v),
-            Access::Indexed { axle, row, index } => p.indexed[axle][row][index - 1] = Some(v),
-        }
+        p.set_value(self.key, v);
     }
 
     /// Whether this is an indexed element's parameter (`k1f`).
     pub(crate) fn is_indexed(&self) -> bool {
-        matches!(self.access, Access::Indexed { .. })
+        self.key.symbol.index > 0
     }
 
     /// Whether the value is set in `p` (not following a default).
     fn is_set(&self, p: &SuspensionParams) -> bool {
-        match self.access {
-            Access::Field { .. } => true,
-            Access::Indexed { axle, row, index } => p.indexed[axle][row][index - 1].is_some(),
-        }
+        p.own(self.key).is_some()
     }
 }
 
 /// The per-axle parameters of the indexed elements, `k1f, k1r, …, b9r`
-/// (kind k, c, b; index 1–9; front, rear). Each takes its kind's unit,
-/// box and (until set) value: `k2f` is `kf` until given.
+/// (kind k, c, b; index 1–9; front, rear), named by their keys. Each
+/// takes its kind's unit and box and (until set) value: `k2f` is `kf`
+/// until given.
 pub(crate) static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new(|| {
     let mut out = Vec::with_capacity(54);
-    for (row, kind) in ["k", "c", "b"].iter().enumerate() {
-        for index in 1..=MAX_INDEX as usize {
-            for (axle, side) in [("f", "front"), ("r", "rear")]
-                .iter()
-                .enumerate()
-                .map(|(a, s)| (a, *s))
-            {
-                let base = &SUSPENSION_PARAMS[2 * row + axle];
-                let what = ["spring", "damper", "inerter"][row];
+    for element in [Element::Spring, Element::Damper, Element::Inerter] {
+        for index in 1..=MAX_INDEX {
+            for axle in Axle::ALL {
+                let key = ElementKey::new(axle, element, index);
+                let base = plain_param(plain(axle, element));
                 out.push(SuspensionParam {
-                    name: Box::leak(format!("{kind}{index}{}", side.0).into_boxed_str()),
+                    name: Box::leak(key.name().into_boxed_str()),
                     unit: base.unit,
                     meaning: Box::leak(
-                        format!("{what} {kind}{index}, {}", side.1).into_boxed_str(),
+                        format!("{} {}, {}", element.name(), key.symbol, axle.name())
+                            .into_boxed_str(),
                     ),
                     default: None,
                     box_range: base.box_range,
-                    access: Access::Indexed { axle, row, index },
+                    key,
                 });
             }
         }
@@ -220,25 +290,39 @@ pub(crate) static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new
     out
 });
 
+/// The table entry of a plain key.
+fn plain_param(key: ElementKey) -> &'static SuspensionParam {
+    SUSPENSION_PARAMS
+        .iter()
+        .find(|p| p.key == key)
+        .expect("every plain key has a table entry")
+}
+
+/// Every parameter: the table's, then the indexed.
+pub(crate) fn all_params() -> impl Iterator<Item = &'static SuspensionParam> {
+    SUSPENSION_PARAMS.iter().chain(INDEXED_PARAMS.iter())
+}
+
 /// The table entry of a parameter name: one of [`SUSPENSION_PARAMS`] or of
 /// [`INDEXED_PARAMS`].
 pub(crate) fn suspension_param(name: &str) -> Option<&'static SuspensionParam> {
-    SUSPENSION_PARAMS
-        .iter()
-        .find(|p| p.name == name)
-        .or_else(|| INDEXED_PARAMS.iter().find(|p| p.name == name))
+    all_params().find(|p| p.name == name)
+}
+
+/// The parameter of a key.
+pub(crate) fn key_param(key: ElementKey) -> &'static SuspensionParam {
+    let key = key.normalised();
+    all_params()
+        .find(|p| p.key == key)
+        .expect("every key has a parameter")
 }
 
 /// The parameter of a network symbol on one axle (`k1`, front: `k1f`).
 pub(crate) fn symbol_param(symbol: Symbol, front: bool) -> &'static SuspensionParam {
-    let axle = usize::from(!front);
-    match indexed_row(symbol.element) {
-        None => &SUSPENSION_PARAMS[6 + axle],
-        Some(row) if symbol.index == 0 => &SUSPENSION_PARAMS[2 * row + axle],
-        Some(row) => {
-            &INDEXED_PARAMS[(row * MAX_INDEX as usize + symbol.index as usize - 1) * 2 + axle]
-        }
-    }
+    key_param(ElementKey {
+        axle: Axle::of(front),
+        symbol,
+    })
 }
 
 /// The optimised parameters of a network: for every element symbol but
@@ -278,52 +362,28 @@ pub(crate) fn param_names_help() -> String {
     )
 }
 
-/// A table default, for the parameters that have a fixed one.
-const fn default_of(i: usize) -> f64 {
-    match SUSPENSION_PARAMS[i].default {
-        Some(v) => v,
-        None => 0.0,
-    }
-}
-
 /// Suspension element values of both axles (one corner's network is
-/// mirrored left/right). An element that a topology lacks is ignored.
-/// Defaults: `SUSPENSION_PARAMS`; the indexed elements follow their
-/// kind (`INDEXED_PARAMS`). In a config file and in JSON the keys are the
-/// parameter names (`Kf`, `kf`, …, `k1f`, …); an unknown key is an error.
+/// mirrored left/right), one map keyed by [`ElementKey`]. An element that a
+/// topology lacks is ignored. Defaults: `SUSPENSION_PARAMS`; an auxiliary
+/// spring `k` follows its axle's `K` and an indexed element its kind
+/// (`INDEXED_PARAMS`) until set. In a config file and in JSON the keys are
+/// the parameter names (`Kf`, `kf`, …, `k1f`, …); an unknown key is an
+/// error.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SuspensionParams {
-    /// Supporting spring K, front / rear (N/m).
-    pub support_spring_front: f64,
-    pub support_spring_rear: f64,
-    /// Auxiliary spring k, front / rear (N/m). Default: K of that axle.
-    pub spring_front: Option<f64>,
-    pub spring_rear: Option<f64>,
-    /// Damper c, front / rear (N·s/m).
-    pub damper_front: f64,
-    pub damper_rear: f64,
-    /// Inerter b, front / rear (kg).
-    pub inerter_front: f64,
-    pub inerter_rear: f64,
-    /// Own values of the indexed elements, [axle front 0, rear 1][kind k 0,
-    /// c 1, b 2][index − 1]; `None` follows the plain element of the axle.
-    pub indexed: [[[Option<f64>; MAX_INDEX as usize]; 3]; 2],
+    /// Own values, [axle][kind, `Element::row`][index]; `None` follows.
+    own: [[[Option<f64>; SLOTS]; KINDS]; 2],
 }
 
 impl Serialize for SuspensionParams {
-    /// The table's keys in table order (`kf`, `kr` as null while they follow
-    /// K), then the indexed values that are set.
+    /// The table's keys (`Kf`, `Kr`, then `kf` … `br`; `kf`, `kr` as null
+    /// while they follow K), then the indexed values that are set.
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeMap;
         let mut m = s.serialize_map(None)?;
-        m.serialize_entry("Kf", &self.support_spring_front)?;
-        m.serialize_entry("Kr", &self.support_spring_rear)?;
-        m.serialize_entry("kf", &self.spring_front)?;
-        m.serialize_entry("kr", &self.spring_rear)?;
-        m.serialize_entry("cf", &self.damper_front)?;
-        m.serialize_entry("cr", &self.damper_rear)?;
-        m.serialize_entry("bf", &self.inerter_front)?;
-        m.serialize_entry("br", &self.inerter_rear)?;
+        for p in SUSPENSION_PARAMS[6..].iter().chain(&SUSPENSION_PARAMS[..6]) {
+            m.serialize_entry(p.name, &self.own(p.key))?;
+        }
         for p in INDEXED_PARAMS.iter().filter(|p| p.is_set(self)) {
             m.serialize_entry(p.name, &p.value(self))?;
         }
@@ -344,11 +404,13 @@ impl<'de> Deserialize<'de> for SuspensionParams {
                     param_names_help()
                 ))
             })?;
-            match (value, key.as_str()) {
-                (Some(v), _) => param.assign(&mut p, v),
-                (None, "kf") => p.spring_front = None,
-                (None, "kr") => p.spring_rear = None,
-                (None, _) => {
+            match value {
+                Some(v) => param.assign(&mut p, v),
+                // An auxiliary spring may follow its K again.
+                None if param.default.is_none() && !param.is_indexed() => {
+                    p.own[param.key.axle.index()][param.key.symbol.element.row()][0] = None
+                }
+                None => {
                     return Err(D::Error::custom(format!(
                         "suspension parameter `{key}` must be a number ({})",
                         param.unit
@@ -362,26 +424,51 @@ impl<'de> Deserialize<'de> for SuspensionParams {
 
 impl Default for SuspensionParams {
     fn default() -> Self {
-        SuspensionParams {
-            support_spring_front: default_of(6),
-            support_spring_rear: default_of(7),
-            spring_front: None,
-            spring_rear: None,
-            damper_front: default_of(2),
-            damper_rear: default_of(3),
-            inerter_front: default_of(4),
-            inerter_rear: default_of(5),
-            indexed: [[[None; MAX_INDEX as usize]; 3]; 2],
+        let mut own = [[[None; SLOTS]; KINDS]; 2];
+        for p in &SUSPENSION_PARAMS {
+            own[p.key.axle.index()][p.key.symbol.element.row()][0] = p.default;
         }
+        SuspensionParams { own }
     }
 }
 
 impl SuspensionParams {
-    pub(crate) fn spring_front(&self) -> f64 {
-        self.spring_front.unwrap_or(self.support_spring_front)
+    /// A key's own value: `None` where it follows (an auxiliary spring its
+    /// axle's K, an indexed element its kind).
+    pub fn own(&self, key: ElementKey) -> Option<f64> {
+        let k = key.normalised();
+        self.own[k.axle.index()][k.symbol.element.row()][k.symbol.index as usize]
     }
-    pub(crate) fn spring_rear(&self) -> f64 {
-        self.spring_rear.unwrap_or(self.support_spring_rear)
+
+    /// A key's value, following where it has none of its own.
+    pub fn value(&self, key: ElementKey) -> f64 {
+        let k = key.normalised();
+        self.own(k)
+            .unwrap_or_else(|| match (k.symbol.element, k.symbol.index) {
+                (Element::Spring, 0) => self.value(plain(k.axle, Element::SupportSpring)),
+                (e, i) if i > 0 => self.value(plain(k.axle, e)),
+                _ => 0.0,
+            })
+    }
+
+    /// Sets a key's value (unchecked: [`SuspensionParams::validate`] checks
+    /// the whole set; [`SuspensionParams::set`] checks one by name).
+    pub fn set_value(&mut self, key: ElementKey, value: f64) {
+        let k = key.normalised();
+        self.own[k.axle.index()][k.symbol.element.row()][k.symbol.index as usize] = Some(value);
+    }
+
+    /// The values of one axle's elements, as its networks read them.
+    pub fn axle_values(&self, axle: Axle) -> ElementValues {
+        let mut v = ElementValues::new(0.0, 0.0, 0.0, 0.0);
+        for key in ElementKey::all().filter(|k| k.axle == axle) {
+            if key.symbol.index == 0 {
+                v.set(key.symbol, self.value(key));
+            } else {
+                v.set_own(key.symbol, self.own(key));
+            }
+        }
+        v
     }
 
     /// Sets one value by its `--params` name.
@@ -399,7 +486,7 @@ impl SuspensionParams {
     }
 
     /// Value by `--params` name.
-    pub(crate) fn get(&self, name: &str) -> Option<f64> {
+    pub fn get(&self, name: &str) -> Option<f64> {
         suspension_param(name).map(|p| p.value(self))
     }
 
@@ -505,6 +592,33 @@ mod tests {
         let k = suspension_param("k5r").unwrap();
         assert_eq!(k.box_range, suspension_param("kr").unwrap().box_range);
         assert_eq!(INDEXED_PARAMS.len(), 54);
+    }
+
+    #[test]
+    fn every_parameter_is_one_key_of_the_map_and_named_by_it() {
+        let keys: Vec<ElementKey> = ElementKey::all().collect();
+        assert_eq!(keys.len(), 62);
+        let params: Vec<&SuspensionParam> = all_params().collect();
+        assert_eq!(params.len(), keys.len());
+        for p in &params {
+            assert_eq!(p.name, p.key.name(), "the name is the key's");
+            assert_eq!(key_param(p.key).name, p.name);
+            assert!(keys.contains(&p.key), "{}", p.name);
+        }
+        // Each key reads and writes its own slot, and the axle's values
+        // carry it: what axle_values (and so the model key) derive from.
+        for key in keys {
+            let mut s = SuspensionParams::default();
+            s.set_value(key, 4321.0);
+            assert_eq!(s.value(key), 4321.0, "{}", key.name());
+            let v = s.axle_values(key.axle);
+            assert_eq!(v.value(key.symbol), 4321.0, "{}", key.name());
+            let other = Axle::ALL[1 - key.axle.index()];
+            assert_eq!(
+                s.axle_values(other),
+                SuspensionParams::default().axle_values(other)
+            );
+        }
     }
 
     #[test]

@@ -204,7 +204,9 @@ mod tests {
 
     fn passive_lane(j: usize, road_seed: u64, base: &SuspensionParams) -> Lane {
         let mut params = *base;
-        params.damper_front += 100.0 * j as f64;
+        params
+            .set("cf", params.get("cf").unwrap() + 100.0 * j as f64)
+            .unwrap();
         Lane {
             topology: Arc::new(preset("passive").unwrap()),
             params,
@@ -241,7 +243,7 @@ mod tests {
                             if k == 0 {
                                 l.road_seed as f64
                             } else {
-                                l.params.damper_front
+                                l.params.get("cf").unwrap()
                             }
                         })),
                         diverged: false,
@@ -256,7 +258,7 @@ mod tests {
             for (r, res) in per_real.iter().enumerate() {
                 let a = res.metrics.to_array();
                 assert_eq!(a[0], (7 + r) as f64, "lane {j} realisation {r}");
-                assert_eq!(a[1], cfg.suspension.damper_front + 100.0 * j as f64);
+                assert_eq!(a[1], cfg.suspension.get("cf").unwrap() + 100.0 * j as f64);
             }
         }
     }

@@ -14,8 +14,9 @@ use nalgebra::Complex;
 
 use crate::config::{Config, SuspensionParams};
 use crate::engine::lane::axle_values;
-use crate::model::network::{NetworkError, Topology};
+use crate::model::network::{Element, NetworkError, Topology};
 use crate::model::road::N0;
+use crate::model::suspension::{Axle, ElementKey};
 
 /// RMS responses of a quarter-car.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -121,11 +122,8 @@ pub struct StrutAt {
 /// as [`corner`] takes it (the tire in series ignored).
 pub(crate) fn body_mode_hz(cfg: &Config, params: &SuspensionParams, front: bool) -> f64 {
     let v = &cfg.vehicle;
-    let (arm, k) = if front {
-        (v.cg_to_rear, params.support_spring_front)
-    } else {
-        (v.cg_to_front, params.support_spring_rear)
-    };
+    let arm = if front { v.cg_to_rear } else { v.cg_to_front };
+    let k = params.value(ElementKey::plain(Axle::of(front), Element::SupportSpring));
     let m = v.sprung_mass * arm / (2.0 * v.wheelbase());
     (k / m).sqrt() / std::f64::consts::TAU
 }
@@ -160,8 +158,9 @@ mod tests {
         let p = &cfg.suspension;
         for f in [0.3, 1.2, 9.0] {
             let s = strut_at(&passive, p, true, f).expect("admittance");
-            assert!((s.stiffness - p.support_spring_front).abs() < 1e-6 * p.support_spring_front);
-            assert!((s.damping - p.damper_front).abs() < 1e-9 * p.damper_front);
+            let (kf, cf) = (p.get("Kf").unwrap(), p.get("cf").unwrap());
+            assert!((s.stiffness - kf).abs() < 1e-6 * kf);
+            assert!((s.damping - cf).abs() < 1e-9 * cf);
         }
         // 25 kN/m on 1410 · 1.430 / (2 · 2.708) kg = 372.3 kg: 1.304 Hz.
         assert!((body_mode_hz(&cfg, p, true) - 1.3043).abs() < 1e-3);

@@ -414,12 +414,14 @@ impl SimulationOutput {
             match compare {
                 // A change is reported where lower is better (a change
                 // relative to a speed near rest means nothing).
-                Some(c) if !METRICS[k].lower_is_better || c[k].abs() < 1e-9 => s.push_str(&format!(
-                    "{name:<18} {:>14}  {unit:<8} {:>14} {:>9}\n",
-                    fixed(v),
-                    fixed(c[k]),
-                    "-"
-                )),
+                Some(c) if !METRICS[k].lower_is_better || c[k].abs() < 1e-9 => {
+                    s.push_str(&format!(
+                        "{name:<18} {:>14}  {unit:<8} {:>14} {:>9}\n",
+                        fixed(v),
+                        fixed(c[k]),
+                        "-"
+                    ))
+                }
                 Some(c) => s.push_str(&format!(
                     "{name:<18} {:>14}  {unit:<8} {:>14} {:>+8.1}%\n",
                     fixed(v),

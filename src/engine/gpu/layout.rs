@@ -602,7 +602,10 @@ pub(crate) fn metrics_wgsl() -> String {
     s.push_str("    samples: f32,\n}\n\n");
     s.push_str("fn add(m: ptr<function, Metrics>, ev: Evaluation, roll_angle: f32) {\n");
     for (j, (m, x)) in rms.iter().zip(GPU_RMS_SAMPLES).enumerate() {
-        let (sum, comp) = (format!("(*m).sum_{}", m.name), format!("(*m).comp_{}", m.name));
+        let (sum, comp) = (
+            format!("(*m).sum_{}", m.name),
+            format!("(*m).comp_{}", m.name),
+        );
         s.push_str(&format!(
             "    // {name}: Kahan sum of squares\n    let x{j} = {x};\n    let y{j} = x{j} * x{j} - {comp};\n    let t{j} = {sum} + y{j};\n    {comp} = (t{j} * model.one - {sum}) - y{j};\n    {sum} = t{j};\n",
             name = m.name
@@ -628,13 +631,22 @@ pub(crate) fn metrics_wgsl() -> String {
     s.push_str("        records[rb + R_SAMPLES],\n    );\n}\n\n");
     s.push_str("fn store_metrics(rb: u32, m: Metrics) {\n");
     for (j, m) in rms.iter().enumerate() {
-        s.push_str(&format!("    records[rb + R_SUMS + {j}u] = m.sum_{};\n", m.name));
+        s.push_str(&format!(
+            "    records[rb + R_SUMS + {j}u] = m.sum_{};\n",
+            m.name
+        ));
     }
     for (j, m) in rms.iter().enumerate() {
-        s.push_str(&format!("    records[rb + R_COMPS + {j}u] = m.comp_{};\n", m.name));
+        s.push_str(&format!(
+            "    records[rb + R_COMPS + {j}u] = m.comp_{};\n",
+            m.name
+        ));
     }
     for (j, m) in peaks.iter().enumerate() {
-        s.push_str(&format!("    records[rb + R_PEAKS + {j}u] = m.peak_{};\n", m.name));
+        s.push_str(&format!(
+            "    records[rb + R_PEAKS + {j}u] = m.peak_{};\n",
+            m.name
+        ));
     }
     s.push_str("    records[rb + R_SAMPLES] = m.samples;\n}\n\n");
     s

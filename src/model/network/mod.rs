@@ -187,94 +187,109 @@ impl fmt::Display for Symbol {
     }
 }
 
-/// Values of the four element kinds and of the indexed symbols. Every
-/// occurrence of a symbol in a network uses the same value. A value of
-/// exactly 0 removes the element (it becomes an open circuit, see
+/// Value slots per element kind: the plain symbol (index 0) and `…1`–`…9`.
+pub(crate) const SLOTS: usize = MAX_INDEX as usize + 1;
+/// Element kinds, the rows of a value map.
+pub(crate) const KINDS: usize = Element::ALL.len();
+
+impl Element {
+    /// The element's row in value maps keyed by kind (K 0, k 1, c 2, b 3:
+    /// the order of [`Element::ALL`]).
+    pub(crate) const fn row(self) -> usize {
+        match self {
+            Element::SupportSpring => 0,
+            Element::Spring => 1,
+            Element::Damper => 2,
+            Element::Inerter => 3,
+        }
+    }
+}
+
+impl Symbol {
+    /// The symbol whose value this one reads: itself, except for an
+    /// indexed `K` (which expressions never produce), which is `K`.
+    pub(crate) const fn normalised(self) -> Symbol {
+        match self.element {
+            Element::SupportSpring => Symbol::plain(Element::SupportSpring),
+            _ => self,
+        }
+    }
+}
+
+/// One axle's element values, keyed by symbol (element kind and index):
+/// the plain values `K`, `k`, `c`, `b` (always set) and the own values of
+/// the indexed symbols `k1`…`b9` (unset: the plain value of the kind).
+/// Every occurrence of a symbol in a network uses the same value. A value
+/// of exactly 0 removes the element (it becomes an open circuit, see
 /// [`Network::admittance`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ElementValues {
-    /// `K`, supporting spring stiffness, N/m.
-    pub support_spring: f64,
-    /// `k`, auxiliary spring stiffness, N/m.
-    pub spring: f64,
-    /// `c`, damping coefficient, N·s/m.
-    pub damper: f64,
-    /// `b`, inertance, kg.
-    pub inerter: f64,
-    /// Values of `k1`…`k9`, `c1`…`c9`, `b1`…`b9` ([kind k, c, b][index − 1]);
-    /// `None` is the plain symbol's value.
-    pub indexed: [[Option<f64>; MAX_INDEX as usize]; 3],
-}
-
-/// Row of an indexed kind in [`ElementValues::indexed`] (k 0, c 1, b 2).
-pub(crate) fn indexed_row(element: Element) -> Option<usize> {
-    match element {
-        Element::SupportSpring => None,
-        Element::Spring => Some(0),
-        Element::Damper => Some(1),
-        Element::Inerter => Some(2),
-    }
+    /// [kind, [`Element::row`]][index]; index 0 is always `Some`.
+    values: [[Option<f64>; SLOTS]; KINDS],
 }
 
 impl ElementValues {
-    /// Values in the order K (N/m), k (N/m), c (N·s/m), b (kg).
+    /// Values in the order K (N/m), k (N/m), c (N·s/m), b (kg); no indexed
+    /// symbol has its own value.
     pub fn new(support_spring: f64, spring: f64, damper: f64, inerter: f64) -> Self {
-        ElementValues {
-            support_spring,
-            spring,
-            damper,
-            inerter,
-            indexed: [[None; MAX_INDEX as usize]; 3],
+        let mut values = [[None; SLOTS]; KINDS];
+        for (e, v) in Element::ALL
+            .into_iter()
+            .zip([support_spring, spring, damper, inerter])
+        {
+            values[e.row()][0] = Some(v);
         }
+        ElementValues { values }
     }
 
-    /// Every value's bits, plain kinds then indexed (an unset indexed
-    /// value as a pattern no value has): equal only for values equal bit
-    /// for bit. What identifies a lane model's suspension.
+    /// Every value's bits, keyed slot by slot (an unset indexed value as a
+    /// pattern no value has): equal only for values equal bit for bit.
+    /// What identifies a lane model's suspension; every key counts.
     pub(crate) fn key_bits(&self) -> impl Iterator<Item = u64> + '_ {
         const UNSET: u64 = 0x7ff8_dead_beef_0001;
-        [self.support_spring, self.spring, self.damper, self.inerter]
-            .into_iter()
-            .map(f64::to_bits)
-            .chain(
-                self.indexed
-                    .iter()
-                    .flatten()
-                    .map(|v| v.map_or(UNSET, f64::to_bits)),
-            )
+        self.values
+            .iter()
+            .flatten()
+            .map(|v| v.map_or(UNSET, f64::to_bits))
     }
 
     /// The value of one plain element kind, in its SI unit.
-    pub(crate) fn get(&self, element: Element) -> f64 {
-        match element {
-            Element::SupportSpring => self.support_spring,
-            Element::Spring => self.spring,
-            Element::Damper => self.damper,
-            Element::Inerter => self.inerter,
-        }
+    pub fn get(&self, element: Element) -> f64 {
+        self.values[element.row()][0].unwrap_or(0.0)
+    }
+
+    /// A symbol's own value: the plain value for a plain symbol, `None`
+    /// for an indexed symbol that follows its kind.
+    pub fn own(&self, symbol: Symbol) -> Option<f64> {
+        let s = symbol.normalised();
+        self.values[s.element.row()][s.index as usize]
     }
 
     /// The value of a symbol: an indexed symbol's own, or else its kind's.
-    pub(crate) fn value(&self, symbol: Symbol) -> f64 {
-        match (indexed_row(symbol.element), symbol.index) {
-            (Some(row), i @ 1..=MAX_INDEX) => {
-                self.indexed[row][i as usize - 1].unwrap_or_else(|| self.get(symbol.element))
-            }
-            _ => self.get(symbol.element),
-        }
+    pub fn value(&self, symbol: Symbol) -> f64 {
+        self.own(symbol).unwrap_or_else(|| self.get(symbol.element))
     }
 
-    /// Sets an indexed symbol's own value (a plain symbol sets its kind's).
+    /// Sets a symbol's value (an indexed symbol's own; a plain symbol sets
+    /// its kind's).
     pub fn set(&mut self, symbol: Symbol, value: f64) {
-        match (indexed_row(symbol.element), symbol.index) {
-            (Some(row), i @ 1..=MAX_INDEX) => self.indexed[row][i as usize - 1] = Some(value),
-            _ => match symbol.element {
-                Element::SupportSpring => self.support_spring = value,
-                Element::Spring => self.spring = value,
-                Element::Damper => self.damper = value,
-                Element::Inerter => self.inerter = value,
-            },
+        self.set_own(symbol, Some(value));
+    }
+
+    /// These values with one symbol's value replaced.
+    pub fn with(mut self, symbol: impl Into<Symbol>, value: f64) -> Self {
+        self.set(symbol.into(), value);
+        self
+    }
+
+    /// Sets or clears an indexed symbol's own value (a plain value is
+    /// never cleared).
+    pub(crate) fn set_own(&mut self, symbol: Symbol, value: Option<f64>) {
+        let s = symbol.normalised();
+        if s.index == 0 && value.is_none() {
+            return;
         }
+        self.values[s.element.row()][s.index as usize] = value;
     }
 
     /// Checks that a symbol's value is finite and non-negative.

@@ -328,11 +328,11 @@ mod tests {
         let mut q = p;
         for (n, v) in [
             ("k1f", 12_000.0),
-            ("k1r", p.spring_rear()),
-            ("c1f", p.damper_front),
-            ("c1r", p.damper_rear),
-            ("b1f", p.inerter_front),
-            ("b1r", p.inerter_rear),
+            ("k1r", p.get("kr").unwrap()),
+            ("c1f", p.get("cf").unwrap()),
+            ("c1r", p.get("cr").unwrap()),
+            ("b1f", p.get("bf").unwrap()),
+            ("b1r", p.get("br").unwrap()),
         ] {
             q.set(n, v).unwrap();
         }
