@@ -17,11 +17,16 @@
 //!   [`config::Overrides`] (the flags' values, typed),
 //!   [`config::parse_assignments`] (`kf=20000,cf=1500`);
 //! * networks: [`model::network::resolve`] (a preset or an expression such
-//!   as `K | b - (k | c)`) giving a [`model::network::Topology`];
+//!   as `K | b - (k | c)`) giving a [`model::network::Topology`]; their
+//!   values, [`config::SuspensionParams`], one map keyed by
+//!   [`model::suspension::ElementKey`] (axle, element kind, index), read
+//!   and written by parameter name (`kf`, `b2r`) or key;
 //! * a batch: [`Lane`]s evaluated by a [`BatchEvaluator`], the f64
 //!   reference [`CpuBackend`] or the GPU through
 //!   [`engine::open::open_backend`] ([`engine::open::BackendKind`]), each
-//!   lane's [`LaneResult`] and [`Metrics`];
+//!   lane's [`LaneResult`] and [`Metrics`], whose schema
+//!   ([`engine::metrics::METRICS`]) gives each metric's unit, label, kind,
+//!   direction and cross-check tolerance;
 //! * the commands' work, each a typed request and outcome in [`app`]:
 //!   [`app::simulate`], [`app::scan`], [`app::optimize`], [`app::search`],
 //!   [`app::merge`], [`app::slurm`], [`app::bench`], [`app::crosscheck`],

@@ -451,7 +451,7 @@ impl SuspensionParams {
             })
     }
 
-    /// Sets a key's value (unchecked: [`SuspensionParams::validate`] checks
+    /// Sets a key's value (unchecked: `SuspensionParams::validate` checks
     /// the whole set; [`SuspensionParams::set`] checks one by name).
     pub fn set_value(&mut self, key: ElementKey, value: f64) {
         let k = key.normalised();
