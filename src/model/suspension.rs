@@ -139,10 +139,6 @@ pub struct SuspensionParam {
     pub key: ElementKey,
 }
 
-const fn plain(axle: Axle, element: Element) -> ElementKey {
-    ElementKey::new(axle, element, 0)
-}
-
 /// Every suspension parameter, in the order of the optimisation vector
 /// [k_f, k_r, c_f, c_r, b_f, b_r] and then the fixed springs K_f, K_r.
 pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
@@ -152,7 +148,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "auxiliary spring k, front",
         default: None,
         box_range: Some((0.0, 30_000.0)),
-        key: plain(Axle::Front, Element::Spring),
+        key: ElementKey::plain(Axle::Front, Element::Spring),
     },
     SuspensionParam {
         name: "kr",
@@ -160,7 +156,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "auxiliary spring k, rear",
         default: None,
         box_range: Some((0.0, 30_000.0)),
-        key: plain(Axle::Rear, Element::Spring),
+        key: ElementKey::plain(Axle::Rear, Element::Spring),
     },
     SuspensionParam {
         name: "cf",
@@ -168,7 +164,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "damper c, front",
         default: Some(1800.0),
         box_range: Some((0.0, 5000.0)),
-        key: plain(Axle::Front, Element::Damper),
+        key: ElementKey::plain(Axle::Front, Element::Damper),
     },
     SuspensionParam {
         name: "cr",
@@ -176,7 +172,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "damper c, rear",
         default: Some(1500.0),
         box_range: Some((0.0, 5000.0)),
-        key: plain(Axle::Rear, Element::Damper),
+        key: ElementKey::plain(Axle::Rear, Element::Damper),
     },
     SuspensionParam {
         name: "bf",
@@ -184,7 +180,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "inerter b, front",
         default: Some(DEFAULT_INERTANCE),
         box_range: Some((0.0, 5000.0)),
-        key: plain(Axle::Front, Element::Inerter),
+        key: ElementKey::plain(Axle::Front, Element::Inerter),
     },
     SuspensionParam {
         name: "br",
@@ -192,7 +188,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "inerter b, rear",
         default: Some(DEFAULT_INERTANCE),
         box_range: Some((0.0, 5000.0)),
-        key: plain(Axle::Rear, Element::Inerter),
+        key: ElementKey::plain(Axle::Rear, Element::Inerter),
     },
     SuspensionParam {
         name: "Kf",
@@ -200,7 +196,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "supporting spring K, front",
         default: Some(25_000.0),
         box_range: None,
-        key: plain(Axle::Front, Element::SupportSpring),
+        key: ElementKey::plain(Axle::Front, Element::SupportSpring),
     },
     SuspensionParam {
         name: "Kr",
@@ -208,7 +204,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
         meaning: "supporting spring K, rear",
         default: Some(22_000.0),
         box_range: None,
-        key: plain(Axle::Rear, Element::SupportSpring),
+        key: ElementKey::plain(Axle::Rear, Element::SupportSpring),
     },
 ];
 
@@ -272,7 +268,7 @@ pub(crate) static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new
         for index in 1..=MAX_INDEX {
             for axle in Axle::ALL {
                 let key = ElementKey::new(axle, element, index);
-                let base = plain_param(plain(axle, element));
+                let base = plain_param(ElementKey::plain(axle, element));
                 out.push(SuspensionParam {
                     name: Box::leak(key.name().into_boxed_str()),
                     unit: base.unit,
@@ -445,8 +441,10 @@ impl SuspensionParams {
         let k = key.normalised();
         self.own(k)
             .unwrap_or_else(|| match (k.symbol.element, k.symbol.index) {
-                (Element::Spring, 0) => self.value(plain(k.axle, Element::SupportSpring)),
-                (e, i) if i > 0 => self.value(plain(k.axle, e)),
+                (Element::Spring, 0) => {
+                    self.value(ElementKey::plain(k.axle, Element::SupportSpring))
+                }
+                (e, i) if i > 0 => self.value(ElementKey::plain(k.axle, e)),
                 _ => 0.0,
             })
     }
