@@ -92,3 +92,6 @@ pub mod validate;
 
 pub use config::Config;
 pub use engine::{BatchEvaluator, CpuBackend, Lane, LaneResult, Metrics};
+
+#[cfg(test)]
+mod tests;

@@ -7,7 +7,7 @@
 //! where the row came from the GPU and the re-run runs on the cpu.
 
 mod common;
-use common::{isdlab, under_ci};
+use common::isdlab;
 
 use std::path::{Path, PathBuf};
 
@@ -748,60 +748,6 @@ fn a_gpu_search_counts_its_unconfirmed_points_and_reruns_an_indexed_row() {
         );
         assert_reproduces(&v, false);
     }
-}
-
-#[test]
-fn points_within_tolerance_of_passive_are_reported_so_whatever_the_gpu_says() {
-    use isdlab::engine::gpu::GpuBackend;
-    use isdlab::studies::confirm::confirm_fronts;
-    use isdlab::studies::optimize::{passive_metrics, SuspensionModel, CONSTRAINTS};
-    let gpu = GpuBackend::new();
-    let Ok(mut gpu) = gpu else {
-        assert!(!under_ci(), "CI: no GPU adapter");
-        eprintln!("SKIPPED (no GPU adapter)");
-        return;
-    };
-    let mut cfg = isdlab::config::Config::default();
-    cfg.maneuver.duration_s = Some(2.0);
-    let passive = std::sync::Arc::new(isdlab::model::network::preset("passive").unwrap());
-    let p = passive_metrics(&cfg, 1, &mut gpu).unwrap();
-    // The passive island's points near its own values: on the GPU their
-    // "wins" over passive are f32 roundoff.
-    let model = SuspensionModel::new(cfg.clone(), passive, 1, p, "gpu");
-    let xs: Vec<Vec<f64>> = (-2..=2)
-        .map(|k| {
-            vec![
-                1800.0 * (1.0 + k as f64 * 1e-6),
-                1500.0 * (1.0 - k as f64 * 1e-6),
-                500.0,
-                500.0,
-            ]
-        })
-        .collect();
-    let mut cpu = isdlab::CpuBackend::new();
-    let c = confirm_fronts(&[&model], std::slice::from_ref(&xs), &mut cpu)
-        .unwrap()
-        .remove(0);
-    assert_eq!(c.points.len(), xs.len());
-    for point in &c.points {
-        // Every constraint's margin on the reference is below 1e-3 of
-        // passive: every one is decided within tolerance.
-        assert_eq!(
-            point.within_tolerance().len(),
-            CONSTRAINTS.len(),
-            "{:?}",
-            point.g
-        );
-        for g in &point.g {
-            assert!(g.abs() < 1e-4, "{g}");
-        }
-    }
-    // The point at passive's own values is not a win on the reference.
-    assert!(
-        !c.points[2].confirmed(),
-        "equal is not better: {:?}",
-        c.points[2].g
-    );
 }
 
 #[test]

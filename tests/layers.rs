@@ -46,6 +46,9 @@ fn library_modules() -> BTreeMap<String, String> {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let mut files = Vec::new();
     rust_files(&src, &mut files);
+    // src/tests holds the unit tests of the library's internals: test
+    // modules, like a module's own `#[cfg(test)]` part.
+    files.retain(|f| !f.starts_with(src.join("tests")));
     let mut out = BTreeMap::new();
     for f in files {
         let rel = f.strip_prefix(&src).expect("under src").with_extension("");

@@ -152,7 +152,7 @@ mod tests {
     use super::*;
 
     // The full model's straight run checks the numbers themselves
-    // (tests/physics.rs); here, the scaling laws.
+    // (src/tests/physics.rs); here, the scaling laws.
     #[test]
     fn a_passive_strut_is_its_spring_and_its_damper_at_every_frequency() {
         let cfg = Config::default();

@@ -4,12 +4,12 @@
 //! pass, no threshold is ever infinite or NaN, and every metric of the
 //! reference changes smoothly with the initial speed and the brake torques.
 
-use isdlab::config::Config;
-use isdlab::engine::gpu::AdapterSummary;
-use isdlab::engine::metrics::{Metrics, METRIC_COUNT, METRIC_NAMES};
-use isdlab::engine::{BatchEvaluator, CpuBackend, EngineError, Lane, LaneResult};
-use isdlab::model::road::RoadClass;
-use isdlab::studies::crosscheck::{
+use crate::config::Config;
+use crate::engine::gpu::AdapterSummary;
+use crate::engine::metrics::{Metrics, METRIC_COUNT, METRIC_NAMES};
+use crate::engine::{BatchEvaluator, CpuBackend, EngineError, Lane, LaneResult};
+use crate::model::road::RoadClass;
+use crate::studies::crosscheck::{
     continuity_bound, crosscheck_batches, ensemble_spread, judge, roundoff_stream, run_crosscheck,
     sensitivities, threshold_of, tolerance_of, CrosscheckOptions, LaneSpread, ENSEMBLE,
     SPREAD_FACTOR,
@@ -52,7 +52,7 @@ fn check_on(
     candidate: &mut dyn BatchEvaluator,
     base: &Config,
     lanes: usize,
-) -> isdlab::studies::crosscheck::CrosscheckReport {
+) -> crate::studies::crosscheck::CrosscheckReport {
     let opts = CrosscheckOptions {
         probes: false,
         ..CrosscheckOptions::new(lanes, 1)
@@ -68,7 +68,7 @@ fn check_on(
     report
 }
 
-fn check(candidate: &mut dyn BatchEvaluator) -> isdlab::studies::crosscheck::CrosscheckReport {
+fn check(candidate: &mut dyn BatchEvaluator) -> crate::studies::crosscheck::CrosscheckReport {
     check_on(candidate, &Config::default(), LANES)
 }
 
@@ -140,7 +140,7 @@ fn synthetic() -> (Vec<LaneResult>, Vec<LaneSpread>) {
 /// of a copy.
 fn synthetic_verdict(
     mut fault: impl FnMut(usize, &mut LaneResult),
-) -> isdlab::studies::crosscheck::Verdict {
+) -> crate::studies::crosscheck::Verdict {
     let (reference, spreads) = synthetic();
     let mut candidate = reference.clone();
     for (i, r) in candidate.iter_mut().enumerate() {
@@ -449,7 +449,7 @@ fn the_l2_pair_agrees_to_1e_4() {
     cfg.suspension.set("bf", 100.0).unwrap();
     cfg.suspension.set("br", 100.0).unwrap();
     let lane = vec![Lane {
-        topology: std::sync::Arc::new(isdlab::model::network::preset("L2").unwrap()),
+        topology: std::sync::Arc::new(crate::model::network::preset("L2").unwrap()),
         params: cfg.suspension,
         road_seed: cfg.road.seed,
     }];

@@ -2,14 +2,14 @@
 //! GPU (lavapipe in CI). Under CI (CI=true) a missing GPU adapter fails;
 //! elsewhere the GPU half says loudly that it was skipped.
 
-mod common;
+use super::common;
 
 use std::sync::Arc;
 
-use isdlab::config::Config;
-use isdlab::engine::gpu::GpuBackend;
-use isdlab::engine::{BatchEvaluator, CpuBackend, Lane, LaneResult};
-use isdlab::model::maneuver::ManeuverKind;
+use crate::config::Config;
+use crate::engine::gpu::GpuBackend;
+use crate::engine::{BatchEvaluator, CpuBackend, Lane, LaneResult};
+use crate::model::maneuver::ManeuverKind;
 
 fn lanes(cfg: &Config, topology: &str, seeds: std::ops::RangeInclusive<u64>) -> Vec<Lane> {
     let topology = common::topology(topology);
@@ -94,7 +94,7 @@ fn physics_suite(backend: &mut dyn BatchEvaluator) {
         .evaluate(&cfg, &lanes(&cfg, "passive", 1..=20))
         .expect("evaluate");
     let mean = |f: &dyn Fn(&LaneResult) -> f64| r.iter().map(f).sum::<f64>() / r.len() as f64;
-    let q = isdlab::studies::quarter_car::front_corner(
+    let q = crate::studies::quarter_car::front_corner(
         &cfg,
         &common::topology("passive"),
         &cfg.suspension,
@@ -131,7 +131,7 @@ fn history(
     cfg: &Config,
     topology: &str,
 ) -> Vec<(f64, f64, f64, [f64; 4])> {
-    use isdlab::engine::state::{OMEGA, U, V};
+    use crate::engine::state::{OMEGA, U, V};
     match gpu {
         Some(g) => {
             let lane = lanes(cfg, topology, cfg.road.seed..=cfg.road.seed);
@@ -194,7 +194,7 @@ fn assert_stays_stopped(name: &str, case: &str, rows: &[(f64, f64, f64, [f64; 4]
 /// step-steer-brake of L2 with b = 100 kg, which spins to rest.
 fn standstill_suite(mut gpu: Option<&mut GpuBackend>) {
     let name = if gpu.is_some() { "gpu" } else { "cpu" };
-    for class in [None, Some(isdlab::model::road::RoadClass::B)] {
+    for class in [None, Some(crate::model::road::RoadClass::B)] {
         let mut cfg = common::flat(ManeuverKind::BrakeToStop);
         cfg.road.class = class;
         let rows = history(gpu.as_deref_mut(), &cfg, "passive");

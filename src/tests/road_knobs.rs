@@ -1,12 +1,12 @@
 //! The road and metric knobs of docs/model.md §4 and §7: the time frame,
 //! the fade-in length, a continuous roughness and the metrics' window.
 
-mod common;
+use super::common;
 use common::*;
 
-use isdlab::config::Config;
-use isdlab::model::maneuver::ManeuverKind;
-use isdlab::model::road::{RoadFrame, RoadProfile, RoadSpec, Track};
+use crate::config::Config;
+use crate::model::maneuver::ManeuverKind;
+use crate::model::road::{RoadFrame, RoadProfile, RoadSpec, Track};
 
 fn rough_brake_to_stop(frame: RoadFrame) -> Config {
     let mut cfg = Config::default();
@@ -20,8 +20,8 @@ fn rough_brake_to_stop(frame: RoadFrame) -> Config {
 fn on_the_time_frame_the_rear_wheels_read_the_front_track_delayed_by_wheelbase_over_initial_speed()
 {
     let cfg = rough_brake_to_stop(RoadFrame::Time);
-    let ctx = isdlab::engine::dynamics::ModelContext::new(&cfg);
-    let road = isdlab::engine::cpu::make_road(&cfg, &ctx, cfg.road.seed).unwrap();
+    let ctx = crate::engine::dynamics::ModelContext::new(&cfg);
+    let road = crate::engine::cpu::make_road(&cfg, &ctx, cfg.road.seed).unwrap();
     let (_, ts) = run_on(&cfg, "passive", &road);
     let v = cfg.vehicle;
     let u0 = cfg.maneuver.speed;
@@ -59,8 +59,8 @@ fn on_the_time_frame_the_rear_wheels_read_the_front_track_delayed_by_wheelbase_o
 #[test]
 fn the_time_frame_reads_the_height_at_the_start_position_plus_initial_speed_times_time() {
     let cfg = rough_brake_to_stop(RoadFrame::Time);
-    let ctx = isdlab::engine::dynamics::ModelContext::new(&cfg);
-    let road = isdlab::engine::cpu::make_road(&cfg, &ctx, cfg.road.seed).unwrap();
+    let ctx = crate::engine::dynamics::ModelContext::new(&cfg);
+    let road = crate::engine::cpu::make_road(&cfg, &ctx, cfg.road.seed).unwrap();
     let (_, ts) = run_on(&cfg, "passive", &road);
     let t = 2.2;
     let x = ctx.start_distance + cfg.maneuver.speed * t + cfg.vehicle.cg_to_front;
@@ -159,8 +159,8 @@ fn a_continuous_roughness_scales_the_profile_by_the_square_root_of_gd_n0() {
 fn a_roughness_on_a_flat_road_or_out_of_range_is_bad_input_naming_the_field() {
     for (class, gd) in [
         (None, 1e-4),
-        (Some(isdlab::model::road::RoadClass::B), -1.0),
-        (Some(isdlab::model::road::RoadClass::B), 2.0),
+        (Some(crate::model::road::RoadClass::B), -1.0),
+        (Some(crate::model::road::RoadClass::B), 2.0),
     ] {
         let e = RoadSpec {
             class,

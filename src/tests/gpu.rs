@@ -3,17 +3,17 @@
 //! Under CI (CI=true) a missing adapter fails these tests; elsewhere they
 //! say loudly that they were skipped.
 
-mod common;
+use super::common;
 
 use std::sync::Arc;
 
-use isdlab::config::Config;
-use isdlab::engine::gpu::{GpuBackend, GpuError};
-use isdlab::engine::sampling::random_lanes;
-use isdlab::engine::{BatchEvaluator, CpuBackend, EngineError, Lane};
-use isdlab::model::maneuver::ManeuverKind;
-use isdlab::model::network::{preset, presets};
-use isdlab::studies::crosscheck::{
+use crate::config::Config;
+use crate::engine::gpu::{GpuBackend, GpuError};
+use crate::engine::sampling::random_lanes;
+use crate::engine::{BatchEvaluator, CpuBackend, EngineError, Lane};
+use crate::model::maneuver::ManeuverKind;
+use crate::model::network::{preset, presets};
+use crate::studies::crosscheck::{
     run_crosscheck, tolerance_of, CrosscheckOptions, ENSEMBLE, SPREAD_FACTOR,
 };
 
@@ -28,11 +28,11 @@ fn gpu() -> Option<GpuBackend> {
     }
 }
 
-fn preset_topologies() -> Vec<Arc<isdlab::model::network::Topology>> {
+fn preset_topologies() -> Vec<Arc<crate::model::network::Topology>> {
     presets().into_iter().map(Arc::new).collect()
 }
 
-fn bits(r: &[isdlab::LaneResult]) -> Vec<Vec<u64>> {
+fn bits(r: &[crate::LaneResult]) -> Vec<Vec<u64>> {
     r.iter()
         .map(|x| x.metrics.to_array().iter().map(|v| v.to_bits()).collect())
         .collect()
@@ -41,7 +41,7 @@ fn bits(r: &[isdlab::LaneResult]) -> Vec<Vec<u64>> {
 /// The crosscheck's verdict, the one rule for every GPU comparison: each
 /// metric of each lane within max(tolerance, C · its f32 roundoff
 /// ensemble's spread), no lane left out, no divergence on one side only.
-fn assert_crosscheck_passes(report: &isdlab::studies::crosscheck::CrosscheckReport) {
+fn assert_crosscheck_passes(report: &crate::studies::crosscheck::CrosscheckReport) {
     for (name, d) in &report.verdict.metrics {
         assert_eq!(
             d.failed_lanes, 0,
@@ -60,7 +60,7 @@ fn crosscheck(
     cfg: &Config,
     lanes: usize,
     seed: u64,
-) -> isdlab::studies::crosscheck::CrosscheckReport {
+) -> crate::studies::crosscheck::CrosscheckReport {
     let adapter = g.adapter().clone();
     let opts = CrosscheckOptions {
         probes: false,
@@ -90,7 +90,7 @@ fn gpu_matches_the_cpu_reference_within_its_roundoff_spread_on_a_class_f_road() 
     // there the ensemble's spread sets the threshold.
     let Some(mut g) = gpu() else { return };
     let mut cfg = Config::default();
-    cfg.road.class = Some(isdlab::model::road::RoadClass::F);
+    cfg.road.class = Some(crate::model::road::RoadClass::F);
     let report = crosscheck(&mut g, &cfg, 256, 2);
     assert_crosscheck_passes(&report);
     assert!(report.verdict.spread_lanes > 0, "{}", report.table());
@@ -241,7 +241,7 @@ fn a_run_past_the_first_road_texture_row_matches_the_cpu() {
     cfg.maneuver.kind = ManeuverKind::Straight;
     cfg.maneuver.speed = 40.0;
     cfg.maneuver.duration_s = Some(6.0);
-    cfg.road.class = Some(isdlab::model::road::RoadClass::A);
+    cfg.road.class = Some(crate::model::road::RoadClass::A);
     let lanes: Vec<Lane> = ["passive", "L2", "L4", "L6", "L8"]
         .iter()
         .zip([5u64, 6, 7, 8, 9])
@@ -256,7 +256,7 @@ fn a_run_past_the_first_road_texture_row_matches_the_cpu() {
     for (i, (a, b)) in c.iter().zip(&r).enumerate() {
         assert!(!a.diverged && !b.diverged, "lane {i}");
         assert!(a.metrics.ltr_peak < 0.9, "lane {i}: a wheel lifts off");
-        for ((name, _), (x, y)) in isdlab::engine::metrics::METRIC_NAMES
+        for ((name, _), (x, y)) in crate::engine::metrics::METRIC_NAMES
             .iter()
             .zip(a.metrics.to_array().into_iter().zip(b.metrics.to_array()))
         {
@@ -289,9 +289,9 @@ fn indexed_elements_reach_the_gpu_with_values_of_their_own() {
     let mut cfg = Config::default();
     cfg.maneuver.kind = ManeuverKind::Straight;
     cfg.maneuver.duration_s = Some(3.0);
-    cfg.road.class = Some(isdlab::model::road::RoadClass::A);
-    let budget = isdlab::model::network::Budget::parse("b=1,k=2,c=2").unwrap();
-    let nets: Vec<_> = isdlab::model::network::enumerate(budget, true, 10_000)
+    cfg.road.class = Some(crate::model::road::RoadClass::A);
+    let budget = crate::model::network::Budget::parse("b=1,k=2,c=2").unwrap();
+    let nets: Vec<_> = crate::model::network::enumerate(budget, true, 10_000)
         .unwrap()
         .into_iter()
         .filter(|e| e.expression.contains("k2") && e.expression.contains("c2"))
@@ -300,7 +300,7 @@ fn indexed_elements_reach_the_gpu_with_values_of_their_own() {
     assert_eq!(nets.len(), 6);
     let mut lanes = Vec::new();
     for (i, e) in nets.iter().enumerate() {
-        let topology = Arc::new(isdlab::model::network::resolve(&e.expression).unwrap());
+        let topology = Arc::new(crate::model::network::resolve(&e.expression).unwrap());
         for k2f in [8_000.0, 21_000.0] {
             let mut params = cfg.suspension;
             for (name, v) in [
@@ -328,7 +328,7 @@ fn indexed_elements_reach_the_gpu_with_values_of_their_own() {
     let r = g.evaluate(&cfg, &lanes).expect("gpu");
     for (i, (a, b)) in c.iter().zip(&r).enumerate() {
         assert!(!a.diverged && !b.diverged, "lane {i}");
-        for ((name, _), (x, y)) in isdlab::engine::metrics::METRIC_NAMES
+        for ((name, _), (x, y)) in crate::engine::metrics::METRIC_NAMES
             .iter()
             .zip(a.metrics.to_array().into_iter().zip(b.metrics.to_array()))
         {

@@ -2,7 +2,7 @@
 
 use std::collections::{BTreeSet, HashSet};
 
-use isdlab::model::network::*;
+use crate::model::network::*;
 
 fn budget(b: usize, k: usize, c: usize) -> Budget {
     Budget {

@@ -3,14 +3,14 @@
 
 use std::sync::Arc;
 
-use isdlab::config::Config;
-use isdlab::engine::CpuBackend;
-use isdlab::model::network::preset;
-use isdlab::opt::hypervolume::hypervolume;
-use isdlab::opt::nsga2::{pareto_set, Nsga2, Settings};
-use isdlab::opt::problems::{igd, zdt1_front, Benchmark};
-use isdlab::opt::Problem;
-use isdlab::studies::optimize::SuspensionProblem;
+use crate::config::Config;
+use crate::engine::CpuBackend;
+use crate::model::network::preset;
+use crate::opt::hypervolume::hypervolume;
+use crate::opt::nsga2::{pareto_set, Nsga2, Settings};
+use crate::opt::problems::{igd, zdt1_front, Benchmark};
+use crate::opt::Problem;
+use crate::studies::optimize::SuspensionProblem;
 
 fn run(problem: Benchmark, pop: usize, gens: usize, seed: u64) -> Nsga2 {
     let mut p = problem;
@@ -233,7 +233,7 @@ fn a_resumed_run_ends_exactly_where_an_uninterrupted_one_does() {
     }
     // Through the checkpoint's JSON, as --resume reads it.
     let text = serde_json::to_string(&half.state).unwrap();
-    let mut state: isdlab::opt::nsga2::RunState = serde_json::from_str(&text).unwrap();
+    let mut state: crate::opt::nsga2::RunState = serde_json::from_str(&text).unwrap();
     state.settings.generations = 20;
     let mut resumed = Nsga2::resume(state).unwrap();
     while !resumed.finished() {
@@ -332,8 +332,8 @@ fn the_suspension_problem_keeps_only_points_better_than_passive() {
 
 #[test]
 fn robust_design_optimises_the_means_over_realisations_and_reports_their_spread() {
-    use isdlab::engine::{BatchEvaluator, Lane};
-    use isdlab::studies::montecarlo::MonteCarlo;
+    use crate::engine::{BatchEvaluator, Lane};
+    use crate::studies::montecarlo::MonteCarlo;
     let mut cfg = Config::default();
     cfg.maneuver.duration_s = Some(1.0);
     let topology = Arc::new(preset("L6").expect("L6"));

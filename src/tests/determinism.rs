@@ -1,15 +1,15 @@
 //! Same inputs, bit-identical metrics; a batch equals its lanes run one by one.
 
-mod common;
+use super::common;
 use common::*;
 
-use isdlab::config::Config;
-use isdlab::engine::cpu::{make_road, simulate_lane, RunOptions};
-use isdlab::engine::dynamics::ModelContext;
-use isdlab::engine::{BatchEvaluator, CpuBackend, Lane};
-use isdlab::model::network::PRESET_NAMES;
+use crate::config::Config;
+use crate::engine::cpu::{make_road, simulate_lane, RunOptions};
+use crate::engine::dynamics::ModelContext;
+use crate::engine::{BatchEvaluator, CpuBackend, Lane};
+use crate::model::network::PRESET_NAMES;
 
-fn bits(m: &isdlab::Metrics) -> Vec<u64> {
+fn bits(m: &crate::Metrics) -> Vec<u64> {
     m.to_array().iter().map(|v| v.to_bits()).collect()
 }
 
@@ -70,7 +70,7 @@ fn a_batch_of_64_lanes_equals_64_single_runs() {
 /// ensemble of a batch is its lanes' members run one by one.
 #[test]
 fn roundoff_members_repeat_by_seed_and_stay_near_the_reference() {
-    use isdlab::engine::roundoff::F32Roundoff;
+    use crate::engine::roundoff::F32Roundoff;
     let mut cfg = Config::default();
     cfg.maneuver.duration_s = Some(1.5);
     let lane = Lane {
@@ -93,7 +93,7 @@ fn roundoff_members_repeat_by_seed_and_stay_near_the_reference() {
     assert_ne!(bits(&a.metrics), bits(&c.metrics));
     let (r, x) = (reference.metrics.to_array(), a.metrics.to_array());
     let mut moved = 0;
-    for (k, (name, _)) in isdlab::engine::metrics::METRIC_NAMES.iter().enumerate() {
+    for (k, (name, _)) in crate::engine::metrics::METRIC_NAMES.iter().enumerate() {
         let rel = (x[k] - r[k]).abs() / r[k].abs().max(1e-12);
         // 1e-4 is about 1 700 times f32's unit roundoff.
         assert!(rel <= 1e-4, "{name}: {} vs {} ({rel:.2e})", x[k], r[k]);

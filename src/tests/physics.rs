@@ -2,14 +2,14 @@
 //! linear single-track yaw gain, braking to rest, and stability over the
 //! corners of the optimisation box.
 
-mod common;
+use super::common;
 use common::*;
 
-use isdlab::config::Config;
-use isdlab::engine::{BatchEvaluator, CpuBackend, Lane};
-use isdlab::model::maneuver::ManeuverKind;
-use isdlab::model::network::PRESET_NAMES;
-use isdlab::model::road::RoadProfile;
+use crate::config::Config;
+use crate::engine::{BatchEvaluator, CpuBackend, Lane};
+use crate::model::maneuver::ManeuverKind;
+use crate::model::network::PRESET_NAMES;
+use crate::model::road::RoadProfile;
 
 #[test]
 fn braking_pitches_the_nose_down() {

@@ -2,16 +2,16 @@
 //! carry the whole mass, and steady-state tire-load moments that equal
 //! m_t·a·h₁ plus the weight shift of the pitched or rolled body.
 
-mod common;
+use super::common;
 use common::*;
 
-use isdlab::config::Config;
-use isdlab::model::maneuver::ManeuverKind;
-use isdlab::model::vehicle::GRAVITY;
+use crate::config::Config;
+use crate::model::maneuver::ManeuverKind;
+use crate::model::vehicle::GRAVITY;
 
 const CORNERS: [&str; 4] = ["fl", "fr", "rl", "rr"];
 
-fn loads(ts: &isdlab::engine::timeseries::TimeSeries, t: f64) -> [f64; 4] {
+fn loads(ts: &crate::engine::timeseries::TimeSeries, t: f64) -> [f64; 4] {
     CORNERS.map(|c| at(ts, &format!("tire_load_{c}_N"), t))
 }
 

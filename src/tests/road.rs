@@ -1,8 +1,8 @@
 //! Statistical and behavioural checks of the ISO 8608 road generator and the
 //! Welch estimators it is verified with.
 
-use isdlab::dsp::*;
-use isdlab::model::road::*;
+use crate::dsp::*;
+use crate::model::road::*;
 
 /// Samples from `fade_end_m` on, where the road has its full roughness.
 fn stationary(profile: &RoadProfile, spec: &RoadSpec, track: Track) -> Vec<f64> {
