@@ -12,7 +12,8 @@ use serde::{Deserialize, Serialize};
 pub(crate) use crate::model::suspension::{
     SuspensionParams, ELEMENT_VALUE_MAX, SUSPENSION_PARAM_NAMES,
 };
-pub use crate::validate::{check_positive, check_range, ConfigError};
+pub(crate) use crate::validate::check_range;
+pub use crate::validate::ConfigError;
 
 use crate::model::maneuver::{ManeuverKind, ManeuverSpec};
 use crate::model::road::RoadSpec;
@@ -47,7 +48,7 @@ pub(crate) fn builtin_config(name: &str) -> Option<&'static BuiltinConfig> {
 }
 
 /// The built-in names, comma separated (for messages).
-pub fn builtin_names() -> String {
+pub(crate) fn builtin_names() -> String {
     BUILTIN_CONFIGS
         .iter()
         .map(|b| b.name)
@@ -412,7 +413,7 @@ impl Config {
     }
 
     /// Number of steps of a run (its samples are the step boundaries 0..=N).
-    pub fn step_count(&self) -> usize {
+    pub(crate) fn step_count(&self) -> usize {
         (self.maneuver.duration() / self.integrator.dt)
             .round()
             .max(1.0) as usize

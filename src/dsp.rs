@@ -57,19 +57,21 @@ pub struct Spectrum {
 
 impl Spectrum {
     /// Number of bins (the shorter of `freq` and `value`).
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.freq.len().min(self.value.len())
     }
 
     /// True when the spectrum has no bins.
-    pub fn is_empty(&self) -> bool {
+    #[cfg(test)]
+    pub(crate) fn is_empty(&self) -> bool {
         self.len() == 0
     }
 
     /// Rectangle-rule integral `Σ value·Δf` with `Δf` the spacing of the
     /// first two bins. For a PSD from [`welch_psd`] this approximates the
     /// variance of the (detrended) signal. Returns 0 for fewer than two bins.
-    pub fn integral(&self) -> f64 {
+    #[cfg(test)]
+    pub(crate) fn integral(&self) -> f64 {
         if self.len() < 2 {
             return 0.0;
         }
@@ -79,7 +81,8 @@ impl Spectrum {
 
     /// Arithmetic mean of the values of all bins with `f_lo <= freq < f_hi`,
     /// or `None` when no bin lies in that range.
-    pub fn band_mean(&self, f_lo: f64, f_hi: f64) -> Option<f64> {
+    #[cfg(test)]
+    pub(crate) fn band_mean(&self, f_lo: f64, f_hi: f64) -> Option<f64> {
         let (sum, count) = self
             .freq
             .iter()
@@ -102,7 +105,7 @@ impl Spectrum {
 /// values in `u²` per frequency unit, scaled so that
 /// [`Spectrum::integral`] ≈ the variance of `x`. See the module documentation
 /// for the windowing, overlap, detrending and edge cases.
-pub fn welch_psd(x: &[f64], sample_rate: f64, segment_len: usize) -> Spectrum {
+pub(crate) fn welch_psd(x: &[f64], sample_rate: f64, segment_len: usize) -> Spectrum {
     match welch_core(x, x, sample_rate, segment_len, false) {
         Some(acc) => Spectrum {
             freq: acc.freq,
@@ -119,7 +122,8 @@ pub fn welch_psd(x: &[f64], sample_rate: f64, segment_len: usize) -> Spectrum {
 /// part). Units: `u_x·u_y` per frequency unit. Returns `(freq, csd)`; both
 /// vectors are empty for unusable input. Inputs of unequal length are
 /// truncated to the shorter one.
-pub fn welch_csd(
+#[cfg(test)]
+pub(crate) fn welch_csd(
     x: &[f64],
     y: &[f64],
     sample_rate: f64,
@@ -137,7 +141,8 @@ pub fn welch_csd(
 /// Same segmenting as [`welch_psd`]. Note the estimator's bias: with `K`
 /// averaged segments, two independent signals show a coherence of roughly
 /// `1/K`, so use segments short enough to average many of them.
-pub fn coherence(x: &[f64], y: &[f64], sample_rate: f64, segment_len: usize) -> Spectrum {
+#[cfg(test)]
+pub(crate) fn coherence(x: &[f64], y: &[f64], sample_rate: f64, segment_len: usize) -> Spectrum {
     let Some(acc) = welch_core(x, y, sample_rate, segment_len, true) else {
         return Spectrum::default();
     };
@@ -173,7 +178,8 @@ pub fn coherence(x: &[f64], y: &[f64], sample_rate: f64, segment_len: usize) -> 
 ///
 /// Returns an empty vector when `f_lo` is not finite and positive or
 /// `f_hi <= f_lo`.
-pub fn octave_band_average(s: &Spectrum, f_lo: f64, f_hi: f64) -> Vec<(f64, f64)> {
+#[cfg(test)]
+pub(crate) fn octave_band_average(s: &Spectrum, f_lo: f64, f_hi: f64) -> Vec<(f64, f64)> {
     let mut out = Vec::new();
     if !(f_lo.is_finite() && f_lo > 0.0) || f_hi.is_nan() || f_hi <= f_lo {
         return out;
@@ -193,7 +199,11 @@ pub fn octave_band_average(s: &Spectrum, f_lo: f64, f_hi: f64) -> Vec<(f64, f64)
 struct WelchAcc {
     freq: Vec<f64>,
     sxx: Vec<f64>,
+    // Read by the cross spectra (`welch_csd`, `coherence`), which only the
+    // unit tests use.
+    #[cfg_attr(not(test), allow(dead_code))]
     syy: Vec<f64>,
+    #[cfg_attr(not(test), allow(dead_code))]
     sxy: Vec<Complex<f64>>,
 }
 

@@ -31,10 +31,13 @@
 //! * errors: every function of [`app`] returns an [`app::AppError`], whose
 //!   [`app::AppError::kind`] says whether it was bad input, a failure or an
 //!   interruption (the command line's exit status 2, 1 or 130);
-//! * designs: [`studies::design::Design`] (a design file, re-run by
-//!   `app::simulate`) and [`report::design::ResultDir`] (the designs of a
-//!   result directory);
+//! * designs: [`report::design::ResultDir`] (the designs of a result
+//!   directory; a design file is re-run by [`app::simulate`]);
 //! * result directories: [`files::verify`] (what `isdlab check` prints).
+//!
+//! The tests of the machinery (networks, roads, the physics, both
+//! backends, the crosscheck, NSGA-II, the Liu et al. (2023) study) are the
+//! library's unit tests (`src/tests`); tests/ runs the binary.
 //!
 //! # Example
 //!
@@ -79,7 +82,7 @@
 
 pub mod app;
 pub mod config;
-pub mod dsp;
+pub(crate) mod dsp;
 pub mod engine;
 pub mod files;
 pub(crate) mod hash;

@@ -21,7 +21,7 @@ pub enum ConfigError {
 }
 
 /// Checks `lo ≤ value ≤ hi` and finiteness.
-pub fn check_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+pub(crate) fn check_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
     if value.is_finite() && value >= lo && value <= hi {
         Ok(())
     } else {
@@ -34,7 +34,7 @@ pub fn check_range(field: &str, value: f64, lo: f64, hi: f64) -> Result<(), Conf
 }
 
 /// Checks `value` finite and `value > 0` (and ≤ hi).
-pub fn check_positive(field: &str, value: f64, hi: f64) -> Result<(), ConfigError> {
+pub(crate) fn check_positive(field: &str, value: f64, hi: f64) -> Result<(), ConfigError> {
     if value.is_finite() && value > 0.0 && value <= hi {
         Ok(())
     } else {

@@ -1,5 +1,5 @@
 //! `isdlab bench`: lane throughput of one or more backends on the same
-//! random lanes, side by side in one sitting ([`crate::studies::bench`]).
+//! random lanes, side by side in one sitting (`crate::studies::bench`).
 
 use std::sync::Arc;
 

@@ -23,7 +23,7 @@ use crate::model::road::{RoadProfile, RoadSpec};
 pub struct LaneResult {
     /// Metrics over the whole run (NaN where the lane diverged).
     pub metrics: Metrics,
-    /// The lane left the valid state region (see [`is_diverged`]).
+    /// The lane left the valid state region (see `is_diverged`).
     pub diverged: bool,
     /// When it did, s.
     pub diverged_at_s: Option<f64>,
@@ -40,7 +40,7 @@ pub trait BatchEvaluator {
 }
 
 /// Number of steps of a run (its samples are the step boundaries 0..=N):
-/// [`Config::step_count`].
+/// `Config::step_count`.
 pub fn step_count(cfg: &Config) -> usize {
     cfg.step_count()
 }
@@ -59,7 +59,7 @@ pub(crate) mod divergence {
 
 /// True when the state is outside the `divergence` limits or any state is
 /// not finite.
-pub fn is_diverged(x: &State) -> bool {
+pub(crate) fn is_diverged(x: &State) -> bool {
     use divergence::*;
     if x.iter().any(|v| !v.is_finite()) {
         return true;
@@ -74,7 +74,7 @@ pub fn is_diverged(x: &State) -> bool {
 
 /// The road spec of a run for a seed: the config's road, long enough for the
 /// manoeuvre.
-pub fn road_spec_for(cfg: &Config, ctx: &ModelContext, seed: u64) -> RoadSpec {
+pub(crate) fn road_spec_for(cfg: &Config, ctx: &ModelContext, seed: u64) -> RoadSpec {
     let mut spec = cfg.road.clone();
     spec.seed = seed;
     spec.length_m = spec.length_m.max(ctx.required_road_length());

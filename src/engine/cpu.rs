@@ -142,12 +142,13 @@ pub(crate) fn step_with<R: Rounding>(
 pub struct RunOptions {
     /// Record a time-series row every this many steps (None: no time series).
     pub record_every: Option<usize>,
-    /// Round as f32 would, from this seed ([`F32Roundoff`]; None: the f64
+    /// Round as f32 would, from this seed (`F32Roundoff`; None: the f64
     /// reference, exactly).
     pub roundoff: Option<u64>,
 }
 
-pub use crate::engine::batch::{is_diverged, make_road, road_spec_for, step_count};
+pub use crate::engine::batch::make_road;
+pub(crate) use crate::engine::batch::{is_diverged, step_count};
 
 /// Simulates one lane on a given road.
 pub fn simulate_lane(
@@ -352,7 +353,7 @@ impl CpuBackend {
 
     /// The f32 roundoff ensemble of `lanes`: each lane run `members` times
     /// rounding as f32 would ([`crate::engine::roundoff`]), member `j` of
-    /// lane `i` from the stream [`F32Roundoff::member_seed`]`(seed, i, j)`.
+    /// lane `i` from the stream `F32Roundoff::member_seed(seed, i, j)`.
     /// Every run of the ensemble is one job of one parallel batch. Returns
     /// `members` results per lane, lane by lane.
     pub fn evaluate_roundoff(
@@ -369,7 +370,7 @@ impl CpuBackend {
     /// larger batch (member `j` of `lanes[i]` from the stream of lane
     /// `first + i`): a batch's ensemble evaluated chunk by chunk is the same
     /// as evaluated whole, bit for bit.
-    pub fn evaluate_roundoff_at(
+    pub(crate) fn evaluate_roundoff_at(
         &mut self,
         cfg: &Config,
         lanes: &[Lane],

@@ -38,7 +38,7 @@ pub struct ModelContext {
     /// Road coordinate of the CG at t = 0 (rear axle at 0), m.
     pub start_distance: f64,
     /// Geometric load transfer per corner, N per m/s² of a_x and of a_y
-    /// ([`VehicleParams::load_transfer_x`], [`VehicleParams::load_transfer_y`]);
+    /// (`VehicleParams::load_transfer_x`, `VehicleParams::load_transfer_y`);
     /// zeros when it is switched off.
     pub load_transfer_x: [f64; 4],
     pub load_transfer_y: [f64; 4],

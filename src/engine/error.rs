@@ -2,7 +2,7 @@
 
 use thiserror::Error;
 
-pub use crate::engine::gpu::error::GpuError;
+pub(crate) use crate::engine::gpu::error::GpuError;
 use crate::model::network::NetworkError;
 use crate::model::road::RoadError;
 use crate::validate::ConfigError;

@@ -13,11 +13,10 @@ pub mod open;
 pub mod roundoff;
 pub mod sampling;
 pub mod state;
-pub mod timeseries;
+pub(crate) mod timeseries;
 
 pub use batch::{BatchEvaluator, LaneResult};
 pub use cpu::CpuBackend;
 pub use error::EngineError;
 pub use lane::Lane;
 pub use metrics::Metrics;
-pub use open::{open_backend, Backend};

@@ -46,7 +46,6 @@ impl BackendKind {
             BackendKind::Auto => "auto",
         }
     }
-
     /// The backend of a name; the error names `--backend` and what is
     /// allowed.
     pub fn parse(text: &str) -> Result<BackendKind, EngineError> {
@@ -252,7 +251,7 @@ impl Backend {
 }
 
 /// Logical CPUs available to this process.
-pub fn available_cpus() -> usize {
+pub(crate) fn available_cpus() -> usize {
     std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1)
@@ -260,7 +259,7 @@ pub fn available_cpus() -> usize {
 
 /// Threads a software adapter (lavapipe) runs on: `LP_NUM_THREADS`, else
 /// all cores.
-pub fn software_adapter_threads() -> usize {
+pub(crate) fn software_adapter_threads() -> usize {
     std::env::var("LP_NUM_THREADS")
         .ok()
         .and_then(|v| v.trim().parse::<usize>().ok())

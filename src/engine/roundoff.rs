@@ -78,7 +78,7 @@ impl Rounding for Exact {
 /// Random rounding at f32's unit roundoff from a seeded SplitMix64 stream
 /// (the same seed gives the same run on every machine).
 #[derive(Clone, Copy, Debug)]
-pub struct F32Roundoff {
+pub(crate) struct F32Roundoff {
     stream: u64,
 }
 
@@ -93,7 +93,7 @@ impl F32Roundoff {
 
     /// The seed of ensemble member `member` (0-based) of lane `lane` in a
     /// study seeded `seed`: distinct for every (seed, lane, member).
-    pub fn member_seed(seed: u64, lane: usize, member: usize) -> u64 {
+    pub(crate) fn member_seed(seed: u64, lane: usize, member: usize) -> u64 {
         let mut s = seed ^ 0x9E37_79B9_7F4A_7C15;
         let a = splitmix64(&mut s) ^ lane as u64;
         let mut s = a;

@@ -14,8 +14,8 @@
 /// Maximum number of internal states of one corner's network.
 pub const NET_MAX: usize = 6;
 
-pub const U: usize = 0;
-pub const V: usize = 1;
+pub(crate) const U: usize = 0;
+pub(crate) const V: usize = 1;
 pub(crate) const R: usize = 2;
 pub(crate) const S: usize = 3;
 pub(crate) const ZS: usize = 4;
@@ -31,7 +31,7 @@ pub(crate) const ZU_DOT: usize = 14;
 /// Number of mechanical states (integrated by RK4).
 pub(crate) const N_MECH: usize = 18;
 /// First of the four wheel spins.
-pub const OMEGA: usize = 18;
+pub(crate) const OMEGA: usize = 18;
 /// Number of states with an explicit derivative (mechanical + wheel spin).
 pub(crate) const N_DERIV: usize = 22;
 /// First network state; corner i occupies `NET + i*NET_MAX ..`.

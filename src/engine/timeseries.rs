@@ -123,7 +123,7 @@ impl TimeSeries {
     }
 
     /// Column by name.
-    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+    pub(crate) fn column(&self, name: &str) -> Option<Vec<f64>> {
         let idx = Self::header().iter().position(|h| h == name)?;
         Some(self.rows.iter().map(|r| r[idx]).collect())
     }

@@ -12,7 +12,7 @@ use super::read_text;
 use super::set::plain_file_name;
 
 /// The file in an output directory that names the files its last run
-/// wrote through [`super::FileSet`]s, one a line, each after its SHA-256
+/// wrote through `super::FileSet`s, one a line, each after its SHA-256
 /// in the form `sha256sum` writes and reads (`cd DIR && sha256sum -c
 /// .isdlab-files` verifies them; so does `isdlab check DIR`). It is what
 /// the next run into the directory removes where it writes other files.
@@ -23,7 +23,7 @@ pub const MANIFEST: &str = ".isdlab-files";
 /// A directory's manifest: each file's name and the SHA-256 recorded for
 /// it (None where an earlier isdlab listed the name alone).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Manifest {
+pub(crate) struct Manifest {
     entries: BTreeMap<String, Option<String>>,
 }
 
@@ -39,7 +39,7 @@ impl Manifest {
     /// Parses a manifest: `SHA256  NAME` lines (`SHA256 *NAME` too), or a
     /// bare `NAME`. A line that names no file of the directory itself is
     /// left out.
-    pub fn parse(text: &str) -> Manifest {
+    pub(crate) fn parse(text: &str) -> Manifest {
         let entries = text
             .lines()
             .map(|line| {
@@ -105,7 +105,7 @@ fn plain_name(n: &str) -> bool {
 }
 
 /// The SHA-256 of a file's bytes, 64 lower-case hex digits.
-pub fn sha256_of(path: &Path) -> std::io::Result<String> {
+pub(crate) fn sha256_of(path: &Path) -> std::io::Result<String> {
     let mut f = fs::File::open(path)?;
     let mut hash = Sha256::new();
     let mut buf = vec![0u8; 1 << 20];

@@ -7,10 +7,11 @@ mod lock;
 mod manifest;
 mod set;
 
-pub use check::{verify, CheckError, FileCheck, FileStatus, Verification};
+pub use check::verify;
 pub use lock::{DirLock, LockError, RESULT_NAMES};
-pub(crate) use manifest::MANIFEST;
-pub use set::{settle, settle_for_reading, FileSet, Settled, WriteError, JOURNAL};
+pub use manifest::MANIFEST;
+pub(crate) use set::{settle_for_reading, FileSet};
+pub use set::{WriteError, JOURNAL};
 
 use std::fs;
 use std::io::Write;

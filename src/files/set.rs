@@ -23,7 +23,7 @@ use super::{not_a_regular_file, read_text, sync_dir, write_atomic, DirLock, LOCK
 /// directory ([`settle`], which `FileSet::new`, [`DirLock`] and the
 /// readers of records call) finishes it, or rolls it back where it cannot.
 /// No isdlab ever reads a mixed old and new set.
-pub struct FileSet {
+pub(crate) struct FileSet {
     dir: PathBuf,
     staged: Vec<Staged>,
     /// Files the commit removes (an earlier run's that this set does not
@@ -42,7 +42,7 @@ struct Staged {
     sha256: String,
 }
 
-/// A failed write of a [`FileSet`]: the file and the OS error.
+/// A failed write of a `FileSet`: the file and the OS error.
 #[derive(Debug, thiserror::Error)]
 #[error("{path}: {source}")]
 pub struct WriteError {
@@ -520,7 +520,7 @@ fn rollback(dir: &Path, journal: &Journal) -> Result<(), String> {
 /// journal's steps can be finished, else the earlier one. Returns what it
 /// did (None: there was none). Call it with the directory's [`DirLock`]
 /// held, or where no writer can run.
-pub fn settle(dir: &Path) -> Result<Option<Settled>, WriteError> {
+pub(crate) fn settle(dir: &Path) -> Result<Option<Settled>, WriteError> {
     let path = dir.join(JOURNAL);
     if !exists(&path) {
         return Ok(None);
@@ -553,7 +553,7 @@ pub fn settle(dir: &Path) -> Result<Option<Settled>, WriteError> {
 /// under the directory's lock (see [`settle`]); returns what was done
 /// (None: there was none). The error says why it could not be (another
 /// isdlab is writing it; a directory that cannot be written).
-pub fn settle_for_reading(dir: &Path) -> Result<Option<Settled>, String> {
+pub(crate) fn settle_for_reading(dir: &Path) -> Result<Option<Settled>, String> {
     if !exists(&dir.join(JOURNAL)) {
         return Ok(None);
     }

@@ -9,4 +9,4 @@ pub mod road;
 pub mod suspension;
 pub(crate) mod tire;
 pub(crate) mod vec4;
-pub mod vehicle;
+pub(crate) mod vehicle;

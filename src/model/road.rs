@@ -14,7 +14,7 @@
 //!
 //! ISO 8608 gives the one-sided displacement PSD over spatial frequency `n`
 //! (cycle/m) as `G_d(n) = G_d(n0)·(n/n0)^-2` with `n0 = 0.1` cycle/m and
-//! `G_d(n0)` set by the class ([`RoadClass::gd_n0`]). The pure power law has
+//! `G_d(n0)` set by the class (`RoadClass::gd_n0`). The pure power law has
 //! unbounded variance at low `n`, so the target used here is flattened below
 //! a cut-off `n_min`:
 //!
@@ -24,7 +24,7 @@
 //! ```
 //!
 //! `n_max` defaults to the Nyquist frequency `1/(2·spacing)` of the sampling.
-//! [`RoadSpec::psd`] evaluates this target (m³, i.e. m² per cycle/m).
+//! `RoadSpec::psd` evaluates this target (m³, i.e. m² per cycle/m).
 //!
 //! # Synthesis
 //!
@@ -50,7 +50,7 @@
 //! ```
 //!
 //! Both tracks then have the class PSD (in expectation over the phases) and
-//! their magnitude-squared coherence is `a(n)⁴` ([`RoadSpec::coherence_target`]).
+//! their magnitude-squared coherence is `a(n)⁴` (`RoadSpec::coherence_target`).
 //! For the default corner `n_c = 0.2` cycle/m that is above 0.88 below
 //! 0.05 cycle/m (long waves lift both wheels together) and below 0.0015 above
 //! 1 cycle/m (short waves are independent between the tracks, which excites
@@ -153,7 +153,7 @@ impl RoadClass {
     /// Displacement PSD at the reference frequency `n0 = 0.1` cycle/m, in m³
     /// (m² per cycle/m): the geometric mean of the class's ISO 8608 range,
     /// `16e-6 · 4^i` for class index `i` (A = 0).
-    pub fn gd_n0(&self) -> f64 {
+    pub(crate) fn gd_n0(&self) -> f64 {
         match self {
             RoadClass::A => 16e-6,
             RoadClass::B => 64e-6,
@@ -168,7 +168,7 @@ impl RoadClass {
 
     /// Parses a class letter, case-insensitively, ignoring surrounding
     /// whitespace (`"b"`, `" B "` → `B`).
-    pub fn from_letter(s: &str) -> Result<RoadClass, RoadError> {
+    pub(crate) fn from_letter(s: &str) -> Result<RoadClass, RoadError> {
         let t = s.trim();
         let mut chars = t.chars();
         let (Some(c), None) = (chars.next(), chars.next()) else {
@@ -347,7 +347,7 @@ fn out_of_range(field: &'static str, value: f64, allowed: String) -> RoadError {
 impl RoadSpec {
     /// Checks every field; the error names the first offending field, its
     /// value and the allowed range.
-    pub fn validate(&self) -> Result<(), RoadError> {
+    pub(crate) fn validate(&self) -> Result<(), RoadError> {
         let s = self.spacing_m;
         if !(s.is_finite() && s > 0.0) {
             return Err(out_of_range("spacing_m", s, "finite, > 0 m".into()));
@@ -438,7 +438,7 @@ impl RoadSpec {
 
     /// Where the road reaches full roughness, m: `fade_start_m + fade_in_m`
     /// when the ramp length is given, else `fade_end_m`.
-    pub fn fade_end_effective(&self) -> f64 {
+    pub(crate) fn fade_end_effective(&self) -> f64 {
         match self.fade_in_m {
             Some(len) => self.fade_start_m + len,
             None => self.fade_end_m,
@@ -462,7 +462,7 @@ impl RoadSpec {
     /// Target one-sided displacement PSD `G(n)` at spatial frequency `n`
     /// (cycle/m), in m³ (m² per cycle/m). Zero for a flat road, for `n <= 0`,
     /// for non-finite `n` and above `n_max`.
-    pub fn psd(&self, n: f64) -> f64 {
+    pub(crate) fn psd(&self, n: f64) -> f64 {
         if self.class.is_none() {
             return 0.0;
         }
@@ -475,7 +475,8 @@ impl RoadSpec {
     /// Target magnitude-squared coherence `a(n)⁴ = 1/(1 + (n/n_c)²)²` between
     /// the left and right tracks at spatial frequency `n` (cycle/m);
     /// dimensionless, 1 at `n = 0`.
-    pub fn coherence_target(&self, n: f64) -> f64 {
+    #[cfg(test)]
+    pub(crate) fn coherence_target(&self, n: f64) -> f64 {
         let a2 = coherent_share(n.abs(), self.coherence_corner).0.powi(2);
         a2 * a2
     }
@@ -511,7 +512,7 @@ fn sample_count(length: f64, spacing: f64) -> usize {
 
 /// Which wheel track of the road.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Track {
+pub(crate) enum Track {
     Left,
     Right,
 }
@@ -538,7 +539,7 @@ impl RoadProfile {
     /// documentation for the method). A flat spec (`class: None`) gives
     /// all-zero tracks of the same length. Fails only if `spec` does not
     /// validate.
-    pub fn generate(spec: &RoadSpec) -> Result<RoadProfile, RoadError> {
+    pub(crate) fn generate(spec: &RoadSpec) -> Result<RoadProfile, RoadError> {
         spec.validate()?;
         let spacing = spec.spacing_m;
         let len = sample_count(spec.length_m, spacing);
@@ -559,7 +560,8 @@ impl RoadProfile {
     /// A profile from given samples (heights in m at `x = i·spacing_m`), e.g.
     /// a measured road or a test bump. Both tracks must have the same,
     /// non-zero length and finite heights.
-    pub fn from_samples(
+    #[cfg(test)]
+    pub(crate) fn from_samples(
         spacing_m: f64,
         left: Vec<f64>,
         right: Vec<f64>,
@@ -598,7 +600,7 @@ impl RoadProfile {
     /// Height of `track` at distance `x` (m), in m, by linear interpolation
     /// between samples. `x < 0` (and NaN) gives 0.0; `x` at or beyond the last
     /// sample gives the last sample's height.
-    pub fn height(&self, track: Track, x: f64) -> f64 {
+    pub(crate) fn height(&self, track: Track, x: f64) -> f64 {
         let s = self.track(track);
         if s.is_empty() || x.is_nan() || x < 0.0 {
             return 0.0;
@@ -614,7 +616,7 @@ impl RoadProfile {
     }
 
     /// Heights of `track`, m.
-    pub fn track(&self, track: Track) -> &[f64] {
+    pub(crate) fn track(&self, track: Track) -> &[f64] {
         match track {
             Track::Left => &self.left,
             Track::Right => &self.right,
@@ -622,38 +624,42 @@ impl RoadProfile {
     }
 
     /// Distance between samples, m.
-    pub fn spacing_m(&self) -> f64 {
+    #[cfg(test)]
+    pub(crate) fn spacing_m(&self) -> f64 {
         self.spacing
     }
 
     /// Samples per track.
-    pub fn len_samples(&self) -> usize {
+    pub(crate) fn len_samples(&self) -> usize {
         self.left.len()
     }
 
     /// Distance covered from the first to the last sample, m (at least the
     /// spec's `length_m`).
-    pub fn length_m(&self) -> f64 {
+    #[cfg(test)]
+    pub(crate) fn length_m(&self) -> f64 {
         self.left.len().saturating_sub(1) as f64 * self.spacing
     }
 
     /// Left-track heights, m.
-    pub fn left(&self) -> &[f64] {
+    pub(crate) fn left(&self) -> &[f64] {
         &self.left
     }
 
     /// Right-track heights, m.
-    pub fn right(&self) -> &[f64] {
+    pub(crate) fn right(&self) -> &[f64] {
         &self.right
     }
 
     /// Left-track heights rounded to `f32`, m (the layout device kernels read).
-    pub fn left_f32(&self) -> Vec<f32> {
+    #[cfg(test)]
+    pub(crate) fn left_f32(&self) -> Vec<f32> {
         self.left.iter().map(|&v| v as f32).collect()
     }
 
     /// Right-track heights rounded to `f32`, m.
-    pub fn right_f32(&self) -> Vec<f32> {
+    #[cfg(test)]
+    pub(crate) fn right_f32(&self) -> Vec<f32> {
         self.right.iter().map(|&v| v as f32).collect()
     }
 }

@@ -54,7 +54,7 @@ impl MagicFormula {
     }
 
     /// Slope at the origin per unit load, `B·C·mu` (N per unit slip per N).
-    pub fn stiffness_per_load(&self) -> f64 {
+    pub(crate) fn stiffness_per_load(&self) -> f64 {
         self.b * self.c * self.mu
     }
 

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::validate::{check_positive, check_range, ConfigError};
 
 /// Standard gravity, m/s².
-pub const GRAVITY: f64 = 9.81;
+pub(crate) const GRAVITY: f64 = 9.81;
 
 /// Corner names in storage order.
 pub(crate) const CORNERS: [&str; 4] = ["fl", "fr", "rl", "rr"];
@@ -132,24 +132,24 @@ impl VehicleParams {
     }
 
     /// Wheelbase L = l_f + l_r, m.
-    pub fn wheelbase(&self) -> f64 {
+    pub(crate) fn wheelbase(&self) -> f64 {
         self.cg_to_front + self.cg_to_rear
     }
 
     /// Static vertical tire load per front wheel, F_z0,f = m_t g l_r / (2L),
     /// N: the weight of the total mass m_t that the planar equations
     /// accelerate, split by the CG position, so that Σ F_z0 = m_t g.
-    pub fn static_load_front(&self) -> f64 {
+    pub(crate) fn static_load_front(&self) -> f64 {
         self.total_mass * GRAVITY * self.cg_to_rear / (2.0 * self.wheelbase())
     }
 
     /// Static vertical tire load per rear wheel, F_z0,r = m_t g l_f / (2L), N.
-    pub fn static_load_rear(&self) -> f64 {
+    pub(crate) fn static_load_rear(&self) -> f64 {
         self.total_mass * GRAVITY * self.cg_to_front / (2.0 * self.wheelbase())
     }
 
     /// Static loads per corner (fl, fr, rl, rr), N.
-    pub fn static_loads(&self) -> [f64; 4] {
+    pub(crate) fn static_loads(&self) -> [f64; 4] {
         let f = self.static_load_front();
         let r = self.static_load_rear();
         [f, f, r, r]
@@ -159,7 +159,7 @@ impl VehicleParams {
     /// ΔF_geo,i = P_i a_x with P = m_t (h_1 − h_3)/(2L) · (−1, −1, +1, +1)
     /// (braking, a_x < 0, loads the front). Zero when
     /// [`VehicleParams::geometric_load_transfer`] is off.
-    pub fn load_transfer_x(&self) -> [f64; 4] {
+    pub(crate) fn load_transfer_x(&self) -> [f64; 4] {
         if !self.geometric_load_transfer {
             return [0.0; 4];
         }
@@ -173,7 +173,7 @@ impl VehicleParams {
     /// Q = m_t (h_1 − h_2) · (−s_f/w_f, +s_f/w_f, −s_r/w_r, +s_r/w_r) (a left
     /// turn, a_y > 0, loads the right side). With no roll stiffness at all
     /// the axles share by track. Zero when the switch is off.
-    pub fn load_transfer_y(&self) -> [f64; 4] {
+    pub(crate) fn load_transfer_y(&self) -> [f64; 4] {
         if !self.geometric_load_transfer {
             return [0.0; 4];
         }
@@ -208,7 +208,7 @@ impl VehicleParams {
     }
 
     /// Lateral position of each corner relative to the CG, m (y left).
-    pub fn corner_y(&self) -> [f64; 4] {
+    pub(crate) fn corner_y(&self) -> [f64; 4] {
         let f = 0.5 * self.track_front;
         let r = 0.5 * self.track_rear;
         [f, -f, r, -r]

@@ -4,7 +4,7 @@
 
 /// Hypervolume of `points` against `reference`; `None` for more than 3
 /// objectives.
-pub fn hypervolume(points: &[Vec<f64>], reference: &[f64]) -> Option<f64> {
+pub(crate) fn hypervolume(points: &[Vec<f64>], reference: &[f64]) -> Option<f64> {
     let m = reference.len();
     let pts: Vec<&Vec<f64>> = points
         .iter()

@@ -1,9 +1,9 @@
 //! Multi-objective optimisation: a general NSGA-II evaluated one whole
 //! population (one batch) per generation, its benchmark problems, exact
 //! hypervolume and checkpointed runs. It knows nothing of vehicles: the
-//! suspension problem is a study ([`crate::studies::optimize`]).
+//! suspension problem is a study (`crate::studies::optimize`).
 
-pub mod hypervolume;
+pub(crate) mod hypervolume;
 pub mod nsga2;
 pub mod problems;
 pub mod run;

@@ -514,7 +514,7 @@ fn is_duplicate(x: &[f64], others: &[&[f64]]) -> bool {
 }
 
 /// Feasible non-dominated members of a population.
-pub fn pareto_set(pop: &[Individual]) -> Vec<&Individual> {
+pub(crate) fn pareto_set(pop: &[Individual]) -> Vec<&Individual> {
     let feas: Vec<&Individual> = pop.iter().filter(|i| i.feasible()).collect();
     feas.iter()
         .filter(|a| !feas.iter().any(|b| dominates(&b.f, &a.f)))
@@ -560,7 +560,7 @@ pub struct Nsga2 {
 
 impl Nsga2 {
     /// Starts a run: samples and evaluates the initial population (generation 1).
-    pub fn start(
+    pub(crate) fn start(
         problem: &mut dyn Problem,
         settings: Settings,
         reference_point: Vec<f64>,
@@ -656,7 +656,7 @@ impl Nsga2 {
     }
 
     /// True once every generation has run.
-    pub fn finished(&self) -> bool {
+    pub(crate) fn finished(&self) -> bool {
         self.state.generation >= self.state.settings.generations
     }
 

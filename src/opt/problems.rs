@@ -69,7 +69,7 @@ impl Benchmark {
     }
 
     /// The hypervolume reference point used for comparisons.
-    pub fn reference_point(&self) -> Vec<f64> {
+    pub(crate) fn reference_point(&self) -> Vec<f64> {
         match self {
             Benchmark::Zdt1 | Benchmark::Zdt2 | Benchmark::Zdt3 | Benchmark::Tnk => vec![1.1, 1.1],
             Benchmark::Dtlz2 => vec![1.1, 1.1, 1.1],
@@ -79,7 +79,7 @@ impl Benchmark {
     }
 
     /// Evaluates one decision vector.
-    pub fn eval(&self, x: &[f64]) -> Evaluated {
+    pub(crate) fn eval(&self, x: &[f64]) -> Evaluated {
         use std::f64::consts::PI;
         let n = x.len();
         let (f, g) = match self {
@@ -180,7 +180,8 @@ impl Problem for Benchmark {
 }
 
 /// Points of the analytical Pareto front of ZDT1 (f2 = 1 − √f1), for IGD.
-pub fn zdt1_front(n: usize) -> Vec<Vec<f64>> {
+#[cfg(test)]
+pub(crate) fn zdt1_front(n: usize) -> Vec<Vec<f64>> {
     (0..n)
         .map(|i| {
             let f1 = i as f64 / (n - 1).max(1) as f64;
@@ -191,7 +192,8 @@ pub fn zdt1_front(n: usize) -> Vec<Vec<f64>> {
 
 /// Inverted generational distance: mean distance from each front point to
 /// the nearest point of `set`.
-pub fn igd(front: &[Vec<f64>], set: &[Vec<f64>]) -> f64 {
+#[cfg(test)]
+pub(crate) fn igd(front: &[Vec<f64>], set: &[Vec<f64>]) -> f64 {
     if set.is_empty() {
         return f64::INFINITY;
     }

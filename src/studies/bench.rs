@@ -19,7 +19,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-pub use crate::engine::open::{available_cpus, software_adapter_threads};
+pub(crate) use crate::engine::open::available_cpus;
 
 use crate::config::Config;
 use crate::dsp::median;

@@ -63,7 +63,7 @@ impl ConfirmedPoint {
     }
 
     /// Whether the reference finds the point feasible.
-    pub fn confirmed(&self) -> bool {
+    pub(crate) fn confirmed(&self) -> bool {
         self.cv() <= 0.0
     }
 
@@ -80,7 +80,7 @@ impl ConfirmedPoint {
     }
 
     /// The constraints decided within the cross-check's tolerance.
-    pub fn within_tolerance(&self) -> Vec<&'static str> {
+    pub(crate) fn within_tolerance(&self) -> Vec<&'static str> {
         CONSTRAINTS
             .iter()
             .zip(&self.g)
@@ -148,7 +148,7 @@ impl Confirmation {
 /// vectors) on `reference` (the cpu backend): the passive reference once
 /// per set of conditions, then every point of every front in shared
 /// batches.
-pub fn confirm_fronts(
+pub(crate) fn confirm_fronts(
     models: &[&SuspensionModel],
     xs: &[Vec<Vec<f64>>],
     reference: &mut dyn BatchEvaluator,

@@ -2,10 +2,10 @@
 //! Each returns its results as data (with their JSON and table forms);
 //! [`crate::report`] writes them to files.
 //!
-//! * [`simulate`]: one lane end to end, with an optional time series;
+//! * `simulate`: one lane end to end, with an optional time series;
 //! * [`crosscheck`]: the GPU (f32) against the CPU reference (f64);
-//! * [`bench`](mod@bench): lane throughput of the backends side by side;
-//! * [`optimize`]: the suspension problem for NSGA-II ([`crate::opt`]);
+//! * `bench`: lane throughput of the backends side by side;
+//! * `optimize`: the suspension problem for NSGA-II ([`crate::opt`]);
 //! * [`networks`]: the topology search, every network an island, one batch
 //!   per generation;
 //! * [`scan`]: grids and lists of parameter sets, sharded and resumable;
@@ -14,19 +14,19 @@
 //!   that simulate, scan and optimize share;
 //! * [`liu2023`]: the reproduction of Liu et al. (2023), Tables 2 and 4,
 //!   fishhook and spectra, beside the paper's values;
-//! * [`quarter_car`]: the linear quarter-car by frequency response, an
+//! * `quarter_car`: the linear quarter-car by frequency response, an
 //!   independent check of the full model.
 
-pub mod bench;
-pub mod confirm;
+pub(crate) mod bench;
+pub(crate) mod confirm;
 pub mod crosscheck;
-pub mod design;
+pub(crate) mod design;
 pub mod ensemble;
 pub mod liu2023;
 pub mod montecarlo;
 pub mod networks;
-pub mod optimize;
-pub mod quarter_car;
+pub(crate) mod optimize;
+pub(crate) mod quarter_car;
 pub mod scan;
 pub(crate) mod shards;
-pub mod simulate;
+pub(crate) mod simulate;

@@ -29,7 +29,7 @@ pub enum Distribution {
 
 impl Distribution {
     /// Parses `normal:MEAN:SD`, `uniform:LOW:HIGH` or `lognormal:MU:SIGMA`.
-    pub fn parse(text: &str, field: &str) -> Result<Distribution, ConfigError> {
+    pub(crate) fn parse(text: &str, field: &str) -> Result<Distribution, ConfigError> {
         let bad = |message: String| ConfigError::Invalid {
             field: field.to_string(),
             message,
@@ -96,7 +96,7 @@ pub struct Perturbation {
 impl Perturbation {
     /// Parses `KEY=DIST` (the `--perturb` flag) and checks that KEY is a
     /// numeric key of the configuration.
-    pub fn parse(text: &str) -> Result<Perturbation, ConfigError> {
+    pub(crate) fn parse(text: &str) -> Result<Perturbation, ConfigError> {
         let (key, dist) = text.split_once('=').ok_or_else(|| ConfigError::Invalid {
             field: "--perturb".into(),
             message: format!("'{text}' is not KEY=DIST (e.g. vehicle.sprung_mass=normal:1410:70)"),
@@ -139,7 +139,7 @@ pub struct MonteCarlo {
 /// One realisation: its road seed, its configuration and the values drawn
 /// for the perturbed keys (in `perturb` order).
 #[derive(Clone, Debug)]
-pub struct Realisation {
+pub(crate) struct Realisation {
     pub road_seed: u64,
     pub config: Config,
     pub drawn: Vec<f64>,

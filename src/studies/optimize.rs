@@ -41,7 +41,7 @@ pub(crate) const OBJECTIVES: [&str; 3] = ["body_acc_rms", "roll_acc_rms", "pitch
 
 /// The constrained metrics against the passive reference, in constraint
 /// order, with whether the constraint is strict (`<`) or not (`≤`).
-pub const CONSTRAINTS: [(&str, bool); 5] = [
+pub(crate) const CONSTRAINTS: [(&str, bool); 5] = [
     ("body_acc_rms", true),
     ("roll_acc_rms", true),
     ("pitch_acc_rms", true),
@@ -108,7 +108,7 @@ pub struct SuspensionModel {
 }
 
 /// The suspension problem of one network on a backend.
-pub struct SuspensionProblem<'a> {
+pub(crate) struct SuspensionProblem<'a> {
     model: SuspensionModel,
     backend: &'a mut dyn BatchEvaluator,
 }
@@ -126,7 +126,7 @@ impl std::ops::Deref for SuspensionProblem<'_> {
 pub(crate) const SPREAD_METRICS: [&str; 5] = EXTRA_METRICS;
 
 /// The passive reference on one road: one lane.
-pub fn passive_metrics(
+pub(crate) fn passive_metrics(
     config: &Config,
     road_seed: u64,
     backend: &mut dyn BatchEvaluator,
@@ -186,7 +186,7 @@ pub(crate) fn passive_reference(
 
 impl<'a> SuspensionProblem<'a> {
     /// Builds the problem and simulates the passive reference.
-    pub fn new(
+    pub(crate) fn new(
         config: Config,
         topology: Arc<Topology>,
         road_seed: u64,
@@ -208,7 +208,7 @@ impl<'a> SuspensionProblem<'a> {
     /// them, objectives and constraints apply to the means, and each
     /// point's spread (sd) is reported. A point that diverges on any
     /// realisation is infeasible.
-    pub fn with_monte_carlo(mut self, mc: MonteCarlo) -> Result<Self, OptError> {
+    pub(crate) fn with_monte_carlo(mut self, mc: MonteCarlo) -> Result<Self, OptError> {
         if !mc.is_statistical() {
             return Ok(self);
         }
@@ -221,7 +221,7 @@ impl<'a> SuspensionProblem<'a> {
 impl SuspensionModel {
     /// The problem of `topology` against a passive reference simulated
     /// before ([`passive_metrics`]).
-    pub fn new(
+    pub(crate) fn new(
         config: Config,
         topology: Arc<Topology>,
         road_seed: u64,
@@ -351,7 +351,7 @@ impl SuspensionModel {
     }
 
     /// The hypervolume reference point: the passive objectives.
-    pub fn reference_point(&self) -> Vec<f64> {
+    pub(crate) fn reference_point(&self) -> Vec<f64> {
         OBJECTIVES
             .iter()
             .map(|n| metric(&self.passive, n))

@@ -69,7 +69,8 @@ pub(crate) fn quarter_car_rms(
 /// The front corner of `cfg`'s vehicle as a quarter-car (sprung mass
 /// m_s l_r/(2L)) with `topology` at `params`, on `cfg`'s road at its
 /// manoeuvre's initial speed.
-pub fn front_corner(
+#[cfg(test)]
+pub(crate) fn front_corner(
     cfg: &Config,
     topology: &Topology,
     params: &SuspensionParams,

@@ -27,6 +27,7 @@ pub(super) struct Pool {
 
 impl Pool {
     /// Drops every buffer and texture.
+    #[cfg(test)]
     pub(crate) fn clear(&mut self) {
         self.buffers.clear();
         self.road_textures.clear();

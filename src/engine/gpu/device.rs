@@ -32,7 +32,8 @@ impl AdapterSummary {
 
     /// A summary for an evaluator that has no graphics adapter (a CPU
     /// backend, or a test's own evaluator), named `name`.
-    pub fn without_adapter(name: &str) -> AdapterSummary {
+    #[cfg(test)]
+    pub(crate) fn without_adapter(name: &str) -> AdapterSummary {
         AdapterSummary {
             name: name.to_string(),
             driver: "none".to_string(),
@@ -71,7 +72,7 @@ pub(super) struct Device {
 }
 
 impl Device {
-    pub fn open() -> Result<Device, GpuError> {
+    pub(crate) fn open() -> Result<Device, GpuError> {
         // Without WGPU_BACKEND: the primary backends (Vulkan, Metal, DX12);
         // the GL backend has no use for compute here and its probing is noisy.
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::PRIMARY);
@@ -153,6 +154,7 @@ impl Device {
     }
 
     /// Destroys the device: every later call is [`GpuError::DeviceLost`].
+    #[cfg(test)]
     pub(crate) fn destroy(&self) {
         self.device.destroy();
         if let Ok(mut l) = self.lost.lock() {

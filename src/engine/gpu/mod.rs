@@ -17,7 +17,7 @@
 //!   Blocks of different orders run side by side in one submission.
 //!
 //! Every wait has a timeout; a lost device, a validation error or a timeout
-//! is a typed [`GpuError`], never a hang or a panic. Roads are generated on
+//! is a typed `GpuError`, never a hang or a panic. Roads are generated on
 //! the host by the same generator as the CPU path, once per seed, and shared
 //! by every lane of that seed; distinct lane models are realised once and
 //! cached ([`BatchCache`]). Only metrics come back, plus the state history
@@ -59,8 +59,8 @@ use layout::{
 use pack::{decode_record, model_order, pack_lane, pack_model, pack_road};
 use plan::{plan_blocks, plan_waves, Block, Caps, LaneNeeds};
 
-pub use device::AdapterSummary;
-pub use error::GpuError;
+pub(crate) use device::AdapterSummary;
+pub(crate) use error::GpuError;
 
 /// Progress of a batch: steps done of steps total (summed over lane chunks).
 #[derive(Clone, Copy, Debug)]
@@ -187,7 +187,8 @@ impl GpuBackend {
 
     /// Destroys the device (releases the GPU); every later call returns
     /// [`GpuError::DeviceLost`].
-    pub fn destroy(&mut self) {
+    #[cfg(test)]
+    pub(crate) fn destroy(&mut self) {
         self.pool.clear();
         self.pipelines.clear();
         self.dev.destroy();
@@ -248,7 +249,7 @@ impl GpuBackend {
 
     /// Evaluates a batch; `traced` lanes (indices) also return their state
     /// every `trace_every` steps.
-    pub fn evaluate_traced(
+    pub(crate) fn evaluate_traced(
         &mut self,
         cfg: &Config,
         lanes: &[Lane],
@@ -609,7 +610,7 @@ impl GpuBackend {
     /// signals are evaluated from them on the host. Every row's
     /// accelerations are kept; the rows themselves every `every` steps
     /// (a multiple of `traced`) and the last.
-    pub fn trace_to_timeseries(
+    pub(crate) fn trace_to_timeseries(
         cfg: &Config,
         lane: &Lane,
         rows: &[(f64, State)],

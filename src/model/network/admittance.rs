@@ -27,13 +27,14 @@ impl Admittance {
     }
 
     /// Whether this is identically zero (all numerator coefficients 0).
-    pub fn is_zero(&self) -> bool {
+    #[cfg(test)]
+    pub(crate) fn is_zero(&self) -> bool {
         self.numerator.iter().all(|&x| x == 0.0)
     }
 
     /// `Y(s)` in N·s/m at a complex frequency `s` (rad/s). Not finite at a
     /// pole.
-    pub fn eval(&self, s: Complex<f64>) -> Complex<f64> {
+    pub(crate) fn eval(&self, s: Complex<f64>) -> Complex<f64> {
         horner(&self.numerator, s) / horner(&self.denominator, s)
     }
 

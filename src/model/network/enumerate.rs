@@ -61,7 +61,7 @@ use super::{Element, ElementValues, Network, NetworkError, Symbol};
 
 /// Everything that can go wrong while parsing a budget or enumerating.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum EnumerateError {
+pub(crate) enum EnumerateError {
     /// The budget allows more networks than the bound.
     #[error(
         "element budget {budget} gives {count} networks, more than the bound of {bound}; lower a count"
@@ -185,7 +185,7 @@ impl Budget {
     /// Parses "b=1,k=2,c=2" (any order, each at most once, missing = 0, each 0..=9, at least one > 0); errors name the field and the allowed range. Keys b, k, c only.
     ///
     /// Whitespace around entries, names and counts is ignored.
-    pub fn parse(text: &str) -> Result<Budget, EnumerateError> {
+    pub(crate) fn parse(text: &str) -> Result<Budget, EnumerateError> {
         if text.trim().is_empty() {
             return Err(EnumerateError::EmptyBudget {
                 text: text.to_string(),
@@ -249,7 +249,7 @@ impl Budget {
     }
 
     /// "b=1,k=2,c=2"
-    pub fn to_text(&self) -> String {
+    pub(crate) fn to_text(self) -> String {
         format!("b={},k={},c={}", self.inerters, self.springs, self.dampers)
     }
 
@@ -279,7 +279,7 @@ impl Budget {
 /// The default bound on a listing.
 pub const MAX_NETWORKS: usize = 10_000;
 
-/// The largest bound [`enumerate`] takes: a listing of this many networks
+/// The largest bound `enumerate` takes: a listing of this many networks
 /// holds under 1 GiB (about 1.9 kB a network while it is enumerated and
 /// realised: 511 MB for the 265 150 of b=3,k=4,c=3). A larger bound is
 /// taken as this one, so no listing beyond it is ever materialised.
@@ -399,7 +399,7 @@ fn add_item(space: &Space, table: &mut [u128], u: Vector, n: u128) {
 ///
 /// Saturates at `u128::MAX`. Meant for counts in 0..=9 (larger budgets are
 /// counted too, in time growing with the square of the number of vectors).
-pub fn count_networks(budget: Budget, support: bool) -> u128 {
+pub(crate) fn count_networks(budget: Budget, support: bool) -> u128 {
     let space = Space::new(budget);
     let spring = [1, 0, 0];
     // Sets of distinct non-parallel (equivalently non-series) networks, by
@@ -605,7 +605,7 @@ fn generic_values() -> ElementValues {
 /// [`EnumerateError::TooMany`] above `bound`, and the internal errors
 /// [`EnumerateError::CountMismatch`], [`EnumerateError::IdCollision`] and
 /// [`EnumerateError::Realise`].
-pub fn enumerate(
+pub(crate) fn enumerate(
     budget: Budget,
     support: bool,
     bound: usize,

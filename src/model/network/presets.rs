@@ -19,10 +19,11 @@ pub struct Topology {
 }
 
 /// Names of the built-in layouts, in display order.
-pub const PRESET_NAMES: [&str; 9] = ["passive", "L1", "L2", "L3", "L4", "L5", "L6", "L7", "L8"];
+pub(crate) const PRESET_NAMES: [&str; 9] =
+    ["passive", "L1", "L2", "L3", "L4", "L5", "L6", "L7", "L8"];
 
 /// Expressions of the built-in layouts, in the order of [`PRESET_NAMES`].
-pub const PRESET_EXPRESSIONS: [&str; 9] = [
+pub(crate) const PRESET_EXPRESSIONS: [&str; 9] = [
     "K | c",
     "K | k - b - c",
     "K | b | c",
@@ -35,7 +36,7 @@ pub const PRESET_EXPRESSIONS: [&str; 9] = [
 ];
 
 /// A built-in layout by name, case-insensitively (`"passive"`, `"L4"`,
-/// `"l4"`). The returned name is spelled as in [`PRESET_NAMES`].
+/// `"l4"`). The returned name is spelled as in `PRESET_NAMES`.
 pub fn preset(name: &str) -> Option<Topology> {
     let wanted = name.trim();
     PRESET_NAMES
@@ -51,7 +52,7 @@ pub fn preset(name: &str) -> Option<Topology> {
         })
 }
 
-/// All built-in layouts, in the order of [`PRESET_NAMES`].
+/// All built-in layouts, in the order of `PRESET_NAMES`.
 pub fn presets() -> Vec<Topology> {
     PRESET_NAMES.iter().filter_map(|n| preset(n)).collect()
 }

@@ -1,7 +1,9 @@
 //! The time-domain realisation F = e·Δa + d·Δv + k0·Δx + cᵀx of an admittance.
 
 use super::*;
-use nalgebra::{Complex, DMatrix, DVector};
+#[cfg(test)]
+use nalgebra::Complex;
+use nalgebra::{DMatrix, DVector};
 
 // ---------------------------------------------------------------------------
 // Realisation
@@ -38,14 +40,15 @@ pub struct Realisation {
 
 impl Realisation {
     /// Number of internal states.
-    pub fn order(&self) -> usize {
+    pub(crate) fn order(&self) -> usize {
         self.a.nrows()
     }
 
     /// `e·s + d + k0/s + cᵀ (sI − A)⁻¹ b` in N·s/m at complex frequency `s`
     /// (rad/s). Not finite at a pole (NaN if the fields have inconsistent
     /// sizes).
-    pub fn frequency_response(&self, s: Complex<f64>) -> Complex<f64> {
+    #[cfg(test)]
+    pub(crate) fn frequency_response(&self, s: Complex<f64>) -> Complex<f64> {
         let mut y = Complex::new(self.damping, 0.0) + s * self.inertance;
         if self.stiffness != 0.0 {
             y += Complex::new(self.stiffness, 0.0) / s;

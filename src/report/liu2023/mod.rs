@@ -11,7 +11,7 @@
 //!
 //! Written as one set: all of them or, on a failure, none.
 
-pub mod markdown;
+pub(crate) mod markdown;
 
 use std::path::Path;
 

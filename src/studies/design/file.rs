@@ -117,7 +117,7 @@ fn invalid(field: &str, message: impl Into<String>) -> ConfigError {
 
 impl Design {
     /// The network, parsed.
-    pub fn network(&self) -> Result<Network, ConfigError> {
+    pub(crate) fn network(&self) -> Result<Network, ConfigError> {
         parse(&self.expression).map_err(|e| invalid("expression", e.to_string()))
     }
 

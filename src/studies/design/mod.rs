@@ -24,8 +24,8 @@
 
 mod file;
 mod rerun;
-pub use file::*;
-pub use rerun::*;
+pub(crate) use file::*;
+pub(crate) use rerun::*;
 
 use serde::{Deserialize, Serialize};
 

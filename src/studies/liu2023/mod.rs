@@ -13,7 +13,7 @@
 //! [`run`] returns the data; `crate::report::liu2023` makes tables, files
 //! and the plot of it.
 
-pub mod paper;
+pub(crate) mod paper;
 pub(crate) mod tables;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -33,11 +33,11 @@ use crate::studies::montecarlo::Summary;
 use crate::studies::quarter_car::{body_mode_hz, corner, strut_at, QuarterCarRms, StrutAt};
 use crate::validate::ConfigError;
 
-pub use paper::Optimum;
-pub use tables::{FishhookRow, QuarterCarRow, SpectrumRow, Table4Row, Verdict, FISHHOOK_METRICS};
+pub(crate) use paper::Optimum;
+pub(crate) use tables::{Verdict, FISHHOOK_METRICS};
 
 /// `configs/liu2023.toml`: the paper's conditions as far as it states them.
-pub const LIU2023_TOML: &str = crate::config::BUILTIN_CONFIGS[0].toml;
+pub(crate) const LIU2023_TOML: &str = crate::config::BUILTIN_CONFIGS[0].toml;
 
 /// The band of the paper's PSD claim, Hz (bins with lo ≤ f ≤ hi).
 pub(crate) const PSD_BAND_HZ: (f64, f64) = (0.4, 4.0);
@@ -67,7 +67,7 @@ impl Setup {
     pub(crate) const ALL: [Setup; 2] = [Setup::Defaults, Setup::Liu2023];
 
     /// A short name for files and JSON.
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             Setup::Defaults => "defaults",
             Setup::Liu2023 => "liu2023",
@@ -107,7 +107,7 @@ pub struct Candidate {
 
 impl Candidate {
     /// L4, L5, L6 and L8 with the paper's Table 3 values.
-    pub fn table3() -> Result<Vec<Candidate>, EngineError> {
+    pub(crate) fn table3() -> Result<Vec<Candidate>, EngineError> {
         paper::OPTIMA
             .iter()
             .map(|o| {
@@ -159,7 +159,7 @@ impl Candidate {
     }
 
     /// The network's name.
-    pub fn name(&self) -> &str {
+    pub(crate) fn name(&self) -> &str {
         &self.topology.name
     }
 
@@ -228,7 +228,7 @@ pub(crate) type PerRoad = Vec<[f64; METRIC_COUNT]>;
 
 /// One metric of one suspension against passive on the same roads.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Paired {
+pub(crate) struct Paired {
     pub passive: Summary,
     pub network: Summary,
     /// The per-road differences network − passive (roads where both are
@@ -238,7 +238,7 @@ pub struct Paired {
 
 impl Paired {
     /// From per-road values of passive and of the network (same order).
-    pub fn of(passive: &[f64], network: &[f64]) -> Paired {
+    pub(crate) fn of(passive: &[f64], network: &[f64]) -> Paired {
         let d = passive
             .iter()
             .zip(network)
@@ -252,20 +252,20 @@ impl Paired {
     }
 
     /// The change of the mean in % of passive's mean (negative = lower).
-    pub fn change_pct(&self) -> f64 {
+    pub(crate) fn change_pct(&self) -> f64 {
         100.0 * self.difference.mean / self.passive.mean
     }
 
     /// The 95 % confidence interval of the paired difference's mean, in %
     /// of passive's mean.
-    pub fn change_ci_pct(&self) -> (f64, f64) {
+    pub(crate) fn change_ci_pct(&self) -> (f64, f64) {
         let s = 100.0 / self.passive.mean;
         (self.difference.ci95_low * s, self.difference.ci95_high * s)
     }
 
     /// −1 when the network is lower with 95 % confidence, +1 when higher,
     /// 0 when the interval holds zero (or is undefined).
-    pub fn direction(&self) -> i8 {
+    pub(crate) fn direction(&self) -> i8 {
         let d = &self.difference;
         if d.ci95_high < 0.0 {
             -1
@@ -333,7 +333,7 @@ pub struct Liu2023Results {
 
 impl Liu2023Results {
     /// The runs of one set-up.
-    pub fn runs(&self, setup: Setup) -> Option<&SetupRuns> {
+    pub(crate) fn runs(&self, setup: Setup) -> Option<&SetupRuns> {
         self.setups.iter().find(|r| r.setup == setup)
     }
 }

@@ -7,7 +7,7 @@
 
 /// The five RMS metrics of the paper's Tables 2 and 4, in isdlab's metric
 /// order (`body_acc_rms` … `dtl_rms`), with the paper's units.
-pub const METRICS: [(&str, &str, &str); 5] = [
+pub(crate) const METRICS: [(&str, &str, &str); 5] = [
     ("body_acc_rms", "BA", "m/s²"),
     ("roll_acc_rms", "RA", "rad/s²"),
     ("pitch_acc_rms", "PA", "rad/s²"),
@@ -40,7 +40,7 @@ pub struct Optimum {
 }
 
 /// Tables 3 and 4 for L4, L5, L6 and L8.
-pub const OPTIMA: [Optimum; 4] = [
+pub(crate) const OPTIMA: [Optimum; 4] = [
     Optimum {
         network: "L4",
         values: &[

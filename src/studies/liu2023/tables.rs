@@ -9,7 +9,7 @@ use super::{Liu2023Results, Paired, PerRoad, Setup, SetupRuns, PSD_SIGNALS};
 
 /// How isdlab's paired change stands to the paper's claim.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Verdict {
+pub(crate) enum Verdict {
     /// The same direction, with 95 % confidence.
     Reproduces,
     /// The opposite direction, with 95 % confidence.
@@ -21,7 +21,7 @@ pub enum Verdict {
 impl Verdict {
     /// From the claimed direction (−1 lower, +1 higher) and isdlab's
     /// ([`Paired::direction`]).
-    pub fn of(claimed: i8, found: i8) -> Verdict {
+    pub(crate) fn of(claimed: i8, found: i8) -> Verdict {
         if found == 0 || claimed == 0 {
             Verdict::Unresolved
         } else if found == claimed {
@@ -72,7 +72,7 @@ fn sign(change_pct: f64) -> i8 {
 
 /// One row of Table 4 on one set-up.
 #[derive(Clone, Debug)]
-pub struct Table4Row {
+pub(crate) struct Table4Row {
     pub setup: Setup,
     pub network: String,
     /// Index into [`paper::METRICS`].
@@ -86,7 +86,7 @@ pub struct Table4Row {
 
 /// One row of the quarter-car comparison: a metric the quarter-car has.
 #[derive(Clone, Debug)]
-pub struct QuarterCarRow {
+pub(crate) struct QuarterCarRow {
     pub setup: Setup,
     pub network: String,
     /// Index into [`paper::METRICS`] (BA, SWS or DTL).
@@ -103,7 +103,7 @@ pub struct QuarterCarRow {
 
 impl QuarterCarRow {
     /// The quarter-car's change in % at the front (`front`) or rear corner.
-    pub fn change_pct(&self, front: bool) -> f64 {
+    pub(crate) fn change_pct(&self, front: bool) -> f64 {
         let (p, n) = if front { self.front } else { self.rear };
         100.0 * (n - p) / p
     }
@@ -111,7 +111,7 @@ impl QuarterCarRow {
     /// Whether the quarter-car and the 14-DOF straight run change the
     /// metric the same way: at the corner the metric belongs to (both
     /// corners for BA), with the 14-DOF change resolved at 95 %.
-    pub fn models_agree(&self) -> bool {
+    pub(crate) fn models_agree(&self) -> bool {
         let found = self.straight.direction();
         let qc = |front: bool| sign(self.change_pct(front));
         found != 0 && qc(true) == found && (self.metric != 0 || qc(false) == found)
@@ -120,7 +120,7 @@ impl QuarterCarRow {
 
 /// One row of the fishhook-brake table.
 #[derive(Clone, Debug)]
-pub struct FishhookRow {
+pub(crate) struct FishhookRow {
     pub setup: Setup,
     pub network: String,
     /// The metric's name in `METRIC_NAMES`, a short label and its unit.
@@ -131,7 +131,7 @@ pub struct FishhookRow {
 }
 
 /// The three quantities the paper reports for its fishhook.
-pub const FISHHOOK_METRICS: [(&str, &str, &str); 3] = [
+pub(crate) const FISHHOOK_METRICS: [(&str, &str, &str); 3] = [
     ("roll_acc_peak", "peak roll acc.", "rad/s²"),
     ("ltr_peak", "peak LTR", "-"),
     ("pitch_acc_rms", "PA", "rad/s²"),
@@ -139,7 +139,7 @@ pub const FISHHOOK_METRICS: [(&str, &str, &str); 3] = [
 
 /// One row of the spectra table.
 #[derive(Clone, Debug)]
-pub struct SpectrumRow {
+pub(crate) struct SpectrumRow {
     pub setup: Setup,
     pub network: String,
     /// Index into `PSD_SIGNALS`.
@@ -187,7 +187,7 @@ impl Liu2023Results {
 
     /// The quarter-car of each corner beside the 14-DOF model's straight
     /// run and step-steer-brake: BA, SWS and DTL.
-    pub fn quarter_car(&self) -> Vec<QuarterCarRow> {
+    pub(crate) fn quarter_car(&self) -> Vec<QuarterCarRow> {
         let mut rows = Vec::new();
         for (runs, i, network, optimum) in self.candidates() {
             for m in [0, 3, 4] {

@@ -10,12 +10,12 @@ use crate::studies::scan::Shard;
 use crate::studies::shards::{check_shard_set, ShardOf};
 
 /// Whether `dir` holds a network search (its `search.json`).
-pub fn is_search(dir: &Path) -> bool {
+pub(crate) fn is_search(dir: &Path) -> bool {
     dir.join("search.json").exists()
 }
 
 /// The shards of one network search, read and checked.
-pub struct SearchShards {
+pub(crate) struct SearchShards {
     dirs: Vec<PathBuf>,
     records: Vec<SearchRecord>,
     /// Every island's final state, in network order.

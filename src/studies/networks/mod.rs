@@ -36,7 +36,7 @@ use crate::studies::optimize::{evaluate_together, SuspensionModel, SuspensionPro
 use crate::studies::scan::Shard;
 
 mod merge;
-pub use merge::{is_search, SearchShards};
+pub(crate) use merge::{is_search, SearchShards};
 
 /// One network of a search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -35,7 +35,12 @@ pub struct Axis {
 
 impl Axis {
     /// Parses `START:END:COUNT` (COUNT ≥ 1; one value is START).
-    pub fn parse(label: &str, params: &[&str], text: &str, flag: &str) -> Result<Axis, ScanError> {
+    pub(crate) fn parse(
+        label: &str,
+        params: &[&str],
+        text: &str,
+        flag: &str,
+    ) -> Result<Axis, ScanError> {
         let parts: Vec<&str> = text.split(':').map(str::trim).collect();
         if parts.len() != 3 {
             return Err(bad(
@@ -90,7 +95,7 @@ impl Axis {
     }
 
     /// Value `i` (0 ≤ i < count).
-    pub fn value(&self, i: usize) -> f64 {
+    pub(crate) fn value(&self, i: usize) -> f64 {
         if self.count == 1 {
             self.start
         } else {
