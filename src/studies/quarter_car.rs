@@ -70,7 +70,8 @@ pub(crate) fn quarter_car_rms(
 /// The front corner of `cfg`'s vehicle as a quarter-car (sprung mass
 /// m_s l_r/(2L)) with `topology` at `params`, on `cfg`'s road at its
 /// manoeuvre's initial speed.
-pub fn front_corner(
+#[cfg(test)]
+pub(crate) fn front_corner(
     cfg: &Config,
     topology: &Topology,
     params: &SuspensionParams,
@@ -150,7 +151,7 @@ mod tests {
     use super::*;
 
     // The full model's straight run checks the numbers themselves
-    // (tests/physics.rs); here, the scaling laws.
+    // (src/tests/physics.rs); here, the scaling laws.
     #[test]
     fn a_passive_strut_is_its_spring_and_its_damper_at_every_frequency() {
         let cfg = Config::default();
