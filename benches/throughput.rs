@@ -25,8 +25,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use isdlab::config::Config;
-use isdlab::engine::batch::{step_count, BatchCache};
-use isdlab::engine::cpu::{make_road, simulate_lane, step, RunOptions};
+use isdlab::engine::batch::{make_road, step_count, BatchCache};
+use isdlab::engine::cpu::{simulate_lane, step, RunOptions};
 use isdlab::engine::dynamics::{derivatives, initial_state, stage_derivatives, ModelContext};
 use isdlab::engine::gpu::GpuBackend;
 use isdlab::engine::lane::LaneModel;

@@ -5,7 +5,8 @@
 //! with both brake torques changed by ±1e-7 relative. Prints, per
 //! configuration and metric, the worst relative response of the four probes
 //! (the sensitivity the crosscheck allows for) and the lane it came from, as
-//! a Markdown table, and counts the lanes beyond `continuity_bound`.
+//! a Markdown table, and counts the lanes beyond each metric's continuity
+//! bound (`MetricSpec::continuity`, from the metric schema).
 //!
 //! ```sh
 //! cargo run --release --example continuity            # 512 lanes, defaults and configs/liu2023.toml
@@ -13,11 +14,9 @@
 //! ```
 
 use isdlab::config::Config;
-use isdlab::engine::metrics::{METRIC_COUNT, METRIC_NAMES};
+use isdlab::engine::metrics::{METRICS, METRIC_COUNT, METRIC_NAMES};
 use isdlab::engine::{BatchEvaluator, CpuBackend};
-use isdlab::studies::crosscheck::{
-    continuity_bound, crosscheck_batches, sensitivities, PERTURBATION,
-};
+use isdlab::studies::crosscheck::{crosscheck_batches, sensitivities, PERTURBATION};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -49,9 +48,7 @@ fn main() {
             diverged[c] += results.iter().filter(|r| r.diverged).count();
             let sens = sensitivities(&mut cpu, &cfg, &batch, &results).expect("probes");
             for (i, s) in sens.iter().enumerate() {
-                if (0..METRIC_COUNT)
-                    .any(|k| continuity_bound(METRIC_NAMES[k].0).is_some_and(|b| s[k] > b))
-                {
+                if (0..METRIC_COUNT).any(|k| METRICS[k].continuity.is_some_and(|b| s[k] > b)) {
                     over[c] += 1;
                 }
                 for k in 0..METRIC_COUNT {

@@ -10,21 +10,23 @@
 
 use std::process::ExitCode;
 
-use isdlab::studies::liu2023::{run, Candidate, Liu2023Spec};
+use isdlab::app::reproduce::{run, ReproduceRequest};
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let spec = Liu2023Spec::paper().and_then(|mut spec| {
-        if let [topology, values] = args.as_slice() {
-            spec.candidates = vec![Candidate::parse(
-                &format!("{topology}:{values}"),
-                "arguments",
-            )?];
-        }
-        Ok(spec)
-    });
-    match spec.and_then(|spec| run(&spec, None)) {
-        Ok(results) => {
+    let networks = match args.as_slice() {
+        [topology, values] => vec![format!("{topology}:{values}")],
+        _ => Vec::new(),
+    };
+    // The paper's comparison: 20 road seeds from 1.
+    let request = ReproduceRequest {
+        seeds: 20,
+        first_seed: 1,
+        networks,
+        progress: None,
+    };
+    match run(request) {
+        Ok((_, results)) => {
             print!("{}", isdlab::report::liu2023::markdown(&results));
             ExitCode::SUCCESS
         }

@@ -18,9 +18,8 @@
 //!   [`config::parse_assignments`] (`kf=20000,cf=1500`);
 //! * networks: [`model::network::resolve`] (a preset or an expression such
 //!   as `K | b - (k | c)`) giving a [`model::network::Topology`]; their
-//!   values, [`config::SuspensionParams`], one map keyed by
-//!   [`model::suspension::ElementKey`] (axle, element kind, index), read
-//!   and written by parameter name (`kf`, `b2r`) or key;
+//!   values, [`config::SuspensionParams`], one map keyed by axle, element
+//!   kind and index, read and written by parameter name (`kf`, `b2r`);
 //! * a batch: [`Lane`]s evaluated by a [`BatchEvaluator`], the f64
 //!   reference [`CpuBackend`] or the GPU through
 //!   [`engine::open::open_backend`] ([`engine::open::BackendKind`]), each

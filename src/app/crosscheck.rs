@@ -28,8 +28,8 @@ pub struct CrosscheckRequest {
     /// Random lanes, 2 to [`MAX_CROSSCHECK_LANES`], half per manoeuvre.
     pub lanes: usize,
     pub seed: u64,
-    /// Members of the roundoff ensemble, [`ENSEMBLE`] to
-    /// [`ENSEMBLE_MAX`].
+    /// Members of the roundoff ensemble, 8 to 256 (`ENSEMBLE` to
+    /// `ENSEMBLE_MAX` of `studies::crosscheck`).
     pub ensemble: usize,
     /// Also run the input probes (a diagnostic).
     pub probes: bool,

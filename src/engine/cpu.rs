@@ -147,7 +147,7 @@ pub struct RunOptions {
     pub roundoff: Option<u64>,
 }
 
-pub use crate::engine::batch::make_road;
+pub(crate) use crate::engine::batch::make_road;
 pub(crate) use crate::engine::batch::{is_diverged, step_count};
 
 /// Simulates one lane on a given road.

@@ -26,7 +26,7 @@ pub struct Lane {
 /// `F = e·Δa + d·Δv + k0·Δx + cᵀx`, `x' = A x + b Δv`
 /// (Δ = wheel minus body corner), with the ETDRK4 coefficients of step `dt`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CornerNetwork {
+pub(crate) struct CornerNetwork {
     /// Number of internal states.
     pub order: usize,
     /// Inertance across the strut, kg (goes into the mass matrix).
@@ -50,7 +50,7 @@ pub struct CornerNetwork {
 
 impl CornerNetwork {
     /// Realises `topology` with `values` and discretises it for step `dt`.
-    pub(crate) fn build(
+    pub fn build(
         topology: &Topology,
         values: &ElementValues,
         dt: f64,
@@ -167,7 +167,7 @@ pub(crate) fn axle_values(p: &SuspensionParams, front: bool) -> ElementValues {
 /// positive-definite `M = diag(m_s, I_y, I_x) + Σ μ_i J_i J_iᵀ`,
 /// `J_i = (1, −x_i, y_i)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BodyCoupling {
+pub(crate) struct BodyCoupling {
     /// M⁻¹ (heave, pitch, roll), from its Cholesky factor.
     pub mass_inverse: [[f64; 3]; 3],
     /// m_u/(m_u + e_i): the strut force's share of F̃_i.
@@ -222,8 +222,8 @@ impl BodyCoupling {
 /// the body coupling of their inerters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LaneModel {
-    pub corners: [CornerNetwork; 4],
-    pub body: BodyCoupling,
+    pub(crate) corners: [CornerNetwork; 4],
+    pub(crate) body: BodyCoupling,
 }
 
 impl LaneModel {

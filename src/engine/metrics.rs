@@ -169,7 +169,7 @@ macro_rules! metric_schema {
             }
 
             /// Metrics from values in [`METRIC_NAMES`] order.
-            pub fn from_array(a: [f64; METRIC_COUNT]) -> Metrics {
+            pub(crate) fn from_array(a: [f64; METRIC_COUNT]) -> Metrics {
                 let [$($rms,)* $($peak,)* $($last,)*] = a;
                 Metrics { $($rms,)* $($peak,)* $($last,)* }
             }
@@ -255,7 +255,7 @@ metric_schema! {
 
 impl Metrics {
     /// All metrics NaN (a lane that could not be evaluated).
-    pub fn nan() -> Metrics {
+    pub(crate) fn nan() -> Metrics {
         Metrics::from_array([f64::NAN; METRIC_COUNT])
     }
 
@@ -269,7 +269,7 @@ impl Metrics {
 
     /// The metrics as a JSON object keyed by metric name (null where a
     /// value is not finite).
-    pub(crate) fn to_json(self) -> serde_json::Value {
+    pub fn to_json(self) -> serde_json::Value {
         let mut map = serde_json::Map::new();
         for ((name, _), v) in METRIC_NAMES.iter().zip(self.to_array()) {
             map.insert(name.to_string(), crate::json::json_number(v));

@@ -1,8 +1,8 @@
 //! The suspension parameters: one table (`SUSPENSION_PARAMS`) of names,
-//! units, meanings, defaults and optimisation-box ranges, from which the
+//! units, defaults and optimisation-box ranges, from which the
 //! CLI's `--params`, the config's `[suspension]`, the optimisation box, the
 //! random sampling and the JSON outputs all read; and the per-run values of
-//! both axles ([`SuspensionParams`]), one map keyed by [`ElementKey`]
+//! both axles ([`SuspensionParams`]), one map keyed by `ElementKey`
 //! (axle, element kind, index) from which every parameter name, the
 //! axles' [`ElementValues`], the lane-model cache key and the optimisation
 //! box are derived.
@@ -17,25 +17,25 @@ use crate::validate::{check_range, ConfigError};
 /// Inertance used where none is given (kg). The paper gives no default
 /// inertance; 500 kg is inside the optimisation box and of the size used
 /// in vehicle inerter studies. A documented assumption.
-pub const DEFAULT_INERTANCE: f64 = 500.0;
+pub(crate) const DEFAULT_INERTANCE: f64 = 500.0;
 
 /// Upper limit accepted for any element value (N/m, N·s/m or kg): far
 /// beyond any real strut, low enough to keep the arithmetic well scaled.
-pub const ELEMENT_VALUE_MAX: f64 = 1e7;
+pub(crate) const ELEMENT_VALUE_MAX: f64 = 1e7;
 
 /// An axle: the values of one corner's network are mirrored left/right.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Axle {
+pub(crate) enum Axle {
     Front,
     Rear,
 }
 
 impl Axle {
     /// Front, rear.
-    pub const ALL: [Axle; 2] = [Axle::Front, Axle::Rear];
+    pub(crate) const ALL: [Axle; 2] = [Axle::Front, Axle::Rear];
 
     /// The axle of `front`.
-    pub const fn of(front: bool) -> Axle {
+    pub(crate) const fn of(front: bool) -> Axle {
         if front {
             Axle::Front
         } else {
@@ -44,7 +44,7 @@ impl Axle {
     }
 
     /// 0 front, 1 rear.
-    pub const fn index(self) -> usize {
+    pub(crate) const fn index(self) -> usize {
         match self {
             Axle::Front => 0,
             Axle::Rear => 1,
@@ -52,18 +52,10 @@ impl Axle {
     }
 
     /// The suffix of its parameter names: `f` or `r`.
-    pub const fn suffix(self) -> char {
+    pub(crate) const fn suffix(self) -> char {
         match self {
             Axle::Front => 'f',
             Axle::Rear => 'r',
-        }
-    }
-
-    /// "front" or "rear".
-    pub const fn name(self) -> &'static str {
-        match self {
-            Axle::Front => "front",
-            Axle::Rear => "rear",
         }
     }
 }
@@ -72,7 +64,7 @@ impl Axle {
 /// and index, 0 for the plain `K`, `k`, `c`, `b`; 1–9 for `k1`…`b9`). Its
 /// parameter name is the symbol and the axle's suffix (`k1f`, `Kr`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct ElementKey {
+pub(crate) struct ElementKey {
     pub axle: Axle,
     pub symbol: Symbol,
 }
@@ -86,18 +78,18 @@ impl ElementKey {
     }
 
     /// The key of a plain element (`kf`).
-    pub const fn plain(axle: Axle, element: Element) -> ElementKey {
+    pub(crate) const fn plain(axle: Axle, element: Element) -> ElementKey {
         ElementKey::new(axle, element, 0)
     }
 
     /// The parameter name: `kf`, `k1f`, `Kr`.
-    pub fn name(&self) -> String {
+    pub(crate) fn name(&self) -> String {
         format!("{}{}", self.symbol, self.axle.suffix())
     }
 
     /// Every key, axle by axle in symbol order (K; k, k1…k9; c…; b…): 31
     /// per axle (the supporting spring has no indexed symbols).
-    pub fn all() -> impl Iterator<Item = ElementKey> {
+    pub(crate) fn all() -> impl Iterator<Item = ElementKey> {
         Axle::ALL.into_iter().flat_map(|axle| {
             Element::ALL.into_iter().flat_map(move |e| {
                 let top = if e == Element::SupportSpring {
@@ -120,14 +112,13 @@ impl ElementKey {
 }
 
 /// One suspension parameter: an [`ElementKey`] with its name, unit,
-/// meaning, default and box.
+/// default and box.
 #[derive(Clone, Copy, Debug)]
-pub struct SuspensionParam {
+pub(crate) struct SuspensionParam {
     /// Name in `--params`, the config's `[suspension]` and every output:
     /// the key's name.
     pub name: &'static str,
     pub unit: &'static str,
-    pub meaning: &'static str,
     /// Default value; `None` for the auxiliary springs, whose default is
     /// the supporting spring K of the same axle, and for the indexed
     /// elements, which follow their kind.
@@ -145,7 +136,6 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
     SuspensionParam {
         name: "kf",
         unit: "N/m",
-        meaning: "auxiliary spring k, front",
         default: None,
         box_range: Some((0.0, 30_000.0)),
         key: ElementKey::plain(Axle::Front, Element::Spring),
@@ -153,7 +143,6 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
     SuspensionParam {
         name: "kr",
         unit: "N/m",
-        meaning: "auxiliary spring k, rear",
         default: None,
         box_range: Some((0.0, 30_000.0)),
         key: ElementKey::plain(Axle::Rear, Element::Spring),
@@ -161,7 +150,6 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
     SuspensionParam {
         name: "cf",
         unit: "N·s/m",
-        meaning: "damper c, front",
         default: Some(1800.0),
         box_range: Some((0.0, 5000.0)),
         key: ElementKey::plain(Axle::Front, Element::Damper),
@@ -169,7 +157,6 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
     SuspensionParam {
         name: "cr",
         unit: "N·s/m",
-        meaning: "damper c, rear",
         default: Some(1500.0),
         box_range: Some((0.0, 5000.0)),
         key: ElementKey::plain(Axle::Rear, Element::Damper),
@@ -177,7 +164,6 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
     SuspensionParam {
         name: "bf",
         unit: "kg",
-        meaning: "inerter b, front",
         default: Some(DEFAULT_INERTANCE),
         box_range: Some((0.0, 5000.0)),
         key: ElementKey::plain(Axle::Front, Element::Inerter),
@@ -185,7 +171,6 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
     SuspensionParam {
         name: "br",
         unit: "kg",
-        meaning: "inerter b, rear",
         default: Some(DEFAULT_INERTANCE),
         box_range: Some((0.0, 5000.0)),
         key: ElementKey::plain(Axle::Rear, Element::Inerter),
@@ -193,7 +178,6 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
     SuspensionParam {
         name: "Kf",
         unit: "N/m",
-        meaning: "supporting spring K, front",
         default: Some(25_000.0),
         box_range: None,
         key: ElementKey::plain(Axle::Front, Element::SupportSpring),
@@ -201,7 +185,6 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
     SuspensionParam {
         name: "Kr",
         unit: "N/m",
-        meaning: "supporting spring K, rear",
         default: Some(22_000.0),
         box_range: None,
         key: ElementKey::plain(Axle::Rear, Element::SupportSpring),
@@ -209,7 +192,7 @@ pub(crate) const SUSPENSION_PARAMS: [SuspensionParam; 8] = [
 ];
 
 /// Names accepted by `--params` on `simulate`, in table order.
-pub const SUSPENSION_PARAM_NAMES: [&str; 8] = {
+pub(crate) const SUSPENSION_PARAM_NAMES: [&str; 8] = {
     let mut names = [""; 8];
     let mut i = 0;
     while i < 8 {
@@ -272,10 +255,6 @@ pub(crate) static INDEXED_PARAMS: LazyLock<Vec<SuspensionParam>> = LazyLock::new
                 out.push(SuspensionParam {
                     name: Box::leak(key.name().into_boxed_str()),
                     unit: base.unit,
-                    meaning: Box::leak(
-                        format!("{} {}, {}", element.name(), key.symbol, axle.name())
-                            .into_boxed_str(),
-                    ),
                     default: None,
                     box_range: base.box_range,
                     key,
@@ -359,7 +338,7 @@ pub(crate) fn param_names_help() -> String {
 }
 
 /// Suspension element values of both axles (one corner's network is
-/// mirrored left/right), one map keyed by [`ElementKey`]. An element that a
+/// mirrored left/right), one map keyed by `ElementKey`. An element that a
 /// topology lacks is ignored. Defaults: `SUSPENSION_PARAMS`; an auxiliary
 /// spring `k` follows its axle's `K` and an indexed element its kind
 /// (`INDEXED_PARAMS`) until set. In a config file and in JSON the keys are
@@ -431,13 +410,13 @@ impl Default for SuspensionParams {
 impl SuspensionParams {
     /// A key's own value: `None` where it follows (an auxiliary spring its
     /// axle's K, an indexed element its kind).
-    pub fn own(&self, key: ElementKey) -> Option<f64> {
+    pub(crate) fn own(&self, key: ElementKey) -> Option<f64> {
         let k = key.normalised();
         self.own[k.axle.index()][k.symbol.element.row()][k.symbol.index as usize]
     }
 
     /// A key's value, following where it has none of its own.
-    pub fn value(&self, key: ElementKey) -> f64 {
+    pub(crate) fn value(&self, key: ElementKey) -> f64 {
         let k = key.normalised();
         self.own(k)
             .unwrap_or_else(|| match (k.symbol.element, k.symbol.index) {
@@ -451,13 +430,13 @@ impl SuspensionParams {
 
     /// Sets a key's value (unchecked: `SuspensionParams::validate` checks
     /// the whole set; [`SuspensionParams::set`] checks one by name).
-    pub fn set_value(&mut self, key: ElementKey, value: f64) {
+    pub(crate) fn set_value(&mut self, key: ElementKey, value: f64) {
         let k = key.normalised();
         self.own[k.axle.index()][k.symbol.element.row()][k.symbol.index as usize] = Some(value);
     }
 
     /// The values of one axle's elements, as its networks read them.
-    pub fn axle_values(&self, axle: Axle) -> ElementValues {
+    pub(crate) fn axle_values(&self, axle: Axle) -> ElementValues {
         let mut v = ElementValues::new(0.0, 0.0, 0.0, 0.0);
         for key in ElementKey::all().filter(|k| k.axle == axle) {
             if key.symbol.index == 0 {

@@ -6,6 +6,6 @@ pub(crate) mod format;
 pub mod liu2023;
 pub mod networks;
 pub mod optimize;
-pub mod plots;
+pub(crate) mod plots;
 pub mod scan;
 pub mod simulate;

@@ -28,9 +28,9 @@ pub const PERTURBATION: f64 = 1e-7;
 /// The default size K of the f32 roundoff ensemble, and the smallest
 /// allowed: the f64 reference run K more times rounding as f32 would
 /// ([`crate::engine::roundoff`]).
-pub const ENSEMBLE: usize = 8;
+pub(crate) const ENSEMBLE: usize = 8;
 /// The largest ensemble `--ensemble` takes.
-pub const ENSEMBLE_MAX: usize = 256;
+pub(crate) const ENSEMBLE_MAX: usize = 256;
 
 /// Lanes whose ensemble members are run (and held) at once: 2 048 lanes ×
 /// K members is parallel enough for any CPU and, at K = 256, half a
@@ -59,21 +59,12 @@ pub(crate) const ENSEMBLE_CHUNK_LANES: usize = 2048;
 ///   17.3 · 2⁸ / 20⁸ = 1.7·10⁻⁷, as above.
 ///
 /// A larger difference is a bug, not roundoff.
-pub const SPREAD_FACTOR: f64 = 20.0;
-
-/// The continuity bound of one metric, from the schema
-/// ([`crate::engine::metrics::MetricSpec::continuity`]): the largest
-/// relative response to a ±[`PERTURBATION`] change of the speed or the
-/// brake torques that a smooth model gives; `None` for the final speed and
-/// for a name the schema does not know.
-pub fn continuity_bound(metric_name: &str) -> Option<f64> {
-    metric(metric_name).and_then(|m| m.continuity)
-}
+pub(crate) const SPREAD_FACTOR: f64 = 20.0;
 
 /// Tolerance of one metric, from the schema
 /// ([`crate::engine::metrics::MetricSpec::tolerance`]; the RMS tolerance
 /// for a name the schema does not know).
-pub fn tolerance_of(metric_name: &str) -> f64 {
+pub(crate) fn tolerance_of(metric_name: &str) -> f64 {
     metric(metric_name).map_or(RMS_TOLERANCE, |m| m.tolerance)
 }
 
@@ -125,7 +116,7 @@ pub struct CrosscheckWalls {
 
 /// What a crosscheck runs.
 #[derive(Clone, Copy, Debug)]
-pub struct CrosscheckOptions {
+pub(crate) struct CrosscheckOptions {
     /// Random lanes, half per manoeuvre.
     pub lanes: usize,
     /// Seed of the lanes' parameter sets and of the ensemble's streams.
@@ -140,6 +131,7 @@ pub struct CrosscheckOptions {
 
 impl CrosscheckOptions {
     /// `lanes` lanes from `seed`, the default ensemble, probes run.
+    #[cfg(test)]
     pub fn new(lanes: usize, seed: u64) -> CrosscheckOptions {
         CrosscheckOptions {
             lanes,
@@ -343,20 +335,20 @@ pub fn ensemble_spread(
 
 /// The seed of the roundoff streams of batch `batch` (0-based, in
 /// [`crosscheck_batches`] order) of a crosscheck seeded `seed`.
-pub fn roundoff_stream(seed: u64, batch: usize) -> u64 {
+pub(crate) fn roundoff_stream(seed: u64, batch: usize) -> u64 {
     seed.wrapping_mul(31).wrapping_add(batch as u64)
 }
 
 /// The threshold of one metric of one lane: `max(tolerance, C · spread)`,
 /// or None where the spread is not finite (the lane then fails: no
 /// threshold is ever infinite or NaN).
-pub fn threshold_of(tolerance: f64, spread: f64) -> Option<f64> {
+pub(crate) fn threshold_of(tolerance: f64, spread: f64) -> Option<f64> {
     (spread.is_finite() && spread >= 0.0).then(|| tolerance.max(SPREAD_FACTOR * spread))
 }
 
 /// The verdict on a candidate's results against the reference's, lane by
 /// lane and metric by metric: each passes when its difference is within
-/// `max(tolerance, C · spread)` ([`threshold_of`]); a non-finite candidate
+/// `max(tolerance, C · spread)` (`threshold_of`); a non-finite candidate
 /// where the reference is finite fails, so does a lane where the reference
 /// and the candidate disagree on diverging, and so does one where a member
 /// of the ensemble disagrees with the reference on it. No lane is left out.
@@ -386,7 +378,7 @@ pub struct Verdict {
 /// Judges `candidate` against `reference` with each lane's ensemble
 /// `spread` (see [`Verdict`]); `sensitivity` holds the probes' responses
 /// where they ran (reported, not judged); `u0` is the initial speed.
-pub fn judge(
+pub(crate) fn judge(
     reference: &[LaneResult],
     spread: &[LaneSpread],
     sensitivity: Option<&[[f64; METRIC_COUNT]]>,
@@ -516,7 +508,8 @@ pub fn judge(
 /// reference, its f32 roundoff ensemble and on `candidate` (the GPU, or
 /// any evaluator), and judges every lane ([`judge`]). `adapter` describes
 /// the candidate's device.
-pub fn run_crosscheck(
+#[cfg(test)]
+pub(crate) fn run_crosscheck(
     candidate: &mut dyn BatchEvaluator,
     adapter: AdapterSummary,
     base: &Config,

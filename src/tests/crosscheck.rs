@@ -10,9 +10,8 @@ use crate::engine::metrics::{Metrics, METRIC_COUNT, METRIC_NAMES};
 use crate::engine::{BatchEvaluator, CpuBackend, EngineError, Lane, LaneResult};
 use crate::model::road::RoadClass;
 use crate::studies::crosscheck::{
-    continuity_bound, crosscheck_batches, ensemble_spread, judge, roundoff_stream, run_crosscheck,
-    sensitivities, threshold_of, tolerance_of, CrosscheckOptions, LaneSpread, ENSEMBLE,
-    SPREAD_FACTOR,
+    crosscheck_batches, ensemble_spread, judge, roundoff_stream, run_crosscheck, sensitivities,
+    threshold_of, tolerance_of, CrosscheckOptions, LaneSpread, ENSEMBLE, SPREAD_FACTOR,
 };
 
 /// The CPU reference with a fault applied to its results.
@@ -423,7 +422,9 @@ fn every_metric_is_continuous_in_the_speed_and_the_brake_torque() {
             let sens = sensitivities(&mut cpu, &cfg, &batch, &r).expect("probes");
             for (i, s) in sens.iter().enumerate() {
                 for (k, (name, _)) in METRIC_NAMES.iter().enumerate() {
-                    let Some(bound) = continuity_bound(name) else {
+                    let Some(bound) =
+                        crate::engine::metrics::metric(name).and_then(|m| m.continuity)
+                    else {
                         continue;
                     };
                     assert!(

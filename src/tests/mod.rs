@@ -15,6 +15,8 @@ mod network;
 mod network_enumerate;
 mod optimize;
 mod physics;
+mod plots;
 mod reproduce;
 mod road;
 mod road_knobs;
+mod shaders;

@@ -670,7 +670,7 @@ macro_rules! shader_files {
     ($($name:literal),* $(,)?) => {
         /// The kernel's WGSL files by subject, each with the Rust file(s)
         /// it mirrors named at its top, joined after the prelude.
-        pub const SHADER_FILES: &[(&str, &str)] = &[
+        pub(crate) const SHADER_FILES: &[(&str, &str)] = &[
             $(($name, include_str!(concat!("../../../shaders/", $name)))),*
         ];
     };
@@ -708,7 +708,8 @@ pub(crate) fn vehicle_shader_source(v: Variant) -> String {
 }
 
 /// Every WGSL source the engine compiles, by name.
-pub fn all_shader_sources() -> Vec<(String, String)> {
+#[cfg(test)]
+pub(crate) fn all_shader_sources() -> Vec<(String, String)> {
     let mut out = Vec::new();
     for order in 0..=NET_MAX {
         for traced in [false, true] {

@@ -25,13 +25,13 @@
 //!
 //! Files by concern: `device` (adapter choice, device, health and waits),
 //! `buffers` (the pool, the road texture, read-back), `plan` (blocks and
-//! waves), [`layout`] (everything host and kernel share), `pack` (uniforms,
+//! waves), `layout` (everything host and kernel share), `pack` (uniforms,
 //! lane words, road texels, record decoding) and `error`.
 
 mod buffers;
 pub(crate) mod device;
 pub(crate) mod error;
-pub mod layout;
+pub(crate) mod layout;
 mod pack;
 mod plan;
 

@@ -102,7 +102,7 @@ pub enum NetworkError {
         expression: String,
     },
 
-    /// Parentheses nested deeper than [`MAX_NESTING`].
+    /// Parentheses nested deeper than `MAX_NESTING`.
     #[error(
         "parentheses nested deeper than {limit} levels at position {position} in {expression:?}"
     )]
@@ -169,12 +169,12 @@ pub enum NetworkError {
         multiplicity: usize,
     },
 
-    /// An admittance of a degree above [`MAX_DEGREE`].
+    /// An admittance of a degree above `MAX_DEGREE`.
     #[error("the network's admittance reaches degree {degree}, above the {limit} isdlab composes: a network this large (its springs and inerters in long chains) is not simulated; simplify it")]
     TooLarge {
         /// The degree reached.
         degree: usize,
-        /// [`MAX_DEGREE`].
+        /// `MAX_DEGREE`.
         limit: usize,
     },
 

@@ -92,7 +92,7 @@ pub enum Element {
 
 impl Element {
     /// All elements, in the order K, k, c, b.
-    pub const ALL: [Element; 4] = [
+    pub(crate) const ALL: [Element; 4] = [
         Element::SupportSpring,
         Element::Spring,
         Element::Damper,
@@ -100,7 +100,7 @@ impl Element {
     ];
 
     /// The expression symbol: `K`, `k`, `c` or `b`.
-    pub fn symbol(&self) -> char {
+    pub(crate) fn symbol(&self) -> char {
         match self {
             Element::SupportSpring => 'K',
             Element::Spring => 'k',
@@ -110,7 +110,7 @@ impl Element {
     }
 
     /// The element for an expression symbol (case-sensitive).
-    pub fn from_symbol(symbol: char) -> Option<Element> {
+    pub(crate) fn from_symbol(symbol: char) -> Option<Element> {
         match symbol {
             'K' => Some(Element::SupportSpring),
             'k' => Some(Element::Spring),
@@ -160,12 +160,12 @@ pub struct Symbol {
 
 impl Symbol {
     /// The plain symbol of a kind (`k`).
-    pub const fn plain(element: Element) -> Symbol {
+    pub(crate) const fn plain(element: Element) -> Symbol {
         Symbol { element, index: 0 }
     }
 
     /// An indexed symbol (`k2`); `None` for an index outside 1–9 or for `K`.
-    pub fn indexed(element: Element, index: u8) -> Option<Symbol> {
+    pub(crate) fn indexed(element: Element, index: u8) -> Option<Symbol> {
         (element != Element::SupportSpring && (1..=MAX_INDEX).contains(&index))
             .then_some(Symbol { element, index })
     }
@@ -221,7 +221,7 @@ impl Symbol {
 /// the indexed symbols `k1`…`b9` (unset: the plain value of the kind).
 /// Every occurrence of a symbol in a network uses the same value. A value
 /// of exactly 0 removes the element (it becomes an open circuit, see
-/// [`Network::admittance`]).
+/// `Network::admittance`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ElementValues {
     /// [kind, [`Element::row`]][index]; index 0 is always `Some`.
@@ -254,19 +254,19 @@ impl ElementValues {
     }
 
     /// The value of one plain element kind, in its SI unit.
-    pub fn get(&self, element: Element) -> f64 {
+    pub(crate) fn get(&self, element: Element) -> f64 {
         self.values[element.row()][0].unwrap_or(0.0)
     }
 
     /// A symbol's own value: the plain value for a plain symbol, `None`
     /// for an indexed symbol that follows its kind.
-    pub fn own(&self, symbol: Symbol) -> Option<f64> {
+    pub(crate) fn own(&self, symbol: Symbol) -> Option<f64> {
         let s = symbol.normalised();
         self.values[s.element.row()][s.index as usize]
     }
 
     /// The value of a symbol: an indexed symbol's own, or else its kind's.
-    pub fn value(&self, symbol: Symbol) -> f64 {
+    pub(crate) fn value(&self, symbol: Symbol) -> f64 {
         self.own(symbol).unwrap_or_else(|| self.get(symbol.element))
     }
 
@@ -277,7 +277,8 @@ impl ElementValues {
     }
 
     /// These values with one symbol's value replaced.
-    pub fn with(mut self, symbol: impl Into<Symbol>, value: f64) -> Self {
+    #[cfg(test)]
+    pub(crate) fn with(mut self, symbol: impl Into<Symbol>, value: f64) -> Self {
         self.set(symbol.into(), value);
         self
     }
@@ -309,12 +310,12 @@ impl ElementValues {
 // ---------------------------------------------------------------------------
 
 /// Maximum nesting depth of parentheses accepted by [`parse`].
-pub const MAX_NESTING: usize = 128;
+pub(crate) const MAX_NESTING: usize = 128;
 
 /// The largest degree of an admittance's polynomials that
 /// [`Network::admittance`] composes (the engine simulates networks of at
 /// most six states; the bound keeps a huge network's refusal fast).
-pub const MAX_DEGREE: usize = 64;
+pub(crate) const MAX_DEGREE: usize = 64;
 
 /// A series-parallel network of elements.
 ///
@@ -324,7 +325,7 @@ pub const MAX_DEGREE: usize = 64;
 /// admittance because both compositions are associative).
 ///
 /// The methods recurse over the tree. The depth of parsed networks is
-/// bounded through [`MAX_NESTING`]; networks built by hand should stay
+/// bounded through `MAX_NESTING`; networks built by hand should stay
 /// similarly shallow.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Network {
@@ -344,7 +345,7 @@ impl Network {
     /// `parse(&n.to_expression()) == Ok(n.normalised())` for every network
     /// without empty groups (and `== Ok(n)` for every parsed network). An
     /// empty group is written as `()`, which does not parse.
-    pub fn to_expression(&self) -> String {
+    pub(crate) fn to_expression(&self) -> String {
         let mut out = String::new();
         write_expression(&self.normalised(), &mut out);
         out
@@ -352,7 +353,8 @@ impl Network {
 
     /// Whether the network contains at least one element of kind `e`
     /// (plain or indexed).
-    pub fn uses(&self, e: Element) -> bool {
+    #[cfg(test)]
+    pub(crate) fn uses(&self, e: Element) -> bool {
         match self {
             Network::Element(x) => x.element == e,
             Network::Series(m) | Network::Parallel(m) => m.iter().any(|n| n.uses(e)),
@@ -360,7 +362,7 @@ impl Network {
     }
 
     /// The distinct symbols of the network, in [`Symbol`] order.
-    pub fn symbols(&self) -> Vec<Symbol> {
+    pub(crate) fn symbols(&self) -> Vec<Symbol> {
         fn walk(n: &Network, out: &mut std::collections::BTreeSet<Symbol>) {
             match n {
                 Network::Element(s) => {
@@ -375,7 +377,8 @@ impl Network {
     }
 
     /// Number of element occurrences in the network.
-    pub fn element_count(&self) -> usize {
+    #[cfg(test)]
+    pub(crate) fn element_count(&self) -> usize {
         match self {
             Network::Element(_) => 1,
             Network::Series(m) | Network::Parallel(m) => m.iter().map(Network::element_count).sum(),
@@ -385,7 +388,7 @@ impl Network {
     /// The same network with single-member groups replaced by their member
     /// and nested groups of the same kind flattened into their parent.
     /// Member order is preserved, so the admittance is unchanged.
-    pub fn normalised(&self) -> Network {
+    pub(crate) fn normalised(&self) -> Network {
         match self {
             Network::Element(e) => Network::Element(*e),
             Network::Series(m) => group(m.iter().map(Network::normalised).collect(), true),
@@ -413,7 +416,7 @@ impl Network {
     /// negative or not finite, [`NetworkError::EmptyGroup`] for a hand-built
     /// network with an empty group, [`NetworkError::NonFinite`] if the
     /// coefficients overflow.
-    pub fn admittance(&self, v: &ElementValues) -> Result<Admittance, NetworkError> {
+    pub(crate) fn admittance(&self, v: &ElementValues) -> Result<Admittance, NetworkError> {
         self.check_values(v)?;
         let reduced = match reduce(self, v)? {
             None => return Ok(Admittance::zero()),

@@ -13,7 +13,7 @@ use super::{ensure_font, err, png_file, range_of, ticked_chart, AxisTicks, Coord
 
 /// One series of a line plot.
 #[derive(Clone, Debug, Default)]
-pub struct Series {
+pub(crate) struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
     /// Dashed black, drawn on top of the others: a reference such as the
@@ -377,7 +377,7 @@ where
 
 /// Lines of y against x, one per series, legend beside the plot.
 /// `x_integer`: whole-number ticks on x (generations).
-pub fn lines_plot(
+pub(crate) fn lines_plot(
     path: &Path,
     title: &str,
     x_desc: &str,

@@ -16,8 +16,8 @@ use plotters::prelude::*;
 
 mod lines;
 mod scatter;
-pub use lines::*;
-pub use scatter::*;
+pub(crate) use lines::*;
+pub(crate) use scatter::*;
 
 static FONT: Once = Once::new();
 
@@ -98,7 +98,7 @@ pub(crate) struct AxisTicks {
 impl AxisTicks {
     /// Ticks for the range lo … hi (about six), 1-2-5 steps; whole steps on
     /// an integer axis.
-    pub(crate) fn new(lo: f64, hi: f64, integer: bool) -> AxisTicks {
+    pub fn new(lo: f64, hi: f64, integer: bool) -> AxisTicks {
         let span = (hi - lo).abs().max(f64::MIN_POSITIVE);
         let raw = span / 6.0;
         let mag = 10f64.powf(raw.log10().floor());
@@ -230,7 +230,7 @@ fn coord(a: &AxisTicks) -> Coord {
 }
 
 /// Series colours, distinguishable and printable.
-pub const PALETTE: [RGBColor; 10] = [
+pub(crate) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),

@@ -14,7 +14,7 @@ use super::{coord, ensure_font, err, png_file, range_of, ticked_chart, AxisTicks
 /// (passive) point as a black cross, the knee (`knee`) ringed; `names`
 /// carry their units. The legend has a strip of its own below the title.
 #[allow(clippy::too_many_arguments)]
-pub fn pareto_scatter(
+pub(crate) fn pareto_scatter(
     path: &Path,
     title: &str,
     names: &[String],

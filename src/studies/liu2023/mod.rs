@@ -10,7 +10,7 @@
 //! change is judged by the spread of its per-road differences. Lanes run
 //! on the CPU reference backend (f64).
 //!
-//! [`run`] returns the data; `crate::report::liu2023` makes tables, files
+//! `run` returns the data; `crate::report::liu2023` makes tables, files
 //! and the plot of it.
 
 pub(crate) mod paper;
@@ -123,7 +123,7 @@ impl Candidate {
     /// A network and its values, "TOPOLOGY:NAME=VALUE,…" (a preset or an
     /// expression; the values as `simulate --params` takes them, checked
     /// against their ranges). `field` names the input in errors.
-    pub fn parse(text: &str, field: &str) -> Result<Candidate, EngineError> {
+    pub(crate) fn parse(text: &str, field: &str) -> Result<Candidate, EngineError> {
         let bad = |message: String| {
             EngineError::Config(ConfigError::Invalid {
                 field: field.to_string(),
@@ -196,7 +196,7 @@ pub struct Liu2023Spec {
 
 impl Liu2023Spec {
     /// The paper's comparison: 20 road seeds from 1, the Table 3 optima.
-    pub fn paper() -> Result<Liu2023Spec, EngineError> {
+    pub(crate) fn paper() -> Result<Liu2023Spec, EngineError> {
         Ok(Liu2023Spec {
             seeds: 20,
             first_seed: 1,
@@ -518,7 +518,7 @@ fn network_error(topology: &str) -> impl Fn(NetworkError) -> EngineError + '_ {
 }
 
 /// Runs the study. `progress` is told (lanes done, lanes total).
-pub fn run(
+pub(crate) fn run(
     spec: &Liu2023Spec,
     progress: Option<LaneProgress>,
 ) -> Result<Liu2023Results, EngineError> {

@@ -1,6 +1,6 @@
 //! Every shader parses and validates with naga (no adapter needed).
 
-use isdlab::engine::gpu::layout::all_shader_sources;
+use crate::engine::gpu::layout::all_shader_sources;
 
 #[test]
 fn every_shader_parses_and_validates_with_naga() {
@@ -128,7 +128,7 @@ fn has_rust_fn(text: &str, name: &str) -> bool {
 
 #[test]
 fn every_wgsl_function_has_a_rust_twin_of_the_same_name() {
-    use isdlab::engine::gpu::layout::SHADER_FILES;
+    use crate::engine::gpu::layout::SHADER_FILES;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut on_disk: Vec<String> = std::fs::read_dir(root.join("shaders"))
         .expect("shaders/")
