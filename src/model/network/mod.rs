@@ -416,7 +416,7 @@ impl Network {
     /// negative or not finite, [`NetworkError::EmptyGroup`] for a hand-built
     /// network with an empty group, [`NetworkError::NonFinite`] if the
     /// coefficients overflow.
-    pub(crate) fn admittance(&self, v: &ElementValues) -> Result<Admittance, NetworkError> {
+    pub fn admittance(&self, v: &ElementValues) -> Result<Admittance, NetworkError> {
         self.check_values(v)?;
         let reduced = match reduce(self, v)? {
             None => return Ok(Admittance::zero()),
