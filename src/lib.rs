@@ -30,7 +30,9 @@
 //!   [`app::simulate`], [`app::scan`], [`app::optimize`], [`app::search`],
 //!   [`app::merge`], [`app::slurm`], [`app::bench`], [`app::crosscheck`],
 //!   [`app::reproduce`] and [`app::inspect`] (the configuration, a
-//!   network, the networks of a budget); a Monte Carlo set
+//!   network, the networks of a budget); `isdlab optimize`'s problem for
+//!   a caller's own optimiser (`app::optimize::suspension_problem`, an
+//!   [`opt::Problem`]); a Monte Carlo set
 //!   ([`studies::montecarlo::MonteCarlo`]);
 //! * errors: every function of [`app`] returns an [`app::AppError`], whose
 //!   [`app::AppError::kind`] says whether it was bad input, a failure or an

@@ -1,6 +1,7 @@
 //! `isdlab bench`: lane throughput of one or more backends on the same
 //! random lanes, side by side in one sitting (`crate::studies::bench`).
 
+use crate::engine::BatchEvaluator as _;
 use std::sync::Arc;
 
 use super::AppError;
@@ -110,7 +111,7 @@ impl Bench {
         if let Some(a) = backend.adapter() {
             self.report.machine.adapter = Some(a.clone());
         }
-        let (name, device, cores) = (backend.name(), backend.device(), backend.cores());
+        let (name, device, cores) = (backend.backend_name(), backend.device(), backend.cores());
         let results = bench_backend(
             backend.evaluator(),
             name,

@@ -146,6 +146,23 @@ pub struct SuspensionDone {
     pub summary: Vec<String>,
 }
 
+/// `isdlab optimize --topology`'s problem for a caller's own optimiser
+/// (the Python package's pymoo problem): the same variables, box,
+/// objectives and constraints against the same passive reference (the
+/// mean over `mc`'s realisations where it is statistical), on a backend
+/// it owns. `Problem::evaluate` sends a population as one backend call
+/// (one per group of realisations with Monte Carlo).
+pub fn suspension_problem(
+    config: Config,
+    mc: MonteCarlo,
+    topology: Arc<Topology>,
+    backend: Backend,
+) -> Result<SuspensionProblem<'static>, AppError> {
+    config.validate()?;
+    let road_seed = config.road.seed;
+    Ok(SuspensionProblem::owning(config, topology, road_seed, backend)?.with_monte_carlo(mc)?)
+}
+
 /// Runs the suspension problem on `backend` against its passive
 /// reference, confirms a GPU run's front on the cpu backend and writes
 /// its files.

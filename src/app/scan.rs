@@ -2,6 +2,7 @@
 //! points) over topologies, with Monte Carlo and shards, streamed to its
 //! rows with a checkpoint and finished into its result set.
 
+use crate::engine::BatchEvaluator as _;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -202,7 +203,7 @@ pub fn run(
         None => serde_json::json!({"name": "cpu", "device": backend.device()}),
         Some(a) => serde_json::json!({"name": "gpu", "adapter": a}),
     };
-    let backend_name = backend.name();
+    let backend_name = backend.backend_name();
     let outcome = run_scan(
         spec,
         backend.evaluator(),

@@ -1,6 +1,7 @@
 //! The commands: each turns its arguments into library calls and prints.
 
 use super::out::{out, outln};
+use isdlab::engine::BatchEvaluator as _;
 
 use super::args::*;
 use super::backend::*;
@@ -113,7 +114,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     })?;
     for &name in &args.backend {
         let mut backend = open(name, args.threads, bench.largest())?;
-        let label = format!("bench {}", backend.name());
+        let label = format!("bench {}", backend.backend_name());
         show_progress(&mut backend, &label);
         bench.measure(&mut backend)?;
     }

@@ -1,6 +1,7 @@
 //! The scan commands: `scan`, `merge` and `slurm-script`.
 
 use super::out::{out, outln};
+use isdlab::engine::BatchEvaluator as _;
 use std::time::Instant;
 
 use isdlab::studies::scan::{ScanSpec, Shard};
@@ -54,7 +55,7 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
     .unwrap_or_else(|| args.out.join(isdlab::studies::scan::PROGRESS));
     let _lock = take_out(&args.out, args.resume.then_some(progress.as_path()))?;
     let mut backend = open(args.run.backend(), args.threads, 16_384)?;
-    let backend_name = backend.name();
+    let backend_name = backend.backend_name();
     let bar = if args.quiet { None } else { new_bar("scan") };
     if let Some(b) = &bar {
         if let Ok(style) = indicatif::ProgressStyle::with_template(
@@ -234,7 +235,7 @@ fn resolve_backend(backend: BackendName) -> Result<&'static str, Failure> {
     if backend != BackendName::Auto {
         return Ok(backend.name());
     }
-    let chosen = open(BackendName::Auto, None, 1024)?.name();
+    let chosen = open(BackendName::Auto, None, 1024)?.backend_name();
     eprintln!(
         "isdlab: --backend auto chose {chosen} on this machine; every task runs --backend {chosen}"
     );

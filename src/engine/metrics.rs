@@ -63,7 +63,7 @@ pub struct MetricSpec {
 
 impl MetricSpec {
     /// "Body acceleration RMS (m/s²)".
-    pub fn label_with_unit(&self) -> String {
+    pub(crate) fn label_with_unit(&self) -> String {
         format!("{} ({})", self.label, self.unit)
     }
 }

@@ -15,10 +15,11 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use crate::config::Config;
-use crate::engine::batch::BatchEvaluator;
+use crate::engine::batch::{BatchEvaluator, LaneResult};
 use crate::engine::cpu::{CpuBackend, LaneProgress};
 use crate::engine::error::EngineError;
 use crate::engine::gpu::{AdapterSummary, GpuBackend, Progress};
+use crate::engine::lane::Lane;
 use crate::engine::sampling::random_lanes;
 
 /// Called with one line of text when `auto` has chosen.
@@ -184,6 +185,21 @@ fn calibrate(cpu: &mut CpuBackend, gpu: &mut GpuBackend) -> Result<f64, EngineEr
     Ok(cpu_s / gpu_s.max(1e-9))
 }
 
+/// A backend opened by name evaluates as the one it holds.
+impl BatchEvaluator for Backend {
+    /// "cpu" or "gpu".
+    fn backend_name(&self) -> &'static str {
+        match self {
+            Backend::Cpu(_) => "cpu",
+            Backend::Gpu(_) => "gpu",
+        }
+    }
+
+    fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
+        self.evaluator().evaluate(cfg, lanes)
+    }
+}
+
 impl Backend {
     /// The evaluator behind the trait.
     pub(crate) fn evaluator(&mut self) -> &mut dyn BatchEvaluator {
@@ -206,7 +222,6 @@ impl Backend {
         }
     }
 
-    /// The GPU adapter, on the gpu backend.
     /// The backend as a result's run.json records it: `{"backend":
     /// "cpu"}` or `{"backend": "gpu", "adapter": …}`.
     pub(crate) fn context(&self) -> serde_json::Value {
@@ -216,18 +231,11 @@ impl Backend {
         }
     }
 
+    /// The GPU adapter, on the gpu backend.
     pub(crate) fn adapter(&self) -> Option<&AdapterSummary> {
         match self {
             Backend::Cpu(_) => None,
             Backend::Gpu(g) => Some(g.adapter()),
-        }
-    }
-
-    /// "cpu" or "gpu".
-    pub fn name(&self) -> &'static str {
-        match self {
-            Backend::Cpu(_) => "cpu",
-            Backend::Gpu(_) => "gpu",
         }
     }
 

@@ -128,6 +128,16 @@ impl TimeSeries {
         Some(self.rows.iter().map(|r| r[idx]).collect())
     }
 
+    /// The columns by name, in timeseries.csv's order (its header): what
+    /// the Python package's `simulate(trace=True)` returns.
+    pub fn columns(&self) -> Vec<(String, Vec<f64>)> {
+        Self::header()
+            .into_iter()
+            .enumerate()
+            .map(|(i, h)| (h, self.rows.iter().map(|r| r[i]).collect()))
+            .collect()
+    }
+
     /// CSV text. The time is the step index times dt, with as many
     /// decimals as dt needs (1 ms: three), the same in every row.
     pub(crate) fn to_csv(&self) -> String {

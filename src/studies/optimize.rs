@@ -107,10 +107,39 @@ pub struct SuspensionModel {
     monte_carlo: Option<MonteCarlo>,
 }
 
-/// The suspension problem of one network on a backend.
-pub(crate) struct SuspensionProblem<'a> {
+/// The suspension problem of one network on a backend: `isdlab optimize
+/// --topology`'s variables, box, objectives and constraints against its
+/// passive reference, as an [`crate::opt::Problem`] any optimiser can
+/// drive (`app::optimize::suspension_problem` builds one that owns its
+/// backend).
+pub struct SuspensionProblem<'a> {
     model: SuspensionModel,
-    backend: &'a mut dyn BatchEvaluator,
+    backend: Evaluator<'a>,
+}
+
+/// The backend a problem evaluates on: borrowed, or its own.
+enum Evaluator<'a> {
+    Borrowed(&'a mut dyn BatchEvaluator),
+    Owned(Box<crate::engine::open::Backend>),
+}
+
+impl<'a> std::ops::Deref for Evaluator<'a> {
+    type Target = dyn BatchEvaluator + 'a;
+    fn deref(&self) -> &Self::Target {
+        match self {
+            Evaluator::Borrowed(b) => &**b,
+            Evaluator::Owned(b) => b.as_ref(),
+        }
+    }
+}
+
+impl std::ops::DerefMut for Evaluator<'_> {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        match self {
+            Evaluator::Borrowed(b) => &mut **b,
+            Evaluator::Owned(b) => b.as_mut(),
+        }
+    }
 }
 
 impl std::ops::Deref for SuspensionProblem<'_> {
@@ -195,12 +224,18 @@ impl<'a> SuspensionProblem<'a> {
         let passive = passive_metrics(&config, road_seed, backend)?;
         let model =
             SuspensionModel::new(config, topology, road_seed, passive, backend.backend_name());
-        Ok(SuspensionProblem { model, backend })
+        Ok(SuspensionProblem {
+            model,
+            backend: Evaluator::Borrowed(backend),
+        })
     }
 
     /// A problem of a model built before (an island of a network search).
     pub(crate) fn of_model(model: SuspensionModel, backend: &'a mut dyn BatchEvaluator) -> Self {
-        SuspensionProblem { model, backend }
+        SuspensionProblem {
+            model,
+            backend: Evaluator::Borrowed(backend),
+        }
     }
 
     /// Robust design over a Monte Carlo set: the passive reference becomes
@@ -212,9 +247,28 @@ impl<'a> SuspensionProblem<'a> {
         if !mc.is_statistical() {
             return Ok(self);
         }
-        let passive = passive_mean(&self.model.config, &mc, self.backend)?;
+        let passive = passive_mean(&self.model.config, &mc, &mut *self.backend)?;
         self.model = self.model.with_monte_carlo(mc, passive);
         Ok(self)
+    }
+}
+
+impl SuspensionProblem<'static> {
+    /// Builds the problem on a backend of its own and simulates the
+    /// passive reference.
+    pub(crate) fn owning(
+        config: Config,
+        topology: Arc<Topology>,
+        road_seed: u64,
+        mut backend: crate::engine::open::Backend,
+    ) -> Result<SuspensionProblem<'static>, OptError> {
+        let passive = passive_metrics(&config, road_seed, &mut backend)?;
+        let model =
+            SuspensionModel::new(config, topology, road_seed, passive, backend.backend_name());
+        Ok(SuspensionProblem {
+            model,
+            backend: Evaluator::Owned(Box::new(backend)),
+        })
     }
 }
 
