@@ -10,7 +10,10 @@
 //! becomes a `RuntimeError` naming it.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::RecvTimeoutError;
 use std::sync::Arc;
+use std::time::Duration;
 
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
@@ -57,14 +60,32 @@ fn bad(message: String) -> PyErr {
     IsdlabError::new_err(message)
 }
 
-/// Runs `f` with the interpreter released; a panic inside becomes a
-/// `RuntimeError` instead of crossing the boundary.
-fn detached<T: Send>(
+/// The outcome of a batch's thread: its result, or the panic it raised.
+type Outcome<T> = std::thread::Result<Result<T, AppError>>;
+
+/// Runs `f` on a thread of its own while this one waits with the
+/// interpreter released, so other Python threads go on. Every 100 ms the
+/// wait looks for signals: on Ctrl-C (KeyboardInterrupt) it sets the stop
+/// flag `f` was given, which the backend checks before every lane (cpu)
+/// or after every submission (gpu), waits for the batch to stop and
+/// raises KeyboardInterrupt. A panic inside becomes a `RuntimeError`
+/// instead of crossing the boundary.
+fn interruptible<T: Send + 'static>(
     py: Python<'_>,
-    f: impl FnOnce() -> Result<T, AppError> + Send,
+    f: impl FnOnce(Arc<AtomicBool>) -> Result<T, AppError> + Send + 'static,
 ) -> PyResult<T> {
-    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)))
-        .map_err(|p| {
+    let stop = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = std::sync::mpsc::channel::<Outcome<T>>();
+    let flag = stop.clone();
+    std::thread::Builder::new()
+        .name("isdlab-batch".into())
+        .spawn(move || {
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(flag)));
+            let _ = tx.send(r);
+        })
+        .map_err(|e| IsdlabRuntimeError::new_err(format!("starting the batch's thread: {e}")))?;
+    let finish = |r: Outcome<T>| -> PyResult<T> {
+        r.map_err(|p| {
             let what = p
                 .downcast_ref::<String>()
                 .cloned()
@@ -73,6 +94,29 @@ fn detached<T: Send>(
             IsdlabRuntimeError::new_err(format!("internal error in isdlab: {what}"))
         })?
         .map_err(py_err)
+    };
+    // The receiver travels into each wait and back (it is Send, not Sync).
+    let mut rx = rx;
+    loop {
+        let (got, back) = py.detach(move || (rx.recv_timeout(Duration::from_millis(100)), rx));
+        rx = back;
+        match got {
+            Ok(r) => return finish(r),
+            Err(RecvTimeoutError::Timeout) => {
+                if let Err(interrupt) = py.check_signals() {
+                    stop.store(true, Ordering::Relaxed);
+                    // The batch stops at its next lane or submission.
+                    let _ = py.detach(move || rx.recv());
+                    return Err(interrupt);
+                }
+            }
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(IsdlabRuntimeError::new_err(
+                    "the batch's thread ended without a result",
+                ))
+            }
+        }
+    }
 }
 
 /// A run's configuration: the TOML of the command line's `--config`.
@@ -274,8 +318,9 @@ fn evaluate_batch<'py>(
         ));
     }
     let n = lanes.len();
-    let results = detached(py, move || {
+    let results = interruptible(py, move |stop| {
         let mut b = open_backend(kind, threads, None, n)?;
+        b.set_stop(Some(stop));
         Ok(b.evaluate(&cfg, &lanes)?)
     })?;
     let m = METRIC_NAMES.len();
@@ -337,9 +382,10 @@ fn simulate_one<'py>(
         backend: Some(kind),
         record_every: trace.then_some(1),
     };
-    let out = detached(py, move || {
+    let out = interruptible(py, move |stop| {
         let sim = prepare(request)?;
         let mut b = open_backend(sim.backend(), None, None, sim.lanes())?;
+        b.set_stop(Some(stop));
         sim.run(&mut b)
     })?;
     let metrics = METRIC_NAMES

@@ -253,3 +253,22 @@ def test_pymoo_nsga2_front_re_simulates_to_its_objectives():
         )
         for j, name in enumerate(problem.objectives):
             np.testing.assert_array_equal(np.atleast_2d(res.F)[:, j], front[name])
+
+
+def test_ctrl_c_stops_a_long_batch():
+    # 4 096 lanes of 4 s on one thread (half a minute or more on one core);
+    # a Ctrl-C 0.3 s in stops it at the next lane: KeyboardInterrupt
+    # within the 100 ms the wait looks for signals, not at the batch's end.
+    import _thread
+
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    t0 = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        isdlab.evaluate("L4", {"bf": np.linspace(0.0, 3000.0, 4096)}, threads=1)
+    took = time.perf_counter() - t0
+    timer.cancel()
+    assert took < 5.0, took
+    # The package goes on working.
+    r = isdlab.evaluate("L4", {"bf": [300.0]}, config=isdlab.Config(overrides=SHORT))
+    assert not r["diverged"][0]

@@ -93,9 +93,11 @@ impl AppError {
         match self {
             AppError::Input(_) | AppError::Config(_) => BadInput,
             AppError::Failed(_) | AppError::Write(_) => Failed,
+            AppError::Engine(e) if e.is_interrupted() => Interrupted,
             AppError::Engine(e) => input(e.is_bad_input()),
             AppError::Opt(e) => match e {
                 OptError::Setting { .. } | OptError::Checkpoint { .. } => BadInput,
+                OptError::Engine(inner) if inner.is_interrupted() => Interrupted,
                 OptError::Engine(inner) => input(inner.is_bad_input()),
                 OptError::Interrupted { .. } => Interrupted,
                 OptError::Io { .. }

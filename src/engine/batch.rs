@@ -37,6 +37,19 @@ pub trait BatchEvaluator {
     /// is a result (`diverged = true`), not an error; errors are bad input or
     /// a backend failure.
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError>;
+    /// A flag that, once set, stops the batches that follow (and the one
+    /// running) early with [`EngineError::Interrupted`]: the cpu backend
+    /// checks it before every lane, the gpu backend after every
+    /// submission (at most about half a second). None: never stop.
+    fn set_stop(&mut self, stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>) {
+        let _ = stop;
+    }
+}
+
+/// Whether `stop` says to stop.
+pub(crate) fn stop_requested(stop: &Option<std::sync::Arc<std::sync::atomic::AtomicBool>>) -> bool {
+    stop.as_ref()
+        .is_some_and(|s| s.load(std::sync::atomic::Ordering::Relaxed))
 }
 
 /// Number of steps of a run (its samples are the step boundaries 0..=N):

@@ -249,6 +249,7 @@ pub struct CpuBackend {
     /// Worker threads (None: rayon's default, all cores).
     pool: Option<Arc<rayon::ThreadPool>>,
     progress: Option<LaneProgress>,
+    stop: Option<Arc<std::sync::atomic::AtomicBool>>,
     cache: BatchCache,
 }
 
@@ -268,6 +269,7 @@ impl CpuBackend {
         CpuBackend {
             pool: None,
             progress: None,
+            stop: None,
             cache: BatchCache::default(),
         }
     }
@@ -289,6 +291,7 @@ impl CpuBackend {
         Ok(CpuBackend {
             pool: Some(Arc::new(pool)),
             progress: None,
+            stop: None,
             cache: BatchCache::default(),
         })
     }
@@ -313,6 +316,9 @@ impl CpuBackend {
         let done = std::sync::atomic::AtomicUsize::new(0);
         jobs.par_iter()
             .map(|&(i, roundoff)| {
+                if crate::engine::batch::stop_requested(&self.stop) {
+                    return Err(EngineError::Interrupted);
+                }
                 let r = simulate_lane(
                     cfg,
                     &batch.ctx,
@@ -401,5 +407,9 @@ impl BatchEvaluator for CpuBackend {
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
         let jobs: Vec<(usize, Option<u64>)> = (0..lanes.len()).map(|i| (i, None)).collect();
         self.evaluate_jobs(cfg, lanes, &jobs)
+    }
+
+    fn set_stop(&mut self, stop: Option<Arc<std::sync::atomic::AtomicBool>>) {
+        self.stop = stop;
     }
 }

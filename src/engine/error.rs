@@ -31,6 +31,10 @@ pub enum EngineError {
     Gpu(#[from] GpuError),
     #[error("backend {backend} is not available: {reason}")]
     BackendUnavailable { backend: String, reason: String },
+    /// Stopped on request ([`crate::engine::BatchEvaluator::set_stop`])
+    /// before the batch finished.
+    #[error("the batch was stopped on request before it finished")]
+    Interrupted,
 }
 
 impl EngineError {
@@ -43,7 +47,17 @@ impl EngineError {
             | EngineError::NetworkNotFinite { .. }
             | EngineError::NetworkOrder { .. }
             | EngineError::Road(_) => true,
-            EngineError::Gpu(_) | EngineError::BackendUnavailable { .. } => false,
+            EngineError::Gpu(_)
+            | EngineError::BackendUnavailable { .. }
+            | EngineError::Interrupted => false,
         }
+    }
+
+    /// True where the batch was stopped on request.
+    pub(crate) fn is_interrupted(&self) -> bool {
+        matches!(
+            self,
+            EngineError::Interrupted | EngineError::Gpu(crate::engine::gpu::GpuError::Interrupted)
+        )
     }
 }

@@ -198,6 +198,10 @@ impl BatchEvaluator for Backend {
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
         self.evaluator().evaluate(cfg, lanes)
     }
+
+    fn set_stop(&mut self, stop: Option<Arc<std::sync::atomic::AtomicBool>>) {
+        self.evaluator().set_stop(stop)
+    }
 }
 
 impl Backend {

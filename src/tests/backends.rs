@@ -259,3 +259,30 @@ fn the_gpu_passes_the_same_physics_suite() {
         }
     }
 }
+
+/// A set stop flag stops a batch with `Interrupted` (exit status 130 on the
+/// command line, KeyboardInterrupt in Python) and nothing else; cleared,
+/// the same backend runs the batch whole.
+#[test]
+fn a_stop_flag_stops_a_batch_and_clearing_it_runs_the_batch() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let mut cfg = Config::default();
+    cfg.maneuver.duration_s = Some(0.2);
+    let lanes = lanes(&cfg, "L4", 1..=4);
+    let mut cpu = CpuBackend::new();
+    let stop = Arc::new(AtomicBool::new(true));
+    cpu.set_stop(Some(stop.clone()));
+    let e = cpu.evaluate(&cfg, &lanes).unwrap_err();
+    assert!(matches!(e, crate::engine::EngineError::Interrupted), "{e}");
+    assert_eq!(
+        crate::app::AppError::from(e).kind(),
+        crate::app::ErrorKind::Interrupted
+    );
+    stop.store(false, Ordering::Relaxed);
+    let whole = cpu.evaluate(&cfg, &lanes).expect("a batch that runs");
+    let fresh = CpuBackend::new().evaluate(&cfg, &lanes).expect("a batch");
+    assert_eq!(whole.len(), 4);
+    for (a, b) in whole.iter().zip(&fresh) {
+        assert_eq!(a.metrics.to_array(), b.metrics.to_array());
+    }
+}

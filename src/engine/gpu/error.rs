@@ -22,4 +22,6 @@ pub enum GpuError {
     Readback(String),
     #[error("batch too large: {0}")]
     TooLarge(String),
+    #[error("the batch was stopped on request before it finished")]
+    Interrupted,
 }

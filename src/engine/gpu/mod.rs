@@ -109,6 +109,8 @@ pub struct GpuBackend {
     /// [`WORKGROUP_SIZE_GPU`] otherwise.
     workgroup_size: u32,
     progress: Option<ProgressFn>,
+    /// Stops a batch after the submission running ([`BatchEvaluator::set_stop`]).
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl std::fmt::Debug for GpuBackend {
@@ -182,6 +184,7 @@ impl GpuBackend {
             max_lanes_per_chunk: 65_536,
             workgroup_size,
             progress: None,
+            stop: None,
         })
     }
 
@@ -506,6 +509,9 @@ impl GpuBackend {
                     lane_steps_total: total_work,
                 });
             }
+            if crate::engine::batch::stop_requested(&self.stop) {
+                return Err(GpuError::Interrupted);
+            }
             first += steps_now;
             if self.adaptive_submissions && steps_now == steps_per_submit {
                 let ratio = self.target_submission.as_secs_f64() / took.as_secs_f64().max(1e-6);
@@ -642,6 +648,10 @@ impl BatchEvaluator for GpuBackend {
     fn evaluate(&mut self, cfg: &Config, lanes: &[Lane]) -> Result<Vec<LaneResult>, EngineError> {
         let (r, _) = self.evaluate_traced(cfg, lanes, &[], 1)?;
         Ok(r)
+    }
+
+    fn set_stop(&mut self, stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>) {
+        self.stop = stop;
     }
 }
 
