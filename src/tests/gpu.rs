@@ -351,3 +351,27 @@ fn indexed_elements_reach_the_gpu_with_values_of_their_own() {
         }
     }
 }
+
+/// A set stop flag stops a GPU batch after its first submission with
+/// `Interrupted`; cleared, the same backend gives the batch's results bit
+/// for bit as a fresh one does.
+#[test]
+fn a_stop_flag_stops_a_gpu_batch_and_clearing_it_runs_the_batch() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let Some(mut g) = gpu() else { return };
+    let mut cfg = Config::default();
+    cfg.maneuver.duration_s = Some(0.5);
+    let lanes = random_lanes(16, 3, &cfg.suspension, &preset_topologies(), &[1, 2]);
+    let stop = Arc::new(AtomicBool::new(true));
+    g.set_stop(Some(stop.clone()));
+    let e = g.evaluate(&cfg, &lanes).unwrap_err();
+    assert!(matches!(e, EngineError::Gpu(GpuError::Interrupted)), "{e}");
+    assert!(e.is_interrupted());
+    stop.store(false, Ordering::Relaxed);
+    let whole = g.evaluate(&cfg, &lanes).expect("a batch that runs");
+    let mut fresh = gpu().expect("a second device");
+    assert_eq!(
+        bits(&whole),
+        bits(&fresh.evaluate(&cfg, &lanes).expect("a batch"))
+    );
+}
