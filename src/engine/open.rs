@@ -47,6 +47,7 @@ impl BackendKind {
             BackendKind::Auto => "auto",
         }
     }
+
     /// The backend of a name; the error names `--backend` and what is
     /// allowed.
     pub fn parse(text: &str) -> Result<BackendKind, EngineError> {
