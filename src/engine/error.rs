@@ -57,7 +57,7 @@ impl EngineError {
     pub(crate) fn is_interrupted(&self) -> bool {
         matches!(
             self,
-            EngineError::Interrupted | EngineError::Gpu(crate::engine::gpu::GpuError::Interrupted)
+            EngineError::Interrupted | EngineError::Gpu(GpuError::Interrupted)
         )
     }
 }
