@@ -219,11 +219,14 @@ impl PyConfig {
     }
 
     fn __repr__(&self) -> String {
+        let road = match self.inner.road.class {
+            Some(c) => format!("class {}", c.letter()),
+            None => "flat".into(),
+        };
         format!(
-            "Config(maneuver={:?}, speed={} m/s, road={:?}, dt={} s)",
+            "Config(maneuver={:?}, speed={} m/s, road={road}, dt={} s)",
             self.inner.maneuver.kind.name(),
             self.inner.maneuver.speed,
-            self.inner.road.class.map(|c| c.letter()),
             self.inner.integrator.dt
         )
     }
