@@ -1,7 +1,7 @@
 //! The Python package (python/): builds it into a virtual environment
-//! under target/ with pip, exactly as a user's `pip install ./python`
-//! does, and runs its pytest suite (python/tests) against this build's
-//! binary. The suite's own output (the Python tests that ran) goes to the
+//! under target/ with `pip install ./python`, as a user does (its build
+//! requirements installed in the venv first, so without build isolation),
+//! and runs its pytest suite (python/tests) against this build's binary. The suite's own output (the Python tests that ran) goes to the
 //! terminal.
 //!
 //! Without Python 3 (with venv and pip) the test says SKIPPED and passes,
