@@ -13,10 +13,11 @@ use serde::{Deserialize, Serialize};
 use crate::config::Config;
 use crate::engine::dynamics::ModelContext;
 use crate::engine::error::EngineError;
-use crate::engine::lane::{axle_values, Lane, LaneModel};
+use crate::engine::lane::{Lane, LaneModel};
 use crate::engine::metrics::Metrics;
 use crate::engine::state::*;
 use crate::model::road::{RoadProfile, RoadSpec};
+use crate::model::suspension::Axle;
 
 /// The outcome of one lane.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -189,14 +190,17 @@ pub struct BatchModels {
 
 /// What identifies a lane model beyond the vehicle and step: the network
 /// expression and the bits of both axles' element values as the model is
-/// built from them ([`axle_values`], the indexed elements' included), so
+/// built from them (`SuspensionParams::axle_values`, the indexed elements' included), so
 /// that two lanes share a model only when those are the same bit for bit
 /// and a value the model reads can never be left out of its key (a lane
 /// is validated when its model is built).
 type ModelKey = (String, Vec<u64>);
 
 fn model_key(l: &Lane) -> ModelKey {
-    let (front, rear) = (axle_values(&l.params, true), axle_values(&l.params, false));
+    let (front, rear) = (
+        l.params.axle_values(Axle::Front),
+        l.params.axle_values(Axle::Rear),
+    );
     let bits = front.key_bits().chain(rear.key_bits()).collect();
     (l.topology.expression.clone(), bits)
 }

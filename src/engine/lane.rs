@@ -12,6 +12,7 @@ use crate::engine::exponential::matrix_etd;
 use crate::engine::roundoff::Rounding;
 use crate::engine::state::NET_MAX;
 use crate::model::network::{ElementValues, Topology};
+use crate::model::suspension::Axle;
 use crate::model::vehicle::VehicleParams;
 
 /// One simulation of a batch: a topology, its element values and a road seed.
@@ -152,11 +153,6 @@ impl CornerNetwork {
     }
 }
 
-/// Element values of one axle's corner, from the two-axle parameters.
-pub(crate) fn axle_values(p: &SuspensionParams, front: bool) -> ElementValues {
-    p.axle_values(crate::model::suspension::Axle::of(front))
-}
-
 /// How the inerters across the struts couple the body and the wheels,
 /// folded once per lane (it depends only on the inertances and the
 /// vehicle). With `F_i = F0_i + e_i (z̈_u,i − Z̈_s,i)` and
@@ -258,8 +254,9 @@ impl LaneModel {
 
     pub fn build(lane: &Lane, vehicle: &VehicleParams, dt: f64) -> Result<LaneModel, EngineError> {
         lane.params.validate().map_err(EngineError::Config)?;
-        let front = CornerNetwork::build(&lane.topology, &axle_values(&lane.params, true), dt)?;
-        let rear = CornerNetwork::build(&lane.topology, &axle_values(&lane.params, false), dt)?;
+        let front =
+            CornerNetwork::build(&lane.topology, &lane.params.axle_values(Axle::Front), dt)?;
+        let rear = CornerNetwork::build(&lane.topology, &lane.params.axle_values(Axle::Rear), dt)?;
         let corners = [front, front, rear, rear];
         Ok(LaneModel {
             corners,

@@ -221,13 +221,20 @@ impl<'a> SuspensionProblem<'a> {
         road_seed: u64,
         backend: &'a mut dyn BatchEvaluator,
     ) -> Result<SuspensionProblem<'a>, OptError> {
-        let passive = passive_metrics(&config, road_seed, backend)?;
+        Self::on(config, topology, road_seed, Evaluator::Borrowed(backend))
+    }
+
+    /// The problem on `backend`, its passive reference simulated there.
+    fn on(
+        config: Config,
+        topology: Arc<Topology>,
+        road_seed: u64,
+        mut backend: Evaluator<'a>,
+    ) -> Result<SuspensionProblem<'a>, OptError> {
+        let passive = passive_metrics(&config, road_seed, &mut *backend)?;
         let model =
             SuspensionModel::new(config, topology, road_seed, passive, backend.backend_name());
-        Ok(SuspensionProblem {
-            model,
-            backend: Evaluator::Borrowed(backend),
-        })
+        Ok(SuspensionProblem { model, backend })
     }
 
     /// A problem of a model built before (an island of a network search).
@@ -260,15 +267,14 @@ impl SuspensionProblem<'static> {
         config: Config,
         topology: Arc<Topology>,
         road_seed: u64,
-        mut backend: crate::engine::open::Backend,
+        backend: crate::engine::open::Backend,
     ) -> Result<SuspensionProblem<'static>, OptError> {
-        let passive = passive_metrics(&config, road_seed, &mut backend)?;
-        let model =
-            SuspensionModel::new(config, topology, road_seed, passive, backend.backend_name());
-        Ok(SuspensionProblem {
-            model,
-            backend: Evaluator::Owned(Box::new(backend)),
-        })
+        Self::on(
+            config,
+            topology,
+            road_seed,
+            Evaluator::Owned(Box::new(backend)),
+        )
     }
 }
 

@@ -13,7 +13,6 @@
 use nalgebra::Complex;
 
 use crate::config::{Config, SuspensionParams};
-use crate::engine::lane::axle_values;
 use crate::model::network::{Element, NetworkError, Topology};
 use crate::model::road::N0;
 use crate::model::suspension::{Axle, ElementKey};
@@ -91,7 +90,9 @@ pub(crate) fn corner(
     front: bool,
 ) -> Result<QuarterCarRms, NetworkError> {
     let v = &cfg.vehicle;
-    let adm = topology.network.admittance(&axle_values(params, front))?;
+    let adm = topology
+        .network
+        .admittance(&params.axle_values(Axle::of(front)))?;
     let y = |s: Complex<f64>| adm.eval(s);
     let (arm, unsprung) = if front {
         (v.cg_to_rear, v.unsprung_mass_front)
@@ -136,7 +137,9 @@ pub(crate) fn strut_at(
     front: bool,
     freq_hz: f64,
 ) -> Result<StrutAt, NetworkError> {
-    let adm = topology.network.admittance(&axle_values(params, front))?;
+    let adm = topology
+        .network
+        .admittance(&params.axle_values(Axle::of(front)))?;
     let s = Complex::new(0.0, std::f64::consts::TAU * freq_hz);
     let y = adm.eval(s);
     Ok(StrutAt {
