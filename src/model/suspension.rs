@@ -382,9 +382,7 @@ impl<'de> Deserialize<'de> for SuspensionParams {
             match value {
                 Some(v) => param.assign(&mut p, v),
                 // An auxiliary spring may follow its K again.
-                None if param.default.is_none() && !param.is_indexed() => {
-                    p.own[param.key.axle.index()][param.key.symbol.element.row()][0] = None
-                }
+                None if param.default.is_none() && !param.is_indexed() => *p.slot(param.key) = None,
                 None => {
                     return Err(D::Error::custom(format!(
                         "suspension parameter `{key}` must be a number ({})",
@@ -399,11 +397,13 @@ impl<'de> Deserialize<'de> for SuspensionParams {
 
 impl Default for SuspensionParams {
     fn default() -> Self {
-        let mut own = [[[None; SLOTS]; KINDS]; 2];
+        let mut s = SuspensionParams {
+            own: [[[None; SLOTS]; KINDS]; 2],
+        };
         for p in &SUSPENSION_PARAMS {
-            own[p.key.axle.index()][p.key.symbol.element.row()][0] = p.default;
+            *s.slot(p.key) = p.default;
         }
-        SuspensionParams { own }
+        s
     }
 }
 
@@ -413,6 +413,12 @@ impl SuspensionParams {
     pub(crate) fn own(&self, key: ElementKey) -> Option<f64> {
         let k = key.normalised();
         self.own[k.axle.index()][k.symbol.element.row()][k.symbol.index as usize]
+    }
+
+    /// A key's slot in the map.
+    fn slot(&mut self, key: ElementKey) -> &mut Option<f64> {
+        let k = key.normalised();
+        &mut self.own[k.axle.index()][k.symbol.element.row()][k.symbol.index as usize]
     }
 
     /// A key's value, following where it has none of its own.
@@ -431,8 +437,7 @@ impl SuspensionParams {
     /// Sets a key's value (unchecked: `SuspensionParams::validate` checks
     /// the whole set; [`SuspensionParams::set`] checks one by name).
     pub(crate) fn set_value(&mut self, key: ElementKey, value: f64) {
-        let k = key.normalised();
-        self.own[k.axle.index()][k.symbol.element.row()][k.symbol.index as usize] = Some(value);
+        *self.slot(key) = Some(value);
     }
 
     /// The values of one axle's elements, as its networks read them.
