@@ -6,7 +6,10 @@ or, with ``backend="gpu"``, on the GPU, and every metric comes back as a
 numpy array. :func:`simulate` runs one simulation as ``isdlab simulate``
 does (with its time series on request); :func:`networks` lists the
 networks of an element budget; :class:`Network` gives a network's
-admittance; :class:`Config` is the command line's ``--config``.
+admittance; :class:`Config` is the command line's ``--config``;
+:func:`load_design` reads a design (a design file, or a row of a result
+directory) that ``simulate(design=...)`` re-runs and :meth:`Design.save`
+hands on.
 
 Units are SI throughout (metric units: :data:`METRIC_UNITS`). Bad input
 raises :class:`IsdlabError` (a ``ValueError``) naming the parameter, key
@@ -26,10 +29,13 @@ import numpy as np
 
 from ._isdlab import (
     Config,
+    Design,
     IsdlabError,
     IsdlabRuntimeError,
     __version__,
     evaluate_batch as _evaluate_batch,
+    front_designs as _front_designs,
+    load_design,
     metric_schema as _metric_schema,
     networks_json as _networks_json,
     simulate_one as _simulate_one,
@@ -39,13 +45,16 @@ from ._isdlab import (
 __all__ = [
     "__version__",
     "Config",
+    "Design",
     "IsdlabError",
     "IsdlabRuntimeError",
     "METRICS",
     "METRIC_SCHEMA",
     "METRIC_UNITS",
     "Network",
+    "designs",
     "evaluate",
+    "load_design",
     "networks",
     "simulate",
 ]
@@ -171,25 +180,56 @@ def evaluate(
 
 
 def simulate(
-    topology: str = "passive",
+    topology: Optional[str] = None,
     params: Optional[Mapping[str, float]] = None,
     *,
     config: Optional[Config] = None,
     maneuver: Optional[str] = None,
     road_seed: Optional[int] = None,
     trace: bool = False,
-    backend: str = "cpu",
+    backend: Optional[str] = None,
+    design: Optional[Design] = None,
 ) -> Dict[str, object]:
     """One simulation, as ``isdlab simulate --topology T --params …`` runs
-    it.
+    it; with ``design``, the design's re-run as ``isdlab simulate --design``
+    does it.
 
-    Returns a dict with ``"metrics"`` (metric name to value),
-    ``"diverged"`` (bool) and, with ``trace=True``, ``"trace"``: the time
-    series as arrays keyed by timeseries.csv's column names (``time_s``,
-    ``x_m``, …), a dict that ``pandas.DataFrame`` takes as it is.
+    Parameters
+    ----------
+    topology:
+        A preset or a network expression (default: the config's, else
+        passive). Not with ``design``.
+    params:
+        Values on top of the config's, by parameter name. Not with
+        ``design``.
+    config:
+        A :class:`Config` (default: the built-in defaults). Not with
+        ``design``: a design carries the conditions it was found under.
+    maneuver, road_seed:
+        Change the config's (or the design's conditions; the re-run then
+        says it was not compared with its row).
+    trace:
+        Also return the time series.
+    backend:
+        "cpu" or "gpu"; default cpu, or a design's own row's backend.
+    design:
+        A :class:`Design` (:func:`load_design`).
+
+    Returns
+    -------
+    dict
+        ``"metrics"`` (metric name to value), ``"diverged"`` (bool),
+        ``"design_id"`` (the run's design id), ``"backend"``; with
+        ``trace=True``, ``"trace"``: the time series as arrays keyed by
+        timeseries.csv's column names (``time_s``, ``x_m``, …), a dict that
+        ``pandas.DataFrame`` takes as it is; with ``design``, ``"rerun"``:
+        the check against the design's row (``"reproduces"``, ``"exact"``,
+        ``"values"``, … as ``simulate --json``'s ``design_check``); over
+        several realisations (a robust design), ``"mean"``: each metric's
+        mean over them.
     """
     items = [(str(k), float(v)) for k, v in (params or {}).items()]
-    metrics, diverged, columns = _simulate_one(
+    return _simulate_one(
         topology,
         items,
         config,
@@ -197,11 +237,16 @@ def simulate(
         None if road_seed is None else int(road_seed),
         bool(trace),
         backend,
+        design,
     )
-    out: Dict[str, object] = {"metrics": dict(metrics), "diverged": diverged}
-    if trace:
-        out["trace"] = dict(columns or [])
-    return out
+
+
+def designs(result_dir) -> List[Design]:
+    """The front of a result directory (an ``isdlab optimize``, ``search``
+    or ``scan`` output), as ``isdlab design DIR`` lists it; the knee has
+    ``.knee`` true."""
+    front, _knee = _front_designs(result_dir)
+    return list(front)
 
 
 def networks(elements: str, *, support: bool = True, max: int = 100_000) -> List[dict]:

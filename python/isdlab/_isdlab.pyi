@@ -1,6 +1,7 @@
-"""Type stubs of the native half of isdlab (built from python/src/lib.rs)."""
+"""Type stubs of the native half of isdlab (built from python/src)."""
 
-from typing import List, Optional, Sequence, Tuple
+import os
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -24,6 +25,36 @@ class Config:
         overrides: Optional[dict] = None,
     ) -> None: ...
     def to_toml(self) -> str: ...
+
+class Design:
+    """A design: a network, its values, its conditions and its row."""
+
+    id: str
+    expression: str
+    topology: str
+    preset: Optional[str]
+    values: Dict[str, float]
+    drawn: List[str]
+    backend: str
+    objectives: List[str]
+    metrics: Dict[str, float]
+    passive: Dict[str, float]
+    cv: Optional[float]
+    origin: Dict[str, Any]
+    knee: bool
+    reference: Optional[Dict[str, Any]]
+    isdlab_version: str
+    config: Config
+    conditions: Config
+    source: str
+    def to_toml(self) -> str: ...
+    def save(self, path: Union[str, os.PathLike]) -> None: ...
+    def to_dict(self) -> Dict[str, Any]: ...
+
+def load_design(
+    path: Union[str, os.PathLike], id: Optional[str] = None, knee: bool = False
+) -> Design: ...
+def front_designs(path: Union[str, os.PathLike]) -> Tuple[List[Design], Optional[int]]: ...
 
 class SuspensionModel:
     """``isdlab optimize --topology``'s problem on a backend of its own."""
@@ -55,16 +86,15 @@ def evaluate_batch(
     threads: Optional[int] = None,
 ) -> Tuple[List[str], npt.NDArray[np.float64], npt.NDArray[np.bool_]]: ...
 def simulate_one(
-    topology: str,
-    params: Sequence[Tuple[str, float]],
+    topology: Optional[str] = None,
+    params: Sequence[Tuple[str, float]] = ...,
     config: Optional[Config] = None,
     maneuver: Optional[str] = None,
     road_seed: Optional[int] = None,
     trace: bool = False,
-    backend: str = "cpu",
-) -> Tuple[
-    List[Tuple[str, float]], bool, Optional[List[Tuple[str, npt.NDArray[np.float64]]]]
-]: ...
+    backend: Optional[str] = None,
+    design: Optional[Design] = None,
+) -> Dict[str, Any]: ...
 def metric_schema() -> List[Tuple[str, str, str, str, bool]]: ...
 def networks_json(elements: str, support: bool = True, max: int = 100000) -> str: ...
 def topology_json(name: str, params: Sequence[Tuple[str, float]] = ...) -> str: ...

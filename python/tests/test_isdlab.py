@@ -1,7 +1,8 @@
 """The Python package against the command line: the same lanes give the
 same numbers (bit for bit on the f64 CPU reference), the arrays have the
-shapes the docstrings promise, bad input raises IsdlabError naming what is
-wrong, and a batch releases the interpreter.
+shapes the docstrings promise, designs read, re-run and write back as the
+command line's, bad input raises IsdlabError naming what is wrong, and a
+batch releases the interpreter.
 
 The command line is ISDLAB_BIN (the Rust test sets it to the binary it
 built); tests that need it are skipped without it.
@@ -67,6 +68,7 @@ def test_evaluate_equals_simulate_params_bit_for_bit(topology, params):
         assert got[name][0] == want["metrics"][name], name
     one = isdlab.simulate(topology, params)
     assert one["metrics"] == want["metrics"]
+    assert one["design_id"] == want["design"]
     assert one["diverged"] is False and not got["diverged"][0]
 
 
@@ -272,3 +274,136 @@ def test_ctrl_c_stops_a_long_batch():
     # The package goes on working.
     r = isdlab.evaluate("L4", {"bf": [300.0]}, config=isdlab.Config(overrides=SHORT))
     assert not r["diverged"][0]
+
+
+@pytest.fixture(scope="module")
+def optimised(tmp_path_factory):
+    """An ``isdlab optimize`` of L4 (3 s manoeuvre, pop 24, 8 generations:
+    a front with a knee) and its knee's design file, written by
+    ``isdlab design --knee --out``."""
+    root = tmp_path_factory.mktemp("designs")
+    cfg = root / "short.toml"
+    cfg.write_text("[maneuver]\nduration_s = 3.0\n")
+    out = root / "opt"
+    cli("optimize", "--config", str(cfg), "--topology", "L4", "--pop", "24", "--gens", "8",
+        "--out", str(out), "--quiet")
+    knee = root / "knee.toml"
+    cli("design", str(out), "--knee", "--out", str(knee))
+    return out, knee
+
+
+@needs_bin
+def test_a_design_reads_re_runs_and_writes_back_as_the_command_lines(optimised, tmp_path):
+    out, knee_file = optimised
+    d = isdlab.load_design(knee_file)
+    # The same design from its result directory, by the knee and by id.
+    assert isdlab.load_design(out, knee=True) == d
+    assert isdlab.load_design(out, id=d.id[:8]) == d
+    assert d.knee and d.topology == "L4" and d.backend == "cpu"
+    want = json.loads(cli("design", str(out), "--knee", "--json"))
+    assert d.to_dict() == want
+    assert d.id == want["id"] and d.values == want["values"]
+    assert d.metrics == want["metrics"] and d.passive == want["passive"]
+    assert d.origin == want["origin"] and d.cv == 0.0
+    assert list(d.values) == ["Kf", "Kr", "kf", "kr", "cf", "cr", "bf", "br"]
+    # The front, as `isdlab design DIR --json` lists it, the knee marked.
+    front = isdlab.designs(out)
+    listed = json.loads(cli("design", str(out), "--json"))
+    assert [f.id for f in front] == [f["id"] for f in listed["designs"]]
+    assert [f.knee for f in front].count(True) == 1
+    # The re-run reproduces its row bit for bit on the cpu reference, as
+    # `simulate --design` does, from the file and from the directory.
+    for design in (d, isdlab.load_design(out, knee=True)):
+        r = isdlab.simulate(design=design)
+        assert r["rerun"]["reproduces"] and r["rerun"]["exact"], r["rerun"]
+        assert r["design_id"] == d.id and r["backend"] == "cpu"
+        for name, v in d.metrics.items():
+            assert r["metrics"][name] == v, name
+    cli_check = json.loads(cli("simulate", "--design", str(knee_file), "--json"))["design_check"]
+    py_check = isdlab.simulate(design=d)["rerun"]
+    assert py_check == cli_check
+    # Its values on its conditions are the same lanes in a batch.
+    again = isdlab.evaluate(d.topology, {k: [v] for k, v in d.values.items()}, config=d.conditions)
+    for name, v in d.metrics.items():
+        assert again[name][0] == v, name
+    nominal = isdlab.evaluate(d.topology, {"bf": [d.values["bf"]]}, config=d.config)
+    assert nominal["body_acc_rms"][0] == d.metrics["body_acc_rms"]
+    # Changed conditions run, and the check says it did not compare them.
+    moved = isdlab.simulate(design=d, road_seed=7)
+    assert moved["rerun"]["compared"] is False and "conditions" in moved["rerun"]["not_compared"]
+    assert moved["metrics"]["body_acc_rms"] != d.metrics["body_acc_rms"]
+    # Saved, it is the command line's design file byte for byte, and the
+    # command line re-runs it.
+    saved = tmp_path / "handed-on.toml"
+    d.save(saved)
+    assert saved.read_bytes() == knee_file.read_bytes()
+    assert d.to_toml() == knee_file.read_text()
+    check = json.loads(cli("simulate", "--design", str(saved), "--json"))["design_check"]
+    assert check["reproduces"] and check["exact"]
+    assert isdlab.load_design(saved) == d
+    assert "reproduces" not in str(d) and d.id in str(d) and d.id in repr(d)
+
+
+@needs_bin
+def test_bad_designs_raise_isdlab_error_naming_them(optimised, tmp_path):
+    out, knee_file = optimised
+    d = isdlab.load_design(knee_file)
+    edited = tmp_path / "edited.toml"
+    edited.write_text(knee_file.read_text().replace('backend = "cpu"', 'backend = "tpu"', 1))
+    cases = [
+        (lambda: isdlab.load_design(out), "knee=True"),
+        (lambda: isdlab.load_design(out, id="zz"), "zz"),
+        (lambda: isdlab.load_design(out, id="0000"), "0000"),
+        (lambda: isdlab.load_design(out, id=d.id, knee=True), "not both"),
+        (lambda: isdlab.load_design(knee_file, knee=True), "not a directory"),
+        (lambda: isdlab.load_design(tmp_path / "none.toml"), "none.toml"),
+        (lambda: isdlab.load_design(edited), "tpu"),
+        (lambda: isdlab.simulate("L4", design=d), "topology"),
+        (lambda: isdlab.simulate(params={"bf": 1.0}, design=d), "params"),
+        (lambda: isdlab.simulate(design=d, config=isdlab.Config()), "config"),
+        (lambda: isdlab.simulate(design=d, maneuver="loop"), "loop"),
+    ]
+    for call, named in cases:
+        with pytest.raises(isdlab.IsdlabError) as e:
+            call()
+        assert named in str(e.value), (named, str(e.value))
+
+
+def test_a_suspension_problem_releases_the_interpreter_and_stops_on_ctrl_c():
+    pytest.importorskip("pymoo")
+    import _thread
+
+    from isdlab.pymoo import SuspensionProblem
+
+    problem = SuspensionProblem("L4", config=isdlab.Config(overrides=SHORT), threads=1)
+    lo, hi = problem.xl, problem.xu
+    X = lo + (hi - lo) * np.linspace(0.05, 0.95, 48)[:, None]
+    # While another thread evaluates a population, this one runs.
+    res = {}
+    worker = threading.Thread(target=lambda: problem._evaluate(X, res))
+    worker.start()
+    ticks = 0
+    while worker.is_alive():
+        ticks += 1
+        time.sleep(0.001)
+    worker.join()
+    assert res["F"].shape == (48, 3) and ticks > 10, ticks
+    # Ctrl-C 0.3 s into a population of 4 096 lanes of 4 s (half a minute
+    # or more on one thread) stops it at the next lane.
+    long = SuspensionProblem("L4", threads=1)
+    big = lo + (hi - lo) * np.linspace(0.0, 1.0, 4096)[:, None]
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    t0 = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        long._evaluate(big, {})
+    took = time.perf_counter() - t0
+    timer.cancel()
+    assert took < 5.0, took
+    # The problem goes on: the next population runs to the same numbers.
+    again = {}
+    problem._evaluate(X, again)
+    np.testing.assert_array_equal(again["F"], res["F"])
+    after = {}
+    long._evaluate(X[:2], after)
+    assert np.isfinite(after["F"]).all()

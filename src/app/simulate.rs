@@ -31,6 +31,11 @@ pub enum Source {
     /// A design file (`isdlab design --out`): its network, values and the
     /// configuration it was found under, re-run.
     Design(PathBuf),
+    /// A design already read ([`Design::load`], or picked from a result
+    /// directory by [`crate::report::design::ResultDir`]), re-run as
+    /// [`Source::Design`] re-runs a file; `name` stands for the file in
+    /// the check and the outputs.
+    Loaded { design: Box<Design>, name: String },
     /// A configuration.
     Config {
         /// The run's configuration (with `--params`), not yet validated.
@@ -72,7 +77,8 @@ pub struct SimulateRequest {
 /// A simulation resolved and checked, ready to run.
 pub struct Simulation {
     req: SimulationRequest,
-    design: Option<(Design, PathBuf)>,
+    /// The design re-run, and the name of its file (or what stands for it).
+    design: Option<(Design, String)>,
     /// The conditions of the run (before `compare_params`).
     conditions: Config,
     compare: Option<(Arc<Topology>, Config, &'static str)>,
@@ -91,15 +97,19 @@ pub fn prepare(r: SimulateRequest) -> Result<Simulation, AppError> {
         ));
     }
     let design = match &r.source {
-        Source::Design(path) => Some((Design::load(path)?, path.clone())),
+        Source::Design(path) => Some((Design::load(path)?, path.display().to_string())),
+        Source::Loaded { design, name } => Some(((**design).clone(), name.clone())),
         Source::Config { .. } => None,
     };
     let (mut cfg, mut base, values_from, config_file) = match (&r.source, &design) {
-        (_, Some((d, path))) => {
+        (_, Some((d, name))) => {
             let (mut c, mut b) = (d.config(), d.conditions.config.clone());
             r.overrides.apply(&mut c)?;
             r.overrides.apply(&mut b)?;
-            let file = format!("{} (a design file)", path.display());
+            let file = match &r.source {
+                Source::Design(_) => format!("{name} (a design file)"),
+                _ => name.clone(),
+            };
             (c, b, "the design's values".to_string(), Some(file))
         }
         (
@@ -120,7 +130,9 @@ pub fn prepare(r: SimulateRequest) -> Result<Simulation, AppError> {
             },
             config_file.clone(),
         ),
-        (Source::Design(_), None) => unreachable!("a design source is loaded"),
+        (Source::Design(_) | Source::Loaded { .. }, None) => {
+            unreachable!("a design source is loaded")
+        }
     };
     let seed = cfg.road.seed;
     let topology = match &design {
@@ -229,14 +241,14 @@ impl Simulation {
             &self.mc,
             &on_top_params,
         );
-        if let Some((d, path)) = &self.design {
+        if let Some((d, name)) = &self.design {
             let rerun = match &out.monte_carlo {
                 Some(m) => Metrics::from_array(std::array::from_fn(|k| m.summaries[k].mean)),
                 None => out.result.metrics,
             };
             out.rerun = Some(check_rerun(
                 d,
-                &path.display().to_string(),
+                name,
                 &rerun,
                 &Conditions::new(&self.conditions, &self.mc),
                 out.backend,

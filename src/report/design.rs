@@ -11,6 +11,8 @@
 //! reference, docs/model.md §7, non-dominated in the objectives), and its
 //! knee the same rule's (`crate::studies::design::knee`).
 
+pub use crate::studies::design::Design;
+
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
@@ -20,7 +22,7 @@ use crate::model::network::{parse, preset_of, Network};
 use crate::model::suspension::{suspension_param, SuspensionParam};
 use crate::opt::nsga2::dominates;
 use crate::studies::design::{
-    network_values, Conditions, Design, DesignIds, Named, Origin, ReferenceValues,
+    network_values, Conditions, DesignIds, Named, Origin, ReferenceValues,
 };
 use crate::studies::montecarlo::MonteCarlo;
 use crate::studies::optimize::{constraint_values, OBJECTIVES};

@@ -73,7 +73,7 @@ pub(super) fn canon(n: &Network) -> Node {
 ///
 /// The key is the canonical expression of that form, e.g.
 /// `canonical_key(&parse("(c1 | k2) - b | K")?) == "K | b - (k | c)"`.
-pub fn canonical_key(n: &Network) -> String {
+pub(crate) fn canonical_key(n: &Network) -> String {
     canon(&n.normalised()).key
 }
 
@@ -84,7 +84,7 @@ pub fn canonical_key(n: &Network) -> String {
 /// of a group's members, in their nesting of same-kind groups or in the
 /// names of their symbols (`k1` for `k`) have equal keys when their
 /// labels agree element by element.
-pub fn labelled_key(n: &Network, label: &dyn Fn(Symbol) -> String) -> String {
+pub(crate) fn labelled_key(n: &Network, label: &dyn Fn(Symbol) -> String) -> String {
     fn walk(n: &Network, label: &dyn Fn(Symbol) -> String) -> String {
         let (members, join) = match n {
             Network::Element(s) => return label(*s),
@@ -111,7 +111,7 @@ pub(super) fn id_of(key: &str) -> String {
 
 /// A network's stable id: 12 hex digits of FNV-1a of its canonical key
 /// (indices ignored), the same in every budget and list.
-pub fn network_id(n: &Network) -> String {
+pub(crate) fn network_id(n: &Network) -> String {
     id_of(&canonical_key(n))
 }
 
@@ -127,7 +127,7 @@ pub(super) fn preset_keys() -> &'static [(String, &'static str)] {
 }
 
 /// The preset whose canonical form equals n's, if any.
-pub fn preset_of(n: &Network) -> Option<&'static str> {
+pub(crate) fn preset_of(n: &Network) -> Option<&'static str> {
     let key = canonical_key(n);
     preset_keys()
         .iter()

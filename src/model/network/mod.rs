@@ -64,7 +64,7 @@ mod realisation;
 mod roots;
 
 pub use admittance::*;
-pub use canonical::{canonical_key, labelled_key, network_id, preset_of};
+pub(crate) use canonical::{canonical_key, labelled_key, network_id, preset_of};
 pub use enumerate::*;
 pub use error::*;
 pub use parser::*;

@@ -143,7 +143,7 @@ impl Design {
 
     /// The configuration of the design's nominal run: the conditions with
     /// the design's values.
-    pub(crate) fn config(&self) -> Config {
+    pub fn config(&self) -> Config {
         let mut c = self.conditions.config.clone();
         for (p, v) in self.set_values() {
             p.assign(&mut c.suspension, v);
@@ -335,8 +335,9 @@ impl Design {
         })
     }
 
-    /// Reads a design file.
-    pub(crate) fn load(path: &std::path::Path) -> Result<Design, ConfigError> {
+    /// Reads a design file (`isdlab design DIR --out FILE` writes one),
+    /// checking it as `simulate --design` does.
+    pub fn load(path: &std::path::Path) -> Result<Design, ConfigError> {
         let text = crate::files::read_text(path).map_err(|e| ConfigError::Invalid {
             field: "--design".into(),
             message: format!(

@@ -24,6 +24,7 @@
 
 mod file;
 mod rerun;
+pub use file::Design;
 pub(crate) use file::*;
 pub(crate) use rerun::*;
 

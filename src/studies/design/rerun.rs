@@ -136,7 +136,7 @@ impl RerunCheck {
     }
 
     /// `design_check` of `simulate --json`.
-    pub(crate) fn to_json(&self) -> serde_json::Value {
+    pub fn to_json(&self) -> serde_json::Value {
         use crate::json::json_number;
         serde_json::json!({
             "file": self.file,

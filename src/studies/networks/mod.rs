@@ -41,7 +41,8 @@ pub(crate) use merge::{is_search, SearchShards};
 /// One network of a search.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SearchNetwork {
-    /// Stable id ([`network_id`]): the directory `networks/ID/`.
+    /// Stable id (12 hex digits of the canonical form's hash, indices
+    /// ignored): the directory `networks/ID/`.
     pub id: String,
     /// The canonical expression (indexed symbols for enumerated networks).
     pub expression: String,
