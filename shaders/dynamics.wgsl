@@ -34,6 +34,8 @@ struct Evaluation {
     brake_front: f32,
     brake_rear: f32,
     body_acc: vec3<f32>,
+    // a_x, a_y of the CG, m/s².
+    planar_acc: vec2<f32>,
     ltr: f32,
     sws_fl: f32,
     tire_dynamic_fl: f32,
@@ -168,6 +170,7 @@ fn right_hand_side(t: f32, x: State, with_signals: bool) -> Evaluation {
         ev.brake_front = input.brake_front;
         ev.brake_rear = input.brake_rear;
         ev.body_acc = b.qdd;
+        ev.planar_acc = vec2<f32>(ax, ay);
         let total_load = sum(fz);
         if (total_load > 0.0) {
             ev.ltr = (fz.y + fz.w - fz.x - fz.z) / total_load;

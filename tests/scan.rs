@@ -44,7 +44,12 @@ fn column(header: &[String], name: &str) -> usize {
 }
 
 /// The reference: the CPU backend on the same lanes, one batch.
-fn reference(cfg: &Config, topology: &str, params: &[(&str, f64)], seeds: &[u64]) -> Vec<[f64; 9]> {
+fn reference(
+    cfg: &Config,
+    topology: &str,
+    params: &[(&str, f64)],
+    seeds: &[u64],
+) -> Vec<[f64; isdlab::engine::metrics::METRIC_COUNT]> {
     let topo = Arc::new(resolve(topology).expect("topology"));
     let lanes: Vec<Lane> = seeds
         .iter()

@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use crate::config::Config;
 use crate::engine::batch::{BatchCache, BatchEvaluator, BatchRoads, LaneResult};
+use crate::engine::comfort::{seat_acceleration, SeatFilter, SeatWeightings};
 use crate::engine::dynamics::{
     derivatives, initial_state, stage_derivatives, wheel_spin_rates, Evaluation, ModelContext,
     StageEvaluation,
@@ -188,6 +189,8 @@ fn simulate_lane_with<R: Rounding>(
     let mut x = initial_state(ctx, &cfg.initial);
     rounding.state(&mut x);
     let mut acc = MetricAccumulator::default();
+    let weightings = SeatWeightings::new(h);
+    let mut seat = SeatFilter::default();
     let mut ts = opts
         .record_every
         .map(|every| TimeSeries::new(every.max(1), h));
@@ -206,8 +209,10 @@ fn simulate_lane_with<R: Rounding>(
             &seen
         };
         let ev = derivatives(ctx, &model, road, rounding.time(t), xe);
+        // The seat's filters run from t = 0; the metrics take the window.
+        let weighted = seat.sample(&weightings, seat_acceleration(ctx.seat, xe, &ev));
         if k >= ctx.metrics_first_sample {
-            acc.add(&ev.signals, xe[PHI]);
+            acc.add(&ev.signals, xe[PHI], &weighted);
         }
         if let Some(ts) = ts.as_mut() {
             ts.push_accelerations(&ev.signals);
@@ -232,7 +237,7 @@ fn simulate_lane_with<R: Rounding>(
             diverged_at_s: Some(td),
         },
         None => LaneResult {
-            metrics: acc.finish(&x),
+            metrics: acc.finish(&x, h, &ctx.comfort_k),
             diverged: false,
             diverged_at_s: None,
         },

@@ -46,6 +46,10 @@ pub struct ModelContext {
     pub road_frame: RoadFrame,
     /// First sample (step index) inside the metrics' window.
     pub metrics_first_sample: usize,
+    /// The comfort metrics' seat point, m from the CG (forward, left, up),
+    /// and k-factors (x, y, z, roll, pitch, yaw).
+    pub seat: [f64; 3],
+    pub comfort_k: [f64; 6],
 }
 
 impl ModelContext {
@@ -67,6 +71,8 @@ impl ModelContext {
                 .metrics
                 .first_sample(cfg.integrator.dt)
                 .min(cfg.step_count()),
+            seat: cfg.comfort.seat(),
+            comfort_k: cfg.comfort.k(),
         }
     }
 
@@ -89,6 +95,7 @@ impl ModelContext {
         ] {
             r.state(v);
         }
+        r.state(&mut c.seat);
         c.start_distance *= {
             let mut one = [1.0];
             r.state(&mut one);

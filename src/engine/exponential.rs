@@ -132,6 +132,17 @@ fn phi_columns(a: &DMatrix<f64>, b: &[f64], h: f64) -> (DMatrix<f64>, [Vec<f64>;
     (exp_a, [col(0), col(1), col(2)])
 }
 
+/// The exact step of x' = A x + b u(t) for an input linear over the step
+/// (a first-order hold): e^{hA} (row-major), h φ1(hA) b and h φ2(hA) b,
+/// so that x(h) = e^{hA} x(0) + h φ1 b u(0) + h φ2 b (u(h) − u(0)). `a` is
+/// row-major n × n.
+pub(crate) fn hold_step(n: usize, a: &[f64], b: &[f64], h: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let a = DMatrix::from_row_slice(n, n, a);
+    let (e, [hp1, hp2, _]) = phi_columns(&a, b, h);
+    let rows = (0..n * n).map(|k| e[(k / n, k % n)]).collect();
+    (rows, hp1, hp2)
+}
+
 /// ETDRK4 coefficients of a linear system with step h.
 pub(crate) fn matrix_etd(a: &DMatrix<f64>, b: &[f64], h: f64) -> MatrixEtd {
     let (exp_full, [hp1, hp2, hp3]) = phi_columns(a, b, h);

@@ -27,10 +27,14 @@ pub(crate) const PEAK_TOLERANCE: f64 = 2e-3;
 pub enum MetricKind {
     /// Root mean square of a signal, sqrt(Σ x_k² / n).
     Rms,
+    /// A vibration dose value, (Σ x_k⁴ Δt)^¼ (ISO 2631-1 §6.3.2).
+    Dose,
     /// Largest |x_k|.
     Peak,
     /// A state's value at the end of the run.
     Final,
+    /// A value computed from the others (and the comfort k-factors).
+    Derived,
 }
 
 /// One metric, as the schema declares it.
@@ -71,21 +75,32 @@ impl MetricSpec {
 /// Declares [`METRICS`], [`Metrics`], [`METRIC_NAMES`], the array
 /// conversions, what each metric samples on the CPU and the GPU sample
 /// expressions, from one list: the metric schema is written once. RMS
-/// metrics come first, then peaks (of |sample|), then final values; the
-/// GPU record keeps its sums and peaks in the same order.
+/// metrics come first, then doses, peaks (of |sample|), final values and
+/// derived values; the GPU record keeps its sums (of squares, then of
+/// fourth powers) and peaks in the same order.
 ///
-/// Each RMS or peak entry names the f64 value it samples from the CPU's
-/// `Signals` `$s` and roll angle `$phi` (rad) (`cpu:`), and the WGSL
-/// expression of the same value from the kernel's `Evaluation` `ev` and
-/// `roll_angle` (`gpu:`). A final value names its state index (`state:`),
-/// which both backends read at the end.
+/// Each RMS, dose or peak entry names the f64 value it samples from the
+/// CPU's `Signals` `$s`, roll angle `$phi` (rad) and the seat's weighted
+/// accelerations `$w` (x, y, z, roll, pitch, yaw; [`crate::engine::comfort`])
+/// (`cpu:`), and the WGSL expression of the same value from the kernel's
+/// `Evaluation` `ev`, `roll_angle` and `aw_lin`, `aw_rot` (`gpu:`). A final
+/// value names its state index (`state:`), which both backends read at
+/// the end. A derived value is an expression of the other metrics `$m`
+/// and the comfort k-factors `$k` (x, y, z, roll, pitch, yaw), computed
+/// once from the decoded metrics on either backend.
 macro_rules! metric_schema {
     (
-        samples($s:ident, $phi:ident);
+        samples($s:ident, $phi:ident, $w:ident);
+        derived_from($m:ident, $k:ident);
         rms { $($(#[doc = $rdoc:literal])* $rms:ident {
             unit: $runit:literal, label: $rlabel:literal, lower_is_better: $rlower:literal,
             tolerance: $rtol:expr, continuity: $rcont:expr,
             cpu: $rsample:expr, gpu: $rgpu:literal $(,)?
+        })* }
+        dose { $($(#[doc = $ddoc:literal])* $dose:ident {
+            unit: $dunit:literal, label: $dlabel:literal, lower_is_better: $dlower:literal,
+            tolerance: $dtol:expr, continuity: $dcont:expr,
+            cpu: $dsample:expr, gpu: $dgpu:literal $(,)?
         })* }
         peak { $($(#[doc = $pdoc:literal])* $peak:ident {
             unit: $punit:literal, label: $plabel:literal, lower_is_better: $plower:literal,
@@ -97,29 +112,49 @@ macro_rules! metric_schema {
             tolerance: $ltol:expr, continuity: $lcont:expr,
             initial_speed_floor: $lfloor:expr, state: $lstate:expr $(,)?
         })* }
+        derived { $($(#[doc = $xdoc:literal])* $derived:ident {
+            unit: $xunit:literal, label: $xlabel:literal, lower_is_better: $xlower:literal,
+            tolerance: $xtol:expr, continuity: $xcont:expr,
+            value: $xvalue:expr $(,)?
+        })* }
     ) => {
         /// The metrics of one simulation. Units: see each field.
         #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
         pub struct Metrics {
             $($(#[doc = $rdoc])* pub $rms: f64,)*
+            $($(#[doc = $ddoc])* pub $dose: f64,)*
             $($(#[doc = $pdoc])* pub $peak: f64,)*
             $($(#[doc = $ldoc])* pub $last: f64,)*
+            $($(#[doc = $xdoc])* pub $derived: f64,)*
         }
 
         /// Number of RMS metrics.
         pub(crate) const RMS_METRIC_COUNT: usize = [$(stringify!($rms)),*].len();
+        /// Number of dose metrics.
+        pub(crate) const DOSE_METRIC_COUNT: usize = [$(stringify!($dose)),*].len();
+        /// Number of sums the accumulators keep: the RMS metrics' squares,
+        /// then the doses' fourth powers.
+        pub(crate) const SUM_METRIC_COUNT: usize = RMS_METRIC_COUNT + DOSE_METRIC_COUNT;
         /// Number of peak metrics.
         pub(crate) const PEAK_METRIC_COUNT: usize = [$(stringify!($peak)),*].len();
         /// Number of final values.
         pub(crate) const FINAL_METRIC_COUNT: usize = [$(stringify!($last)),*].len();
+        /// Number of derived values.
+        pub(crate) const DERIVED_METRIC_COUNT: usize = [$(stringify!($derived)),*].len();
         /// Number of metrics.
-        pub const METRIC_COUNT: usize = RMS_METRIC_COUNT + PEAK_METRIC_COUNT + FINAL_METRIC_COUNT;
+        pub const METRIC_COUNT: usize =
+            SUM_METRIC_COUNT + PEAK_METRIC_COUNT + FINAL_METRIC_COUNT + DERIVED_METRIC_COUNT;
 
         /// Every metric in output order: the schema.
         pub const METRICS: [MetricSpec; METRIC_COUNT] = [
             $(MetricSpec {
                 name: stringify!($rms), unit: $runit, label: $rlabel, kind: MetricKind::Rms,
                 lower_is_better: $rlower, tolerance: $rtol, continuity: $rcont,
+                initial_speed_floor: None,
+            },)*
+            $(MetricSpec {
+                name: stringify!($dose), unit: $dunit, label: $dlabel, kind: MetricKind::Dose,
+                lower_is_better: $dlower, tolerance: $dtol, continuity: $dcont,
                 initial_speed_floor: None,
             },)*
             $(MetricSpec {
@@ -132,65 +167,80 @@ macro_rules! metric_schema {
                 lower_is_better: $llower, tolerance: $ltol, continuity: $lcont,
                 initial_speed_floor: $lfloor,
             },)*
+            $(MetricSpec {
+                name: stringify!($derived), unit: $xunit, label: $xlabel, kind: MetricKind::Derived,
+                lower_is_better: $xlower, tolerance: $xtol, continuity: $xcont,
+                initial_speed_floor: None,
+            },)*
         ];
 
         /// Metric names in output order, with units.
         pub const METRIC_NAMES: [(&str, &str); METRIC_COUNT] = [
             $((stringify!($rms), $runit),)*
+            $((stringify!($dose), $dunit),)*
             $((stringify!($peak), $punit),)*
             $((stringify!($last), $lunit),)*
+            $((stringify!($derived), $xunit),)*
         ];
 
-        /// The WGSL expressions of the values the RMS metrics square, in
-        /// schema order (of the kernel's `ev: Evaluation` and `roll_angle`).
-        pub(crate) const GPU_RMS_SAMPLES: [&str; RMS_METRIC_COUNT] = [$($rgpu),*];
+        /// The WGSL expressions of the values the sums accumulate, in
+        /// schema order: the RMS metrics' (squared), then the doses'
+        /// (to the fourth power), of the kernel's `ev: Evaluation`,
+        /// `roll_angle`, `aw_lin` and `aw_rot`.
+        pub(crate) const GPU_SUM_SAMPLES: [&str; SUM_METRIC_COUNT] = [$($rgpu,)* $($dgpu,)*];
         /// The WGSL expressions of the values whose magnitudes the peaks track.
         pub(crate) const GPU_PEAK_SAMPLES: [&str; PEAK_METRIC_COUNT] = [$($pgpu),*];
         /// The state index each final value reads.
         pub(crate) const FINAL_STATES: [usize; FINAL_METRIC_COUNT] = [$($lstate),*];
 
-        /// The values whose squares the RMS metrics average, at one sample
-        /// (signals and roll angle φ, rad).
-        fn rms_samples($s: &Signals, $phi: f64) -> [f64; RMS_METRIC_COUNT] {
-            let _ = $phi;
-            [$($rsample),*]
+        /// The values the sums accumulate at one sample (signals, roll
+        /// angle φ, rad, and the seat's weighted accelerations).
+        fn sum_samples($s: &Signals, $phi: f64, $w: &[f64; 6]) -> [f64; SUM_METRIC_COUNT] {
+            let _ = ($phi, $w);
+            [$($rsample,)* $($dsample,)*]
         }
 
         /// The values whose magnitudes the peak metrics track.
-        fn peak_samples($s: &Signals, $phi: f64) -> [f64; PEAK_METRIC_COUNT] {
-            let _ = $s;
+        fn peak_samples($s: &Signals, $phi: f64, $w: &[f64; 6]) -> [f64; PEAK_METRIC_COUNT] {
+            let _ = ($s, $w);
             [$($psample),*]
         }
 
         impl Metrics {
             /// The metrics in [`METRIC_NAMES`] order.
             pub fn to_array(&self) -> [f64; METRIC_COUNT] {
-                [$(self.$rms,)* $(self.$peak,)* $(self.$last,)*]
+                [$(self.$rms,)* $(self.$dose,)* $(self.$peak,)* $(self.$last,)* $(self.$derived,)*]
             }
 
             /// Metrics from values in [`METRIC_NAMES`] order.
             pub(crate) fn from_array(a: [f64; METRIC_COUNT]) -> Metrics {
-                let [$($rms,)* $($peak,)* $($last,)*] = a;
-                Metrics { $($rms,)* $($peak,)* $($last,)* }
+                let [$($rms,)* $($dose,)* $($peak,)* $($last,)* $($derived,)*] = a;
+                Metrics { $($rms,)* $($dose,)* $($peak,)* $($last,)* $($derived,)* }
             }
 
-            /// Metrics from their parts: RMS values, peaks and final values.
+            /// Metrics from their parts: the finished sums (RMS values,
+            /// then doses), peaks and final values; the derived values are
+            /// computed from them with the comfort k-factors.
             pub(crate) fn from_parts(
-                rms: [f64; RMS_METRIC_COUNT],
+                sums: [f64; SUM_METRIC_COUNT],
                 peaks: [f64; PEAK_METRIC_COUNT],
                 finals: [f64; FINAL_METRIC_COUNT],
+                $k: &[f64; 6],
             ) -> Metrics {
-                let [$($rms),*] = rms;
+                let [$($rms,)* $($dose,)*] = sums;
                 let [$($peak),*] = peaks;
                 let [$($last),*] = finals;
-                Metrics { $($rms,)* $($peak,)* $($last,)* }
+                let $m = Metrics { $($rms,)* $($dose,)* $($peak,)* $($last,)* $($derived: f64::NAN,)* };
+                let _ = $k;
+                Metrics { $($derived: $xvalue,)* ..$m }
             }
         }
     };
 }
 
 metric_schema! {
-    samples(s, phi);
+    samples(s, phi, w);
+    derived_from(m, k);
     rms {
         /// RMS body vertical (heave) acceleration BA, m/s².
         body_acc_rms {
@@ -222,6 +272,52 @@ metric_schema! {
             tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
             cpu: s.tire_dynamic[0] * 1e-3, gpu: "ev.tire_dynamic_fl * 1e-3",
         }
+        /// ISO 2631-1 frequency-weighted RMS acceleration at the seat,
+        /// fore-aft (x, Wd), m/s².
+        aw_x {
+            unit: "m/s²", label: "Seat weighted acceleration RMS, x (Wd)", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: w[0], gpu: "aw_lin.x",
+        }
+        /// Weighted RMS acceleration at the seat, lateral (y, Wd), m/s².
+        aw_y {
+            unit: "m/s²", label: "Seat weighted acceleration RMS, y (Wd)", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: w[1], gpu: "aw_lin.y",
+        }
+        /// Weighted RMS acceleration at the seat, vertical (z, Wk), m/s².
+        aw_z {
+            unit: "m/s²", label: "Seat weighted acceleration RMS, z (Wk)", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: w[2], gpu: "aw_lin.z",
+        }
+        /// Weighted RMS roll acceleration at the seat (We), rad/s².
+        aw_roll {
+            unit: "rad/s²", label: "Seat weighted roll acceleration RMS (We)", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: w[3], gpu: "aw_rot.x",
+        }
+        /// Weighted RMS pitch acceleration at the seat (We), rad/s².
+        aw_pitch {
+            unit: "rad/s²", label: "Seat weighted pitch acceleration RMS (We)", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: w[4], gpu: "aw_rot.y",
+        }
+        /// Weighted RMS yaw acceleration at the seat (We), rad/s².
+        aw_yaw {
+            unit: "rad/s²", label: "Seat weighted yaw acceleration RMS (We)", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: w[5], gpu: "aw_rot.z",
+        }
+    }
+    dose {
+        /// Vibration dose value of the seat's weighted vertical
+        /// acceleration (Wk), m/s^1.75.
+        vdv_z {
+            unit: "m/s^1.75", label: "Seat vibration dose value, z (Wk)", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: w[2], gpu: "aw_lin.z",
+        }
     }
     peak {
         /// Peak |LTR|, -.
@@ -242,6 +338,12 @@ metric_schema! {
             tolerance: PEAK_TOLERANCE, continuity: Some(1e-3),
             cpu: s.roll_acc, gpu: "ev.body_acc.z",
         }
+        /// Peak |a_wz| of the seat's weighted vertical acceleration, m/s².
+        aw_z_peak {
+            unit: "m/s²", label: "Seat weighted acceleration peak, z (Wk)", lower_is_better: true,
+            tolerance: PEAK_TOLERANCE, continuity: Some(1e-3),
+            cpu: w[2], gpu: "aw_lin.z",
+        }
     }
     last {
         /// Longitudinal speed at the end, m/s.
@@ -249,6 +351,28 @@ metric_schema! {
             unit: "m/s", label: "Final speed", lower_is_better: false,
             tolerance: RMS_TOLERANCE, continuity: None,
             initial_speed_floor: Some(0.01), state: U,
+        }
+    }
+    derived {
+        /// ISO 2631-1 point vibration total value at the seat,
+        /// a_v = (Σ k_i² a_w,i²)^½ with the configured k-factors, m/s².
+        av {
+            unit: "m/s²", label: "Seat vibration total value", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            value: (k[0] * k[0] * m.aw_x * m.aw_x
+                + k[1] * k[1] * m.aw_y * m.aw_y
+                + k[2] * k[2] * m.aw_z * m.aw_z
+                + k[3] * k[3] * m.aw_roll * m.aw_roll
+                + k[4] * k[4] * m.aw_pitch * m.aw_pitch
+                + k[5] * k[5] * m.aw_yaw * m.aw_yaw)
+                .sqrt(),
+        }
+        /// Crest factor of the seat's weighted vertical acceleration,
+        /// peak |a_wz| / a_wz, -.
+        crest_z {
+            unit: "-", label: "Seat crest factor, z (Wk)", lower_is_better: true,
+            tolerance: PEAK_TOLERANCE, continuity: Some(1e-3),
+            value: m.aw_z_peak / m.aw_z,
         }
     }
 }
@@ -289,34 +413,65 @@ pub(crate) fn metric_label(name: &str) -> String {
     metric(name).map_or_else(|| name.to_string(), MetricSpec::label_with_unit)
 }
 
-/// Running sums of squares and peaks, in schema order.
+/// Running sums (of squares, then of fourth powers) and peaks, in schema
+/// order.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct MetricAccumulator {
     count: u64,
-    sums: [f64; RMS_METRIC_COUNT],
+    sums: [f64; SUM_METRIC_COUNT],
     peaks: [f64; PEAK_METRIC_COUNT],
 }
 
 impl MetricAccumulator {
-    pub(crate) fn add(&mut self, s: &Signals, roll_angle: f64) {
+    /// Adds one sample: the signals, the roll angle (rad) and the seat's
+    /// weighted accelerations.
+    pub(crate) fn add(&mut self, s: &Signals, roll_angle: f64, weighted: &[f64; 6]) {
         self.count += 1;
-        for (sum, x) in self.sums.iter_mut().zip(rms_samples(s, roll_angle)) {
-            *sum += x * x;
+        for (k, (sum, x)) in self
+            .sums
+            .iter_mut()
+            .zip(sum_samples(s, roll_angle, weighted))
+            .enumerate()
+        {
+            let x2 = x * x;
+            *sum += if k < RMS_METRIC_COUNT { x2 } else { x2 * x2 };
         }
-        for (peak, x) in self.peaks.iter_mut().zip(peak_samples(s, roll_angle)) {
+        for (peak, x) in self
+            .peaks
+            .iter_mut()
+            .zip(peak_samples(s, roll_angle, weighted))
+        {
             *peak = peak.max(x.abs());
         }
     }
 
-    /// The metrics, with the final values read from the last state.
-    pub(crate) fn finish(&self, last: &State) -> Metrics {
-        let n = self.count.max(1) as f64;
+    /// The metrics, with the final values read from the last state; `dt`
+    /// (s) is the samples' spacing and `k` the comfort k-factors.
+    pub(crate) fn finish(&self, last: &State, dt: f64, k: &[f64; 6]) -> Metrics {
         Metrics::from_parts(
-            self.sums.map(|x| (x / n).sqrt()),
+            finish_sums(self.sums, self.count as f64, dt),
             self.peaks,
             FINAL_STATES.map(|i| last[i]),
+            k,
         )
     }
+}
+
+/// The RMS values and doses of their sums over `n` samples `dt` s apart:
+/// sqrt(Σ x² / n) and (Σ x⁴ dt)^¼. One function for both backends.
+pub(crate) fn finish_sums(
+    sums: [f64; SUM_METRIC_COUNT],
+    n: f64,
+    dt: f64,
+) -> [f64; SUM_METRIC_COUNT] {
+    let n = n.max(1.0);
+    std::array::from_fn(|k| {
+        if k < RMS_METRIC_COUNT {
+            (sums[k] / n).sqrt()
+        } else {
+            (sums[k] * dt).powf(0.25)
+        }
+    })
 }
 
 #[cfg(test)]
@@ -330,7 +485,7 @@ mod tests {
         let kinds: Vec<MetricKind> = METRICS.iter().map(|m| m.kind).collect();
         let mut sorted = kinds.clone();
         sorted.sort_by_key(|k| *k as u8);
-        assert_eq!(kinds, sorted, "RMS, then peaks, then final values");
+        assert_eq!(kinds, sorted, "RMS, doses, peaks, final and derived values");
         for (m, (name, unit)) in METRICS.iter().zip(METRIC_NAMES) {
             assert_eq!((m.name, m.unit), (name, unit));
             assert!(!m.label.is_empty() && m.tolerance > 0.0, "{}", m.name);
@@ -345,23 +500,29 @@ mod tests {
     }
 
     #[test]
-    fn the_accumulator_gives_the_rms_peaks_and_final_values_of_known_samples() {
+    fn the_accumulator_gives_the_rms_doses_peaks_final_and_derived_values_of_known_samples() {
         // Heave acceleration 3 then 4 m/s²: RMS sqrt((9 + 16)/2); LTR −0.7
         // then 0.5: peak 0.7; roll angle 0.02 then −0.05 rad: peak 0.05;
-        // dynamic tire load 2 000 then −2 000 N: RMS 2 kN.
+        // dynamic tire load 2 000 then −2 000 N: RMS 2 kN. The seat's
+        // weighted z 1 then −2 m/s² 0.5 s apart: a_wz sqrt(5/2), VDV
+        // ((1 + 16) 0.5)^¼, peak 2, crest 2/a_wz; weighted x 2 then 2: a_v
+        // with k = (1, 1, 1, 0, 0, 0) is sqrt(4 + 5/2).
         let mut acc = MetricAccumulator::default();
-        for (heave, ltr, phi, dtl) in [(3.0, -0.7, 0.02, 2000.0), (4.0, 0.5, -0.05, -2000.0)] {
+        for (heave, ltr, phi, dtl, wz) in [
+            (3.0, -0.7, 0.02, 2000.0, 1.0),
+            (4.0, 0.5, -0.05, -2000.0, -2.0),
+        ] {
             let s = Signals {
                 heave_acc: heave,
                 ltr,
                 tire_dynamic: [dtl, 0.0, 0.0, 0.0],
                 ..Signals::default()
             };
-            acc.add(&s, phi);
+            acc.add(&s, phi, &[2.0, 0.0, wz, 9.0, 0.0, 0.0]);
         }
         let mut last: State = [0.0; crate::engine::state::N_STATE];
         last[U] = 12.5;
-        let m = acc.finish(&last);
+        let m = acc.finish(&last, 0.5, &[1.0, 1.0, 1.0, 0.0, 0.0, 0.0]);
         assert!((m.body_acc_rms - 12.5f64.sqrt()).abs() < 1e-15);
         assert!((m.dtl_rms - 2.0).abs() < 1e-15);
         assert_eq!(
@@ -369,6 +530,10 @@ mod tests {
             (0.7, 0.05, 0.0)
         );
         assert_eq!((m.roll_acc_rms, m.final_speed), (0.0, 12.5));
+        assert!((m.aw_z - 2.5f64.sqrt()).abs() < 1e-15 && m.aw_roll == 9.0);
+        assert!((m.vdv_z - 8.5f64.powf(0.25)).abs() < 1e-15);
+        assert!((m.crest_z - 2.0 / 2.5f64.sqrt()).abs() < 1e-15);
+        assert!((m.av - 6.5f64.sqrt()).abs() < 1e-15, "{}", m.av);
         assert_eq!(Metrics::from_array(m.to_array()), m);
     }
 }

@@ -2,6 +2,7 @@
 //! and the backends behind the [`batch::BatchEvaluator`] trait.
 
 pub mod batch;
+pub(crate) mod comfort;
 pub mod cpu;
 pub mod dynamics;
 pub(crate) mod error;

@@ -431,6 +431,17 @@ impl SimulationOutput {
                 None => s.push_str(&format!("{name:<18} {:>14}  {unit}\n", fixed(v))),
             }
         }
+        if !self.result.diverged {
+            let av = self.result.metrics.av;
+            s.push_str(&format!(
+                "comfort (ISO 2631-1 Annex C): a_v = {} m/s² at the seat ({}, {}, {}) m: {}\n",
+                fixed(av),
+                cfg.comfort.seat_x_m,
+                cfg.comfort.seat_y_m,
+                cfg.comfort.seat_z_m,
+                crate::dsp::iso2631::comfort_reaction(av)
+            ));
+        }
         if let Some(mc) = &self.monte_carlo {
             let diverged = mc.results.iter().filter(|r| r.diverged).count();
             s.push_str(&format!(

@@ -45,6 +45,7 @@ const TWINS: &[(&str, &[&str])] = &[
         "record.wgsl",
         &["src/engine/gpu/pack.rs", "src/engine/gpu/layout.rs"],
     ),
+    ("comfort.wgsl", &["src/engine/comfort.rs"]),
 ];
 
 /// WGSL functions with no Rust function of the same name, and why.

@@ -34,6 +34,7 @@ pub(crate) mod error;
 pub(crate) mod layout;
 mod pack;
 mod plan;
+mod seat;
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -548,7 +549,7 @@ impl GpuBackend {
                         r[rix::SAMPLES],
                     )));
                 }
-                results[li] = Some(decode_record(r, plan.h));
+                results[li] = Some(decode_record(r, plan.h, &plan.ctx.comfort_k));
             }
         }
         Ok(())

@@ -4,14 +4,16 @@
 
 use crate::config::Config;
 use crate::engine::batch::LaneResult;
+use crate::engine::comfort::SeatWeightings;
 use crate::engine::dynamics::ModelContext;
 use crate::engine::lane::{CornerNetwork, LaneModel};
-use crate::engine::metrics::{Metrics, FINAL_STATES};
+use crate::engine::metrics::{finish_sums, Metrics, FINAL_STATES};
 use crate::engine::state::NET_MAX;
 use crate::model::road::RoadProfile;
 
 use super::layout::{
-    lane as lix, maneuver_code, net as nix, record as rix, ModelUniform, ROAD_TEXTURE_WIDTH,
+    lane as lix, maneuver_code, net as nix, record as rix, ModelUniform, SeatCoefficients,
+    ROAD_TEXTURE_WIDTH,
 };
 
 /// The network order a lane's pipeline needs: the larger of its axles'.
@@ -19,8 +21,9 @@ pub(super) fn model_order(m: &LaneModel) -> usize {
     m.corners.iter().map(|c| c.order).max().unwrap_or(0)
 }
 
-/// Metrics of one lane from its record.
-pub(super) fn decode_record(r: &[f32], dt: f64) -> LaneResult {
+/// Metrics of one lane from its record (samples `dt` s apart; `k`: the
+/// comfort k-factors).
+pub(super) fn decode_record(r: &[f32], dt: f64, k: &[f64; 6]) -> LaneResult {
     if r[rix::DIVERGED] != 0.0 {
         return LaneResult {
             metrics: Metrics::nan(),
@@ -28,12 +31,13 @@ pub(super) fn decode_record(r: &[f32], dt: f64) -> LaneResult {
             diverged_at_s: Some(r[rix::DIVERGED_STEP] as f64 * dt),
         };
     }
-    let n = (r[rix::SAMPLES] as f64).max(1.0);
+    let sums = std::array::from_fn(|j| r[rix::SUMS + j] as f64);
     LaneResult {
         metrics: Metrics::from_parts(
-            std::array::from_fn(|k| ((r[rix::SUMS + k] as f64) / n).sqrt()),
-            std::array::from_fn(|k| r[rix::PEAKS + k] as f64),
+            finish_sums(sums, r[rix::SAMPLES] as f64, dt),
+            std::array::from_fn(|j| r[rix::PEAKS + j] as f64),
             FINAL_STATES.map(|i| r[rix::X + i] as f64),
+            k,
         ),
         diverged: false,
         diverged_at_s: None,
@@ -125,8 +129,21 @@ pub(crate) fn pack_model(ctx: &ModelContext, cfg: &Config) -> ModelUniform {
         road_time_frame: (ctx.road_frame == crate::model::road::RoadFrame::Time) as u32,
         road_start: ctx.start_distance as f32,
         road_speed: m.speed as f32,
+        seat: [
+            ctx.seat[0] as f32,
+            ctx.seat[1] as f32,
+            ctx.seat[2] as f32,
+            0.0,
+        ],
+        comfort: seat_coefficients(cfg.integrator.dt),
         ..Default::default()
     }
+}
+
+/// The seat filters' coefficients for steps of `dt`, four to a vec4.
+fn seat_coefficients(dt: f64) -> SeatCoefficients {
+    let c = SeatWeightings::new(dt).kernel_coefficients();
+    std::array::from_fn(|v| std::array::from_fn(|k| c[4 * v + k] as f32))
 }
 
 fn pack_network(n: &CornerNetwork, out: &mut [u32]) {

@@ -581,7 +581,9 @@ mod tests {
             objectives: vec!["body_acc_rms".into()],
             metrics: Named::of_metrics(&metrics),
             cv: Some(0.0),
-            passive: Named::of_metrics(&Metrics::from_array([1.0 / 7.0; 9])),
+            passive: Named::of_metrics(&Metrics::from_array(
+                [1.0 / 7.0; crate::engine::metrics::METRIC_COUNT],
+            )),
             reference: None,
             isdlab: "0.0.0".into(),
         };

@@ -37,6 +37,8 @@
 //! result. For two-signal functions, the longer input is truncated to the
 //! length of the shorter one.
 
+pub(crate) mod iso2631;
+
 use rustfft::num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 use std::sync::Arc;
