@@ -210,14 +210,15 @@ fn simulate_lane_with<R: Rounding>(
         };
         let ev = derivatives(ctx, &model, road, rounding.time(t), xe);
         // The seat's filters run from t = 0; the metrics take the window.
-        let weighted = seat.sample(&weightings, seat_acceleration(ctx.seat, xe, &ev));
+        let at_seat = seat_acceleration(ctx.seat, xe, &ev);
+        let weighted = seat.sample(&weightings, at_seat);
         if k >= ctx.metrics_first_sample {
             acc.add(&ev.signals, xe[PHI], &weighted);
         }
         if let Some(ts) = ts.as_mut() {
             ts.push_accelerations(&ev.signals);
             if k % ts.every == 0 || k == n {
-                ts.push(t, &x, &ev.signals);
+                ts.push(t, &x, &ev.signals, &at_seat, &weighted);
             }
         }
         if k == n {

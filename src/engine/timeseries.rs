@@ -56,8 +56,30 @@ fn signal_names() -> Vec<String> {
     for c in CORNERS {
         n.push(format!("load_transfer_{c}_N"));
     }
+    // The seat's acceleration (unweighted), then its ISO 2631-1 weighted
+    // values (docs/model.md §7.2).
+    for name in SEAT_COLUMNS {
+        n.push(name.to_string());
+    }
     n
 }
+
+/// The seat's columns: its acceleration on x, y, z, roll, pitch and yaw,
+/// then the weighted values.
+const SEAT_COLUMNS: [&str; 12] = [
+    "seat_ax_mps2",
+    "seat_ay_mps2",
+    "seat_az_mps2",
+    "seat_roll_acc_radps2",
+    "seat_pitch_acc_radps2",
+    "seat_yaw_acc_radps2",
+    "aw_x_mps2",
+    "aw_y_mps2",
+    "aw_z_mps2",
+    "aw_roll_radps2",
+    "aw_pitch_radps2",
+    "aw_yaw_radps2",
+];
 
 fn signal_values(s: &Signals) -> Vec<f64> {
     let mut v = vec![
@@ -114,11 +136,22 @@ impl TimeSeries {
         h
     }
 
-    pub(crate) fn push(&mut self, t: f64, x: &State, s: &Signals) {
-        let mut row = Vec::with_capacity(1 + N_STATE + 64);
+    /// Records a row: time, state, signals, and the seat's acceleration
+    /// and weighted values.
+    pub(crate) fn push(
+        &mut self,
+        t: f64,
+        x: &State,
+        s: &Signals,
+        seat: &[f64; 6],
+        weighted: &[f64; 6],
+    ) {
+        let mut row = Vec::with_capacity(1 + N_STATE + 80);
         row.push(t);
         row.extend_from_slice(x);
         row.extend(signal_values(s));
+        row.extend_from_slice(seat);
+        row.extend_from_slice(weighted);
         self.rows.push(row);
     }
 

@@ -51,6 +51,7 @@ use crate::engine::metrics::Metrics;
 use crate::engine::state::{State, N_STATE};
 use crate::engine::timeseries::TimeSeries;
 
+use crate::engine::comfort::{seat_acceleration, SeatFilter, SeatWeightings};
 use buffers::{entry, Pool};
 use device::Device;
 use layout::{
@@ -630,11 +631,17 @@ impl GpuBackend {
         let traced = traced.max(1);
         let keep = (every.max(1) / traced).max(1);
         let mut ts = TimeSeries::new(keep * traced, cfg.integrator.dt);
+        // The seat's weighted values, filtered on the host over the rows
+        // (at the recorded spacing: every step unless the trace is sparser).
+        let weightings = SeatWeightings::new(traced as f64 * cfg.integrator.dt);
+        let mut seat = SeatFilter::default();
         for (i, (t, x)) in rows.iter().enumerate() {
             let ev = derivatives(&ctx, &model, &road, *t, x);
+            let at_seat = seat_acceleration(ctx.seat, x, &ev);
+            let weighted = seat.sample(&weightings, at_seat);
             ts.push_accelerations(&ev.signals);
             if i % keep == 0 || i + 1 == rows.len() {
-                ts.push(*t, x, &ev.signals);
+                ts.push(*t, x, &ev.signals, &at_seat, &weighted);
             }
         }
         Ok(ts)
