@@ -37,8 +37,9 @@ struct Evaluation {
     // a_x, a_y of the CG, m/s².
     planar_acc: vec2<f32>,
     ltr: f32,
-    sws_fl: f32,
-    tire_dynamic_fl: f32,
+    // Strut deflection and dynamic tire load of every corner, m and N.
+    sws: vec4<f32>,
+    tire_dynamic: vec4<f32>,
 }
 
 struct CornerMotion {
@@ -177,8 +178,8 @@ fn right_hand_side(t: f32, x: State, with_signals: bool) -> Evaluation {
         } else {
             ev.ltr = 0.0;
         }
-        ev.sws_fl = -dx.x;
-        ev.tire_dynamic_fl = fz.x - model.static_load.x;
+        ev.sws = -dx;
+        ev.tire_dynamic = fz - model.static_load;
     }
     return ev;
 }

@@ -427,7 +427,7 @@ fn a_scan_row_and_a_monte_carlo_row_rerun_exactly() {
     assert_reproduces(&v, true);
     assert_eq!(
         v["design_check"]["values"].as_array().unwrap().len(),
-        9,
+        isdlab::engine::metrics::METRIC_COUNT,
         "every metric"
     );
     let v = round_trip(

@@ -264,13 +264,49 @@ metric_schema! {
         sws_rms {
             unit: "m", label: "Suspension working space RMS, front left", lower_is_better: true,
             tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
-            cpu: s.sws[0], gpu: "ev.sws_fl",
+            cpu: s.sws[0], gpu: "ev.sws.x",
         }
         /// RMS dynamic tire load of the front-left wheel, kN.
         dtl_rms {
             unit: "kN", label: "Dynamic tire load RMS, front left", lower_is_better: true,
             tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
-            cpu: s.tire_dynamic[0] * 1e-3, gpu: "ev.tire_dynamic_fl * 1e-3",
+            cpu: s.tire_dynamic[0] * 1e-3, gpu: "ev.tire_dynamic.x * 1e-3",
+        }
+        /// RMS suspension working space of the front-right corner, m.
+        sws_rms_fr {
+            unit: "m", label: "Suspension working space RMS, front right", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: s.sws[1], gpu: "ev.sws.y",
+        }
+        /// RMS suspension working space of the rear-left corner, m.
+        sws_rms_rl {
+            unit: "m", label: "Suspension working space RMS, rear left", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: s.sws[2], gpu: "ev.sws.z",
+        }
+        /// RMS suspension working space of the rear-right corner, m.
+        sws_rms_rr {
+            unit: "m", label: "Suspension working space RMS, rear right", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: s.sws[3], gpu: "ev.sws.w",
+        }
+        /// RMS dynamic tire load of the front-right wheel, kN.
+        dtl_rms_fr {
+            unit: "kN", label: "Dynamic tire load RMS, front right", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: s.tire_dynamic[1] * 1e-3, gpu: "ev.tire_dynamic.y * 1e-3",
+        }
+        /// RMS dynamic tire load of the rear-left wheel, kN.
+        dtl_rms_rl {
+            unit: "kN", label: "Dynamic tire load RMS, rear left", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: s.tire_dynamic[2] * 1e-3, gpu: "ev.tire_dynamic.z * 1e-3",
+        }
+        /// RMS dynamic tire load of the rear-right wheel, kN.
+        dtl_rms_rr {
+            unit: "kN", label: "Dynamic tire load RMS, rear right", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            cpu: s.tire_dynamic[3] * 1e-3, gpu: "ev.tire_dynamic.w * 1e-3",
         }
         /// ISO 2631-1 frequency-weighted RMS acceleration at the seat,
         /// fore-aft (x, Wd), m/s².
@@ -366,6 +402,32 @@ metric_schema! {
                 + k[4] * k[4] * m.aw_pitch * m.aw_pitch
                 + k[5] * k[5] * m.aw_yaw * m.aw_yaw)
                 .sqrt(),
+        }
+        /// RMS suspension working space of the front-left corner (the
+        /// same value as `sws_rms`, under its corner's name), m.
+        sws_rms_fl {
+            unit: "m", label: "Suspension working space RMS, front left", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            value: m.sws_rms,
+        }
+        /// The largest of the four corners' working-space RMS values, m.
+        sws_rms_max {
+            unit: "m", label: "Suspension working space RMS, worst corner", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            value: m.sws_rms.max(m.sws_rms_fr).max(m.sws_rms_rl).max(m.sws_rms_rr),
+        }
+        /// RMS dynamic tire load of the front-left wheel (the same value as
+        /// `dtl_rms`, under its corner's name), kN.
+        dtl_rms_fl {
+            unit: "kN", label: "Dynamic tire load RMS, front left", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            value: m.dtl_rms,
+        }
+        /// The largest of the four wheels' dynamic tire load RMS values, kN.
+        dtl_rms_max {
+            unit: "kN", label: "Dynamic tire load RMS, worst wheel", lower_is_better: true,
+            tolerance: RMS_TOLERANCE, continuity: Some(1e-4),
+            value: m.dtl_rms.max(m.dtl_rms_fr).max(m.dtl_rms_rl).max(m.dtl_rms_rr),
         }
         /// Crest factor of the seat's weighted vertical acceleration,
         /// peak |a_wz| / a_wz, -.
@@ -515,7 +577,8 @@ mod tests {
             let s = Signals {
                 heave_acc: heave,
                 ltr,
-                tire_dynamic: [dtl, 0.0, 0.0, 0.0],
+                tire_dynamic: [dtl, 0.0, 0.0, -3.0 * dtl],
+                sws: [0.01, 0.03, 0.0, 0.0],
                 ..Signals::default()
             };
             acc.add(&s, phi, &[2.0, 0.0, wz, 9.0, 0.0, 0.0]);
@@ -534,6 +597,11 @@ mod tests {
         assert!((m.vdv_z - 8.5f64.powf(0.25)).abs() < 1e-15);
         assert!((m.crest_z - 2.0 / 2.5f64.sqrt()).abs() < 1e-15);
         assert!((m.av - 6.5f64.sqrt()).abs() < 1e-15, "{}", m.av);
+        // Every corner, and the worst: the rear right's 6 kN, the front
+        // right's 3 cm.
+        assert_eq!((m.sws_rms_fl, m.dtl_rms_fl), (m.sws_rms, m.dtl_rms));
+        assert!((m.dtl_rms_rr - 6.0).abs() < 1e-12 && m.dtl_rms_max == m.dtl_rms_rr);
+        assert!((m.sws_rms_max - 0.03).abs() < 1e-15 && m.sws_rms_max == m.sws_rms_fr);
         assert_eq!(Metrics::from_array(m.to_array()), m);
     }
 }

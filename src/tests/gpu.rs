@@ -230,6 +230,14 @@ fn a_million_lanes_run_in_one_call() {
     }
 }
 
+/// The absolute difference (in a metric's own unit) below which two
+/// values are equal: on a straight run the yaw acceleration, and with it
+/// the seat's weighted yaw, is zero up to rounding (about 1e-17 rad/s² in
+/// f64, 1e-12 to 1e-8 in f32), where a relative difference means nothing.
+/// 1e-6 is far below any metric's physical resolution (ISO 2631-1's
+/// perception threshold is about 0.01 m/s²).
+const ROUNDOFF_FLOOR: f64 = 1e-6;
+
 #[test]
 fn a_run_past_the_first_road_texture_row_matches_the_cpu() {
     let Some(mut g) = gpu() else { return };
@@ -261,7 +269,7 @@ fn a_run_past_the_first_road_texture_row_matches_the_cpu() {
             .zip(a.metrics.to_array().into_iter().zip(b.metrics.to_array()))
         {
             assert!(
-                (x - y).abs() <= tolerance_of(name) * x.abs(),
+                (x - y).abs() <= tolerance_of(name) * x.abs() + ROUNDOFF_FLOOR,
                 "lane {i} {name}: cpu {x} gpu {y}"
             );
         }
@@ -333,7 +341,7 @@ fn indexed_elements_reach_the_gpu_with_values_of_their_own() {
             .zip(a.metrics.to_array().into_iter().zip(b.metrics.to_array()))
         {
             assert!(
-                (x - y).abs() <= tolerance_of(name) * x.abs().max(1e-9),
+                (x - y).abs() <= tolerance_of(name) * x.abs() + ROUNDOFF_FLOOR,
                 "{} k2f lane {i} {name}: cpu {x} gpu {y}",
                 lanes[i].topology.expression
             );
