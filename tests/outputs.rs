@@ -127,3 +127,70 @@ fn a_new_run_removes_what_an_earlier_run_wrote_and_keeps_the_rest() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The seat's columns of timeseries.csv: its acceleration is the rigid
+/// body's at the seat point, recomputed here from the body's own columns,
+/// and the RMS of each weighted column over the run is its `aw_*` metric
+/// in metrics.json.
+#[test]
+fn the_seat_columns_give_the_comfort_metrics() {
+    let dir = tmp("seat");
+    let out = dir.join("run");
+    let (code, _, err) = isdlab(&[
+        "simulate",
+        "--topology",
+        "L4",
+        "--duration",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(out.join("timeseries.csv")).expect("timeseries.csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let col = |name: &str| {
+        let k = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("{name}"));
+        rows.iter().map(|r| r[k]).collect::<Vec<f64>>()
+    };
+    // The default seat (−0.2, 0.37, 0.0) m, vertically:
+    // z̈ + (α × r)_z + (ω × (ω × r))_z with ω = (φ̇, θ̇, r), α = (φ̈, θ̈, ṙ).
+    let (x, y, z) = (-0.2, 0.37, 0.0);
+    let (zdd, thdd, phdd) = (col("body_acc_mps2"), col("pitch_acc_radps2"), col("roll_acc_radps2"));
+    let (thd, phd, r) = (col("pitch_rate_radps"), col("roll_rate_radps"), col("yaw_rate_radps"));
+    let seat_az = col("seat_az_mps2");
+    for k in 0..rows.len() {
+        let w = [phd[k], thd[k], r[k]];
+        let al = [phdd[k], thdd[k]];
+        // (α × r)_z = α_x y − α_y x; (ω × (ω × r))_z = ω_z (ω·r) − z |ω|².
+        let dot = w[0] * x + w[1] * y + w[2] * z;
+        let norm2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+        let want = zdd[k] + al[0] * y - al[1] * x + w[2] * dot - z * norm2;
+        assert!(
+            (seat_az[k] - want).abs() <= 1e-9 * (1.0 + want.abs()),
+            "row {k}: seat_az {} against {want}",
+            seat_az[k]
+        );
+    }
+    let metrics: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("metrics.json")).expect("metrics.json"),
+    )
+    .unwrap();
+    for (column, metric) in [
+        ("aw_x_mps2", "aw_x"),
+        ("aw_y_mps2", "aw_y"),
+        ("aw_z_mps2", "aw_z"),
+        ("aw_roll_radps2", "aw_roll"),
+        ("aw_pitch_radps2", "aw_pitch"),
+        ("aw_yaw_radps2", "aw_yaw"),
+    ] {
+        let v = col(column);
+        let rms = (v.iter().map(|a| a * a).sum::<f64>() / v.len() as f64).sqrt();
+        let want = metrics["metrics"][metric].as_f64().expect(metric);
+        assert!((rms / want - 1.0).abs() < 1e-12, "{metric}: {rms} against {want}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
