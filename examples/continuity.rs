@@ -27,7 +27,7 @@ fn main() {
         ("defaults", Config::default()),
         (
             "configs/liu2023.toml",
-            Config::from_toml_file(&liu).expect("configs/liu2023.toml"),
+            Config::load(Some(&liu), &Default::default()).expect("configs/liu2023.toml"),
         ),
     ];
     let mut cpu = CpuBackend::new();

@@ -61,7 +61,7 @@ fn main() {
         ("defaults", Config::default()),
         (
             "liu2023",
-            Config::from_toml_file(&liu).expect("configs/liu2023.toml"),
+            Config::load(Some(&liu), &Default::default()).expect("configs/liu2023.toml"),
         ),
     ];
     let mut cpu = CpuBackend::new();

@@ -153,14 +153,25 @@ fn the_seat_columns_give_the_comfort_metrics() {
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
         .collect();
     let col = |name: &str| {
-        let k = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("{name}"));
+        let k = header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("{name}"));
         rows.iter().map(|r| r[k]).collect::<Vec<f64>>()
     };
     // The default seat (−0.2, 0.37, 0.0) m, vertically:
     // z̈ + (α × r)_z + (ω × (ω × r))_z with ω = (φ̇, θ̇, r), α = (φ̈, θ̈, ṙ).
     let (x, y, z) = (-0.2, 0.37, 0.0);
-    let (zdd, thdd, phdd) = (col("body_acc_mps2"), col("pitch_acc_radps2"), col("roll_acc_radps2"));
-    let (thd, phd, r) = (col("pitch_rate_radps"), col("roll_rate_radps"), col("yaw_rate_radps"));
+    let (zdd, thdd, phdd) = (
+        col("body_acc_mps2"),
+        col("pitch_acc_radps2"),
+        col("roll_acc_radps2"),
+    );
+    let (thd, phd, r) = (
+        col("pitch_rate_radps"),
+        col("roll_rate_radps"),
+        col("yaw_rate_radps"),
+    );
     let seat_az = col("seat_az_mps2");
     for k in 0..rows.len() {
         let w = [phd[k], thd[k], r[k]];
@@ -190,7 +201,10 @@ fn the_seat_columns_give_the_comfort_metrics() {
         let v = col(column);
         let rms = (v.iter().map(|a| a * a).sum::<f64>() / v.len() as f64).sqrt();
         let want = metrics["metrics"][metric].as_f64().expect(metric);
-        assert!((rms / want - 1.0).abs() < 1e-12, "{metric}: {rms} against {want}");
+        assert!(
+            (rms / want - 1.0).abs() < 1e-12,
+            "{metric}: {rms} against {want}"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -61,11 +61,13 @@ pub(crate) fn load_design(path: PathBuf, id: Option<&str>, knee: bool) -> PyResu
             }
             (Some(id), false) => dir.find(id),
             (None, true) => dir.knee(),
-            (None, false) => return Err(bad(format!(
+            (None, false) => {
+                return Err(bad(format!(
                 "load_design: {} is a result directory; give id=\"…\" (a design id) or knee=True \
                      (isdlab.designs(dir) lists its front)",
                 path.display()
-            ))),
+            )))
+            }
         }
         .map_err(bad)?;
         return Ok(PyDesign::picked(d, &path));

@@ -27,6 +27,8 @@
 //! x_{k+1} = e^{hA} x_k + h φ1(hA) B u_k + h φ2(hA) B (u_{k+1} − u_k),   y_k = C x_k + D u_k
 //! ```
 
+use std::sync::{Arc, Mutex, OnceLock};
+
 use crate::dsp::iso2631::Weighting;
 use crate::engine::dynamics::Evaluation;
 use crate::engine::exponential::hold_step;
@@ -79,17 +81,19 @@ pub(crate) const SEAT_COEFFICIENTS: usize = {
 };
 
 /// One weighting's exact step for a linearly interpolated input:
-/// x_{k+1} = Φ x_k + g0 u_k + g1 u_{k+1}, y_k = C x_k + D u_k.
+/// x_{k+1} = Φ x_k + g0 u_k + g1 u_{k+1}, y_k = C x_k + D u_k. Padded with
+/// zeros to [`MAX_AXIS_STATES`], so that a step is the same fixed-size
+/// product on every axis.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct HeldWeighting {
     pub n: usize,
-    /// Φ = e^{hA}, row-major n × n.
-    pub phi: Vec<f64>,
+    /// Φ = e^{hA}, by rows.
+    pub phi: [[f64; MAX_AXIS_STATES]; MAX_AXIS_STATES],
     /// g0 = h φ1(hA) B − g1.
-    pub g0: Vec<f64>,
+    pub g0: [f64; MAX_AXIS_STATES],
     /// g1 = h φ2(hA) B.
-    pub g1: Vec<f64>,
-    pub c: Vec<f64>,
+    pub g1: [f64; MAX_AXIS_STATES],
+    pub c: [f64; MAX_AXIS_STATES],
     pub d: f64,
 }
 
@@ -97,13 +101,17 @@ impl HeldWeighting {
     /// The step of `w` for samples `h` s apart.
     pub(crate) fn new(w: Weighting, h: f64) -> HeldWeighting {
         let sys = w.state_space();
-        let (phi, hp1, hp2) = hold_step(sys.n, &sys.a, &sys.b, h);
+        let n = sys.n;
+        let (phi, hp1, hp2) = hold_step(n, &sys.a, &sys.b, h);
+        let pad = |v: &[f64]| std::array::from_fn(|i| if i < n { v[i] } else { 0.0 });
         HeldWeighting {
-            n: sys.n,
-            phi,
-            g0: hp1.iter().zip(&hp2).map(|(a, b)| a - b).collect(),
-            g1: hp2,
-            c: sys.c,
+            n,
+            phi: std::array::from_fn(|i| {
+                std::array::from_fn(|j| if i < n && j < n { phi[i * n + j] } else { 0.0 })
+            }),
+            g0: std::array::from_fn(|i| if i < n { hp1[i] - hp2[i] } else { 0.0 }),
+            g1: pad(&hp2),
+            c: pad(&sys.c),
             d: sys.d,
         }
     }
@@ -115,26 +123,37 @@ impl HeldWeighting {
     }
 
     /// Advances `x` from the sample u0 to the sample u1.
-    pub(crate) fn advance(&self, x: &mut [f64], u0: f64, u1: f64) {
-        let n = self.n;
-        let mut next = [0.0; MAX_AXIS_STATES];
-        for (i, out) in next.iter_mut().enumerate().take(n) {
-            let row = &self.phi[i * n..i * n + HeldWeighting::row_width(i)];
-            *out = row.iter().zip(&x[..n]).map(|(p, v)| p * v).sum::<f64>()
-                + self.g0[i] * u0
-                + self.g1[i] * u1;
+    pub(crate) fn advance(&self, x: &mut [f64; MAX_AXIS_STATES], u0: f64, u1: f64) {
+        match self.n {
+            6 => self.advance_n::<6>(x, u0, u1),
+            8 => self.advance_n::<8>(x, u0, u1),
+            _ => self.advance_n::<MAX_AXIS_STATES>(x, u0, u1),
         }
-        x[..n].copy_from_slice(&next[..n]);
+    }
+
+    /// The step of an `N`-state weighting, over Φ's block lower triangle
+    /// only (the rest is zero), unrolled for its size.
+    #[inline(always)]
+    fn advance_n<const N: usize>(&self, x: &mut [f64; MAX_AXIS_STATES], u0: f64, u1: f64) {
+        let mut next = [0.0; MAX_AXIS_STATES];
+        for i in 0..N {
+            let w = HeldWeighting::row_width(i).min(N);
+            let mut acc = self.g0[i] * u0 + self.g1[i] * u1;
+            for j in 0..w {
+                acc += self.phi[i][j] * x[j];
+            }
+            next[i] = acc;
+        }
+        *x = next;
     }
 
     /// The weighted value y = C x + D u.
-    pub(crate) fn output(&self, x: &[f64], u: f64) -> f64 {
-        self.c
-            .iter()
-            .zip(&x[..self.n])
-            .map(|(c, v)| c * v)
-            .sum::<f64>()
-            + self.d * u
+    pub(crate) fn output(&self, x: &[f64; MAX_AXIS_STATES], u: f64) -> f64 {
+        let mut y = self.d * u;
+        for (c, v) in self.c.iter().zip(x.iter()) {
+            y += c * v;
+        }
+        y
     }
 }
 
@@ -151,21 +170,44 @@ impl SeatWeightings {
         }
     }
 
+    /// The steps for `h`, computed once per step size: every lane's run
+    /// asks for them, and six matrix exponentials are worth keeping (the
+    /// last few step sizes are kept).
+    pub(crate) fn for_step(h: f64) -> Arc<SeatWeightings> {
+        /// (step size's bits, its steps), oldest first.
+        type Kept = Mutex<Vec<(u64, Arc<SeatWeightings>)>>;
+        static KEPT: OnceLock<Kept> = OnceLock::new();
+        let kept = KEPT.get_or_init(|| Mutex::new(Vec::new()));
+        let mut kept = kept.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some((_, w)) = kept.iter().find(|(bits, _)| *bits == h.to_bits()) {
+            return w.clone();
+        }
+        let w = Arc::new(SeatWeightings::new(h));
+        if kept.len() >= 8 {
+            kept.remove(0);
+        }
+        kept.push((h.to_bits(), w.clone()));
+        w
+    }
+
     /// The coefficients as the kernel reads them ([`SEAT_COEFFICIENTS`]):
     /// per axis Φ − I (row-major; the kernel adds the increment to the
     /// state, which keeps an f32 state's slow change), g0, g1, C, D.
     pub(crate) fn kernel_coefficients(&self) -> Vec<f64> {
         let mut out = Vec::with_capacity(SEAT_COEFFICIENTS);
         for a in &self.axes {
-            out.extend(
-                a.phi
-                    .iter()
-                    .enumerate()
-                    .map(|(k, p)| if k / a.n == k % a.n { p - 1.0 } else { *p }),
-            );
-            out.extend(&a.g0);
-            out.extend(&a.g1);
-            out.extend(&a.c);
+            let n = a.n;
+            for (i, row) in a.phi.iter().enumerate().take(n) {
+                out.extend(
+                    row[..n]
+                        .iter()
+                        .enumerate()
+                        .map(|(j, p)| if i == j { p - 1.0 } else { *p }),
+                );
+            }
+            out.extend(&a.g0[..n]);
+            out.extend(&a.g1[..n]);
+            out.extend(&a.c[..n]);
             out.push(a.d);
         }
         out
@@ -263,8 +305,8 @@ mod tests {
         let w = SeatWeightings::new(1e-3);
         for a in &w.axes {
             for i in 0..a.n {
-                for j in HeldWeighting::row_width(i)..a.n {
-                    assert_eq!(a.phi[i * a.n + j], 0.0, "Φ[{i}][{j}]");
+                for j in HeldWeighting::row_width(i)..MAX_AXIS_STATES {
+                    assert_eq!(a.phi[i][j], 0.0, "Φ[{i}][{j}]");
                 }
             }
         }

@@ -189,7 +189,7 @@ fn simulate_lane_with<R: Rounding>(
     let mut x = initial_state(ctx, &cfg.initial);
     rounding.state(&mut x);
     let mut acc = MetricAccumulator::default();
-    let weightings = SeatWeightings::new(h);
+    let weightings = SeatWeightings::for_step(h);
     let mut seat = SeatFilter::default();
     let mut ts = opts
         .record_every

@@ -2,6 +2,7 @@
 //! manoeuvres.
 
 pub(crate) mod brake;
+pub(crate) mod comfort;
 pub(crate) mod elementary;
 pub mod maneuver;
 pub mod network;

@@ -49,7 +49,7 @@ impl WgslType for Vec4 {
 /// The seat filters' coefficients, four to a `vec4<f32>`.
 pub(crate) type SeatCoefficients = [Vec4; SEAT_COEFFICIENTS / 4];
 
-const _: () = assert!(SEAT_COEFFICIENTS % 4 == 0 && SEAT_COEFFICIENTS / 4 == 91);
+const _: () = assert!(SEAT_COEFFICIENTS.is_multiple_of(4) && SEAT_COEFFICIENTS / 4 == 91);
 
 impl WgslType for SeatCoefficients {
     const NAME: &'static str = "array<vec4<f32>, 91>";
