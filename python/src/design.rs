@@ -175,7 +175,7 @@ impl PyDesign {
     /// Where it came from: source, directory, file, row, knee.
     #[getter]
     fn origin<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        from_json(py, &self.to_json_value()["origin"])
+        from_json(py, &self.inner.to_json()["origin"])
     }
 
     /// Whether it is the knee of its front.
@@ -188,7 +188,7 @@ impl PyDesign {
     /// None.
     #[getter]
     fn reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        from_json(py, &self.to_json_value()["reference"])
+        from_json(py, &self.inner.to_json()["reference"])
     }
 
     /// The isdlab version that found it.
@@ -238,7 +238,7 @@ impl PyDesign {
 
     /// The design as `isdlab design --json` gives it (a dict).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        from_json(py, &self.to_json_value())
+        from_json(py, &self.inner.to_json())
     }
 
     fn __repr__(&self) -> String {
@@ -257,11 +257,5 @@ impl PyDesign {
         other
             .extract::<PyRef<'_, PyDesign>>()
             .is_ok_and(|o| o.inner == self.inner)
-    }
-}
-
-impl PyDesign {
-    fn to_json_value(&self) -> serde_json::Value {
-        self.inner.to_json()
     }
 }

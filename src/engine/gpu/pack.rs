@@ -142,7 +142,7 @@ pub(crate) fn pack_model(ctx: &ModelContext, cfg: &Config) -> ModelUniform {
 
 /// The seat filters' coefficients for steps of `dt`, four to a vec4.
 fn seat_coefficients(dt: f64) -> SeatCoefficients {
-    let c = SeatWeightings::new(dt).kernel_coefficients();
+    let c = SeatWeightings::for_step(dt).kernel_coefficients();
     std::array::from_fn(|v| std::array::from_fn(|k| c[4 * v + k] as f32))
 }
 

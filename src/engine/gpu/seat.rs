@@ -11,9 +11,15 @@
 
 use crate::engine::comfort::{HeldWeighting, AXIS_WEIGHTING, SEAT_STATES, SEAT_WORDS};
 
-/// The kernel's name of seat word j.
+/// The kernel's name of seat word j of the `SeatFilter` `of` (a value,
+/// or `(*f)` through a pointer).
+fn word_in(of: &str, j: usize) -> String {
+    format!("{of}.s{}.{}", j / 4, ["x", "y", "z", "w"][j % 4])
+}
+
+/// Seat word j through the pointer `f` of `seat_weighting`.
 fn word(j: usize) -> String {
-    format!("(*f).s{}.{}", j / 4, ["x", "y", "z", "w"][j % 4])
+    word_in("(*f)", j)
 }
 
 /// The kernel's name of coefficient q.
@@ -52,11 +58,11 @@ pub(crate) fn seat_wgsl() -> String {
             .collect();
         s.push_str(&format!("        vec4<f32>({}),\n", w.join(", ")));
     }
-    s.push_str("    );\n}\n\nfn store_seat(rb: u32, seat: SeatFilter) {\n    var f = seat;\n");
+    s.push_str("    );\n}\n\nfn store_seat(rb: u32, f: SeatFilter) {\n");
     for j in 0..SEAT_WORDS {
         s.push_str(&format!(
             "    records[rb + R_SEAT + {j}u] = {};\n",
-            word_of(j)
+            word_in("f", j)
         ));
     }
     s.push_str("}\n\n");
@@ -115,11 +121,6 @@ pub(crate) fn seat_wgsl() -> String {
         outputs[0], outputs[1], outputs[2], outputs[3], outputs[4], outputs[5]
     ));
     s
-}
-
-/// Word j of a `SeatFilter` value named `f`.
-fn word_of(j: usize) -> String {
-    format!("f.s{}.{}", j / 4, ["x", "y", "z", "w"][j % 4])
 }
 
 #[cfg(test)]
