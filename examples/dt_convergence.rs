@@ -12,10 +12,11 @@ use std::sync::Arc;
 
 use isdlab::config::Config;
 use isdlab::engine::metrics::{METRIC_COUNT, METRIC_NAMES};
-use isdlab::engine::sampling::{random_lanes, OPT_BOX};
+use isdlab::engine::sampling::random_lanes;
 use isdlab::engine::{BatchEvaluator, CpuBackend, Lane};
 use isdlab::model::maneuver::ManeuverKind;
 use isdlab::model::network::presets;
+use isdlab::model::suspension::OPT_BOX;
 
 fn corner_lanes(cfg: &Config) -> Vec<Lane> {
     let mut lanes = Vec::new();

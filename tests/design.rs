@@ -800,3 +800,208 @@ fn a_merged_gpu_search_carries_the_confirmation_of_one_run() {
     let (h, _) = csv(&root.join("merged").join("combined_pareto.csv"));
     col(&h, "confirmed");
 }
+
+/// The relative constraint g = m/b − 1 of a row's metric against the
+/// passive value.
+fn over(row: &[String], h: &[String], passive: &Value, name: &str) -> f64 {
+    row[col(h, name)].parse::<f64>().unwrap() / passive["metrics"][name].as_f64().unwrap() - 1.0
+}
+
+#[test]
+fn objectives_and_constraints_by_name_drive_the_front_on_both_backends() {
+    let root = tmp("goals");
+    let goals = [
+        "--objectives",
+        "aw_z,roll_acc_rms,pitch_acc_rms",
+        "--constraints",
+        "sws_rms_max<=passive,dtl_rms_max<=passive",
+    ];
+    let run = |out: &Path, backend: &str, extra: &[&str]| {
+        let o = s(out);
+        let mut a = vec![
+            "optimize",
+            "--topology",
+            "L4",
+            "--pop",
+            "16",
+            "--gens",
+            "3",
+            "--duration",
+            "2",
+            "--backend",
+            backend,
+            "--out",
+            &o,
+            "--quiet",
+        ];
+        a.extend_from_slice(&goals);
+        a.extend_from_slice(extra);
+        a.iter().map(|x| x.to_string()).collect::<Vec<_>>()
+    };
+    let cpu = root.join("cpu");
+    let args = run(&cpu, "cpu", &[]);
+    let stdout = ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        stdout.contains("best aw_z ") && stdout.contains("best RA "),
+        "{stdout}"
+    );
+    let passive: Value =
+        serde_json::from_str(&std::fs::read_to_string(cpu.join("passive.json")).unwrap()).unwrap();
+    for file in ["pareto.csv", "population.csv"] {
+        let (h, rows) = csv(&cpu.join(file));
+        // The objectives, then each constrained metric once.
+        assert_eq!(
+            &h[6..12],
+            [
+                "aw_z",
+                "roll_acc_rms",
+                "pitch_acc_rms",
+                "cv",
+                "sws_rms_max",
+                "dtl_rms_max"
+            ],
+            "{h:?}"
+        );
+        assert!(!h.contains(&"body_acc_rms".to_string()), "{h:?}");
+        // cv is the two constraints' violation against passive's worst
+        // corners, to roundoff.
+        for r in &rows {
+            let want = over(r, &h, &passive, "sws_rms_max").max(0.0)
+                + over(r, &h, &passive, "dtl_rms_max").max(0.0);
+            let cv: f64 = r[col(&h, "cv")].parse().unwrap();
+            assert!(
+                (cv - want).abs() <= 1e-12 * want.max(1.0),
+                "{cv} against {want}"
+            );
+        }
+    }
+    let record: Value =
+        serde_json::from_str(&std::fs::read_to_string(cpu.join("run.json")).unwrap()).unwrap();
+    assert_eq!(
+        record["context"]["objectives"],
+        serde_json::json!(["aw_z", "roll_acc_rms", "pitch_acc_rms"])
+    );
+    assert_eq!(
+        record["context"]["constraints"],
+        serde_json::json!(["sws_rms_max<=passive", "dtl_rms_max<=passive"])
+    );
+    // The design listing shows the problem's metrics; the knee re-runs
+    // bit for bit.
+    let listing = ok(&["design", &s(&cpu)]);
+    assert!(
+        listing.contains("aw_z %") && listing.contains("dtl_rms_max %"),
+        "{listing}"
+    );
+    let v = round_trip(&cpu, &["--knee"], &root.join("knee.toml"), &[]);
+    assert_reproduces(&v, true);
+    // A resume under other goals is refused.
+    let mut other = run(&cpu, "cpu", &["--resume", "--gens", "4"]);
+    let k = other
+        .iter()
+        .position(|a| a == "aw_z,roll_acc_rms,pitch_acc_rms")
+        .unwrap();
+    other[k] = "body_acc_rms,roll_acc_rms".into();
+    let (code, _, stderr) = isdlab(&other.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_ne!(code, 0, "a resume under other objectives: {stderr}");
+    // On the GPU: the same problem, its front confirmed on the reference
+    // by the same names.
+    let gpu = root.join("gpu");
+    let args = run(&gpu, "gpu", &[]);
+    if gpu_ok(&args.iter().map(String::as_str).collect::<Vec<_>>()).is_some() {
+        let (h, rows) = csv(&gpu.join("pareto.csv"));
+        assert!(!rows.is_empty());
+        for c in [
+            "aw_z",
+            "ref_aw_z",
+            "ref_sws_rms_max",
+            "ref_dtl_rms_max",
+            "confirmed",
+        ] {
+            col(&h, c);
+        }
+        for r in &rows {
+            let (g, c): (f64, f64) = (
+                r[col(&h, "aw_z")].parse().unwrap(),
+                r[col(&h, "ref_aw_z")].parse().unwrap(),
+            );
+            assert!(
+                (g / c - 1.0).abs() < 1e-3,
+                "aw_z {g} on the GPU, {c} on the reference"
+            );
+        }
+    }
+    // Bad names and forms are bad input that names the flag.
+    let o = s(&root.join("bad"));
+    common::assert_bad_input(
+        &[
+            "optimize",
+            "--topology",
+            "L4",
+            "--objectives",
+            "aw_q",
+            "--out",
+            &o,
+        ],
+        "--objectives",
+    );
+    common::assert_bad_input(
+        &[
+            "optimize",
+            "--topology",
+            "L4",
+            "--constraints",
+            "aw_z=1",
+            "--out",
+            &o,
+        ],
+        "--constraints",
+    );
+    common::assert_bad_input(
+        &[
+            "optimize",
+            "--problem",
+            "zdt1",
+            "--objectives",
+            "aw_z",
+            "--out",
+            &o,
+        ],
+        "--objectives",
+    );
+}
+
+#[test]
+fn a_scans_front_is_judged_by_its_own_objectives() {
+    let root = tmp("scan-goals");
+    let out = root.join("scan");
+    ok(&[
+        "scan",
+        "--inertance",
+        "200:5000:7",
+        "--topology",
+        "L1,L4",
+        "--duration",
+        "2",
+        "--objectives",
+        "aw_z",
+        "--constraints",
+        "none",
+        "--out",
+        &s(&out),
+        "--quiet",
+    ]);
+    // One objective, no constraint: the front is the row of least aw_z.
+    let (h, rows) = csv(&out.join("scan.csv"));
+    let least = rows
+        .iter()
+        .min_by(|a, b| {
+            let v = |r: &Vec<String>| r[col(&h, "aw_z")].parse::<f64>().unwrap();
+            v(a).total_cmp(&v(b))
+        })
+        .unwrap();
+    let front = json(&["design", &s(&out), "--json"]);
+    let designs = front["designs"].as_array().unwrap();
+    assert_eq!(designs.len(), 1, "{front}");
+    assert_eq!(designs[0]["id"].as_str().unwrap(), least[col(&h, "design")]);
+    assert_eq!(designs[0]["objectives"], serde_json::json!(["aw_z"]));
+}

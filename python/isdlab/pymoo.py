@@ -3,9 +3,11 @@ problem.
 
 ``SuspensionProblem("L4")`` has the same variables (the network's
 parameters: ``kf, kr, cf, cr, bf, br`` for the paper's layouts), bounds,
-objectives (body, roll and pitch acceleration RMS, minimised) and
-constraints (each against the passive suspension on the same road) as
-``isdlab optimize --topology L4``. It is vectorised
+objectives (by default body, roll and pitch acceleration RMS, minimised)
+and constraints (by default each against the passive suspension on the
+same road) as ``isdlab optimize --topology L4``; ``objectives=`` and
+``constraints=`` choose them by metric name, as ``--objectives`` and
+``--constraints`` do. It is vectorised
 (``elementwise=False``): ``_evaluate`` sends the whole population to
 isdlab as one batch. pymoo is an optional dependency: ``pip install
 ./python[pymoo]``.
@@ -13,7 +15,7 @@ isdlab as one batch. pymoo is an optional dependency: ``pip install
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -46,12 +48,21 @@ class SuspensionProblem(_Problem):
         the means over that many road realisations (``--roads``).
     threads:
         CPU threads (default: every core).
+    objectives:
+        Metric names to minimise, e.g. ``["aw_z", "roll_acc_rms",
+        "pitch_acc_rms"]`` (default: the config's ``[problem]``, else the
+        seed study's).
+    constraints:
+        ``"METRIC OP BOUND"`` each, e.g. ``["sws_rms_max<=passive",
+        "dtl_rms_max<=passive"]``; ``[]`` for none.
 
     Attributes
     ----------
     variables, objectives, constraints:
         The names of the decision variables, the objectives and the
         constrained metrics, in order.
+    constraint_specs:
+        The constraints as text (``"sws_rms_max<=passive"``), in order.
     """
 
     def __init__(
@@ -61,13 +72,24 @@ class SuspensionProblem(_Problem):
         backend: str = "cpu",
         roads: int = 1,
         threads: Optional[int] = None,
+        objectives: Optional[Sequence[str]] = None,
+        constraints: Optional[Sequence[str]] = None,
         **kwargs,
     ):
-        self.model = SuspensionModel(topology, config, backend, int(roads), threads)
+        self.model = SuspensionModel(
+            topology,
+            config,
+            backend,
+            int(roads),
+            threads,
+            None if objectives is None else [str(o) for o in objectives],
+            None if constraints is None else [str(c) for c in constraints],
+        )
         self.topology = topology
         self.variables = self.model.variables()
         self.objectives = self.model.objectives()
         self.constraints = self.model.constraints()
+        self.constraint_specs = self.model.constraint_specs()
         xl, xu = self.model.bounds()
         super().__init__(
             n_var=len(self.variables),

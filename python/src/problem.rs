@@ -38,7 +38,8 @@ struct Shape {
     lower: Vec<f64>,
     upper: Vec<f64>,
     objectives: Vec<String>,
-    constraints: Vec<String>,
+    /// The constraints as text (`sws_rms_max<=passive`).
+    constraint_specs: Vec<String>,
 }
 
 /// `isdlab optimize --topology`'s problem, on a backend of its own: the
@@ -66,11 +67,15 @@ impl Drop for Release<'_> {
 #[pymethods]
 impl PySuspensionModel {
     /// SuspensionModel(topology, config=None, backend="cpu", roads=1,
-    /// threads=None): the problem of `topology` (a preset or an
-    /// expression); with roads > 1, robust design on the mean over that
-    /// many road realisations (`isdlab optimize --roads`).
+    /// threads=None, objectives=None, constraints=None): the problem of
+    /// `topology` (a preset or an expression); with roads > 1, robust
+    /// design on the mean over that many road realisations (`isdlab
+    /// optimize --roads`). `objectives` (metric names) and `constraints`
+    /// (`"sws_rms_max<=passive"`, …; an empty list for none) replace the
+    /// config's `[problem]`, as `--objectives` and `--constraints` do.
     #[new]
-    #[pyo3(signature = (topology, config=None, backend="cpu", roads=1, threads=None))]
+    #[pyo3(signature = (topology, config=None, backend="cpu", roads=1, threads=None, objectives=None, constraints=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         topology: &str,
@@ -78,8 +83,17 @@ impl PySuspensionModel {
         backend: &str,
         roads: usize,
         threads: Option<usize>,
+        objectives: Option<Vec<String>>,
+        constraints: Option<Vec<String>>,
     ) -> PyResult<PySuspensionModel> {
-        let cfg = call_config(config.as_deref(), None)?;
+        let mut cfg = call_config(config.as_deref(), None)?;
+        if let Some(o) = objectives {
+            cfg.problem.objectives = o;
+        }
+        if let Some(c) = constraints {
+            cfg.problem.constraints = c;
+        }
+        cfg.validate().map_err(crate::py_err)?;
         let kind = backend_kind(backend)?;
         check_threads(threads)?;
         let topology = Arc::new(resolve(topology).map_err(|e| bad(format!("topology: {e}")))?);
@@ -107,7 +121,7 @@ impl PySuspensionModel {
                         lower,
                         upper,
                         objectives: p.obj_names(),
-                        constraints: p.extra_names().into_iter().take(p.n_constr()).collect(),
+                        constraint_specs: p.constraint_names(),
                     };
                     problem = Some(p);
                     Ok(shape)
@@ -150,9 +164,18 @@ impl PySuspensionModel {
     }
 
     /// The constrained metrics, in constraint order (each g ≤ 0 against
-    /// the passive reference).
+    /// its bound).
     fn constraints(&self) -> Vec<String> {
-        self.shape.constraints.clone()
+        self.shape
+            .constraint_specs
+            .iter()
+            .map(|c| c.split(['<', '>']).next().unwrap_or(c).to_string())
+            .collect()
+    }
+
+    /// The constraints as text, in order (`sws_rms_max<=passive`).
+    fn constraint_specs(&self) -> Vec<String> {
+        self.shape.constraint_specs.clone()
     }
 
     /// Objectives F (N × n_obj) and constraints G (N × n_constr) of a
@@ -191,7 +214,10 @@ impl PySuspensionModel {
                 runtime("the problem's thread has ended (after an internal error)".into())
             })?;
         let evaluated = wait(py, result, &self.stop)?;
-        let (no, nc) = (self.shape.objectives.len(), self.shape.constraints.len());
+        let (no, nc) = (
+            self.shape.objectives.len(),
+            self.shape.constraint_specs.len(),
+        );
         let f: Vec<f64> = evaluated.iter().flat_map(|e| e.f.clone()).collect();
         let g: Vec<f64> = evaluated.iter().flat_map(|e| e.g.clone()).collect();
         let shape_err = |e: numpy::ndarray::ShapeError| runtime(e.to_string());

@@ -230,6 +230,45 @@ def test_suspension_problem_evaluates_as_isdlab_optimize_records(tmp_path):
         assert cv == pytest.approx(float(r["cv"]), rel=1e-12, abs=1e-15), i
 
 
+@needs_bin
+def test_objectives_and_constraints_by_name_are_the_command_lines(tmp_path):
+    pytest.importorskip("pymoo")
+    from isdlab.pymoo import SuspensionProblem
+
+    cfg_path = tmp_path / "short.toml"
+    cfg_path.write_text("[maneuver]\nduration_s = 1.0\n")
+    out = tmp_path / "opt"
+    objectives = ["aw_z", "roll_acc_rms", "pitch_acc_rms"]
+    constraints = ["sws_rms_max<=passive", "dtl_rms_max<=1.1*passive", "final_speed>=5"]
+    cli("optimize", "--config", str(cfg_path), "--topology", "L4", "--pop", "8", "--gens", "2",
+        "--objectives", ",".join(objectives), "--constraints", ",".join(constraints),
+        "--out", str(out), "--quiet")
+    with open(out / "population.csv") as f:
+        rows = list(csv.DictReader(f))
+    problem = SuspensionProblem("L4", config=isdlab.Config(str(cfg_path)),
+                                objectives=objectives, constraints=constraints)
+    assert problem.objectives == objectives
+    assert problem.constraints == ["sws_rms_max", "dtl_rms_max", "final_speed"]
+    assert problem.constraint_specs == constraints
+    X = np.array([[float(r[v]) for v in problem.variables] for r in rows])
+    res = {}
+    problem._evaluate(X, res)
+    F, G = res["F"], res["G"]
+    assert F.shape == (len(rows), 3) and G.shape == (len(rows), 3)
+    for i, r in enumerate(rows):
+        for j, name in enumerate(objectives):
+            assert F[i, j] == float(r[name]), (i, name)
+        # final_speed >= 5 m/s: g = 1 - v/5, well inside (the run brakes
+        # from 20 m/s for a second).
+        assert G[i, 2] == pytest.approx(1.0 - float(r["final_speed"]) / 5.0, rel=1e-12)
+        cv = float(np.maximum(G[i], 0.0).sum())
+        assert cv == pytest.approx(float(r["cv"]), rel=1e-12, abs=1e-15), i
+    with pytest.raises(isdlab.IsdlabError, match="aw_q"):
+        SuspensionProblem("L4", objectives=["aw_q"])
+    with pytest.raises(isdlab.IsdlabError, match="constraints"):
+        SuspensionProblem("L4", constraints=["aw_z=1"])
+
+
 def test_pymoo_nsga2_front_re_simulates_to_its_objectives():
     pytest.importorskip("pymoo")
     from pymoo.algorithms.moo.nsga2 import NSGA2

@@ -105,6 +105,8 @@ pub struct ScanRequest {
 pub fn scan_spec(r: ScanRequest) -> Result<ScanSpec, AppError> {
     let cfg = r.config;
     cfg.validate()?;
+    // The objectives and constraints a design of the scan is judged by.
+    crate::studies::goals::Goals::of_config(&cfg)?;
     let points = match &r.points {
         PointsSource::Inertance(i) => Points::inertance(i)?,
         PointsSource::Grid(g) => Points::grid(g)?,

@@ -119,6 +119,8 @@ pub struct SearchRequest {
 /// The search's specification: its networks, each with its island's
 /// seed and id, checked.
 pub fn search_spec(r: &SearchRequest) -> Result<SearchSpec, AppError> {
+    // The islands' objectives and constraints, checked before any run.
+    crate::studies::goals::Goals::of_config(&r.config)?;
     let budget = r.networks.contains('=');
     if !r.support && !budget {
         return Err(AppError::Input(

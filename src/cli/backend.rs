@@ -10,39 +10,48 @@ use super::args::BackendName;
 use super::failure::Failure;
 
 pub fn new_bar(label: &str) -> Option<indicatif::ProgressBar> {
+    styled_bar(
+        label,
+        "{prefix} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
+    )
+}
+
+/// A bar on stderr in `template` (none off a terminal).
+pub fn styled_bar(label: &str, template: &str) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
     if !std::io::stderr().is_terminal() {
         return None;
     }
     let bar = indicatif::ProgressBar::new(1);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
-        "{prefix} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
-    ) {
+    if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
         bar.set_style(style.progress_chars("=> "));
     }
     bar.set_prefix(label.to_string());
     Some(bar)
 }
 
-pub fn cpu_progress(label: &str) -> Option<isdlab::engine::cpu::LaneProgress> {
-    let bar = new_bar(label)?;
-    Some(Arc::new(move |done: usize, total: usize| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-        if done == total {
+/// What moves `bar` to (done, total), clearing it when done.
+pub fn mover(bar: indicatif::ProgressBar) -> impl Fn(u64, u64) + Send + Sync {
+    move |done, total| {
+        bar.set_length(total);
+        bar.set_position(done);
+        if done >= total {
             bar.finish_and_clear();
         }
+    }
+}
+
+pub fn cpu_progress(label: &str) -> Option<isdlab::engine::cpu::LaneProgress> {
+    let m = mover(new_bar(label)?);
+    Some(Arc::new(move |done: usize, total: usize| {
+        m(done as u64, total as u64)
     }))
 }
 
 pub fn gpu_progress(label: &str) -> Option<Box<dyn FnMut(isdlab::engine::gpu::Progress) + Send>> {
-    let bar = new_bar(label)?;
+    let m = mover(new_bar(label)?);
     Some(Box::new(move |p: isdlab::engine::gpu::Progress| {
-        bar.set_length(p.lane_steps_total);
-        bar.set_position(p.lane_steps_done);
-        if p.lane_steps_done >= p.lane_steps_total {
-            bar.finish_and_clear();
-        }
+        m(p.lane_steps_done, p.lane_steps_total)
     }))
 }
 
@@ -55,10 +64,7 @@ pub fn open(
 ) -> Result<Backend, Failure> {
     let announce: Announce = Box::new(|line: &str| eprintln!("isdlab: {line}"));
     open_backend(name.kind(), threads, Some(announce), batch_lanes).map_err(|e| match e {
-        EngineError::Gpu(g) => Failure {
-            code: 1,
-            message: format!("--backend {}: {g}", name.name()),
-        },
+        EngineError::Gpu(g) => Failure::failed(format!("--backend {}: {g}", name.name())),
         other => Failure::from(other),
     })
 }
@@ -95,17 +101,11 @@ pub fn generation_bar(quiet: bool) -> Option<Box<dyn FnMut(usize, usize)>> {
     if quiet {
         return None;
     }
-    let bar = new_bar("optimize")?;
-    if let Ok(style) = indicatif::ProgressStyle::with_template(
+    let m = mover(styled_bar(
+        "optimize",
         "{prefix} generation {pos}/{len} [{bar:40}] {elapsed_precise} eta {eta}",
-    ) {
-        bar.set_style(style.progress_chars("=> "));
-    }
+    )?);
     Some(Box::new(move |g: usize, total: usize| {
-        bar.set_length(total as u64);
-        bar.set_position(g as u64);
-        if g >= total {
-            bar.finish_and_clear();
-        }
+        m(g as u64, total as u64)
     }))
 }

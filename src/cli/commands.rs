@@ -1,12 +1,12 @@
 //! The commands: each turns its arguments into library calls and prints.
 
-use super::out::{out, outln};
+use super::out::{out, outln, print_result};
 use isdlab::engine::BatchEvaluator as _;
 
 use super::args::*;
 use super::backend::*;
 use super::failure::*;
-use isdlab::config::parse_assignments;
+use super::run::assignments;
 
 pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     use isdlab::app::simulate::{prepare, SimulateRequest, Source};
@@ -21,8 +21,8 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
         }
         Some(path) => Source::Design(path.clone()),
         None => Source::Config {
-            config: args.run.load_config(args.params.as_deref())?,
-            base: args.run.load_config(None)?,
+            config: args.run.load_config(args.params.as_deref(), None)?,
+            base: args.run.load_config(None, None)?,
             params_given: args.params.is_some(),
             config_file: args
                 .run
@@ -31,10 +31,7 @@ pub fn simulate(args: SimulateArgs) -> Result<(), Failure> {
                 .map(|p| isdlab::config::ConfigSource::of(p).describe()),
         },
     };
-    let compare_params = match &args.compare_params {
-        Some(p) => parse_assignments(p, "--compare-params")?,
-        None => Vec::new(),
-    };
+    let compare_params = assignments(args.compare_params.as_deref(), "--compare-params")?;
     let sim = prepare(SimulateRequest {
         source,
         overrides: args.run.overrides(None)?,
@@ -68,10 +65,8 @@ fn simulate_to(args: &SimulateArgs, sim: isdlab::app::simulate::Simulation) -> R
     })?;
     let out = sim.run(&mut backend)?;
     if let Some(dir) = &args.out {
-        isdlab::report::simulate::write_simulation(&out, dir).map_err(|e| Failure {
-            code: 1,
-            message: format!("writing {e}"),
-        })?;
+        isdlab::report::simulate::write_simulation(&out, dir)
+            .map_err(|e| Failure::failed(format!("writing {e}")))?;
     }
     if args.json {
         outln!("{}", out.to_json())?;
@@ -85,17 +80,9 @@ fn simulate_to(args: &SimulateArgs, sim: isdlab::app::simulate::Simulation) -> R
 }
 
 pub fn topology(args: TopologyArgs) -> Result<(), Failure> {
-    let params = match &args.params {
-        Some(p) => parse_assignments(p, "--params")?,
-        None => Vec::new(),
-    };
+    let params = assignments(args.params.as_deref(), "--params")?;
     let info = isdlab::app::inspect::topology(&args.name, &params)?;
-    if args.json {
-        outln!("{}", info.to_json())?;
-    } else {
-        out!("{}", info.text())?;
-    }
-    Ok(())
+    print_result(args.json, info.to_json(), info.text())
 }
 
 pub fn bench(args: BenchArgs) -> Result<(), Failure> {
@@ -119,18 +106,9 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
         bench.measure(&mut backend)?;
     }
     let report = bench.finish();
-    if args.json {
-        outln!(
-            "{}",
-            serde_json::to_string(&report).map_err(|e| Failure {
-                code: 1,
-                message: format!("serialising the report: {e}"),
-            })?
-        )?;
-    } else {
-        out!("{}", report.table())?;
-    }
-    Ok(())
+    let json = serde_json::to_string(&report)
+        .map_err(|e| Failure::failed(format!("serialising the report: {e}")))?;
+    print_result(args.json, json, report.table())
 }
 
 pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
@@ -145,14 +123,10 @@ pub fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
         gpu_progress: gpu_progress("crosscheck gpu"),
         cpu_progress: cpu_progress("crosscheck cpu"),
     })?;
-    if args.json {
-        outln!("{}", report.to_json())?;
-    } else {
-        out!("{}", report.table())?;
-    }
+    print_result(args.json, report.to_json(), report.table())?;
     match failure_message(&report.verdict) {
         None => Ok(()),
-        Some(message) => Err(Failure { code: 1, message }),
+        Some(message) => Err(Failure::failed(message)),
     }
 }
 

@@ -1,8 +1,8 @@
 //! `isdlab design DIR`: the designs of a result directory, one of them in
 //! full, and its design file.
 
-use super::out::{out, outln};
-use isdlab::report::design::{front_json, front_listing, ResultDir};
+use super::out::{out, outln, print_result};
+use isdlab::report::design::{front_json, ResultDir};
 
 use super::args::DesignArgs;
 use super::failure::Failure;
@@ -21,20 +21,13 @@ pub fn design(args: DesignArgs) -> Result<(), Failure> {
             ));
         }
         let (front, knee) = dir.front().map_err(Failure::input)?;
-        if args.json {
-            let v = front_json(&args.dir, dir.kind, &front, knee);
-            outln!("{v}")?;
-        } else {
-            out!("{}", front_listing(&front, knee))?;
-        }
-        return Ok(());
+        let v = front_json(&args.dir, dir.kind, &front, knee);
+        return print_result(args.json, v, dir.listing(&front, knee));
     };
     if let Some(out) = &args.out {
         let text = d.to_toml()?;
-        isdlab::files::write_atomic(out, text.as_bytes()).map_err(|e| Failure {
-            code: 1,
-            message: format!("writing {}: {e}", out.display()),
-        })?;
+        isdlab::files::write_atomic(out, text.as_bytes())
+            .map_err(|e| Failure::failed(format!("writing {}: {e}", out.display())))?;
     }
     if args.json {
         outln!("{}", d.to_json())?;

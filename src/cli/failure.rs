@@ -19,6 +19,14 @@ impl Failure {
             message: message.into(),
         }
     }
+
+    /// Any other failure (status 1).
+    pub fn failed(message: impl Into<String>) -> Failure {
+        Failure {
+            code: 1,
+            message: message.into(),
+        }
+    }
 }
 
 impl From<AppError> for Failure {

@@ -2,7 +2,7 @@
 //! `isdlab optimize --networks` (the topology search) and the merge of a
 //! sharded search.
 
-use super::out::outln;
+use super::out::{outln, print_lines};
 use std::path::Path;
 
 use isdlab::app::search::{SearchRequest, SearchRunOptions};
@@ -20,21 +20,17 @@ pub fn networks(args: NetworksArgs) -> Result<(), Failure> {
     if args.json {
         outln!("{}", list.json_text())?;
     } else if args.csv {
-        for line in list.csv_lines() {
-            outln!("{line}")?;
-        }
+        print_lines(list.csv_lines())?;
         eprintln!("{} networks", list.networks.len());
     } else {
-        for line in list.table_lines() {
-            outln!("{line}")?;
-        }
+        print_lines(list.table_lines())?;
     }
     Ok(())
 }
 
 /// The search's definition from optimize's arguments.
 pub fn search_spec(args: &OptimizeArgs, settings: &Settings) -> Result<SearchSpec, Failure> {
-    let (config, mc) = args.run.setup(None)?;
+    let (config, mc) = args.run.setup(&args.goals)?;
     let shard = match &args.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::WHOLE,
@@ -92,8 +88,5 @@ pub fn print_summary(
 ) -> Result<(), Failure> {
     let summary =
         isdlab::report::networks::search_summary(outcome, out, wall, shard, confirm_wall)?;
-    for line in summary {
-        outln!("{line}")?;
-    }
-    Ok(())
+    print_lines(summary)
 }

@@ -10,7 +10,7 @@ use isdlab::model::network::resolve;
 use super::args::*;
 use super::backend::*;
 use super::failure::*;
-use super::out::outln;
+use super::out::{outln, print_lines};
 
 pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
     use isdlab::opt::nsga2::Settings;
@@ -51,11 +51,13 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
             "--roads and --perturb apply to the suspension problem (--topology), not to --problem",
         ));
     }
-    let vehicle = args.run.vehicle_flags_given();
-    if !suspension && !vehicle.is_empty() {
+    let mut given = args.run.vehicle_flags_given();
+    given.extend(args.goals.objectives.as_ref().map(|_| "--objectives"));
+    given.extend(args.goals.constraints.as_ref().map(|_| "--constraints"));
+    if !suspension && !given.is_empty() {
         return Err(Failure::input(format!(
-            "{} set the vehicle's run and apply to the suspension problem (--topology), not to --problem",
-            vehicle.join(", ")
+            "{} set the suspension problem's run and goals and apply to it (--topology), not to --problem",
+            given.join(", ")
         )));
     }
     let (state, lines) = match &args.problem {
@@ -67,10 +69,7 @@ pub fn optimize(args: OptimizeArgs) -> Result<(), Failure> {
         "{}",
         isdlab::report::optimize::run_line(&state, wall, &args.out)
     )?;
-    for line in lines {
-        outln!("{line}")?;
-    }
-    Ok(())
+    print_lines(lines)
 }
 
 /// How the optimisation of `args` runs, its directory taken.
@@ -103,7 +102,7 @@ fn optimize_suspension(
     args: &OptimizeArgs,
     settings: isdlab::opt::nsga2::Settings,
 ) -> Result<(isdlab::opt::nsga2::RunState, Vec<String>), Failure> {
-    let (config, mc) = args.run.setup(None)?;
+    let (config, mc) = args.run.setup(&args.goals)?;
     let name = args.topology.clone().unwrap_or_default();
     let topology =
         Arc::new(resolve(&name).map_err(|e| Failure::input(format!("--topology: {e}")))?);

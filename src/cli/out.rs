@@ -19,10 +19,7 @@ pub fn stdout_failure(e: std::io::Error) -> Failure {
             message: String::new(),
         }
     } else {
-        Failure {
-            code: 1,
-            message: format!("writing to stdout: {e}"),
-        }
+        Failure::failed(format!("writing to stdout: {e}"))
     }
 }
 
@@ -32,6 +29,28 @@ pub fn write_stdout(args: std::fmt::Arguments) -> Result<(), Failure> {
         .lock()
         .write_fmt(args)
         .map_err(stdout_failure)
+}
+
+/// A command's result: `json` on one line with `--json`, else `text` as
+/// it is.
+pub fn print_result(
+    as_json: bool,
+    json: impl std::fmt::Display,
+    text: impl std::fmt::Display,
+) -> Result<(), Failure> {
+    match as_json {
+        true => write_stdout(format_args!("{json}\n")),
+        false => write_stdout(format_args!("{text}")),
+    }
+}
+
+/// Each of `lines` on a line of its own.
+pub fn print_lines<L: std::fmt::Display>(
+    lines: impl IntoIterator<Item = L>,
+) -> Result<(), Failure> {
+    lines
+        .into_iter()
+        .try_for_each(|l| write_stdout(format_args!("{l}\n")))
 }
 
 /// Flushes stdout (what is left of a last line without a newline).

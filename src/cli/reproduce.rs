@@ -31,10 +31,8 @@ pub fn reproduce(args: ReproduceArgs) -> Result<(), Failure> {
     let wall = start.elapsed().as_secs_f64();
     if let Some(dir) = &args.out {
         let _lock = take_out(dir, None)?;
-        isdlab::report::liu2023::write_reproduction(&results, dir, wall).map_err(|e| Failure {
-            code: 1,
-            message: format!("writing {e}"),
-        })?;
+        isdlab::report::liu2023::write_reproduction(&results, dir, wall)
+            .map_err(|e| Failure::failed(format!("writing {e}")))?;
     }
     out!("{}", isdlab::report::liu2023::markdown(&results))?;
     if !args.quiet {

@@ -4,20 +4,24 @@
 use isdlab::config::{parse_assignments, Config, Overrides};
 use isdlab::studies::montecarlo::{MonteCarlo, MonteCarloFlags};
 
-use super::args::RunArgs;
+use super::args::{ProblemFlags, RunArgs};
 use super::failure::Failure;
+
+/// The `NAME=VALUE,…` of `flag` (none where it is not given).
+pub fn assignments(text: Option<&str>, flag: &str) -> Result<Vec<(String, f64)>, Failure> {
+    Ok(text
+        .map(|t| parse_assignments(t, flag))
+        .transpose()?
+        .unwrap_or_default())
+}
 
 impl RunArgs {
     /// The config overrides of these flags, with element values
     /// (`--params`) where the command takes them.
     pub fn overrides(&self, params: Option<&str>) -> Result<Overrides, Failure> {
-        let params = match params {
-            Some(p) => parse_assignments(p, "--params")?,
-            None => Vec::new(),
-        };
         Ok(Overrides {
             maneuver: self.maneuver.map(|m| m.kind()),
-            params,
+            params: assignments(params, "--params")?,
             road_class: self.road_class.map(|c| c.class()),
             road_seed: self.road_seed,
             dt: self.dt,
@@ -28,12 +32,18 @@ impl RunArgs {
     }
 
     /// The configuration: the defaults, the `--config` file, these flags
-    /// on top (not yet validated).
-    pub fn load_config(&self, params: Option<&str>) -> Result<Config, Failure> {
-        Ok(Config::load(
-            self.config.as_deref(),
-            &self.overrides(params)?,
-        )?)
+    /// on top (not yet validated); with `goals`, the objectives and
+    /// constraints of optimize and scan.
+    pub fn load_config(
+        &self,
+        params: Option<&str>,
+        goals: Option<&ProblemFlags>,
+    ) -> Result<Config, Failure> {
+        let mut o = self.overrides(params)?;
+        if let Some(g) = goals {
+            (o.objectives, o.constraints) = (g.objectives.clone(), g.constraints.clone());
+        }
+        Ok(Config::load(self.config.as_deref(), &o)?)
     }
 
     /// The Monte Carlo flags (`--roads`, `--perturb`, `--perturb-seed`).
@@ -79,8 +89,8 @@ impl RunArgs {
 
     /// The validated configuration and its Monte Carlo set (the
     /// suspension problem's, of `--topology` and `--networks` alike).
-    pub fn setup(&self, params: Option<&str>) -> Result<(Config, MonteCarlo), Failure> {
-        let config = self.load_config(params)?;
+    pub fn setup(&self, goals: &ProblemFlags) -> Result<(Config, MonteCarlo), Failure> {
+        let config = self.load_config(None, Some(goals))?;
         config.validate()?;
         let mc = self.monte_carlo(config.road.seed)?;
         Ok((config, mc))

@@ -9,7 +9,7 @@ use isdlab::studies::scan::{ScanSpec, Shard};
 use super::args::{BackendName, MergeArgs, OptimizeArgs, ScanArgs, SlurmScriptArgs};
 use isdlab::app::take_out;
 
-use super::backend::{interrupt_flag, new_bar, open};
+use super::backend::{interrupt_flag, mover, open, styled_bar};
 use super::failure::Failure;
 use isdlab::app::merge::Merged;
 use isdlab::app::scan::{PointsSource, ScanRequest, ScanRunOptions};
@@ -17,17 +17,16 @@ use isdlab::app::slurm::{absolute, SlurmError, SlurmRequest, TaskCommand};
 
 /// Builds the spec of `isdlab scan` from its arguments.
 pub fn scan_spec(args: &ScanArgs) -> Result<ScanSpec, Failure> {
-    let config = args.run.load_config(args.params.as_deref())?;
+    let config = args
+        .run
+        .load_config(args.params.as_deref(), Some(&args.goals))?;
     config.validate()?;
     let points = PointsSource::of(
         args.inertance.as_deref(),
         args.grid.as_deref(),
         args.points.as_deref(),
     )?;
-    let params = match &args.params {
-        Some(p) => isdlab::config::parse_assignments(p, "--params")?,
-        None => Vec::new(),
-    };
+    let params = super::run::assignments(args.params.as_deref(), "--params")?;
     let shard = match &args.shard {
         Some(s) => Shard::parse(s)?,
         None => Shard::WHOLE,
@@ -56,20 +55,16 @@ pub fn scan(args: ScanArgs) -> Result<(), Failure> {
     let _lock = take_out(&args.out, args.resume.then_some(progress.as_path()))?;
     let mut backend = open(args.run.backend(), args.threads, 16_384)?;
     let backend_name = backend.backend_name();
-    let bar = if args.quiet { None } else { new_bar("scan") };
-    if let Some(b) = &bar {
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
+    let bar = match args.quiet {
+        true => None,
+        false => styled_bar(
+            "scan",
             "{prefix} {pos}/{len} points [{bar:40}] {per_sec} eta {eta}",
-        ) {
-            b.set_style(style.progress_chars("=> "));
-        }
-    }
-    let progress: Option<Box<dyn FnMut(u64, u64)>> = bar.clone().map(|b| {
-        Box::new(move |done: u64, total: u64| {
-            b.set_length(total);
-            b.set_position(done);
-        }) as Box<dyn FnMut(u64, u64)>
-    });
+        ),
+    };
+    let progress = bar
+        .clone()
+        .map(|b| Box::new(mover(b)) as Box<dyn FnMut(u64, u64)>);
     let started = Instant::now();
     let done = isdlab::app::scan::run(
         &spec,
@@ -136,10 +131,8 @@ pub fn slurm_script(args: SlurmScriptArgs) -> Result<(), Failure> {
     let command = TaskCommand::parse(&args.command).map_err(input)?;
     let isdlab = match &args.isdlab {
         Some(p) => p.clone(),
-        None => std::env::current_exe().map_err(|e| Failure {
-            code: 1,
-            message: format!("locating the isdlab binary: {e}"),
-        })?,
+        None => std::env::current_exe()
+            .map_err(|e| Failure::failed(format!("locating the isdlab binary: {e}")))?,
     };
     let mut req = SlurmRequest {
         command,

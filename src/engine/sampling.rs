@@ -14,7 +14,7 @@ use crate::model::network::Topology;
 use crate::model::suspension::network_params;
 /// Bounds of the optimisation variables [k_f, k_r, c_f, c_r, b_f, b_r]:
 /// (name, lower, upper, unit), from the suspension-parameter table.
-pub use crate::model::suspension::OPT_BOX;
+use crate::model::suspension::OPT_BOX;
 
 /// `n` lanes with parameters drawn uniformly over [`OPT_BOX`] (and, for a
 /// network of indexed elements, its own parameters over their boxes after

@@ -48,6 +48,11 @@ pub trait Problem {
     fn obj_names(&self) -> Vec<String>;
     /// Number of constraints g(x) ≤ 0.
     fn n_constr(&self) -> usize;
+    /// The constraints as text, in order (default `g1`, `g2`, …; the
+    /// suspension problem's read `sws_rms_max<=passive`).
+    fn constraint_names(&self) -> Vec<String> {
+        (1..=self.n_constr()).map(|k| format!("g{k}")).collect()
+    }
     /// Names of the extra values of each point (default none).
     fn extra_names(&self) -> Vec<String> {
         Vec::new()

@@ -21,11 +21,12 @@ use crate::engine::metrics::{Metrics, METRIC_NAMES};
 use crate::model::network::{parse, preset_of, Network};
 use crate::model::suspension::{suspension_param, SuspensionParam};
 use crate::opt::nsga2::dominates;
+use crate::report::optimize::short_name;
 use crate::studies::design::{
     network_values, Conditions, DesignIds, Named, Origin, ReferenceValues,
 };
 use crate::studies::montecarlo::MonteCarlo;
-use crate::studies::optimize::{constraint_values, OBJECTIVES};
+use crate::studies::optimize::Goals;
 
 /// The fields of one CSV line (quoted fields as `crate::studies::scan::csv_text`
 /// writes them).
@@ -76,6 +77,8 @@ pub struct ResultDir {
     conditions: Conditions,
     /// The conditions' design ids, hashed once.
     ids: DesignIds,
+    /// The objectives and constraints the run judged its points by.
+    goals: Goals,
     backend: String,
     passive: Named,
     reference_passive: Option<Named>,
@@ -149,6 +152,8 @@ impl ResultDir {
                 label,
                 conditions: Conditions::new(&r.config, &r.monte_carlo),
                 ids: DesignIds::new(&Conditions::new(&r.config, &r.monte_carlo)),
+                goals: Goals::of_config(&r.config)
+                    .map_err(|e| format!("{}: {e}", dir.join("scan.json").display()))?,
                 backend: r.backend["name"].as_str().unwrap_or("cpu").to_string(),
                 passive,
                 reference_passive: None,
@@ -177,6 +182,8 @@ impl ResultDir {
             None => MonteCarlo::single(config.road.seed),
         };
         let conditions = Conditions::new(&config, &mc);
+        let goals =
+            Goals::of_config(&config).map_err(|e| format!("{}: {e}", run_path.display()))?;
         let backend = backend_of(context);
         let (kind, passive, reference_passive, networks) = match context["kind"].as_str() {
             Some("suspension") => {
@@ -218,6 +225,7 @@ impl ResultDir {
             label,
             ids: DesignIds::new(&conditions),
             conditions,
+            goals,
             backend,
             passive,
             reference_passive,
@@ -505,7 +513,7 @@ impl ResultDir {
             None => None,
         };
         let reference = row.has("confirmed").then(|| {
-            let names = crate::report::optimize::reference_metrics();
+            let names = self.goals.reported();
             ReferenceValues {
                 backend: "cpu".into(),
                 confirmed: row.text("confirmed").as_deref() == Some("1"),
@@ -547,7 +555,12 @@ impl ResultDir {
                 row: number,
                 knee: row.text("knee").as_deref() == Some("1"),
             },
-            objectives: OBJECTIVES.iter().map(|s| s.to_string()).collect(),
+            objectives: self
+                .goals
+                .objectives()
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
             metrics,
             cv,
             passive: self.passive.clone(),
@@ -566,7 +579,7 @@ impl ResultDir {
         };
         crate::opt::Evaluated {
             f: Vec::new(),
-            g: constraint_values(&m(metrics), &m(&self.passive)),
+            g: self.goals.constraint_values(&m(metrics), &m(&self.passive)),
             extra: Vec::new(),
         }
         .cv()
@@ -596,14 +609,11 @@ impl ResultDir {
             let m = Metrics::from_array(std::array::from_fn(|j| {
                 row.number(&col(METRIC_NAMES[j].0)).unwrap_or(f64::NAN)
             }));
-            let g = constraint_values(&m, &passive);
+            let g = self.goals.constraint_values(&m, &passive);
             if !g.iter().all(|g| *g <= 0.0) {
                 return Ok(true);
             }
-            let f: Vec<f64> = OBJECTIVES
-                .iter()
-                .map(|o| m.get(o).unwrap_or(f64::NAN))
-                .collect();
+            let f = self.goals.objective_values(&m);
             if front.iter().any(|(_, q, _)| dominates(q, &f) || *q == f) {
                 return Ok(true);
             }
@@ -611,10 +621,7 @@ impl ResultDir {
             front.push((k, f, row.fields.clone()));
             Ok(true)
         })?;
-        let reference: Vec<f64> = OBJECTIVES
-            .iter()
-            .map(|o| passive.get(o).unwrap_or(f64::NAN))
-            .collect();
+        let reference = self.goals.objective_values(&passive);
         let knee = crate::studies::design::knee(
             front.iter().map(|(_, f, _)| (f.as_slice(), true)),
             &reference,
@@ -676,59 +683,83 @@ pub fn front_json(
     })
 }
 
-/// The listing of a front: one line per design, the knee marked.
-pub fn front_listing(designs: &[Design], knee: Option<usize>) -> String {
-    let confirmed = designs.iter().any(|d| d.reference.is_some());
-    let mut s = format!(
-        "{:<16}  {:<4}  {:>8}  {:>8}  {:>8}  {:>8}  {:>8}{}  network; values\n",
-        "design",
-        "knee",
-        "BA %",
-        "RA %",
-        "PA %",
-        "DTL %",
-        "SWS %",
-        if confirmed { "  confirmed" } else { "" }
-    );
-    for (k, d) in designs.iter().enumerate() {
-        let ch = |n: &str| {
-            d.changes()
-                .into_iter()
-                .find(|(m, _)| m == n)
-                .and_then(|(_, c)| c)
-                .map(|c| format!("{c:+.2}"))
-                .unwrap_or_else(|| "-".into())
-        };
-        let conf = match &d.reference {
-            Some(r) if !r.confirmed => "  no       ",
-            Some(r) if !r.within_tolerance.is_empty() => "  tolerance",
-            Some(_) => "  yes      ",
-            None if confirmed => "  -        ",
-            None => "",
-        };
+impl ResultDir {
+    /// The listing of a front: one line per design, the knee marked, with
+    /// each judged metric's change against passive (objectives first).
+    pub fn listing(&self, designs: &[Design], knee: Option<usize>) -> String {
+        let confirmed = designs.iter().any(|d| d.reference.is_some());
+        let metrics = self.goals.reported();
+        let heads: Vec<String> = metrics
+            .iter()
+            .map(|n| format!("{} %", short_name(n)))
+            .collect();
+        let widths: Vec<usize> = heads.iter().map(|h| h.chars().count().max(8)).collect();
+        let mut s = format!("{:<16}  {:<4}", "design", "knee");
+        for (h, w) in heads.iter().zip(&widths) {
+            s.push_str(&format!("  {h:>w$}"));
+        }
         s.push_str(&format!(
-            "{:<16}  {:<4}  {:>8}  {:>8}  {:>8}  {:>8}  {:>8}{conf}  {}{}; {}\n",
-            d.id,
-            if knee == Some(k) { "*" } else { "" },
-            ch("body_acc_rms"),
-            ch("roll_acc_rms"),
-            ch("pitch_acc_rms"),
-            ch("dtl_rms"),
-            ch("sws_rms"),
-            d.expression,
-            d.preset
-                .as_ref()
-                .map(|p| format!(" ({p})"))
-                .unwrap_or_default(),
-            d.params_text()
+            "{}  network; values\n",
+            if confirmed { "  confirmed" } else { "" }
         ));
+        for (k, d) in designs.iter().enumerate() {
+            let changes = d.changes();
+            let ch = |n: &str| {
+                changes
+                    .iter()
+                    .find(|(m, _)| m == n)
+                    .and_then(|(_, c)| *c)
+                    .map(|c| format!("{c:+.2}"))
+                    .unwrap_or_else(|| "-".into())
+            };
+            let conf = match &d.reference {
+                Some(r) if !r.confirmed => "  no       ",
+                Some(r) if !r.within_tolerance.is_empty() => "  tolerance",
+                Some(_) => "  yes      ",
+                None if confirmed => "  -        ",
+                None => "",
+            };
+            s.push_str(&format!(
+                "{:<16}  {:<4}",
+                d.id,
+                if knee == Some(k) { "*" } else { "" }
+            ));
+            for (n, w) in metrics.iter().zip(&widths) {
+                s.push_str(&format!("  {:>w$}", ch(n)));
+            }
+            s.push_str(&format!(
+                "{conf}  {}{}; {}\n",
+                d.expression,
+                d.preset
+                    .as_ref()
+                    .map(|p| format!(" ({p})"))
+                    .unwrap_or_default(),
+                d.params_text()
+            ));
+        }
+        let objectives: Vec<&str> = self
+            .goals
+            .objectives()
+            .iter()
+            .map(|o| short_name(o))
+            .collect();
+        s.push_str(&format!(
+            "{} designs on the front{}; the knee (*) maximises the smallest improvement over passive across {}\n",
+            designs.len(),
+            if confirmed { " (confirmed: whether the cpu f64 reference finds the point feasible; tolerance: a constraint decided within the cross-check's tolerance)" } else { "" },
+            and_list(&objectives)
+        ));
+        s
     }
-    s.push_str(&format!(
-        "{} designs on the front{}; the knee (*) maximises the smallest improvement over passive across BA, RA and PA\n",
-        designs.len(),
-        if confirmed { " (confirmed: whether the cpu f64 reference finds the point feasible; tolerance: a constraint decided within the cross-check's tolerance)" } else { "" }
-    ));
-    s
+}
+
+/// `a`, `a and b`, `a, b and c`.
+fn and_list(items: &[&str]) -> String {
+    match items {
+        [] => String::new(),
+        [a] => a.to_string(),
+        [init @ .., last] => format!("{} and {last}", init.join(", ")),
+    }
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use crate::opt::{OptError, Problem};
 use crate::studies::confirm::{Confirmation, ConfirmedPoint, CONFIRMATION_JSON};
 use crate::studies::design::{change_pct, params_text, Conditions, DesignIds};
 use crate::studies::montecarlo::MonteCarlo;
-use crate::studies::optimize::{SuspensionModel, EXTRA_METRICS, OBJECTIVES};
+use crate::studies::optimize::{Goals, SuspensionModel};
 use crate::studies::scan::{csv_number as number, csv_text};
 
 /// The extra values that go into the CSV: those not named like a variable
@@ -63,24 +63,16 @@ fn csv_rows(members: &[&Individual], extras: &[usize]) -> Vec<Vec<String>> {
         .collect()
 }
 
-/// The metrics a front's reference columns hold: the objectives, then the
-/// other constrained metrics.
-pub(crate) fn reference_metrics() -> Vec<&'static str> {
-    let mut names: Vec<&str> = OBJECTIVES.to_vec();
-    names.extend(EXTRA_METRICS.iter().filter(|n| !OBJECTIVES.contains(n)));
-    names
-}
-
 /// The columns a suspension front adds after the values: `design` and
 /// `params` (every row), then `knee` and, on a front confirmed on the
 /// reference, the reference's metrics (`ref_…`), `ref_cv`, `confirmed` and
 /// `within_tolerance` (the front's rows only).
-pub(crate) fn design_columns(front: bool, confirmed: bool) -> Vec<String> {
+pub(crate) fn design_columns(front: bool, confirmed: bool, goals: &Goals) -> Vec<String> {
     let mut cols = vec!["design".to_string(), "params".to_string()];
     if front {
         cols.push("knee".into());
         if confirmed {
-            cols.extend(reference_metrics().iter().map(|n| format!("ref_{n}")));
+            cols.extend(goals.reported().iter().map(|n| format!("ref_{n}")));
             cols.extend(["ref_cv", "confirmed", "within_tolerance"].map(String::from));
         }
     }
@@ -88,19 +80,20 @@ pub(crate) fn design_columns(front: bool, confirmed: bool) -> Vec<String> {
 }
 
 /// The reference's columns of one point ([`design_columns`]).
-pub(crate) fn reference_fields(p: Option<&ConfirmedPoint>) -> Vec<String> {
+pub(crate) fn reference_fields(p: Option<&ConfirmedPoint>, goals: &Goals) -> Vec<String> {
     match p {
         Some(p) => {
-            let mut v: Vec<String> = reference_metrics()
+            let mut v: Vec<String> = goals
+                .reported()
                 .iter()
-                .map(|n| number(p.metric(n)))
+                .map(|n| number(p.metric(n, goals)))
                 .collect();
             v.push(number(p.cv()));
             v.push(u8::from(p.confirmed()).to_string());
-            v.push(p.within_tolerance().join(";"));
+            v.push(p.within_tolerance(goals).join(";"));
             v
         }
-        None => vec![String::new(); reference_metrics().len() + 3],
+        None => vec![String::new(); goals.reported().len() + 3],
     }
 }
 
@@ -135,12 +128,19 @@ pub(crate) struct RowDesigns {
     setters: Vec<&'static SuspensionParam>,
     ids: DesignIds,
     drawn: Vec<String>,
+    /// The problem's objectives and constraints.
+    pub(crate) goals: Goals,
 }
 
 impl RowDesigns {
     /// The points of `network` under `config` and the Monte Carlo set
-    /// `mc` (robust design where it is statistical).
-    pub(crate) fn new(network: &Network, config: &Config, mc: &MonteCarlo) -> RowDesigns {
+    /// `mc` (robust design where it is statistical), judged by `goals`.
+    pub(crate) fn new(
+        network: &Network,
+        config: &Config,
+        mc: &MonteCarlo,
+        goals: Goals,
+    ) -> RowDesigns {
         let ids = DesignIds::new(&Conditions::new(config, mc));
         let setters = network_params(network);
         let drawn = ids.drawn(network, &setters);
@@ -150,6 +150,7 @@ impl RowDesigns {
             setters,
             ids,
             drawn,
+            goals,
         }
     }
 
@@ -159,6 +160,7 @@ impl RowDesigns {
             &model.topology.network,
             &model.config,
             &model.evaluation_set(),
+            model.goals().clone(),
         )
     }
 
@@ -226,7 +228,7 @@ pub(crate) fn write_results(
         if let Some(d) = &designs {
             head = format!(
                 "{head},{}",
-                design_columns(front, confirmation.is_some()).join(",")
+                design_columns(front, confirmation.is_some(), &d.goals).join(",")
             );
             for (k, (row, m)) in rows.iter_mut().zip(members).enumerate() {
                 row.push(d.id(&m.x));
@@ -234,7 +236,7 @@ pub(crate) fn write_results(
                 if front {
                     row.push(u8::from(knee == Some(k)).to_string());
                     if let Some(c) = confirmation {
-                        row.extend(reference_fields(c.point(&m.x)));
+                        row.extend(reference_fields(c.point(&m.x), &d.goals));
                     }
                 }
             }
@@ -278,7 +280,7 @@ pub(crate) fn write_results(
             .map(|k| knee_json(pareto[k], &state.reference_point, d, confirmation))
             .unwrap_or_default();
         if let Some(c) = confirmation {
-            run["confirmation"] = confirmation_json(c);
+            run["confirmation"] = confirmation_json(c, &d.goals);
         }
     }
     let run_json = serde_json::to_string_pretty(&run).unwrap_or_default() + "\n";
@@ -351,31 +353,32 @@ pub(crate) fn knee_json(
     designs: &RowDesigns,
     confirmation: Option<&Confirmation>,
 ) -> serde_json::Value {
+    let objectives = designs.goals.objectives();
     let mut v = json!({
         "design": designs.id(&knee.x),
         "params": designs.params(&knee.x),
-        "objectives": OBJECTIVES.iter().zip(&knee.f).map(|(n, f)| (n.to_string(), json_number(*f))).collect::<serde_json::Map<_, _>>(),
-        "change_pct": OBJECTIVES.iter().zip(&knee.f).zip(reference)
+        "objectives": objectives.iter().zip(&knee.f).map(|(n, f)| (n.to_string(), json_number(*f))).collect::<serde_json::Map<_, _>>(),
+        "change_pct": objectives.iter().zip(&knee.f).zip(reference)
             .map(|((n, f), r)| (n.to_string(), change_pct(n, *f, *r).map(json_number).unwrap_or_default()))
             .collect::<serde_json::Map<_, _>>(),
     });
     if let Some(p) = confirmation.and_then(|c| c.point(&knee.x)) {
         v["reference"] = json!({
-            "objectives": OBJECTIVES.iter().map(|n| (n.to_string(), json_number(p.metric(n)))).collect::<serde_json::Map<_, _>>(),
+            "objectives": objectives.iter().map(|n| (n.to_string(), json_number(p.metric(n, &designs.goals)))).collect::<serde_json::Map<_, _>>(),
             "confirmed": p.confirmed(),
-            "within_tolerance": p.within_tolerance(),
+            "within_tolerance": p.within_tolerance(&designs.goals),
         });
     }
     v
 }
 
 /// A front's confirmation as run.json records it.
-pub(crate) fn confirmation_json(c: &Confirmation) -> serde_json::Value {
+pub(crate) fn confirmation_json(c: &Confirmation, goals: &Goals) -> serde_json::Value {
     json!({
         "backend": c.backend,
         "points": c.points.len(),
         "unconfirmed": c.unconfirmed(),
-        "within_tolerance": c.within_tolerance(),
+        "within_tolerance": c.within_tolerance(goals),
         "passive": c.passive.to_json(),
     })
 }
@@ -413,10 +416,12 @@ pub(crate) fn front_summary(
     let reference = &state.reference_point;
     let designs = RowDesigns::of_model(model);
     let describe = |i: &Individual| {
-        let changes = objective_changes(&i.f, reference, true);
+        let changes = objective_changes(&i.f, reference, true, model.goals().objectives());
         let confirmed = match confirmation.and_then(|c| c.point(&i.x)) {
             Some(p) if !p.confirmed() => " [NOT confirmed by the reference]",
-            Some(p) if !p.within_tolerance().is_empty() => " [decided within tolerance]",
+            Some(p) if !p.within_tolerance(model.goals()).is_empty() => {
+                " [decided within tolerance]"
+            }
             _ => "",
         };
         format!(
@@ -431,7 +436,7 @@ pub(crate) fn front_summary(
         Some(k) => lines.push(format!("knee:    {}", describe(pareto[k]))),
         None => lines.push("knee:    none (no feasible point)".into()),
     }
-    for (j, o) in OBJECTIVES.iter().enumerate() {
+    for (j, o) in model.goals().objectives().iter().enumerate() {
         let best = pareto
             .iter()
             .filter(|i| i.feasible())
@@ -445,7 +450,7 @@ pub(crate) fn front_summary(
             "reference (cpu, f64): {} of {} front points confirmed, {} with a constraint decided within the cross-check's tolerance",
             c.points.len() - c.unconfirmed(),
             c.points.len(),
-            c.within_tolerance()
+            c.within_tolerance(model.goals())
         ));
     }
     lines
@@ -465,8 +470,13 @@ pub(crate) fn short_name(metric: &str) -> &str {
 
 /// A point's objectives as the summaries print them: `BA -2.96 %` each,
 /// with the value (`BA -2.96 % (0.185060)`) where `values`.
-pub(crate) fn objective_changes(f: &[f64], reference: &[f64], values: bool) -> Vec<String> {
-    OBJECTIVES
+pub(crate) fn objective_changes(
+    f: &[f64],
+    reference: &[f64],
+    values: bool,
+    objectives: &[&str],
+) -> Vec<String> {
+    objectives
         .iter()
         .zip(f)
         .zip(reference)

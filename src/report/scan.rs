@@ -590,30 +590,30 @@ pub fn run_line(spec: &ScanSpec, backend: &str, wall: f64, out: &Path) -> String
     )
 }
 
-/// A readable table of a sweep's summary (BA, RA, PA, SWS, DTL): per
-/// topology and metric the best change against passive, where it lies,
+/// A readable table of a sweep's summary over the metrics of its
+/// `[problem]` (BA, RA, PA, DTL, SWS by default): per topology and metric the best change against passive, where it lies,
 /// and every interval of the axis that improves on passive.
 pub fn summary_table(record: &ScanRecord) -> String {
+    // The metrics the scan's problem judges points by (its objectives,
+    // then its other constrained metrics; the seed study's BA, RA, PA,
+    // DTL, SWS by default).
+    let metrics = crate::studies::goals::Goals::of_config(&record.config)
+        .map(|g| g.reported())
+        .unwrap_or_default();
     record
         .summary
         .as_ref()
-        .map(sweep_summary_table)
+        .map(|s| sweep_summary_table(s, &metrics))
         .unwrap_or_default()
 }
 
-/// [`summary_table`] of a sweep's summary (as [`write_report`] makes it).
-fn sweep_summary_table(summary: &Value) -> String {
+/// [`summary_table`] of a sweep's summary (as [`write_report`] makes it),
+/// over `metrics`.
+fn sweep_summary_table(summary: &Value, metrics: &[&str]) -> String {
     let Some(tops) = summary["topologies"].as_object() else {
         return String::new();
     };
     let axis = summary["axis"].as_str().unwrap_or("");
-    let metrics = [
-        "body_acc_rms",
-        "roll_acc_rms",
-        "pitch_acc_rms",
-        "sws_rms",
-        "dtl_rms",
-    ];
     // Axis values as the grid states them (500, 1.5).
     let number = |v: f64| format!("{v}");
     let mut s = format!(
@@ -622,7 +622,7 @@ fn sweep_summary_table(summary: &Value) -> String {
     );
     for (t, v) in tops {
         for m in metrics {
-            let e = &v[m];
+            let e = &v[*m];
             let (change, at) = match (e["best_change_pct"].as_f64(), e["best_at"].as_f64()) {
                 (Some(p), Some(a)) => (format!("{p:+.1} %"), number(a)),
                 _ => ("-".into(), "-".into()),
@@ -731,6 +731,7 @@ mod tests {
         assert_eq!(e["improving_points"], 3);
         let table = sweep_summary_table(
             &json!({"axis": "inertance", "topologies": {"L1": {"sws_rms": e}}}),
+            &["sws_rms"],
         );
         assert!(table.contains("1–2, 4"), "{table}");
     }

@@ -13,14 +13,14 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::problem::STRICT;
 use crate::engine::batch::BatchEvaluator;
 use crate::engine::metrics::Metrics;
 use crate::opt::nsga2::nonfinite;
 use crate::opt::{Evaluated, OptError};
 use crate::studies::crosscheck::tolerance_of;
 use crate::studies::optimize::{
-    evaluate_together, passive_mean, passive_metrics, SuspensionModel, CONSTRAINTS, EXTRA_METRICS,
-    OBJECTIVES, STRICT,
+    evaluate_together, passive_mean, passive_metrics, Goals, SuspensionModel,
 };
 
 /// The file of an optimisation's result set that holds its confirmation.
@@ -67,28 +67,31 @@ impl ConfirmedPoint {
         self.cv() <= 0.0
     }
 
-    /// The reference's value of a metric (objective or constrained).
-    pub(crate) fn metric(&self, name: &str) -> f64 {
-        if let Some(k) = OBJECTIVES.iter().position(|o| *o == name) {
+    /// The reference's value of a metric (objective or constrained) of
+    /// the problem of `goals`.
+    pub(crate) fn metric(&self, name: &str, goals: &Goals) -> f64 {
+        if let Some(k) = goals.objectives().iter().position(|o| *o == name) {
             return self.f.get(k).copied().unwrap_or(f64::NAN);
         }
-        EXTRA_METRICS
+        goals
+            .constrained()
             .iter()
             .position(|o| *o == name)
             .and_then(|k| self.extra.get(k).copied())
             .unwrap_or(f64::NAN)
     }
 
-    /// The constraints decided within the cross-check's tolerance.
-    pub(crate) fn within_tolerance(&self) -> Vec<&'static str> {
-        CONSTRAINTS
-            .iter()
+    /// The constraints of `goals` decided within the cross-check's
+    /// tolerance (their metrics).
+    pub(crate) fn within_tolerance(&self, goals: &Goals) -> Vec<&'static str> {
+        goals
+            .constraint_kinds()
             .zip(&self.g)
             .filter(|((name, strict), g)| {
                 let margin = **g - if *strict { STRICT } else { 0.0 };
                 margin.abs() <= tolerance_of(name)
             })
-            .map(|((name, _), _)| *name)
+            .map(|((name, _), _)| name)
             .collect()
     }
 }
@@ -116,11 +119,11 @@ impl Confirmation {
         self.points.iter().filter(|p| !p.confirmed()).count()
     }
 
-    /// Points with a constraint decided within tolerance.
-    pub(crate) fn within_tolerance(&self) -> usize {
+    /// Points with a constraint of `goals` decided within tolerance.
+    pub(crate) fn within_tolerance(&self, goals: &Goals) -> usize {
         self.points
             .iter()
-            .filter(|p| !p.within_tolerance().is_empty())
+            .filter(|p| !p.within_tolerance(goals).is_empty())
             .count()
     }
 

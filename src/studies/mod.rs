@@ -22,6 +22,7 @@ pub(crate) mod confirm;
 pub mod crosscheck;
 pub(crate) mod design;
 pub mod ensemble;
+pub(crate) mod goals;
 pub mod liu2023;
 pub mod montecarlo;
 pub mod networks;

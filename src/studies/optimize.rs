@@ -4,11 +4,12 @@
 //! Variables: the front and rear values of the network's elements within
 //! the box (`network_params`: [k_f, k_r, c_f, c_r, b_f, b_r] for the
 //! paper's layouts, c and b only without an auxiliary spring; k1f, k1r, …
-//! for indexed elements); objectives BA, RA,
-//! PA; constraints BA < BA_p, RA < RA_p, PA < PA_p, DTL ≤ DTL_p, SWS ≤ SWS_p
+//! for indexed elements); objectives and constraints by metric name
+//! (`[problem]`, [`Goals`]), by default the seed study's: BA, RA, PA
+//! minimised; BA < BA_p, RA < RA_p, PA < PA_p, DTL ≤ DTL_p, SWS ≤ SWS_p
 //! against the passive suspension on the same vehicle and road, written as
-//! g = metric/passive − 1 ≤ 0 (relative, so the five are comparable). A
-//! strict inequality is met by requiring g ≤ −1e-9. A lane that diverges is
+//! g = metric/passive − 1 ≤ 0 (relative, so they are comparable). A strict
+//! inequality is met by requiring g ≤ −1e-9. A lane that diverges is
 //! infeasible (violation 1e3 per constraint) with objectives 1e9.
 
 use std::sync::Arc;
@@ -23,6 +24,7 @@ use crate::model::suspension::{network_params, SuspensionParam};
 use crate::engine::metrics::METRIC_NAMES;
 use crate::opt::{Evaluated, OptError, Problem};
 use crate::studies::ensemble::{summarise, Ensemble, EnsembleError, LaneRequest};
+pub(crate) use crate::studies::goals::Goals;
 use crate::studies::montecarlo::MonteCarlo;
 
 /// An ensemble's error inside the optimiser: engine errors keep their
@@ -34,54 +36,6 @@ impl From<EnsembleError> for OptError {
             EnsembleError::Config(c) => OptError::Engine(c.into()),
         }
     }
-}
-
-/// The objectives (docs/model.md §7), minimised.
-pub(crate) const OBJECTIVES: [&str; 3] = ["body_acc_rms", "roll_acc_rms", "pitch_acc_rms"];
-
-/// The constrained metrics against the passive reference, in constraint
-/// order, with whether the constraint is strict (`<`) or not (`≤`).
-pub(crate) const CONSTRAINTS: [(&str, bool); 5] = [
-    ("body_acc_rms", true),
-    ("roll_acc_rms", true),
-    ("pitch_acc_rms", true),
-    ("dtl_rms", false),
-    ("sws_rms", false),
-];
-
-/// Names of the five reported metrics (extra columns of pareto.csv): the
-/// constrained ones, in constraint order.
-pub(crate) const EXTRA_METRICS: [&str; 5] = {
-    let mut names = [""; 5];
-    let mut i = 0;
-    while i < 5 {
-        names[i] = CONSTRAINTS[i].0;
-        i += 1;
-    }
-    names
-};
-
-/// A metric by schema name (the names above are checked by a test).
-fn metric(m: &Metrics, name: &str) -> f64 {
-    m.get(name).unwrap_or(f64::NAN)
-}
-
-/// Margin that turns the strict "<" constraints into "≤ −margin".
-pub(crate) const STRICT: f64 = 1e-9;
-
-/// The constraints of metrics `m` against the passive reference `p`
-/// (docs/model.md §7), in [`CONSTRAINTS`] order: g = m/p − 1, plus
-/// [`STRICT`] for the strict ones; feasible where every g ≤ 0. Relative to
-/// the passive value; a zero passive value (e.g. a flat road) falls back
-/// to an absolute comparison.
-pub(crate) fn constraint_values(m: &Metrics, p: &Metrics) -> Vec<f64> {
-    let rel = |v: f64, passive: f64| (v - passive) / passive.abs().max(1e-12);
-    CONSTRAINTS
-        .iter()
-        .map(|&(name, strict)| {
-            rel(metric(m, name), metric(p, name)) + if strict { STRICT } else { 0.0 }
-        })
-        .collect()
 }
 
 /// Everything that defines the suspension problem of one network except
@@ -105,6 +59,8 @@ pub struct SuspensionModel {
     /// Robust design: objectives and constraints on the means over these
     /// realisations (None: the one road of `road_seed`).
     monte_carlo: Option<MonteCarlo>,
+    /// The objectives and constraints (`config.problem`, resolved).
+    goals: Goals,
 }
 
 /// The suspension problem of one network on a backend: `isdlab optimize
@@ -148,11 +104,6 @@ impl std::ops::Deref for SuspensionProblem<'_> {
         &self.model
     }
 }
-
-/// The metrics whose spread over the realisations a robust run reports per
-/// point (extra columns `{name}_sd`): the objectives and the constrained
-/// metrics.
-pub(crate) const SPREAD_METRICS: [&str; 5] = EXTRA_METRICS;
 
 /// The passive reference on one road: one lane.
 pub(crate) fn passive_metrics(
@@ -231,9 +182,10 @@ impl<'a> SuspensionProblem<'a> {
         road_seed: u64,
         mut backend: Evaluator<'a>,
     ) -> Result<SuspensionProblem<'a>, OptError> {
+        Goals::of_config(&config).map_err(crate::engine::EngineError::from)?;
         let passive = passive_metrics(&config, road_seed, &mut *backend)?;
         let model =
-            SuspensionModel::new(config, topology, road_seed, passive, backend.backend_name());
+            SuspensionModel::new(config, topology, road_seed, passive, backend.backend_name())?;
         Ok(SuspensionProblem { model, backend })
     }
 
@@ -280,16 +232,18 @@ impl SuspensionProblem<'static> {
 
 impl SuspensionModel {
     /// The problem of `topology` against a passive reference simulated
-    /// before ([`passive_metrics`]).
+    /// before ([`passive_metrics`]); an error where `config.problem` names
+    /// no metric of the schema.
     pub(crate) fn new(
         config: Config,
         topology: Arc<Topology>,
         road_seed: u64,
         passive: Metrics,
         backend_name: &'static str,
-    ) -> SuspensionModel {
+    ) -> Result<SuspensionModel, OptError> {
         let setters = network_params(&topology.network);
-        SuspensionModel {
+        let goals = Goals::of_config(&config).map_err(crate::engine::EngineError::from)?;
+        Ok(SuspensionModel {
             passive,
             config,
             topology,
@@ -297,7 +251,13 @@ impl SuspensionModel {
             backend_name,
             setters,
             monte_carlo: None,
-        }
+            goals,
+        })
+    }
+
+    /// The objectives and constraints.
+    pub(crate) fn goals(&self) -> &Goals {
+        &self.goals
     }
 
     /// Robust design on `mc` (statistical) against its passive mean
@@ -379,7 +339,7 @@ impl SuspensionModel {
                     diverged_at_s: None,
                 };
                 let mut e = self.evaluated(&mean);
-                e.extra.extend(SPREAD_METRICS.iter().map(|n| {
+                e.extra.extend(self.spread_metrics().iter().map(|n| {
                     if diverged {
                         f64::NAN
                     } else {
@@ -393,29 +353,33 @@ impl SuspensionModel {
     }
 
     fn evaluated(&self, r: &LaneResult) -> Evaluated {
-        let p = &self.passive;
+        let g = &self.goals;
+        let extra = g.constrained();
         if r.diverged {
             return Evaluated {
-                f: vec![1e9; OBJECTIVES.len()],
-                g: vec![1e3; CONSTRAINTS.len()],
-                extra: vec![f64::NAN; EXTRA_METRICS.len()],
+                f: vec![1e9; g.objectives().len()],
+                g: vec![1e3; g.n_constraints()],
+                extra: vec![f64::NAN; extra.len()],
             };
         }
         let m = &r.metrics;
-        let g = constraint_values(m, p);
         Evaluated {
-            f: OBJECTIVES.iter().map(|n| metric(m, n)).collect(),
-            g,
-            extra: EXTRA_METRICS.iter().map(|n| metric(m, n)).collect(),
+            f: g.objective_values(m),
+            g: g.constraint_values(m, &self.passive),
+            extra: extra.iter().map(|n| m.get(n).unwrap_or(f64::NAN)).collect(),
         }
+    }
+
+    /// The metrics whose spread over the realisations a robust run reports
+    /// per point (extra columns `{name}_sd`): the objectives and the
+    /// constrained metrics.
+    fn spread_metrics(&self) -> Vec<&'static str> {
+        self.goals.reported()
     }
 
     /// The hypervolume reference point: the passive objectives.
     pub(crate) fn reference_point(&self) -> Vec<f64> {
-        OBJECTIVES
-            .iter()
-            .map(|n| metric(&self.passive, n))
-            .collect()
+        self.goals.objective_values(&self.passive)
     }
 
     /// The run.json context of this problem (`isdlab optimize --topology`
@@ -430,6 +394,8 @@ impl SuspensionModel {
             "maneuver": self.config.maneuver.kind.name(),
             "road_seed": self.road_seed,
             "backend": backend,
+            "objectives": self.goals.objectives(),
+            "constraints": self.goals.constraint_texts(),
             "config": self.config,
         });
         if let Some(mc) = &self.monte_carlo {
@@ -515,6 +481,7 @@ impl SuspensionModel {
     /// The objectives' axis labels (see [`objective_labels`]).
     pub(crate) fn objective_labels(&self) -> Vec<String> {
         objective_labels(
+            self.goals.objectives(),
             self.monte_carlo
                 .as_ref()
                 .map(|mc| (mc.roads, !mc.perturb.is_empty())),
@@ -525,13 +492,13 @@ impl SuspensionModel {
 /// The objectives' axis labels: "Body acceleration RMS (m/s²)", with
 /// ", mean over R roads" on a robust problem of R roads (", mean over R
 /// realisations" where parameters are perturbed too).
-pub(crate) fn objective_labels(robust: Option<(usize, bool)>) -> Vec<String> {
+pub(crate) fn objective_labels(objectives: &[&str], robust: Option<(usize, bool)>) -> Vec<String> {
     let over = match robust {
         Some((roads, false)) => format!(", mean over {roads} roads"),
         Some((roads, true)) => format!(", mean over {roads} realisations"),
         None => String::new(),
     };
-    OBJECTIVES
+    objectives
         .iter()
         .map(|o| format!("{}{over}", crate::engine::metrics::metric_label(o)))
         .collect()
@@ -545,7 +512,8 @@ impl Problem for SuspensionProblem<'_> {
         let mc = self.monte_carlo.as_ref().filter(|mc| mc.roads >= 2)?;
         let names = self.extra_names();
         let t = crate::studies::montecarlo::student_t_975(mc.roads - 1);
-        OBJECTIVES
+        self.goals
+            .objectives()
             .iter()
             .map(|o| {
                 let k = names.iter().position(|n| *n == format!("{o}_sd"))?;
@@ -555,7 +523,8 @@ impl Problem for SuspensionProblem<'_> {
             .collect()
     }
     fn obj_units(&self) -> Vec<String> {
-        OBJECTIVES
+        self.goals
+            .objectives()
             .iter()
             .map(|n| {
                 crate::engine::metrics::METRIC_NAMES
@@ -576,15 +545,27 @@ impl Problem for SuspensionProblem<'_> {
         self.setters.iter().map(|p| p.name.to_string()).collect()
     }
     fn obj_names(&self) -> Vec<String> {
-        OBJECTIVES.iter().map(|s| s.to_string()).collect()
+        self.goals
+            .objectives()
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
     }
     fn n_constr(&self) -> usize {
-        CONSTRAINTS.len()
+        self.goals.n_constraints()
+    }
+    fn constraint_names(&self) -> Vec<String> {
+        self.goals.constraint_texts()
     }
     fn extra_names(&self) -> Vec<String> {
-        let mut names: Vec<String> = EXTRA_METRICS.iter().map(|s| s.to_string()).collect();
+        let mut names: Vec<String> = self
+            .goals
+            .constrained()
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         if self.monte_carlo.is_some() {
-            names.extend(SPREAD_METRICS.iter().map(|s| format!("{s}_sd")));
+            names.extend(self.spread_metrics().iter().map(|s| format!("{s}_sd")));
         }
         names
     }
@@ -615,18 +596,5 @@ impl Problem for SuspensionProblem<'_> {
             results.push(self.backend.evaluate(&r.config, &r.lanes)?);
         }
         self.model.evaluations(xs.len(), results)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn every_objective_and_constraint_names_a_metric_of_the_schema() {
-        let m = Metrics::from_array([1.0; crate::engine::metrics::METRIC_COUNT]);
-        for name in OBJECTIVES.iter().chain(EXTRA_METRICS.iter()) {
-            assert!(m.get(name).is_some(), "{name}");
-        }
     }
 }

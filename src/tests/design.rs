@@ -10,7 +10,7 @@ use super::common::under_ci;
 fn points_within_tolerance_of_passive_are_reported_so_whatever_the_gpu_says() {
     use crate::engine::gpu::GpuBackend;
     use crate::studies::confirm::confirm_fronts;
-    use crate::studies::optimize::{passive_metrics, SuspensionModel, CONSTRAINTS};
+    use crate::studies::optimize::{passive_metrics, SuspensionModel};
     let gpu = GpuBackend::new();
     let Ok(mut gpu) = gpu else {
         assert!(!under_ci(), "CI: no GPU adapter");
@@ -23,7 +23,7 @@ fn points_within_tolerance_of_passive_are_reported_so_whatever_the_gpu_says() {
     let p = passive_metrics(&cfg, 1, &mut gpu).unwrap();
     // The passive island's points near its own values: on the GPU their
     // "wins" over passive are f32 roundoff.
-    let model = SuspensionModel::new(cfg.clone(), passive, 1, p, "gpu");
+    let model = SuspensionModel::new(cfg.clone(), passive, 1, p, "gpu").unwrap();
     let xs: Vec<Vec<f64>> = (-2..=2)
         .map(|k| {
             vec![
@@ -43,8 +43,8 @@ fn points_within_tolerance_of_passive_are_reported_so_whatever_the_gpu_says() {
         // Every constraint's margin on the reference is below 1e-3 of
         // passive: every one is decided within tolerance.
         assert_eq!(
-            point.within_tolerance().len(),
-            CONSTRAINTS.len(),
+            point.within_tolerance(model.goals()).len(),
+            model.goals().n_constraints(),
             "{:?}",
             point.g
         );

@@ -195,6 +195,18 @@ impl RoadFrame {
     }
 }
 
+/// The objectives and constraints of optimize and scan, by metric name
+/// (each replaces the config's `[problem]` list).
+#[derive(Args, Debug, Default, Clone)]
+pub struct ProblemFlags {
+    /// Objectives (minimised), metric names comma separated, e.g. aw_z,roll_acc_rms,pitch_acc_rms [config: problem.objectives; default: body_acc_rms,roll_acc_rms,pitch_acc_rms].
+    #[arg(long)]
+    pub objectives: Option<String>,
+    /// Constraints METRIC OP BOUND, comma separated (OP <, <=, >, >=; BOUND passive, K*passive or a number), e.g. "sws_rms_max<=passive,dtl_rms_max<=passive", or none [config: problem.constraints; default: BA, RA and PA < passive, DTL and SWS <= passive].
+    #[arg(long)]
+    pub constraints: Option<String>,
+}
+
 /// Road, metric and load-transfer knobs of the run flags (each overrides
 /// the config file's value).
 #[derive(Args, Debug, Default, Clone)]

@@ -110,6 +110,8 @@ pub struct ScanArgs {
     pub params: Option<String>,
     #[command(flatten)]
     pub run: RunArgs,
+    #[command(flatten)]
+    pub goals: ProblemFlags,
     /// Evaluate the I-th of N deterministic, disjoint parts, e.g. --shard 2/4 (I from 1; in a Slurm array, --shard ${SLURM_ARRAY_TASK_ID}/4).
     #[arg(long)]
     pub shard: Option<String>,
@@ -285,6 +287,8 @@ pub struct OptimizeArgs {
     /// with --roads and --perturb: objectives and constraints on the means).
     #[command(flatten)]
     pub run: RunArgs,
+    #[command(flatten)]
+    pub goals: ProblemFlags,
 }
 
 #[derive(Args, Debug)]

@@ -62,14 +62,16 @@ impl Conditions {
         }
     }
 
-    /// The text the id hashes: every configuration key but the topology
-    /// and the suspension values, and the Monte Carlo set where it is
+    /// The text the id hashes: every configuration key but the topology,
+    /// the suspension values and the problem (what a study judged the
+    /// design by is not the design), and the Monte Carlo set where it is
     /// statistical.
     fn id_text(&self) -> String {
         let mut v = serde_json::to_value(&self.config).unwrap_or_default();
         if let Some(m) = v.as_object_mut() {
             m.remove("topology");
             m.remove("suspension");
+            m.remove("problem");
         }
         let mc = if self.mc.is_statistical() {
             serde_json::to_value(&self.mc).unwrap_or_default()
@@ -349,6 +351,11 @@ mod tests {
         cfg.maneuver.speed = 21.0;
         let other = DesignIds::new(&Conditions::new(&cfg, &MonteCarlo::single(1)));
         assert_ne!(ids.id(&l4, &p, &[]), other.id(&l4, &p, &[]));
+        // What a study judged it by is not the design.
+        let mut cfg = Config::default();
+        cfg.problem.objectives = vec!["aw_z".into()];
+        let judged = DesignIds::new(&Conditions::new(&cfg, &MonteCarlo::single(1)));
+        assert_eq!(ids.id(&l4, &p, &[]), judged.id(&l4, &p, &[]));
         // A value the network lacks is not the design's.
         let mut s = p;
         s.set("bf", 900.0).unwrap();

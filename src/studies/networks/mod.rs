@@ -310,7 +310,7 @@ pub(crate) fn run_search(
         generation: 0,
         finished: false,
     };
-    let mut islands = make_islands(spec, passive, backend_name);
+    let mut islands = make_islands(spec, passive, backend_name)?;
     // Checks every island's checkpoint before anything is written.
     if run.resume {
         load_record(&run.out, &record)?;
@@ -344,7 +344,7 @@ fn make_islands(
     spec: &SearchSpec,
     passive: crate::engine::metrics::Metrics,
     backend_name: &'static str,
-) -> Vec<Island> {
+) -> Result<Vec<Island>, OptError> {
     let (first, end) = spec.shard_range();
     spec.networks[first..end]
         .iter()
@@ -355,15 +355,15 @@ fn make_islands(
                 spec.road_seed,
                 passive,
                 backend_name,
-            );
+            )?;
             if spec.mc.is_statistical() {
                 model = model.with_monte_carlo(spec.mc.clone(), passive);
             }
-            Island {
+            Ok(Island {
                 net: net.clone(),
                 model,
                 nsga: None,
-            }
+            })
         })
         .collect()
 }

@@ -10,11 +10,13 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::model::comfort::ComfortSpec;
+pub(crate) mod problem;
 pub(crate) use crate::model::suspension::{
     SuspensionParams, ELEMENT_VALUE_MAX, SUSPENSION_PARAM_NAMES,
 };
 pub(crate) use crate::validate::check_range;
 pub use crate::validate::ConfigError;
+use problem::ProblemSpec;
 
 use crate::model::maneuver::{ManeuverKind, ManeuverSpec};
 use crate::model::road::RoadSpec;
@@ -40,7 +42,7 @@ pub struct BuiltinConfig {
 pub(crate) const BUILTIN_CONFIGS: [BuiltinConfig; 1] = [BuiltinConfig {
     name: "liu2023",
     about: "the set-up of Liu et al. (2023), every line commented with its source",
-    toml: include_str!("../configs/liu2023.toml"),
+    toml: include_str!("../../configs/liu2023.toml"),
 }];
 
 /// The built-in configuration of a name, if any.
@@ -120,6 +122,10 @@ pub struct Config {
     /// files stay as they were).
     #[serde(skip_serializing_if = "ComfortSpec::is_default")]
     pub comfort: ComfortSpec,
+    /// The objectives and constraints of `optimize`, `scan` and `search`
+    /// (left out of the TOML where they are the seed study's).
+    #[serde(skip_serializing_if = "ProblemSpec::is_default")]
+    pub problem: ProblemSpec,
 }
 
 /// What the metrics are taken over.
@@ -203,6 +209,10 @@ pub struct Overrides {
     pub metrics_start: Option<f64>,
     /// `--geometric-load-transfer`.
     pub geometric_load_transfer: Option<bool>,
+    /// `--objectives`: metric names, comma separated.
+    pub objectives: Option<String>,
+    /// `--constraints`: `METRIC OP BOUND`, comma separated, or `none`.
+    pub constraints: Option<String>,
 }
 
 impl Overrides {
@@ -244,6 +254,9 @@ impl Overrides {
         if let Some(v) = self.geometric_load_transfer {
             cfg.vehicle.geometric_load_transfer = v;
         }
+        cfg.problem = cfg
+            .problem
+            .with_flags(self.objectives.as_deref(), self.constraints.as_deref());
         Ok(())
     }
 }
@@ -437,6 +450,7 @@ impl Config {
         })?;
         self.initial.validate()?;
         self.comfort.validate()?;
+        self.problem.validate()?;
         check_range("integrator.dt", self.integrator.dt, 1e-5, 0.01)?;
         self.check_load_transfer()?;
         let duration = self.maneuver.duration();
@@ -674,6 +688,8 @@ mod tests {
             gd_n0: Some(2e-6),
             metrics_start: Some(0.5),
             geometric_load_transfer: Some(false),
+            objectives: Some("aw_z,av".into()),
+            constraints: Some("none".into()),
         };
         let cfg = Config::load(None, &overrides).unwrap();
         let mut want = Config::default();
@@ -683,6 +699,8 @@ mod tests {
         want.road.class = None;
         want.road.seed = 7;
         want.integrator.dt = 5e-4;
+        want.problem.objectives = vec!["aw_z".into(), "av".into()];
+        want.problem.constraints.clear();
         want.maneuver.duration_s = Some(2.5);
         want.maneuver.speed = 12.0;
         want.road.frame = RoadFrame::Time;

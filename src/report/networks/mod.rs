@@ -11,7 +11,8 @@
 
 use std::path::Path;
 
-use plotters::style::RGBColor;
+mod plots;
+
 use serde_json::json;
 
 use crate::engine::batch::BatchEvaluator;
@@ -22,15 +23,12 @@ use crate::opt::run::{RunOutcome, RunRequest};
 use crate::opt::OptError;
 use crate::report::optimize::{
     design_columns, front_knee, knee_eligible, knee_json, objective_changes, reference_fields,
-    RowDesigns, SuspensionReport,
+    short_name, RowDesigns, SuspensionReport,
 };
-use crate::report::plots::{grouped_scatter, ranked_bars, PointGroup};
 use crate::studies::confirm::{Confirmation, ConfirmedPoint};
 use crate::studies::design::change_pct;
 use crate::studies::networks::{island_dir, SearchNetwork, SearchOutcome, SearchRecord};
-use crate::studies::optimize::{
-    objective_labels, SuspensionProblem, EXTRA_METRICS, OBJECTIVES, SPREAD_METRICS,
-};
+use crate::studies::optimize::{Goals, SuspensionProblem};
 use crate::studies::scan::{csv_number as number, csv_text};
 
 /// How many networks the combined-front plot names (the rest are grey).
@@ -74,7 +72,9 @@ impl KneeSummary {
         KneeSummary {
             design: designs.id(&i.x),
             params: designs.params(&i.x),
-            change_pct: OBJECTIVES
+            change_pct: designs
+                .goals
+                .objectives()
                 .iter()
                 .zip(&i.f)
                 .zip(reference)
@@ -92,6 +92,7 @@ pub(crate) fn island_designs(
     record: &SearchRecord,
 ) -> Result<Vec<RowDesigns>, OptError> {
     let identity = record.identity()?;
+    let goals = search_goals(record)?;
     nets.iter()
         .map(|n| {
             let network =
@@ -103,9 +104,17 @@ pub(crate) fn island_designs(
                 &network,
                 &identity.config,
                 &identity.monte_carlo,
+                goals.clone(),
             ))
         })
         .collect()
+}
+
+/// The objectives and constraints of a search (from its record, which a
+/// merge has too).
+pub(crate) fn search_goals(record: &SearchRecord) -> Result<Goals, OptError> {
+    Goals::of_config(&record.identity()?.config)
+        .map_err(|e| OptError::Engine(crate::engine::EngineError::from(e)))
 }
 
 /// The combined front's knee (an index into `front`).
@@ -124,16 +133,17 @@ pub(crate) fn combined_knee(
     )
 }
 
-/// Names of a point's extra values (the five metrics, and their spreads
-/// in robust design).
-fn extra_names(states: &[RunState]) -> Vec<String> {
-    let mut names: Vec<String> = EXTRA_METRICS.iter().map(|s| s.to_string()).collect();
+/// Names of a point's extra values (the constrained metrics, and the
+/// judged metrics' spreads in robust design).
+fn extra_names(states: &[RunState], goals: &Goals) -> Vec<String> {
+    let constrained = goals.constrained();
+    let mut names: Vec<String> = constrained.iter().map(|s| s.to_string()).collect();
     let robust = states
         .iter()
         .flat_map(|s| s.population.first())
-        .any(|i| i.extra.len() > EXTRA_METRICS.len());
+        .any(|i| i.extra.len() > constrained.len());
     if robust {
-        names.extend(SPREAD_METRICS.iter().map(|s| format!("{s}_sd")));
+        names.extend(goals.reported().iter().map(|s| format!("{s}_sd")));
     }
     names
 }
@@ -268,10 +278,11 @@ pub(crate) fn write_search_results(
     let leading = leading_networks(&ranked);
     let knee = combined_knee(states, &front, confirmations);
     let gens = states.iter().map(|s| s.history.len()).max().unwrap_or(0);
+    let goals = search_goals(&outcome.record)?;
     let mut set = FileSet::new(out)?;
     set.bytes(
         "networks.csv",
-        networks_csv(nets, &ranked, front.len()).as_bytes(),
+        networks_csv(nets, &ranked, front.len(), &goals).as_bytes(),
     )?;
     let combined = Combined {
         nets,
@@ -280,6 +291,7 @@ pub(crate) fn write_search_results(
         designs: &designs,
         confirmations,
         knee,
+        goals: &goals,
     };
     set.bytes("combined_pareto.csv", combined.csv().as_bytes())?;
     set.bytes("history.csv", history_csv(nets, states, gens).as_bytes())?;
@@ -291,7 +303,7 @@ pub(crate) fn write_search_results(
         gens,
         combined: &combined,
     };
-    search_plots(&mut set, &search)?;
+    plots::search_plots(&mut set, &search)?;
     // run.json, last.
     let run = run_json(&search, context);
     set.bytes(
@@ -338,13 +350,19 @@ fn leading_networks(ranked: &[NetworkSummary]) -> Vec<usize> {
 }
 
 /// networks.csv: one row per network, ranked.
-fn networks_csv(nets: &[SearchNetwork], ranked: &[NetworkSummary], front_len: usize) -> String {
+fn networks_csv(
+    nets: &[SearchNetwork],
+    ranked: &[NetworkSummary],
+    front_len: usize,
+    goals: &Goals,
+) -> String {
     let mut csv = String::from("rank,id,expression,preset,parameters,island_seed,feasible,pareto_points,hypervolume,hypervolume_share,front_points,front_share");
-    for o in OBJECTIVES {
+    let objectives = goals.objectives();
+    for o in objectives {
         csv.push_str(&format!(",best_{}_change_pct", o.trim_end_matches("_rms")));
     }
     csv.push_str(",knee_design");
-    for o in OBJECTIVES {
+    for o in objectives {
         csv.push_str(&format!(",knee_{}_change_pct", o.trim_end_matches("_rms")));
     }
     csv.push_str(",knee_params,unconfirmed\n");
@@ -386,7 +404,7 @@ fn networks_csv(nets: &[SearchNetwork], ranked: &[NetworkSummary], front_len: us
                 );
                 cols.push(csv_text(&k.params));
             }
-            None => cols.extend(vec![String::new(); OBJECTIVES.len() + 2]),
+            None => cols.extend(vec![String::new(); objectives.len() + 2]),
         }
         cols.push(r.unconfirmed.map(|n| n.to_string()).unwrap_or_default());
         csv.push_str(&cols.join(","));
@@ -405,6 +423,8 @@ pub(crate) struct Combined<'a> {
     pub confirmations: &'a [Option<Confirmation>],
     /// Index into `front`.
     pub knee: Option<usize>,
+    /// The search's objectives and constraints.
+    pub goals: &'a Goals,
 }
 
 impl Combined<'_> {
@@ -428,7 +448,7 @@ impl Combined<'_> {
         (
             sum(&|c| c.points.len()),
             sum(&Confirmation::unconfirmed),
-            sum(&Confirmation::within_tolerance),
+            sum(&|c| c.within_tolerance(self.goals)),
         )
     }
 
@@ -438,7 +458,9 @@ impl Combined<'_> {
         let refs = || (0..self.front.len()).filter_map(|k| self.reference(k));
         (
             refs().filter(|p| !p.confirmed()).count(),
-            refs().filter(|p| !p.within_tolerance().is_empty()).count(),
+            refs()
+                .filter(|p| !p.within_tolerance(self.goals).is_empty())
+                .count(),
         )
     }
 
@@ -447,13 +469,14 @@ impl Combined<'_> {
     /// the values as `--params` takes them, the design, the knee and, for
     /// a GPU search, the reference's columns.
     fn csv(&self) -> String {
-        let extras: Vec<(usize, String)> = extra_names(self.states)
+        let objectives = self.goals.objectives();
+        let extras: Vec<(usize, String)> = extra_names(self.states, self.goals)
             .into_iter()
             .enumerate()
-            .filter(|(_, n)| !OBJECTIVES.contains(&n.as_str()))
+            .filter(|(_, n)| !objectives.contains(&n.as_str()))
             .collect();
         let mut csv = String::from("network,expression");
-        for o in OBJECTIVES {
+        for o in objectives {
             csv.push_str(&format!(",{o}"));
         }
         csv.push_str(",cv");
@@ -462,7 +485,7 @@ impl Combined<'_> {
         }
         csv.push_str(",parameters,design,knee");
         if self.confirmed() {
-            for c in design_columns(true, true).iter().skip(3) {
+            for c in design_columns(true, true, self.goals).iter().skip(3) {
                 csv.push_str(&format!(",{c}"));
             }
         }
@@ -481,7 +504,7 @@ impl Combined<'_> {
             cols.push(self.designs[*k].id(&ind.x));
             cols.push(u8::from(self.knee == Some(j)).to_string());
             if self.confirmed() {
-                cols.extend(reference_fields(self.reference(j)));
+                cols.extend(reference_fields(self.reference(j), self.goals));
             }
             csv.push_str(&cols.join(","));
             csv.push('\n');
@@ -508,97 +531,6 @@ fn history_csv(nets: &[SearchNetwork], states: &[RunState], gens: usize) -> Stri
         }
     }
     csv
-}
-
-/// combined_pareto.png and hypervolume.png.
-fn search_plots(set: &mut FileSet, search: &Search) -> Result<(), OptError> {
-    let (record, nets, states) = search.parts();
-    let (front, ranked, leading, gens) = (search.front, search.ranked, search.leading, search.gens);
-    // From the record, which a merge has too.
-    let mc = record.identity()?.monte_carlo;
-    let names = objective_labels(
-        mc.is_statistical()
-            .then_some((mc.roads, !mc.perturb.is_empty())),
-    );
-    let mut groups = vec![PointGroup {
-        label: "other networks".into(),
-        color: RGBColor(175, 175, 175),
-        errors: Vec::new(),
-        points: front
-            .iter()
-            .filter(|(k, _)| !leading.contains(k))
-            .map(|(_, i)| i.f.clone())
-            .collect(),
-    }];
-    for (c, &k) in leading.iter().enumerate() {
-        let net = &nets[k];
-        let label = match &net.preset {
-            Some(p) => format!("{} ({p})", net.expression),
-            None => net.expression.clone(),
-        };
-        groups.push(PointGroup {
-            label,
-            color: crate::report::plots::PALETTE[[0, 1, 2, 3, 4, 5, 6, 8][c % NAMED_NETWORKS]],
-            errors: Vec::new(),
-            points: front
-                .iter()
-                .filter(|(n, _)| *n == k)
-                .map(|(_, i)| i.f.clone())
-                .collect(),
-        });
-    }
-    if groups[0].points.is_empty() {
-        groups.remove(0);
-    }
-    let reference = states.first().map(|s| s.reference_point.clone());
-    let title = format!(
-        "combined feasible front of {} networks ({} points), generation {}",
-        nets.len(),
-        front.len(),
-        gens
-    );
-    let knee = search.combined.knee.map(|k| front[k].1.f.clone());
-    set.drawn("combined_pareto.png", |p| {
-        grouped_scatter(
-            p,
-            &title,
-            &names,
-            &groups,
-            reference.as_deref(),
-            knee.as_deref(),
-        )
-    })?;
-    let bars: Vec<(String, f64, bool)> = ranked
-        .iter()
-        .take(RANKED_BARS)
-        .map(|r| {
-            let net = &nets[r.index];
-            let label = match &net.preset {
-                Some(p) => format!("{} ({p})", net.expression),
-                None => net.expression.clone(),
-            };
-            (
-                label,
-                100.0 * r.hypervolume_share.unwrap_or(0.0),
-                net.preset.is_some(),
-            )
-        })
-        .collect();
-    let title = format!(
-        "hypervolume against passive, the best {} of {} networks (presets in red)",
-        bars.len(),
-        nets.len()
-    );
-    set.drawn("hypervolume.png", |p| {
-        ranked_bars(
-            p,
-            &title,
-            "hypervolume of the feasible front, % of the passive box",
-            &bars,
-        )
-    })?;
-
-    Ok(())
 }
 
 /// run.json: the search's settings, its best networks and its context.
@@ -693,26 +625,52 @@ pub fn search_summary(
     let front = combined_front(&outcome.states);
     let designs = island_designs(&outcome.networks, &outcome.record)?;
     let ranked = summaries(&outcome.states, &front, &designs, &outcome.confirmations);
-    let mut lines = vec![
-        "rank  hypervolume   front  knee BA %  RA %    PA %    preset   expression".to_string(),
-    ];
+    let goals = search_goals(&outcome.record)?;
+    // One column per objective: the knee's change against passive.
+    let heads: Vec<String> = goals
+        .objectives()
+        .iter()
+        .map(|o| format!("{} %", short_name(o)))
+        .collect();
+    let mut lines = vec![format!(
+        "rank  hypervolume   front  {}  preset   expression",
+        heads
+            .iter()
+            .enumerate()
+            .map(|(j, h)| if j == 0 {
+                format!("knee {h:>5}")
+            } else {
+                format!("{h:>7}")
+            })
+            .collect::<Vec<_>>()
+            .join(" ")
+    )];
     let pct = |v: Option<f64>| v.map(|c| format!("{c:+.2}")).unwrap_or_else(|| "-".into());
     for (k, r) in ranked.iter().take(10).enumerate() {
         let net = &outcome.networks[r.index];
         let knee: Vec<String> = match &r.knee {
             Some(kn) => kn.change_pct.iter().map(|c| pct(*c)).collect(),
-            None => vec!["-".into(); 3],
+            None => vec!["-".into(); heads.len()],
         };
+        let knee: Vec<String> = knee
+            .iter()
+            .enumerate()
+            .map(|(j, c)| {
+                if j == 0 {
+                    format!("{c:>10}")
+                } else {
+                    format!("{c:>7}")
+                }
+            })
+            .collect();
         lines.push(format!(
-            "{:>4}  {:>11}  {:>6}  {:>9} {:>7} {:>7}  {:<7}  {}",
+            "{:>4}  {:>11}  {:>6}  {}  {:<7}  {}",
             k + 1,
             r.hypervolume
                 .map(|v| format!("{v:.4e}"))
                 .unwrap_or_else(|| "-".into()),
             r.front_points,
-            knee[0],
-            knee[1],
-            knee[2],
+            knee.join(" "),
             net.preset.as_deref().unwrap_or("-"),
             net.expression
         ));
@@ -745,6 +703,7 @@ pub(crate) fn summary_lines(
     let front = combined_front(states);
     let designs = island_designs(&outcome.networks, &outcome.record)?;
     let knee = combined_knee(states, &front, &outcome.confirmations);
+    let goals = search_goals(&outcome.record)?;
     let combined = Combined {
         nets: &outcome.networks,
         states,
@@ -752,12 +711,18 @@ pub(crate) fn summary_lines(
         designs: &designs,
         confirmations: &outcome.confirmations,
         knee,
+        goals: &goals,
     };
     let mut lines = Vec::new();
     match knee {
         Some(j) => {
             let (k, ind) = front[j];
-            let changes = objective_changes(&ind.f, &states[k].reference_point, false);
+            let changes = objective_changes(
+                &ind.f,
+                &states[k].reference_point,
+                false,
+                goals.objectives(),
+            );
             lines.push(format!(
                 "knee: design {} of {} ({}): {}; {}",
                 designs[k].id(&ind.x),
