@@ -48,6 +48,7 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
     var comp = load_rates(rb + R_COMP_X);
     var m = load_metrics(rb);
     var seat = load_seat(rb);
+    var run = load_run(rb);
     var diverged_at = 0u;
     let last = min(chunk.first_step + chunk.n_steps, chunk.total_steps + 1u);
     for (var k = chunk.first_step; k < last; k++) {
@@ -55,8 +56,9 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
         let ev = derivatives(t, x);
         // The seat's filters run from t = 0; the metrics take the window.
         let aw = seat_weighting(&seat, seat_acceleration(x, ev), k > 0u);
+        let aw_run = running_rms(rb, &run, k, aw.lin.z);
         if (k >= chunk.metrics_first_sample) {
-            add(&m, ev, x.body.z, aw.lin, aw.rot);
+            add(&m, ev, x.body.z, aw.lin, aw.rot, aw_run);
         }
         if (TRACING) {
             record_trace(k, x);
@@ -75,6 +77,7 @@ fn integrate(@builtin(global_invocation_id) gid: vec3<u32>) {
     store_rates(rb + R_COMP_X, comp);
     store_metrics(rb, m);
     store_seat(rb, seat);
+    store_run(rb, run);
     if (diverged_at != 0u) {
         records[rb + R_DIVERGED] = 1.0;
         records[rb + R_DIVERGED_STEP] = f32(diverged_at);

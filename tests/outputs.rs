@@ -206,5 +206,22 @@ fn the_seat_columns_give_the_comfort_metrics() {
             "{metric}: {rms} against {want}"
         );
     }
+    // MTVV from the column as ISO 2631-1 §6.3.1 writes it: the running
+    // RMS over the last 1 s (1000 samples at 1 ms), linear integration,
+    // at every 10th sample (the running RMS's blocks), its largest value.
+    let awz = col("aw_z_mps2");
+    let mtvv = (0..awz.len())
+        .filter(|k| (k + 1) % 10 == 0)
+        .map(|k| {
+            let from = (k + 1).saturating_sub(1000);
+            (awz[from..=k].iter().map(|a| a * a).sum::<f64>() / 1000.0).sqrt()
+        })
+        .fold(0.0, f64::max);
+    let want = metrics["metrics"]["mtvv_z"].as_f64().expect("mtvv_z");
+    assert!(
+        (mtvv / want - 1.0).abs() < 1e-12,
+        "mtvv_z: {mtvv} against {want}"
+    );
+    assert!(mtvv > metrics["metrics"]["aw_z"].as_f64().unwrap());
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -244,6 +244,68 @@ impl SeatFilter {
     }
 }
 
+/// The running RMS's integration time τ, s (ISO 2631-1 §6.3.1, MTVV).
+pub(crate) const RUNNING_RMS_S: f64 = 1.0;
+
+/// The most blocks the running RMS's window holds.
+pub(crate) const RUN_RING: usize = 100;
+
+/// The words of the running RMS in the kernel's record: the block's sum,
+/// the window's sum, then the ring of block sums.
+pub(crate) const RUN_WORDS: usize = 2 + RUN_RING;
+
+/// The running RMS of one signal by linear integration over τ
+/// ([`RUNNING_RMS_S`]), ISO 2631-1 §6.3.1, for MTVV: the samples' squares
+/// are summed in blocks of `block` samples and the window is the last
+/// `blocks` blocks, so the running RMS at the end of each block is exact
+/// (the rectangle rule of the other RMS values) without keeping every
+/// sample. Before τ has passed the window holds zeros: the seat at rest
+/// before t = 0.
+#[derive(Clone, Debug)]
+pub(crate) struct RunningRms {
+    block: usize,
+    blocks: usize,
+    acc: f64,
+    ring: [f64; RUN_RING],
+}
+
+impl RunningRms {
+    /// The blocks of τ in steps of `dt`: (samples per block, blocks). The
+    /// window, blocks × block × dt, is within half a block and half a step
+    /// of τ, and is τ exactly where τ / dt is a whole number of blocks
+    /// (1, 0.5, 2, 5, 10 ms, …).
+    pub(crate) fn shape(dt: f64) -> (usize, usize) {
+        let w = ((RUNNING_RMS_S / dt).round() as usize).max(1);
+        let block = w.div_ceil(RUN_RING);
+        let blocks = ((w as f64 / block as f64).round() as usize).clamp(1, RUN_RING);
+        (block, blocks)
+    }
+
+    pub(crate) fn new(dt: f64) -> RunningRms {
+        let (block, blocks) = RunningRms::shape(dt);
+        RunningRms {
+            block,
+            blocks,
+            acc: 0.0,
+            ring: [0.0; RUN_RING],
+        }
+    }
+
+    /// Takes sample k (k = 0, 1, … at every step boundary) and returns
+    /// the running RMS where the sample ends a block, else 0 (MTVV is the
+    /// largest of these).
+    pub(crate) fn sample(&mut self, k: usize, x: f64) -> f64 {
+        self.acc += x * x;
+        if (k + 1) % self.block != 0 {
+            return 0.0;
+        }
+        self.ring[(k / self.block) % self.blocks] = self.acc;
+        self.acc = 0.0;
+        let total: f64 = self.ring[..self.blocks].iter().sum();
+        (total / (self.blocks * self.block) as f64).sqrt()
+    }
+}
+
 /// The acceleration a body-fixed accelerometer at `r` (m from the centre
 /// of gravity) reads: x, y, z in m/s², roll, pitch, yaw in rad/s².
 pub(crate) fn seat_acceleration(r: [f64; 3], x: &State, ev: &Evaluation) -> [f64; 6] {
@@ -330,6 +392,44 @@ mod tests {
             assert!(
                 (vdv / closed - 1.0).abs() < 5e-3,
                 "{f} Hz: VDV {vdv}, closed form {closed}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_running_rms_is_the_linear_mean_over_the_last_second() {
+        // Every usual step makes τ = 1 s exactly; an odd one within half a
+        // block and half a step.
+        for dt in [1e-3, 5e-4, 2e-3, 5e-3, 1e-2, 1e-4, 1e-5] {
+            let (b, n) = RunningRms::shape(dt);
+            assert!(((b * n) as f64 * dt - 1.0).abs() < 1e-9, "{dt}: {b} × {n}");
+            assert!(n <= RUN_RING);
+        }
+        for dt in [3e-4, 7e-3, 6.7e-3] {
+            let (b, n) = RunningRms::shape(dt);
+            let tau = (b * n) as f64 * dt;
+            assert!(
+                (tau - 1.0).abs() <= 0.5 * (b + 1) as f64 * dt + 1e-12,
+                "{dt}: τ {tau}"
+            );
+        }
+        // Against the mean over the last 1000 samples, at every block end.
+        let dt = 1e-3;
+        let x = |k: usize| (0.37 * k as f64).sin() * (1.0 + (k as f64 * 1e-3).powi(2));
+        let mut r = RunningRms::new(dt);
+        let (b, _) = RunningRms::shape(dt);
+        for k in 0..5000 {
+            let v = r.sample(k, x(k));
+            if (k + 1) % b != 0 {
+                assert_eq!(v, 0.0);
+                continue;
+            }
+            let from = (k + 1).saturating_sub(1000);
+            let ms: f64 = (from..=k).map(|j| x(j) * x(j)).sum::<f64>() / 1000.0;
+            assert!(
+                (v - ms.sqrt()).abs() < 1e-12 * ms.sqrt().max(1.0),
+                "{k}: {v} against {}",
+                ms.sqrt()
             );
         }
     }

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use crate::config::Config;
 use crate::engine::batch::{BatchCache, BatchEvaluator, BatchRoads, LaneResult};
-use crate::engine::comfort::{seat_acceleration, SeatFilter, SeatWeightings};
+use crate::engine::comfort::{seat_acceleration, RunningRms, SeatFilter, SeatWeightings};
 use crate::engine::dynamics::{
     derivatives, initial_state, stage_derivatives, wheel_spin_rates, Evaluation, ModelContext,
     StageEvaluation,
@@ -191,6 +191,7 @@ fn simulate_lane_with<R: Rounding>(
     let mut acc = MetricAccumulator::default();
     let weightings = SeatWeightings::for_step(h);
     let mut seat = SeatFilter::default();
+    let mut running = RunningRms::new(h);
     let mut ts = opts
         .record_every
         .map(|every| TimeSeries::new(every.max(1), h));
@@ -212,8 +213,9 @@ fn simulate_lane_with<R: Rounding>(
         // The seat's filters run from t = 0; the metrics take the window.
         let at_seat = seat_acceleration(ctx.seat, xe, &ev);
         let weighted = seat.sample(&weightings, at_seat);
+        let run = running.sample(k, weighted[2]);
         if k >= ctx.metrics_first_sample {
-            acc.add(&ev.signals, xe[PHI], &weighted);
+            acc.add(&ev.signals, xe[PHI], &weighted, run);
         }
         if let Some(ts) = ts.as_mut() {
             ts.push_accelerations(&ev.signals);

@@ -90,7 +90,7 @@ impl MetricSpec {
 /// once from the decoded metrics on either backend.
 macro_rules! metric_schema {
     (
-        samples($s:ident, $phi:ident, $w:ident);
+        samples($s:ident, $phi:ident, $w:ident, $r:ident);
         derived_from($m:ident, $k:ident);
         rms { $($(#[doc = $rdoc:literal])* $rms:ident {
             unit: $runit:literal, label: $rlabel:literal, lower_is_better: $rlower:literal,
@@ -194,15 +194,16 @@ macro_rules! metric_schema {
         pub(crate) const FINAL_STATES: [usize; FINAL_METRIC_COUNT] = [$($lstate),*];
 
         /// The values the sums accumulate at one sample (signals, roll
-        /// angle φ, rad, and the seat's weighted accelerations).
-        fn sum_samples($s: &Signals, $phi: f64, $w: &[f64; 6]) -> [f64; SUM_METRIC_COUNT] {
-            let _ = ($phi, $w);
+        /// angle φ, rad, the seat's weighted accelerations and the running
+        /// RMS of a_wz, 0 where it is not taken).
+        fn sum_samples($s: &Signals, $phi: f64, $w: &[f64; 6], $r: f64) -> [f64; SUM_METRIC_COUNT] {
+            let _ = ($phi, $w, $r);
             [$($rsample,)* $($dsample,)*]
         }
 
         /// The values whose magnitudes the peak metrics track.
-        fn peak_samples($s: &Signals, $phi: f64, $w: &[f64; 6]) -> [f64; PEAK_METRIC_COUNT] {
-            let _ = ($s, $w);
+        fn peak_samples($s: &Signals, $phi: f64, $w: &[f64; 6], $r: f64) -> [f64; PEAK_METRIC_COUNT] {
+            let _ = ($s, $w, $r);
             [$($psample),*]
         }
 
@@ -239,7 +240,7 @@ macro_rules! metric_schema {
 }
 
 metric_schema! {
-    samples(s, phi, w);
+    samples(s, phi, w, r);
     derived_from(m, k);
     rms {
         /// RMS body vertical (heave) acceleration BA, m/s².
@@ -380,6 +381,14 @@ metric_schema! {
             tolerance: PEAK_TOLERANCE, continuity: Some(1e-3),
             cpu: w[2], gpu: "aw_lin.z",
         }
+        /// Maximum transient vibration value of the seat's weighted
+        /// vertical acceleration, the largest running RMS (τ = 1 s, linear
+        /// integration, ISO 2631-1 §6.3.1), m/s².
+        mtvv_z {
+            unit: "m/s²", label: "Seat maximum transient vibration value, z (Wk)", lower_is_better: true,
+            tolerance: PEAK_TOLERANCE, continuity: Some(1e-3),
+            cpu: r, gpu: "aw_run",
+        }
     }
     last {
         /// Longitudinal speed at the end, m/s.
@@ -485,14 +494,15 @@ pub(crate) struct MetricAccumulator {
 }
 
 impl MetricAccumulator {
-    /// Adds one sample: the signals, the roll angle (rad) and the seat's
-    /// weighted accelerations.
-    pub(crate) fn add(&mut self, s: &Signals, roll_angle: f64, weighted: &[f64; 6]) {
+    /// Adds one sample: the signals, the roll angle (rad), the seat's
+    /// weighted accelerations and the running RMS of a_wz at the sample
+    /// (0 where it is not taken).
+    pub(crate) fn add(&mut self, s: &Signals, roll_angle: f64, weighted: &[f64; 6], running: f64) {
         self.count += 1;
         for (k, (sum, x)) in self
             .sums
             .iter_mut()
-            .zip(sum_samples(s, roll_angle, weighted))
+            .zip(sum_samples(s, roll_angle, weighted, running))
             .enumerate()
         {
             let x2 = x * x;
@@ -501,7 +511,7 @@ impl MetricAccumulator {
         for (peak, x) in self
             .peaks
             .iter_mut()
-            .zip(peak_samples(s, roll_angle, weighted))
+            .zip(peak_samples(s, roll_angle, weighted, running))
         {
             *peak = peak.max(x.abs());
         }
@@ -568,11 +578,12 @@ mod tests {
         // dynamic tire load 2 000 then −2 000 N: RMS 2 kN. The seat's
         // weighted z 1 then −2 m/s² 0.5 s apart: a_wz sqrt(5/2), VDV
         // ((1 + 16) 0.5)^¼, peak 2, crest 2/a_wz; weighted x 2 then 2: a_v
-        // with k = (1, 1, 1, 0, 0, 0) is sqrt(4 + 5/2).
+        // with k = (1, 1, 1, 0, 0, 0) is sqrt(4 + 5/2); running RMS 0.8
+        // then none: MTVV 0.8.
         let mut acc = MetricAccumulator::default();
-        for (heave, ltr, phi, dtl, wz) in [
-            (3.0, -0.7, 0.02, 2000.0, 1.0),
-            (4.0, 0.5, -0.05, -2000.0, -2.0),
+        for (heave, ltr, phi, dtl, wz, run) in [
+            (3.0, -0.7, 0.02, 2000.0, 1.0, 0.8),
+            (4.0, 0.5, -0.05, -2000.0, -2.0, 0.0),
         ] {
             let s = Signals {
                 heave_acc: heave,
@@ -581,7 +592,7 @@ mod tests {
                 sws: [0.01, 0.03, 0.0, 0.0],
                 ..Signals::default()
             };
-            acc.add(&s, phi, &[2.0, 0.0, wz, 9.0, 0.0, 0.0]);
+            acc.add(&s, phi, &[2.0, 0.0, wz, 9.0, 0.0, 0.0], run);
         }
         let mut last: State = [0.0; crate::engine::state::N_STATE];
         last[U] = 12.5;
@@ -596,6 +607,7 @@ mod tests {
         assert!((m.aw_z - 2.5f64.sqrt()).abs() < 1e-15 && m.aw_roll == 9.0);
         assert!((m.vdv_z - 8.5f64.powf(0.25)).abs() < 1e-15);
         assert!((m.crest_z - 2.0 / 2.5f64.sqrt()).abs() < 1e-15);
+        assert_eq!(m.mtvv_z, 0.8);
         assert!((m.av - 6.5f64.sqrt()).abs() < 1e-15, "{}", m.av);
         // Every corner, and the worst: the rear right's 6 kN, the front
         // right's 3 cm.

@@ -28,6 +28,7 @@
 //! waves), `layout` (everything host and kernel share), `pack` (uniforms,
 //! lane words, road texels, record decoding) and `error`.
 
+mod accumulate;
 mod buffers;
 pub(crate) mod device;
 pub(crate) mod error;

@@ -133,7 +133,7 @@ pub(crate) fn pack_model(ctx: &ModelContext, cfg: &Config) -> ModelUniform {
             ctx.seat[0] as f32,
             ctx.seat[1] as f32,
             ctx.seat[2] as f32,
-            0.0,
+            super::seat::running_rms_shape(cfg.integrator.dt),
         ],
         comfort: seat_coefficients(cfg.integrator.dt),
         ..Default::default()

@@ -9,7 +9,7 @@
 //! state: Φ is close to I for the slow sections, whose f32 states would
 //! lose their change in Φ x.
 
-use crate::engine::comfort::{HeldWeighting, AXIS_WEIGHTING, SEAT_STATES, SEAT_WORDS};
+use crate::engine::comfort::{HeldWeighting, RunningRms, AXIS_WEIGHTING, SEAT_STATES, SEAT_WORDS};
 
 /// The kernel's name of seat word j of the `SeatFilter` `of` (a value,
 /// or `(*f)` through a pointer).
@@ -120,8 +120,51 @@ pub(crate) fn seat_wgsl() -> String {
         "    return SeatSample(\n        vec3<f32>({}, {}, {}),\n        vec3<f32>({}, {}, {}),\n    );\n}}\n\n",
         outputs[0], outputs[1], outputs[2], outputs[3], outputs[4], outputs[5]
     ));
+    s.push_str(RUNNING_RMS_WGSL);
     s
 }
+
+/// The packed shape of the running RMS in `model.seat.w`: 256 × samples
+/// per block + blocks (both integers, exact in f32).
+pub(crate) fn running_rms_shape(dt: f64) -> f32 {
+    let (block, blocks) = RunningRms::shape(dt);
+    (256 * block + blocks) as f32
+}
+
+/// The running RMS of a_wz for MTVV (the CPU's `RunningRms` twin): the
+/// block's and the window's sums in registers, the ring of block sums in
+/// the record (read and written once a block).
+const RUNNING_RMS_WGSL: &str = "\
+// The running RMS of the seat's weighted vertical acceleration (the CPU's
+// RunningRms twin, src/engine/comfort.rs): squares summed in blocks of B
+// samples, the window the last N blocks (model.seat.w = 256 B + N). run:
+// the block's sum, the window's. Returns the running RMS where sample k
+// ends a block, else 0.
+fn running_rms(rb: u32, run: ptr<function, vec2<f32>>, k: u32, awz: f32) -> f32 {
+    (*run).x = (*run).x + awz * awz;
+    let shape = u32(model.seat.w);
+    let block = shape >> 8u;
+    let blocks = shape & 255u;
+    if ((k + 1u) % block != 0u) {
+        return 0.0;
+    }
+    let slot = rb + R_RUN + 2u + (k / block) % blocks;
+    (*run).y = max((*run).y + ((*run).x - records[slot]), 0.0);
+    records[slot] = (*run).x;
+    (*run).x = 0.0;
+    return sqrt((*run).y / f32(blocks * block));
+}
+
+fn load_run(rb: u32) -> vec2<f32> {
+    return vec2<f32>(records[rb + R_RUN], records[rb + R_RUN + 1u]);
+}
+
+fn store_run(rb: u32, run: vec2<f32>) {
+    records[rb + R_RUN] = run.x;
+    records[rb + R_RUN + 1u] = run.y;
+}
+
+";
 
 #[cfg(test)]
 mod tests {
