@@ -21,7 +21,12 @@ fn tmp(name: &str) -> PathBuf {
 fn short_config() -> PathBuf {
     let path =
         std::env::temp_dir().join(format!("isdlab-search-{}-short.toml", std::process::id()));
-    std::fs::write(&path, "[maneuver]\nduration_s = 1.5\n").unwrap();
+    // Written aside and renamed into place: the tests run side by side,
+    // and one must never read the file another is rewriting (a truncated
+    // file is the default configuration).
+    let aside = path.with_extension(format!("{:?}.tmp", std::thread::current().id()));
+    std::fs::write(&aside, "[maneuver]\nduration_s = 1.5\n").unwrap();
+    std::fs::rename(&aside, &path).unwrap();
     path
 }
 

@@ -296,7 +296,7 @@ impl RunningRms {
     /// largest of these).
     pub(crate) fn sample(&mut self, k: usize, x: f64) -> f64 {
         self.acc += x * x;
-        if (k + 1) % self.block != 0 {
+        if !(k + 1).is_multiple_of(self.block) {
             return 0.0;
         }
         self.ring[(k / self.block) % self.blocks] = self.acc;
