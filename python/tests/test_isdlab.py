@@ -204,18 +204,24 @@ def test_a_batch_releases_the_interpreter():
     assert ticks > 10, ticks
 
 
+def _optimized_population(tmp_path, *flags):
+    """A short `isdlab optimize --topology L4` run with `flags`: its config
+    file and the rows of its population.csv."""
+    cfg_path = tmp_path / "short.toml"
+    cfg_path.write_text("[maneuver]\nduration_s = 1.0\n")
+    out = tmp_path / "opt"
+    cli("optimize", "--config", str(cfg_path), "--topology", "L4", "--pop", "8", "--gens", "2",
+        *flags, "--out", str(out), "--quiet")
+    with open(out / "population.csv") as f:
+        return cfg_path, list(csv.DictReader(f))
+
+
 @needs_bin
 def test_suspension_problem_evaluates_as_isdlab_optimize_records(tmp_path):
     pytest.importorskip("pymoo")
     from isdlab.pymoo import SuspensionProblem
 
-    cfg_path = tmp_path / "short.toml"
-    cfg_path.write_text("[maneuver]\nduration_s = 1.0\n")
-    out = tmp_path / "opt"
-    cli("optimize", "--config", str(cfg_path), "--topology", "L4", "--pop", "8", "--gens", "2",
-        "--out", str(out), "--quiet")
-    with open(out / "population.csv") as f:
-        rows = list(csv.DictReader(f))
+    cfg_path, rows = _optimized_population(tmp_path)
     problem = SuspensionProblem("L4", config=isdlab.Config(str(cfg_path)))
     assert problem.variables == ["kf", "kr", "cf", "cr", "bf", "br"]
     X = np.array([[float(r[v]) for v in problem.variables] for r in rows])
@@ -235,16 +241,10 @@ def test_objectives_and_constraints_by_name_are_the_command_lines(tmp_path):
     pytest.importorskip("pymoo")
     from isdlab.pymoo import SuspensionProblem
 
-    cfg_path = tmp_path / "short.toml"
-    cfg_path.write_text("[maneuver]\nduration_s = 1.0\n")
-    out = tmp_path / "opt"
     objectives = ["aw_z", "roll_acc_rms", "pitch_acc_rms"]
     constraints = ["sws_rms_max<=passive", "dtl_rms_max<=1.1*passive", "final_speed>=5"]
-    cli("optimize", "--config", str(cfg_path), "--topology", "L4", "--pop", "8", "--gens", "2",
-        "--objectives", ",".join(objectives), "--constraints", ",".join(constraints),
-        "--out", str(out), "--quiet")
-    with open(out / "population.csv") as f:
-        rows = list(csv.DictReader(f))
+    cfg_path, rows = _optimized_population(
+        tmp_path, "--objectives", ",".join(objectives), "--constraints", ",".join(constraints))
     problem = SuspensionProblem("L4", config=isdlab.Config(str(cfg_path)),
                                 objectives=objectives, constraints=constraints)
     assert problem.objectives == objectives
