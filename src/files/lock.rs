@@ -165,6 +165,7 @@ pub const RESULT_NAMES: &[&str] = &[
     "hypervolume.png",
     "ltr_peak.png",
     "metrics.json",
+    "mtvv_z.png",
     "networks.csv",
     "pareto.csv",
     "pareto.png",
