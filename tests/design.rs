@@ -597,6 +597,10 @@ fn built_in_configurations_work_from_any_directory() {
         isdlab::config::Config::from_toml_str(&defaults).unwrap(),
         isdlab::config::Config::default()
     );
+    // Every section, also those a file leaves out at their defaults.
+    for section in ["[comfort]", "[problem]", "[metrics]"] {
+        assert!(defaults.contains(section), "{section}");
+    }
     // A missing path that names a built-in says so.
     let (code, _, stderr) = isdlab(&["simulate", "--config", "/nonexistent/configs/liu2023.toml"]);
     assert_eq!(code, 2);

@@ -26,9 +26,26 @@ pub enum ConfigQuery {
 
 /// The text `isdlab config` prints for `query`.
 pub fn config_text(query: &ConfigQuery) -> Result<String, AppError> {
+    // Every section, also those a configuration leaves out where they
+    // are the default ([comfort], [problem]).
     let defaults = || {
-        toml::to_string_pretty(&Config::default())
-            .map_err(|e| AppError::Failed(format!("serialising the default config: {e}")))
+        let c = Config::default();
+        let failed =
+            |e: toml::ser::Error| AppError::Failed(format!("serialising the default config: {e}"));
+        let mut text = toml::to_string_pretty(&c).map_err(failed)?;
+        for (name, table) in [
+            (
+                "comfort",
+                toml::to_string_pretty(&c.comfort).map_err(failed)?,
+            ),
+            (
+                "problem",
+                toml::to_string_pretty(&c.problem).map_err(failed)?,
+            ),
+        ] {
+            text.push_str(&format!("\n[{name}]\n{table}"));
+        }
+        Ok::<String, AppError>(text)
     };
     Ok(match query {
         ConfigQuery::List => {
