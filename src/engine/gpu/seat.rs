@@ -3,7 +3,10 @@
 //! and the last sample as named `vec4` components of a `SeatFilter` in
 //! registers, kept in the record between submissions, and one
 //! straight-line step per axis over the coefficients in
-//! `model.comfort` (no array indexed at run time).
+//! `model.comfort` (no array indexed at run time). Axes of one weighting
+//! read the first one's coefficients (x and y: Wd; roll, pitch, yaw: We),
+//! 199 loads a step instead of 364: on lavapipe the loads are a large part
+//! of the filters' cost.
 //!
 //! Each step adds its increment, (Φ − I) x + g0 u_k + g1 u_{k+1}, to the
 //! state: Φ is close to I for the slow sections, whose f32 states would
@@ -72,10 +75,21 @@ pub(crate) fn seat_wgsl() -> String {
          fn seat_weighting(f: ptr<function, SeatFilter>, u: SeatSample, advance: bool) -> SeatSample {\n",
     );
     s.push_str("    if (advance) {\n");
-    let (mut state, mut q) = (0usize, 0usize);
+    let (mut state, mut own) = (0usize, 0usize);
     let mut outputs = Vec::new();
+    // Where each weighting's coefficients start: axes of one weighting
+    // (x and y: Wd; roll, pitch and yaw: We) read the first one's, which
+    // the compiler can then load once for all of them.
+    let mut first: Vec<(crate::dsp::iso2631::Weighting, usize)> = Vec::new();
     for (k, w) in AXIS_WEIGHTING.iter().enumerate() {
         let n = w.states();
+        let q = match first.iter().find(|(f, _)| f == w) {
+            Some(&(_, at)) => at,
+            None => {
+                first.push((*w, own));
+                own
+            }
+        };
         let last = word(SEAT_STATES + k);
         let (phi, g0, g1, c, d) = (
             q,
@@ -110,7 +124,7 @@ pub(crate) fn seat_wgsl() -> String {
             .collect();
         outputs.push(y.join(" + "));
         state += n;
-        q = d + 1;
+        own += n * n + 3 * n + 1;
     }
     s.push_str("    }\n");
     for (k, input) in INPUT.iter().enumerate() {
@@ -181,19 +195,23 @@ mod tests {
                 "word {j}"
             );
         }
-        // Every coefficient but Φ's structural zeros is read once.
-        let read = (0..SEAT_COEFFICIENTS)
-            .filter(|&q| code.contains(&format!("{} ", coefficient(q))))
-            .count();
-        let zeros: usize = AXIS_WEIGHTING
-            .iter()
-            .map(|w| {
-                let n = w.states();
-                (0..n)
-                    .map(|i| n - HeldWeighting::row_width(i))
-                    .sum::<usize>()
-            })
-            .sum();
-        assert_eq!(read, SEAT_COEFFICIENTS - zeros);
+        // Every coefficient of each weighting's first axis but Φ's
+        // structural zeros is read, and none of another axis of the same
+        // weighting (it reads the first one's: the same values).
+        let mut at = 0;
+        let mut seen = Vec::new();
+        for w in AXIS_WEIGHTING {
+            let n = w.states();
+            let len = n * n + 3 * n + 1;
+            let read = (at..at + len)
+                .filter(|&q| code.contains(&format!("{} ", coefficient(q))))
+                .count();
+            let zeros: usize = (0..n).map(|i| n - HeldWeighting::row_width(i)).sum();
+            let want = if seen.contains(&w) { 0 } else { len - zeros };
+            assert_eq!(read, want, "{}", w.name());
+            seen.push(w);
+            at += len;
+        }
+        assert_eq!(at, SEAT_COEFFICIENTS);
     }
 }
