@@ -1,7 +1,7 @@
 //! `isdlab design DIR`: the designs of a result directory, one of them in
 //! full, and its design file.
 
-use super::out::{out, outln, print_result};
+use super::out::{out, outln};
 use isdlab::report::design::{front_json, ResultDir};
 
 use super::args::DesignArgs;
@@ -21,8 +21,11 @@ pub fn design(args: DesignArgs) -> Result<(), Failure> {
             ));
         }
         let (front, knee) = dir.front().map_err(Failure::input)?;
-        let v = front_json(&args.dir, dir.kind, &front, knee);
-        return print_result(args.json, v, dir.listing(&front, knee));
+        // Only the form asked for is built.
+        return match args.json {
+            true => outln!("{}", front_json(&args.dir, dir.kind, &front, knee)),
+            false => out!("{}", dir.listing(&front, knee)),
+        };
     };
     if let Some(out) = &args.out {
         let text = d.to_toml()?;
